@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Runs core/scripts/peers.py (the Python libraries users compare with) in a
+# local venv under the cache folder, creating it when missing.
+#   peers.sh bench INPUT.json   time the pipeline stages on the given data
+#   peers.sh fixtures           regenerate core/tests/fixtures/*.json
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+cache="${LFD_CACHE:-$HOME/.cache/lfd-studio}"
+venv="$cache/peers-venv"
+if ! "$venv/bin/python" -c "import numpy, scipy, sklearn, dtaidistance, gmr" 2>/dev/null; then
+  echo "setting up the peers venv in $venv (numpy, scipy, scikit-learn, dtaidistance, gmr)…" >&2
+  python3 -m venv "$venv"
+  "$venv/bin/pip" install --quiet --disable-pip-version-check \
+    numpy scipy scikit-learn dtaidistance gmr >&2
+fi
+case "${1:-}" in
+  bench) exec "$venv/bin/python" "$here/peers.py" "$2" ;;
+  fixtures) exec "$venv/bin/python" "$here/make_fixtures.py" "$("$here/fetch-lasa.sh")" ;;
+  *) echo "usage: peers.sh bench INPUT.json | peers.sh fixtures" >&2; exit 2 ;;
+esac

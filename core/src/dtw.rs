@@ -1,0 +1,504 @@
+//! Dynamic time warping (Li et al. 2018, Eq. 4–5): dependent multi-dimensional
+//! DTW with a Sakoe–Chiba band, alignment of demonstrations onto a reference's
+//! time base, medoid selection and DTW barycentre averaging (Petitjean 2011).
+//!
+//! ```
+//! use lfd_core::dtw::{dtw, DtwParams};
+//! let a = [0.0, 1.0, 2.0, 3.0];
+//! let b = [0.0, 0.0, 1.0, 2.0, 3.0];
+//! let r = dtw(&a, &b, 1, &DtwParams::default()).unwrap();
+//! assert_eq!(r.distance, 0.0);
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ensure_finite, Error, Result};
+use crate::trajectory::Stroke;
+
+/// How local costs are accumulated along the warping path.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DtwCost {
+    /// Σ ‖aᵢ − bⱼ‖ (Li et al. 2018, Eq. 4–5): the default.
+    #[default]
+    Sum,
+    /// √(Σ ‖aᵢ − bⱼ‖²), the value `dtaidistance` and `tslearn` report.
+    SqrtOfSquares,
+}
+
+/// DTW options.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DtwParams {
+    /// Sakoe–Chiba band radius in samples: cell `(i, j)` is allowed when
+    /// `|i − j| ≤ band`. `None` is unconstrained. A radius below `|N − M|`
+    /// cannot reach the end corner, so it is widened to `|N − M|` and the
+    /// result carries a [`DtwWarning::BandWidened`].
+    pub band: Option<usize>,
+    /// Accumulation rule.
+    pub cost: DtwCost,
+    /// Also return the accumulated-cost matrix (the studio draws it).
+    pub keep_matrix: bool,
+}
+
+impl DtwParams {
+    /// Unconstrained DTW with the sum cost.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// With a Sakoe–Chiba band of radius `radius` samples.
+    pub fn band(mut self, radius: usize) -> Self {
+        self.band = Some(radius);
+        self
+    }
+
+    /// With the given accumulation rule.
+    pub fn cost(mut self, cost: DtwCost) -> Self {
+        self.cost = cost;
+        self
+    }
+
+    /// Keep the accumulated-cost matrix in the result.
+    pub fn keep_matrix(mut self, keep: bool) -> Self {
+        self.keep_matrix = keep;
+        self
+    }
+}
+
+/// Something DTW did differently from what was asked, and says so.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DtwWarning {
+    /// The band radius was too small to reach the end and was widened.
+    BandWidened { requested: usize, used: usize },
+}
+
+impl std::fmt::Display for DtwWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::BandWidened { requested, used } => write!(
+                f,
+                "DTW band radius {requested} cannot reach the end of sequences whose lengths differ by {used}; widened to {used}"
+            ),
+        }
+    }
+}
+
+/// Accumulated costs `D(i, j)`, row-major `rows × cols`; `+∞` outside the band.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CostMatrix {
+    pub rows: usize,
+    pub cols: usize,
+    pub values: Vec<f64>,
+}
+
+impl CostMatrix {
+    /// `D(i, j)`.
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        self.values[i * self.cols + j]
+    }
+}
+
+/// The result of one DTW.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DtwResult {
+    /// The DTW distance under the chosen [`DtwCost`].
+    pub distance: f64,
+    /// Matched index pairs from `(0, 0)` to `(N−1, M−1)`, monotone and
+    /// continuous.
+    pub path: Vec<(usize, usize)>,
+    /// The band radius actually used (`None`: unconstrained).
+    pub band: Option<usize>,
+    /// Set when the request was adjusted.
+    pub warning: Option<DtwWarning>,
+    /// The accumulated-cost matrix, when asked for.
+    pub matrix: Option<CostMatrix>,
+}
+
+/// The cells of each row inside the band, stored contiguously.
+struct BandedGrid {
+    cols: usize,
+    /// Per row: first column, last column (inclusive), offset into `acc`.
+    rows: Vec<(usize, usize, usize)>,
+    acc: Vec<f64>,
+}
+
+impl BandedGrid {
+    fn new(n: usize, m: usize, band: Option<usize>) -> Self {
+        let mut rows = Vec::with_capacity(n);
+        let mut offset = 0;
+        for i in 0..n {
+            let (lo, hi) = match band {
+                Some(r) => (i.saturating_sub(r), (i + r).min(m - 1)),
+                None => (0, m - 1),
+            };
+            rows.push((lo, hi, offset));
+            offset += hi - lo + 1;
+        }
+        Self {
+            cols: m,
+            rows,
+            acc: vec![f64::INFINITY; offset],
+        }
+    }
+
+    #[inline]
+    fn get(&self, i: usize, j: usize) -> f64 {
+        let (lo, hi, off) = self.rows[i];
+        if j < lo || j > hi {
+            f64::INFINITY
+        } else {
+            self.acc[off + j - lo]
+        }
+    }
+
+    /// Fills the grid: `D(i,j) = c(i,j) + min(D(i−1,j−1), D(i−1,j), D(i,j−1))`.
+    fn fill(&mut self, local: impl Fn(usize, usize) -> f64) {
+        for i in 0..self.rows.len() {
+            let (lo, hi, off) = self.rows[i];
+            let mut left = f64::INFINITY;
+            if i == 0 {
+                for j in lo..=hi {
+                    let best = if j == 0 { 0.0 } else { left };
+                    left = local(0, j) + best;
+                    self.acc[off + j - lo] = left;
+                }
+                continue;
+            }
+            let (plo, phi, poff) = self.rows[i - 1];
+            for j in lo..=hi {
+                // Previous row's cells at j (up) and j−1 (diagonal).
+                let up = if j >= plo && j <= phi {
+                    self.acc[poff + j - plo]
+                } else {
+                    f64::INFINITY
+                };
+                let diag = if j > plo && j <= phi + 1 {
+                    self.acc[poff + j - 1 - plo]
+                } else {
+                    f64::INFINITY
+                };
+                left = local(i, j) + diag.min(up).min(left);
+                self.acc[off + j - lo] = left;
+            }
+        }
+    }
+
+    fn path(&self) -> Vec<(usize, usize)> {
+        let (mut i, mut j) = (self.rows.len() - 1, self.cols - 1);
+        let mut path = vec![(i, j)];
+        while i > 0 || j > 0 {
+            (i, j) = if i == 0 {
+                (0, j - 1)
+            } else if j == 0 {
+                (i - 1, 0)
+            } else {
+                let diag = self.get(i - 1, j - 1);
+                let up = self.get(i - 1, j);
+                let left = self.get(i, j - 1);
+                if diag <= up && diag <= left {
+                    (i - 1, j - 1)
+                } else if up <= left {
+                    (i - 1, j)
+                } else {
+                    (i, j - 1)
+                }
+            };
+            path.push((i, j));
+        }
+        path.reverse();
+        path
+    }
+
+    fn to_matrix(&self) -> CostMatrix {
+        let (n, m) = (self.rows.len(), self.cols);
+        let mut values = vec![f64::INFINITY; n * m];
+        for (i, &(lo, hi, off)) in self.rows.iter().enumerate() {
+            values[i * m + lo..=i * m + hi].copy_from_slice(&self.acc[off..=off + hi - lo]);
+        }
+        CostMatrix {
+            rows: n,
+            cols: m,
+            values,
+        }
+    }
+}
+
+fn check_sequence(what: &'static str, values: &[f64], dim: usize) -> Result<usize> {
+    if dim == 0 {
+        return Err(Error::ZeroDimension);
+    }
+    if values.is_empty() {
+        return Err(Error::TooFewSamples { needed: 1, got: 0 });
+    }
+    if values.len() % dim != 0 {
+        return Err(Error::ShapeMismatch {
+            what,
+            len: values.len(),
+            count: values.len() / dim,
+            dim,
+        });
+    }
+    ensure_finite(what, values, dim)?;
+    Ok(values.len() / dim)
+}
+
+/// Fills a grid for two flat sequences with a local cost specialised for the
+/// common dimensions (so the inner loop is unrolled).
+fn fill_grid(grid: &mut BandedGrid, a: &[f64], b: &[f64], dim: usize, cost: DtwCost) {
+    macro_rules! fill_with {
+        ($d:expr) => {{
+            let d = $d;
+            let sq = |i: usize, j: usize| {
+                let (pa, pb) = (&a[i * d..i * d + d], &b[j * d..j * d + d]);
+                let mut s = 0.0;
+                for k in 0..d {
+                    let diff = pa[k] - pb[k];
+                    s += diff * diff;
+                }
+                s
+            };
+            match cost {
+                DtwCost::Sum => grid.fill(|i, j| sq(i, j).sqrt()),
+                DtwCost::SqrtOfSquares => grid.fill(sq),
+            }
+        }};
+    }
+    match dim {
+        1 => fill_with!(1),
+        2 => fill_with!(2),
+        3 => fill_with!(3),
+        _ => fill_with!(dim),
+    }
+}
+
+/// DTW between two flat row-major sequences of `dim`-dimensional points
+/// (lengths `N` and `M` may differ).
+pub fn dtw(a: &[f64], b: &[f64], dim: usize, params: &DtwParams) -> Result<DtwResult> {
+    let n = check_sequence("first DTW sequence", a, dim)?;
+    let m = check_sequence("second DTW sequence", b, dim)?;
+    let gap = n.abs_diff(m);
+    let (band, warning) = match params.band {
+        Some(r) if r < gap => (
+            Some(gap),
+            Some(DtwWarning::BandWidened {
+                requested: r,
+                used: gap,
+            }),
+        ),
+        // A band as wide as the longer sequence constrains nothing.
+        Some(r) if r >= n.max(m) => (None, None),
+        other => (other, None),
+    };
+    let mut grid = BandedGrid::new(n, m, band);
+    fill_grid(&mut grid, a, b, dim, params.cost);
+    let total = grid.get(n - 1, m - 1);
+    let distance = match params.cost {
+        DtwCost::Sum => total,
+        DtwCost::SqrtOfSquares => total.sqrt(),
+    };
+    if !distance.is_finite() {
+        return Err(Error::Numerical(format!(
+            "DTW distance overflowed ({distance}); coordinates are too large"
+        )));
+    }
+    Ok(DtwResult {
+        distance,
+        path: grid.path(),
+        band,
+        warning,
+        matrix: params.keep_matrix.then(|| grid.to_matrix()),
+    })
+}
+
+/// DTW between two strokes' positions.
+pub fn dtw_strokes(a: &Stroke, b: &Stroke, params: &DtwParams) -> Result<DtwResult> {
+    if a.dim() != b.dim() {
+        return Err(Error::DimensionMismatch {
+            expected: a.dim(),
+            got: b.dim(),
+        });
+    }
+    dtw(a.positions(), b.positions(), a.dim(), params)
+}
+
+/// Which demonstration the others are aligned to.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Reference {
+    /// The first demonstration, as in Li et al. 2018.
+    #[default]
+    First,
+    /// The demonstration with the smallest summed DTW distance to the others.
+    Medoid,
+    /// A given demonstration.
+    Index(usize),
+}
+
+/// Demonstrations warped onto one reference's time base.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Alignment {
+    /// Index of the reference demonstration.
+    pub reference: usize,
+    /// One stroke per input, each with the reference's length and time stamps.
+    pub aligned: Vec<Stroke>,
+    /// DTW distance of each input to the reference (0 for the reference).
+    pub distances: Vec<f64>,
+    /// Warping paths (input index → reference index pairs as `(ref, demo)`).
+    pub paths: Vec<Vec<(usize, usize)>>,
+    /// Adjustments DTW made, with the demo they concern.
+    pub warnings: Vec<(usize, DtwWarning)>,
+}
+
+fn check_demos(demos: &[Stroke]) -> Result<usize> {
+    let first = demos.first().ok_or(Error::NoDemonstrations)?;
+    if let Some(bad) = demos.iter().find(|d| d.dim() != first.dim()) {
+        return Err(Error::DimensionMismatch {
+            expected: first.dim(),
+            got: bad.dim(),
+        });
+    }
+    Ok(first.dim())
+}
+
+/// Index of the medoid: the demonstration with the least summed DTW distance
+/// to all others.
+pub fn medoid(demos: &[Stroke], params: &DtwParams) -> Result<usize> {
+    check_demos(demos)?;
+    let params = DtwParams {
+        keep_matrix: false,
+        ..*params
+    };
+    let n = demos.len();
+    let mut sums = vec![0.0; n];
+    for i in 0..n {
+        for j in i + 1..n {
+            let d = dtw_strokes(&demos[i], &demos[j], &params)?.distance;
+            sums[i] += d;
+            sums[j] += d;
+        }
+    }
+    Ok(sums
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))
+        .map_or(0, |(i, _)| i))
+}
+
+/// Aligns every demonstration to the reference: each reference sample gets
+/// the mean of the demo samples DTW matched to it, so all aligned demos share
+/// the reference's length and time stamps.
+pub fn align(demos: &[Stroke], reference: Reference, params: &DtwParams) -> Result<Alignment> {
+    let dim = check_demos(demos)?;
+    let params = DtwParams {
+        keep_matrix: false,
+        ..*params
+    };
+    let r = match reference {
+        Reference::First => 0,
+        Reference::Medoid => medoid(demos, &params)?,
+        Reference::Index(i) if i < demos.len() => i,
+        Reference::Index(i) => {
+            return Err(Error::invalid(
+                "reference",
+                format!("demo {i} does not exist ({} demos)", demos.len()),
+            ))
+        }
+    };
+    let reference_stroke = &demos[r];
+    let n = reference_stroke.len();
+    let mut out = Alignment {
+        reference: r,
+        aligned: Vec::with_capacity(demos.len()),
+        distances: Vec::with_capacity(demos.len()),
+        paths: Vec::with_capacity(demos.len()),
+        warnings: Vec::new(),
+    };
+    let mut sums = vec![0.0; n * dim];
+    let mut counts = vec![0u32; n];
+    for (d, demo) in demos.iter().enumerate() {
+        let result = dtw_strokes(reference_stroke, demo, &params)?;
+        if let Some(w) = result.warning {
+            out.warnings.push((d, w));
+        }
+        sums.iter_mut().for_each(|s| *s = 0.0);
+        counts.iter_mut().for_each(|c| *c = 0);
+        for &(i, j) in &result.path {
+            counts[i] += 1;
+            for (s, v) in sums[i * dim..(i + 1) * dim].iter_mut().zip(demo.point(j)) {
+                *s += v;
+            }
+        }
+        let positions = sums
+            .chunks_exact(dim)
+            .zip(&counts)
+            .flat_map(|(s, &c)| s.iter().map(move |v| v / f64::from(c)))
+            .collect();
+        out.aligned.push(Stroke::new(
+            dim,
+            reference_stroke.times().to_vec(),
+            positions,
+        )?);
+        out.distances.push(result.distance);
+        out.paths.push(result.path);
+    }
+    Ok(out)
+}
+
+/// DTW barycentre averaging (Petitjean et al. 2011): starting from `initial`
+/// (the medoid when `None`), repeatedly replaces each sample of the average
+/// by the mean of the demo samples DTW associates with it. Stops after
+/// `max_iterations` or when no sample moves by more than `tolerance`.
+pub fn barycenter(
+    demos: &[Stroke],
+    initial: Option<usize>,
+    max_iterations: usize,
+    tolerance: f64,
+    params: &DtwParams,
+) -> Result<Stroke> {
+    let dim = check_demos(demos)?;
+    if !(tolerance.is_finite() && tolerance >= 0.0) {
+        return Err(Error::invalid("tolerance", format!("must be ≥ 0, got {tolerance}")));
+    }
+    let params = DtwParams {
+        keep_matrix: false,
+        ..*params
+    };
+    let start = match initial {
+        Some(i) if i < demos.len() => i,
+        Some(i) => {
+            return Err(Error::invalid(
+                "initial",
+                format!("demo {i} does not exist ({} demos)", demos.len()),
+            ))
+        }
+        None => medoid(demos, &params)?,
+    };
+    let mut average = demos[start].clone();
+    let n = average.len();
+    let mut sums = vec![0.0; n * dim];
+    let mut counts = vec![0u32; n];
+    for _ in 0..max_iterations {
+        sums.iter_mut().for_each(|s| *s = 0.0);
+        counts.iter_mut().for_each(|c| *c = 0);
+        for demo in demos {
+            for (i, j) in dtw_strokes(&average, demo, &params)?.path {
+                counts[i] += 1;
+                for (s, v) in sums[i * dim..(i + 1) * dim].iter_mut().zip(demo.point(j)) {
+                    *s += v;
+                }
+            }
+        }
+        let mut moved: f64 = 0.0;
+        let mut positions = Vec::with_capacity(n * dim);
+        for (i, (s, &c)) in sums.chunks_exact(dim).zip(&counts).enumerate() {
+            for (k, v) in s.iter().enumerate() {
+                let new = v / f64::from(c);
+                moved = moved.max((new - average.point(i)[k]).abs());
+                positions.push(new);
+            }
+        }
+        average = Stroke::new(dim, average.times().to_vec(), positions)?;
+        if moved <= tolerance {
+            break;
+        }
+    }
+    Ok(average)
+}

@@ -1,0 +1,731 @@
+//! Gaussian mixture models fitted by expectation–maximisation: full
+//! covariances, k-means++ initialisation from a seeded RNG, covariance
+//! regularisation, log-sum-exp numerics, re-seeding of empty components,
+//! warm starts, per-iteration snapshots and BIC model selection.
+//!
+//! Data are flat row-major `(N × dim)` buffers (e.g. `(t, x, y)` rows from
+//! [`crate::trajectory::time_position_rows`]). The E- and M-steps walk them
+//! without allocating per sample; nalgebra is used per component (K small).
+//!
+//! ```
+//! use lfd_core::gmm::GmmParams;
+//! let data = [0.0, 0.1, 0.2, 10.0, 10.1, 10.2];
+//! let fit = GmmParams::new(2).fit(&data, 1).unwrap();
+//! assert_eq!(fit.model.k(), 2);
+//! ```
+
+use nalgebra::{DMatrix, DVector};
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ensure_finite, Error, Result};
+
+const LN_2PI: f64 = 1.837_877_066_409_345_5;
+
+/// Hyper-parameters of an EM fit; checked by [`GmmParams::check`] before any
+/// work is done.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GmmParams {
+    /// Number of components K ≥ 1.
+    pub k: usize,
+    /// Convergence threshold on the change of the mean log-likelihood per
+    /// sample between iterations (scikit-learn's `tol`).
+    pub tolerance: f64,
+    /// Upper bound on EM iterations.
+    pub max_iterations: usize,
+    /// Added to every covariance diagonal (scikit-learn's `reg_covar`).
+    pub regularization: f64,
+    /// Seed of the k-means++ RNG: same seed, same model, on every platform.
+    pub seed: u64,
+    /// Upper bound on Lloyd iterations of the k-means initialisation.
+    pub kmeans_iterations: usize,
+    /// Keep the model after every iteration (for stepping through EM).
+    pub record_snapshots: bool,
+}
+
+impl Default for GmmParams {
+    fn default() -> Self {
+        Self::new(3)
+    }
+}
+
+impl GmmParams {
+    /// Defaults as scikit-learn's `GaussianMixture`: tolerance 1e-3, 100
+    /// iterations, regularisation 1e-6, seed 0.
+    pub fn new(k: usize) -> Self {
+        Self {
+            k,
+            tolerance: 1e-3,
+            max_iterations: 100,
+            regularization: 1e-6,
+            seed: 0,
+            kmeans_iterations: 300,
+            record_snapshots: false,
+        }
+    }
+
+    pub fn tolerance(mut self, tolerance: f64) -> Self {
+        self.tolerance = tolerance;
+        self
+    }
+
+    pub fn max_iterations(mut self, max_iterations: usize) -> Self {
+        self.max_iterations = max_iterations;
+        self
+    }
+
+    pub fn regularization(mut self, regularization: f64) -> Self {
+        self.regularization = regularization;
+        self
+    }
+
+    pub fn seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    pub fn record_snapshots(mut self, record: bool) -> Self {
+        self.record_snapshots = record;
+        self
+    }
+
+    /// Rejects parameters no fit could use.
+    pub fn check(&self) -> Result<()> {
+        if self.k == 0 {
+            return Err(Error::invalid("k", "must be ≥ 1"));
+        }
+        if !(self.tolerance.is_finite() && self.tolerance >= 0.0) {
+            return Err(Error::invalid(
+                "tolerance",
+                format!("must be finite and ≥ 0, got {}", self.tolerance),
+            ));
+        }
+        if self.max_iterations == 0 {
+            return Err(Error::invalid("max_iterations", "must be ≥ 1"));
+        }
+        if !(self.regularization.is_finite() && self.regularization >= 0.0) {
+            return Err(Error::invalid(
+                "regularization",
+                format!("must be finite and ≥ 0, got {}", self.regularization),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Fits a GMM to `(N × dim)` data from a k-means++ / k-means start.
+    pub fn fit(&self, data: &[f64], dim: usize) -> Result<GmmFit> {
+        self.check()?;
+        let n = check_data(data, dim, self.k)?;
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(self.seed);
+        let labels = kmeans(data, dim, self.k, self.kmeans_iterations, &mut rng);
+        let mut resp = vec![0.0; n * self.k];
+        for (i, &label) in labels.iter().enumerate() {
+            resp[i * self.k + label] = 1.0;
+        }
+        let em = Em::new(data, dim, self.k);
+        let initial = em.m_step(&resp, self.regularization);
+        self.run(em, initial, resp)
+    }
+
+    /// Fits starting from `initial` instead of k-means (the live refit: the
+    /// previous model is usually a few EM steps from the new optimum). Falls
+    /// back to [`Self::fit`] when `initial` has another K or dimension.
+    pub fn fit_warm(&self, data: &[f64], dim: usize, initial: &Gmm) -> Result<GmmFit> {
+        if initial.k() != self.k || initial.dim() != dim {
+            return self.fit(data, dim);
+        }
+        self.check()?;
+        let n = check_data(data, dim, self.k)?;
+        let em = Em::new(data, dim, self.k);
+        self.run(em, initial.components.clone(), vec![0.0; n * self.k])
+    }
+
+    fn run(&self, mut em: Em<'_>, initial: Vec<Component>, mut resp: Vec<f64>) -> Result<GmmFit> {
+        let mut components = initial;
+        let mut snapshots = Vec::new();
+        if self.record_snapshots {
+            snapshots.push(Gmm::unchecked(em.dim, components.clone()));
+        }
+        let mut history = Vec::new();
+        let mut converged = false;
+        let mut reseeded = 0;
+        let mut previous = f64::NEG_INFINITY;
+        for _ in 0..self.max_iterations {
+            let precomputed = Precomputed::new(&components, self.regularization)?;
+            let ll = em.e_step(&precomputed, &mut resp);
+            let mut next = em.m_step(&resp, self.regularization);
+            reseeded += em.reseed_empty(&mut next, self.regularization);
+            components = next;
+            history.push(ll);
+            if self.record_snapshots {
+                snapshots.push(Gmm::unchecked(em.dim, components.clone()));
+            }
+            if (ll - previous).abs() < self.tolerance {
+                converged = true;
+                break;
+            }
+            previous = ll;
+        }
+        let precomputed = Precomputed::new(&components, self.regularization)?;
+        let log_likelihood = em.e_step(&precomputed, &mut resp);
+        if !log_likelihood.is_finite() {
+            return Err(Error::Numerical(
+                "the log-likelihood is not finite; the data may be too large in magnitude".into(),
+            ));
+        }
+        Ok(GmmFit {
+            iterations: history.len(),
+            model: Gmm::unchecked(em.dim, components),
+            log_likelihood,
+            converged,
+            history,
+            reseeded,
+            snapshots,
+        })
+    }
+}
+
+fn check_data(data: &[f64], dim: usize, k: usize) -> Result<usize> {
+    if dim == 0 {
+        return Err(Error::ZeroDimension);
+    }
+    if data.len() % dim != 0 {
+        return Err(Error::ShapeMismatch {
+            what: "GMM data",
+            len: data.len(),
+            count: data.len() / dim,
+            dim,
+        });
+    }
+    let n = data.len() / dim;
+    if n == 0 {
+        return Err(Error::TooFewSamples { needed: 1, got: 0 });
+    }
+    if k > n {
+        return Err(Error::TooManyComponents { k, n });
+    }
+    ensure_finite("GMM data", data, dim)?;
+    Ok(n)
+}
+
+/// One Gaussian of the mixture.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Component {
+    /// Mixing weight πₖ (weights sum to 1).
+    pub weight: f64,
+    /// Mean μₖ, shape `(dim,)`.
+    pub mean: DVector<f64>,
+    /// Covariance Σₖ, shape `(dim, dim)`, symmetric positive definite.
+    pub covariance: DMatrix<f64>,
+}
+
+/// A fitted Gaussian mixture.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "GmmData")]
+pub struct Gmm {
+    dim: usize,
+    components: Vec<Component>,
+}
+
+#[derive(Deserialize)]
+struct GmmData {
+    dim: usize,
+    components: Vec<Component>,
+}
+
+impl TryFrom<GmmData> for Gmm {
+    type Error = Error;
+    fn try_from(data: GmmData) -> Result<Self> {
+        let gmm = Self::new(data.components)?;
+        if gmm.dim != data.dim {
+            return Err(Error::DimensionMismatch {
+                expected: data.dim,
+                got: gmm.dim,
+            });
+        }
+        Ok(gmm)
+    }
+}
+
+impl Gmm {
+    /// A mixture from components; checks shapes, finiteness, weights and that
+    /// every covariance is symmetric positive definite.
+    pub fn new(components: Vec<Component>) -> Result<Self> {
+        let first = components
+            .first()
+            .ok_or_else(|| Error::invalid("components", "a mixture needs at least one"))?;
+        let dim = first.mean.len();
+        if dim == 0 {
+            return Err(Error::ZeroDimension);
+        }
+        let mut total = 0.0;
+        for (k, c) in components.iter().enumerate() {
+            if c.mean.len() != dim || c.covariance.shape() != (dim, dim) {
+                return Err(Error::DimensionMismatch {
+                    expected: dim,
+                    got: c.mean.len(),
+                });
+            }
+            ensure_finite("GMM mean", c.mean.as_slice(), dim)?;
+            ensure_finite("GMM covariance", c.covariance.as_slice(), dim)?;
+            if !(c.weight.is_finite() && c.weight >= 0.0) {
+                return Err(Error::invalid("weight", format!("component {k}: {}", c.weight)));
+            }
+            let asymmetry = (&c.covariance - c.covariance.transpose()).amax();
+            if asymmetry > 1e-9 * c.covariance.amax().max(1.0) || c.covariance.clone().cholesky().is_none() {
+                return Err(Error::invalid(
+                    "covariance",
+                    format!("component {k} is not symmetric positive definite"),
+                ));
+            }
+            total += c.weight;
+        }
+        if (total - 1.0).abs() > 1e-6 {
+            return Err(Error::invalid("weight", format!("weights sum to {total}, not 1")));
+        }
+        Ok(Self { dim, components })
+    }
+
+    fn unchecked(dim: usize, components: Vec<Component>) -> Self {
+        Self { dim, components }
+    }
+
+    /// Dimension of the data the mixture lives in.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// Number of components.
+    pub fn k(&self) -> usize {
+        self.components.len()
+    }
+
+    /// The components.
+    pub fn components(&self) -> &[Component] {
+        &self.components
+    }
+
+    /// Number of free parameters: `(K−1) + K·D + K·D(D+1)/2`.
+    pub fn parameter_count(&self) -> usize {
+        let (k, d) = (self.k(), self.dim);
+        (k - 1) + k * d + k * d * (d + 1) / 2
+    }
+
+    /// Mean log-likelihood per sample of `(N × dim)` data.
+    pub fn mean_log_likelihood(&self, data: &[f64]) -> Result<f64> {
+        let n = check_data(data, self.dim, 1)?;
+        let mut em = Em::new(data, self.dim, self.k());
+        let mut resp = vec![0.0; n * self.k()];
+        let precomputed = Precomputed::new(&self.components, 0.0)?;
+        Ok(em.e_step(&precomputed, &mut resp))
+    }
+
+    /// Bayesian information criterion `−2·ln L + p·ln N` (lower is better).
+    pub fn bic(&self, data: &[f64]) -> Result<f64> {
+        let n = (data.len() / self.dim) as f64;
+        let ll = self.mean_log_likelihood(data)?;
+        Ok(-2.0 * ll * n + self.parameter_count() as f64 * n.ln())
+    }
+}
+
+/// The outcome of an EM fit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GmmFit {
+    /// The fitted mixture.
+    pub model: Gmm,
+    /// EM iterations run.
+    pub iterations: usize,
+    /// Mean log-likelihood per sample of the final model (scikit-learn's
+    /// `score(X)`).
+    pub log_likelihood: f64,
+    /// Whether the tolerance was reached before `max_iterations`.
+    pub converged: bool,
+    /// Mean log-likelihood per sample at each iteration's E-step.
+    pub history: Vec<f64>,
+    /// How many times an empty component was re-seeded.
+    pub reseeded: usize,
+    /// The model before the first and after every iteration, if recorded.
+    pub snapshots: Vec<Gmm>,
+}
+
+/// Scores of a BIC sweep over K.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BicSelection {
+    /// The K with the lowest BIC.
+    pub best_k: usize,
+    /// `(K, BIC)` for every K tried.
+    pub scores: Vec<(usize, f64)>,
+    /// The fit at `best_k`.
+    pub fit: GmmFit,
+}
+
+/// Fits every K in `ks` (those larger than the data are skipped) and keeps
+/// the one with the lowest BIC.
+pub fn select_k_by_bic(
+    params: &GmmParams,
+    data: &[f64],
+    dim: usize,
+    ks: std::ops::RangeInclusive<usize>,
+) -> Result<BicSelection> {
+    if dim == 0 {
+        return Err(Error::ZeroDimension);
+    }
+    let n = data.len() / dim;
+    let mut best: Option<(f64, GmmFit)> = None;
+    let mut scores = Vec::new();
+    for k in ks.filter(|&k| k >= 1 && k <= n) {
+        let fit = GmmParams { k, ..params.clone() }.fit(data, dim)?;
+        let bic = fit.model.bic(data)?;
+        scores.push((k, bic));
+        if best.as_ref().is_none_or(|(b, _)| bic < *b) {
+            best = Some((bic, fit));
+        }
+    }
+    let (_, fit) = best.ok_or_else(|| Error::invalid("ks", format!("no K in the range fits {n} samples")))?;
+    Ok(BicSelection {
+        best_k: fit.model.k(),
+        scores,
+        fit,
+    })
+}
+
+/// Per-component quantities the E-step needs: Cholesky factors (flat,
+/// lower-triangular, row-major) and `ln πₖ − ½(D ln 2π + ln |Σₖ|)`.
+pub(crate) struct Precomputed {
+    pub means: Vec<f64>,
+    pub cholesky: Vec<f64>,
+    pub log_norm: Vec<f64>,
+}
+
+impl Precomputed {
+    pub fn new(components: &[Component], regularization: f64) -> Result<Self> {
+        let dim = components.first().map_or(0, |c| c.mean.len());
+        let mut out = Self {
+            means: Vec::with_capacity(components.len() * dim),
+            cholesky: Vec::with_capacity(components.len() * dim * dim),
+            log_norm: Vec::with_capacity(components.len()),
+        };
+        for c in components {
+            let l = robust_cholesky(&c.covariance, regularization)?;
+            let log_det: f64 = 2.0 * (0..dim).map(|i| l[(i, i)].ln()).sum::<f64>();
+            out.means.extend_from_slice(c.mean.as_slice());
+            for r in 0..dim {
+                for col in 0..dim {
+                    out.cholesky.push(l[(r, col)]);
+                }
+            }
+            out.log_norm
+                .push(c.weight.ln() - 0.5 * (dim as f64 * LN_2PI + log_det));
+        }
+        Ok(out)
+    }
+}
+
+/// Lower Cholesky factor of a covariance; if it is numerically singular
+/// (collinear or identical points, huge coordinates) escalating jitter
+/// relative to its scale is added until it factors.
+pub(crate) fn robust_cholesky(covariance: &DMatrix<f64>, regularization: f64) -> Result<DMatrix<f64>> {
+    if let Some(c) = covariance.clone().cholesky() {
+        return Ok(c.l());
+    }
+    let dim = covariance.nrows();
+    let scale = (covariance.trace().abs() / dim.max(1) as f64).max(f64::MIN_POSITIVE);
+    let mut jitter = (regularization.max(1e-12)).max(scale * 1e-12);
+    for _ in 0..20 {
+        let mut m = covariance.clone();
+        for i in 0..dim {
+            m[(i, i)] += jitter;
+        }
+        if let Some(c) = m.cholesky() {
+            return Ok(c.l());
+        }
+        jitter *= 10.0;
+    }
+    Err(Error::Numerical(
+        "a covariance matrix stays singular after regularisation".into(),
+    ))
+}
+
+/// Squared Mahalanobis distance `‖L⁻¹(x − μ)‖²` by forward substitution,
+/// using `z` (length ≥ dim) as scratch.
+#[inline(always)]
+pub(crate) fn mahalanobis_sq(dim: usize, x: &[f64], mean: &[f64], l: &[f64], z: &mut [f64]) -> f64 {
+    let mut total = 0.0;
+    for r in 0..dim {
+        let mut v = x[r] - mean[r];
+        for c in 0..r {
+            v -= l[r * dim + c] * z[c];
+        }
+        let zr = v / l[r * dim + r];
+        z[r] = zr;
+        total += zr * zr;
+    }
+    total
+}
+
+/// The EM state for one data set: buffers allocated once per fit.
+struct Em<'a> {
+    data: &'a [f64],
+    dim: usize,
+    k: usize,
+    n: usize,
+    scratch: Vec<f64>,
+    exps: Vec<f64>,
+    /// Per-point log-likelihood of the last E-step (used to re-seed).
+    point_ll: Vec<f64>,
+}
+
+impl<'a> Em<'a> {
+    fn new(data: &'a [f64], dim: usize, k: usize) -> Self {
+        let n = data.len() / dim;
+        Self {
+            data,
+            dim,
+            k,
+            n,
+            scratch: vec![0.0; dim],
+            exps: vec![0.0; k],
+            point_ll: vec![0.0; n],
+        }
+    }
+
+    /// Responsibilities into `resp` (N × K); returns the mean log-likelihood.
+    fn e_step(&mut self, pre: &Precomputed, resp: &mut [f64]) -> f64 {
+        // Literal dimensions let the compiler unroll the inner loops.
+        match self.dim {
+            1 => self.e_step_dim(1, pre, resp),
+            2 => self.e_step_dim(2, pre, resp),
+            3 => self.e_step_dim(3, pre, resp),
+            4 => self.e_step_dim(4, pre, resp),
+            d => self.e_step_dim(d, pre, resp),
+        }
+    }
+
+    #[inline(always)]
+    fn e_step_dim(&mut self, d: usize, pre: &Precomputed, resp: &mut [f64]) -> f64 {
+        let k = self.k;
+        let mut total = 0.0;
+        for i in 0..self.n {
+            let x = &self.data[i * d..i * d + d];
+            let mut max = f64::NEG_INFINITY;
+            for c in 0..k {
+                let m = mahalanobis_sq(
+                    d,
+                    x,
+                    &pre.means[c * d..c * d + d],
+                    &pre.cholesky[c * d * d..(c + 1) * d * d],
+                    &mut self.scratch,
+                );
+                let lp = pre.log_norm[c] - 0.5 * m;
+                self.exps[c] = lp;
+                max = max.max(lp);
+            }
+            // log-sum-exp: never all-zero responsibilities, even far from
+            // every component.
+            let mut sum = 0.0;
+            for e in &mut self.exps {
+                *e = (*e - max).exp();
+                sum += *e;
+            }
+            let row = &mut resp[i * k..(i + 1) * k];
+            for (r, e) in row.iter_mut().zip(&self.exps) {
+                *r = e / sum;
+            }
+            let ll = max + sum.ln();
+            self.point_ll[i] = ll;
+            total += ll;
+        }
+        total / self.n as f64
+    }
+
+    /// New components from responsibilities (weights, means, covariances).
+    fn m_step(&self, resp: &[f64], regularization: f64) -> Vec<Component> {
+        let (d, k, n) = (self.dim, self.k, self.n);
+        let mut nk = vec![0.0; k];
+        let mut means = vec![0.0; k * d];
+        for i in 0..n {
+            let x = &self.data[i * d..(i + 1) * d];
+            for c in 0..k {
+                let r = resp[i * k + c];
+                nk[c] += r;
+                for (m, v) in means[c * d..(c + 1) * d].iter_mut().zip(x) {
+                    *m += r * v;
+                }
+            }
+        }
+        // As scikit-learn: a tiny floor keeps empty components finite until
+        // they are re-seeded.
+        for (c, count) in nk.iter_mut().enumerate() {
+            *count += 10.0 * f64::EPSILON;
+            for m in &mut means[c * d..(c + 1) * d] {
+                *m /= *count;
+            }
+        }
+        let mut covs = vec![0.0; k * d * d];
+        let mut diff = vec![0.0; d];
+        for i in 0..n {
+            let x = &self.data[i * d..(i + 1) * d];
+            for c in 0..k {
+                let r = resp[i * k + c];
+                if r == 0.0 {
+                    continue;
+                }
+                for (j, df) in diff.iter_mut().enumerate() {
+                    *df = x[j] - means[c * d + j];
+                }
+                let cov = &mut covs[c * d * d..(c + 1) * d * d];
+                for a in 0..d {
+                    let ra = r * diff[a];
+                    for b in a..d {
+                        cov[a * d + b] += ra * diff[b];
+                    }
+                }
+            }
+        }
+        (0..k)
+            .map(|c| {
+                let cov = &covs[c * d * d..(c + 1) * d * d];
+                let covariance = DMatrix::from_fn(d, d, |a, b| {
+                    let (lo, hi) = (a.min(b), a.max(b));
+                    cov[lo * d + hi] / nk[c] + if a == b { regularization } else { 0.0 }
+                });
+                Component {
+                    weight: nk[c] / n as f64,
+                    mean: DVector::from_column_slice(&means[c * d..(c + 1) * d]),
+                    covariance,
+                }
+            })
+            .collect()
+    }
+
+    /// Moves components that explain (almost) no point onto the worst-explained
+    /// points, with the data's per-dimension variance / K as covariance.
+    fn reseed_empty(&self, components: &mut [Component], regularization: f64) -> usize {
+        let (d, n) = (self.dim, self.n);
+        let empty: Vec<usize> = (0..components.len())
+            .filter(|&c| components[c].weight * (n as f64) < 1e-8)
+            .collect();
+        if empty.is_empty() {
+            return 0;
+        }
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| self.point_ll[a].total_cmp(&self.point_ll[b]));
+        let mean: Vec<f64> = (0..d)
+            .map(|j| (0..n).map(|i| self.data[i * d + j]).sum::<f64>() / n as f64)
+            .collect();
+        let variance: Vec<f64> = (0..d)
+            .map(|j| (0..n).map(|i| (self.data[i * d + j] - mean[j]).powi(2)).sum::<f64>() / n as f64)
+            .collect();
+        for (slot, &c) in empty.iter().enumerate() {
+            let p = order[slot % n];
+            components[c] = Component {
+                weight: 1.0 / n as f64,
+                mean: DVector::from_column_slice(&self.data[p * d..(p + 1) * d]),
+                covariance: DMatrix::from_fn(d, d, |a, b| {
+                    if a == b {
+                        variance[a] / components.len() as f64 + regularization
+                    } else {
+                        0.0
+                    }
+                }),
+            };
+        }
+        let total: f64 = components.iter().map(|c| c.weight).sum();
+        for c in components.iter_mut() {
+            c.weight /= total;
+        }
+        empty.len()
+    }
+}
+
+/// k-means++ seeding (greedy, `2 + ln K` candidates per centre, as
+/// scikit-learn) followed by Lloyd iterations; returns a label per point.
+fn kmeans(data: &[f64], dim: usize, k: usize, max_iterations: usize, rng: &mut impl Rng) -> Vec<usize> {
+    use crate::trajectory::squared_distance as sq;
+    let n = data.len() / dim;
+    let point = |i: usize| &data[i * dim..(i + 1) * dim];
+    let mut centers: Vec<f64> = Vec::with_capacity(k * dim);
+    let first = rng.random_range(0..n);
+    centers.extend_from_slice(point(first));
+    let mut closest: Vec<f64> = (0..n).map(|i| sq(point(i), point(first))).collect();
+    let trials = 2 + (k as f64).ln() as usize;
+    for _ in 1..k {
+        let potential: f64 = closest.iter().sum();
+        let mut best: Option<(f64, usize)> = None;
+        for _ in 0..trials {
+            // Sample a point with probability ∝ its squared distance to the
+            // nearest centre (uniformly when all points coincide).
+            let candidate = if potential > 0.0 {
+                let target = rng.random::<f64>() * potential;
+                let mut acc = 0.0;
+                closest
+                    .iter()
+                    .position(|&d| {
+                        acc += d;
+                        acc > target
+                    })
+                    .unwrap_or(n - 1)
+            } else {
+                rng.random_range(0..n)
+            };
+            let new_potential: f64 = (0..n)
+                .map(|i| closest[i].min(sq(point(i), point(candidate))))
+                .sum();
+            if best.is_none_or(|(p, _)| new_potential < p) {
+                best = Some((new_potential, candidate));
+            }
+        }
+        let chosen = best.map_or(0, |(_, c)| c);
+        centers.extend_from_slice(point(chosen));
+        for (i, c) in closest.iter_mut().enumerate() {
+            *c = c.min(sq(point(i), point(chosen)));
+        }
+    }
+
+    let mut labels = vec![0usize; n];
+    let mut sums = vec![0.0; k * dim];
+    let mut counts = vec![0usize; k];
+    for iteration in 0..max_iterations.max(1) {
+        let mut changed = false;
+        for i in 0..n {
+            let mut best = (f64::INFINITY, 0);
+            for c in 0..k {
+                let d = sq(point(i), &centers[c * dim..(c + 1) * dim]);
+                if d < best.0 {
+                    best = (d, c);
+                }
+            }
+            changed |= labels[i] != best.1;
+            labels[i] = best.1;
+        }
+        if !changed && iteration > 0 {
+            break;
+        }
+        sums.iter_mut().for_each(|s| *s = 0.0);
+        counts.iter_mut().for_each(|c| *c = 0);
+        for i in 0..n {
+            counts[labels[i]] += 1;
+            for (s, v) in sums[labels[i] * dim..(labels[i] + 1) * dim].iter_mut().zip(point(i)) {
+                *s += v;
+            }
+        }
+        for c in 0..k {
+            if counts[c] == 0 {
+                // An empty cluster takes the point farthest from its centre.
+                let far = (0..n)
+                    .max_by(|&a, &b| {
+                        let da = sq(point(a), &centers[labels[a] * dim..(labels[a] + 1) * dim]);
+                        let db = sq(point(b), &centers[labels[b] * dim..(labels[b] + 1) * dim]);
+                        da.total_cmp(&db)
+                    })
+                    .unwrap_or(0);
+                centers[c * dim..(c + 1) * dim].copy_from_slice(point(far));
+            } else {
+                for j in 0..dim {
+                    centers[c * dim + j] = sums[c * dim + j] / counts[c] as f64;
+                }
+            }
+        }
+    }
+    labels
+}

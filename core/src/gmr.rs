@@ -1,0 +1,274 @@
+//! Gaussian mixture regression: condition a [`Gmm`] on a subset of its
+//! dimensions (time for a trajectory, position for a dynamical system) and get,
+//! per query, the conditional mean and covariance — the tube the studio draws.
+//!
+//! For component k with blocks `I` (inputs) and `O` (outputs):
+//! `mₖ(x) = μ_O + Σ_OI Σ_II⁻¹ (x − μ_I)`, `Cₖ = Σ_OO − Σ_OI Σ_II⁻¹ Σ_IO`,
+//! `hₖ(x) ∝ πₖ N(x; μ_I, Σ_II)`; the prediction is the mixture's moments
+//! `m = Σ hₖ mₖ`, `C = Σ hₖ (Cₖ + (mₖ − m)(mₖ − m)ᵀ)` (a sum of positive
+//! semi-definite terms, so it stays PSD in floating point too).
+//!
+//! ```
+//! use lfd_core::gmm::GmmParams;
+//! let rows: Vec<f64> = (0..50).flat_map(|i| { let t = i as f64 / 49.0; [t, 2.0 * t] }).collect();
+//! let gmm = GmmParams::new(2).fit(&rows, 2).unwrap().model;
+//! let gmr = gmm.condition(&[0], &[1]).unwrap();
+//! let p = gmr.predict(&[0.5]).unwrap();
+//! assert!((p.mean[0] - 1.0).abs() < 0.05);
+//! ```
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::error::{ensure_finite, Error, Result};
+use crate::gmm::{mahalanobis_sq, robust_cholesky, Gmm};
+
+const LN_2PI: f64 = 1.837_877_066_409_345_5;
+
+/// One component's conditional, flattened for the per-query loop.
+#[derive(Clone, Debug, PartialEq)]
+struct Conditional {
+    log_norm_in: f64,
+    mean_in: Vec<f64>,
+    /// Lower Cholesky factor of `Σ_II`, row-major.
+    chol_in: Vec<f64>,
+    mean_out: Vec<f64>,
+    /// `Σ_OI Σ_II⁻¹`, row-major `(q × p)`.
+    regression: Vec<f64>,
+    /// `Σ_OO − Σ_OI Σ_II⁻¹ Σ_IO`, row-major `(q × q)`.
+    covariance: Vec<f64>,
+}
+
+/// A GMM conditioned on its input dimensions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Gmr {
+    inputs: Vec<usize>,
+    outputs: Vec<usize>,
+    components: Vec<Conditional>,
+}
+
+/// One conditional Gaussian: mean `(q,)` and covariance `(q, q)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Prediction {
+    pub mean: DVector<f64>,
+    pub covariance: DMatrix<f64>,
+}
+
+/// Predictions for many queries, flat: `means` is `(Q × q)` and
+/// `covariances` `(Q × q × q)`, both row-major.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GmrTrajectory {
+    pub output_dim: usize,
+    pub means: Vec<f64>,
+    pub covariances: Vec<f64>,
+}
+
+impl GmrTrajectory {
+    /// Number of predictions.
+    pub fn len(&self) -> usize {
+        self.means.len() / self.output_dim.max(1)
+    }
+
+    /// True when there are no predictions.
+    pub fn is_empty(&self) -> bool {
+        self.means.is_empty()
+    }
+
+    /// Mean of prediction `i`, shape `(q,)`.
+    pub fn mean(&self, i: usize) -> &[f64] {
+        &self.means[i * self.output_dim..(i + 1) * self.output_dim]
+    }
+
+    /// Covariance of prediction `i`, row-major `(q × q)`.
+    pub fn covariance(&self, i: usize) -> &[f64] {
+        let q2 = self.output_dim * self.output_dim;
+        &self.covariances[i * q2..(i + 1) * q2]
+    }
+}
+
+impl Gmm {
+    /// Conditions on `inputs`, predicting `outputs` (disjoint, non-empty
+    /// dimension indices).
+    pub fn condition(&self, inputs: &[usize], outputs: &[usize]) -> Result<Gmr> {
+        let dim = self.dim();
+        let check = |name: &'static str, dims: &[usize]| -> Result<()> {
+            if dims.is_empty() {
+                return Err(Error::invalid(name, "must name at least one dimension"));
+            }
+            if let Some(&bad) = dims.iter().find(|&&d| d >= dim) {
+                return Err(Error::invalid(name, format!("dimension {bad} ≥ {dim}")));
+            }
+            Ok(())
+        };
+        check("inputs", inputs)?;
+        check("outputs", outputs)?;
+        if inputs.iter().any(|i| outputs.contains(i)) {
+            return Err(Error::invalid("outputs", "must not overlap the inputs"));
+        }
+        let (p, q) = (inputs.len(), outputs.len());
+        let mut components = Vec::with_capacity(self.k());
+        for c in self.components() {
+            let block = |rows: &[usize], cols: &[usize]| {
+                DMatrix::from_fn(rows.len(), cols.len(), |r, s| c.covariance[(rows[r], cols[s])])
+            };
+            let sigma_ii = block(inputs, inputs);
+            let sigma_oi = block(outputs, inputs);
+            let sigma_oo = block(outputs, outputs);
+            let l = robust_cholesky(&sigma_ii, 0.0)?;
+            let chol = nalgebra::Cholesky::pack_dirty(l.clone());
+            // Σ_OI Σ_II⁻¹ = (Σ_II⁻¹ Σ_IO)ᵀ.
+            let regression = chol.solve(&sigma_oi.transpose()).transpose();
+            let mut covariance = &sigma_oo - &regression * sigma_oi.transpose();
+            covariance = (&covariance + covariance.transpose()) * 0.5;
+            let log_det: f64 = 2.0 * (0..p).map(|i| l[(i, i)].ln()).sum::<f64>();
+            components.push(Conditional {
+                log_norm_in: c.weight.ln() - 0.5 * (p as f64 * LN_2PI + log_det),
+                mean_in: inputs.iter().map(|&i| c.mean[i]).collect(),
+                chol_in: row_major(&l),
+                mean_out: outputs.iter().map(|&o| c.mean[o]).collect(),
+                regression: row_major(&regression),
+                covariance: row_major(&covariance),
+            });
+        }
+        debug_assert!(components.iter().all(|c| c.covariance.len() == q * q));
+        Ok(Gmr {
+            inputs: inputs.to_vec(),
+            outputs: outputs.to_vec(),
+            components,
+        })
+    }
+}
+
+fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
+    let mut out = Vec::with_capacity(m.len());
+    for r in 0..m.nrows() {
+        for c in 0..m.ncols() {
+            out.push(m[(r, c)]);
+        }
+    }
+    out
+}
+
+/// Buffers reused across queries.
+struct Scratch {
+    z: Vec<f64>,
+    log_h: Vec<f64>,
+    /// Per-component conditional means, `(K × q)`.
+    means: Vec<f64>,
+}
+
+impl Gmr {
+    /// Input dimension indices.
+    pub fn inputs(&self) -> &[usize] {
+        &self.inputs
+    }
+
+    /// Output dimension indices.
+    pub fn outputs(&self) -> &[usize] {
+        &self.outputs
+    }
+
+    fn scratch(&self) -> Scratch {
+        Scratch {
+            z: vec![0.0; self.inputs.len()],
+            log_h: vec![0.0; self.components.len()],
+            means: vec![0.0; self.components.len() * self.outputs.len()],
+        }
+    }
+
+    /// The conditional distribution of the outputs given one input `(p,)`.
+    pub fn predict(&self, x: &[f64]) -> Result<Prediction> {
+        let out = self.predict_many(x)?;
+        let q = self.outputs.len();
+        Ok(Prediction {
+            mean: DVector::from_column_slice(&out.means),
+            covariance: DMatrix::from_row_slice(q, q, &out.covariances),
+        })
+    }
+
+    /// Predictions for flat row-major queries `(Q × p)`.
+    pub fn predict_many(&self, queries: &[f64]) -> Result<GmrTrajectory> {
+        let (p, q) = (self.inputs.len(), self.outputs.len());
+        if queries.len() % p != 0 {
+            return Err(Error::ShapeMismatch {
+                what: "GMR queries",
+                len: queries.len(),
+                count: queries.len() / p,
+                dim: p,
+            });
+        }
+        ensure_finite("GMR queries", queries, p)?;
+        let count = queries.len() / p;
+        let mut out = GmrTrajectory {
+            output_dim: q,
+            means: vec![0.0; count * q],
+            covariances: vec![0.0; count * q * q],
+        };
+        let mut scratch = self.scratch();
+        for (i, x) in queries.chunks_exact(p).enumerate() {
+            let (mean, cov) = (
+                &mut out.means[i * q..(i + 1) * q],
+                &mut out.covariances[i * q * q..(i + 1) * q * q],
+            );
+            // Literal sizes for the common cases let the loops unroll.
+            match (p, q) {
+                (1, 1) => self.predict_into(1, 1, x, &mut scratch, mean, cov),
+                (1, 2) => self.predict_into(1, 2, x, &mut scratch, mean, cov),
+                (1, 3) => self.predict_into(1, 3, x, &mut scratch, mean, cov),
+                (2, 2) => self.predict_into(2, 2, x, &mut scratch, mean, cov),
+                _ => self.predict_into(p, q, x, &mut scratch, mean, cov),
+            }
+        }
+        Ok(out)
+    }
+
+    #[inline(always)]
+    fn predict_into(
+        &self,
+        p: usize,
+        q: usize,
+        x: &[f64],
+        s: &mut Scratch,
+        mean: &mut [f64],
+        cov: &mut [f64],
+    ) {
+        // Responsibilities hₖ(x) by log-sum-exp: a query far from every
+        // component still gets weights that sum to 1.
+        let mut max = f64::NEG_INFINITY;
+        for (c, comp) in self.components.iter().enumerate() {
+            let m = mahalanobis_sq(p, x, &comp.mean_in, &comp.chol_in, &mut s.z);
+            let lh = comp.log_norm_in - 0.5 * m;
+            s.log_h[c] = lh;
+            max = max.max(lh);
+        }
+        let mut sum = 0.0;
+        for lh in &mut s.log_h {
+            *lh = (*lh - max).exp();
+            sum += *lh;
+        }
+        mean.iter_mut().for_each(|v| *v = 0.0);
+        for (c, comp) in self.components.iter().enumerate() {
+            let h = s.log_h[c] / sum;
+            s.log_h[c] = h;
+            let mc = &mut s.means[c * q..(c + 1) * q];
+            for o in 0..q {
+                let mut v = comp.mean_out[o];
+                for j in 0..p {
+                    v += comp.regression[o * p + j] * (x[j] - comp.mean_in[j]);
+                }
+                mc[o] = v;
+                mean[o] += h * v;
+            }
+        }
+        cov.iter_mut().for_each(|v| *v = 0.0);
+        for (c, comp) in self.components.iter().enumerate() {
+            let h = s.log_h[c];
+            let mc = &s.means[c * q..(c + 1) * q];
+            for a in 0..q {
+                let da = mc[a] - mean[a];
+                for b in 0..q {
+                    cov[a * q + b] += h * (comp.covariance[a * q + b] + da * (mc[b] - mean[b]));
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,25 @@
+//! `lfd-core`: the algorithms of lfd-studio, pure Rust, no GUI or browser
+//! dependencies; builds for native and `wasm32-unknown-unknown`.
+//!
+//! One module per concept. Each follows one shape: validated parameters →
+//! `fit(...) -> Result<Model, Error>` → the model reproduces / conditions.
+//!
+//! - [`trajectory`]: strokes and demonstrations, resampling, derivatives,
+//!   smoothing, CSV.
+//! - [`dtw`]: dynamic time warping, alignment, medoid, DBA.
+//! - [`gmm`]: Gaussian mixtures by EM, BIC.
+//! - [`gmr`]: Gaussian mixture regression (conditional mean and covariance).
+//! - [`pipeline`]: the live refit (resample → align → GMM → GMR) the studio
+//!   and the benchmark run.
+//! - `lasa` (native only): the LASA handwriting data set.
+
+pub mod dtw;
+pub mod error;
+pub mod gmm;
+pub mod gmr;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod lasa;
+pub mod pipeline;
+pub mod trajectory;
+
+pub use error::{Error, Result};

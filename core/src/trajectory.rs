@@ -1,0 +1,692 @@
+//! Demonstrations and strokes: validated sample sequences and the utilities
+//! every model needs (resampling, derivatives, smoothing, time normalisation).
+//!
+//! A [`Stroke`] is one pen-down → pen-up sequence of samples: a time in
+//! seconds, a position in `dim ≥ 1` dimensions and an optional pen pressure.
+//! Positions are stored flat, row-major (`N × dim`), so the hot loops of DTW
+//! and EM walk contiguous memory without allocating per sample.
+//! A [`Demonstration`] is one or more strokes.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ensure_finite, Error, Result};
+
+/// One pen-down → pen-up sequence of samples.
+///
+/// Invariants (checked by every constructor and on deserialisation): at least
+/// one sample, `dim ≥ 1`, all values finite, times non-decreasing, pressure
+/// (if any) one value per sample.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "StrokeData", into = "StrokeData")]
+pub struct Stroke {
+    dim: usize,
+    times: Vec<f64>,
+    positions: Vec<f64>,
+    pressure: Option<Vec<f64>>,
+}
+
+/// The unchecked serialised form of a [`Stroke`].
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct StrokeData {
+    dim: usize,
+    t: Vec<f64>,
+    pos: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pressure: Option<Vec<f64>>,
+}
+
+impl TryFrom<StrokeData> for Stroke {
+    type Error = Error;
+    fn try_from(data: StrokeData) -> Result<Self> {
+        let stroke = Self::new(data.dim, data.t, data.pos)?;
+        match data.pressure {
+            Some(p) => stroke.with_pressure(p),
+            None => Ok(stroke),
+        }
+    }
+}
+
+impl From<Stroke> for StrokeData {
+    fn from(s: Stroke) -> Self {
+        Self {
+            dim: s.dim,
+            t: s.times,
+            pos: s.positions,
+            pressure: s.pressure,
+        }
+    }
+}
+
+impl Stroke {
+    /// A stroke from `times` (seconds, `N`) and flat row-major `positions`
+    /// (`N × dim`).
+    pub fn new(dim: usize, times: Vec<f64>, positions: Vec<f64>) -> Result<Self> {
+        if dim == 0 {
+            return Err(Error::ZeroDimension);
+        }
+        if times.is_empty() {
+            return Err(Error::TooFewSamples { needed: 1, got: 0 });
+        }
+        if positions.len() != times.len() * dim {
+            return Err(Error::ShapeMismatch {
+                what: "stroke positions",
+                len: positions.len(),
+                count: times.len(),
+                dim,
+            });
+        }
+        ensure_finite("stroke times", &times, 1)?;
+        ensure_finite("stroke positions", &positions, dim)?;
+        if let Some(i) = times.windows(2).position(|w| w[1] < w[0]) {
+            return Err(Error::BadTimes {
+                rule: "not decrease",
+                index: i + 1,
+            });
+        }
+        Ok(Self {
+            dim,
+            times,
+            positions,
+            pressure: None,
+        })
+    }
+
+    /// A stroke sampled at `dt` seconds from flat positions, starting at t = 0.
+    pub fn uniform(dim: usize, dt: f64, positions: Vec<f64>) -> Result<Self> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(Error::invalid("dt", format!("must be > 0, got {dt}")));
+        }
+        if dim == 0 {
+            return Err(Error::ZeroDimension);
+        }
+        let n = positions.len() / dim;
+        let times = (0..n).map(|i| i as f64 * dt).collect();
+        Self::new(dim, times, positions)
+    }
+
+    /// Attaches one pen-pressure value per sample.
+    pub fn with_pressure(mut self, pressure: Vec<f64>) -> Result<Self> {
+        if pressure.len() != self.len() {
+            return Err(Error::ShapeMismatch {
+                what: "stroke pressure",
+                len: pressure.len(),
+                count: self.len(),
+                dim: 1,
+            });
+        }
+        ensure_finite("stroke pressure", &pressure, 1)?;
+        self.pressure = Some(pressure);
+        Ok(self)
+    }
+
+    /// Appends one sample (what the studio does on every pointer move).
+    pub fn push(&mut self, t: f64, position: &[f64], pressure: Option<f64>) -> Result<()> {
+        if position.len() != self.dim {
+            return Err(Error::DimensionMismatch {
+                expected: self.dim,
+                got: position.len(),
+            });
+        }
+        ensure_finite("new sample", position, self.dim)?;
+        if !t.is_finite() {
+            return Err(Error::NonFinite {
+                what: "new sample time",
+                index: self.len(),
+            });
+        }
+        if t < self.end_time() {
+            return Err(Error::BadTimes {
+                rule: "not decrease",
+                index: self.len(),
+            });
+        }
+        if let (Some(p), Some(value)) = (&mut self.pressure, pressure) {
+            if !value.is_finite() {
+                return Err(Error::NonFinite {
+                    what: "new sample pressure",
+                    index: self.len(),
+                });
+            }
+            p.push(value);
+        } else if let Some(p) = &mut self.pressure {
+            // Keep one pressure per sample even when the device stops reporting it.
+            let last = p.last().copied().unwrap_or(0.0);
+            p.push(last);
+        }
+        self.times.push(t);
+        self.positions.extend_from_slice(position);
+        Ok(())
+    }
+
+    /// Number of samples (≥ 1).
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+
+    /// Always false: a stroke has at least one sample. Here for clippy's sake.
+    pub fn is_empty(&self) -> bool {
+        self.times.is_empty()
+    }
+
+    /// Number of coordinates per sample.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// Time stamps in seconds, shape `(N,)`.
+    pub fn times(&self) -> &[f64] {
+        &self.times
+    }
+
+    /// Flat row-major positions, shape `(N × dim)`.
+    pub fn positions(&self) -> &[f64] {
+        &self.positions
+    }
+
+    /// Pen pressure per sample, if the device gave it.
+    pub fn pressure(&self) -> Option<&[f64]> {
+        self.pressure.as_deref()
+    }
+
+    /// Position of sample `i`, shape `(dim,)`. Panics if `i >= len()` (like
+    /// slice indexing; callers iterate over `0..len()`).
+    pub fn point(&self, i: usize) -> &[f64] {
+        &self.positions[i * self.dim..(i + 1) * self.dim]
+    }
+
+    /// Iterates over the positions, one `(dim,)` slice per sample.
+    pub fn points(&self) -> std::slice::ChunksExact<'_, f64> {
+        self.positions.chunks_exact(self.dim)
+    }
+
+    /// Time of the first sample.
+    pub fn start_time(&self) -> f64 {
+        self.times[0]
+    }
+
+    /// Time of the last sample.
+    pub fn end_time(&self) -> f64 {
+        self.times[self.times.len() - 1]
+    }
+
+    /// `end_time − start_time`.
+    pub fn duration(&self) -> f64 {
+        self.end_time() - self.start_time()
+    }
+
+    /// Total Euclidean path length.
+    pub fn arc_length(&self) -> f64 {
+        cumulative_arc_length(self).last().copied().unwrap_or(0.0)
+    }
+
+    /// Bounding box per dimension: `(min, max)` pairs.
+    pub fn bounds(&self) -> Vec<(f64, f64)> {
+        let mut b = vec![(f64::INFINITY, f64::NEG_INFINITY); self.dim];
+        for p in self.points() {
+            for (bound, &v) in b.iter_mut().zip(p) {
+                bound.0 = bound.0.min(v);
+                bound.1 = bound.1.max(v);
+            }
+        }
+        b
+    }
+
+    /// `n` samples uniformly spaced in time, linearly interpolated.
+    ///
+    /// A stroke whose time stamps are all equal (drawn within one event) is
+    /// parametrised by sample index instead, so it still resamples.
+    pub fn resample_time(&self, n: usize) -> Result<Self> {
+        check_resample(self, n)?;
+        let parameter: Vec<f64> = if self.duration() > 0.0 {
+            self.times.clone()
+        } else {
+            (0..self.len()).map(|i| i as f64).collect()
+        };
+        Ok(resample_by(self, &parameter, n))
+    }
+
+    /// `n` samples uniformly spaced in arc length (time stamps interpolated
+    /// along). A stroke that never moves falls back to [`Self::resample_time`].
+    pub fn resample_arc_length(&self, n: usize) -> Result<Self> {
+        check_resample(self, n)?;
+        let arc = cumulative_arc_length(self);
+        if arc.last().copied().unwrap_or(0.0) <= 0.0 {
+            return self.resample_time(n);
+        }
+        Ok(resample_by(self, &arc, n))
+    }
+
+    /// The same stroke with time shifted and scaled to `[0, 1]`. A stroke of
+    /// zero duration gets times spread uniformly by index.
+    pub fn normalized_time(&self) -> Self {
+        let mut out = self.clone();
+        let n = self.len();
+        let (t0, duration) = (self.start_time(), self.duration());
+        for (i, t) in out.times.iter_mut().enumerate() {
+            *t = if duration > 0.0 {
+                (*t - t0) / duration
+            } else if n > 1 {
+                i as f64 / (n - 1) as f64
+            } else {
+                0.0
+            };
+        }
+        out
+    }
+
+    /// Velocity by finite differences, flat `(N × dim)`: second-order central
+    /// differences on non-uniform time inside, first-order at the ends (as
+    /// `numpy.gradient`). Needs ≥ 2 samples and strictly increasing times.
+    pub fn velocity(&self) -> Result<Vec<f64>> {
+        gradient(&self.times, &self.positions, self.dim)
+    }
+
+    /// Acceleration: the finite-difference gradient of the velocity.
+    pub fn acceleration(&self) -> Result<Vec<f64>> {
+        let v = self.velocity()?;
+        gradient(&self.times, &v, self.dim)
+    }
+
+    /// Savitzky–Golay smoothing of the positions: a least-squares polynomial of
+    /// degree `order` over a `window` (odd) of samples, evaluated at the centre;
+    /// the first and last half-windows use the polynomial fitted to the first
+    /// and last window (`scipy.signal.savgol_filter(mode="interp")`). Assumes
+    /// roughly uniform sampling, as the filter does.
+    pub fn smoothed(&self, window: usize, order: usize) -> Result<Self> {
+        if window % 2 == 0 || window < 3 {
+            return Err(Error::invalid(
+                "window",
+                format!("must be odd and ≥ 3, got {window}"),
+            ));
+        }
+        if order >= window {
+            return Err(Error::invalid(
+                "order",
+                format!("must be < window ({window}), got {order}"),
+            ));
+        }
+        if self.len() < window {
+            return Err(Error::TooFewSamples {
+                needed: window,
+                got: self.len(),
+            });
+        }
+        let projection = savitzky_golay_projection(window, order)?;
+        let (n, d, half) = (self.len(), self.dim, window / 2);
+        let mut smoothed = vec![0.0; self.positions.len()];
+        for i in 0..n {
+            // Which window the sample is fitted in and where in it it sits.
+            let (start, row) = if i < half {
+                (0, i)
+            } else if i + half >= n {
+                (n - window, i + window - n)
+            } else {
+                (i - half, half)
+            };
+            for k in 0..d {
+                let mut acc = 0.0;
+                for j in 0..window {
+                    acc += projection[(row, j)] * self.positions[(start + j) * d + k];
+                }
+                smoothed[i * d + k] = acc;
+            }
+        }
+        let mut out = self.clone();
+        out.positions = smoothed;
+        Ok(out)
+    }
+}
+
+fn check_resample(stroke: &Stroke, n: usize) -> Result<()> {
+    if n < 2 {
+        return Err(Error::invalid(
+            "resample count",
+            format!("must be ≥ 2, got {n}"),
+        ));
+    }
+    if stroke.len() < 2 {
+        return Err(Error::TooFewSamples {
+            needed: 2,
+            got: stroke.len(),
+        });
+    }
+    Ok(())
+}
+
+fn cumulative_arc_length(stroke: &Stroke) -> Vec<f64> {
+    let mut arc = Vec::with_capacity(stroke.len());
+    let mut total = 0.0;
+    arc.push(0.0);
+    for i in 1..stroke.len() {
+        total += distance(stroke.point(i - 1), stroke.point(i));
+        arc.push(total);
+    }
+    arc
+}
+
+/// Euclidean distance of two equally long points.
+pub(crate) fn distance(a: &[f64], b: &[f64]) -> f64 {
+    squared_distance(a, b).sqrt()
+}
+
+pub(crate) fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
+}
+
+/// Resamples times, positions and pressure at `n` equal steps of a
+/// non-decreasing `parameter` (time or arc length) with positive range.
+fn resample_by(stroke: &Stroke, parameter: &[f64], n: usize) -> Stroke {
+    let d = stroke.dim;
+    let (u0, u1) = (parameter[0], parameter[parameter.len() - 1]);
+    let mut times = Vec::with_capacity(n);
+    let mut positions = Vec::with_capacity(n * d);
+    let mut pressure = stroke.pressure.as_ref().map(|_| Vec::with_capacity(n));
+    let mut seg = 0;
+    for k in 0..n {
+        let u = if k + 1 == n {
+            u1
+        } else {
+            u0 + (u1 - u0) * k as f64 / (n - 1) as f64
+        };
+        // Advance to the segment [seg, seg+1] that holds u (zero-length
+        // segments from duplicate samples are skipped).
+        while seg + 2 < parameter.len() && parameter[seg + 1] < u {
+            seg += 1;
+        }
+        let span = parameter[seg + 1] - parameter[seg];
+        let w = if span > 0.0 {
+            ((u - parameter[seg]) / span).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let lerp = |a: f64, b: f64| a + (b - a) * w;
+        times.push(lerp(stroke.times[seg], stroke.times[seg + 1]));
+        for j in 0..d {
+            positions.push(lerp(
+                stroke.positions[seg * d + j],
+                stroke.positions[(seg + 1) * d + j],
+            ));
+        }
+        if let (Some(out), Some(p)) = (&mut pressure, &stroke.pressure) {
+            out.push(lerp(p[seg], p[seg + 1]));
+        }
+    }
+    Stroke {
+        dim: d,
+        times,
+        positions,
+        pressure,
+    }
+}
+
+/// `numpy.gradient(values, times, axis=0)` for flat `(N × dim)` values.
+fn gradient(times: &[f64], values: &[f64], dim: usize) -> Result<Vec<f64>> {
+    let n = times.len();
+    if n < 2 {
+        return Err(Error::TooFewSamples { needed: 2, got: n });
+    }
+    if let Some(i) = times.windows(2).position(|w| w[1] <= w[0]) {
+        return Err(Error::BadTimes {
+            rule: "strictly increase for derivatives",
+            index: i + 1,
+        });
+    }
+    let mut out = vec![0.0; values.len()];
+    for k in 0..dim {
+        let f = |i: usize| values[i * dim + k];
+        out[k] = (f(1) - f(0)) / (times[1] - times[0]);
+        out[(n - 1) * dim + k] = (f(n - 1) - f(n - 2)) / (times[n - 1] - times[n - 2]);
+        for i in 1..n - 1 {
+            let h1 = times[i] - times[i - 1];
+            let h2 = times[i + 1] - times[i];
+            out[i * dim + k] = (h1 * h1 * f(i + 1) - h2 * h2 * f(i - 1) + (h2 * h2 - h1 * h1) * f(i))
+                / (h1 * h2 * (h1 + h2));
+        }
+    }
+    Ok(out)
+}
+
+/// The hat matrix `A (AᵀA)⁻¹ Aᵀ` of a degree-`order` polynomial fit over
+/// `window` equally spaced samples: row `r` holds the weights that evaluate the
+/// fitted polynomial at sample `r` of the window.
+fn savitzky_golay_projection(window: usize, order: usize) -> Result<nalgebra::DMatrix<f64>> {
+    let half = (window / 2) as f64;
+    let vandermonde = nalgebra::DMatrix::from_fn(window, order + 1, |r, c| {
+        (r as f64 - half).powi(c as i32)
+    });
+    let normal = vandermonde.transpose() * &vandermonde;
+    let inverse = normal
+        .cholesky()
+        .ok_or_else(|| Error::Numerical("Savitzky–Golay normal matrix is singular".into()))?
+        .inverse();
+    Ok(&vandermonde * inverse * vandermonde.transpose())
+}
+
+/// One demonstration: one or more strokes, in the order they were drawn.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "DemonstrationData")]
+pub struct Demonstration {
+    strokes: Vec<Stroke>,
+}
+
+#[derive(Deserialize)]
+struct DemonstrationData {
+    strokes: Vec<Stroke>,
+}
+
+impl TryFrom<DemonstrationData> for Demonstration {
+    type Error = Error;
+    fn try_from(data: DemonstrationData) -> Result<Self> {
+        Self::new(data.strokes)
+    }
+}
+
+impl Demonstration {
+    /// A demonstration of strokes that all share one dimension.
+    pub fn new(strokes: Vec<Stroke>) -> Result<Self> {
+        let Some(first) = strokes.first() else {
+            return Err(Error::TooFewSamples { needed: 1, got: 0 });
+        };
+        let dim = first.dim();
+        if let Some(bad) = strokes.iter().find(|s| s.dim() != dim) {
+            return Err(Error::DimensionMismatch {
+                expected: dim,
+                got: bad.dim(),
+            });
+        }
+        Ok(Self { strokes })
+    }
+
+    /// A one-stroke demonstration.
+    pub fn single(stroke: Stroke) -> Self {
+        Self {
+            strokes: vec![stroke],
+        }
+    }
+
+    /// The strokes, in drawing order.
+    pub fn strokes(&self) -> &[Stroke] {
+        &self.strokes
+    }
+
+    /// Number of coordinates per sample.
+    pub fn dim(&self) -> usize {
+        self.strokes[0].dim()
+    }
+
+    /// All strokes joined into one (pen-up gaps become straight segments),
+    /// which is what time-based models fit. Later strokes that start before
+    /// the previous one ended are shifted forward in time.
+    pub fn concatenated(&self) -> Stroke {
+        let mut joined = self.strokes[0].clone();
+        for s in &self.strokes[1..] {
+            let shift = (joined.end_time() - s.start_time()).max(0.0);
+            joined.times.extend(s.times.iter().map(|t| t + shift));
+            joined.positions.extend_from_slice(&s.positions);
+            joined.pressure = match (joined.pressure.take(), &s.pressure) {
+                (Some(mut a), Some(b)) => {
+                    a.extend_from_slice(b);
+                    Some(a)
+                }
+                _ => None,
+            };
+        }
+        joined
+    }
+}
+
+/// Stacks strokes into one flat `(Σ Nᵢ × (1 + dim))` data set of rows
+/// `(t, x, y, …)`: the space-time points a GMM is fitted on.
+pub fn time_position_rows(strokes: &[Stroke]) -> Result<Vec<f64>> {
+    let first = strokes.first().ok_or(Error::NoDemonstrations)?;
+    let dim = first.dim();
+    let total: usize = strokes.iter().map(Stroke::len).sum();
+    let mut rows = Vec::with_capacity(total * (dim + 1));
+    for s in strokes {
+        if s.dim() != dim {
+            return Err(Error::DimensionMismatch {
+                expected: dim,
+                got: s.dim(),
+            });
+        }
+        for (t, p) in s.times().iter().zip(s.points()) {
+            rows.push(*t);
+            rows.extend_from_slice(p);
+        }
+    }
+    Ok(rows)
+}
+
+/// Reads demonstrations from CSV with the header `demo,stroke,t,x,y[,z…][,pressure]`.
+///
+/// Rows are grouped by `(demo, stroke)` in the order the ids first appear; the
+/// position columns are every column after `t` except `pressure`.
+pub fn read_csv(reader: impl std::io::Read) -> Result<Vec<Demonstration>> {
+    let mut csv = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(reader);
+    let header = csv.headers().map_err(|e| Error::Csv(e.to_string()))?.clone();
+    let names: Vec<&str> = header.iter().collect();
+    if names.len() < 4 || names[0] != "demo" || names[1] != "stroke" || names[2] != "t" {
+        return Err(Error::Csv(format!(
+            "the header must start with demo,stroke,t and have at least one coordinate, got `{}`",
+            names.join(",")
+        )));
+    }
+    let pressure_col = names.iter().position(|n| *n == "pressure");
+    let coord_cols: Vec<usize> = (3..names.len()).filter(|c| Some(*c) != pressure_col).collect();
+    if coord_cols.is_empty() {
+        return Err(Error::Csv("no coordinate columns after `t`".into()));
+    }
+    let dim = coord_cols.len();
+
+    struct Pending {
+        times: Vec<f64>,
+        positions: Vec<f64>,
+        pressure: Vec<f64>,
+    }
+    let mut demos: Vec<(String, Vec<(String, Pending)>)> = Vec::new();
+    for (line, record) in csv.records().enumerate() {
+        let record = record.map_err(|e| Error::Csv(e.to_string()))?;
+        let row = line + 2; // 1-based, after the header
+        let number = |c: usize| -> Result<f64> {
+            let field = record.get(c).unwrap_or("");
+            field
+                .parse::<f64>()
+                .map_err(|_| Error::Csv(format!("row {row}, column `{}`: `{field}` is not a number", names[c])))
+        };
+        let demo_id = record.get(0).unwrap_or("").to_owned();
+        let stroke_id = record.get(1).unwrap_or("").to_owned();
+        let demo_index = match demos.iter().position(|(id, _)| *id == demo_id) {
+            Some(i) => i,
+            None => {
+                demos.push((demo_id, Vec::new()));
+                demos.len() - 1
+            }
+        };
+        let strokes = &mut demos[demo_index].1;
+        let stroke_index = match strokes.iter().position(|(id, _)| *id == stroke_id) {
+            Some(i) => i,
+            None => {
+                strokes.push((
+                    stroke_id,
+                    Pending {
+                        times: Vec::new(),
+                        positions: Vec::new(),
+                        pressure: Vec::new(),
+                    },
+                ));
+                strokes.len() - 1
+            }
+        };
+        let t = number(2)?;
+        let mut coords = Vec::with_capacity(dim);
+        for &c in &coord_cols {
+            coords.push(number(c)?);
+        }
+        let pending = &mut strokes[stroke_index].1;
+        pending.times.push(t);
+        pending.positions.extend(coords);
+        if let Some(c) = pressure_col {
+            pending.pressure.push(number(c)?);
+        }
+    }
+    demos
+        .into_iter()
+        .map(|(_, strokes)| {
+            let strokes = strokes
+                .into_iter()
+                .map(|(_, p)| {
+                    let s = Stroke::new(dim, p.times, p.positions)?;
+                    if pressure_col.is_some() {
+                        s.with_pressure(p.pressure)
+                    } else {
+                        Ok(s)
+                    }
+                })
+                .collect::<Result<Vec<_>>>()?;
+            Demonstration::new(strokes)
+        })
+        .collect()
+}
+
+/// Writes demonstrations as CSV (`demo,stroke,t,x,y[,z…][,pressure]`, ids from
+/// 0). Coordinates beyond three are named `x3`, `x4`, …; a `pressure` column
+/// is written when every stroke has pressure.
+pub fn write_csv(demos: &[Demonstration], writer: impl std::io::Write) -> Result<()> {
+    let first = demos.first().ok_or(Error::NoDemonstrations)?;
+    let dim = first.dim();
+    if let Some(bad) = demos.iter().find(|d| d.dim() != dim) {
+        return Err(Error::DimensionMismatch {
+            expected: dim,
+            got: bad.dim(),
+        });
+    }
+    let with_pressure = demos
+        .iter()
+        .all(|d| d.strokes().iter().all(|s| s.pressure().is_some()));
+    let mut header = vec!["demo".to_owned(), "stroke".to_owned(), "t".to_owned()];
+    header.extend((0..dim).map(|k| match k {
+        0 => "x".to_owned(),
+        1 => "y".to_owned(),
+        2 => "z".to_owned(),
+        _ => format!("x{k}"),
+    }));
+    if with_pressure {
+        header.push("pressure".to_owned());
+    }
+    let mut csv = csv::Writer::from_writer(writer);
+    let err = |e: csv::Error| Error::Csv(e.to_string());
+    csv.write_record(&header).map_err(err)?;
+    for (d, demo) in demos.iter().enumerate() {
+        for (s, stroke) in demo.strokes().iter().enumerate() {
+            for i in 0..stroke.len() {
+                let mut record = vec![d.to_string(), s.to_string(), format!("{}", stroke.times()[i])];
+                record.extend(stroke.point(i).iter().map(|v| format!("{v}")));
+                if let (true, Some(p)) = (with_pressure, stroke.pressure()) {
+                    record.push(format!("{}", p[i]));
+                }
+                csv.write_record(&record).map_err(err)?;
+            }
+        }
+    }
+    csv.flush().map_err(|e| Error::Csv(e.to_string()))
+}
