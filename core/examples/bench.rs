@@ -1,1 +1,279 @@
-fn main() {}
+//! The live-refit benchmark: resample 7 LASA demos to P points → DTW-align to
+//! the first (band 20) → GMM K = 6 on (t, x, y), tolerance 1e-3 → GMR at P
+//! times. Prints one JSON line per stage with the median over repeated runs.
+//!
+//! ```text
+//! cargo run --release -p lfd-core --example bench -- [--json] [--points P]
+//!     [--shape NAME] [--repeats R] [--peers]
+//! ```
+//! Without `--points` both P = 200 and P = 1000 run. `--peers` also runs the
+//! same pipeline on the same data with dtaidistance, scikit-learn and gmr
+//! (core/scripts/peers.sh sets up their venv) and prints the ratio per stage.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use lfd_core::dtw::align;
+use lfd_core::pipeline::{refit, PipelineParams};
+use lfd_core::trajectory::{time_position_rows, Stroke};
+use serde_json::{json, Value};
+
+struct Args {
+    json: bool,
+    points: Vec<usize>,
+    shape: String,
+    repeats: Option<usize>,
+    peers: bool,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let mut args = Args {
+        json: false,
+        points: vec![200, 1000],
+        shape: "Angle".into(),
+        repeats: None,
+        peers: false,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(a) = it.next() {
+        let mut value = |name: &str| it.next().ok_or(format!("{name} needs a value"));
+        match a.as_str() {
+            "--json" => args.json = true,
+            "--peers" => args.peers = true,
+            "--points" => {
+                let p = value("--points")?;
+                args.points = vec![p
+                    .parse()
+                    .map_err(|_| format!("--points {p}: not a number"))?];
+            }
+            "--shape" => args.shape = value("--shape")?,
+            "--repeats" => {
+                let r = value("--repeats")?;
+                args.repeats = Some(
+                    r.parse()
+                        .map_err(|_| format!("--repeats {r}: not a number"))?,
+                );
+            }
+            "-h" | "--help" => {
+                println!("bench [--json] [--points P] [--shape NAME] [--repeats R] [--peers]");
+                std::process::exit(0);
+            }
+            other => return Err(format!("unknown argument {other}")),
+        }
+    }
+    Ok(args)
+}
+
+fn scripts_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts")
+}
+
+/// The LASA folder, fetched by the project script when missing.
+fn lasa_dir() -> Result<PathBuf, String> {
+    let dir = lfd_core::lasa::default_dir();
+    if dir.join("Angle.mat").exists() {
+        return Ok(dir);
+    }
+    eprintln!("LASA data not found in {}; fetching it…", dir.display());
+    let out = Command::new("bash")
+        .arg(scripts_dir().join("fetch-lasa.sh"))
+        .output()
+        .map_err(|e| format!("cannot run fetch-lasa.sh: {e}"))?;
+    if !out.status.success() {
+        return Err(format!(
+            "fetch-lasa.sh failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        ));
+    }
+    Ok(PathBuf::from(String::from_utf8_lossy(&out.stdout).trim()))
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+struct StageResult {
+    stage: &'static str,
+    median_s: f64,
+    iters: Option<usize>,
+}
+
+fn bench_points(
+    demos: &[Stroke],
+    points: usize,
+    repeats: usize,
+) -> Result<Vec<StageResult>, lfd_core::Error> {
+    let params = PipelineParams {
+        resample: points,
+        regression_points: points,
+        ..PipelineParams::default()
+    };
+    let start = Instant::now();
+    let clock = move || start.elapsed().as_secs_f64();
+    let stage =
+        |f: &mut dyn FnMut() -> Result<(), lfd_core::Error>| -> Result<f64, lfd_core::Error> {
+            let mut times = Vec::with_capacity(repeats);
+            f()?; // warm-up
+            for _ in 0..repeats {
+                let t0 = Instant::now();
+                f()?;
+                times.push(t0.elapsed().as_secs_f64());
+            }
+            Ok(median(times))
+        };
+
+    // Inputs of each stage, computed once outside its timing.
+    let resampled: Vec<Stroke> = demos
+        .iter()
+        .map(|d| d.resample_time(points))
+        .collect::<Result<_, _>>()?;
+    let alignment = align(&resampled, params.reference, &params.dtw)?;
+    let rows = time_position_rows(&alignment.aligned)?;
+    let fit = params.gmm.fit(&rows, 3)?;
+    let gmr = fit.model.condition(&[0], &[1, 2])?;
+    let reference = &alignment.aligned[0];
+    let queries: Vec<f64> = (0..points)
+        .map(|i| reference.start_time() + reference.duration() * i as f64 / (points - 1) as f64)
+        .collect();
+
+    let dtw_s = stage(&mut || align(&resampled, params.reference, &params.dtw).map(drop))?;
+    let gmm_s = stage(&mut || params.gmm.fit(&rows, 3).map(drop))?;
+    // The studio's refit on a pen move: EM warm-started from the last model.
+    let warm = params.gmm.fit_warm(&rows, 3, &fit.model)?;
+    let warm_s = stage(&mut || params.gmm.fit_warm(&rows, 3, &fit.model).map(drop))?;
+    let gmr_s = stage(&mut || gmr.predict_many(&queries).map(drop))?;
+    let total_s = stage(&mut || refit(demos, &params, None, &clock).map(drop))?;
+    Ok(vec![
+        StageResult {
+            stage: "dtw_align",
+            median_s: dtw_s,
+            iters: None,
+        },
+        StageResult {
+            stage: "gmm_em",
+            median_s: gmm_s,
+            iters: Some(fit.iterations),
+        },
+        StageResult {
+            stage: "gmm_em_warm",
+            median_s: warm_s,
+            iters: Some(warm.iterations),
+        },
+        StageResult {
+            stage: "gmr",
+            median_s: gmr_s,
+            iters: None,
+        },
+        StageResult {
+            stage: "total",
+            median_s: total_s,
+            iters: Some(fit.iterations),
+        },
+    ])
+}
+
+/// Runs the Python peers on the same raw demos; returns their JSON lines.
+fn run_peers(demos: &[Stroke], points: usize, repeats: usize) -> Result<Vec<Value>, String> {
+    let input = json!({
+        "points": points,
+        "band": 20,
+        "k": 6,
+        "tolerance": 1e-3,
+        "repeats": repeats,
+        "demos": demos.iter().map(|d| json!({"t": d.times(), "pos": d.positions()})).collect::<Vec<_>>(),
+    });
+    let path = std::env::temp_dir().join(format!(
+        "lfd-bench-peers-{}-{points}.json",
+        std::process::id()
+    ));
+    std::fs::write(&path, input.to_string()).map_err(|e| e.to_string())?;
+    let out = Command::new("bash")
+        .arg(scripts_dir().join("peers.sh"))
+        .arg("bench")
+        .arg(&path)
+        .output()
+        .map_err(|e| format!("cannot run peers.sh: {e}"))?;
+    let _ = std::fs::remove_file(&path);
+    if !out.status.success() {
+        return Err(format!(
+            "peers.sh failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        ));
+    }
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter(|l| l.starts_with('{'))
+        .map(|l| serde_json::from_str(l).map_err(|e| format!("bad peer line {l}: {e}")))
+        .collect()
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("bench: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> Result<(), String> {
+    let args = parse_args()?;
+    let dir = lasa_dir()?;
+    let shape = lfd_core::lasa::load_shape(&dir, &args.shape).map_err(|e| e.to_string())?;
+    let demos = shape.strokes().map_err(|e| e.to_string())?;
+    for &points in &args.points {
+        let repeats = args.repeats.unwrap_or(if points <= 300 { 200 } else { 40 });
+        let results = bench_points(&demos, points, repeats).map_err(|e| e.to_string())?;
+        let peers = if args.peers {
+            run_peers(&demos, points, repeats.min(20))?
+        } else {
+            Vec::new()
+        };
+        for r in &results {
+            let mut line = json!({
+                "stage": r.stage,
+                "shape": args.shape,
+                "points": points,
+                "demos": demos.len(),
+                "k": 6,
+                "median_s": r.median_s,
+                "iters": r.iters,
+            });
+            if let Some(iters) = r.iters.filter(|_| r.stage.starts_with("gmm")) {
+                line["per_iter_s"] = json!(r.median_s / iters.max(1) as f64);
+            }
+            let peer = peers.iter().find(|p| p["stage"] == r.stage);
+            if let Some(p) = peer {
+                let peer_s = p["median_s"].as_f64().unwrap_or(f64::NAN);
+                line["peer"] = p["peer"].clone();
+                line["peer_median_s"] = json!(peer_s);
+                line["peer_iters"] = p["iters"].clone();
+                line["ratio"] = json!(peer_s / r.median_s);
+                if let (Some(iters), Some(peer_iters)) = (r.iters, p["iters"].as_u64()) {
+                    if r.stage == "gmm_em" {
+                        let ours = r.median_s / iters.max(1) as f64;
+                        let theirs = peer_s / peer_iters.max(1) as f64;
+                        line["peer_per_iter_s"] = json!(theirs);
+                        line["per_iter_ratio"] = json!(theirs / ours);
+                    }
+                }
+            }
+            if args.json {
+                println!("{line}");
+            } else {
+                let ratio = line
+                    .get("ratio")
+                    .and_then(Value::as_f64)
+                    .map(|r| format!("  peer ×{r:.1}"))
+                    .unwrap_or_default();
+                let iters = r.iters.map(|i| format!("  {i} iters")).unwrap_or_default();
+                println!(
+                    "P={points:5} {:12} {:10.3} ms{iters}{ratio}",
+                    r.stage,
+                    r.median_s * 1e3
+                );
+            }
+        }
+    }
+    Ok(())
+}

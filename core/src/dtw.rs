@@ -113,6 +113,17 @@ pub struct DtwResult {
     pub matrix: Option<CostMatrix>,
 }
 
+/// `a.min(b)` without NaN handling (costs are never NaN): one instruction on
+/// the DP's critical path instead of four.
+#[inline(always)]
+fn min(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
 /// The cells of each row inside the band, stored contiguously.
 struct BandedGrid {
     cols: usize,
@@ -151,33 +162,57 @@ impl BandedGrid {
     }
 
     /// Fills the grid: `D(i,j) = c(i,j) + min(D(i−1,j−1), D(i−1,j), D(i,j−1))`.
-    fn fill(&mut self, local: impl Fn(usize, usize) -> f64) {
+    ///
+    /// Band rows only move right by at most one column per row, so inside a
+    /// row only the first cell can miss its diagonal and only the last its
+    /// upper neighbour: the loop between them needs no bounds tests. Local
+    /// costs of a row are computed first, into `costs`, where they vectorise.
+    fn fill(
+        &mut self,
+        costs: &mut Vec<f64>,
+        local_row: impl Fn(usize, usize, usize, &mut Vec<f64>),
+    ) {
         for i in 0..self.rows.len() {
             let (lo, hi, off) = self.rows[i];
-            let mut left = f64::INFINITY;
+            costs.clear();
+            local_row(i, lo, hi, costs);
             if i == 0 {
-                for j in lo..=hi {
-                    let best = if j == 0 { 0.0 } else { left };
-                    left = local(0, j) + best;
-                    self.acc[off + j - lo] = left;
+                let mut left = 0.0;
+                for (cell, c) in self.acc[off..=off + hi - lo].iter_mut().zip(costs.iter()) {
+                    left += c;
+                    *cell = left;
                 }
                 continue;
             }
             let (plo, phi, poff) = self.rows[i - 1];
-            for j in lo..=hi {
-                // Previous row's cells at j (up) and j−1 (diagonal).
-                let up = if j >= plo && j <= phi {
-                    self.acc[poff + j - plo]
-                } else {
-                    f64::INFINITY
-                };
-                let diag = if j > plo && j <= phi + 1 {
-                    self.acc[poff + j - 1 - plo]
-                } else {
-                    f64::INFINITY
-                };
-                left = local(i, j) + diag.min(up).min(left);
-                self.acc[off + j - lo] = left;
+            let (before, current) = self.acc.split_at_mut(off);
+            let prev = &before[poff..=poff + phi - plo];
+            let row = &mut current[..=hi - lo];
+            // First cell: up is prev[lo − plo]; the diagonal exists when lo > plo.
+            let up = if lo <= phi {
+                prev[lo - plo]
+            } else {
+                f64::INFINITY
+            };
+            let diag = if lo > plo {
+                prev[lo - 1 - plo]
+            } else {
+                f64::INFINITY
+            };
+            let mut left = costs[0] + min(up, diag);
+            row[0] = left;
+            // Cells with both neighbours in the previous row.
+            let inner_end = hi.min(phi);
+            for j in lo + 1..=inner_end {
+                let up = prev[j - plo];
+                let diag = prev[j - 1 - plo];
+                left = costs[j - lo] + min(min(up, diag), left);
+                row[j - lo] = left;
+            }
+            // A last cell beyond the previous row has only diagonal and left.
+            if hi > phi && hi > lo {
+                let diag = prev[hi - 1 - plo];
+                row[hi - lo] = costs[hi - lo] + min(diag, left);
             }
         }
     }
@@ -247,18 +282,25 @@ fn fill_grid(grid: &mut BandedGrid, a: &[f64], b: &[f64], dim: usize, cost: DtwC
     macro_rules! fill_with {
         ($d:expr) => {{
             let d = $d;
-            let sq = |i: usize, j: usize| {
-                let (pa, pb) = (&a[i * d..i * d + d], &b[j * d..j * d + d]);
-                let mut s = 0.0;
-                for k in 0..d {
-                    let diff = pa[k] - pb[k];
-                    s += diff * diff;
-                }
-                s
+            // Squared distances of a[i] to b[lo..=hi], appended to `out`.
+            let squares = |i: usize, lo: usize, hi: usize, out: &mut Vec<f64>| {
+                let pa = &a[i * d..i * d + d];
+                out.extend(b[lo * d..(hi + 1) * d].chunks_exact(d).map(|pb| {
+                    let mut s = 0.0;
+                    for k in 0..d {
+                        let diff = pa[k] - pb[k];
+                        s += diff * diff;
+                    }
+                    s
+                }));
             };
+            let mut costs = Vec::new();
             match cost {
-                DtwCost::Sum => grid.fill(|i, j| sq(i, j).sqrt()),
-                DtwCost::SqrtOfSquares => grid.fill(sq),
+                DtwCost::Sum => grid.fill(&mut costs, |i, lo, hi, out| {
+                    squares(i, lo, hi, out);
+                    out.iter_mut().for_each(|c| *c = c.sqrt());
+                }),
+                DtwCost::SqrtOfSquares => grid.fill(&mut costs, squares),
             }
         }};
     }
@@ -414,6 +456,13 @@ pub fn align(demos: &[Stroke], reference: Reference, params: &DtwParams) -> Resu
     let mut sums = vec![0.0; n * dim];
     let mut counts = vec![0u32; n];
     for (d, demo) in demos.iter().enumerate() {
+        if d == r {
+            // The reference aligns to itself along the diagonal.
+            out.aligned.push(reference_stroke.clone());
+            out.distances.push(0.0);
+            out.paths.push((0..n).map(|i| (i, i)).collect());
+            continue;
+        }
         let result = dtw_strokes(reference_stroke, demo, &params)?;
         if let Some(w) = result.warning {
             out.warnings.push((d, w));
@@ -455,7 +504,10 @@ pub fn barycenter(
 ) -> Result<Stroke> {
     let dim = check_demos(demos)?;
     if !(tolerance.is_finite() && tolerance >= 0.0) {
-        return Err(Error::invalid("tolerance", format!("must be ≥ 0, got {tolerance}")));
+        return Err(Error::invalid(
+            "tolerance",
+            format!("must be ≥ 0, got {tolerance}"),
+        ));
     }
     let params = DtwParams {
         keep_matrix: false,

@@ -269,10 +269,15 @@ impl Gmm {
             ensure_finite("GMM mean", c.mean.as_slice(), dim)?;
             ensure_finite("GMM covariance", c.covariance.as_slice(), dim)?;
             if !(c.weight.is_finite() && c.weight >= 0.0) {
-                return Err(Error::invalid("weight", format!("component {k}: {}", c.weight)));
+                return Err(Error::invalid(
+                    "weight",
+                    format!("component {k}: {}", c.weight),
+                ));
             }
             let asymmetry = (&c.covariance - c.covariance.transpose()).amax();
-            if asymmetry > 1e-9 * c.covariance.amax().max(1.0) || c.covariance.clone().cholesky().is_none() {
+            if asymmetry > 1e-9 * c.covariance.amax().max(1.0)
+                || c.covariance.clone().cholesky().is_none()
+            {
                 return Err(Error::invalid(
                     "covariance",
                     format!("component {k} is not symmetric positive definite"),
@@ -281,7 +286,10 @@ impl Gmm {
             total += c.weight;
         }
         if (total - 1.0).abs() > 1e-6 {
-            return Err(Error::invalid("weight", format!("weights sum to {total}, not 1")));
+            return Err(Error::invalid(
+                "weight",
+                format!("weights sum to {total}, not 1"),
+            ));
         }
         Ok(Self { dim, components })
     }
@@ -374,14 +382,19 @@ pub fn select_k_by_bic(
     let mut best: Option<(f64, GmmFit)> = None;
     let mut scores = Vec::new();
     for k in ks.filter(|&k| k >= 1 && k <= n) {
-        let fit = GmmParams { k, ..params.clone() }.fit(data, dim)?;
+        let fit = GmmParams {
+            k,
+            ..params.clone()
+        }
+        .fit(data, dim)?;
         let bic = fit.model.bic(data)?;
         scores.push((k, bic));
         if best.as_ref().is_none_or(|(b, _)| bic < *b) {
             best = Some((bic, fit));
         }
     }
-    let (_, fit) = best.ok_or_else(|| Error::invalid("ks", format!("no K in the range fits {n} samples")))?;
+    let (_, fit) =
+        best.ok_or_else(|| Error::invalid("ks", format!("no K in the range fits {n} samples")))?;
     Ok(BicSelection {
         best_k: fit.model.k(),
         scores,
@@ -389,11 +402,12 @@ pub fn select_k_by_bic(
     })
 }
 
-/// Per-component quantities the E-step needs: Cholesky factors (flat,
-/// lower-triangular, row-major) and `ln πₖ − ½(D ln 2π + ln |Σₖ|)`.
+/// Per-component quantities the E-step needs: whitening matrices `Lₖ⁻¹`
+/// (inverse lower Cholesky factors, flat row-major, so the per-point work is
+/// multiply-adds without divisions) and `ln πₖ − ½(D ln 2π + ln |Σₖ|)`.
 pub(crate) struct Precomputed {
     pub means: Vec<f64>,
-    pub cholesky: Vec<f64>,
+    pub whitening: Vec<f64>,
     pub log_norm: Vec<f64>,
 }
 
@@ -402,18 +416,14 @@ impl Precomputed {
         let dim = components.first().map_or(0, |c| c.mean.len());
         let mut out = Self {
             means: Vec::with_capacity(components.len() * dim),
-            cholesky: Vec::with_capacity(components.len() * dim * dim),
+            whitening: Vec::with_capacity(components.len() * dim * dim),
             log_norm: Vec::with_capacity(components.len()),
         };
         for c in components {
             let l = robust_cholesky(&c.covariance, regularization)?;
             let log_det: f64 = 2.0 * (0..dim).map(|i| l[(i, i)].ln()).sum::<f64>();
             out.means.extend_from_slice(c.mean.as_slice());
-            for r in 0..dim {
-                for col in 0..dim {
-                    out.cholesky.push(l[(r, col)]);
-                }
-            }
+            out.whitening.extend(whitening_matrix(&l)?);
             out.log_norm
                 .push(c.weight.ln() - 0.5 * (dim as f64 * LN_2PI + log_det));
         }
@@ -424,7 +434,10 @@ impl Precomputed {
 /// Lower Cholesky factor of a covariance; if it is numerically singular
 /// (collinear or identical points, huge coordinates) escalating jitter
 /// relative to its scale is added until it factors.
-pub(crate) fn robust_cholesky(covariance: &DMatrix<f64>, regularization: f64) -> Result<DMatrix<f64>> {
+pub(crate) fn robust_cholesky(
+    covariance: &DMatrix<f64>,
+    regularization: f64,
+) -> Result<DMatrix<f64>> {
     if let Some(c) = covariance.clone().cholesky() {
         return Ok(c.l());
     }
@@ -446,19 +459,48 @@ pub(crate) fn robust_cholesky(covariance: &DMatrix<f64>, regularization: f64) ->
     ))
 }
 
-/// Squared Mahalanobis distance `‖L⁻¹(x − μ)‖²` by forward substitution,
-/// using `z` (length ≥ dim) as scratch.
+/// `L⁻¹` of a lower Cholesky factor, flat row-major.
+pub(crate) fn whitening_matrix(l: &DMatrix<f64>) -> Result<Vec<f64>> {
+    let dim = l.nrows();
+    let inverse = l
+        .solve_lower_triangular(&DMatrix::identity(dim, dim))
+        .ok_or_else(|| Error::Numerical("a Cholesky factor is singular".into()))?;
+    let mut out = Vec::with_capacity(dim * dim);
+    for r in 0..dim {
+        for c in 0..dim {
+            out.push(inverse[(r, c)]);
+        }
+    }
+    if out.iter().any(|v| !v.is_finite()) {
+        return Err(Error::Numerical(
+            "a covariance matrix is too ill-conditioned".into(),
+        ));
+    }
+    Ok(out)
+}
+
+/// Squared Mahalanobis distance `‖L⁻¹(x − μ)‖²` given the whitening matrix
+/// `L⁻¹` (lower-triangular, row-major); `diff` (length ≥ dim) is scratch.
 #[inline(always)]
-pub(crate) fn mahalanobis_sq(dim: usize, x: &[f64], mean: &[f64], l: &[f64], z: &mut [f64]) -> f64 {
+pub(crate) fn mahalanobis_sq(
+    dim: usize,
+    x: &[f64],
+    mean: &[f64],
+    whitening: &[f64],
+    diff: &mut [f64],
+) -> f64 {
+    let (x, mean, diff) = (&x[..dim], &mean[..dim], &mut diff[..dim]);
+    for r in 0..dim {
+        diff[r] = x[r] - mean[r];
+    }
     let mut total = 0.0;
     for r in 0..dim {
-        let mut v = x[r] - mean[r];
-        for c in 0..r {
-            v -= l[r * dim + c] * z[c];
+        let row = &whitening[r * dim..r * dim + r + 1];
+        let mut z = 0.0;
+        for c in 0..=r {
+            z += row[c] * diff[c];
         }
-        let zr = v / l[r * dim + r];
-        z[r] = zr;
-        total += zr * zr;
+        total += z * z;
     }
     total
 }
@@ -513,23 +555,30 @@ impl<'a> Em<'a> {
                     d,
                     x,
                     &pre.means[c * d..c * d + d],
-                    &pre.cholesky[c * d * d..(c + 1) * d * d],
+                    &pre.whitening[c * d * d..(c + 1) * d * d],
                     &mut self.scratch,
                 );
                 let lp = pre.log_norm[c] - 0.5 * m;
                 self.exps[c] = lp;
-                max = max.max(lp);
+                if lp > max {
+                    max = lp;
+                }
             }
             // log-sum-exp: never all-zero responsibilities, even far from
             // every component.
             let mut sum = 0.0;
             for e in &mut self.exps {
-                *e = (*e - max).exp();
+                // Below e^-40 ≈ 4e-18 a responsibility cannot change a sum
+                // that holds a 1: skip the exp (components are local in time,
+                // so most are skipped).
+                let shifted = *e - max;
+                *e = if shifted < -40.0 { 0.0 } else { shifted.exp() };
                 sum += *e;
             }
             let row = &mut resp[i * k..(i + 1) * k];
+            let inverse = 1.0 / sum;
             for (r, e) in row.iter_mut().zip(&self.exps) {
-                *r = e / sum;
+                *r = e * inverse;
             }
             let ll = max + sum.ln();
             self.point_ll[i] = ll;
@@ -540,13 +589,25 @@ impl<'a> Em<'a> {
 
     /// New components from responsibilities (weights, means, covariances).
     fn m_step(&self, resp: &[f64], regularization: f64) -> Vec<Component> {
-        let (d, k, n) = (self.dim, self.k, self.n);
+        match self.dim {
+            1 => self.m_step_dim(1, resp, regularization),
+            2 => self.m_step_dim(2, resp, regularization),
+            3 => self.m_step_dim(3, resp, regularization),
+            4 => self.m_step_dim(4, resp, regularization),
+            d => self.m_step_dim(d, resp, regularization),
+        }
+    }
+
+    #[inline(always)]
+    fn m_step_dim(&self, d: usize, resp: &[f64], regularization: f64) -> Vec<Component> {
+        let (k, n) = (self.k, self.n);
         let mut nk = vec![0.0; k];
         let mut means = vec![0.0; k * d];
-        for i in 0..n {
-            let x = &self.data[i * d..(i + 1) * d];
-            for c in 0..k {
-                let r = resp[i * k + c];
+        for (x, row) in self.data.chunks_exact(d).zip(resp.chunks_exact(k)) {
+            for (c, &r) in row.iter().enumerate() {
+                if r == 0.0 {
+                    continue;
+                }
                 nk[c] += r;
                 for (m, v) in means[c * d..(c + 1) * d].iter_mut().zip(x) {
                     *m += r * v;
@@ -561,17 +622,18 @@ impl<'a> Em<'a> {
                 *m /= *count;
             }
         }
+        // Two passes (means first) keep the covariance free of the
+        // cancellation a one-pass Σx² − μ² suffers at large coordinates.
         let mut covs = vec![0.0; k * d * d];
         let mut diff = vec![0.0; d];
-        for i in 0..n {
-            let x = &self.data[i * d..(i + 1) * d];
-            for c in 0..k {
-                let r = resp[i * k + c];
+        for (x, row) in self.data.chunks_exact(d).zip(resp.chunks_exact(k)) {
+            for (c, &r) in row.iter().enumerate() {
                 if r == 0.0 {
                     continue;
                 }
-                for (j, df) in diff.iter_mut().enumerate() {
-                    *df = x[j] - means[c * d + j];
+                let mean = &means[c * d..(c + 1) * d];
+                for j in 0..d {
+                    diff[j] = x[j] - mean[j];
                 }
                 let cov = &mut covs[c * d * d..(c + 1) * d * d];
                 for a in 0..d {
@@ -614,7 +676,12 @@ impl<'a> Em<'a> {
             .map(|j| (0..n).map(|i| self.data[i * d + j]).sum::<f64>() / n as f64)
             .collect();
         let variance: Vec<f64> = (0..d)
-            .map(|j| (0..n).map(|i| (self.data[i * d + j] - mean[j]).powi(2)).sum::<f64>() / n as f64)
+            .map(|j| {
+                (0..n)
+                    .map(|i| (self.data[i * d + j] - mean[j]).powi(2))
+                    .sum::<f64>()
+                    / n as f64
+            })
             .collect();
         for (slot, &c) in empty.iter().enumerate() {
             let p = order[slot % n];
@@ -640,8 +707,77 @@ impl<'a> Em<'a> {
 
 /// k-means++ seeding (greedy, `2 + ln K` candidates per centre, as
 /// scikit-learn) followed by Lloyd iterations; returns a label per point.
-fn kmeans(data: &[f64], dim: usize, k: usize, max_iterations: usize, rng: &mut impl Rng) -> Vec<usize> {
-    use crate::trajectory::squared_distance as sq;
+fn kmeans(
+    data: &[f64],
+    dim: usize,
+    k: usize,
+    max_iterations: usize,
+    rng: &mut impl Rng,
+) -> Vec<usize> {
+    // A distance of fixed dimension unrolls; the generic one serves the rest.
+    match dim {
+        1 => kmeans_with(
+            data,
+            dim,
+            k,
+            max_iterations,
+            rng,
+            squared_distance_fixed::<1>,
+        ),
+        2 => kmeans_with(
+            data,
+            dim,
+            k,
+            max_iterations,
+            rng,
+            squared_distance_fixed::<2>,
+        ),
+        3 => kmeans_with(
+            data,
+            dim,
+            k,
+            max_iterations,
+            rng,
+            squared_distance_fixed::<3>,
+        ),
+        4 => kmeans_with(
+            data,
+            dim,
+            k,
+            max_iterations,
+            rng,
+            squared_distance_fixed::<4>,
+        ),
+        _ => kmeans_with(
+            data,
+            dim,
+            k,
+            max_iterations,
+            rng,
+            crate::trajectory::squared_distance,
+        ),
+    }
+}
+
+#[inline(always)]
+fn squared_distance_fixed<const D: usize>(a: &[f64], b: &[f64]) -> f64 {
+    let (a, b) = (&a[..D], &b[..D]);
+    let mut s = 0.0;
+    for j in 0..D {
+        let d = a[j] - b[j];
+        s += d * d;
+    }
+    s
+}
+
+fn kmeans_with(
+    data: &[f64],
+    dim: usize,
+    k: usize,
+    max_iterations: usize,
+    rng: &mut impl Rng,
+    sq: impl Fn(&[f64], &[f64]) -> f64 + Copy,
+) -> Vec<usize> {
     let n = data.len() / dim;
     let point = |i: usize| &data[i * dim..(i + 1) * dim];
     let mut centers: Vec<f64> = Vec::with_capacity(k * dim);
@@ -682,6 +818,14 @@ fn kmeans(data: &[f64], dim: usize, k: usize, max_iterations: usize, rng: &mut i
         }
     }
 
+    // scikit-learn's stopping rule: total squared centre shift ≤ 1e-4 × the
+    // mean per-dimension variance of the data.
+    let shift_tolerance = 1e-4 * {
+        let mean: Vec<f64> = (0..dim)
+            .map(|j| (0..n).map(|i| data[i * dim + j]).sum::<f64>() / n as f64)
+            .collect();
+        (0..n).map(|i| sq(point(i), &mean)).sum::<f64>() / (n * dim) as f64
+    };
     let mut labels = vec![0usize; n];
     let mut sums = vec![0.0; k * dim];
     let mut counts = vec![0usize; k];
@@ -705,10 +849,14 @@ fn kmeans(data: &[f64], dim: usize, k: usize, max_iterations: usize, rng: &mut i
         counts.iter_mut().for_each(|c| *c = 0);
         for i in 0..n {
             counts[labels[i]] += 1;
-            for (s, v) in sums[labels[i] * dim..(labels[i] + 1) * dim].iter_mut().zip(point(i)) {
+            for (s, v) in sums[labels[i] * dim..(labels[i] + 1) * dim]
+                .iter_mut()
+                .zip(point(i))
+            {
                 *s += v;
             }
         }
+        let mut shift = 0.0;
         for c in 0..k {
             if counts[c] == 0 {
                 // An empty cluster takes the point farthest from its centre.
@@ -722,9 +870,23 @@ fn kmeans(data: &[f64], dim: usize, k: usize, max_iterations: usize, rng: &mut i
                 centers[c * dim..(c + 1) * dim].copy_from_slice(point(far));
             } else {
                 for j in 0..dim {
-                    centers[c * dim + j] = sums[c * dim + j] / counts[c] as f64;
+                    let new = sums[c * dim + j] / counts[c] as f64;
+                    shift += (new - centers[c * dim + j]).powi(2);
+                    centers[c * dim + j] = new;
                 }
             }
+        }
+        if shift <= shift_tolerance {
+            // Final assignment to the converged centres.
+            for (i, label) in labels.iter_mut().enumerate() {
+                *label = (0..k)
+                    .min_by(|&a, &b| {
+                        sq(point(i), &centers[a * dim..(a + 1) * dim])
+                            .total_cmp(&sq(point(i), &centers[b * dim..(b + 1) * dim]))
+                    })
+                    .unwrap_or(0);
+            }
+            break;
         }
     }
     labels

@@ -20,7 +20,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::error::{ensure_finite, Error, Result};
-use crate::gmm::{mahalanobis_sq, robust_cholesky, Gmm};
+use crate::gmm::{mahalanobis_sq, robust_cholesky, whitening_matrix, Gmm};
 
 const LN_2PI: f64 = 1.837_877_066_409_345_5;
 
@@ -29,8 +29,8 @@ const LN_2PI: f64 = 1.837_877_066_409_345_5;
 struct Conditional {
     log_norm_in: f64,
     mean_in: Vec<f64>,
-    /// Lower Cholesky factor of `Σ_II`, row-major.
-    chol_in: Vec<f64>,
+    /// `L⁻¹` of the lower Cholesky factor of `Σ_II`, row-major.
+    whitening_in: Vec<f64>,
     mean_out: Vec<f64>,
     /// `Σ_OI Σ_II⁻¹`, row-major `(q × p)`.
     regression: Vec<f64>,
@@ -108,7 +108,9 @@ impl Gmm {
         let mut components = Vec::with_capacity(self.k());
         for c in self.components() {
             let block = |rows: &[usize], cols: &[usize]| {
-                DMatrix::from_fn(rows.len(), cols.len(), |r, s| c.covariance[(rows[r], cols[s])])
+                DMatrix::from_fn(rows.len(), cols.len(), |r, s| {
+                    c.covariance[(rows[r], cols[s])]
+                })
             };
             let sigma_ii = block(inputs, inputs);
             let sigma_oi = block(outputs, inputs);
@@ -123,7 +125,7 @@ impl Gmm {
             components.push(Conditional {
                 log_norm_in: c.weight.ln() - 0.5 * (p as f64 * LN_2PI + log_det),
                 mean_in: inputs.iter().map(|&i| c.mean[i]).collect(),
-                chol_in: row_major(&l),
+                whitening_in: whitening_matrix(&l)?,
                 mean_out: outputs.iter().map(|&o| c.mean[o]).collect(),
                 regression: row_major(&regression),
                 covariance: row_major(&covariance),
@@ -235,7 +237,7 @@ impl Gmr {
         // component still gets weights that sum to 1.
         let mut max = f64::NEG_INFINITY;
         for (c, comp) in self.components.iter().enumerate() {
-            let m = mahalanobis_sq(p, x, &comp.mean_in, &comp.chol_in, &mut s.z);
+            let m = mahalanobis_sq(p, x, &comp.mean_in, &comp.whitening_in, &mut s.z);
             let lh = comp.log_norm_in - 0.5 * m;
             s.log_h[c] = lh;
             max = max.max(lh);

@@ -124,7 +124,11 @@ pub fn parse_shape(bytes: &[u8], name: &str) -> Result<LasaShape> {
         let accelerations = field("acc")?;
         let dt = demo["dt"].to_f64().unwrap_or(f64::NAN);
         let n = times.len();
-        if n == 0 || positions.len() != 2 * n || velocities.len() != 2 * n || accelerations.len() != 2 * n {
+        if n == 0
+            || positions.len() != 2 * n
+            || velocities.len() != 2 * n
+            || accelerations.len() != 2 * n
+        {
             return Err(Error::Dataset(format!(
                 "{name}: demo {index} has inconsistent array sizes"
             )));
@@ -138,7 +142,9 @@ pub fn parse_shape(bytes: &[u8], name: &str) -> Result<LasaShape> {
         });
     }
     if out.is_empty() {
-        return Err(Error::Dataset(format!("{name}: no `demos` cell array found")));
+        return Err(Error::Dataset(format!(
+            "{name}: no `demos` cell array found"
+        )));
     }
     Ok(LasaShape {
         name: name.to_owned(),

@@ -107,7 +107,10 @@ pub fn refit(
         .map(|i| start + (end - start) * i as f64 / (n - 1) as f64)
         .collect();
     let outputs: Vec<usize> = (1..dim).collect();
-    let regression = gmm.model.condition(&[0], &outputs)?.predict_many(&query_times)?;
+    let regression = gmm
+        .model
+        .condition(&[0], &outputs)?
+        .predict_many(&query_times)?;
     let t4 = clock();
     timings.resample = t1 - t0;
     timings.dtw_align = t2 - t1;

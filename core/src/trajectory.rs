@@ -439,7 +439,8 @@ fn gradient(times: &[f64], values: &[f64], dim: usize) -> Result<Vec<f64>> {
         for i in 1..n - 1 {
             let h1 = times[i] - times[i - 1];
             let h2 = times[i + 1] - times[i];
-            out[i * dim + k] = (h1 * h1 * f(i + 1) - h2 * h2 * f(i - 1) + (h2 * h2 - h1 * h1) * f(i))
+            out[i * dim + k] = (h1 * h1 * f(i + 1) - h2 * h2 * f(i - 1)
+                + (h2 * h2 - h1 * h1) * f(i))
                 / (h1 * h2 * (h1 + h2));
         }
     }
@@ -451,9 +452,8 @@ fn gradient(times: &[f64], values: &[f64], dim: usize) -> Result<Vec<f64>> {
 /// fitted polynomial at sample `r` of the window.
 fn savitzky_golay_projection(window: usize, order: usize) -> Result<nalgebra::DMatrix<f64>> {
     let half = (window / 2) as f64;
-    let vandermonde = nalgebra::DMatrix::from_fn(window, order + 1, |r, c| {
-        (r as f64 - half).powi(c as i32)
-    });
+    let vandermonde =
+        nalgebra::DMatrix::from_fn(window, order + 1, |r, c| (r as f64 - half).powi(c as i32));
     let normal = vandermonde.transpose() * &vandermonde;
     let inverse = normal
         .cholesky()
@@ -562,8 +562,13 @@ pub fn time_position_rows(strokes: &[Stroke]) -> Result<Vec<f64>> {
 /// Rows are grouped by `(demo, stroke)` in the order the ids first appear; the
 /// position columns are every column after `t` except `pressure`.
 pub fn read_csv(reader: impl std::io::Read) -> Result<Vec<Demonstration>> {
-    let mut csv = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(reader);
-    let header = csv.headers().map_err(|e| Error::Csv(e.to_string()))?.clone();
+    let mut csv = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(reader);
+    let header = csv
+        .headers()
+        .map_err(|e| Error::Csv(e.to_string()))?
+        .clone();
     let names: Vec<&str> = header.iter().collect();
     if names.len() < 4 || names[0] != "demo" || names[1] != "stroke" || names[2] != "t" {
         return Err(Error::Csv(format!(
@@ -572,7 +577,9 @@ pub fn read_csv(reader: impl std::io::Read) -> Result<Vec<Demonstration>> {
         )));
     }
     let pressure_col = names.iter().position(|n| *n == "pressure");
-    let coord_cols: Vec<usize> = (3..names.len()).filter(|c| Some(*c) != pressure_col).collect();
+    let coord_cols: Vec<usize> = (3..names.len())
+        .filter(|c| Some(*c) != pressure_col)
+        .collect();
     if coord_cols.is_empty() {
         return Err(Error::Csv("no coordinate columns after `t`".into()));
     }
@@ -589,9 +596,12 @@ pub fn read_csv(reader: impl std::io::Read) -> Result<Vec<Demonstration>> {
         let row = line + 2; // 1-based, after the header
         let number = |c: usize| -> Result<f64> {
             let field = record.get(c).unwrap_or("");
-            field
-                .parse::<f64>()
-                .map_err(|_| Error::Csv(format!("row {row}, column `{}`: `{field}` is not a number", names[c])))
+            field.parse::<f64>().map_err(|_| {
+                Error::Csv(format!(
+                    "row {row}, column `{}`: `{field}` is not a number",
+                    names[c]
+                ))
+            })
         };
         let demo_id = record.get(0).unwrap_or("").to_owned();
         let stroke_id = record.get(1).unwrap_or("").to_owned();
@@ -679,7 +689,11 @@ pub fn write_csv(demos: &[Demonstration], writer: impl std::io::Write) -> Result
     for (d, demo) in demos.iter().enumerate() {
         for (s, stroke) in demo.strokes().iter().enumerate() {
             for i in 0..stroke.len() {
-                let mut record = vec![d.to_string(), s.to_string(), format!("{}", stroke.times()[i])];
+                let mut record = vec![
+                    d.to_string(),
+                    s.to_string(),
+                    format!("{}", stroke.times()[i]),
+                ];
                 record.extend(stroke.point(i).iter().map(|v| format!("{v}")));
                 if let (true, Some(p)) = (with_pressure, stroke.pressure()) {
                     record.push(format!("{}", p[i]));

@@ -1,5 +1,6 @@
 //! DTW against a brute-force dynamic programme, dtaidistance's published
 //! values, and the path's defining properties.
+#![allow(clippy::unwrap_used)] // helpers fail the test loudly, by design
 
 #[cfg(target_arch = "wasm32")]
 use wasm_bindgen_test::wasm_bindgen_test as test;
@@ -40,7 +41,10 @@ fn check_path(path: &[(usize, usize)], n: usize, m: usize) {
     assert_eq!(path.last(), Some(&(n - 1, m - 1)));
     for w in path.windows(2) {
         let (di, dj) = (w[1].0 - w[0].0, w[1].1 - w[0].1);
-        assert!(di <= 1 && dj <= 1 && di + dj >= 1, "step {w:?} is not monotone and continuous");
+        assert!(
+            di <= 1 && dj <= 1 && di + dj >= 1,
+            "step {w:?} is not monotone and continuous"
+        );
     }
 }
 
@@ -81,8 +85,12 @@ fn hand_computed_two_dimensional_value() {
 
 #[test]
 fn path_cost_equals_distance_and_matrix_corner() {
-    let a: Vec<f64> = (0..40).flat_map(|i| [f64::from(i).sin(), f64::from(i) * 0.1]).collect();
-    let b: Vec<f64> = (0..31).flat_map(|i| [(f64::from(i) * 1.3).sin(), f64::from(i) * 0.13]).collect();
+    let a: Vec<f64> = (0..40)
+        .flat_map(|i| [f64::from(i).sin(), f64::from(i) * 0.1])
+        .collect();
+    let b: Vec<f64> = (0..31)
+        .flat_map(|i| [(f64::from(i) * 1.3).sin(), f64::from(i) * 0.13])
+        .collect();
     let r = dtw(&a, &b, 2, &DtwParams::new().band(12).keep_matrix(true)).unwrap();
     check_path(&r.path, 40, 31);
     assert!((path_cost(&a, &b, 2, &r.path) - r.distance).abs() < 1e-9);
@@ -113,7 +121,13 @@ fn too_narrow_band_is_widened_with_a_warning() {
     let b: Vec<f64> = (0..20).map(|i| f64::from(i) * 1.5).collect();
     let r = dtw(&a, &b, 1, &DtwParams::new().band(2)).unwrap();
     assert_eq!(r.band, Some(10));
-    assert_eq!(r.warning, Some(DtwWarning::BandWidened { requested: 2, used: 10 }));
+    assert_eq!(
+        r.warning,
+        Some(DtwWarning::BandWidened {
+            requested: 2,
+            used: 10
+        })
+    );
     assert!(r.warning.unwrap().to_string().contains("widened to 10"));
     check_path(&r.path, 30, 20);
     assert!(r.distance.is_finite());
@@ -132,7 +146,11 @@ fn matches_dtaidistance_fixtures() {
     let cases = fixtures["cases"].as_array().unwrap();
     assert!(cases.len() >= 15);
     let vec = |v: &serde_json::Value| -> Vec<f64> {
-        v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
     };
     for case in cases {
         let dim = case["dim"].as_u64().unwrap() as usize;
@@ -140,12 +158,18 @@ fn matches_dtaidistance_fixtures() {
         let params = DtwParams::new().cost(DtwCost::SqrtOfSquares);
         let ours = dtw(&a, &b, dim, &params).unwrap().distance;
         let theirs = case["unbanded"].as_f64().unwrap();
-        assert!((ours - theirs).abs() < 1e-9 * theirs.max(1.0), "{ours} vs {theirs}");
+        assert!(
+            (ours - theirs).abs() < 1e-9 * theirs.max(1.0),
+            "{ours} vs {theirs}"
+        );
         if let Some(window) = case.get("window") {
             let radius = window.as_u64().unwrap() as usize - 1;
             let ours = dtw(&a, &b, dim, &params.band(radius)).unwrap().distance;
             let theirs = case["banded"].as_f64().unwrap();
-            assert!((ours - theirs).abs() < 1e-9 * theirs.max(1.0), "banded {ours} vs {theirs}");
+            assert!(
+                (ours - theirs).abs() < 1e-9 * theirs.max(1.0),
+                "banded {ours} vs {theirs}"
+            );
         }
     }
 }
@@ -156,9 +180,19 @@ fn stroke(points: &[f64]) -> Stroke {
 
 #[test]
 fn alignment_puts_every_demo_on_the_reference_time_base() {
-    let reference: Vec<f64> = (0..50).flat_map(|i| { let s = f64::from(i) / 49.0; [s, s * s] }).collect();
+    let reference: Vec<f64> = (0..50)
+        .flat_map(|i| {
+            let s = f64::from(i) / 49.0;
+            [s, s * s]
+        })
+        .collect();
     // The same curve traversed with a different speed profile and length.
-    let slow: Vec<f64> = (0..70).flat_map(|i| { let s = (f64::from(i) / 69.0).powi(2); [s, s * s] }).collect();
+    let slow: Vec<f64> = (0..70)
+        .flat_map(|i| {
+            let s = (f64::from(i) / 69.0).powi(2);
+            [s, s * s]
+        })
+        .collect();
     let demos = [stroke(&reference), stroke(&slow)];
     let out = align(&demos, Reference::First, &DtwParams::new().band(30)).unwrap();
     assert_eq!(out.reference, 0);
@@ -172,7 +206,9 @@ fn alignment_puts_every_demo_on_the_reference_time_base() {
     let lockstep: f64 = (0..50)
         .map(|i| {
             let j = i * 69 / 49;
-            ((reference[2 * i] - slow[2 * j]).powi(2) + (reference[2 * i + 1] - slow[2 * j + 1]).powi(2)).sqrt()
+            ((reference[2 * i] - slow[2 * j]).powi(2)
+                + (reference[2 * i + 1] - slow[2 * j + 1]).powi(2))
+            .sqrt()
         })
         .sum::<f64>();
     let warped: f64 = (0..50)
@@ -181,13 +217,20 @@ fn alignment_puts_every_demo_on_the_reference_time_base() {
             ((reference[2 * i] - p[0]).powi(2) + (reference[2 * i + 1] - p[1]).powi(2)).sqrt()
         })
         .sum::<f64>();
-    assert!(warped < 0.2 * lockstep, "warped {warped} vs lock-step {lockstep}");
+    assert!(
+        warped < 0.2 * lockstep,
+        "warped {warped} vs lock-step {lockstep}"
+    );
 }
 
 #[test]
 fn medoid_and_barycenter() {
     let make = |offset: f64| -> Stroke {
-        stroke(&(0..30).flat_map(|i| [f64::from(i) * 0.1, offset]).collect::<Vec<_>>())
+        stroke(
+            &(0..30)
+                .flat_map(|i| [f64::from(i) * 0.1, offset])
+                .collect::<Vec<_>>(),
+        )
     };
     let demos = [make(0.0), make(1.0), make(2.0), make(10.0)];
     // Summed distances: 1.0 has 1+1+9 = 11 (×30), 2.0 has 2+1+8 = 11 too;
@@ -195,7 +238,12 @@ fn medoid_and_barycenter() {
     let params = DtwParams::new().band(5);
     let m = medoid(&demos[..3], &params).unwrap();
     assert_eq!(m, 1);
-    assert_eq!(align(&demos[..3], Reference::Medoid, &params).unwrap().reference, 1);
+    assert_eq!(
+        align(&demos[..3], Reference::Medoid, &params)
+            .unwrap()
+            .reference,
+        1
+    );
     // DBA of parallel lines converges to their mean line (offset 1).
     let mean = barycenter(&demos[..3], None, 10, 1e-12, &params).unwrap();
     for p in mean.points() {

@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# Shared set-up for the project's scripts (sourced, not run): a build cache
+# outside the clone, and installers for what a fresh machine lacks.
+# Everything is idempotent and quiet when already present.
+
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/lfd-studio/target}"
+export LFD_CACHE="${LFD_CACHE:-$HOME/.cache/lfd-studio}"
+mkdir -p "$CARGO_TARGET_DIR" "$LFD_CACHE"
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+
+log() { echo "== $*" >&2; }
+
+# The wasm-bindgen version the lock file pins (the CLI must match it exactly).
+wasm_bindgen_version() {
+  awk '/^name = "wasm-bindgen"$/ { getline; gsub(/version = |"/, ""); print; exit }' "$ROOT/Cargo.lock"
+}
+
+ensure_wasm_target() {
+  if ! rustup target list --installed 2>/dev/null | grep -qx wasm32-unknown-unknown; then
+    log "installing the wasm32-unknown-unknown target"
+    rustup target add wasm32-unknown-unknown
+  fi
+}
+
+ensure_wasm_bindgen_cli() {
+  local want
+  want="$(wasm_bindgen_version)"
+  if [ "$(wasm-bindgen --version 2>/dev/null | awk '{print $2}')" != "$want" ]; then
+    log "installing wasm-bindgen-cli $want (a few minutes, once)"
+    # No --locked: its lock file wants a crate version this registry lacks.
+    cargo install wasm-bindgen-cli --version "$want" --force
+  fi
+}
+
+apt_install() {
+  # apt_install CHECK-COMMAND PACKAGE…: installs the packages when the check fails.
+  local check="$1"
+  shift
+  if ! eval "$check" >/dev/null 2>&1; then
+    log "installing $*"
+    if [ ! -f /var/lib/apt/periodic/lfd-updated ]; then
+      apt-get update -qq && mkdir -p /var/lib/apt/periodic && touch /var/lib/apt/periodic/lfd-updated
+    fi
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "$@" >/dev/null
+  fi
+}
+
+ensure_node() {
+  apt_install "command -v node" nodejs
+}
+
+ensure_lasa() {
+  LFD_LASA_DIR="$("$ROOT/core/scripts/fetch-lasa.sh")"
+  export LFD_LASA_DIR
+}
