@@ -1,0 +1,27 @@
+//! `lfd-studio`: the egui/eframe front end of lfd-studio. The only crate that
+//! knows egui; every algorithm comes from `lfd-core`.
+//!
+//! - [`session`]: the versioned session format (demos, parameters, view).
+//! - [`fit`]: the refit loop (preview while drawing, full on pen-up).
+//! - [`paint`]: painting a session on the drawing plane — shared by the
+//!   window, the web page and the headless renderer.
+//! - [`plots`]: time plots, the DTW matrix, EM's log-likelihood.
+//! - [`studio`]: the platform-independent UI state and widgets.
+//! - [`app`]: the eframe app (persistence, files, PNG export).
+//! - `render` (native): headless offscreen rendering with wgpu.
+//! - `web` (wasm32): the browser entry and its JS hooks.
+
+pub mod app;
+pub mod fit;
+pub mod paint;
+pub mod plots;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod render;
+pub mod session;
+pub mod studio;
+#[cfg(target_arch = "wasm32")]
+pub mod web;
+
+pub use app::StudioApp;
+pub use session::{Session, View};
+pub use studio::Studio;

@@ -1,0 +1,236 @@
+//! Painting a session on the drawing plane: one function, [`paint_canvas`],
+//! used by the window, the web page and the headless renderer alike.
+
+use egui::{Color32, Painter, Pos2, Rect, Shape, Stroke as Pen, Vec2};
+use lfd_core::gmm::Gmm;
+use lfd_core::gmr::GmrTrajectory;
+use lfd_core::trajectory::Stroke;
+
+use crate::fit::Fitter;
+use crate::session::{Camera, Session, View};
+
+/// Distinct colours for demonstrations.
+pub const PALETTE: [Color32; 8] = [
+    Color32::from_rgb(31, 119, 180),
+    Color32::from_rgb(214, 39, 40),
+    Color32::from_rgb(44, 160, 44),
+    Color32::from_rgb(148, 103, 189),
+    Color32::from_rgb(255, 127, 14),
+    Color32::from_rgb(140, 86, 75),
+    Color32::from_rgb(227, 119, 194),
+    Color32::from_rgb(23, 190, 207),
+];
+pub const ELLIPSE: Color32 = Color32::from_rgb(230, 120, 20);
+pub const MEAN: Color32 = Color32::from_rgb(20, 20, 120);
+pub const BACKGROUND: Color32 = Color32::from_rgb(252, 251, 247);
+
+/// The colour of demo `i`.
+pub fn demo_color(i: usize) -> Color32 {
+    PALETTE[i % PALETTE.len()]
+}
+
+/// Maps world coordinates (the drawing plane, y down) to the screen.
+#[derive(Clone, Copy, Debug)]
+pub struct Transform {
+    pub rect: Rect,
+    pub camera: Camera,
+}
+
+impl Transform {
+    pub fn to_screen(&self, p: [f64; 2]) -> Pos2 {
+        let c = self.rect.center();
+        Pos2::new(
+            c.x + (p[0] as f32 - self.camera.center[0]) * self.camera.zoom,
+            c.y + (p[1] as f32 - self.camera.center[1]) * self.camera.zoom,
+        )
+    }
+
+    pub fn to_world(&self, p: Pos2) -> [f64; 2] {
+        let c = self.rect.center();
+        [
+            f64::from((p.x - c.x) / self.camera.zoom + self.camera.center[0]),
+            f64::from((p.y - c.y) / self.camera.zoom + self.camera.center[1]),
+        ]
+    }
+}
+
+/// A camera that shows every demo with a margin (or the default one).
+pub fn camera_to_fit(session: &Session, size: Vec2) -> Camera {
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for demo in &session.demos {
+        for s in demo.strokes() {
+            for (k, (a, b)) in s.bounds().into_iter().enumerate().take(2) {
+                lo[k] = lo[k].min(a);
+                hi[k] = hi[k].max(b);
+            }
+        }
+    }
+    if !(lo[0].is_finite() && lo[1].is_finite()) {
+        return Camera::default();
+    }
+    let extent = [(hi[0] - lo[0]).max(1.0), (hi[1] - lo[1]).max(1.0)];
+    let zoom = (f64::from(size.x) / extent[0]).min(f64::from(size.y) / extent[1]) * 0.8;
+    Camera {
+        center: [
+            ((lo[0] + hi[0]) / 2.0) as f32,
+            ((lo[1] + hi[1]) / 2.0) as f32,
+        ],
+        zoom: zoom.clamp(1e-6, 1e6) as f32,
+    }
+}
+
+/// Points of the `n_sigma` ellipse of a 2-D Gaussian (covariance row-major).
+pub fn ellipse_points(
+    mean: [f64; 2],
+    cov: [f64; 4],
+    n_sigma: f64,
+    segments: usize,
+) -> Vec<[f64; 2]> {
+    let (a, b, c) = (cov[0], 0.5 * (cov[1] + cov[2]), cov[3]);
+    let half_trace = 0.5 * (a + c);
+    let radius = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+    let (l1, l2) = (
+        (half_trace + radius).max(0.0),
+        (half_trace - radius).max(0.0),
+    );
+    let theta = 0.5 * (2.0 * b).atan2(a - c);
+    let (ct, st) = (theta.cos(), theta.sin());
+    (0..segments)
+        .map(|i| {
+            let phi = std::f64::consts::TAU * i as f64 / segments as f64;
+            let (u, v) = (
+                n_sigma * l1.sqrt() * phi.cos(),
+                n_sigma * l2.sqrt() * phi.sin(),
+            );
+            [mean[0] + ct * u - st * v, mean[1] + st * u + ct * v]
+        })
+        .collect()
+}
+
+/// The (x, y) marginal of every component: `(mean, covariance)`.
+pub fn plane_marginals(gmm: &Gmm, dims: [usize; 2]) -> Vec<([f64; 2], [f64; 4])> {
+    gmm.components()
+        .iter()
+        .map(|c| {
+            let [i, j] = dims;
+            (
+                [c.mean[i], c.mean[j]],
+                [
+                    c.covariance[(i, i)],
+                    c.covariance[(i, j)],
+                    c.covariance[(j, i)],
+                    c.covariance[(j, j)],
+                ],
+            )
+        })
+        .collect()
+}
+
+fn polyline(painter: &Painter, t: &Transform, s: &Stroke, pen: Pen) {
+    let points: Vec<Pos2> = s.points().map(|p| t.to_screen([p[0], p[1]])).collect();
+    if points.len() == 1 {
+        painter.circle_filled(points[0], pen.width * 1.5, pen.color);
+    } else {
+        painter.add(Shape::line(points, pen));
+    }
+}
+
+/// Draws the GMM's 1σ and 2σ ellipses in the drawing plane.
+pub fn paint_ellipses(painter: &Painter, t: &Transform, gmm: &Gmm) {
+    for (mean, cov) in plane_marginals(gmm, [1, 2]) {
+        for (n_sigma, alpha) in [(2.0, 25), (1.0, 45)] {
+            let pts: Vec<Pos2> = ellipse_points(mean, cov, n_sigma, 48)
+                .into_iter()
+                .map(|p| t.to_screen(p))
+                .collect();
+            painter.add(Shape::convex_polygon(
+                pts,
+                Color32::from_rgba_unmultiplied(ELLIPSE.r(), ELLIPSE.g(), ELLIPSE.b(), alpha),
+                Pen::new(1.0, ELLIPSE),
+            ));
+        }
+        painter.circle_filled(t.to_screen(mean), 2.5, ELLIPSE);
+    }
+}
+
+/// Draws the GMR mean and its covariance tube: the 1σ and 2σ ellipse of the
+/// conditional covariance at every query, faint, so they add up to a tube
+/// (as pbdlib draws it). Unlike an offset envelope it cannot fold over
+/// itself where the path turns sharply.
+pub fn paint_regression(painter: &Painter, t: &Transform, regression: &GmrTrajectory) {
+    let n = regression.len();
+    if n < 2 || regression.output_dim < 2 {
+        return;
+    }
+    let q = regression.output_dim;
+    let mean = |i: usize| [regression.mean(i)[0], regression.mean(i)[1]];
+    for (n_sigma, alpha) in [(2.0, 7u8), (1.0, 12)] {
+        let color = Color32::from_rgba_unmultiplied(60, 100, 220, alpha);
+        for i in 0..n {
+            let c = regression.covariance(i);
+            let cov = [c[0], c[1], c[q], c[q + 1]];
+            let pts: Vec<Pos2> = ellipse_points(mean(i), cov, n_sigma, 32)
+                .into_iter()
+                .map(|p| t.to_screen(p))
+                .collect();
+            painter.add(Shape::convex_polygon(pts, color, Pen::NONE));
+        }
+    }
+    let line: Vec<Pos2> = (0..n).map(|i| t.to_screen(mean(i))).collect();
+    painter.add(Shape::line(line, Pen::new(2.5, MEAN)));
+}
+
+/// Paints the drawing plane of `session` for `view` (Demos, GMM or GMR; the
+/// other views are plots): background, demos, aligned demos, ellipses, tube,
+/// and the stroke being drawn. `gmm_override` replaces the fitted mixture
+/// (the EM step-through shows an intermediate model).
+pub fn paint_canvas(
+    painter: &Painter,
+    transform: &Transform,
+    session: &Session,
+    fitter: &Fitter,
+    view: View,
+    live: Option<&Stroke>,
+    gmm_override: Option<&Gmm>,
+) {
+    painter.rect_filled(transform.rect, 0.0, BACKGROUND);
+    let layers = session.view.layers;
+    let output = fitter.output.as_ref();
+    let show_raw = layers.raw || view == View::Demos;
+    if show_raw {
+        let faded = matches!(view, View::Gmr) && layers.regression;
+        for (i, demo) in session.demos.iter().enumerate() {
+            let mut color = demo_color(i);
+            if faded {
+                color = color.gamma_multiply(0.45);
+            }
+            for s in demo.strokes() {
+                polyline(painter, transform, s, Pen::new(2.0, color));
+            }
+        }
+    }
+    if view != View::Demos {
+        if let Some(out) = output {
+            if layers.aligned {
+                for (i, s) in out.alignment.aligned.iter().enumerate() {
+                    polyline(
+                        painter,
+                        transform,
+                        s,
+                        Pen::new(1.0, demo_color(i).gamma_multiply(0.8)),
+                    );
+                }
+            }
+            if layers.ellipses && matches!(view, View::Gmm | View::Gmr) {
+                paint_ellipses(painter, transform, gmm_override.unwrap_or(&out.gmm.model));
+            }
+            if layers.regression && view == View::Gmr {
+                paint_regression(painter, transform, &out.regression);
+            }
+        }
+    }
+    if let Some(s) = live {
+        polyline(painter, transform, s, Pen::new(2.5, Color32::BLACK));
+    }
+}

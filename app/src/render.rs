@@ -1,0 +1,47 @@
+//! Headless rendering: a session's view drawn offscreen with wgpu (Mesa
+//! lavapipe on a machine without a GPU) through the same [`Studio::view_ui`]
+//! the window uses. Deterministic bytes for regression images.
+
+use crate::session::{Session, View};
+use crate::studio::Studio;
+
+/// A studio for `session` as the headless renderer shows it (no timing HUD,
+/// whose numbers differ run to run).
+pub fn headless_studio(session: Session) -> Studio {
+    let mut studio = Studio::new(session);
+    studio.show_hud = false;
+    studio
+}
+
+/// A harness drawing one view of `studio`, `size` logical points, on wgpu.
+pub fn view_harness<'a>(
+    studio: Studio,
+    view: View,
+    size: [f32; 2],
+) -> egui_kittest::Harness<'a, Studio> {
+    egui_kittest::Harness::builder()
+        .with_size(egui::Vec2::new(size[0], size[1]))
+        .wgpu()
+        .build_ui_state(
+            move |ui, studio: &mut Studio| {
+                egui::CentralPanel::default_margins().show(ui, |ui| studio.view_ui(ui, view));
+            },
+            studio,
+        )
+}
+
+/// Renders `view` of `session` at `size` pixels.
+pub fn render_view(
+    session: Session,
+    view: View,
+    size: [u32; 2],
+) -> Result<image::RgbaImage, String> {
+    let mut harness = view_harness(
+        headless_studio(session),
+        view,
+        [size[0] as f32, size[1] as f32],
+    );
+    // A few frames: the first lays out, later ones settle plot bounds.
+    harness.run_steps(4);
+    harness.render()
+}

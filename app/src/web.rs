@@ -1,0 +1,122 @@
+//! The browser entry: starts the eframe web runner on the page's canvas, shows
+//! a panic in the page instead of a silently blank canvas, and exposes a small
+//! JS interface (status for tests, file upload/download).
+
+use std::cell::RefCell;
+
+use wasm_bindgen::prelude::*;
+
+thread_local! {
+    static STATUS: RefCell<String> = const { RefCell::new(String::new()) };
+    static OPENED: RefCell<Vec<(String, String)>> = const { RefCell::new(Vec::new()) };
+}
+
+/// The studio's status as JSON (demos, fit, timings, notice): the test hook.
+#[wasm_bindgen]
+pub fn lfd_status() -> String {
+    STATUS.with(|s| s.borrow().clone())
+}
+
+/// Called by the page when the user picked a file in `#lfd-open`.
+#[wasm_bindgen]
+pub fn lfd_open_file(name: String, text: String) {
+    OPENED.with(|o| o.borrow_mut().push((name, text)));
+}
+
+pub(crate) fn publish_status(status: String) {
+    STATUS.with(|s| *s.borrow_mut() = status);
+}
+
+pub(crate) fn take_opened_files() -> Vec<(String, String)> {
+    OPENED.with(|o| std::mem::take(&mut *o.borrow_mut()))
+}
+
+fn document() -> Option<web_sys::Document> {
+    web_sys::window()?.document()
+}
+
+/// Opens the page's file picker (`<input id="lfd-open" type="file">`).
+pub(crate) fn pick_file(accept: &str) {
+    let input = document()
+        .and_then(|d| d.get_element_by_id("lfd-open"))
+        .and_then(|e| e.dyn_into::<web_sys::HtmlInputElement>().ok());
+    if let Some(input) = input {
+        input.set_accept(accept);
+        input.set_value("");
+        input.click();
+    }
+}
+
+/// Offers `bytes` as a download named `name`.
+pub(crate) fn download(name: &str, mime: &str, bytes: &[u8]) -> Result<(), String> {
+    let err = |e: JsValue| format!("{e:?}");
+    let array = js_sys::Uint8Array::from(bytes);
+    let parts = js_sys::Array::of1(&array);
+    let options = web_sys::BlobPropertyBag::new();
+    options.set_type(mime);
+    let blob =
+        web_sys::Blob::new_with_u8_array_sequence_and_options(&parts, &options).map_err(err)?;
+    let url = web_sys::Url::create_object_url_with_blob(&blob).map_err(err)?;
+    let document = document().ok_or("no document")?;
+    let anchor: web_sys::HtmlAnchorElement = document
+        .create_element("a")
+        .map_err(err)?
+        .dyn_into()
+        .map_err(|_| "not an anchor")?;
+    anchor.set_href(&url);
+    anchor.set_download(name);
+    anchor.click();
+    web_sys::Url::revoke_object_url(&url).map_err(err)
+}
+
+/// Shows `message` in the page's `#lfd-message` box.
+fn show_message(message: &str, is_error: bool) {
+    if let Some(el) = document().and_then(|d| d.get_element_by_id("lfd-message")) {
+        el.set_text_content(Some(message));
+        let _ = el.set_attribute("class", if is_error { "error" } else { "" });
+        let _ = el.set_attribute(
+            "style",
+            if message.is_empty() {
+                "display:none"
+            } else {
+                ""
+            },
+        );
+    }
+}
+
+/// Starts the studio on `<canvas id="lfd-canvas">`.
+pub async fn start() {
+    // Our hook runs inside eframe's (which chains to the previous hook): the
+    // panic goes to the console and into the page.
+    std::panic::set_hook(Box::new(|info| {
+        console_error_panic_hook::hook(info);
+        show_message(
+            &format!("lfd-studio crashed: {info}. Reload the page; your last session is kept in this browser's storage."),
+            true,
+        );
+    }));
+    let _ = eframe::WebLogger::init(log::LevelFilter::Warn);
+    let Some(canvas) = document()
+        .and_then(|d| d.get_element_by_id("lfd-canvas"))
+        .and_then(|e| e.dyn_into::<web_sys::HtmlCanvasElement>().ok())
+    else {
+        show_message(
+            "lfd-studio: no <canvas id=\"lfd-canvas\"> in the page",
+            true,
+        );
+        return;
+    };
+    let runner = eframe::WebRunner::new();
+    let started = runner
+        .start(
+            canvas,
+            eframe::WebOptions::default(),
+            Box::new(|cc| Ok(Box::new(crate::app::StudioApp::new(cc)))),
+        )
+        .await;
+    match started {
+        Ok(()) => show_message("", false),
+        Err(e) => show_message(&format!("lfd-studio could not start: {e:?}"), true),
+    }
+}
