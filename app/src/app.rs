@@ -20,13 +20,19 @@ pub struct StudioApp {
 }
 
 impl StudioApp {
-    /// The autosaved session if there is a readable one, else the sample.
+    /// The autosaved session if there is a readable one, else the sample
+    /// (or an empty session when `first_start_blank`).
     pub fn new(cc: &eframe::CreationContext<'_>) -> Self {
+        Self::new_with(cc, false)
+    }
+
+    pub fn new_with(cc: &eframe::CreationContext<'_>, first_start_blank: bool) -> Self {
+        let fresh = || if first_start_blank { Session::default() } else { Session::sample() };
         let stored = cc.storage.and_then(|s| s.get_string(STORAGE_KEY));
         let (session, notice) = match stored.map(|text| Session::from_json(&text)) {
             Some(Ok(session)) => (session, None),
             Some(Err(e)) => (
-                Session::sample(),
+                fresh(),
                 Some(Notice {
                     text: format!(
                         "the autosaved session could not be read ({e}); opened the sample"
@@ -34,7 +40,7 @@ impl StudioApp {
                     is_error: true,
                 }),
             ),
-            None => (Session::sample(), None),
+            None => (fresh(), None),
         };
         let mut studio = Studio::new(session);
         studio.notice = notice;

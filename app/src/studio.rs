@@ -292,7 +292,7 @@ impl Studio {
                 };
                 ui.horizontal(|ui| {
                     ui.colored_label(color, &n.text);
-                    if ui.small_button("✖").clicked() {
+                    if ui.small_button("x").clicked() {
                         self.notice = None;
                     }
                 });
@@ -340,13 +340,13 @@ impl Studio {
             }
             ui.separator();
             if ui
-                .add_enabled(!self.undo.is_empty(), egui::Button::new("⟲ Undo"))
+                .add_enabled(!self.undo.is_empty(), egui::Button::new("Undo"))
                 .clicked()
             {
                 self.undo();
             }
             if ui
-                .add_enabled(!self.redo.is_empty(), egui::Button::new("⟳ Redo"))
+                .add_enabled(!self.redo.is_empty(), egui::Button::new("Redo"))
                 .clicked()
             {
                 self.redo();
@@ -440,14 +440,15 @@ impl Studio {
         let mut delete = None;
         for (i, demo) in self.session.demos.iter().enumerate() {
             ui.horizontal(|ui| {
-                ui.colored_label(crate::paint::demo_color(i), "■");
+                let (swatch, _) = ui.allocate_exact_size(egui::Vec2::splat(10.0), Sense::hover());
+                ui.painter().rect_filled(swatch, 2.0, crate::paint::demo_color(i));
                 let samples: usize = demo.strokes().iter().map(Stroke::len).sum();
                 ui.label(format!(
                     "demo {i}: {} stroke(s), {samples} samples",
                     demo.strokes().len()
                 ));
                 if ui
-                    .small_button("✖")
+                    .small_button("x")
                     .on_hover_text("delete this demo")
                     .clicked()
                 {
@@ -471,11 +472,11 @@ impl Studio {
         if let Some(teach) = &mut self.teach {
             let last = teach.fit.snapshots.len().saturating_sub(1);
             ui.horizontal(|ui| {
-                if ui.button("◀").clicked() {
+                if ui.button("<").clicked() {
                     teach.shown = teach.shown.saturating_sub(1);
                 }
                 ui.add(egui::Slider::new(&mut teach.shown, 0..=last).text("iteration"));
-                if ui.button("▶").clicked() {
+                if ui.button(">").clicked() {
                     teach.shown = (teach.shown + 1).min(last);
                 }
             });
@@ -488,9 +489,9 @@ impl Studio {
             ui.horizontal(|ui| {
                 if ui
                     .button(if self.dtw_playing {
-                        "⏸ Pause fill"
+                        "Pause fill"
                     } else {
-                        "▶ Fill DTW matrix"
+                        "Fill DTW matrix"
                     })
                     .clicked()
                 {

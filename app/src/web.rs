@@ -7,6 +7,8 @@ use std::cell::RefCell;
 use wasm_bindgen::prelude::*;
 
 thread_local! {
+    /// The running app's context, to wake it when the page hands over a file.
+    static CONTEXT: RefCell<Option<egui::Context>> = const { RefCell::new(None) };
     static STATUS: RefCell<String> = const { RefCell::new(String::new()) };
     static OPENED: RefCell<Vec<(String, String)>> = const { RefCell::new(Vec::new()) };
 }
@@ -21,6 +23,19 @@ pub fn lfd_status() -> String {
 #[wasm_bindgen]
 pub fn lfd_open_file(name: String, text: String) {
     OPENED.with(|o| o.borrow_mut().push((name, text)));
+    // egui paints only on input; a file from the page is input too.
+    CONTEXT.with(|c| {
+        if let Some(ctx) = c.borrow().as_ref() {
+            ctx.request_repaint();
+        }
+    });
+}
+
+/// Panics on purpose: the browser test checks that a panic is shown in the
+/// page rather than leaving a blank canvas.
+#[wasm_bindgen]
+pub fn lfd_test_panic() {
+    panic!("test panic requested from the page");
 }
 
 pub(crate) fn publish_status(status: String) {
@@ -107,12 +122,20 @@ pub async fn start() {
         );
         return;
     };
+    // `?blank`: a first start (nothing autosaved) opens an empty session
+    // instead of the sample.
+    let blank = web_sys::window()
+        .and_then(|w| w.location().search().ok())
+        .is_some_and(|q| q.contains("blank"));
     let runner = eframe::WebRunner::new();
     let started = runner
         .start(
             canvas,
             eframe::WebOptions::default(),
-            Box::new(|cc| Ok(Box::new(crate::app::StudioApp::new(cc)))),
+            Box::new(move |cc| {
+                CONTEXT.with(|c| *c.borrow_mut() = Some(cc.egui_ctx.clone()));
+                Ok(Box::new(crate::app::StudioApp::new_with(cc, blank)))
+            }),
         )
         .await;
     match started {

@@ -1,0 +1,172 @@
+// Browser end-to-end tests: Debian chromium (WebGL2 path) driven by
+// playwright-core against web/dist served on 127.0.0.1.
+//   node --test web/e2e.test.mjs     (web/build.sh must have run)
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn } from 'node:child_process';
+import { mkdtempSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join, dirname } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { inflateSync } from 'node:zlib';
+import net from 'node:net';
+import { chromium } from 'playwright-core';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const dist = join(here, 'dist');
+const VIEWPORT = { width: 720, height: 480 };
+
+let server, browser, context, page, baseUrl, profileDir;
+
+function freePort() {
+  return new Promise((resolve, reject) => {
+    const s = net.createServer();
+    s.listen(0, '127.0.0.1', () => { const { port } = s.address(); s.close(() => resolve(port)); });
+    s.on('error', reject);
+  });
+}
+
+async function waitForServer(url) {
+  for (let i = 0; i < 100; i++) {
+    try { if ((await fetch(url)).ok) return; } catch { /* not up yet */ }
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  throw new Error(`server at ${url} did not start`);
+}
+
+/** Waits until the app publishes a status matching `predicate`. */
+async function status(predicate = () => true, timeout = 60000) {
+  const handle = await page.waitForFunction(
+    (src) => { const s = window.lfdStatus && window.lfdStatus(); return s && eval(src)(s) ? s : null; },
+    predicate.toString(), { timeout, polling: 100 });
+  return handle.jsonValue();
+}
+
+/** Minimal PNG decoder (8-bit RGB/RGBA, non-interlaced): what playwright's screenshots are. */
+function decodePng(buf) {
+  let pos = 8, width = 0, height = 0, channels = 4;
+  const idat = [];
+  while (pos < buf.length) {
+    const len = buf.readUInt32BE(pos); const type = buf.toString('ascii', pos + 4, pos + 8);
+    const data = buf.subarray(pos + 8, pos + 8 + len);
+    if (type === 'IHDR') { width = data.readUInt32BE(0); height = data.readUInt32BE(4); channels = data[9] === 6 ? 4 : 3; }
+    if (type === 'IDAT') idat.push(data);
+    pos += 12 + len;
+  }
+  const raw = inflateSync(Buffer.concat(idat));
+  const stride = width * channels, out = Buffer.alloc(height * stride);
+  for (let y = 0; y < height; y++) {
+    const filter = raw[y * (stride + 1)];
+    for (let x = 0; x < stride; x++) {
+      const v = raw[y * (stride + 1) + 1 + x];
+      const a = x >= channels ? out[y * stride + x - channels] : 0;
+      const b = y > 0 ? out[(y - 1) * stride + x] : 0;
+      const c = x >= channels && y > 0 ? out[(y - 1) * stride + x - channels] : 0;
+      let p = 0;
+      if (filter === 1) p = a; else if (filter === 2) p = b; else if (filter === 3) p = (a + b) >> 1;
+      else if (filter === 4) { const q = a + b - c; const pa = Math.abs(q - a), pb = Math.abs(q - b), pc = Math.abs(q - c); p = pa <= pb && pa <= pc ? a : pb <= pc ? b : c; }
+      out[y * stride + x] = (v + p) & 255;
+    }
+  }
+  return { width, height, channels, pixels: out };
+}
+
+/** Distinct colours and the share of pixels unlike the most common one. */
+function contentOf(png) {
+  const img = decodePng(png), counts = new Map();
+  for (let i = 0; i < img.pixels.length; i += img.channels) {
+    const key = (img.pixels[i] << 16) | (img.pixels[i + 1] << 8) | img.pixels[i + 2];
+    counts.set(key, (counts.get(key) || 0) + 1);
+  }
+  const total = img.width * img.height, top = Math.max(...counts.values());
+  return { colors: counts.size, nonBackground: 1 - top / total };
+}
+
+async function drawStroke(points) {
+  await page.mouse.move(points[0][0], points[0][1]);
+  await page.mouse.down();
+  for (const [x, y] of points.slice(1)) await page.mouse.move(x, y);
+  await page.mouse.up();
+}
+
+function wave(offsetY) {
+  const pts = [];
+  for (let i = 0; i <= 8; i++) {
+    const s = i / 8;
+    pts.push([340 + 300 * s, 250 + offsetY - 70 * Math.sin(2 * Math.PI * s)]);
+  }
+  return pts;
+}
+
+before(async () => {
+  const port = await freePort();
+  baseUrl = `http://127.0.0.1:${port}/`;
+  server = spawn('python3', ['-m', 'http.server', '--bind', '127.0.0.1', '--directory', dist, String(port)], { stdio: 'ignore' });
+  await waitForServer(baseUrl);
+  profileDir = mkdtempSync(join(tmpdir(), 'lfd-chromium-'));
+  context = await chromium.launchPersistentContext(profileDir, {
+    executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+    headless: true,
+    viewport: VIEWPORT,
+    args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
+      '--disable-component-update', '--disable-sync'],
+  });
+  browser = context;
+  page = context.pages()[0] || await context.newPage();
+  page.on('pageerror', (e) => console.log('page error:', e.message));
+});
+
+after(async () => {
+  await browser?.close();
+  server?.kill();
+  if (profileDir) rmSync(profileDir, { recursive: true, force: true });
+});
+
+test('first start opens the sample session and fits it', async () => {
+  await page.goto(baseUrl);
+  const s = await status((s) => s.fitted);
+  assert.equal(s.demos, 5, 'the embedded sample has five demos');
+  assert.ok(s.k >= 1);
+});
+
+test('draw three strokes: three demos, a GMM fitted, the canvas not blank, timings reported', async () => {
+  // A fresh storage: clear what the previous test autosaved, start blank.
+  await page.evaluate(() => localStorage.clear());
+  await page.goto(baseUrl + '?blank');
+  let s = await status((s) => s.demos === 0);
+  assert.equal(s.fitted, false);
+  for (const dy of [-20, 0, 20]) await drawStroke(wave(dy));
+  s = await status((s) => s.demos === 3 && s.fitted);
+  assert.equal(s.demos, 3);
+  assert.equal(s.fitted, true);
+  assert.ok(s.k >= 1 && s.log_likelihood !== null && Number.isFinite(s.log_likelihood));
+  const content = contentOf(await page.screenshot());
+  assert.ok(content.colors > 50 && content.nonBackground > 0.05, `screenshot looks blank: ${JSON.stringify(content)}`);
+  console.log(`browser refit (3 demos, last full refit): ${JSON.stringify(s.stages_ms)} fit_ms=${s.fit_ms.toFixed(2)}`);
+});
+
+test('reload keeps the three demos (autosave to browser storage)', async () => {
+  await page.reload();
+  const s = await status((s) => s.fitted);
+  assert.equal(s.demos, 3);
+});
+
+test('a malformed or future session file shows an error and changes nothing', async () => {
+  const before = await status((s) => s.demos === 3);
+  await page.setInputFiles('#lfd-open', { name: 'broken.json', mimeType: 'application/json', buffer: Buffer.from('{"format": "lfd-studio-session", "version": 1, "demos": [{"strokes": [{"dim": 2, "t": [0, 1], "pos": [1]}]}]}') });
+  let s = await status((s) => s.notice_is_error);
+  assert.match(s.notice, /could not open broken\.json/);
+  assert.equal(s.demos, 3);
+  assert.equal(s.generation, before.generation, 'the demos were not touched');
+  await page.setInputFiles('#lfd-open', { name: 'future.json', mimeType: 'application/json', buffer: Buffer.from('{"format": "lfd-studio-session", "version": 99}') });
+  s = await status((s) => s.notice && s.notice.includes('future.json'));
+  assert.match(s.notice, /newer lfd-studio/);
+  assert.equal(s.demos, 3);
+});
+
+test('a panic is shown in the page, not a blank canvas', async () => {
+  await page.evaluate(() => { try { window.lfdTestPanic(); } catch (e) { /* the panic unwinds into JS */ } });
+  const text = await page.textContent('#lfd-message');
+  assert.match(text, /crashed/);
+  assert.ok(await page.isVisible('#lfd-message'));
+});
