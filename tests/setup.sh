@@ -49,6 +49,21 @@ ensure_node() {
   apt_install "command -v node" nodejs
 }
 
+# Mesa's CPU Vulkan (lavapipe) for headless wgpu rendering without a GPU.
+ensure_headless_gpu() {
+  apt_install "test -e /usr/share/vulkan/icd.d/lvp_icd.x86_64.json || ls /usr/share/vulkan/icd.d/lvp_icd*.json" \
+    mesa-vulkan-drivers libvulkan1 libegl1 libegl-mesa0 libgl1-mesa-dri
+  # Mesa warns without a runtime dir.
+  if [ -z "${XDG_RUNTIME_DIR:-}" ] || [ ! -d "$XDG_RUNTIME_DIR" ]; then
+    export XDG_RUNTIME_DIR="${TMPDIR:-/tmp}/lfd-xdg-$(id -u)"
+    mkdir -p -m 700 "$XDG_RUNTIME_DIR"
+  fi
+}
+
+ensure_chromium() {
+  apt_install "test -x /usr/bin/chromium" chromium
+}
+
 ensure_lasa() {
   LFD_LASA_DIR="$("$ROOT/core/scripts/fetch-lasa.sh")"
   export LFD_LASA_DIR

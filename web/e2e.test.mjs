@@ -4,7 +4,7 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawn } from 'node:child_process';
-import { mkdtempSync, rmSync } from 'node:fs';
+import { mkdtempSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -16,7 +16,7 @@ const here = dirname(fileURLToPath(import.meta.url));
 const dist = join(here, 'dist');
 const VIEWPORT = { width: 720, height: 480 };
 
-let server, browser, context, page, baseUrl, profileDir;
+let server, page, baseUrl;
 
 function freePort() {
   return new Promise((resolve, reject) => {
@@ -98,31 +98,39 @@ function wave(offsetY) {
   return pts;
 }
 
-before(async () => {
-  const port = await freePort();
-  baseUrl = `http://127.0.0.1:${port}/`;
-  server = spawn('python3', ['-m', 'http.server', '--bind', '127.0.0.1', '--directory', dist, String(port)], { stdio: 'ignore' });
-  await waitForServer(baseUrl);
-  profileDir = mkdtempSync(join(tmpdir(), 'lfd-chromium-'));
-  context = await chromium.launchPersistentContext(profileDir, {
+async function launch() {
+  const dir = mkdtempSync(join(tmpdir(), 'lfd-chromium-'));
+  profileDirs.push(dir);
+  const ctx = await chromium.launchPersistentContext(dir, {
     executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
     headless: true,
     viewport: VIEWPORT,
     args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
       '--disable-component-update', '--disable-sync'],
   });
-  browser = context;
-  page = context.pages()[0] || await context.newPage();
-  page.on('pageerror', (e) => console.log('page error:', e.message));
+  contexts.push(ctx);
+  const p = ctx.pages()[0] || await ctx.newPage();
+  p.on('pageerror', (e) => console.log('page error:', e.message));
+  return p;
+}
+
+const contexts = [], profileDirs = [];
+
+before(async () => {
+  const port = await freePort();
+  baseUrl = `http://127.0.0.1:${port}/`;
+  server = spawn('python3', ['-m', 'http.server', '--bind', '127.0.0.1', '--directory', dist, String(port)], { stdio: 'ignore' });
+  await waitForServer(baseUrl);
 });
 
 after(async () => {
-  await browser?.close();
+  for (const c of contexts) await c.close();
   server?.kill();
-  if (profileDir) rmSync(profileDir, { recursive: true, force: true });
+  for (const d of profileDirs) rmSync(d, { recursive: true, force: true });
 });
 
 test('first start opens the sample session and fits it', async () => {
+  page = await launch();
   await page.goto(baseUrl);
   const s = await status((s) => s.fitted);
   assert.equal(s.demos, 5, 'the embedded sample has five demos');
@@ -130,8 +138,8 @@ test('first start opens the sample session and fits it', async () => {
 });
 
 test('draw three strokes: three demos, a GMM fitted, the canvas not blank, timings reported', async () => {
-  // A fresh storage: clear what the previous test autosaved, start blank.
-  await page.evaluate(() => localStorage.clear());
+  // A fresh browser profile (empty storage), starting blank.
+  page = await launch();
   await page.goto(baseUrl + '?blank');
   let s = await status((s) => s.demos === 0);
   assert.equal(s.fitted, false);
@@ -140,7 +148,9 @@ test('draw three strokes: three demos, a GMM fitted, the canvas not blank, timin
   assert.equal(s.demos, 3);
   assert.equal(s.fitted, true);
   assert.ok(s.k >= 1 && s.log_likelihood !== null && Number.isFinite(s.log_likelihood));
-  const content = contentOf(await page.screenshot());
+  const shot = await page.screenshot();
+  if (process.env.LFD_E2E_SHOTS) writeFileSync(join(process.env.LFD_E2E_SHOTS, 'drawn.png'), shot);
+  const content = contentOf(shot);
   assert.ok(content.colors > 50 && content.nonBackground > 0.05, `screenshot looks blank: ${JSON.stringify(content)}`);
   console.log(`browser refit (3 demos, last full refit): ${JSON.stringify(s.stages_ms)} fit_ms=${s.fit_ms.toFixed(2)}`);
 });

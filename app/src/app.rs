@@ -27,7 +27,13 @@ impl StudioApp {
     }
 
     pub fn new_with(cc: &eframe::CreationContext<'_>, first_start_blank: bool) -> Self {
-        let fresh = || if first_start_blank { Session::default() } else { Session::sample() };
+        let fresh = || {
+            if first_start_blank {
+                Session::default()
+            } else {
+                Session::sample()
+            }
+        };
         let stored = cc.storage.and_then(|s| s.get_string(STORAGE_KEY));
         let (session, notice) = match stored.map(|text| Session::from_json(&text)) {
             Some(Ok(session)) => (session, None),

@@ -230,7 +230,11 @@ impl Session {
             }
         }
         let p = &self.params;
-        if p.k == 0 || p.max_k == 0 || p.resample < 2 || !(p.regularization.is_finite() && p.regularization.is_sign_positive()) {
+        if p.k == 0
+            || p.max_k == 0
+            || p.resample < 2
+            || !(p.regularization.is_finite() && p.regularization.is_sign_positive())
+        {
             return Err("invalid fit parameters (K, resample count or regularisation)".into());
         }
         Ok(())

@@ -441,7 +441,8 @@ impl Studio {
         for (i, demo) in self.session.demos.iter().enumerate() {
             ui.horizontal(|ui| {
                 let (swatch, _) = ui.allocate_exact_size(egui::Vec2::splat(10.0), Sense::hover());
-                ui.painter().rect_filled(swatch, 2.0, crate::paint::demo_color(i));
+                ui.painter()
+                    .rect_filled(swatch, 2.0, crate::paint::demo_color(i));
                 let samples: usize = demo.strokes().iter().map(Stroke::len).sum();
                 ui.label(format!(
                     "demo {i}: {} stroke(s), {samples} samples",
@@ -634,15 +635,18 @@ impl Studio {
         };
         let out = self.fitter.output.as_ref();
         let text = format!(
-            "resample {:.2} ms · DTW {:.2} ms · EM {:.2} ms ({} it, K={}) · GMR {:.2} ms · total {:.2} ms{}",
-            t.resample * 1e3,
+            "DTW {:.2} · EM {:.2} ({} it, K={}) · GMR {:.2} · total {:.2} ms{}",
             t.dtw_align * 1e3,
             t.gmm_em * 1e3,
             out.map_or(0, |o| o.gmm.iterations),
             out.map_or(0, |o| o.gmm.model.k()),
             t.gmr * 1e3,
             t.total() * 1e3,
-            if self.fitter.kind == Some(FitKind::Preview) { " (live preview)" } else { "" },
+            if self.fitter.kind == Some(FitKind::Preview) {
+                " (live)"
+            } else {
+                ""
+            },
         );
         let pos = rect.right_top() + Vec2::new(-8.0, 8.0);
         let galley =

@@ -23,7 +23,10 @@ fn wave(dy: f32) -> Vec<Pos2> {
     (0..=24)
         .map(|i| {
             let s = i as f32 / 24.0;
-            Pos2::new(420.0 + 420.0 * s, 380.0 + dy - 90.0 * (std::f32::consts::TAU * s).sin())
+            Pos2::new(
+                420.0 + 420.0 * s,
+                380.0 + dy - 90.0 * (std::f32::consts::TAU * s).sin(),
+            )
         })
         .collect()
 }
@@ -51,7 +54,10 @@ fn drawing_strokes_fits_live_and_the_tube_follows_the_pen() {
     let mut h = harness(Session::default());
     assert!(h.state().fitter.output.is_none());
     let previewed = draw(&mut h, &wave(0.0));
-    assert!(previewed, "a preview fit runs while the first stroke is drawn");
+    assert!(
+        previewed,
+        "a preview fit runs while the first stroke is drawn"
+    );
     draw(&mut h, &wave(-15.0));
     draw(&mut h, &wave(15.0));
     let studio = h.state();
@@ -69,8 +75,14 @@ fn drawing_strokes_fits_live_and_the_tube_follows_the_pen() {
     let dist = |a: &[f64], b: &[f64]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
     let extent = dist(start, end);
     assert!(extent > 100.0, "the stroke spans the canvas ({extent})");
-    assert!(dist(first, start) < 0.1 * extent, "GMR starts at the strokes' start");
-    assert!(dist(last, end) < 0.1 * extent, "GMR ends at the strokes' end");
+    assert!(
+        dist(first, start) < 0.1 * extent,
+        "GMR starts at the strokes' start"
+    );
+    assert!(
+        dist(last, end) < 0.1 * extent,
+        "GMR ends at the strokes' end"
+    );
     println!("native refit (3 demos): {}", studio.status_json());
 }
 
@@ -124,7 +136,11 @@ fn sessions_round_trip_and_bad_files_change_nothing() {
     ] {
         assert!(!s.open_session_text("bad.json", bad), "{bad}");
         assert!(s.notice.as_ref().unwrap().is_error);
-        assert_eq!(s.session.to_json(), saved, "the current session is untouched");
+        assert_eq!(
+            s.session.to_json(),
+            saved,
+            "the current session is untouched"
+        );
         assert_eq!(s.generation, generation);
     }
     assert!(s.open_session_text("good.json", &saved));
@@ -158,7 +174,13 @@ fn parameters_change_the_fit() {
     s.session.params.choose_k_by_bic = true;
     s.refit();
     assert!(!s.fitter.bic_scores.is_empty());
-    let best = s.fitter.bic_scores.iter().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap().0;
+    let best = s
+        .fitter
+        .bic_scores
+        .iter()
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap()
+        .0;
     assert_eq!(s.fitter.model().unwrap().k(), best);
     s.start_em_teach();
     let teach = s.teach.as_ref().unwrap();

@@ -42,7 +42,10 @@ fn whole_studio() {
     let mut harness = egui_kittest::Harness::builder()
         .with_size(egui::Vec2::new(1100.0, 700.0))
         .wgpu()
-        .build_ui_state(|ui, studio: &mut lfd_studio::Studio| studio.ui(ui), headless_studio(Session::sample()));
+        .build_ui_state(
+            |ui, studio: &mut lfd_studio::Studio| studio.ui(ui),
+            headless_studio(Session::sample()),
+        );
     harness.run_steps(4);
     harness.snapshot("studio");
 }
@@ -54,5 +57,8 @@ fn renders_are_deterministic_and_not_blank() {
     assert_eq!(a.as_raw(), b.as_raw(), "same session, same bytes");
     let background = a.get_pixel(5, 5);
     let different = a.pixels().filter(|p| *p != background).count();
-    assert!(different > 320 * 240 / 20, "only {different} non-background pixels");
+    assert!(
+        different > 320 * 240 / 20,
+        "only {different} non-background pixels"
+    );
 }
