@@ -135,6 +135,10 @@ test('first start opens the sample session and fits it', async () => {
   const s = await status((s) => s.fitted);
   assert.equal(s.demos, 5, 'the embedded sample has five demos');
   assert.ok(s.k >= 1);
+  // The refit time of the sample in the browser (compare: lfd-studio bench-refit).
+  const bench = await page.evaluate(() => window.lfdBenchRefit(30));
+  assert.ok(bench.median_refit_ms > 0 && Number.isFinite(bench.median_refit_ms));
+  console.log(`browser refit of the sample session: ${JSON.stringify(bench)}`);
 });
 
 test('draw three strokes: three demos, a GMM fitted, the canvas not blank, timings reported', async () => {

@@ -139,3 +139,35 @@ impl Fitter {
         self.output.as_ref().map(|o| o.timings)
     }
 }
+
+/// Median seconds of `runs` full refits of `session` (at least one), and the
+/// stage timings of the median run: the same measurement natively and in
+/// the browser, for comparing the two.
+pub fn benchmark_refit(session: &Session, runs: usize) -> (f64, Option<StageTimings>) {
+    let mut samples: Vec<(f64, Option<StageTimings>)> = (0..runs.max(1))
+        .map(|_| {
+            let mut fitter = Fitter::default();
+            fitter.refit(session, None, FitKind::Full);
+            (fitter.last_seconds, fitter.timings())
+        })
+        .collect();
+    samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+    samples.swap_remove(samples.len() / 2)
+}
+
+/// [`benchmark_refit`] as JSON (milliseconds).
+pub fn benchmark_refit_json(session: &Session, runs: usize) -> String {
+    let (median, stages) = benchmark_refit(session, runs);
+    serde_json::json!({
+        "runs": runs.max(1),
+        "demos": session.demos.len(),
+        "resample": session.params.resample,
+        "k": session.params.k,
+        "median_refit_ms": median * 1e3,
+        "stages_ms": stages.map(|t| serde_json::json!({
+            "resample": t.resample * 1e3, "dtw_align": t.dtw_align * 1e3,
+            "gmm_em": t.gmm_em * 1e3, "gmr": t.gmr * 1e3,
+        })),
+    })
+    .to_string()
+}

@@ -33,6 +33,24 @@ mod native {
             #[arg(long, default_value = "800x600")]
             size: String,
         },
+        /// Time full refits of a session (median of RUNS), printed as JSON.
+        BenchRefit {
+            /// Session JSON file (omitted: the embedded sample).
+            session: Option<PathBuf>,
+            #[arg(long, default_value_t = 50)]
+            runs: usize,
+        },
+    }
+
+    fn load(session: Option<PathBuf>) -> Result<Session, String> {
+        match session.filter(|p| p.as_os_str() != "-") {
+            Some(path) => {
+                let text = std::fs::read_to_string(&path)
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
+                Session::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))
+            }
+            None => Ok(Session::sample()),
+        }
     }
 
     fn parse_size(s: &str) -> Result<[u32; 2], String> {
@@ -95,6 +113,9 @@ mod native {
                 out,
                 size,
             }) => render(session, &view, &out, &size),
+            Some(Command::BenchRefit { session, runs }) => load(session).map(|s| {
+                println!("{}", lfd_studio::fit::benchmark_refit_json(&s, runs));
+            }),
             None => eframe::run_native(
                 "lfd-studio",
                 eframe::NativeOptions {

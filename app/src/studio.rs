@@ -699,7 +699,19 @@ impl Studio {
                 .or(response.interact_pointer_pos());
             if let Some(p) = origin {
                 let w = transform.to_world(p);
-                self.live = Stroke::new(2, vec![now], vec![w[0], w[1]]).ok();
+                // Pen pressure when the device reports it (touch/pen force).
+                let force = ui.input(|i| {
+                    i.events.iter().find_map(|e| match e {
+                        Event::Touch { force, .. } => *force,
+                        _ => None,
+                    })
+                });
+                self.live = Stroke::new(2, vec![now], vec![w[0], w[1]])
+                    .ok()
+                    .map(|s| match force {
+                        Some(f) => s.clone().with_pressure(vec![f64::from(f)]).unwrap_or(s),
+                        None => s,
+                    });
             }
         }
         if let Some(live) = &mut self.live {

@@ -31,6 +31,13 @@ pub fn lfd_open_file(name: String, text: String) {
     });
 }
 
+/// Median time of `runs` full refits of the embedded sample session, as
+/// JSON: compared with `lfd-studio bench-refit` natively.
+#[wasm_bindgen]
+pub fn lfd_bench_refit(runs: usize) -> String {
+    crate::fit::benchmark_refit_json(&crate::Session::sample(), runs)
+}
+
 /// Panics on purpose: the browser test checks that a panic is shown in the
 /// page rather than leaving a blank canvas.
 #[wasm_bindgen]
