@@ -459,6 +459,28 @@ pub(crate) fn robust_cholesky(
     ))
 }
 
+/// Dimensions up to this use a stack buffer in the E-step.
+const MAX_STACK_DIM: usize = 8;
+
+/// [`mahalanobis_sq`] with the difference vector on the stack (`dim ≤ 8`).
+#[inline(always)]
+fn mahalanobis_sq_small(dim: usize, x: &[f64], mean: &[f64], whitening: &[f64]) -> f64 {
+    let mut diff = [0.0; MAX_STACK_DIM];
+    let (x, mean, whitening) = (&x[..dim], &mean[..dim], &whitening[..dim * dim]);
+    for r in 0..dim {
+        diff[r] = x[r] - mean[r];
+    }
+    let mut total = 0.0;
+    for r in 0..dim {
+        let mut z = 0.0;
+        for c in 0..=r {
+            z += whitening[r * dim + c] * diff[c];
+        }
+        total += z * z;
+    }
+    total
+}
+
 /// `L⁻¹` of a lower Cholesky factor, flat row-major.
 pub(crate) fn whitening_matrix(l: &DMatrix<f64>) -> Result<Vec<f64>> {
     let dim = l.nrows();
@@ -512,7 +534,8 @@ struct Em<'a> {
     k: usize,
     n: usize,
     scratch: Vec<f64>,
-    exps: Vec<f64>,
+    /// `ln πₖ N(xᵢ; μₖ, Σₖ)`, component-major `(K × N)`.
+    log_prob: Vec<f64>,
     /// Per-point log-likelihood of the last E-step (used to re-seed).
     point_ll: Vec<f64>,
 }
@@ -526,7 +549,7 @@ impl<'a> Em<'a> {
             k,
             n,
             scratch: vec![0.0; dim],
-            exps: vec![0.0; k],
+            log_prob: vec![0.0; k * n],
             point_ll: vec![0.0; n],
         }
     }
@@ -545,21 +568,29 @@ impl<'a> Em<'a> {
 
     #[inline(always)]
     fn e_step_dim(&mut self, d: usize, pre: &Precomputed, resp: &mut [f64]) -> f64 {
-        let k = self.k;
+        let (k, n) = (self.k, self.n);
+        // Component-major first: one component's mean and whitening matrix
+        // stay in registers while all points stream past.
+        for c in 0..k {
+            let mean = &pre.means[c * d..(c + 1) * d];
+            let whitening = &pre.whitening[c * d * d..(c + 1) * d * d];
+            let log_norm = pre.log_norm[c];
+            let out = &mut self.log_prob[c * n..(c + 1) * n];
+            if d <= MAX_STACK_DIM {
+                for (o, x) in out.iter_mut().zip(self.data.chunks_exact(d)) {
+                    *o = log_norm - 0.5 * mahalanobis_sq_small(d, x, mean, whitening);
+                }
+            } else {
+                for (o, x) in out.iter_mut().zip(self.data.chunks_exact(d)) {
+                    *o = log_norm - 0.5 * mahalanobis_sq(d, x, mean, whitening, &mut self.scratch);
+                }
+            }
+        }
         let mut total = 0.0;
-        for i in 0..self.n {
-            let x = &self.data[i * d..i * d + d];
+        for (i, row) in resp.chunks_exact_mut(k).enumerate() {
             let mut max = f64::NEG_INFINITY;
             for c in 0..k {
-                let m = mahalanobis_sq(
-                    d,
-                    x,
-                    &pre.means[c * d..c * d + d],
-                    &pre.whitening[c * d * d..(c + 1) * d * d],
-                    &mut self.scratch,
-                );
-                let lp = pre.log_norm[c] - 0.5 * m;
-                self.exps[c] = lp;
+                let lp = self.log_prob[c * n + i];
                 if lp > max {
                     max = lp;
                 }
@@ -567,24 +598,23 @@ impl<'a> Em<'a> {
             // log-sum-exp: never all-zero responsibilities, even far from
             // every component.
             let mut sum = 0.0;
-            for e in &mut self.exps {
+            for (c, r) in row.iter_mut().enumerate() {
                 // Below e^-40 ≈ 4e-18 a responsibility cannot change a sum
                 // that holds a 1: skip the exp (components are local in time,
                 // so most are skipped).
-                let shifted = *e - max;
-                *e = if shifted < -40.0 { 0.0 } else { shifted.exp() };
-                sum += *e;
+                let shifted = self.log_prob[c * n + i] - max;
+                *r = if shifted < -40.0 { 0.0 } else { shifted.exp() };
+                sum += *r;
             }
-            let row = &mut resp[i * k..(i + 1) * k];
             let inverse = 1.0 / sum;
-            for (r, e) in row.iter_mut().zip(&self.exps) {
-                *r = e * inverse;
+            for r in row.iter_mut() {
+                *r *= inverse;
             }
             let ll = max + sum.ln();
             self.point_ll[i] = ll;
             total += ll;
         }
-        total / self.n as f64
+        total / n as f64
     }
 
     /// New components from responsibilities (weights, means, covariances).
