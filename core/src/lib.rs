@@ -9,17 +9,23 @@
 //! - [`dtw`]: dynamic time warping, alignment, medoid, DBA.
 //! - [`gmm`]: Gaussian mixtures by EM, BIC.
 //! - [`gmr`]: Gaussian mixture regression (conditional mean and covariance).
+//! - [`dmp`]: dynamic movement primitives (one demo) and DMP + GMR (several).
+//! - [`promp`]: probabilistic movement primitives with via-point conditioning.
+//! - [`metrics`]: RMSE, DTW distance, final-point error, jerk.
 //! - [`pipeline`]: the live refit (resample → align → GMM → GMR) the studio
 //!   and the benchmark run.
 //! - `lasa` (native only): the LASA handwriting data set.
 
+pub mod dmp;
 pub mod dtw;
 pub mod error;
 pub mod gmm;
 pub mod gmr;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod lasa;
+pub mod metrics;
 pub mod pipeline;
+pub mod promp;
 pub mod trajectory;
 
 pub use error::{Error, Result};

@@ -1,0 +1,385 @@
+//! Probabilistic movement primitives (Paraschos et al. 2013): each
+//! demonstration is a weight vector `w` of normalised Gaussian basis functions
+//! over the phase `z ∈ [0, 1]` (`y(z) = Ψ(z)ᵀ w`, one block per degree of
+//! freedom), learned by ridge regression; the demonstrations define
+//! `w ~ N(μ_w, Σ_w)`. The trajectory distribution follows in closed form,
+//! conditioning on via-points is exact Gaussian conditioning, and time is
+//! scaled through the phase (`z = t / T`).
+
+use nalgebra::{DMatrix, DVector};
+use rand::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ensure_finite, Error, Result};
+use crate::trajectory::Stroke;
+
+/// ProMP hyper-parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProMpParams {
+    /// Basis functions per degree of freedom.
+    pub n_basis: usize,
+    /// Basis width as a multiple of the centre spacing.
+    pub width: f64,
+    /// Ridge factor of the per-demo weight regression.
+    pub ridge: f64,
+    /// Added to the diagonal of `Σ_w` (one demo has no spread of its own).
+    pub regularization: f64,
+}
+
+impl Default for ProMpParams {
+    fn default() -> Self {
+        Self::new(20)
+    }
+}
+
+impl ProMpParams {
+    pub fn new(n_basis: usize) -> Self {
+        Self {
+            n_basis,
+            width: 1.0,
+            ridge: 1e-8,
+            regularization: 1e-6,
+        }
+    }
+
+    pub fn check(&self) -> Result<()> {
+        if self.n_basis < 2 {
+            return Err(Error::invalid(
+                "n_basis",
+                "needs at least 2 basis functions",
+            ));
+        }
+        for (name, v) in [
+            ("width", self.width),
+            ("ridge", self.ridge),
+            ("regularization", self.regularization),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::invalid(
+                    name,
+                    format!("must be finite and ≥ 0, got {v}"),
+                ));
+            }
+        }
+        if self.width <= 0.0 {
+            return Err(Error::invalid("width", "must be > 0"));
+        }
+        Ok(())
+    }
+
+    /// Per-demo weights by ridge regression, then their mean and covariance.
+    pub fn fit(&self, demos: &[Stroke]) -> Result<ProMp> {
+        self.check()?;
+        let first = demos.first().ok_or(Error::NoDemonstrations)?;
+        let d = first.dim();
+        let n = self.n_basis;
+        let basis = Basis::new(n, self.width);
+        let mut weights = Vec::with_capacity(demos.len());
+        let mut duration = 0.0;
+        for demo in demos {
+            if demo.dim() != d {
+                return Err(Error::DimensionMismatch {
+                    expected: d,
+                    got: demo.dim(),
+                });
+            }
+            if demo.len() < 2 {
+                return Err(Error::TooFewSamples {
+                    needed: 2,
+                    got: demo.len(),
+                });
+            }
+            let z: Vec<f64> = demo.normalized_time().times().to_vec();
+            let phi = DMatrix::from_fn(z.len(), n, |r, c| basis.value(c, z[r]));
+            let mut normal = phi.transpose() * &phi;
+            for i in 0..n {
+                normal[(i, i)] += self.ridge.max(1e-12);
+            }
+            let chol = normal
+                .cholesky()
+                .ok_or_else(|| Error::Numerical("ProMP regression is singular".into()))?;
+            let mut w = DVector::zeros(d * n);
+            for k in 0..d {
+                let y = DVector::from_iterator(demo.len(), demo.points().map(|p| p[k]));
+                let wk = chol.solve(&(phi.transpose() * y));
+                w.rows_mut(k * n, n).copy_from(&wk);
+            }
+            weights.push(w);
+            duration += demo.duration() / demos.len() as f64;
+        }
+        let m = weights.len() as f64;
+        let mean = weights.iter().fold(DVector::zeros(d * n), |acc, w| acc + w) / m;
+        let mut cov = DMatrix::zeros(d * n, d * n);
+        for w in &weights {
+            let diff = w - &mean;
+            cov += &diff * diff.transpose();
+        }
+        if weights.len() > 1 {
+            cov /= m - 1.0;
+        }
+        for i in 0..d * n {
+            cov[(i, i)] += self.regularization;
+        }
+        Ok(ProMp {
+            params: self.clone(),
+            dim: d,
+            duration: if duration > 0.0 { duration } else { 1.0 },
+            mean,
+            covariance: cov,
+            demo_weights: weights,
+        })
+    }
+}
+
+/// Normalised Gaussian basis over `z ∈ [0, 1]`, centres evenly spaced.
+struct Basis {
+    centers: Vec<f64>,
+    h: f64,
+}
+
+impl Basis {
+    fn new(n: usize, width: f64) -> Self {
+        let spacing = 1.0 / (n - 1) as f64;
+        Self {
+            centers: (0..n).map(|i| i as f64 * spacing).collect(),
+            h: (width * spacing).powi(2),
+        }
+    }
+
+    fn raw(&self, z: f64) -> impl Iterator<Item = f64> + '_ {
+        self.centers
+            .iter()
+            .map(move |c| (-(z - c).powi(2) / (2.0 * self.h)).exp())
+    }
+
+    /// `φ_c(z)`, normalised so that `Σ_c φ_c(z) = 1`.
+    fn value(&self, c: usize, z: f64) -> f64 {
+        let sum: f64 = self.raw(z).sum();
+        (-(z - self.centers[c]).powi(2) / (2.0 * self.h)).exp() / sum
+    }
+
+    /// `dφ_c/dz`.
+    fn derivative(&self, c: usize, z: f64) -> f64 {
+        let b: Vec<f64> = self.raw(z).collect();
+        let db: Vec<f64> = b
+            .iter()
+            .zip(&self.centers)
+            .map(|(bi, ci)| -bi * (z - ci) / self.h)
+            .collect();
+        let (s, ds): (f64, f64) = (b.iter().sum(), db.iter().sum());
+        (db[c] * s - b[c] * ds) / (s * s)
+    }
+}
+
+/// A via-point: the trajectory passes through `position` (optionally with
+/// `velocity`, per second) at phase `phase ∈ [0, 1]`, with observation noise
+/// variance `noise`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ViaPoint {
+    pub phase: f64,
+    pub position: Vec<f64>,
+    pub velocity: Option<Vec<f64>>,
+    pub noise: f64,
+}
+
+/// A learned (or conditioned) ProMP.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProMp {
+    pub params: ProMpParams,
+    pub dim: usize,
+    /// Mean duration of the demonstrations, seconds.
+    pub duration: f64,
+    /// `μ_w`, `(dim · n_basis,)`.
+    pub mean: DVector<f64>,
+    /// `Σ_w`.
+    pub covariance: DMatrix<f64>,
+    /// The per-demo weights the distribution was estimated from.
+    pub demo_weights: Vec<DVector<f64>>,
+}
+
+/// Mean and per-sample covariance of the trajectory distribution.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProMpTrajectory {
+    /// The mean as a stroke (times in seconds for the chosen duration).
+    pub mean: Stroke,
+    /// Row-major `(dim × dim)` covariance per sample.
+    pub covariances: Vec<f64>,
+}
+
+impl ProMp {
+    fn basis(&self) -> Basis {
+        Basis::new(self.params.n_basis, self.params.width)
+    }
+
+    /// `Ψ(z)`: `(dim · n_basis) × dim`, block diagonal.
+    fn psi(&self, z: f64, derivative: bool) -> DMatrix<f64> {
+        let (n, d) = (self.params.n_basis, self.dim);
+        let basis = self.basis();
+        let mut psi = DMatrix::zeros(d * n, d);
+        for c in 0..n {
+            let v = if derivative {
+                basis.derivative(c, z)
+            } else {
+                basis.value(c, z)
+            };
+            for k in 0..d {
+                psi[(k * n + c, k)] = v;
+            }
+        }
+        psi
+    }
+
+    /// Mean and covariance at `samples` phases evenly over `[0, 1]`, with
+    /// times for a movement of `duration` seconds (`None`: the demos').
+    pub fn trajectory(&self, samples: usize, duration: Option<f64>) -> Result<ProMpTrajectory> {
+        let duration = self.check_duration(duration)?;
+        if samples < 2 {
+            return Err(Error::invalid("samples", "must be ≥ 2"));
+        }
+        let d = self.dim;
+        let mut times = Vec::with_capacity(samples);
+        let mut positions = Vec::with_capacity(samples * d);
+        let mut covariances = Vec::with_capacity(samples * d * d);
+        for i in 0..samples {
+            let z = i as f64 / (samples - 1) as f64;
+            let psi = self.psi(z, false);
+            let m = psi.transpose() * &self.mean;
+            let c = psi.transpose() * &self.covariance * &psi;
+            times.push(z * duration);
+            positions.extend(m.iter());
+            for r in 0..d {
+                for col in 0..d {
+                    covariances.push(c[(r, col)]);
+                }
+            }
+        }
+        Ok(ProMpTrajectory {
+            mean: Stroke::new(d, times, positions)?,
+            covariances,
+        })
+    }
+
+    fn check_duration(&self, duration: Option<f64>) -> Result<f64> {
+        let duration = duration.unwrap_or(self.duration);
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(Error::invalid(
+                "duration",
+                format!("must be > 0, got {duration}"),
+            ));
+        }
+        Ok(duration)
+    }
+
+    /// The ProMP conditioned on via-points (exact Gaussian conditioning, one
+    /// via-point after the other): `μ ← μ + L (y* − Ψᵀ μ)`, `Σ ← Σ − L Ψᵀ Σ`,
+    /// `L = Σ Ψ (Σ* + Ψᵀ Σ Ψ)⁻¹`. Velocities are per second for a movement of
+    /// the ProMP's duration.
+    pub fn condition(&self, via_points: &[ViaPoint]) -> Result<Self> {
+        let mut out = self.clone();
+        let d = self.dim;
+        for via in via_points {
+            if !(via.phase.is_finite() && (0.0..=1.0).contains(&via.phase)) {
+                return Err(Error::invalid(
+                    "phase",
+                    format!("must be in [0, 1], got {}", via.phase),
+                ));
+            }
+            if !(via.noise.is_finite() && via.noise >= 0.0) {
+                return Err(Error::invalid(
+                    "noise",
+                    format!("must be ≥ 0, got {}", via.noise),
+                ));
+            }
+            if via.position.len() != d {
+                return Err(Error::DimensionMismatch {
+                    expected: d,
+                    got: via.position.len(),
+                });
+            }
+            ensure_finite("via-point", &via.position, d)?;
+            let mut blocks = vec![(
+                self.psi(via.phase, false),
+                DVector::from_column_slice(&via.position),
+            )];
+            if let Some(v) = &via.velocity {
+                if v.len() != d {
+                    return Err(Error::DimensionMismatch {
+                        expected: d,
+                        got: v.len(),
+                    });
+                }
+                ensure_finite("via-point velocity", v, d)?;
+                // dy/dt = dΨ/dz · dz/dt, dz/dt = 1 / duration.
+                let psi_dot = self.psi(via.phase, true) / self.duration;
+                blocks.push((psi_dot, DVector::from_column_slice(v)));
+            }
+            for (psi, target) in blocks {
+                let noise = via.noise.max(1e-12);
+                let s = &out.covariance * &psi;
+                let innovation = psi.transpose() * &s + DMatrix::identity(d, d) * noise;
+                let inv = innovation
+                    .cholesky()
+                    .ok_or_else(|| Error::Numerical("via-point covariance is singular".into()))?
+                    .inverse();
+                let gain = &s * inv;
+                out.mean = &out.mean + &gain * (target - psi.transpose() * &out.mean);
+                out.covariance = &out.covariance - &gain * s.transpose();
+                out.covariance = (&out.covariance + out.covariance.transpose()) * 0.5;
+            }
+        }
+        Ok(out)
+    }
+
+    /// `count` weight vectors drawn from `N(μ_w, Σ_w)` (seeded), each
+    /// evaluated at `samples` phases as a stroke of `duration` seconds.
+    pub fn sample(
+        &self,
+        count: usize,
+        samples: usize,
+        duration: Option<f64>,
+        seed: u64,
+    ) -> Result<Vec<Stroke>> {
+        let duration = self.check_duration(duration)?;
+        if samples < 2 {
+            return Err(Error::invalid("samples", "must be ≥ 2"));
+        }
+        let l = crate::gmm::robust_cholesky(&self.covariance, self.params.regularization)?;
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
+        let psis: Vec<DMatrix<f64>> = (0..samples)
+            .map(|i| self.psi(i as f64 / (samples - 1) as f64, false))
+            .collect();
+        (0..count)
+            .map(|_| {
+                let z = DVector::from_iterator(
+                    self.mean.len(),
+                    (0..self.mean.len()).map(|_| StandardNormal.sample(&mut rng)),
+                );
+                let w = &self.mean + &l * z;
+                let mut positions = Vec::with_capacity(samples * self.dim);
+                for psi in &psis {
+                    positions.extend((psi.transpose() * &w).iter());
+                }
+                let times = (0..samples)
+                    .map(|i| duration * i as f64 / (samples - 1) as f64)
+                    .collect();
+                Stroke::new(self.dim, times, positions)
+            })
+            .collect()
+    }
+
+    /// Draws raw weight vectors (for checking the sampler's covariance).
+    pub fn sample_weights(&self, count: usize, seed: u64) -> Result<Vec<DVector<f64>>> {
+        let l = crate::gmm::robust_cholesky(&self.covariance, self.params.regularization)?;
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
+        Ok((0..count)
+            .map(|_| {
+                let z = DVector::from_iterator(
+                    self.mean.len(),
+                    (0..self.mean.len()).map(|_| StandardNormal.sample(&mut rng)),
+                );
+                &self.mean + &l * z
+            })
+            .collect())
+    }
+}
