@@ -9,13 +9,18 @@
 //! Without `--points` both P = 200 and P = 1000 run. `--peers` also runs the
 //! same pipeline on the same data with dtaidistance, scikit-learn and gmr
 //! (core/scripts/peers.sh sets up their venv) and prints the ratio per stage.
+//! The `dmp` (fit 30 basis + rollout of P points) and `promp` (fit 20 basis on
+//! the 7 demos + condition on 2 via-points) stages compare with
+//! movement_primitives.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
+use lfd_core::dmp::{DmpConfig, DmpParams};
 use lfd_core::dtw::align;
 use lfd_core::pipeline::{refit, PipelineParams};
+use lfd_core::promp::{ProMpParams, ViaPoint};
 use lfd_core::trajectory::{time_position_rows, Stroke};
 use serde_json::{json, Value};
 
@@ -145,6 +150,36 @@ fn bench_points(
     let warm_s = stage(&mut || params.gmm.fit_warm(&rows, 3, &fit.model).map(drop))?;
     let gmr_s = stage(&mut || gmr.predict_many(&queries).map(drop))?;
     let total_s = stage(&mut || refit(demos, &params, None, &clock).map(drop))?;
+    // Movement primitives on the same resampled demos.
+    let dmp_params = DmpParams::new(30);
+    let dmp_config = DmpConfig {
+        dt: Some(resampled[0].duration() / (points - 1) as f64),
+        ..DmpConfig::default()
+    };
+    let dmp_s = stage(&mut || {
+        dmp_params
+            .fit(&resampled[0])?
+            .rollout(&dmp_config)
+            .map(drop)
+    })?;
+    let promp_params = ProMpParams::new(20);
+    let vias = |promp: &lfd_core::promp::ProMp| -> Result<Vec<ViaPoint>, lfd_core::Error> {
+        let mean = promp.trajectory(11, None)?.mean;
+        Ok([(3, 0.3), (10, 1.0)]
+            .iter()
+            .map(|&(i, phase)| ViaPoint {
+                phase,
+                position: mean.point(i).iter().map(|v| v + 1.0).collect(),
+                velocity: None,
+                noise: 1e-4,
+            })
+            .collect())
+    };
+    let promp_s = stage(&mut || {
+        let promp = promp_params.fit(&resampled)?;
+        let v = vias(&promp)?;
+        promp.condition(&v).map(drop)
+    })?;
     Ok(vec![
         StageResult {
             stage: "dtw_align",
@@ -170,6 +205,16 @@ fn bench_points(
             stage: "total",
             median_s: total_s,
             iters: Some(fit.iterations),
+        },
+        StageResult {
+            stage: "dmp",
+            median_s: dmp_s,
+            iters: None,
+        },
+        StageResult {
+            stage: "promp",
+            median_s: promp_s,
+            iters: None,
         },
     ])
 }

@@ -17,6 +17,9 @@ from dtaidistance import dtw, dtw_ndim
 import sklearn
 from sklearn.mixture import GaussianMixture
 import gmr
+import movement_primitives
+from movement_primitives.dmp import DMP
+from movement_primitives.promp import ProMP
 
 
 def resample(demos, points):
@@ -58,6 +61,24 @@ def regress(gm, queries):
     return model.predict(np.array([0]), queries[:, None])
 
 
+def dmp_fit_rollout(t, y, points):
+    dmp = DMP(n_dims=2, execution_time=t[-1] - t[0], dt=(t[-1] - t[0]) / (points - 1), n_weights_per_dim=30)
+    dmp.imitate(t - t[0], y)
+    dmp.configure(start_y=y[0], goal_y=y[-1])
+    return dmp.open_loop()
+
+
+def promp_fit_condition(resampled):
+    ts = np.array([(t - t[0]) / (t[-1] - t[0]) for t, _ in resampled])
+    ys = np.array([y for _, y in resampled])
+    promp = ProMP(n_dims=2, n_weights_per_dim=20)
+    promp.imitate(ts, ys)
+    mean = promp.mean_trajectory(np.linspace(0, 1, 11))
+    promp = promp.condition_position(mean[3] + 1.0, y_cov=np.eye(2) * 1e-4, t=0.3, t_max=1.0)
+    promp = promp.condition_position(mean[10] + 1.0, y_cov=np.eye(2) * 1e-4, t=1.0, t_max=1.0)
+    return promp
+
+
 def timed(f, repeats):
     f()
     times = []
@@ -89,6 +110,10 @@ def main():
         ("gmm_em", "scikit-learn " + sklearn.__version__, timed(lambda: fit_gmm(rows, k, tol), repeats), int(gm.n_iter_)),
         ("gmr", "gmr " + gmr.__version__ + " (means only)", timed(lambda: regress(gm, queries), repeats), None),
         ("total", "dtaidistance + scikit-learn + gmr", timed(total, max(3, repeats // 2)), int(gm.n_iter_)),
+        ("dmp", "movement_primitives " + movement_primitives.__version__,
+         timed(lambda: dmp_fit_rollout(resampled[0][0], resampled[0][1], p), repeats), None),
+        ("promp", "movement_primitives " + movement_primitives.__version__,
+         timed(lambda: promp_fit_condition(resampled), max(3, repeats // 4)), None),
     ]
     for stage, peer, median, iters in lines:
         print(json.dumps({"stage": stage, "peer": peer, "points": p, "demos": len(demos), "k": k,

@@ -7,11 +7,11 @@ set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 cache="${LFD_CACHE:-$HOME/.cache/lfd-studio}"
 venv="$cache/peers-venv"
-if ! "$venv/bin/python" -c "import numpy, scipy, sklearn, dtaidistance, gmr" 2>/dev/null; then
-  echo "setting up the peers venv in $venv (numpy, scipy, scikit-learn, dtaidistance, gmr)…" >&2
+if ! "$venv/bin/python" -c "import numpy, scipy, sklearn, dtaidistance, gmr, movement_primitives, pytransform3d" 2>/dev/null; then
+  echo "setting up the peers venv in $venv (numpy, scipy, scikit-learn, dtaidistance, gmr, movement_primitives)…" >&2
   python3 -m venv "$venv"
   "$venv/bin/pip" install --quiet --disable-pip-version-check \
-    numpy scipy scikit-learn dtaidistance gmr >&2
+    numpy scipy scikit-learn dtaidistance gmr movement_primitives pytransform3d >&2
 fi
 case "${1:-}" in
   bench) exec "$venv/bin/python" "$here/peers.py" "$2" ;;

@@ -224,15 +224,33 @@ impl ForcingTarget {
     }
 }
 
+/// Exponents beyond this give basis values below e^-40 ≈ 4e-18: treated as 0.
+const NEGLIGIBLE_EXPONENT: f64 = 40.0;
+
 /// `ψᵢ(s) s / Σ ψ` for every basis: the features the weights multiply.
-fn features(centers: &[f64], widths: &[f64], s: f64, out: &mut [f64]) {
+/// Returns the range of basis indices that are not negligible (the basis is
+/// local, so most exps are skipped).
+fn features(centers: &[f64], widths: &[f64], s: f64, out: &mut [f64]) -> std::ops::Range<usize> {
     let mut sum = 0.0;
-    for ((o, c), h) in out.iter_mut().zip(centers).zip(widths) {
-        *o = (-h * (s - c) * (s - c)).exp();
+    let (mut lo, mut hi) = (usize::MAX, 0);
+    for (i, ((o, c), h)) in out.iter_mut().zip(centers).zip(widths).enumerate() {
+        let exponent = h * (s - c) * (s - c);
+        *o = if exponent < NEGLIGIBLE_EXPONENT {
+            lo = lo.min(i);
+            hi = i + 1;
+            (-exponent).exp()
+        } else {
+            0.0
+        };
         sum += *o;
     }
     let scale = if sum > 1e-300 { s / sum } else { 0.0 };
     out.iter_mut().for_each(|o| *o *= scale);
+    if lo == usize::MAX {
+        0..0
+    } else {
+        lo..hi
+    }
 }
 
 fn regress(
@@ -264,10 +282,10 @@ fn regress(
             let mut atb = nalgebra::DVector::<f64>::zeros(n);
             let mut row = vec![0.0; n];
             for (s, f) in phase.iter().zip(target) {
-                features(centers, widths, *s, &mut row);
-                for a in 0..n {
+                let active = features(centers, widths, *s, &mut row);
+                for a in active.clone() {
                     atb[a] += row[a] * f;
-                    for b in 0..n {
+                    for b in active.clone() {
                         ata[(a, b)] += row[a] * row[b];
                     }
                 }
@@ -316,11 +334,8 @@ impl Dmp {
     pub fn forcing(&self, k: usize, s: f64) -> f64 {
         let n = self.params.n_basis;
         let mut f = vec![0.0; n];
-        features(&self.centers, &self.widths, s, &mut f);
-        f.iter()
-            .zip(&self.weights[k * n..(k + 1) * n])
-            .map(|(a, b)| a * b)
-            .sum()
+        let active = features(&self.centers, &self.widths, s, &mut f);
+        active.map(|i| f[i] * self.weights[k * n + i]).sum()
     }
 
     /// Basis activations `ψᵢ(s)` (for plots).
@@ -334,8 +349,17 @@ impl Dmp {
 
     /// Integrates the DMP from `config` (defaults: as demonstrated).
     pub fn rollout(&self, config: &DmpConfig) -> Result<Stroke> {
-        let mut scratch = vec![0.0; self.params.n_basis];
         let n = self.params.n_basis;
+        let mut scratch = vec![0.0; n];
+        let forcing = |s: f64, f: &mut [f64]| {
+            let active = features(&self.centers, &self.widths, s, &mut scratch);
+            for (k, fk) in f.iter_mut().enumerate() {
+                *fk = active
+                    .clone()
+                    .map(|i| scratch[i] * self.weights[k * n + i])
+                    .sum();
+            }
+        };
         integrate(
             &self.params,
             self.dim,
@@ -343,20 +367,14 @@ impl Dmp {
             &self.goal,
             self.tau,
             config,
-            |s, k| {
-                features(&self.centers, &self.widths, s, &mut scratch);
-                scratch
-                    .iter()
-                    .zip(&self.weights[k * n..(k + 1) * n])
-                    .map(|(a, b)| a * b)
-                    .sum()
-            },
+            forcing,
         )
     }
 }
 
 /// Checks a rollout configuration and integrates the transformation system
-/// with `forcing(s, k)` (Euler with 10 sub-steps per output sample).
+/// with `forcing(s, f)` filling the forcing term of every DOF (semi-implicit
+/// Euler with sub-steps).
 fn integrate(
     params: &DmpParams,
     dim: usize,
@@ -364,7 +382,7 @@ fn integrate(
     demo_goal: &[f64],
     demo_tau: f64,
     config: &DmpConfig,
-    mut forcing: impl FnMut(f64, usize) -> f64,
+    mut forcing: impl FnMut(f64, &mut [f64]),
 ) -> Result<Stroke> {
     let start = config.start.clone().unwrap_or_else(|| demo_start.to_vec());
     let goal = config.goal.clone().unwrap_or_else(|| demo_goal.to_vec());
@@ -391,8 +409,12 @@ fn integrate(
     }
     let steps = ((horizon * tau / dt).round() as usize).clamp(1, 1_000_000);
     let (k_gain, d_gain) = (params.stiffness(), params.alpha_z);
-    let substeps = 10;
+    // Sub-steps keep h·ω ≤ 0.05 for the spring's natural frequency
+    // ω = √K / τ (semi-implicit Euler is then accurate to well under 1%).
+    let omega = k_gain.sqrt() / tau;
+    let substeps = ((dt * omega / 0.05).ceil() as usize).clamp(1, 1000);
     let h = dt / substeps as f64;
+    let mut f = vec![0.0; dim];
     let mut x = start.clone();
     let mut v = vec![0.0; dim];
     let mut s = 1.0f64;
@@ -402,8 +424,9 @@ fn integrate(
     positions.extend_from_slice(&x);
     for step in 0..steps {
         for _ in 0..substeps {
+            forcing(s, &mut f);
             for k in 0..dim {
-                let f = forcing(s, k);
+                let f = f[k];
                 let accel = match params.scaling {
                     Scaling::Classic => {
                         k_gain * (goal[k] - x[k]) - d_gain * v[k] + (goal[k] - start[k]) * f
@@ -487,7 +510,13 @@ impl DmpGmr {
         let outputs: Vec<usize> = (1..=self.dim).collect();
         let gmr = self.gmm.condition(&[0], &outputs)?;
         let alpha_s = self.params.alpha_s;
-        let mut cached = (f64::NAN, vec![0.0; self.dim]);
+        let forcing = |s: f64, f: &mut [f64]| {
+            // The GMM's input is normalised time: recover it from the phase.
+            let u = (-s.max(1e-300).ln() / alpha_s).clamp(0.0, 1.5);
+            if let Ok(p) = gmr.predict_many(&[u]) {
+                f.copy_from_slice(&p.means);
+            }
+        };
         integrate(
             &self.params,
             self.dim,
@@ -495,16 +524,7 @@ impl DmpGmr {
             &self.goal,
             self.tau,
             config,
-            |s, k| {
-                // The GMM's input is normalised time: recover it from the phase.
-                if s != cached.0 {
-                    let u = (-s.max(1e-300).ln() / alpha_s).clamp(0.0, 1.5);
-                    if let Ok(p) = gmr.predict(&[u]) {
-                        cached = (s, p.mean.as_slice().to_vec());
-                    }
-                }
-                cached.1[k]
-            },
+            forcing,
         )
     }
 }

@@ -90,20 +90,35 @@ impl ProMpParams {
                     got: demo.len(),
                 });
             }
-            let z: Vec<f64> = demo.normalized_time().times().to_vec();
-            let phi = DMatrix::from_fn(z.len(), n, |r, c| basis.value(c, z[r]));
-            let mut normal = phi.transpose() * &phi;
-            for i in 0..n {
-                normal[(i, i)] += self.ridge.max(1e-12);
+            // Normal equations accumulated sample by sample: (ΦᵀΦ + λI) w = Φᵀ y.
+            let z = demo.normalized_time();
+            let mut normal = DMatrix::<f64>::zeros(n, n);
+            let mut rhs = DMatrix::<f64>::zeros(n, d);
+            let mut row = vec![0.0; n];
+            for (zr, y) in z.times().iter().zip(demo.points()) {
+                basis.values(*zr, &mut row);
+                for a in 0..n {
+                    for b in a..n {
+                        normal[(a, b)] += row[a] * row[b];
+                    }
+                    for k in 0..d {
+                        rhs[(a, k)] += row[a] * y[k];
+                    }
+                }
+            }
+            for a in 0..n {
+                for b in 0..a {
+                    normal[(a, b)] = normal[(b, a)];
+                }
+                normal[(a, a)] += self.ridge.max(1e-12);
             }
             let chol = normal
                 .cholesky()
                 .ok_or_else(|| Error::Numerical("ProMP regression is singular".into()))?;
+            let solution = chol.solve(&rhs);
             let mut w = DVector::zeros(d * n);
             for k in 0..d {
-                let y = DVector::from_iterator(demo.len(), demo.points().map(|p| p[k]));
-                let wk = chol.solve(&(phi.transpose() * y));
-                w.rows_mut(k * n, n).copy_from(&wk);
+                w.rows_mut(k * n, n).copy_from(&solution.column(k));
             }
             weights.push(w);
             duration += demo.duration() / demos.len() as f64;
@@ -147,28 +162,32 @@ impl Basis {
         }
     }
 
-    fn raw(&self, z: f64) -> impl Iterator<Item = f64> + '_ {
-        self.centers
+    /// `φ_c(z)` for every basis, normalised so that `Σ_c φ_c(z) = 1`.
+    fn values(&self, z: f64, out: &mut [f64]) {
+        let mut sum = 0.0;
+        for (o, c) in out.iter_mut().zip(&self.centers) {
+            *o = (-(z - c).powi(2) / (2.0 * self.h)).exp();
+            sum += *o;
+        }
+        out.iter_mut().for_each(|o| *o /= sum);
+    }
+
+    /// `dφ_c/dz` for every basis.
+    fn derivatives(&self, z: f64, out: &mut [f64]) {
+        let b: Vec<f64> = self
+            .centers
             .iter()
-            .map(move |c| (-(z - c).powi(2) / (2.0 * self.h)).exp())
-    }
-
-    /// `φ_c(z)`, normalised so that `Σ_c φ_c(z) = 1`.
-    fn value(&self, c: usize, z: f64) -> f64 {
-        let sum: f64 = self.raw(z).sum();
-        (-(z - self.centers[c]).powi(2) / (2.0 * self.h)).exp() / sum
-    }
-
-    /// `dφ_c/dz`.
-    fn derivative(&self, c: usize, z: f64) -> f64 {
-        let b: Vec<f64> = self.raw(z).collect();
+            .map(|c| (-(z - c).powi(2) / (2.0 * self.h)).exp())
+            .collect();
         let db: Vec<f64> = b
             .iter()
             .zip(&self.centers)
             .map(|(bi, ci)| -bi * (z - ci) / self.h)
             .collect();
         let (s, ds): (f64, f64) = (b.iter().sum(), db.iter().sum());
-        (db[c] * s - b[c] * ds) / (s * s)
+        for (c, o) in out.iter_mut().enumerate() {
+            *o = (db[c] * s - b[c] * ds) / (s * s);
+        }
     }
 }
 
@@ -216,15 +235,16 @@ impl ProMp {
     fn psi(&self, z: f64, derivative: bool) -> DMatrix<f64> {
         let (n, d) = (self.params.n_basis, self.dim);
         let basis = self.basis();
+        let mut row = vec![0.0; n];
+        if derivative {
+            basis.derivatives(z, &mut row);
+        } else {
+            basis.values(z, &mut row);
+        }
         let mut psi = DMatrix::zeros(d * n, d);
-        for c in 0..n {
-            let v = if derivative {
-                basis.derivative(c, z)
-            } else {
-                basis.value(c, z)
-            };
+        for (c, v) in row.iter().enumerate() {
             for k in 0..d {
-                psi[(k * n + c, k)] = v;
+                psi[(k * n + c, k)] = *v;
             }
         }
         psi
