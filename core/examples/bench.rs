@@ -11,7 +11,7 @@
 //! (core/scripts/peers.sh sets up their venv) and prints the ratio per stage.
 //! The `dmp` (fit 30 basis + rollout of P points) and `promp` (fit 20 basis on
 //! the 7 demos + condition on 2 via-points) stages compare with
-//! movement_primitives.
+//! `movement_primitives`.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
