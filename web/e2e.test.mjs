@@ -178,6 +178,24 @@ test('a malformed or future session file shows an error and changes nothing', as
   assert.equal(s.demos, 3);
 });
 
+test('switch to the DMP, drag its goal: the rollout ends there', async () => {
+  await page.mouse.click(600, 460);
+  await page.keyboard.press('2');
+  let s = await status((s) => s.model === 'DMP' && s.view === 'model' && s.dmp_goal_screen);
+  const [gx, gy] = s.dmp_goal_screen;
+  const goalBefore = s.dmp_goal;
+  await page.mouse.move(gx, gy);
+  await page.mouse.down();
+  for (let k = 1; k <= 6; k++) await page.mouse.move(gx - 10 * k, gy + 8 * k);
+  await page.mouse.up();
+  s = await status((s) => s.dmp_goal && Math.abs(s.dmp_goal[0] - goalBefore[0]) > 20);
+  assert.equal(s.demos, 3, 'dragging the handle drew nothing');
+  const [ex, ey] = s.rollout_end, [tx, ty] = s.dmp_goal;
+  assert.ok(Math.hypot(ex - tx, ey - ty) < 5, `rollout ends at ${s.rollout_end}, goal ${s.dmp_goal}`);
+  assert.ok(Math.abs(s.dmp_goal_screen[0] - (gx - 60)) < 3 && Math.abs(s.dmp_goal_screen[1] - (gy + 48)) < 3,
+    `the goal follows the pointer: ${s.dmp_goal_screen} vs ${[gx - 60, gy + 48]}`);
+});
+
 test('a panic is shown in the page, not a blank canvas', async () => {
   await page.evaluate(() => { try { window.lfdTestPanic(); } catch (e) { /* the panic unwinds into JS */ } });
   const text = await page.textContent('#lfd-message');

@@ -7,6 +7,7 @@ use lfd_core::gmm::{select_k_by_bic, Gmm, GmmParams};
 use lfd_core::pipeline::{refit, PipelineOutput, PipelineParams, StageTimings};
 use lfd_core::trajectory::{time_position_rows, Stroke};
 
+use crate::models::Models;
 use crate::session::{FitParams, Session};
 
 /// Seconds from an arbitrary origin: `Instant` natively, `performance.now()`
@@ -52,6 +53,8 @@ pub struct Fitter {
     /// Demos left out of the fit (fewer than two samples).
     pub skipped: usize,
     pub fits: usize,
+    /// DMP, DMP+GMR and ProMP fitted on the same aligned demos.
+    pub models: Option<Models>,
 }
 
 /// The core pipeline's parameters for the studio's settings and K.
@@ -82,6 +85,7 @@ impl Fitter {
         self.kind = Some(kind);
         if demos.is_empty() {
             self.output = None;
+            self.models = None;
             self.error = None;
             self.bic_scores.clear();
             return;
@@ -89,6 +93,7 @@ impl Fitter {
         let result = self.fit_demos(&demos, &session.params, kind);
         match result {
             Ok(out) => {
+                self.models = Some(Models::fit(&out, session));
                 self.output = Some(out);
                 self.error = None;
             }

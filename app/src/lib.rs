@@ -3,6 +3,7 @@
 //!
 //! - [`session`]: the versioned session format (demos, parameters, view).
 //! - [`fit`]: the refit loop (preview while drawing, full on pen-up).
+//! - [`models`]: DMP, DMP+GMR and ProMP on the same aligned demos.
 //! - [`paint`]: painting a session on the drawing plane — shared by the
 //!   window, the web page and the headless renderer.
 //! - [`plots`]: time plots, the DTW matrix, EM's log-likelihood.
@@ -13,6 +14,7 @@
 
 pub mod app;
 pub mod fit;
+pub mod models;
 pub mod paint;
 pub mod plots;
 #[cfg(not(target_arch = "wasm32"))]

@@ -7,7 +7,7 @@ use lfd_core::gmr::GmrTrajectory;
 use lfd_core::trajectory::Stroke;
 
 use crate::fit::Fitter;
-use crate::session::{Camera, Session, View};
+use crate::session::{Camera, ModelKind, Session, View};
 
 /// Distinct colours for demonstrations.
 pub const PALETTE: [Color32; 8] = [
@@ -127,7 +127,7 @@ pub fn plane_marginals(gmm: &Gmm, dims: [usize; 2]) -> Vec<([f64; 2], [f64; 4])>
         .collect()
 }
 
-fn polyline(painter: &Painter, t: &Transform, s: &Stroke, pen: Pen) {
+pub fn polyline(painter: &Painter, t: &Transform, s: &Stroke, pen: Pen) {
     let points: Vec<Pos2> = s.points().map(|p| t.to_screen([p[0], p[1]])).collect();
     if points.len() == 1 {
         painter.circle_filled(points[0], pen.width * 1.5, pen.color);
@@ -154,31 +154,120 @@ pub fn paint_ellipses(painter: &Painter, t: &Transform, gmm: &Gmm) {
     }
 }
 
-/// Draws the GMR mean and its covariance tube: the 1σ and 2σ ellipse of the
-/// conditional covariance at every query, faint, so they add up to a tube
-/// (as pbdlib draws it). Unlike an offset envelope it cannot fold over
-/// itself where the path turns sharply.
-pub fn paint_regression(painter: &Painter, t: &Transform, regression: &GmrTrajectory) {
-    let n = regression.len();
-    if n < 2 || regression.output_dim < 2 {
+/// Draws a mean path and its covariance tube: the 1σ and 2σ ellipse of the
+/// covariance at every sample, faint, so they add up to a tube (as pbdlib
+/// draws it). Unlike an offset envelope it cannot fold over itself where the
+/// path turns sharply. `covariance(i)` is row-major `q × q` (q ≥ 2).
+pub fn paint_tube<'a>(
+    painter: &Painter,
+    t: &Transform,
+    n: usize,
+    mean: impl Fn(usize) -> [f64; 2],
+    covariance: impl Fn(usize) -> &'a [f64],
+    q: usize,
+    color: Color32,
+) {
+    if n < 2 || q < 2 {
         return;
     }
-    let q = regression.output_dim;
-    let mean = |i: usize| [regression.mean(i)[0], regression.mean(i)[1]];
     for (n_sigma, alpha) in [(2.0, 7u8), (1.0, 12)] {
-        let color = Color32::from_rgba_unmultiplied(60, 100, 220, alpha);
+        let fill = Color32::from_rgba_unmultiplied(color.r(), color.g(), color.b(), alpha);
         for i in 0..n {
-            let c = regression.covariance(i);
+            let c = covariance(i);
             let cov = [c[0], c[1], c[q], c[q + 1]];
             let pts: Vec<Pos2> = ellipse_points(mean(i), cov, n_sigma, 32)
                 .into_iter()
                 .map(|p| t.to_screen(p))
                 .collect();
-            painter.add(Shape::convex_polygon(pts, color, Pen::NONE));
+            painter.add(Shape::convex_polygon(pts, fill, Pen::NONE));
         }
     }
     let line: Vec<Pos2> = (0..n).map(|i| t.to_screen(mean(i))).collect();
     painter.add(Shape::line(line, Pen::new(2.5, MEAN)));
+}
+
+/// Draws the GMR mean and its covariance tube.
+pub fn paint_regression(painter: &Painter, t: &Transform, regression: &GmrTrajectory) {
+    if regression.output_dim < 2 {
+        return;
+    }
+    paint_tube(
+        painter,
+        t,
+        regression.len(),
+        |i| [regression.mean(i)[0], regression.mean(i)[1]],
+        |i| regression.covariance(i),
+        regression.output_dim,
+        TUBE,
+    );
+}
+
+pub const TUBE: Color32 = Color32::from_rgb(60, 100, 220);
+pub const START: Color32 = Color32::from_rgb(30, 150, 60);
+pub const GOAL: Color32 = Color32::from_rgb(200, 40, 40);
+/// Radius of the draggable handles, screen points.
+pub const HANDLE_RADIUS: f32 = 7.0;
+
+/// Draws the selected movement model's reproduction and its handles.
+pub fn paint_model(
+    painter: &Painter,
+    t: &Transform,
+    session: &Session,
+    fitter: &Fitter,
+    kind: ModelKind,
+) {
+    let Some(models) = fitter.models.as_ref() else {
+        return;
+    };
+    match kind {
+        ModelKind::Gmr => {
+            if let Some(out) = &fitter.output {
+                paint_regression(painter, t, &out.regression);
+            }
+        }
+        ModelKind::Dmp | ModelKind::DmpGmr => {
+            if let Some(rollout) = models.reproduction(kind) {
+                polyline(painter, t, rollout, Pen::new(3.0, MEAN));
+            }
+            if let Some((start, goal)) = models.dmp_handles(session, kind) {
+                for (p, color) in [(start, START), (goal, GOAL)] {
+                    painter.circle(
+                        t.to_screen(p),
+                        HANDLE_RADIUS,
+                        color,
+                        Pen::new(1.5, Color32::WHITE),
+                    );
+                }
+            }
+        }
+        ModelKind::ProMp => {
+            for s in &models.promp_samples {
+                polyline(
+                    painter,
+                    t,
+                    s,
+                    Pen::new(1.0, Color32::from_rgb(120, 120, 140)),
+                );
+            }
+            if let Ok(traj) = &models.promp_trajectory {
+                let q = traj.mean.dim();
+                paint_tube(
+                    painter,
+                    t,
+                    traj.mean.len(),
+                    |i| [traj.mean.point(i)[0], traj.mean.point(i)[1]],
+                    |i| &traj.covariances[i * q * q..(i + 1) * q * q],
+                    q,
+                    Color32::from_rgb(140, 60, 200),
+                );
+            }
+            for v in &session.models.via_points {
+                let p = t.to_screen(v.position);
+                painter.circle_stroke(p, HANDLE_RADIUS, Pen::new(2.5, Color32::BLACK));
+                painter.circle_filled(p, 2.5, Color32::BLACK);
+            }
+        }
+    }
 }
 
 /// Paints the drawing plane of `session` for `view` (Demos, GMM or GMR; the
@@ -199,7 +288,7 @@ pub fn paint_canvas(
     let output = fitter.output.as_ref();
     let show_raw = layers.raw || view == View::Demos;
     if show_raw {
-        let faded = matches!(view, View::Gmr) && layers.regression;
+        let faded = (view == View::Gmr && layers.regression) || view == View::Model;
         for (i, demo) in session.demos.iter().enumerate() {
             let mut color = demo_color(i);
             if faded {
@@ -227,6 +316,9 @@ pub fn paint_canvas(
             }
             if layers.regression && view == View::Gmr {
                 paint_regression(painter, transform, &out.regression);
+            }
+            if view == View::Model {
+                paint_model(painter, transform, session, fitter, session.models.kind);
             }
         }
     }

@@ -270,3 +270,168 @@ pub fn em_plot(ui: &mut egui::Ui, history: &[f64], current: usize) {
             plot.vline(VLine::new("shown", current as f64).color(ELLIPSE));
         });
 }
+
+/// DMP internals for the reference demo: the forcing term it needs vs the
+/// learned one (per degree of freedom), the basis activations and the
+/// canonical phase, all over normalised time.
+pub fn dmp_plots(ui: &mut egui::Ui, fitter: &Fitter) {
+    let (Some(out), Some(models)) = (fitter.output.as_ref(), fitter.models.as_ref()) else {
+        ui.label("Draw a demonstration to see the DMP's forcing term.");
+        return;
+    };
+    let dmp = match &models.dmp {
+        Ok(d) => d,
+        Err(e) => {
+            ui.colored_label(Color32::from_rgb(200, 30, 30), format!("DMP: {e}"));
+            return;
+        }
+    };
+    let reference = &out.alignment.aligned[out.alignment.reference];
+    let Ok((phase, targets)) = dmp.params.forcing_target(reference) else {
+        return;
+    };
+    let alpha = dmp.params.alpha_s;
+    let u_of = |s: f64| -s.max(1e-300).ln() / alpha;
+    let height = (ui.available_height() / 3.0 - 12.0).max(70.0);
+    ui.label(
+        "Forcing term: target from the reference demo (thin) and learned (thick), per coordinate",
+    );
+    Plot::new("dmp_forcing")
+        .height(height)
+        .allow_scroll(false)
+        .x_axis_label("t / τ")
+        .show(ui, |plot| {
+            for (k, target) in targets.iter().enumerate() {
+                let color = demo_color(k);
+                let pts: Vec<[f64; 2]> = phase
+                    .iter()
+                    .zip(target)
+                    .map(|(s, f)| [u_of(*s), *f])
+                    .collect();
+                plot.line(
+                    Line::new(
+                        format!("target {}", ["x", "y"][k.min(1)]),
+                        PlotPoints::from(pts),
+                    )
+                    .color(color)
+                    .width(1.0),
+                );
+                let learned: Vec<[f64; 2]> = phase
+                    .iter()
+                    .map(|s| [u_of(*s), dmp.forcing(k, *s)])
+                    .collect();
+                plot.line(
+                    Line::new(
+                        format!("learned {}", ["x", "y"][k.min(1)]),
+                        PlotPoints::from(learned),
+                    )
+                    .color(color)
+                    .width(2.5),
+                );
+            }
+        });
+    ui.label(format!(
+        "Basis activations psi_i ({} basis functions, centres evenly spaced in time)",
+        dmp.params.n_basis
+    ));
+    Plot::new("dmp_basis")
+        .height(height)
+        .allow_scroll(false)
+        .x_axis_label("t / τ")
+        .show(ui, |plot| {
+            let us: Vec<f64> = (0..200).map(|i| f64::from(i) / 199.0).collect();
+            for i in 0..dmp.params.n_basis {
+                let pts: Vec<[f64; 2]> = us
+                    .iter()
+                    .map(|u| [*u, dmp.activations((-alpha * u).exp())[i]])
+                    .collect();
+                plot.line(
+                    Line::new(format!("psi {i}"), PlotPoints::from(pts))
+                        .color(demo_color(i))
+                        .width(1.0),
+                );
+            }
+        });
+    ui.label(format!(
+        "Canonical phase s(t) = exp(-α t / τ), α = {alpha:.2}"
+    ));
+    Plot::new("dmp_phase")
+        .height(height)
+        .allow_scroll(false)
+        .x_axis_label("t / τ")
+        .show(ui, |plot| {
+            let pts: Vec<[f64; 2]> = (0..100)
+                .map(|i| {
+                    let u = f64::from(i) / 99.0;
+                    [u, (-alpha * u).exp()]
+                })
+                .collect();
+            plot.line(Line::new("s", PlotPoints::from(pts)).color(MEAN).width(2.0));
+        });
+}
+
+/// Every model on the same demos, side by side, with the metrics table.
+pub fn compare_view(ui: &mut egui::Ui, session: &Session, fitter: &Fitter) {
+    let Some(models) = fitter.models.as_ref() else {
+        ui.label("Draw demonstrations to compare the models.");
+        return;
+    };
+    let avail = ui.available_size();
+    let cell = Vec2::new(
+        (avail.x / 2.0 - 6.0).max(60.0),
+        ((avail.y - 130.0) / 2.0).max(60.0),
+    );
+    let kinds = crate::session::ModelKind::ALL;
+    for row in kinds.chunks(2) {
+        ui.horizontal(|ui| {
+            for &kind in row {
+                let (response, painter) = ui.allocate_painter(cell, egui::Sense::hover());
+                let t = Transform {
+                    rect: response.rect,
+                    camera: crate::paint::camera_to_fit(session, response.rect.size()),
+                };
+                painter.rect_filled(response.rect, 0.0, BACKGROUND);
+                for (i, demo) in session.demos.iter().enumerate() {
+                    for s in demo.strokes() {
+                        crate::paint::polyline(
+                            &painter,
+                            &t,
+                            s,
+                            Pen::new(1.0, demo_color(i).gamma_multiply(0.4)),
+                        );
+                    }
+                }
+                crate::paint::paint_model(&painter, &t, session, fitter, kind);
+                painter.text(
+                    response.rect.left_top() + Vec2::new(6.0, 4.0),
+                    egui::Align2::LEFT_TOP,
+                    kind.label(),
+                    egui::FontId::proportional(14.0),
+                    Color32::from_gray(40),
+                );
+            }
+        });
+    }
+    ui.add_space(4.0);
+    ui.label("Against the mean of the DTW-aligned demos:");
+    egui::Grid::new("metrics").striped(true).show(ui, |ui| {
+        for h in ["model", "RMSE", "DTW", "final error", "mean sq. jerk"] {
+            ui.strong(h);
+        }
+        ui.end_row();
+        for (kind, m) in &models.metrics {
+            ui.label(kind.label());
+            match m {
+                Ok(m) => {
+                    for v in [m.rmse, m.dtw, m.final_error, m.jerk] {
+                        ui.label(format!("{v:.3e}"));
+                    }
+                }
+                Err(e) => {
+                    ui.label(e);
+                }
+            }
+            ui.end_row();
+        }
+    });
+}

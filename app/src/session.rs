@@ -31,10 +31,27 @@ pub enum View {
     Dtw,
     /// x(t), y(t) with the GMM ellipses in (t, x) and (t, y).
     Time,
+    /// The selected movement model (GMR, DMP, DMP+GMR, ProMP) with its
+    /// handles: start/goal, via-points.
+    Model,
+    /// DMP internals: forcing term target vs learned, basis activations,
+    /// canonical phase.
+    Dmp,
+    /// All models side by side on the same demos, with metrics.
+    Compare,
 }
 
 impl View {
-    pub const ALL: [Self; 5] = [Self::Demos, Self::Gmm, Self::Gmr, Self::Dtw, Self::Time];
+    pub const ALL: [Self; 8] = [
+        Self::Demos,
+        Self::Gmm,
+        Self::Gmr,
+        Self::Dtw,
+        Self::Time,
+        Self::Model,
+        Self::Dmp,
+        Self::Compare,
+    ];
 
     pub fn label(self) -> &'static str {
         match self {
@@ -43,6 +60,9 @@ impl View {
             Self::Gmr => "GMR",
             Self::Dtw => "DTW",
             Self::Time => "Time plots",
+            Self::Model => "Model",
+            Self::Dmp => "DMP plots",
+            Self::Compare => "Compare",
         }
     }
 
@@ -53,6 +73,9 @@ impl View {
             Self::Gmr => "gmr",
             Self::Dtw => "dtw",
             Self::Time => "time",
+            Self::Model => "model",
+            Self::Dmp => "dmp",
+            Self::Compare => "compare",
         }
     }
 
@@ -91,6 +114,75 @@ impl Default for FitParams {
             resample: 100,
             regularization: 1e-3,
             seed: 0,
+        }
+    }
+}
+
+/// The movement models the studio reproduces the demos with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ModelKind {
+    /// GMR of position on time (the mean and covariance tube).
+    #[default]
+    Gmr,
+    /// A DMP learned from the reference demonstration.
+    Dmp,
+    /// One DMP whose forcing term is GMR over all demos (Li et al. 2018).
+    DmpGmr,
+    /// A ProMP over all demos, conditioned on via-points.
+    ProMp,
+}
+
+impl ModelKind {
+    pub const ALL: [Self; 4] = [Self::Gmr, Self::Dmp, Self::DmpGmr, Self::ProMp];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Gmr => "GMR",
+            Self::Dmp => "DMP",
+            Self::DmpGmr => "DMP+GMR",
+            Self::ProMp => "ProMP",
+        }
+    }
+}
+
+/// A ProMP via-point the user placed: position at a phase in [0, 1].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ViaPointSetting {
+    pub phase: f64,
+    pub position: [f64; 2],
+}
+
+/// The selected model and its handles.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ModelSettings {
+    pub kind: ModelKind,
+    /// DMP start and goal (world coordinates); `None`: as demonstrated.
+    pub dmp_start: Option<[f64; 2]>,
+    pub dmp_goal: Option<[f64; 2]>,
+    /// Duration relative to the demonstrations (DMP τ, ProMP phase speed).
+    pub duration_scale: f64,
+    pub dmp_basis: usize,
+    pub promp_basis: usize,
+    pub via_points: Vec<ViaPointSetting>,
+    /// Observation noise variance of via-points (world units²).
+    pub via_noise: f64,
+    /// ProMP samples to draw (0: none).
+    pub samples: usize,
+}
+
+impl Default for ModelSettings {
+    fn default() -> Self {
+        Self {
+            kind: ModelKind::Gmr,
+            dmp_start: None,
+            dmp_goal: None,
+            duration_scale: 1.0,
+            dmp_basis: 30,
+            promp_basis: 20,
+            via_points: Vec::new(),
+            via_noise: 1.0,
+            samples: 0,
         }
     }
 }
@@ -160,10 +252,12 @@ impl Default for ViewState {
 
 /// One studio session.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct Session {
     pub demos: Vec<Demonstration>,
     pub params: FitParams,
     pub view: ViewState,
+    pub models: ModelSettings,
 }
 
 #[derive(Serialize)]
@@ -228,6 +322,13 @@ impl Session {
                     first.dim()
                 ));
             }
+        }
+        let m = &self.models;
+        if m.dmp_basis < 2
+            || m.promp_basis < 2
+            || !(m.duration_scale.is_finite() && m.duration_scale > 0.0)
+        {
+            return Err("invalid model settings (basis counts or duration)".into());
         }
         let p = &self.params;
         if p.k == 0

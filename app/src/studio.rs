@@ -10,8 +10,8 @@ use lfd_core::trajectory::{time_position_rows, Demonstration, Stroke};
 
 use crate::fit::{clock, FitKind, Fitter};
 use crate::paint::{camera_to_fit, paint_canvas, Transform};
-use crate::plots::{dtw_for, dtw_view, em_plot, time_plots, DtwCache};
-use crate::session::{Session, View};
+use crate::plots::{compare_view, dmp_plots, dtw_for, dtw_view, em_plot, time_plots, DtwCache};
+use crate::session::{ModelKind, Session, ViaPointSetting, View};
 
 /// Something the platform must do with files.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -69,6 +69,18 @@ pub struct Studio {
     camera_fitted: bool,
     /// Show per-stage timings over the canvas (off in snapshot images).
     pub show_hud: bool,
+    /// The handle being dragged in the model view.
+    dragging: Option<Handle>,
+    /// The canvas' last world→screen mapping (for the status of tests).
+    last_transform: Option<Transform>,
+}
+
+/// Something on the canvas the user can drag.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Handle {
+    DmpStart,
+    DmpGoal,
+    Via(usize),
 }
 
 impl Studio {
@@ -91,6 +103,8 @@ impl Studio {
             teach: None,
             camera_fitted: false,
             show_hud: true,
+            dragging: None,
+            last_transform: None,
         };
         studio.refit();
         studio
@@ -247,6 +261,18 @@ impl Studio {
     pub fn status_json(&self) -> String {
         let out = self.fitter.output.as_ref();
         let timings = self.fitter.timings();
+        let kind = self.session.models.kind;
+        let models = self.fitter.models.as_ref();
+        let handles = models.and_then(|m| m.dmp_handles(&self.session, kind));
+        let screen = |p: [f64; 2]| {
+            self.last_transform.map(|t| {
+                let s = t.to_screen(p);
+                [s.x, s.y]
+            })
+        };
+        let rollout_end = models
+            .and_then(|m| m.reproduction(kind))
+            .map(|r| r.point(r.len() - 1).to_vec());
         serde_json::json!({
             "demos": self.session.demos.len(),
             "strokes": self.session.demos.iter().map(|d| d.strokes().len()).sum::<usize>(),
@@ -266,6 +292,12 @@ impl Studio {
             "notice_is_error": self.notice.as_ref().is_some_and(|n| n.is_error),
             "view": self.session.view.view.name(),
             "generation": self.generation,
+            "model": self.session.models.kind.label(),
+            "dmp_goal": handles.map(|h| h.1),
+            "dmp_goal_screen": handles.and_then(|h| screen(h.1)),
+            "dmp_start_screen": handles.and_then(|h| screen(h.0)),
+            "rollout_end": rollout_end,
+            "via_points": self.session.models.via_points.len(),
         })
         .to_string()
     }
@@ -306,13 +338,19 @@ impl Studio {
     }
 
     fn shortcuts(&mut self, ui: &egui::Ui) {
-        let (undo, redo, next) = ui.input_mut(|i| {
+        let (undo, redo, next, model) = ui.input_mut(|i| {
             let undo = i.consume_key(egui::Modifiers::COMMAND, Key::Z);
             let redo = i.consume_key(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, Key::Z)
                 || i.consume_key(egui::Modifiers::COMMAND, Key::Y);
             let next = i.consume_key(egui::Modifiers::NONE, Key::N);
-            (undo, redo, next)
+            let model = [Key::Num1, Key::Num2, Key::Num3, Key::Num4]
+                .iter()
+                .position(|k| i.consume_key(egui::Modifiers::NONE, *k));
+            (undo, redo, next, model)
         });
+        if let Some(m) = model {
+            self.select_model(ModelKind::ALL[m]);
+        }
         if redo {
             self.redo();
         } else if undo {
@@ -407,6 +445,9 @@ impl Studio {
             let best = self.fitter.model().map_or(0, |m| m.k());
             ui.label(format!("BIC chose K = {best}"));
         }
+
+        ui.separator();
+        self.model_controls(ui);
 
         ui.separator();
         ui.heading("Layers");
@@ -538,8 +579,10 @@ impl Studio {
     pub fn view_ui(&mut self, ui: &mut egui::Ui, view: View) {
         use_light_theme(ui.ctx());
         match view {
-            View::Demos | View::Gmm | View::Gmr => self.canvas(ui, view),
+            View::Demos | View::Gmm | View::Gmr | View::Model => self.canvas(ui, view),
             View::Time => time_plots(ui, &self.fitter),
+            View::Dmp => dmp_plots(ui, &self.fitter),
+            View::Compare => compare_view(ui, &self.session, &self.fitter),
             View::Dtw => self.dtw_ui(ui),
         }
     }
@@ -602,6 +645,7 @@ impl Studio {
             rect,
             camera: self.session.view.camera,
         };
+        self.last_transform = Some(transform);
         let shown_model = self
             .teach
             .as_ref()
@@ -657,6 +701,203 @@ impl Studio {
         painter.galley(bg.min + Vec2::splat(3.0), galley, Color32::from_gray(60));
     }
 
+    /// Selects the movement model and shows it.
+    pub fn select_model(&mut self, kind: ModelKind) {
+        self.session.models.kind = kind;
+        self.session.view.view = View::Model;
+        self.dirty = true;
+    }
+
+    /// Re-runs the models' reproductions after a handle moved.
+    fn handles_changed(&mut self) {
+        if let Some(models) = &mut self.fitter.models {
+            models.reproduce(&self.session);
+        }
+        self.dirty = true;
+    }
+
+    fn handle_at(&self, transform: &Transform, pos: egui::Pos2) -> Option<Handle> {
+        let near =
+            |p: [f64; 2]| transform.to_screen(p).distance(pos) <= crate::paint::HANDLE_RADIUS + 4.0;
+        let kind = self.session.models.kind;
+        if let Some((start, goal)) = self
+            .fitter
+            .models
+            .as_ref()
+            .and_then(|m| m.dmp_handles(&self.session, kind))
+        {
+            if near(goal) {
+                return Some(Handle::DmpGoal);
+            }
+            if near(start) {
+                return Some(Handle::DmpStart);
+            }
+        }
+        if kind == ModelKind::ProMp {
+            return self
+                .session
+                .models
+                .via_points
+                .iter()
+                .position(|v| near(v.position))
+                .map(Handle::Via);
+        }
+        None
+    }
+
+    /// Dragging DMP start/goal, adding/moving/removing ProMP via-points.
+    /// Returns true when the pointer was used here (so it does not draw).
+    fn model_handles(
+        &mut self,
+        ui: &egui::Ui,
+        response: &egui::Response,
+        transform: &Transform,
+    ) -> bool {
+        let press = ui.input(|i| i.pointer.press_origin());
+        if response.drag_started_by(PointerButton::Primary) {
+            self.dragging = press.and_then(|p| self.handle_at(transform, p));
+        }
+        if let Some(handle) = self.dragging {
+            if let Some(p) = response.interact_pointer_pos() {
+                let w = transform.to_world(p);
+                match handle {
+                    Handle::DmpStart => self.session.models.dmp_start = Some(w),
+                    Handle::DmpGoal => self.session.models.dmp_goal = Some(w),
+                    Handle::Via(i) => {
+                        if let Some(v) = self.session.models.via_points.get_mut(i) {
+                            v.position = w;
+                        }
+                    }
+                }
+                self.handles_changed();
+            }
+            if response.drag_stopped() {
+                self.dragging = None;
+            }
+            return true;
+        }
+        if self.session.models.kind != ModelKind::ProMp {
+            return false;
+        }
+        let pointer = response.interact_pointer_pos();
+        if response.secondary_clicked() {
+            if let Some(Handle::Via(i)) = pointer.and_then(|p| self.handle_at(transform, p)) {
+                self.session.models.via_points.remove(i);
+                self.handles_changed();
+                return true;
+            }
+        }
+        if response.clicked() {
+            if let Some(p) = pointer {
+                self.add_via_point(transform.to_world(p));
+                return true;
+            }
+        }
+        false
+    }
+
+    /// A ProMP via-point at `position`, its phase taken from the nearest
+    /// point of the current mean.
+    pub fn add_via_point(&mut self, position: [f64; 2]) {
+        let phase = self
+            .fitter
+            .models
+            .as_ref()
+            .and_then(|m| m.promp_trajectory.as_ref().ok())
+            .map(|t| {
+                let n = t.mean.len();
+                let nearest = (0..n)
+                    .min_by(|&a, &b| {
+                        let d = |i: usize| {
+                            let q = t.mean.point(i);
+                            (q[0] - position[0]).powi(2) + (q[1] - position[1]).powi(2)
+                        };
+                        d(a).total_cmp(&d(b))
+                    })
+                    .unwrap_or(0);
+                nearest as f64 / (n - 1).max(1) as f64
+            });
+        if let Some(phase) = phase {
+            self.session
+                .models
+                .via_points
+                .push(ViaPointSetting { phase, position });
+            self.handles_changed();
+        }
+    }
+
+    fn model_controls(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Model");
+        let before = self.session.models.clone();
+        let mut kind = self.session.models.kind;
+        ui.horizontal_wrapped(|ui| {
+            for (i, k) in ModelKind::ALL.into_iter().enumerate() {
+                if ui
+                    .selectable_label(kind == k, k.label())
+                    .on_hover_text(format!("key {}", i + 1))
+                    .clicked()
+                {
+                    kind = k;
+                }
+            }
+        });
+        if kind != self.session.models.kind {
+            self.select_model(kind);
+        }
+        let m = &mut self.session.models;
+        ui.add(
+            egui::Slider::new(&mut m.duration_scale, 0.25..=4.0)
+                .logarithmic(true)
+                .text("duration ×"),
+        );
+        match m.kind {
+            ModelKind::Dmp | ModelKind::DmpGmr => {
+                ui.add(egui::Slider::new(&mut m.dmp_basis, 5..=80).text("DMP basis"));
+                ui.label("Drag the green start and red goal handles.");
+                if ui.button("Reset start and goal").clicked() {
+                    m.dmp_start = None;
+                    m.dmp_goal = None;
+                }
+            }
+            ModelKind::ProMp => {
+                ui.add(egui::Slider::new(&mut m.promp_basis, 5..=60).text("ProMP basis"));
+                ui.add(
+                    egui::Slider::new(&mut m.via_noise, 1e-4..=100.0)
+                        .logarithmic(true)
+                        .text("via-point noise"),
+                );
+                ui.add(egui::Slider::new(&mut m.samples, 0..=20).text("samples"));
+                ui.label("Click to add a via-point, drag to move, right-click to remove.");
+                let mut remove = None;
+                for (i, v) in m.via_points.iter().enumerate() {
+                    ui.horizontal(|ui| {
+                        ui.label(format!(
+                            "via {i}: phase {:.2} at ({:.0}, {:.0})",
+                            v.phase, v.position[0], v.position[1]
+                        ));
+                        if ui.small_button("x").clicked() {
+                            remove = Some(i);
+                        }
+                    });
+                }
+                if let Some(i) = remove {
+                    m.via_points.remove(i);
+                }
+            }
+            ModelKind::Gmr => {}
+        }
+        let changed = self.session.models != before;
+        let refit = changed
+            && (self.session.models.dmp_basis != before.dmp_basis
+                || self.session.models.promp_basis != before.promp_basis);
+        if refit {
+            self.refit();
+            self.dirty = true;
+        } else if changed {
+            self.handles_changed();
+        }
+    }
+
     fn handle_pointer(&mut self, ui: &egui::Ui, response: &egui::Response, transform: &Transform) {
         // Zoom about the pointer.
         if response.hovered() {
@@ -690,6 +931,9 @@ impl Studio {
             cam.center[0] -= d.x / cam.zoom;
             cam.center[1] -= d.y / cam.zoom;
             self.dirty = true;
+        }
+        if self.session.view.view == View::Model && self.model_handles(ui, response, transform) {
+            return;
         }
         // Draw with the primary button (mouse, pen or touch).
         let now = ui.input(|i| i.time);

@@ -4,7 +4,7 @@
 
 use egui::{Pos2, Vec2};
 use egui_kittest::Harness;
-use lfd_studio::{Session, Studio};
+use lfd_studio::{Session, Studio, View};
 
 const SIZE: Vec2 = Vec2::new(1000.0, 700.0);
 
@@ -185,4 +185,124 @@ fn parameters_change_the_fit() {
     s.start_em_teach();
     let teach = s.teach.as_ref().unwrap();
     assert_eq!(teach.fit.snapshots.len(), teach.fit.iterations + 1);
+}
+
+#[test]
+fn dragging_the_dmp_goal_moves_the_rollout_end() {
+    let mut h = harness(Session::sample());
+    h.key_press(egui::Key::Num2);
+    h.step();
+    h.step();
+    assert_eq!(
+        h.state().session.models.kind,
+        lfd_studio::session::ModelKind::Dmp
+    );
+    assert_eq!(h.state().session.view.view, View::Model);
+    let status: serde_json::Value = serde_json::from_str(&h.state().status_json()).unwrap();
+    let goal = status["dmp_goal_screen"].as_array().unwrap();
+    let from = Pos2::new(
+        goal[0].as_f64().unwrap() as f32,
+        goal[1].as_f64().unwrap() as f32,
+    );
+    let to = from + Vec2::new(-80.0, 60.0);
+    let demos_before = h.state().session.demos.len();
+    h.drag_at(from);
+    h.step();
+    for k in 1..=8 {
+        h.hover_at(from + (to - from) * (k as f32 / 8.0));
+        h.step();
+    }
+    h.drop_at(to);
+    h.step();
+    h.step();
+    let s = h.state();
+    assert_eq!(
+        s.session.demos.len(),
+        demos_before,
+        "dragging a handle draws no demo"
+    );
+    let goal = s.session.models.dmp_goal.expect("the goal moved");
+    let end = s
+        .fitter
+        .models
+        .as_ref()
+        .unwrap()
+        .reproduction(lfd_studio::session::ModelKind::Dmp)
+        .unwrap();
+    let end = end.point(end.len() - 1);
+    let extent = 320.0;
+    assert!(
+        ((end[0] - goal[0]).powi(2) + (end[1] - goal[1]).powi(2)).sqrt() < 0.03 * extent,
+        "rollout ends at {end:?}, goal {goal:?}"
+    );
+    let screen: serde_json::Value = serde_json::from_str(&s.status_json()).unwrap();
+    let g = screen["dmp_goal_screen"].as_array().unwrap();
+    assert!(
+        (g[0].as_f64().unwrap() as f32 - to.x).abs() < 2.0
+            && (g[1].as_f64().unwrap() as f32 - to.y).abs() < 2.0
+    );
+}
+
+#[test]
+fn promp_via_points_by_clicking() {
+    let mut h = harness(Session::sample());
+    h.state_mut()
+        .select_model(lfd_studio::session::ModelKind::ProMp);
+    h.run_steps(2);
+    let t = h
+        .state()
+        .fitter
+        .models
+        .as_ref()
+        .unwrap()
+        .promp_trajectory
+        .as_ref()
+        .unwrap()
+        .mean
+        .clone();
+    let p = t.point(t.len() / 3);
+    // A via-point 8 world units off the mean (within the demos' spread).
+    let target = [p[0], p[1] + 8.0];
+    let status: serde_json::Value = serde_json::from_str(&h.state().status_json()).unwrap();
+    assert_eq!(status["via_points"], 0);
+    h.state_mut().add_via_point(target);
+    let s = h.state();
+    assert_eq!(s.session.models.via_points.len(), 1);
+    let via = s.session.models.via_points[0];
+    assert!((via.phase - 1.0 / 3.0).abs() < 0.05, "phase {}", via.phase);
+    let traj = s
+        .fitter
+        .models
+        .as_ref()
+        .unwrap()
+        .promp_trajectory
+        .as_ref()
+        .unwrap();
+    let i = (via.phase * (traj.mean.len() - 1) as f64).round() as usize;
+    let q = traj.mean.point(i);
+    assert!(
+        ((q[0] - target[0]).powi(2) + (q[1] - target[1]).powi(2)).sqrt() < 3.0,
+        "mean {q:?} vs via {target:?}"
+    );
+}
+
+#[test]
+fn comparison_has_metrics_for_every_model() {
+    let h = harness(Session::sample());
+    let models = h.state().fitter.models.as_ref().unwrap();
+    assert_eq!(models.metrics.len(), 4);
+    for (kind, m) in &models.metrics {
+        let m = m.as_ref().unwrap_or_else(|e| panic!("{kind:?}: {e}"));
+        assert!(
+            m.rmse.is_finite()
+                && m.dtw.is_finite()
+                && m.final_error.is_finite()
+                && m.jerk.is_finite()
+        );
+        assert!(
+            m.rmse < 40.0,
+            "{kind:?} reproduces the mean demo (RMSE {})",
+            m.rmse
+        );
+    }
 }

@@ -38,6 +38,68 @@ fn view_time() {
 }
 
 #[test]
+fn view_dmp() {
+    snapshot(View::Dmp);
+}
+
+#[test]
+fn view_compare() {
+    snapshot(View::Compare);
+}
+
+/// The sample with a model selected and its handles moved.
+fn model_session(kind: lfd_studio::session::ModelKind) -> Session {
+    let mut session = Session::sample();
+    session.models.kind = kind;
+    session.models.dmp_goal = Some([140.0, 60.0]);
+    session.models.via_points = vec![
+        lfd_studio::session::ViaPointSetting {
+            phase: 0.3,
+            position: [-108.0, -50.0],
+        },
+        lfd_studio::session::ViaPointSetting {
+            phase: 0.7,
+            position: [108.0, 95.0],
+        },
+    ];
+    session.models.samples = 5;
+    session
+}
+
+#[test]
+fn view_model_dmp() {
+    let mut harness = view_harness(
+        headless_studio(model_session(lfd_studio::session::ModelKind::Dmp)),
+        View::Model,
+        [640.0, 480.0],
+    );
+    harness.run_steps(4);
+    harness.snapshot("view_model_dmp");
+}
+
+#[test]
+fn view_model_dmp_gmr() {
+    let mut harness = view_harness(
+        headless_studio(model_session(lfd_studio::session::ModelKind::DmpGmr)),
+        View::Model,
+        [640.0, 480.0],
+    );
+    harness.run_steps(4);
+    harness.snapshot("view_model_dmp_gmr");
+}
+
+#[test]
+fn view_model_promp() {
+    let mut harness = view_harness(
+        headless_studio(model_session(lfd_studio::session::ModelKind::ProMp)),
+        View::Model,
+        [640.0, 480.0],
+    );
+    harness.run_steps(4);
+    harness.snapshot("view_model_promp");
+}
+
+#[test]
 fn whole_studio() {
     let mut harness = egui_kittest::Harness::builder()
         .with_size(egui::Vec2::new(1100.0, 700.0))

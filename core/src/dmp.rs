@@ -130,6 +130,14 @@ impl DmpParams {
         (centers, widths)
     }
 
+    /// The forcing term a demonstration needs: `(phase per sample,
+    /// target per DOF per sample)` — what the weights are fitted to.
+    pub fn forcing_target(&self, demo: &Stroke) -> Result<(Vec<f64>, Vec<Vec<f64>>)> {
+        self.check()?;
+        let target = ForcingTarget::new(self, demo)?;
+        Ok((target.phase, target.values))
+    }
+
     /// Learns a DMP from one demonstration (times in seconds, `dim` DOFs).
     pub fn fit(&self, demo: &Stroke) -> Result<Dmp> {
         self.check()?;
