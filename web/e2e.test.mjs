@@ -42,6 +42,18 @@ async function status(predicate = () => true, timeout = 60000) {
   return handle.jsonValue();
 }
 
+/** Like `status`, but the predicate runs in node (it may use test variables). */
+async function until(predicate, timeout = 30000) {
+  const end = Date.now() + timeout;
+  let last = null;
+  while (Date.now() < end) {
+    last = await page.evaluate(() => window.lfdStatus && window.lfdStatus());
+    if (last && predicate(last)) return last;
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  throw new Error(`status never matched; last: ${JSON.stringify(last)}`);
+}
+
 /** Minimal PNG decoder (8-bit RGB/RGBA, non-interlaced): what playwright's screenshots are. */
 function decodePng(buf) {
   let pos = 8, width = 0, height = 0, channels = 4;
@@ -188,7 +200,7 @@ test('switch to the DMP, drag its goal: the rollout ends there', async () => {
   await page.mouse.down();
   for (let k = 1; k <= 6; k++) await page.mouse.move(gx - 10 * k, gy + 8 * k);
   await page.mouse.up();
-  s = await status((s) => s.dmp_goal && Math.abs(s.dmp_goal[0] - goalBefore[0]) > 20);
+  s = await until((s) => s.dmp_goal && Math.abs(s.dmp_goal[0] - goalBefore[0]) > 20);
   assert.equal(s.demos, 3, 'dragging the handle drew nothing');
   const [ex, ey] = s.rollout_end, [tx, ty] = s.dmp_goal;
   assert.ok(Math.hypot(ex - tx, ey - ty) < 5, `rollout ends at ${s.rollout_end}, goal ${s.dmp_goal}`);

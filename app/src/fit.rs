@@ -93,8 +93,10 @@ impl Fitter {
         let result = self.fit_demos(&demos, &session.params, kind);
         match result {
             Ok(out) => {
-                self.models = Some(Models::fit(&out, session));
                 self.output = Some(out);
+                // The movement models are fitted when a view shows them.
+                self.models = None;
+                self.ensure_models(session);
                 self.error = None;
             }
             Err(e) => self.error = Some(e.to_string()),
@@ -132,6 +134,18 @@ impl Fitter {
             FitKind::Full => None,
         };
         refit(demos, &pipeline_params(params, k), warm.as_ref(), &clock)
+    }
+
+    /// Fits DMP, DMP+GMR and ProMP on the current output when the session
+    /// shows them (the model, DMP and comparison views) and they are missing.
+    pub fn ensure_models(&mut self, session: &Session) {
+        use crate::session::View;
+        let wanted = matches!(session.view.view, View::Model | View::Dmp | View::Compare);
+        if wanted && self.models.is_none() {
+            if let Some(out) = &self.output {
+                self.models = Some(Models::fit(out, session));
+            }
+        }
     }
 
     /// The fitted mixture, if any.

@@ -24,7 +24,7 @@ mod native {
         Render {
             /// Session JSON file (`-` or omitted: the embedded sample).
             session: Option<PathBuf>,
-            /// demos | gmm | gmr | dtw | time
+            /// demos | gmm | gmr | dtw | time | model | dmp | compare
             #[arg(long, default_value = "gmr")]
             view: String,
             #[arg(long)]
@@ -73,7 +73,7 @@ mod native {
         size: &str,
     ) -> Result<(), String> {
         let view = View::from_name(view).ok_or(format!(
-            "unknown view `{view}` (demos, gmm, gmr, dtw, time)"
+            "unknown view `{view}` (demos, gmm, gmr, dtw, time, model, dmp, compare)"
         ))?;
         let size = parse_size(size)?;
         let session = match session.filter(|p| p.as_os_str() != "-") {

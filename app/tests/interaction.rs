@@ -288,7 +288,13 @@ fn promp_via_points_by_clicking() {
 
 #[test]
 fn comparison_has_metrics_for_every_model() {
-    let h = harness(Session::sample());
+    let mut h = harness(Session::sample());
+    assert!(
+        h.state().fitter.models.is_none(),
+        "models are fitted only for the views that show them"
+    );
+    h.state_mut().session.view.view = View::Compare;
+    h.run_steps(2);
     let models = h.state().fitter.models.as_ref().unwrap();
     assert_eq!(models.metrics.len(), 4);
     for (kind, m) in &models.metrics {
