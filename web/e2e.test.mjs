@@ -196,6 +196,7 @@ test('switch to the DMP, drag its goal: the rollout ends there', async () => {
   let s = await status((s) => s.model === 'DMP' && s.view === 'model' && s.dmp_goal_screen);
   const [gx, gy] = s.dmp_goal_screen;
   const goalBefore = s.dmp_goal;
+  if (process.env.LFD_E2E_SHOTS) writeFileSync(join(process.env.LFD_E2E_SHOTS, 'dmp.png'), await page.screenshot());
   await page.mouse.move(gx, gy);
   await page.mouse.down();
   for (let k = 1; k <= 6; k++) await page.mouse.move(gx - 10 * k, gy + 8 * k);

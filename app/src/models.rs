@@ -100,7 +100,7 @@ impl Models {
                 let duration = Some(promp.duration * settings.duration_scale);
                 if settings.samples > 0 {
                     self.promp_samples = conditioned
-                        .sample(settings.samples, samples, duration, session.params.seed)
+                        .sample(settings.samples, samples, duration, settings.sample_seed)
                         .unwrap_or_default();
                 }
                 text(conditioned.trajectory(samples, duration))

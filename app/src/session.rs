@@ -169,6 +169,8 @@ pub struct ModelSettings {
     pub via_noise: f64,
     /// ProMP samples to draw (0: none).
     pub samples: usize,
+    /// Seed of the samples ("New samples" draws another set).
+    pub sample_seed: u64,
 }
 
 impl Default for ModelSettings {
@@ -183,6 +185,7 @@ impl Default for ModelSettings {
             via_points: Vec::new(),
             via_noise: 1.0,
             samples: 0,
+            sample_seed: 0,
         }
     }
 }

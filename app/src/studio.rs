@@ -322,7 +322,8 @@ impl Studio {
                 } else {
                     Color32::from_rgb(30, 110, 40)
                 };
-                ui.horizontal(|ui| {
+                // Wrapped: a long message must not widen the canvas.
+                ui.horizontal_wrapped(|ui| {
                     ui.colored_label(color, &n.text);
                     if ui.small_button("x").clicked() {
                         self.notice = None;
@@ -330,7 +331,13 @@ impl Studio {
                 });
             }
             if let Some(e) = &self.fitter.error {
-                ui.colored_label(Color32::from_rgb(200, 30, 30), format!("fit failed: {e}"));
+                ui.add(
+                    egui::Label::new(
+                        egui::RichText::new(format!("fit failed: {e}"))
+                            .color(Color32::from_rgb(200, 30, 30)),
+                    )
+                    .wrap(),
+                );
             }
             let view = self.session.view.view;
             self.view_ui(ui, view);
@@ -871,7 +878,13 @@ impl Studio {
                         .logarithmic(true)
                         .text("via-point noise"),
                 );
-                ui.add(egui::Slider::new(&mut m.samples, 0..=20).text("samples"));
+                ui.horizontal(|ui| {
+                    ui.add(egui::Slider::new(&mut m.samples, 0..=20).text("samples"));
+                    if ui.button("New samples").clicked() {
+                        m.samples = m.samples.max(5);
+                        m.sample_seed += 1;
+                    }
+                });
                 ui.label("Click to add a via-point, drag to move, right-click to remove.");
                 let mut remove = None;
                 for (i, v) in m.via_points.iter().enumerate() {
