@@ -861,28 +861,25 @@ fn kmeans_with(
     let mut counts = vec![0usize; k];
     for iteration in 0..max_iterations.max(1) {
         let mut changed = false;
-        for i in 0..n {
+        for (label, x) in labels.iter_mut().zip(data.chunks_exact(dim)) {
             let mut best = (f64::INFINITY, 0);
-            for c in 0..k {
-                let d = sq(point(i), &centers[c * dim..(c + 1) * dim]);
+            for (c, center) in centers.chunks_exact(dim).enumerate() {
+                let d = sq(x, center);
                 if d < best.0 {
                     best = (d, c);
                 }
             }
-            changed |= labels[i] != best.1;
-            labels[i] = best.1;
+            changed |= *label != best.1;
+            *label = best.1;
         }
         if !changed && iteration > 0 {
             break;
         }
         sums.iter_mut().for_each(|s| *s = 0.0);
         counts.iter_mut().for_each(|c| *c = 0);
-        for i in 0..n {
-            counts[labels[i]] += 1;
-            for (s, v) in sums[labels[i] * dim..(labels[i] + 1) * dim]
-                .iter_mut()
-                .zip(point(i))
-            {
+        for (&label, x) in labels.iter().zip(data.chunks_exact(dim)) {
+            counts[label] += 1;
+            for (s, v) in sums[label * dim..(label + 1) * dim].iter_mut().zip(x) {
                 *s += v;
             }
         }
