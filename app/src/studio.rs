@@ -713,6 +713,11 @@ impl Studio {
         painter.galley(bg.min + Vec2::splat(3.0), galley, Color32::from_gray(60));
     }
 
+    /// Where a world point was drawn on the last frame's canvas.
+    pub fn world_to_screen(&self, p: [f64; 2]) -> Option<egui::Pos2> {
+        self.last_transform.map(|t| t.to_screen(p))
+    }
+
     /// Selects the movement model and shows it.
     pub fn select_model(&mut self, kind: ModelKind) {
         self.session.models.kind = kind;

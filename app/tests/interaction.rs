@@ -265,7 +265,13 @@ fn promp_via_points_by_clicking() {
     let target = [p[0], p[1] + 8.0];
     let status: serde_json::Value = serde_json::from_str(&h.state().status_json()).unwrap();
     assert_eq!(status["via_points"], 0);
-    h.state_mut().add_via_point(target);
+    // Click on the canvas (press and release in place) at the target.
+    let at = h.state().world_to_screen(target).unwrap();
+    h.drag_at(at);
+    h.step();
+    h.drop_at(at);
+    h.step();
+    h.step();
     let s = h.state();
     assert_eq!(s.session.models.via_points.len(), 1);
     let via = s.session.models.via_points[0];
@@ -311,4 +317,85 @@ fn comparison_has_metrics_for_every_model() {
             m.rmse
         );
     }
+}
+
+#[test]
+fn promp_via_point_drag_and_remove() {
+    let mut h = harness(Session::sample());
+    h.state_mut()
+        .select_model(lfd_studio::session::ModelKind::ProMp);
+    h.run_steps(2);
+    let mean = h
+        .state()
+        .fitter
+        .models
+        .as_ref()
+        .unwrap()
+        .promp_trajectory
+        .as_ref()
+        .unwrap()
+        .mean
+        .clone();
+    let p = mean.point(mean.len() / 2);
+    h.state_mut().add_via_point([p[0], p[1] + 5.0]);
+    h.run_steps(2);
+    // Drag it 10 points down on screen.
+    let from = h
+        .state()
+        .world_to_screen(h.state().session.models.via_points[0].position)
+        .unwrap();
+    let to = from + Vec2::new(0.0, 10.0);
+    h.drag_at(from);
+    h.step();
+    for k in 1..=5 {
+        h.hover_at(from + (to - from) * (k as f32 / 5.0));
+        h.step();
+    }
+    h.drop_at(to);
+    h.step();
+    let moved = h
+        .state()
+        .world_to_screen(h.state().session.models.via_points[0].position)
+        .unwrap();
+    assert!(
+        (moved - to).length() < 1.5,
+        "the via-point follows the pointer: {moved:?} vs {to:?}"
+    );
+    assert_eq!(
+        h.state().session.demos.len(),
+        5,
+        "dragging a via-point draws nothing"
+    );
+    // The conditioned mean follows it.
+    let via = h.state().session.models.via_points[0];
+    let traj = h
+        .state()
+        .fitter
+        .models
+        .as_ref()
+        .unwrap()
+        .promp_trajectory
+        .as_ref()
+        .unwrap()
+        .mean
+        .clone();
+    let q = traj.point((via.phase * (traj.len() - 1) as f64).round() as usize);
+    assert!(((q[0] - via.position[0]).powi(2) + (q[1] - via.position[1]).powi(2)).sqrt() < 3.0);
+    // Right-click removes it.
+    h.event(egui::Event::PointerButton {
+        pos: moved,
+        button: egui::PointerButton::Secondary,
+        pressed: true,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.step();
+    h.event(egui::Event::PointerButton {
+        pos: moved,
+        button: egui::PointerButton::Secondary,
+        pressed: false,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.step();
+    h.step();
+    assert!(h.state().session.models.via_points.is_empty());
 }
