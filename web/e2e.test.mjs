@@ -204,7 +204,7 @@ test('switch to the DMP, drag its goal: the rollout ends there', async () => {
   s = await until((s) => s.dmp_goal && Math.abs(s.dmp_goal[0] - goalBefore[0]) > 20);
   assert.equal(s.demos, 3, 'dragging the handle drew nothing');
   const [ex, ey] = s.rollout_end, [tx, ty] = s.dmp_goal;
-  assert.ok(Math.hypot(ex - tx, ey - ty) < 5, `rollout ends at ${s.rollout_end}, goal ${s.dmp_goal}`);
+  assert.ok(Math.hypot(ex - tx, ey - ty) < 1, `rollout ends at ${s.rollout_end}, goal ${s.dmp_goal}`);
   assert.ok(Math.abs(s.dmp_goal_screen[0] - (gx - 60)) < 3 && Math.abs(s.dmp_goal_screen[1] - (gy + 48)) < 3,
     `the goal follows the pointer: ${s.dmp_goal_screen} vs ${[gx - 60, gy + 48]}`);
 });

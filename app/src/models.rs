@@ -29,6 +29,25 @@ pub struct Models {
     pub metrics: Vec<(ModelKind, Result<Metrics, String>)>,
 }
 
+/// DMP rollouts run for this many τ.
+const ROLLOUT_HORIZON: f64 = 3.0;
+
+/// The part of a reproduction that corresponds to the demonstrated movement:
+/// DMP rollouts without their settling tail.
+fn movement_part(r: &Stroke, kind: ModelKind, samples: usize) -> lfd_core::Result<Stroke> {
+    match kind {
+        ModelKind::Dmp | ModelKind::DmpGmr => {
+            let n = samples.min(r.len());
+            Stroke::new(
+                r.dim(),
+                r.times()[..n].to_vec(),
+                r.positions()[..n * r.dim()].to_vec(),
+            )
+        }
+        _ => Ok(r.clone()),
+    }
+}
+
 fn text<T>(r: lfd_core::Result<T>) -> Result<T, String> {
     r.map_err(|e| e.to_string())
 }
@@ -74,7 +93,9 @@ impl Models {
             goal: settings.dmp_goal.map(|p| p.to_vec()),
             tau: Some(tau * settings.duration_scale),
             dt: Some(tau * settings.duration_scale / (samples - 1) as f64),
-            horizon: None,
+            // Past τ the phase (1% at τ) has faded: the rollout settles on
+            // the goal, which is where the user put the handle.
+            horizon: Some(ROLLOUT_HORIZON),
         };
         self.dmp_rollout = match &self.dmp {
             Ok(dmp) => text(dmp.rollout(&config(dmp.tau))),
@@ -111,7 +132,10 @@ impl Models {
             .iter()
             .map(|&kind| {
                 let result = match (self.reproduction(kind), &self.mean_demo) {
-                    (Some(r), Some(mean)) => text(evaluate(r, mean, samples)),
+                    // Compare the movement itself (t ≤ τ), not the settling.
+                    (Some(r), Some(mean)) => text(
+                        movement_part(r, kind, samples).and_then(|r| evaluate(&r, mean, samples)),
+                    ),
                     (None, _) => Err("no reproduction".into()),
                     (_, None) => Err("no mean demo".into()),
                 };

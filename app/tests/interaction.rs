@@ -230,9 +230,9 @@ fn dragging_the_dmp_goal_moves_the_rollout_end() {
         .reproduction(lfd_studio::session::ModelKind::Dmp)
         .unwrap();
     let end = end.point(end.len() - 1);
-    let extent = 320.0;
+    // Within one world unit of a 320-unit drawing: the rollout settles there.
     assert!(
-        ((end[0] - goal[0]).powi(2) + (end[1] - goal[1]).powi(2)).sqrt() < 0.03 * extent,
+        ((end[0] - goal[0]).powi(2) + (end[1] - goal[1]).powi(2)).sqrt() < 1.0,
         "rollout ends at {end:?}, goal {goal:?}"
     );
     let screen: serde_json::Value = serde_json::from_str(&s.status_json()).unwrap();
