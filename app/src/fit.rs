@@ -96,7 +96,7 @@ impl Fitter {
                 self.output = Some(out);
                 // The movement models are fitted when a view shows them.
                 self.models = None;
-                self.ensure_models(session);
+                self.ensure_models(session, session.view.view);
                 self.error = None;
             }
             Err(e) => self.error = Some(e.to_string()),
@@ -136,11 +136,11 @@ impl Fitter {
         refit(demos, &pipeline_params(params, k), warm.as_ref(), &clock)
     }
 
-    /// Fits DMP, DMP+GMR and ProMP on the current output when the session
-    /// shows them (the model, DMP and comparison views) and they are missing.
-    pub fn ensure_models(&mut self, session: &Session) {
+    /// Fits DMP, DMP+GMR and ProMP on the current output when `view` shows
+    /// them (the model, DMP and comparison views) and they are missing.
+    pub fn ensure_models(&mut self, session: &Session, view: crate::session::View) {
         use crate::session::View;
-        let wanted = matches!(session.view.view, View::Model | View::Dmp | View::Compare);
+        let wanted = matches!(view, View::Model | View::Dmp | View::Compare);
         if wanted && self.models.is_none() {
             if let Some(out) = &self.output {
                 self.models = Some(Models::fit(out, session));

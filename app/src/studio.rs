@@ -585,11 +585,7 @@ impl Studio {
     /// this directly).
     pub fn view_ui(&mut self, ui: &mut egui::Ui, view: View) {
         use_light_theme(ui.ctx());
-        if matches!(view, View::Model | View::Dmp | View::Compare) && self.fitter.models.is_none() {
-            let mut session = self.session.clone();
-            session.view.view = view;
-            self.fitter.ensure_models(&session);
-        }
+        self.fitter.ensure_models(&self.session, view);
         match view {
             View::Demos | View::Gmm | View::Gmr | View::Model => self.canvas(ui, view),
             View::Time => time_plots(ui, &self.fitter),

@@ -49,6 +49,18 @@ fn draw(h: &mut Harness<'static, Studio>, points: &[Pos2]) -> bool {
     previewed
 }
 
+/// Presses at `from`, moves to `to` in `steps` steps, releases.
+fn drag_straight(h: &mut Harness<'static, Studio>, from: Pos2, to: Pos2, steps: usize) {
+    h.drag_at(from);
+    h.step();
+    for k in 1..=steps {
+        h.hover_at(from + (to - from) * (k as f32 / steps as f32));
+        h.step();
+    }
+    h.drop_at(to);
+    h.step();
+}
+
 #[test]
 fn drawing_strokes_fits_live_and_the_tube_follows_the_pen() {
     let mut h = harness(Session::default());
@@ -206,14 +218,7 @@ fn dragging_the_dmp_goal_moves_the_rollout_end() {
     );
     let to = from + Vec2::new(-80.0, 60.0);
     let demos_before = h.state().session.demos.len();
-    h.drag_at(from);
-    h.step();
-    for k in 1..=8 {
-        h.hover_at(from + (to - from) * (k as f32 / 8.0));
-        h.step();
-    }
-    h.drop_at(to);
-    h.step();
+    drag_straight(&mut h, from, to, 8);
     h.step();
     let s = h.state();
     assert_eq!(
@@ -345,14 +350,7 @@ fn promp_via_point_drag_and_remove() {
         .world_to_screen(h.state().session.models.via_points[0].position)
         .unwrap();
     let to = from + Vec2::new(0.0, 10.0);
-    h.drag_at(from);
-    h.step();
-    for k in 1..=5 {
-        h.hover_at(from + (to - from) * (k as f32 / 5.0));
-        h.step();
-    }
-    h.drop_at(to);
-    h.step();
+    drag_straight(&mut h, from, to, 5);
     let moved = h
         .state()
         .world_to_screen(h.state().session.models.via_points[0].position)

@@ -21,7 +21,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{ensure_finite, Error, Result};
+use crate::error::{check_basis_count, ensure_finite, Error, Result};
 use crate::gmm::{Gmm, GmmParams};
 use crate::trajectory::Stroke;
 
@@ -91,12 +91,7 @@ impl DmpParams {
     }
 
     pub fn check(&self) -> Result<()> {
-        if self.n_basis < 2 {
-            return Err(Error::invalid(
-                "n_basis",
-                "needs at least 2 basis functions",
-            ));
-        }
+        check_basis_count(self.n_basis)?;
         for (name, v) in [
             ("alpha_z", self.alpha_z),
             ("beta_z", self.beta_z),

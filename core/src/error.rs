@@ -84,3 +84,14 @@ pub(crate) fn ensure_finite(what: &'static str, values: &[f64], dim: usize) -> R
         None => Ok(()),
     }
 }
+
+/// Checks a basis-function count (movement primitives need at least two).
+pub(crate) fn check_basis_count(n_basis: usize) -> Result<()> {
+    if n_basis < 2 {
+        return Err(Error::invalid(
+            "n_basis",
+            "needs at least 2 basis functions",
+        ));
+    }
+    Ok(())
+}

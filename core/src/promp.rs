@@ -11,7 +11,7 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{ensure_finite, Error, Result};
+use crate::error::{check_basis_count, ensure_finite, Error, Result};
 use crate::trajectory::Stroke;
 
 /// ProMP hyper-parameters.
@@ -44,12 +44,7 @@ impl ProMpParams {
     }
 
     pub fn check(&self) -> Result<()> {
-        if self.n_basis < 2 {
-            return Err(Error::invalid(
-                "n_basis",
-                "needs at least 2 basis functions",
-            ));
-        }
+        check_basis_count(self.n_basis)?;
         for (name, v) in [
             ("width", self.width),
             ("ridge", self.ridge),
