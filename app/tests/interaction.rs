@@ -248,23 +248,25 @@ fn dragging_the_dmp_goal_moves_the_rollout_end() {
     );
 }
 
-#[test]
-fn promp_via_points_by_clicking() {
+/// The sample session with the ProMP selected and shown.
+fn promp_harness() -> Harness<'static, Studio> {
     let mut h = harness(Session::sample());
     h.state_mut()
         .select_model(lfd_studio::session::ModelKind::ProMp);
     h.run_steps(2);
-    let t = h
-        .state()
-        .fitter
-        .models
-        .as_ref()
-        .unwrap()
-        .promp_trajectory
-        .as_ref()
-        .unwrap()
-        .mean
-        .clone();
+    h
+}
+
+/// The ProMP's current (conditioned) mean trajectory.
+fn promp_mean(h: &Harness<'static, Studio>) -> lfd_core::trajectory::Stroke {
+    let models = h.state().fitter.models.as_ref().unwrap();
+    models.promp_trajectory.as_ref().unwrap().mean.clone()
+}
+
+#[test]
+fn promp_via_points_by_clicking() {
+    let mut h = promp_harness();
+    let t = promp_mean(&h);
     let p = t.point(t.len() / 3);
     // A via-point 8 world units off the mean (within the demos' spread).
     let target = [p[0], p[1] + 8.0];
@@ -326,21 +328,8 @@ fn comparison_has_metrics_for_every_model() {
 
 #[test]
 fn promp_via_point_drag_and_remove() {
-    let mut h = harness(Session::sample());
-    h.state_mut()
-        .select_model(lfd_studio::session::ModelKind::ProMp);
-    h.run_steps(2);
-    let mean = h
-        .state()
-        .fitter
-        .models
-        .as_ref()
-        .unwrap()
-        .promp_trajectory
-        .as_ref()
-        .unwrap()
-        .mean
-        .clone();
+    let mut h = promp_harness();
+    let mean = promp_mean(&h);
     let p = mean.point(mean.len() / 2);
     h.state_mut().add_via_point([p[0], p[1] + 5.0]);
     h.run_steps(2);
@@ -366,17 +355,7 @@ fn promp_via_point_drag_and_remove() {
     );
     // The conditioned mean follows it.
     let via = h.state().session.models.via_points[0];
-    let traj = h
-        .state()
-        .fitter
-        .models
-        .as_ref()
-        .unwrap()
-        .promp_trajectory
-        .as_ref()
-        .unwrap()
-        .mean
-        .clone();
+    let traj = promp_mean(&h);
     let q = traj.point((via.phase * (traj.len() - 1) as f64).round() as usize);
     assert!(((q[0] - via.position[0]).powi(2) + (q[1] - via.position[1]).powi(2)).sqrt() < 3.0);
     // Right-click removes it.
