@@ -11,12 +11,15 @@
 //! (core/scripts/peers.sh sets up their venv) and prints the ratio per stage.
 //! The `dmp` (fit 30 basis + rollout of P points) and `promp` (fit 20 basis on
 //! the 7 demos + condition on 2 via-points) stages compare with
-//! `movement_primitives`.
+//! `movement_primitives`. `arm_ik` solves the Baxter arm's IK (pen tip and
+//! axis) along the first demo mapped onto the page, P warm-started targets;
+//! its iteration count is the total over the P targets.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
+use lfd_core::arm::{Arm, IkOptions, IkTarget, Page, PageMapping};
 use lfd_core::dmp::{DmpConfig, DmpParams};
 use lfd_core::dtw::align;
 use lfd_core::pipeline::{refit, PipelineParams};
@@ -180,7 +183,42 @@ fn bench_points(
         let v = vias(&promp)?;
         promp.condition(&v).map(drop)
     })?;
+    // The arm: IK along the demo written on the page (P targets, warm-started).
+    let arm = Arm::baxter_left();
+    let page = Page::default();
+    let mapping = PageMapping::fit(&resampled[..1], &page, 0.7, true)?;
+    let targets: Vec<IkTarget> = resampled[0]
+        .points()
+        .map(|p| {
+            let [u, v] = mapping.to_page(p[0], p[1]);
+            IkTarget {
+                tip: page.point(u, v, 0.0),
+                axis: Some(-page.normal()),
+            }
+        })
+        .collect();
+    let ik_options = IkOptions::default();
+    let seed = arm
+        .solve_ik(&targets[0], &Arm::writing_posture(), &ik_options)
+        .joints;
+    let ik_s = stage(&mut || {
+        let solutions = arm.follow(&targets, &seed, &ik_options);
+        match solutions.iter().all(|s| s.converged) {
+            true => Ok(()),
+            false => Err(lfd_core::Error::Numerical("IK did not converge".into())),
+        }
+    })?;
+    let ik_iterations: usize = arm
+        .follow(&targets, &seed, &ik_options)
+        .iter()
+        .map(|s| s.iterations)
+        .sum();
     Ok(vec![
+        StageResult {
+            stage: "arm_ik",
+            median_s: ik_s,
+            iters: Some(ik_iterations),
+        },
         StageResult {
             stage: "dtw_align",
             median_s: dtw_s,

@@ -4,6 +4,8 @@
 //! One module per concept. Each follows one shape: validated parameters →
 //! `fit(...) -> Result<Model, Error>` → the model reproduces / conditions.
 //!
+//! - [`arm`]: the simulated 7-DOF Baxter arm: kinematics, IK, writing on a
+//!   page, PD tracking with dynamics, iterative learning control.
 //! - [`trajectory`]: strokes and demonstrations, resampling, derivatives,
 //!   smoothing, CSV.
 //! - [`dtw`]: dynamic time warping, alignment, medoid, DBA.
@@ -16,6 +18,7 @@
 //!   and the benchmark run.
 //! - `lasa` (native only): the LASA handwriting data set.
 
+pub mod arm;
 pub mod dmp;
 pub mod dtw;
 pub mod error;
