@@ -50,6 +50,10 @@ impl StudioApp {
         };
         let mut studio = Studio::new(session);
         studio.notice = notice;
+        if let Some(render_state) = &cc.wgpu_render_state {
+            crate::scene3d::install(render_state);
+            studio.gpu_scene = true;
+        }
         Self::with_studio(studio)
     }
 
@@ -148,6 +152,13 @@ impl StudioApp {
                     None
                 }
             },
+            FileRequest::ExportJointsCsv => match self.studio.joints_csv() {
+                Ok(text) => Some(text.into_bytes()),
+                Err(e) => {
+                    self.error(format!("joint CSV export failed: {e}"));
+                    None
+                }
+            },
             _ => None,
         }
     }
@@ -172,6 +183,7 @@ impl StudioApp {
             FileRequest::OpenSession | FileRequest::SaveSession => "session.json",
             FileRequest::ImportCsv | FileRequest::ExportCsv => "demos.csv",
             FileRequest::ExportPng => "lfd-studio.png",
+            FileRequest::ExportJointsCsv => "joints.csv",
         };
         self.prompt = Some((request, default.to_owned()));
     }
@@ -194,6 +206,7 @@ impl StudioApp {
             FileRequest::ImportCsv => "Import CSV",
             FileRequest::ExportCsv => "Export CSV",
             FileRequest::ExportPng => "Export PNG",
+            FileRequest::ExportJointsCsv => "Export joints CSV",
         };
         let mut keep = true;
         let mut go = false;
@@ -249,6 +262,11 @@ impl StudioApp {
                     self.write_file(request, "demos.csv", &bytes);
                 }
             }
+            FileRequest::ExportJointsCsv => {
+                if let Some(bytes) = self.export_bytes(request) {
+                    self.write_file(request, "joints.csv", &bytes);
+                }
+            }
             FileRequest::ExportPng => {}
         }
     }
@@ -256,7 +274,7 @@ impl StudioApp {
     fn write_file(&mut self, request: FileRequest, name: &str, bytes: &[u8]) {
         let mime = match request {
             FileRequest::ExportPng => "image/png",
-            FileRequest::ExportCsv => "text/csv",
+            FileRequest::ExportCsv | FileRequest::ExportJointsCsv => "text/csv",
             _ => "application/json",
         };
         match crate::web::download(name, mime, bytes) {

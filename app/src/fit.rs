@@ -137,10 +137,13 @@ impl Fitter {
     }
 
     /// Fits DMP, DMP+GMR and ProMP on the current output when `view` shows
-    /// them (the model, DMP and comparison views) and they are missing.
+    /// them (the model, DMP, comparison and arm views) and they are missing.
     pub fn ensure_models(&mut self, session: &Session, view: crate::session::View) {
         use crate::session::View;
-        let wanted = matches!(view, View::Model | View::Dmp | View::Compare);
+        let wanted = matches!(
+            view,
+            View::Model | View::Dmp | View::Compare | View::Arm | View::Joints
+        );
         if wanted && self.models.is_none() {
             if let Some(out) = &self.output {
                 self.models = Some(Models::fit(out, session));

@@ -7,18 +7,22 @@
 //! - [`paint`]: painting a session on the drawing plane — shared by the
 //!   window, the web page and the headless renderer.
 //! - [`plots`]: time plots, the DTW matrix, EM's log-likelihood.
+//! - [`arm_view`]: the arm writing the model: 3D view, joint plots, ILC.
+//! - [`scene3d`]: the wgpu paint-callback renderer of the 3D view.
 //! - [`studio`]: the platform-independent UI state and widgets.
 //! - [`app`]: the eframe app (persistence, files, PNG export).
 //! - `render` (native): headless offscreen rendering with wgpu.
 //! - `web` (wasm32): the browser entry and its JS hooks.
 
 pub mod app;
+pub mod arm_view;
 pub mod fit;
 pub mod models;
 pub mod paint;
 pub mod plots;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod render;
+pub mod scene3d;
 pub mod session;
 pub mod studio;
 #[cfg(target_arch = "wasm32")]

@@ -154,6 +154,14 @@ impl Models {
         }
     }
 
+    /// The selected model's reproduction without a DMP's settling tail: the
+    /// motion the arm writes.
+    pub fn movement(&self, session: &Session) -> Option<Stroke> {
+        let kind = session.models.kind;
+        let r = self.reproduction(kind)?;
+        movement_part(r, kind, session.params.resample.max(2)).ok()
+    }
+
     /// The start and goal the DMP handles sit at.
     pub fn dmp_handles(&self, session: &Session, kind: ModelKind) -> Option<([f64; 2], [f64; 2])> {
         let (start, goal) = match kind {

@@ -13,15 +13,25 @@ pub fn headless_studio(session: Session) -> Studio {
     studio
 }
 
-/// A harness drawing one view of `studio`, `size` logical points, on wgpu.
+/// A harness drawing one view of `studio`, `size` logical points, on wgpu
+/// (the predictable renderer options of kittest's default, with the 3D
+/// view's pipelines installed).
 pub fn view_harness<'a>(
-    studio: Studio,
+    mut studio: Studio,
     view: View,
     size: [f32; 2],
 ) -> egui_kittest::Harness<'a, Studio> {
+    let render_state = egui_kittest::wgpu::create_render_state(
+        egui_kittest::wgpu::default_wgpu_setup(),
+        eframe::egui_wgpu::RendererOptions::PREDICTABLE,
+    );
+    crate::scene3d::install(&render_state);
+    studio.gpu_scene = true;
     egui_kittest::Harness::builder()
         .with_size(egui::Vec2::new(size[0], size[1]))
-        .wgpu()
+        .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
+            render_state,
+        ))
         .build_ui_state(
             move |ui, studio: &mut Studio| {
                 egui::CentralPanel::default_margins().show(ui, |ui| studio.view_ui(ui, view));

@@ -39,10 +39,15 @@ pub enum View {
     Dmp,
     /// All models side by side on the same demos, with metrics.
     Compare,
+    /// The simulated Baxter arm writing the selected model on a page (3D).
+    Arm,
+    /// The arm's seven joint angles for the demos and the model (Li et al.
+    /// 2018, Fig. 6).
+    Joints,
 }
 
 impl View {
-    pub const ALL: [Self; 8] = [
+    pub const ALL: [Self; 10] = [
         Self::Demos,
         Self::Gmm,
         Self::Gmr,
@@ -51,6 +56,8 @@ impl View {
         Self::Model,
         Self::Dmp,
         Self::Compare,
+        Self::Arm,
+        Self::Joints,
     ];
 
     pub fn label(self) -> &'static str {
@@ -63,6 +70,8 @@ impl View {
             Self::Model => "Model",
             Self::Dmp => "DMP plots",
             Self::Compare => "Compare",
+            Self::Arm => "Arm",
+            Self::Joints => "Joint plots",
         }
     }
 
@@ -76,6 +85,8 @@ impl View {
             Self::Model => "model",
             Self::Dmp => "dmp",
             Self::Compare => "compare",
+            Self::Arm => "arm",
+            Self::Joints => "joints",
         }
     }
 
@@ -190,6 +201,42 @@ impl Default for ModelSettings {
     }
 }
 
+/// The arm view: ILC, playback and camera.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ArmSettings {
+    /// ILC trials to run on the model's joint trajectory.
+    pub ilc_trials: usize,
+    /// ILC learning rate α.
+    pub learning_rate: f64,
+    /// Closed-loop bandwidth of the joint PD controllers (rad/s).
+    pub bandwidth: f64,
+    /// The arm writes this many times slower than the demos were drawn.
+    pub slowdown: f64,
+    /// The trial the arm plays (1-based; 0 or past the end: the last).
+    pub shown_trial: usize,
+    /// Playback speed (× real time).
+    pub speed: f64,
+    /// Draw the ink of the first trial and of the shown trial.
+    pub first_ink: bool,
+    pub camera: crate::scene3d::OrbitCamera,
+}
+
+impl Default for ArmSettings {
+    fn default() -> Self {
+        Self {
+            ilc_trials: 10,
+            learning_rate: 1.0,
+            bandwidth: 12.0,
+            slowdown: 3.0,
+            shown_trial: 0,
+            speed: 1.0,
+            first_ink: true,
+            camera: crate::scene3d::OrbitCamera::default(),
+        }
+    }
+}
+
 /// Which layers the canvas draws.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(default)]
@@ -261,6 +308,7 @@ pub struct Session {
     pub params: FitParams,
     pub view: ViewState,
     pub models: ModelSettings,
+    pub arm: ArmSettings,
 }
 
 #[derive(Serialize)]

@@ -8,6 +8,9 @@ use lfd_core::dtw::Reference;
 use lfd_core::gmm::{GmmFit, GmmParams};
 use lfd_core::trajectory::{time_position_rows, Demonstration, Stroke};
 
+use crate::arm_view::{
+    arm_view, ensure_arm, ilc_panel, joint_plots, toggle_play, ArmCache, ArmPlayback,
+};
 use crate::fit::{clock, FitKind, Fitter};
 use crate::paint::{camera_to_fit, paint_canvas, Transform};
 use crate::plots::{compare_view, dmp_plots, dtw_for, dtw_view, em_plot, time_plots, DtwCache};
@@ -21,6 +24,8 @@ pub enum FileRequest {
     ImportCsv,
     ExportCsv,
     ExportPng,
+    /// The arm's joint trajectory (time + 7 angles) as CSV.
+    ExportJointsCsv,
 }
 
 /// A message shown above the canvas.
@@ -73,6 +78,11 @@ pub struct Studio {
     dragging: Option<Handle>,
     /// The canvas' last world→screen mapping (for the status of tests).
     last_transform: Option<Transform>,
+    /// The arm writing the selected model (computed for the arm views).
+    arm: Option<ArmCache>,
+    pub arm_playback: ArmPlayback,
+    /// The platform set up the 3D renderer (`scene3d::install`).
+    pub gpu_scene: bool,
 }
 
 /// Something on the canvas the user can drag.
@@ -105,6 +115,9 @@ impl Studio {
             show_hud: true,
             dragging: None,
             last_transform: None,
+            arm: None,
+            arm_playback: ArmPlayback::default(),
+            gpu_scene: false,
         };
         studio.refit();
         studio
@@ -298,8 +311,46 @@ impl Studio {
             "dmp_start_screen": handles.and_then(|h| screen(h.0)),
             "rollout_end": rollout_end,
             "via_points": self.session.models.via_points.len(),
+            "arm": self.arm_status(),
         })
         .to_string()
+    }
+
+    fn arm_status(&self) -> serde_json::Value {
+        let Some(cache) = &self.arm else {
+            return serde_json::Value::Null;
+        };
+        match &cache.run {
+            Ok(run) => {
+                let shown = run.shown_trial(&self.session.arm);
+                let time = self.arm_playback.time.min(run.duration());
+                serde_json::json!({
+                    "time": time,
+                    "duration": run.duration(),
+                    "playing": self.arm_playback.playing,
+                    "trial": shown + 1,
+                    "trials": run.trials.len(),
+                    "rmse_first": run.trials.first().map(|t| t.rmse),
+                    "rmse_last": run.trials.last().map(|t| t.rmse),
+                    "tip_rmse_mm": run.tip_rmse.iter().map(|r| r * 1e3).collect::<Vec<_>>(),
+                    "ik_max_error_mm": run.writing.max_tip_error() * 1e3,
+                    "ink_runs": run.ink(shown, time).len(),
+                    "ink_points": run.ink(shown, time).iter().map(Vec::len).sum::<usize>(),
+                    "compute_ms": run.seconds * 1e3,
+                    "gpu": self.gpu_scene,
+                })
+            }
+            Err(e) => serde_json::json!({ "error": e }),
+        }
+    }
+
+    /// The arm's joint trajectory as CSV (what a real arm would play back).
+    pub fn joints_csv(&self) -> Result<String, String> {
+        match self.arm.as_ref().map(|c| &c.run) {
+            Some(Ok(run)) => Ok(run.writing.commanded.to_csv()),
+            Some(Err(e)) => Err(e.clone()),
+            None => Err("open the arm view of a fitted model first".into()),
+        }
     }
 
     // ---------------------------------------------------------------- UI
@@ -345,16 +396,31 @@ impl Studio {
     }
 
     fn shortcuts(&mut self, ui: &egui::Ui) {
-        let (undo, redo, next, model) = ui.input_mut(|i| {
+        // Letters typed into a text field (the native path prompt) are text.
+        if ui.ctx().text_edit_focused() {
+            return;
+        }
+        let (undo, redo, next, model, arm, joints, play) = ui.input_mut(|i| {
             let undo = i.consume_key(egui::Modifiers::COMMAND, Key::Z);
             let redo = i.consume_key(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, Key::Z)
                 || i.consume_key(egui::Modifiers::COMMAND, Key::Y);
             let next = i.consume_key(egui::Modifiers::NONE, Key::N);
+            let arm = i.consume_key(egui::Modifiers::NONE, Key::A);
+            let joints = i.consume_key(egui::Modifiers::NONE, Key::J);
+            let play = i.consume_key(egui::Modifiers::NONE, Key::Space);
             let model = [Key::Num1, Key::Num2, Key::Num3, Key::Num4]
                 .iter()
                 .position(|k| i.consume_key(egui::Modifiers::NONE, *k));
-            (undo, redo, next, model)
+            (undo, redo, next, model, arm, joints, play)
         });
+        if arm || joints {
+            self.session.view.view = if arm { View::Arm } else { View::Joints };
+            self.dirty = true;
+        }
+        if play && self.session.view.view == View::Arm {
+            let duration = self.arm_duration();
+            toggle_play(&mut self.arm_playback, duration);
+        }
         if let Some(m) = model {
             self.select_model(ModelKind::ALL[m]);
         }
@@ -455,6 +521,18 @@ impl Studio {
 
         ui.separator();
         self.model_controls(ui);
+
+        if matches!(self.session.view.view, View::Arm | View::Joints) {
+            ui.separator();
+            let run = self.arm.as_ref().and_then(|c| c.run.as_ref().ok());
+            if ilc_panel(ui, run, &mut self.session.arm) {
+                self.dirty = true;
+            }
+            if ui.button("Export joints CSV").clicked() {
+                self.requests.push(FileRequest::ExportJointsCsv);
+            }
+            ui.label("Drag orbits · scroll zooms · double-click resets · Space plays");
+        }
 
         ui.separator();
         ui.heading("Layers");
@@ -592,6 +670,40 @@ impl Studio {
             View::Dmp => dmp_plots(ui, &self.fitter),
             View::Compare => compare_view(ui, &self.session, &self.fitter),
             View::Dtw => self.dtw_ui(ui),
+            View::Arm | View::Joints => self.arm_ui(ui, view),
+        }
+    }
+
+    /// Seconds the arm takes to write the current model (0 without one).
+    fn arm_duration(&self) -> f64 {
+        match self.arm.as_ref().map(|c| &c.run) {
+            Some(Ok(run)) => run.duration(),
+            _ => 0.0,
+        }
+    }
+
+    fn arm_ui(&mut self, ui: &mut egui::Ui, view: View) {
+        ensure_arm(&mut self.arm, &self.session, &self.fitter, self.generation);
+        match self.arm.as_ref().map(|c| &c.run) {
+            None => {
+                ui.label("Draw demonstrations: the arm writes the selected model.");
+            }
+            Some(Err(e)) => {
+                ui.colored_label(
+                    Color32::from_rgb(200, 30, 30),
+                    format!("the arm cannot write this: {e}"),
+                );
+            }
+            Some(Ok(run)) => {
+                if view == View::Arm {
+                    let gpu = self.gpu_scene;
+                    if arm_view(ui, run, &mut self.session.arm, &mut self.arm_playback, gpu) {
+                        self.dirty = true;
+                    }
+                } else {
+                    joint_plots(ui, run, &self.session.arm);
+                }
+            }
         }
     }
 

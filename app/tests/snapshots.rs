@@ -124,3 +124,84 @@ fn renders_are_deterministic_and_not_blank() {
         "only {different} non-background pixels"
     );
 }
+
+#[test]
+fn view_arm() {
+    snapshot(View::Arm);
+}
+
+#[test]
+fn view_joints() {
+    snapshot(View::Joints);
+}
+
+#[test]
+fn view_arm_writes_the_dmp_with_a_moved_goal() {
+    let mut harness = view_harness(
+        headless_studio(model_session(lfd_studio::session::ModelKind::Dmp)),
+        View::Arm,
+        [640.0, 480.0],
+    );
+    harness.run_steps(4);
+    harness.snapshot("view_arm_dmp");
+}
+
+/// Pixels of the arm view close to `color` (the 3D scene is shaded).
+fn count_near(image: &image::RgbaImage, color: [u8; 3], tolerance: i32) -> usize {
+    image
+        .pixels()
+        .filter(|p| (0..3).all(|k| (i32::from(p[k]) - i32::from(color[k])).abs() <= tolerance))
+        .count()
+}
+
+#[test]
+fn arm_render_shows_the_arm_and_the_ink_growing_with_time() {
+    let render_at = |time: f64| {
+        let mut studio = headless_studio(Session::sample());
+        studio.arm_playback.time = time;
+        let mut harness = view_harness(studio, View::Arm, [640.0, 480.0]);
+        harness.run_steps(4);
+        harness.render().unwrap()
+    };
+    let finished = render_at(f64::INFINITY);
+    let again = render_at(f64::INFINITY);
+    assert_eq!(finished.as_raw(), again.as_raw(), "same scene, same bytes");
+    // The 3D scene is there: many distinct shades (lit cylinders), the red
+    // links, the white page.
+    let mut shades: Vec<[u8; 4]> = finished.pixels().map(|p| p.0).collect();
+    shades.sort_unstable();
+    shades.dedup();
+    assert!(shades.len() > 500, "{} shades", shades.len());
+    assert!(count_near(&finished, [150, 25, 25], 60) > 2000, "arm links");
+    // The ink (dark blue on the page) grows as the arm writes.
+    let ink = |image: &image::RgbaImage| {
+        image
+            .pixels()
+            .filter(|p| {
+                let [r, g, b] = [p[0], p[1], p[2]].map(i32::from);
+                b > r + 30 && b > g + 20
+            })
+            .count()
+    };
+    let start = render_at(0.0);
+    let middle = render_at(2.0);
+    assert!(
+        ink(&start) < ink(&middle),
+        "{} vs {}",
+        ink(&start),
+        ink(&middle)
+    );
+    assert!(
+        ink(&middle) < ink(&finished),
+        "{} vs {}",
+        ink(&middle),
+        ink(&finished)
+    );
+    println!(
+        "ink pixels {} {} {}",
+        ink(&start),
+        ink(&middle),
+        ink(&finished)
+    );
+    assert!(ink(&finished) > 80, "{}", ink(&finished));
+}

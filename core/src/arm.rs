@@ -619,6 +619,9 @@ pub struct PenMotion {
     pub travel_speed: f64,
     /// Sample period of the plan and the joint trajectory (seconds).
     pub dt: f64,
+    /// The arm writes each stroke this many times slower than it was drawn
+    /// (a hand draws faster than Baxter's joints can follow).
+    pub time_scale: f64,
 }
 
 impl Default for PenMotion {
@@ -628,6 +631,7 @@ impl Default for PenMotion {
             lift_duration: 0.4,
             travel_speed: 0.15,
             dt: 0.01,
+            time_scale: 1.0,
         }
     }
 }
@@ -684,12 +688,13 @@ pub fn plan_writing(
     let valid = positive(motion.dt)
         && positive(motion.travel_speed)
         && positive(motion.lift_duration)
+        && positive(motion.time_scale)
         && motion.lift_height.is_finite()
         && motion.lift_height >= 0.0;
     if !valid {
         return Err(Error::invalid(
             "pen motion",
-            "dt, travel speed and lift duration must be positive, lift height ≥ 0",
+            "dt, travel speed, lift duration and time scale must be positive, lift height ≥ 0",
         ));
     }
     if !(mapping.scale.is_finite() && mapping.scale > 0.0) {
@@ -721,8 +726,8 @@ pub fn plan_writing(
         if stroke.is_empty() {
             return Err(Error::TooFewSamples { needed: 1, got: 0 });
         }
-        // Uniform in time at dt; a zero-duration stroke is one dot.
-        let samples = ((stroke.duration() / dt).round() as usize + 1).max(1);
+        // Uniform in (scaled) time at dt; a zero-duration stroke is one dot.
+        let samples = ((stroke.duration() * motion.time_scale / dt).round() as usize + 1).max(1);
         let stroke = if samples >= 2 && stroke.len() >= 2 {
             stroke.resample_time(samples)?
         } else {

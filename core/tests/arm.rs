@@ -379,11 +379,36 @@ fn bad_writing_input_is_an_error() {
         ..Page::default()
     };
     assert!(plan_writing(&character(), &bent, &mapping, &motion).is_err());
-    let stopped = PenMotion {
-        dt: 0.0,
+    for stopped in [
+        PenMotion {
+            dt: 0.0,
+            ..PenMotion::default()
+        },
+        PenMotion {
+            time_scale: -1.0,
+            ..PenMotion::default()
+        },
+        PenMotion {
+            lift_height: f64::NAN,
+            ..PenMotion::default()
+        },
+    ] {
+        assert!(plan_writing(&character(), &page, &mapping, &stopped).is_err());
+    }
+    // Writing three times slower: the pen-down part takes three times as many samples.
+    let slow = PenMotion {
+        time_scale: 3.0,
         ..PenMotion::default()
     };
-    assert!(plan_writing(&character(), &page, &mapping, &stopped).is_err());
+    let down = |m: &PenMotion| {
+        plan_writing(&character(), &page, &mapping, m)
+            .unwrap()
+            .pen_down
+            .iter()
+            .filter(|&&d| d)
+            .count()
+    };
+    assert_eq!(down(&slow), 3 * (down(&motion) - 3) + 3);
     // A one-point stroke is a dot: the pen lowers, touches, lifts.
     let dot = Stroke::new(2, vec![0.0], vec![3.0, 4.0]).unwrap();
     let dot_mapping = PageMapping::fit(std::slice::from_ref(&dot), &page, 0.8, true).unwrap();

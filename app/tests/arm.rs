@@ -1,0 +1,165 @@
+//! The arm in the studio: the sample session written by the arm (joint
+//! limits, pen-tip error on the page), ILC in the panel, playback through the
+//! UI, every model writable, the joint CSV export.
+#![allow(clippy::unwrap_used)]
+
+use egui::Vec2;
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use lfd_core::arm::{JointTrajectory, JOINT_COUNT};
+use lfd_studio::session::ModelKind;
+use lfd_studio::{Session, Studio, View};
+
+fn harness(session: Session) -> Harness<'static, Studio> {
+    let mut studio = Studio::new(session);
+    studio.show_hud = false;
+    let mut h = Harness::builder()
+        .with_size(Vec2::new(1000.0, 700.0))
+        .build_ui_state(|ui, studio: &mut Studio| studio.ui(ui), studio);
+    h.run_steps(2);
+    h
+}
+
+fn status(h: &Harness<'static, Studio>) -> serde_json::Value {
+    serde_json::from_str(&h.state().status_json()).unwrap()
+}
+
+fn open_arm(h: &mut Harness<'static, Studio>) {
+    h.key_press(egui::Key::A);
+    h.run_steps(3);
+    assert_eq!(status(h)["view"], "arm");
+}
+
+#[test]
+fn the_sample_is_written_within_joint_limits_and_a_millimetre() {
+    let mut h = harness(Session::sample());
+    open_arm(&mut h);
+    let s = status(&h);
+    let arm = &s["arm"];
+    assert!(arm["error"].is_null(), "{arm}");
+    // IK: the pen tip within 1 mm of the plan everywhere.
+    assert!(arm["ik_max_error_mm"].as_f64().unwrap() < 1.0, "{arm}");
+    // Every commanded joint angle within Baxter's limits.
+    let csv = h.state().joints_csv().unwrap();
+    let trajectory = JointTrajectory::from_csv(&csv).unwrap();
+    let limits = lfd_core::arm::Arm::baxter_left();
+    assert!(trajectory.len() > 100);
+    for q in &trajectory.joints {
+        assert!(limits.within_limits(q, 0.0), "{q:?}");
+    }
+    // The finished page carries ink.
+    assert!(arm["ink_points"].as_u64().unwrap() > 50, "{arm}");
+    assert_eq!(arm["ink_runs"], 1);
+    println!("{arm}");
+}
+
+#[test]
+fn ilc_in_the_panel_cuts_the_tracking_error_to_a_tenth() {
+    let mut h = harness(Session::sample());
+    open_arm(&mut h);
+    let arm = status(&h)["arm"].clone();
+    assert_eq!(arm["trials"], 10);
+    let first = arm["rmse_first"].as_f64().unwrap();
+    let last = arm["rmse_last"].as_f64().unwrap();
+    assert!(first > 0.0 && last <= 0.1 * first, "{first} → {last}");
+    let tips: Vec<f64> = arm["tip_rmse_mm"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert!(tips[9] <= 0.1 * tips[0], "{tips:?}");
+    // Fewer trials in the panel: the run follows.
+    h.state_mut().session.arm.ilc_trials = 3;
+    h.run_steps(2);
+    assert_eq!(status(&h)["arm"]["trials"], 3);
+}
+
+#[test]
+fn play_advances_the_rollout_and_stops_at_the_end() {
+    let mut h = harness(Session::sample());
+    open_arm(&mut h);
+    let duration = status(&h)["arm"]["duration"].as_f64().unwrap();
+    // Opened finished; Space plays from the start.
+    assert!((status(&h)["arm"]["time"].as_f64().unwrap() - duration).abs() < 1e-9);
+    h.key_press(egui::Key::Space);
+    h.run_steps(3);
+    let s = status(&h)["arm"].clone();
+    assert_eq!(s["playing"], true, "{s}");
+    let t1 = s["time"].as_f64().unwrap();
+    assert!(t1 < duration);
+    h.run_steps(10);
+    let t2 = status(&h)["arm"]["time"].as_f64().unwrap();
+    assert!(t2 > t1, "{t1} → {t2}");
+    // Space pauses.
+    h.key_press(egui::Key::Space);
+    h.run_steps(2);
+    let paused = status(&h)["arm"]["time"].as_f64().unwrap();
+    h.run_steps(5);
+    assert_eq!(status(&h)["arm"]["time"].as_f64().unwrap(), paused);
+    assert_eq!(status(&h)["arm"]["playing"], false);
+    // The Play button plays to the end.
+    h.get_by_label("Play").click();
+    h.state_mut().session.arm.speed = 4.0;
+    for _ in 0..400 {
+        h.step();
+        if status(&h)["arm"]["playing"] == false {
+            break;
+        }
+    }
+    let s = status(&h)["arm"].clone();
+    assert_eq!(s["playing"], false);
+    assert!((s["time"].as_f64().unwrap() - duration).abs() < 1e-9);
+}
+
+#[test]
+fn every_model_can_be_written() {
+    let mut h = harness(Session::sample());
+    for (i, kind) in ModelKind::ALL.iter().enumerate() {
+        h.key_press(
+            [
+                egui::Key::Num1,
+                egui::Key::Num2,
+                egui::Key::Num3,
+                egui::Key::Num4,
+            ][i],
+        );
+        h.run_steps(2);
+        open_arm(&mut h);
+        let arm = status(&h)["arm"].clone();
+        assert!(arm["error"].is_null(), "{kind:?}: {arm}");
+        assert!(
+            arm["ik_max_error_mm"].as_f64().unwrap() < 1.0,
+            "{kind:?}: {arm}"
+        );
+        assert!(arm["rmse_last"].as_f64().unwrap() <= 0.1 * arm["rmse_first"].as_f64().unwrap());
+    }
+}
+
+#[test]
+fn joint_plots_view_and_the_csv_export() {
+    let mut h = harness(Session::sample());
+    h.key_press(egui::Key::J);
+    h.run_steps(3);
+    assert_eq!(status(&h)["view"], "joints");
+    let csv = h.state().joints_csv().unwrap();
+    let header = csv.lines().next().unwrap();
+    assert_eq!(header.split(',').count(), JOINT_COUNT + 1);
+    // The export button queues the request the platform serves.
+    h.get_by_label("Export joints CSV").click();
+    h.run_steps(1);
+    assert!(h
+        .state()
+        .requests
+        .contains(&lfd_studio::studio::FileRequest::ExportJointsCsv));
+}
+
+#[test]
+fn an_empty_session_explains_instead_of_failing() {
+    let mut h = harness(Session::default());
+    open_arm(&mut h);
+    assert!(status(&h)["arm"].is_null());
+    assert!(h.state().joints_csv().is_err());
+    h.get_by_label("Draw demonstrations: the arm writes the selected model.");
+    let _ = View::Arm;
+}
