@@ -209,6 +209,46 @@ test('switch to the DMP, drag its goal: the rollout ends there', async () => {
     `the goal follows the pointer: ${s.dmp_goal_screen} vs ${[gx - 60, gy + 48]}`);
 });
 
+/** Pixels that are the arm's red links (shaded): r high, g and b low. */
+function redShare(png) {
+  const img = decodePng(png);
+  let red = 0;
+  for (let i = 0; i < img.pixels.length; i += img.channels) {
+    const [r, g, b] = [img.pixels[i], img.pixels[i + 1], img.pixels[i + 2]];
+    if (r > 100 && g < 60 && b < 60) red++;
+  }
+  return red / (img.width * img.height);
+}
+
+test('the arm view: press play, the arm writes the model and the page shows it', async () => {
+  await page.mouse.click(600, 460);
+  await page.keyboard.press('a');
+  let s = await status((s) => s.view === 'arm' && s.arm && s.arm.duration > 0);
+  assert.equal(s.arm.gpu, true, 'the 3D renderer is installed');
+  assert.ok(s.arm.ik_max_error_mm < 1, `IK error ${s.arm.ik_max_error_mm} mm`);
+  assert.ok(s.arm.rmse_last <= 0.1 * s.arm.rmse_first, `ILC ${s.arm.rmse_first} -> ${s.arm.rmse_last}`);
+  const finished = await page.screenshot();
+  const content = contentOf(finished);
+  assert.ok(content.colors > 200 && content.nonBackground > 0.2, `blank? ${JSON.stringify(content)}`);
+  assert.ok(redShare(finished) > 0.01, `the arm's links are drawn: ${redShare(finished)}`);
+  await page.keyboard.press('Space');
+  s = await status((s) => s.arm && s.arm.playing && s.arm.time < s.arm.duration);
+  const t0 = s.arm.time, wall0 = Date.now();
+  s = await until((s) => s.arm.time > t0 + 0.5 || !s.arm.playing);
+  const rate = (s.arm.time - t0) / ((Date.now() - wall0) / 1000);
+  console.log(`arm playback: ${rate.toFixed(2)} s of writing per second (1.0 = real time at >= 10 fps)`);
+  assert.ok(rate > 0.5, `the studio stays interactive while the arm plays: ${rate}`);
+  const playing = await page.screenshot();
+  assert.ok(redShare(playing) > 0.01 && contentOf(playing).colors > 200);
+  s = await until((s) => !s.arm.playing, 60000);
+  assert.ok(Math.abs(s.arm.time - s.arm.duration) < 1e-9, 'playback stops at the end');
+  assert.ok(s.arm.ink_points > 50, `ink on the page: ${s.arm.ink_points}`);
+  if (process.env.LFD_E2E_SHOTS) writeFileSync(join(process.env.LFD_E2E_SHOTS, 'arm.png'), await page.screenshot());
+  const bench = await page.evaluate(() => window.lfdBenchArm(10));
+  console.log(`arm benchmark in the browser: ${JSON.stringify(bench)}`);
+  assert.ok(bench.ik_max_error_mm < 1);
+});
+
 test('a panic is shown in the page, not a blank canvas', async () => {
   await page.evaluate(() => { try { window.lfdTestPanic(); } catch (e) { /* the panic unwinds into JS */ } });
   const text = await page.textContent('#lfd-message');

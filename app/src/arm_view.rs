@@ -363,13 +363,11 @@ pub fn arm_view(
         }
         let shown_time = playback.time.min(duration);
         let mut t = shown_time;
-        let scrub = ui.add(
-            egui::Slider::new(&mut t, 0.0..=duration)
-                .text("s")
-                .max_decimals(2),
-        );
-        // Only a real move of the scrubber (not display rounding) seeks.
-        if scrub.changed() && (t - shown_time).abs() > 1e-6 {
+        let scrub = ui.add(egui::Slider::new(&mut t, 0.0..=duration).text("s"));
+        // Only the user moving the scrubber seeks: the slider also reports a
+        // change when it rounds the playing time to its display precision.
+        let by_user = scrub.is_pointer_button_down_on() || scrub.has_focus();
+        if scrub.changed() && by_user && (t - shown_time).abs() > 1e-9 {
             playback.time = t;
             playback.playing = false;
         }
@@ -569,4 +567,77 @@ pub fn ilc_panel(ui: &mut egui::Ui, run: Option<&ArmRun>, settings: &mut ArmSett
             });
     }
     *settings != before
+}
+
+/// Median times (milliseconds, JSON) of the arm on `session`'s selected
+/// model, over `runs`: IK along its movement resampled to 1000 points
+/// (pen tip and axis, warm-started), and a whole arm run (plans, IK of the
+/// model and the demos, ILC). The same measurement natively
+/// (`lfd-studio bench-arm`) and in the browser (`lfdBenchArm`).
+pub fn benchmark_arm_json(session: &Session, runs: usize) -> String {
+    let mut fitter = Fitter::default();
+    fitter.refit(session, None, crate::fit::FitKind::Full);
+    fitter.ensure_models(session, crate::session::View::Arm);
+    let movement = fitter.models.as_ref().and_then(|m| m.movement(session));
+    let demos = fitter
+        .output
+        .as_ref()
+        .map(|o| o.alignment.aligned.clone())
+        .unwrap_or_default();
+    let Some(movement) = movement else {
+        return serde_json::json!({ "error": "the session has no fitted model" }).to_string();
+    };
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let arm = Arm::baxter_left();
+    let page = Page::default();
+    let points = 1000;
+    let targets = movement.resample_time(points).and_then(|m| {
+        let mapping = PageMapping::fit(std::slice::from_ref(&m), &page, PAGE_FILL, true)?;
+        Ok(m.points()
+            .map(|p| {
+                let [u, v] = mapping.to_page(p[0], p[1]);
+                lfd_core::arm::IkTarget {
+                    tip: page.point(u, v, 0.0),
+                    axis: Some(-page.normal()),
+                }
+            })
+            .collect::<Vec<_>>())
+    });
+    let Ok(targets) = targets else {
+        return serde_json::json!({ "error": "the model cannot be resampled" }).to_string();
+    };
+    let options = IkOptions::default();
+    let seed = arm
+        .solve_ik(&targets[0], &Arm::writing_posture(), &options)
+        .joints;
+    let mut worst_error = 0.0_f64;
+    let ik: Vec<f64> = (0..runs.max(1))
+        .map(|_| {
+            let t0 = clock();
+            let solutions = arm.follow(&targets, &seed, &options);
+            let seconds = clock() - t0;
+            for s in &solutions {
+                worst_error = worst_error.max(s.position_error);
+            }
+            seconds
+        })
+        .collect();
+    let whole: Vec<f64> = (0..runs.max(1))
+        .map(|_| {
+            let t0 = clock();
+            let _ = ArmRun::compute(&movement, &demos, &session.arm);
+            clock() - t0
+        })
+        .collect();
+    serde_json::json!({
+        "runs": runs.max(1),
+        "ik_points": points,
+        "ik_ms": median(ik) * 1e3,
+        "ik_max_error_mm": worst_error * 1e3,
+        "arm_run_ms": median(whole) * 1e3,
+    })
+    .to_string()
 }

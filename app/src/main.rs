@@ -24,7 +24,7 @@ mod native {
         Render {
             /// Session JSON file (`-` or omitted: the embedded sample).
             session: Option<PathBuf>,
-            /// demos | gmm | gmr | dtw | time | model | dmp | compare
+            /// demos | gmm | gmr | dtw | time | model | dmp | compare | arm | joints
             #[arg(long, default_value = "gmr")]
             view: String,
             #[arg(long)]
@@ -38,6 +38,14 @@ mod native {
             /// Session JSON file (omitted: the embedded sample).
             session: Option<PathBuf>,
             #[arg(long, default_value_t = 50)]
+            runs: usize,
+        },
+        /// Time the arm on a session's selected model (IK along 1000 points,
+        /// a whole arm run with ILC; median of RUNS), printed as JSON.
+        BenchArm {
+            /// Session JSON file (omitted: the embedded sample).
+            session: Option<PathBuf>,
+            #[arg(long, default_value_t = 20)]
             runs: usize,
         },
     }
@@ -115,6 +123,9 @@ mod native {
             }) => render(session, &view, &out, &size),
             Some(Command::BenchRefit { session, runs }) => load(session).map(|s| {
                 println!("{}", lfd_studio::fit::benchmark_refit_json(&s, runs));
+            }),
+            Some(Command::BenchArm { session, runs }) => load(session).map(|s| {
+                println!("{}", lfd_studio::arm_view::benchmark_arm_json(&s, runs));
             }),
             None => eframe::run_native(
                 "lfd-studio",

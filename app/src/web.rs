@@ -38,6 +38,13 @@ pub fn lfd_bench_refit(runs: usize) -> String {
     crate::fit::benchmark_refit_json(&crate::Session::sample(), runs)
 }
 
+/// Median times of the arm on the sample (IK along 1000 points, a whole arm
+/// run), as JSON: compared with `lfd-studio bench-arm` natively.
+#[wasm_bindgen]
+pub fn lfd_bench_arm(runs: usize) -> String {
+    crate::arm_view::benchmark_arm_json(&crate::Session::sample(), runs)
+}
+
 /// Panics on purpose: the browser test checks that a panic is shown in the
 /// page rather than leaving a blank canvas.
 #[wasm_bindgen]
