@@ -342,6 +342,9 @@ pub fn arm_view(
 ) -> bool {
     let mut changed = false;
     let duration = run.duration();
+    if !(settings.speed.is_finite() && settings.speed > 0.0) {
+        settings.speed = 1.0; // a hand-edited session may carry anything
+    }
     if playback.playing {
         let dt = f64::from(ui.input(|i| i.stable_dt)).min(0.1);
         playback.time = playback.time.min(duration) + dt * settings.speed;
@@ -596,15 +599,7 @@ pub fn benchmark_arm_json(session: &Session, runs: usize) -> String {
     let points = 1000;
     let targets = movement.resample_time(points).and_then(|m| {
         let mapping = PageMapping::fit(std::slice::from_ref(&m), &page, PAGE_FILL, true)?;
-        Ok(m.points()
-            .map(|p| {
-                let [u, v] = mapping.to_page(p[0], p[1]);
-                lfd_core::arm::IkTarget {
-                    tip: page.point(u, v, 0.0),
-                    axis: Some(-page.normal()),
-                }
-            })
-            .collect::<Vec<_>>())
+        Ok(page.pen_targets(&m, &mapping))
     });
     let Ok(targets) = targets else {
         return serde_json::json!({ "error": "the model cannot be resampled" }).to_string();

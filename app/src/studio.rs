@@ -324,6 +324,7 @@ impl Studio {
             Ok(run) => {
                 let shown = run.shown_trial(&self.session.arm);
                 let time = self.arm_playback.time.min(run.duration());
+                let ink = run.ink(shown, time);
                 serde_json::json!({
                     "time": time,
                     "duration": run.duration(),
@@ -334,8 +335,8 @@ impl Studio {
                     "rmse_last": run.trials.last().map(|t| t.rmse),
                     "tip_rmse_mm": run.tip_rmse.iter().map(|r| r * 1e3).collect::<Vec<_>>(),
                     "ik_max_error_mm": run.writing.max_tip_error() * 1e3,
-                    "ink_runs": run.ink(shown, time).len(),
-                    "ink_points": run.ink(shown, time).iter().map(Vec::len).sum::<usize>(),
+                    "ink_runs": ink.len(),
+                    "ink_points": ink.iter().map(Vec::len).sum::<usize>(),
                     "compute_ms": run.seconds * 1e3,
                     "gpu": self.gpu_scene,
                 })

@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use lfd_core::arm::{Arm, IkOptions, IkTarget, Page, PageMapping};
+use lfd_core::arm::{Arm, IkOptions, Page, PageMapping};
 use lfd_core::dmp::{DmpConfig, DmpParams};
 use lfd_core::dtw::align;
 use lfd_core::pipeline::{refit, PipelineParams};
@@ -187,16 +187,7 @@ fn bench_points(
     let arm = Arm::baxter_left();
     let page = Page::default();
     let mapping = PageMapping::fit(&resampled[..1], &page, 0.7, true)?;
-    let targets: Vec<IkTarget> = resampled[0]
-        .points()
-        .map(|p| {
-            let [u, v] = mapping.to_page(p[0], p[1]);
-            IkTarget {
-                tip: page.point(u, v, 0.0),
-                axis: Some(-page.normal()),
-            }
-        })
-        .collect();
+    let targets = page.pen_targets(&resampled[0], &mapping);
     let ik_options = IkOptions::default();
     let seed = arm
         .solve_ik(&targets[0], &Arm::writing_posture(), &ik_options)

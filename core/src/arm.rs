@@ -511,6 +511,22 @@ impl Page {
         ]
     }
 
+    /// IK targets for a canvas stroke written on the page: each point mapped
+    /// by `mapping`, the pen pointing into the page.
+    pub fn pen_targets(&self, stroke: &Stroke, mapping: &PageMapping) -> Vec<IkTarget> {
+        let axis = Some(-self.normal());
+        stroke
+            .points()
+            .map(|p| {
+                let [u, v] = mapping.to_page(p[0], p[1]);
+                IkTarget {
+                    tip: self.point(u, v, 0.0),
+                    axis,
+                }
+            })
+            .collect()
+    }
+
     /// The four corners, counter-clockwise seen from above.
     pub fn corners(&self) -> [Vector3<f64>; 4] {
         let (w, h) = (self.width / 2.0, self.height / 2.0);
