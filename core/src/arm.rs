@@ -226,6 +226,18 @@ pub struct IkOptions {
     pub rest: Joints,
     /// Largest change of one joint in one iteration (radians).
     pub max_step: f64,
+    /// Joints the solver leaves where the seed has them. W2 (the last)
+    /// turns the pen about its own axis, which the task leaves free: solving
+    /// for it only lets the damped null-space projection jitter it, so it is
+    /// held (as Li et al. 2018 hold it at 0).
+    #[serde(default = "default_locked")]
+    pub locked: [bool; JOINT_COUNT],
+}
+
+fn default_locked() -> [bool; JOINT_COUNT] {
+    let mut locked = [false; JOINT_COUNT];
+    locked[JOINT_COUNT - 1] = true;
+    locked
 }
 
 impl Default for IkOptions {
@@ -239,6 +251,7 @@ impl Default for IkOptions {
             posture_gain: 0.05,
             rest: Arm::writing_posture(),
             max_step: 0.3,
+            locked: default_locked(),
         }
     }
 }
@@ -361,7 +374,9 @@ impl Arm {
             // task; fading the pull near the target lets the error reach ~0.
             let fade = (cost.sqrt() / 1e-3).min(1.0);
             let posture = (options.rest - q) * (options.posture_gain * fade);
-            let Some(step) = self.limited_step(&q, &jac, &error, &posture, damping) else {
+            let Some(step) =
+                self.limited_step(&q, &jac, &error, &posture, damping, &options.locked)
+            else {
                 break;
             };
             let largest = step.amax();
@@ -391,9 +406,15 @@ impl Arm {
         error: &Vector6<f64>,
         posture: &Joints,
         damping: f64,
+        locked: &[bool; JOINT_COUNT],
     ) -> Option<Joints> {
-        let mut active = [true; JOINT_COUNT];
+        let mut active = locked.map(|l| !l);
         let mut jac = *jac;
+        for (i, &a) in active.iter().enumerate() {
+            if !a {
+                jac.fixed_view_mut::<6, 1>(0, i).fill(0.0);
+            }
+        }
         for _ in 0..JOINT_COUNT {
             let gram: Matrix6<f64> = jac * jac.transpose() + Matrix6::identity() * damping;
             let cholesky = gram.cholesky()?;
@@ -1152,4 +1173,268 @@ pub fn iterative_learning_control(
         });
     }
     Ok(out)
+}
+
+// ---------------------------------------------------------------------------
+// A whole writing run: plan → IK → dynamics + ILC → executed pen tips → ink
+// ---------------------------------------------------------------------------
+
+/// The pen leaves ink while its tip is this close to the page (metres).
+pub const CONTACT_HEIGHT: f64 = 0.0015;
+
+/// Settings of a [`WritingRun`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WritingRunSettings {
+    /// ILC trials (trial 1 = plain PD tracking), ≥ 1.
+    pub ilc_trials: usize,
+    /// ILC learning rate α ∈ (0, 2].
+    pub learning_rate: f64,
+    /// Closed-loop bandwidth of the joint PD controllers (rad/s).
+    pub bandwidth: f64,
+    /// Damping ratio of the joint PD controllers.
+    pub zeta: f64,
+    /// The arm writes this many times slower than the strokes were drawn.
+    pub slowdown: f64,
+    /// How much of the page the writing fills.
+    pub page_fill: f64,
+}
+
+impl Default for WritingRunSettings {
+    fn default() -> Self {
+        Self {
+            ilc_trials: 10,
+            learning_rate: 1.0,
+            bandwidth: 12.0,
+            zeta: 0.9,
+            slowdown: 3.0,
+            page_fill: 0.75,
+        }
+    }
+}
+
+/// Runs of pen tips touching the page, projected onto it.
+pub type Ink = Vec<Vec<Vector3<f64>>>;
+
+/// The arm writing a movement — and the demonstrations, for comparison —
+/// on the page: the desired joint trajectory (IK), the ILC trials on it and
+/// what the pen did in each.
+#[derive(Clone, Debug)]
+pub struct WritingRun {
+    pub arm: Arm,
+    pub page: Page,
+    pub mapping: PageMapping,
+    /// IK of the movement's writing plan: the desired joint trajectory.
+    pub writing: Writing,
+    /// The demonstrations written the same way (for the joint plots).
+    pub demo_joints: Vec<JointTrajectory>,
+    /// ILC trials on the desired trajectory (trial 1 = plain PD tracking).
+    pub trials: Vec<IlcTrial>,
+    /// Executed pen tips of each trial.
+    pub trial_tips: Vec<Vec<Vector3<f64>>>,
+    /// Pen-tip RMSE of each trial against the desired tips (metres).
+    pub tip_rmse: Vec<f64>,
+}
+
+/// RMSE between two pen paths of equal length (metres).
+pub fn tip_rmse(desired: &[Vector3<f64>], executed: &[Vector3<f64>]) -> Result<f64> {
+    if desired.len() != executed.len() || desired.is_empty() {
+        return Err(Error::invalid(
+            "pen paths",
+            format!(
+                "the RMSE needs equal non-empty paths, got {} and {} tips",
+                desired.len(),
+                executed.len()
+            ),
+        ));
+    }
+    let sum: f64 = desired
+        .iter()
+        .zip(executed)
+        .map(|(a, b)| (a - b).norm_squared())
+        .sum();
+    Ok((sum / desired.len() as f64).sqrt())
+}
+
+impl WritingRun {
+    /// Plans, solves, simulates and learns: the movement and the demos are
+    /// mapped together onto the page (canvas y down → page up away from the
+    /// robot), so they share one scale.
+    pub fn compute(
+        movement: &Stroke,
+        demos: &[Stroke],
+        settings: &WritingRunSettings,
+    ) -> Result<Self> {
+        let arm = Arm::baxter_left();
+        let page = Page::default();
+        let motion = PenMotion {
+            time_scale: settings.slowdown,
+            ..PenMotion::default()
+        };
+        let ik = IkOptions::default();
+        let mut everything: Vec<Stroke> = demos.to_vec();
+        everything.push(movement.clone());
+        let mapping = PageMapping::fit(&everything, &page, settings.page_fill, true)?;
+        let write = |stroke: &Stroke| -> Result<Writing> {
+            let plan = plan_writing(std::slice::from_ref(stroke), &page, &mapping, &motion)?;
+            arm.write(&plan, &Arm::writing_posture(), &ik)
+        };
+        let writing = write(movement)?;
+        let demo_joints = demos
+            .iter()
+            .map(|d| write(d).map(|w| w.commanded))
+            .collect::<Result<Vec<_>>>()?;
+        let dynamics = JointDynamics::baxter(
+            &arm,
+            &writing.commanded.joints[0],
+            settings.bandwidth,
+            settings.zeta,
+        )?;
+        let trials = iterative_learning_control(
+            &dynamics,
+            &writing.commanded,
+            settings.ilc_trials,
+            settings.learning_rate,
+        )?;
+        let desired_tips = arm.pen_path(&writing.commanded);
+        let trial_tips: Vec<Vec<Vector3<f64>>> =
+            trials.iter().map(|t| arm.pen_path(&t.executed)).collect();
+        let tip_rmse = trial_tips
+            .iter()
+            .map(|tips| tip_rmse(&desired_tips, tips))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Self {
+            arm,
+            page,
+            mapping,
+            writing,
+            demo_joints,
+            trials,
+            trial_tips,
+            tip_rmse,
+        })
+    }
+
+    /// Seconds the writing takes.
+    pub fn duration(&self) -> f64 {
+        self.writing.commanded.duration()
+    }
+
+    /// The 0-based trial for a 1-based choice (0 or past the end: the last).
+    pub fn trial_index(&self, one_based: usize) -> usize {
+        let last = self.trials.len().saturating_sub(1);
+        match one_based {
+            0 => last,
+            k => (k - 1).min(last),
+        }
+    }
+
+    /// The executed joint angles of `trial` at time `t`.
+    pub fn joints_at(&self, trial: usize, t: f64) -> Joints {
+        self.trials
+            .get(trial)
+            .and_then(|tr| tr.executed.at(t))
+            .unwrap_or_else(Arm::writing_posture)
+    }
+
+    /// The ink `trial` has left by time `t` (∞: all of it): runs of pen tips
+    /// within [`CONTACT_HEIGHT`] of the page, projected onto it.
+    pub fn ink(&self, trial: usize, t: f64) -> Ink {
+        let Some(tips) = self.trial_tips.get(trial) else {
+            return Vec::new();
+        };
+        let dt = self.writing.commanded.dt;
+        let upto = if t.is_finite() {
+            ((t / dt).floor().max(0.0) as usize + 1).min(tips.len())
+        } else {
+            tips.len()
+        };
+        let normal = self.page.normal();
+        let mut runs: Ink = Vec::new();
+        let mut touching = false;
+        for tip in &tips[..upto] {
+            let height = self.page.coordinates(tip)[2];
+            if height <= CONTACT_HEIGHT {
+                if !touching {
+                    runs.push(Vec::new());
+                }
+                touching = true;
+                if let Some(run) = runs.last_mut() {
+                    run.push(tip - normal * height);
+                }
+            } else {
+                touching = false;
+            }
+        }
+        runs
+    }
+}
+
+/// Medians of [`benchmark_writing`] (milliseconds).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WritingBenchmark {
+    pub runs: usize,
+    /// Points of the IK stage.
+    pub ik_points: usize,
+    /// IK along the movement resampled to `ik_points` (tip + axis,
+    /// warm-started).
+    pub ik_ms: f64,
+    /// The largest tip error of those solutions (millimetres).
+    pub ik_max_error_mm: f64,
+    /// A whole [`WritingRun`] (plans, IK of movement and demos, ILC).
+    pub arm_run_ms: f64,
+}
+
+/// Times IK along `movement` at 1000 points and a whole writing run, `runs`
+/// times each (median), with the caller's clock in seconds (`std::time` is
+/// absent on wasm32): the same measurement natively and in the browser.
+pub fn benchmark_writing(
+    movement: &Stroke,
+    demos: &[Stroke],
+    settings: &WritingRunSettings,
+    runs: usize,
+    clock: &dyn Fn() -> f64,
+) -> Result<WritingBenchmark> {
+    let runs = runs.max(1);
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let arm = Arm::baxter_left();
+    let page = Page::default();
+    let points = 1000;
+    let resampled = movement.resample_time(points)?;
+    let mapping = PageMapping::fit(
+        std::slice::from_ref(&resampled),
+        &page,
+        settings.page_fill,
+        true,
+    )?;
+    let targets = page.pen_targets(&resampled, &mapping);
+    let options = IkOptions::default();
+    let seed = arm
+        .solve_ik(&targets[0], &Arm::writing_posture(), &options)
+        .joints;
+    let mut worst_error = 0.0_f64;
+    let mut ik = Vec::with_capacity(runs);
+    for _ in 0..runs {
+        let t0 = clock();
+        let solutions = arm.follow(&targets, &seed, &options);
+        ik.push(clock() - t0);
+        for s in &solutions {
+            worst_error = worst_error.max(s.position_error);
+        }
+    }
+    let mut whole = Vec::with_capacity(runs);
+    for _ in 0..runs {
+        let t0 = clock();
+        WritingRun::compute(movement, demos, settings)?;
+        whole.push(clock() - t0);
+    }
+    Ok(WritingBenchmark {
+        runs,
+        ik_points: points,
+        ik_ms: median(ik) * 1e3,
+        ik_max_error_mm: worst_error * 1e3,
+        arm_run_ms: median(whole) * 1e3,
+    })
 }

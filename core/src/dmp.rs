@@ -8,12 +8,18 @@
 //!   functions `ψᵢ = exp(−hᵢ (s − cᵢ)²)` whose centres are spaced evenly in
 //!   *time* (`cᵢ = exp(−α_s tᵢ)`) and widths `hᵢ = 1 / (cᵢ₊₁ − cᵢ)²`.
 //!
-//! Two amplitude scalings ([`Scaling`]): the classic `A = g − x₀` (the
-//! forcing term grows with the movement's amplitude; a demo with start =
-//! goal cannot be learned and a goal moved toward the start shrinks it), and
-//! Hoffmann et al. 2009 / Pastor et al. 2009
-//! `τ v̇ = K (g − x) − D v − K (g − x₀) s + K f(s)`, which stays well
-//! behaved when `g ≈ x₀` and when the goal moves.
+//! Three amplitude scalings ([`Scaling`]): the classic `A = g − x₀` per
+//! coordinate (the forcing term grows with the movement's amplitude; a demo
+//! with start = goal cannot be learned, and one whose start and goal nearly
+//! coincide in a coordinate overshoots wildly when the goal moves — fitting
+//! reports [`DmpWarning::SmallAmplitude`]); Hoffmann et al. 2009 / Pastor et
+//! al. 2009 `τ v̇ = K (g − x) − D v − K (g − x₀) s + K f(s)`, which stays well
+//! behaved when `g ≈ x₀` and when the goal moves (the default); and the
+//! frame-independent spatial scaling of Koutras & Doulgeri 2020,
+//! `τ v̇ = K (g − x) − D v + K S f(s)`, where `S = ‖g − x₀‖/‖g_d − x₀_d‖ · R`
+//! and `R` the rotation turning the demonstrated start→goal vector onto the
+//! new one: the rollout is the demonstration rotated and scaled onto the new
+//! start and goal, so the shape is kept when the goal moves sideways.
 //!
 //! [`DmpGmr`] is the paper's method (Li et al. 2018): forcing-term targets of
 //! several DTW-aligned demos, a GMM on `(t/τ, f)`, and GMR as the forcing
@@ -33,6 +39,40 @@ pub enum Scaling {
     /// Hoffmann et al. 2009: no `(g − x₀)` factor; safe for `g ≈ x₀`.
     #[default]
     Hoffmann,
+    /// Koutras & Doulgeri 2020: the forcing term rotated and scaled with the
+    /// start→goal vector (a similarity transform of the demonstration).
+    Spatial,
+}
+
+impl Scaling {
+    pub const ALL: [Self; 3] = [Self::Classic, Self::Hoffmann, Self::Spatial];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Classic => "classic (g − x₀)",
+            Self::Hoffmann => "Hoffmann 2009",
+            Self::Spatial => "spatial (Koutras 2020)",
+        }
+    }
+}
+
+/// Below this share of a coordinate's extent, the classic scaling's
+/// amplitude `g − x₀` is called small: moving the goal by 10% of the extent
+/// then changes the forcing term by more than 100%.
+pub const SMALL_AMPLITUDE_SHARE: f64 = 0.1;
+
+/// Something about a fitted DMP the user should know.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, thiserror::Error)]
+pub enum DmpWarning {
+    /// Classic scaling on a coordinate whose start and goal nearly coincide:
+    /// the forcing term is divided by `g − x₀`, so moving the goal rescales
+    /// it by `(g' − x₀')/(g − x₀)` and the rollout overshoots.
+    #[error(
+        "coordinate {dof} starts and ends {share:.1}% of its extent apart: with the classic \
+         (g − x₀) scaling a moved goal magnifies its forcing term; the Hoffmann or spatial \
+         scaling keeps it bounded"
+    )]
+    SmallAmplitude { dof: usize, share: f64 },
 }
 
 /// How the weights are learned from the forcing-term target.
@@ -153,6 +193,8 @@ impl DmpParams {
             tau: target.tau,
             start: target.start,
             goal: target.goal,
+            samples: demo.len(),
+            warnings: target.warnings,
         })
     }
 }
@@ -166,6 +208,7 @@ struct ForcingTarget {
     phase: Vec<f64>,
     /// `values[k][t]`: target for DOF `k`.
     values: Vec<Vec<f64>>,
+    warnings: Vec<DmpWarning>,
 }
 
 impl ForcingTarget {
@@ -194,9 +237,18 @@ impl ForcingTarget {
         let (k_gain, d_gain) = (params.stiffness(), params.alpha_z);
         let bounds = demo.bounds();
         let mut values = vec![Vec::with_capacity(demo.len()); d];
+        let mut warnings = Vec::new();
         for (k, target) in values.iter_mut().enumerate() {
             let amplitude = goal[k] - start[k];
             let extent = (bounds[k].1 - bounds[k].0).max(f64::MIN_POSITIVE);
+            if params.scaling == Scaling::Classic
+                && amplitude.abs() < SMALL_AMPLITUDE_SHARE * extent
+            {
+                warnings.push(DmpWarning::SmallAmplitude {
+                    dof: k,
+                    share: 100.0 * amplitude.abs() / extent,
+                });
+            }
             if params.scaling == Scaling::Classic && amplitude.abs() < 1e-9 * extent.max(1.0) {
                 return Err(Error::invalid(
                     "scaling",
@@ -213,6 +265,7 @@ impl ForcingTarget {
                 target.push(match params.scaling {
                     Scaling::Classic => spring / amplitude,
                     Scaling::Hoffmann => (spring + k_gain * amplitude * phase[i]) / k_gain,
+                    Scaling::Spatial => spring / k_gain,
                 });
             }
         }
@@ -223,6 +276,7 @@ impl ForcingTarget {
             goal,
             phase,
             values,
+            warnings,
         })
     }
 }
@@ -305,16 +359,70 @@ fn regress(
 }
 
 /// A new start, goal and duration for a rollout (`None`: as demonstrated).
+///
+/// ```
+/// use lfd_core::dmp::DmpConfig;
+/// let config = DmpConfig::new().goal(vec![1.0, 2.0]).tau(2.0).samples(100);
+/// assert_eq!(config.horizon, None); // DEFAULT_HORIZON τ
+/// ```
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct DmpConfig {
     pub start: Option<Vec<f64>>,
     pub goal: Option<Vec<f64>>,
     /// Duration `τ` in seconds.
     pub tau: Option<f64>,
-    /// Output sample step in seconds (default `τ / 200`).
+    /// Output sample step in seconds (default: the demonstration's sample
+    /// count over `τ`, so a 200-sample demo rolls out 200 samples per `τ`).
     pub dt: Option<f64>,
-    /// Roll out for this many `τ` (default 1; more lets it settle at the goal).
+    /// Roll out for this many `τ` (default [`DEFAULT_HORIZON`]: the phase has
+    /// faded to 10⁻⁶ and the spring has settled on the goal).
     pub horizon: Option<f64>,
+    /// Output samples per `τ` when `dt` is not given.
+    #[serde(default)]
+    pub samples_per_tau: Option<usize>,
+}
+
+/// Default rollout length in units of `τ`. At `t = τ` the spring still
+/// trails the goal by ~1% of the amplitude; at `3τ` it has settled.
+pub const DEFAULT_HORIZON: f64 = 3.0;
+
+impl DmpConfig {
+    /// As demonstrated: same start, goal and duration.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    pub fn start(mut self, start: Vec<f64>) -> Self {
+        self.start = Some(start);
+        self
+    }
+
+    pub fn goal(mut self, goal: Vec<f64>) -> Self {
+        self.goal = Some(goal);
+        self
+    }
+
+    pub fn tau(mut self, tau: f64) -> Self {
+        self.tau = Some(tau);
+        self
+    }
+
+    pub fn dt(mut self, dt: f64) -> Self {
+        self.dt = Some(dt);
+        self
+    }
+
+    /// `samples` output samples per `τ` (first and last included).
+    pub fn samples(mut self, samples: usize) -> Self {
+        self.dt = None;
+        self.samples_per_tau = Some(samples);
+        self
+    }
+
+    pub fn horizon(mut self, horizon: f64) -> Self {
+        self.horizon = Some(horizon);
+        self
+    }
 }
 
 /// A learned DMP.
@@ -330,6 +438,17 @@ pub struct Dmp {
     pub tau: f64,
     pub start: Vec<f64>,
     pub goal: Vec<f64>,
+    /// Samples of the demonstration (the default rollout resolution).
+    #[serde(default = "default_samples")]
+    pub samples: usize,
+    /// What the user should know about this fit (e.g. a small amplitude
+    /// under the classic scaling).
+    #[serde(default)]
+    pub warnings: Vec<DmpWarning>,
+}
+
+fn default_samples() -> usize {
+    200
 }
 
 impl Dmp {
@@ -353,6 +472,14 @@ impl Dmp {
     /// Integrates the DMP from `config` (defaults: as demonstrated).
     pub fn rollout(&self, config: &DmpConfig) -> Result<Stroke> {
         let n = self.params.n_basis;
+        if self.weights.len() != self.dim * n || self.centers.len() != n || self.widths.len() != n {
+            return Err(Error::ShapeMismatch {
+                what: "DMP weights",
+                len: self.weights.len(),
+                count: n,
+                dim: self.dim,
+            });
+        }
         let mut scratch = vec![0.0; n];
         let forcing = |s: f64, f: &mut [f64]| {
             let active = features(&self.centers, &self.widths, s, &mut scratch);
@@ -362,17 +489,68 @@ impl Dmp {
                     .map(|i| scratch[i] * self.weights[k * n + i])
                     .sum();
             }
+            Ok(())
         };
         integrate(
             &self.params,
-            self.dim,
-            &self.start,
-            &self.goal,
-            self.tau,
+            &Demonstrated {
+                dim: self.dim,
+                start: &self.start,
+                goal: &self.goal,
+                tau: self.tau,
+                samples: self.samples,
+            },
             config,
             forcing,
         )
     }
+}
+
+/// What a DMP was learned from: the defaults of a rollout.
+struct Demonstrated<'a> {
+    dim: usize,
+    start: &'a [f64],
+    goal: &'a [f64],
+    tau: f64,
+    samples: usize,
+}
+
+/// The spatial scaling matrix `S` (row-major `dim × dim`): the similarity
+/// that turns `from` (the demonstrated start→goal vector) onto `to` — the
+/// rotation in the plane of the two vectors times the ratio of their
+/// lengths. The identity when `from` is (nearly) zero: no direction to turn.
+pub fn spatial_scaling(from: &[f64], to: &[f64]) -> Vec<f64> {
+    let d = from.len();
+    let mut s = vec![0.0; d * d];
+    for k in 0..d {
+        s[k * d + k] = 1.0;
+    }
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let (nf, nt) = (norm(from), norm(to));
+    let turnable = nf.is_finite() && nt.is_finite() && nf > 1e-12 * (1.0 + nt);
+    if !turnable {
+        return s;
+    }
+    let scale = nt / nf;
+    if nt == 0.0 {
+        return vec![0.0; d * d];
+    }
+    let a: Vec<f64> = from.iter().map(|x| x / nf).collect();
+    let b: Vec<f64> = to.iter().map(|x| x / nt).collect();
+    let cos: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+    if cos < -1.0 + 1e-12 {
+        // Opposite: a half turn (−I turns every vector of the plane round).
+        return s.iter().map(|v| -v * scale).collect();
+    }
+    // R = I + W + W² / (1 + cos), W = b aᵀ − a bᵀ (rotation in span{a, b}).
+    let w = |r: usize, c: usize| b[r] * a[c] - a[r] * b[c];
+    for r in 0..d {
+        for c in 0..d {
+            let w2: f64 = (0..d).map(|m| w(r, m) * w(m, c)).sum();
+            s[r * d + c] = (s[r * d + c] + w(r, c) + w2 / (1.0 + cos)) * scale;
+        }
+    }
+    s
 }
 
 /// Checks a rollout configuration and integrates the transformation system
@@ -380,15 +558,25 @@ impl Dmp {
 /// Euler with sub-steps).
 fn integrate(
     params: &DmpParams,
-    dim: usize,
-    demo_start: &[f64],
-    demo_goal: &[f64],
-    demo_tau: f64,
+    demonstrated: &Demonstrated<'_>,
     config: &DmpConfig,
-    mut forcing: impl FnMut(f64, &mut [f64]),
+    mut forcing: impl FnMut(f64, &mut [f64]) -> Result<()>,
 ) -> Result<Stroke> {
-    let start = config.start.clone().unwrap_or_else(|| demo_start.to_vec());
-    let goal = config.goal.clone().unwrap_or_else(|| demo_goal.to_vec());
+    let dim = demonstrated.dim;
+    if demonstrated.start.len() != dim || demonstrated.goal.len() != dim {
+        return Err(Error::DimensionMismatch {
+            expected: dim,
+            got: demonstrated.start.len().min(demonstrated.goal.len()),
+        });
+    }
+    let start = config
+        .start
+        .clone()
+        .unwrap_or_else(|| demonstrated.start.to_vec());
+    let goal = config
+        .goal
+        .clone()
+        .unwrap_or_else(|| demonstrated.goal.to_vec());
     for (name, v) in [("start", &start), ("goal", &goal)] {
         if v.len() != dim {
             return Err(Error::DimensionMismatch {
@@ -398,26 +586,45 @@ fn integrate(
         }
         ensure_finite(name, v, dim)?;
     }
-    let tau = config.tau.unwrap_or(demo_tau);
+    let tau = config.tau.unwrap_or(demonstrated.tau);
     if !(tau.is_finite() && tau > 0.0) {
         return Err(Error::invalid(
             "tau",
             format!("the duration must be > 0, got {tau}"),
         ));
     }
-    let dt = config.dt.unwrap_or(tau / 200.0);
-    let horizon = config.horizon.unwrap_or(1.0);
+    let per_tau = config
+        .samples_per_tau
+        .unwrap_or(demonstrated.samples)
+        .max(2);
+    let dt = config.dt.unwrap_or(tau / (per_tau - 1) as f64);
+    let horizon = config.horizon.unwrap_or(DEFAULT_HORIZON);
     if !(dt.is_finite() && dt > 0.0 && horizon.is_finite() && horizon > 0.0) {
         return Err(Error::invalid("dt", "dt and horizon must be > 0"));
     }
-    let steps = ((horizon * tau / dt).round() as usize).clamp(1, 1_000_000);
+    let steps = horizon * tau / dt;
+    if steps > 1e6 {
+        return Err(Error::invalid(
+            "horizon",
+            format!("{steps:.0} samples is more than a rollout may have (10⁶)"),
+        ));
+    }
+    let steps = (steps.round() as usize).max(1);
     let (k_gain, d_gain) = (params.stiffness(), params.alpha_z);
     // Sub-steps keep h·ω ≤ 0.05 for the spring's natural frequency
     // ω = √K / τ (semi-implicit Euler is then accurate to well under 1%).
     let omega = k_gain.sqrt() / tau;
     let substeps = ((dt * omega / 0.05).ceil() as usize).clamp(1, 1000);
     let h = dt / substeps as f64;
+    let spatial = (params.scaling == Scaling::Spatial).then(|| {
+        let from: Vec<f64> = (0..dim)
+            .map(|k| demonstrated.goal[k] - demonstrated.start[k])
+            .collect();
+        let to: Vec<f64> = (0..dim).map(|k| goal[k] - start[k]).collect();
+        spatial_scaling(&from, &to)
+    });
     let mut f = vec![0.0; dim];
+    let mut scaled = vec![0.0; dim];
     let mut x = start.clone();
     let mut v = vec![0.0; dim];
     let mut s = 1.0f64;
@@ -427,7 +634,13 @@ fn integrate(
     positions.extend_from_slice(&x);
     for step in 0..steps {
         for _ in 0..substeps {
-            forcing(s, &mut f);
+            forcing(s, &mut f)?;
+            if let Some(m) = &spatial {
+                for r in 0..dim {
+                    scaled[r] = (0..dim).map(|c| m[r * dim + c] * f[c]).sum();
+                }
+                f.copy_from_slice(&scaled);
+            }
             for k in 0..dim {
                 let f = f[k];
                 let accel = match params.scaling {
@@ -440,6 +653,7 @@ fn integrate(
                             - k_gain * (goal[k] - start[k]) * s
                             + k_gain * f
                     }
+                    Scaling::Spatial => k_gain * (goal[k] - x[k]) - d_gain * v[k] + k_gain * f,
                 };
                 // Semi-implicit Euler: velocity first.
                 v[k] += accel / tau * h;
@@ -466,6 +680,11 @@ pub struct DmpGmr {
     pub tau: f64,
     pub start: Vec<f64>,
     pub goal: Vec<f64>,
+    /// Samples per demonstration (the default rollout resolution).
+    #[serde(default = "default_samples")]
+    pub samples: usize,
+    #[serde(default)]
+    pub warnings: Vec<DmpWarning>,
 }
 
 impl DmpGmr {
@@ -478,6 +697,7 @@ impl DmpGmr {
         let mut start = vec![0.0; d];
         let mut goal = vec![0.0; d];
         let mut tau = 0.0;
+        let mut warnings = Vec::new();
         for demo in demos {
             if demo.dim() != d {
                 return Err(Error::DimensionMismatch {
@@ -496,6 +716,11 @@ impl DmpGmr {
                 goal[k] += target.goal[k] / demos.len() as f64;
             }
             tau += target.tau / demos.len() as f64;
+            for w in target.warnings {
+                if !warnings.contains(&w) {
+                    warnings.push(w);
+                }
+            }
         }
         let fit = gmm.fit(&rows, d + 1)?;
         Ok(Self {
@@ -505,27 +730,48 @@ impl DmpGmr {
             tau,
             start,
             goal,
+            samples: first.len(),
+            warnings,
         })
     }
 
     /// Integrates with the GMR forcing function.
+    ///
+    /// The GMM only saw `t/τ ∈ [0, 1]`; past `τ` GMR would extrapolate the
+    /// last component and the forcing term would never fade. As in the DMP
+    /// formulation, where `f(s)` carries a factor `s`, the forcing term past
+    /// `τ` is its value at `τ` times `s / s(τ)`: continuous at `τ`, and
+    /// vanishing with the phase, so the rollout settles on the goal.
     pub fn rollout(&self, config: &DmpConfig) -> Result<Stroke> {
+        if self.gmm.dim() != self.dim + 1 {
+            return Err(Error::DimensionMismatch {
+                expected: self.dim + 1,
+                got: self.gmm.dim(),
+            });
+        }
         let outputs: Vec<usize> = (1..=self.dim).collect();
         let gmr = self.gmm.condition(&[0], &outputs)?;
         let alpha_s = self.params.alpha_s;
+        let s_end = (-alpha_s).exp();
         let forcing = |s: f64, f: &mut [f64]| {
             // The GMM's input is normalised time: recover it from the phase.
-            let u = (-s.max(1e-300).ln() / alpha_s).clamp(0.0, 1.5);
-            if let Ok(p) = gmr.predict_many(&[u]) {
-                f.copy_from_slice(&p.means);
+            let u = (-s.max(1e-300).ln() / alpha_s).clamp(0.0, 1.0);
+            let fade = (s / s_end).min(1.0);
+            let p = gmr.predict_many(&[u])?;
+            for (fk, m) in f.iter_mut().zip(&p.means) {
+                *fk = m * fade;
             }
+            Ok(())
         };
         integrate(
             &self.params,
-            self.dim,
-            &self.start,
-            &self.goal,
-            self.tau,
+            &Demonstrated {
+                dim: self.dim,
+                start: &self.start,
+                goal: &self.goal,
+                tau: self.tau,
+                samples: self.samples,
+            },
             config,
             forcing,
         )

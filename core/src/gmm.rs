@@ -10,7 +10,10 @@
 //! ```
 //! use lfd_core::gmm::GmmParams;
 //! let data = [0.0, 0.1, 0.2, 10.0, 10.1, 10.2];
-//! let fit = GmmParams::new(2).fit(&data, 1).unwrap();
+//! let fit = GmmParams::new(2).fit(&data, 1).unwrap(); // flat data, dimension 1
+//! assert_eq!(fit.model.k(), 2);
+//! let rows = lfd_core::trajectory::Rows::new(data.to_vec(), 1).unwrap();
+//! let fit = GmmParams::new(2).fit_rows(&rows).unwrap(); // the rows know theirs
 //! assert_eq!(fit.model.k(), 2);
 //! ```
 
@@ -112,7 +115,18 @@ impl GmmParams {
         Ok(())
     }
 
-    /// Fits a GMM to `(N × dim)` data from a k-means++ / k-means start.
+    /// Fits a GMM to a data set (e.g. [`crate::trajectory::time_position_rows`])
+    /// from a k-means++ / k-means start.
+    pub fn fit_rows(&self, rows: &crate::trajectory::Rows) -> Result<GmmFit> {
+        self.fit(rows, rows.dim())
+    }
+
+    /// [`Self::fit_warm`] on a data set.
+    pub fn fit_warm_rows(&self, rows: &crate::trajectory::Rows, initial: &Gmm) -> Result<GmmFit> {
+        self.fit_warm(rows, rows.dim(), initial)
+    }
+
+    /// Fits a GMM to flat `(N × dim)` data from a k-means++ / k-means start.
     pub fn fit(&self, data: &[f64], dim: usize) -> Result<GmmFit> {
         self.check()?;
         let n = check_data(data, dim, self.k)?;
@@ -361,24 +375,27 @@ pub struct GmmFit {
 pub struct BicSelection {
     /// The K with the lowest BIC.
     pub best_k: usize,
+    /// The lowest BIC was at the largest K tried: more components might
+    /// score better still (dense data often keep lowering BIC), so the cap,
+    /// not the criterion, chose K.
+    pub at_upper_bound: bool,
     /// `(K, BIC)` for every K tried.
     pub scores: Vec<(usize, f64)>,
     /// The fit at `best_k`.
     pub fit: GmmFit,
 }
 
-/// Fits every K in `ks` (those larger than the data are skipped) and keeps
-/// the one with the lowest BIC.
-pub fn select_k_by_bic(
-    params: &GmmParams,
-    data: &[f64],
-    dim: usize,
-    ks: std::ops::RangeInclusive<usize>,
-) -> Result<BicSelection> {
+/// Fits every K from 1 to `params.k` (the largest K to try; K larger than
+/// the data are skipped) with `params`' other settings, and keeps the one
+/// with the lowest BIC.
+pub fn select_k_by_bic(params: &GmmParams, data: &[f64], dim: usize) -> Result<BicSelection> {
+    params.check()?;
     if dim == 0 {
         return Err(Error::ZeroDimension);
     }
     let n = data.len() / dim;
+    let ks = 1..=params.k;
+    let largest_tried = params.k.min(n);
     let mut best: Option<(f64, GmmFit)> = None;
     let mut scores = Vec::new();
     for k in ks.filter(|&k| k >= 1 && k <= n) {
@@ -397,6 +414,7 @@ pub fn select_k_by_bic(
         best.ok_or_else(|| Error::invalid("ks", format!("no K in the range fits {n} samples")))?;
     Ok(BicSelection {
         best_k: fit.model.k(),
+        at_upper_bound: fit.model.k() == largest_tried && largest_tried > 1,
         scores,
         fit,
     })

@@ -71,6 +71,18 @@ impl LasaShape {
     }
 }
 
+/// Rows `(t, x, y)` of every `step`-th sample of each demonstration (the
+/// preparation the scikit-learn fixtures use).
+pub fn subsampled_rows(shape: &LasaShape, step: usize) -> Result<crate::trajectory::Rows> {
+    let mut rows = Vec::new();
+    for d in &shape.demos {
+        for i in (0..d.times.len()).step_by(step.max(1)) {
+            rows.extend([d.times[i], d.positions[2 * i], d.positions[2 * i + 1]]);
+        }
+    }
+    crate::trajectory::Rows::new(rows, 3)
+}
+
 /// Where the fetch script puts the `.mat` files: `$LFD_LASA_DIR`, else
 /// `$LFD_CACHE/lasa`, else `~/.cache/lfd-studio/lasa`.
 pub fn default_dir() -> PathBuf {

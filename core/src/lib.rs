@@ -14,6 +14,8 @@
 //! - [`dmp`]: dynamic movement primitives (one demo) and DMP + GMR (several).
 //! - [`promp`]: probabilistic movement primitives with via-point conditioning.
 //! - [`metrics`]: RMSE, DTW distance, final-point error, jerk.
+//! - [`movement`]: the one interface of every movement model (GMR, DMP,
+//!   DMP+GMR, ProMP): imitate aligned demos → reproduce with a configuration.
 //! - [`pipeline`]: the live refit (resample → align → GMM → GMR) the studio
 //!   and the benchmark run.
 //! - `lasa` (native only): the LASA handwriting data set.
@@ -27,8 +29,12 @@ pub mod gmr;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod lasa;
 pub mod metrics;
+pub mod movement;
 pub mod pipeline;
 pub mod promp;
 pub mod trajectory;
 
 pub use error::{Error, Result};
+/// The linear algebra the public types use (`Gmm::new` takes nalgebra
+/// vectors and matrices): re-exported so callers need not pin it themselves.
+pub use nalgebra;

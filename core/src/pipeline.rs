@@ -94,10 +94,10 @@ pub fn refit(
     let alignment = align(&resampled, params.reference, &params.dtw)?;
     let t2 = clock();
     let rows = time_position_rows(&alignment.aligned)?;
-    let dim = demos[0].dim() + 1;
+    let dim = rows.dim();
     let gmm = match warm_start {
-        Some(previous) => params.gmm.fit_warm(&rows, dim, previous)?,
-        None => params.gmm.fit(&rows, dim)?,
+        Some(previous) => params.gmm.fit_warm_rows(&rows, previous)?,
+        None => params.gmm.fit_rows(&rows)?,
     };
     let t3 = clock();
     let reference = &alignment.aligned[alignment.reference];

@@ -248,16 +248,34 @@ impl ProMp {
     /// Mean and covariance at `samples` phases evenly over `[0, 1]`, with
     /// times for a movement of `duration` seconds (`None`: the demos').
     pub fn trajectory(&self, samples: usize, duration: Option<f64>) -> Result<ProMpTrajectory> {
-        let duration = self.check_duration(duration)?;
         if samples < 2 {
             return Err(Error::invalid("samples", "must be ≥ 2"));
         }
+        let phases: Vec<f64> = (0..samples)
+            .map(|i| i as f64 / (samples - 1) as f64)
+            .collect();
+        self.trajectory_at(&phases, duration)
+    }
+
+    /// Mean and covariance at the given phases (each in `[0, 1]`, strictly
+    /// increasing), with times `phase · duration` (`None`: the demos').
+    pub fn trajectory_at(&self, phases: &[f64], duration: Option<f64>) -> Result<ProMpTrajectory> {
+        let duration = self.check_duration(duration)?;
+        self.check_shape()?;
+        if let Some(i) = phases
+            .iter()
+            .position(|z| !(z.is_finite() && (0.0..=1.0).contains(z)))
+        {
+            return Err(Error::invalid(
+                "phases",
+                format!("phase {i} is {}, not in [0, 1]", phases[i]),
+            ));
+        }
         let d = self.dim;
-        let mut times = Vec::with_capacity(samples);
-        let mut positions = Vec::with_capacity(samples * d);
-        let mut covariances = Vec::with_capacity(samples * d * d);
-        for i in 0..samples {
-            let z = i as f64 / (samples - 1) as f64;
+        let mut times = Vec::with_capacity(phases.len());
+        let mut positions = Vec::with_capacity(phases.len() * d);
+        let mut covariances = Vec::with_capacity(phases.len() * d * d);
+        for &z in phases {
             let psi = self.psi(z, false);
             let m = psi.transpose() * &self.mean;
             let c = psi.transpose() * &self.covariance * &psi;
@@ -273,6 +291,24 @@ impl ProMp {
             mean: Stroke::new(d, times, positions)?,
             covariances,
         })
+    }
+
+    /// The weight distribution fits the declared dimension and basis count
+    /// (a deserialised model is not trusted blindly).
+    fn check_shape(&self) -> Result<()> {
+        let n = self.dim * self.params.n_basis;
+        if self.dim == 0 {
+            return Err(Error::ZeroDimension);
+        }
+        if self.mean.len() != n || self.covariance.nrows() != n || self.covariance.ncols() != n {
+            return Err(Error::ShapeMismatch {
+                what: "ProMP weights",
+                len: self.mean.len(),
+                count: self.params.n_basis,
+                dim: self.dim,
+            });
+        }
+        Ok(())
     }
 
     fn check_duration(&self, duration: Option<f64>) -> Result<f64> {
@@ -356,6 +392,7 @@ impl ProMp {
         seed: u64,
     ) -> Result<Vec<Stroke>> {
         let duration = self.check_duration(duration)?;
+        self.check_shape()?;
         if samples < 2 {
             return Err(Error::invalid("samples", "must be ≥ 2"));
         }

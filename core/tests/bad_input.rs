@@ -216,7 +216,7 @@ fn k_larger_than_the_data() {
     let fit = GmmParams::new(3).fit(&[0.0, 5.0, 10.0], 1).unwrap();
     assert!(fit.log_likelihood.is_finite());
     // BIC skips Ks the data cannot support instead of failing.
-    let sel = select_k_by_bic(&GmmParams::new(1), &[0.0, 1.0, 2.0, 10.0], 1, 1..=9).unwrap();
+    let sel = select_k_by_bic(&GmmParams::new(9), &[0.0, 1.0, 2.0, 10.0], 1).unwrap();
     assert!(sel.scores.iter().all(|(k, _)| *k <= 4));
     // The pipeline with more components than samples says so.
     let s = Stroke::new(1, vec![0.0, 1.0], vec![0.0, 1.0]).unwrap();

@@ -5,7 +5,9 @@
 #[cfg(target_arch = "wasm32")]
 use wasm_bindgen_test::wasm_bindgen_test as test;
 
-use lfd_core::dmp::{DmpConfig, DmpGmr, DmpParams, Regression, Scaling};
+use lfd_core::dmp::{
+    spatial_scaling, DmpConfig, DmpGmr, DmpParams, DmpWarning, Regression, Scaling,
+};
 use lfd_core::gmm::GmmParams;
 use lfd_core::metrics::{mean_stroke, rmse};
 use lfd_core::trajectory::Stroke;
@@ -40,7 +42,7 @@ fn extent(s: &Stroke) -> f64 {
 #[test]
 fn reproduces_its_demonstration_within_one_percent() {
     let d = demo(40.0, 0.0);
-    for scaling in [Scaling::Classic, Scaling::Hoffmann] {
+    for scaling in Scaling::ALL {
         // Least squares reaches 1% with 30 basis functions; locally weighted
         // regression (each weight fitted alone) needs more.
         for (regression, n_basis) in [(Regression::LeastSquares, 30), (Regression::Lwr, 60)] {
@@ -49,12 +51,8 @@ fn reproduces_its_demonstration_within_one_percent() {
                 .regression(regression)
                 .fit(&d)
                 .unwrap();
-            let out = dmp
-                .rollout(&DmpConfig {
-                    dt: Some(d.duration() / 199.0),
-                    ..DmpConfig::default()
-                })
-                .unwrap();
+            // The default step: as many samples per τ as the demo has.
+            let out = dmp.rollout(&DmpConfig::new().horizon(1.0)).unwrap();
             assert_eq!(out.len(), 200);
             let err = rmse(&out, &d).unwrap();
             assert!(
@@ -71,18 +69,10 @@ fn doubling_tau_traces_the_same_path_in_twice_the_time() {
     let d = demo(40.0, 0.0);
     let dmp = DmpParams::new(30).fit(&d).unwrap();
     let fast = dmp
-        .rollout(&DmpConfig {
-            tau: Some(d.duration()),
-            dt: Some(0.01),
-            ..Default::default()
-        })
+        .rollout(&DmpConfig::new().tau(d.duration()).dt(0.01))
         .unwrap();
     let slow = dmp
-        .rollout(&DmpConfig {
-            tau: Some(2.0 * d.duration()),
-            dt: Some(0.02),
-            ..Default::default()
-        })
+        .rollout(&DmpConfig::new().tau(2.0 * d.duration()).dt(0.02))
         .unwrap();
     assert_eq!(fast.len(), slow.len());
     assert!((slow.duration() - 2.0 * fast.duration()).abs() < 1e-9);
@@ -90,32 +80,165 @@ fn doubling_tau_traces_the_same_path_in_twice_the_time() {
     assert!(err < 1e-3 * extent(&d), "paths differ by {err}");
 }
 
+/// Hoffmann's system is linear in (start, goal): with start x₀ + δ₀ and
+/// goal g + δg the rollout is the demonstrated one plus δ₀ + (δg − δ₀) r(t),
+/// where r is the response of the critically damped spring to the monotone
+/// input 1 − s(t): it rises monotonically from 0 to 1 and never overshoots.
+/// So every coordinate stays between demo + min(δ₀, δg) and demo +
+/// max(δ₀, δg) — an exact, derived bound on the peak — and start = goal
+/// (δ₀ = δg) shifts the whole movement rigidly.
 #[test]
-fn goal_change_and_start_equals_goal() {
+fn hoffmann_goal_changes_shift_the_movement_monotonically_also_when_start_equals_goal() {
     let d = demo(40.0, 0.0);
     let dmp = DmpParams::new(30).fit(&d).unwrap();
-    // The goal moved toward the start (movement_primitives #70): no blow-up.
-    let goal = vec![10.0, 5.0];
-    let out = dmp
-        .rollout(&DmpConfig {
-            goal: Some(goal.clone()),
-            horizon: Some(2.0),
-            ..Default::default()
-        })
+    let base = dmp.rollout(&DmpConfig::new()).unwrap();
+    let (x0, g) = (d.point(0).to_vec(), d.point(d.len() - 1).to_vec());
+    let cases = [
+        // The goal moved toward the start (movement_primitives #70).
+        (x0.clone(), vec![10.0, 5.0]),
+        // Start = goal: the movement returns to where it began.
+        (vec![30.0, -20.0], vec![30.0, -20.0]),
+        (x0.clone(), x0.clone()),
+        // Both moved, the goal past the start.
+        (vec![-50.0, 10.0], vec![-80.0, 60.0]),
+    ];
+    for (start, goal) in cases {
+        let out = dmp
+            .rollout(&DmpConfig::new().start(start.clone()).goal(goal.clone()))
+            .unwrap();
+        assert_eq!(out.len(), base.len());
+        for k in 0..2 {
+            let (d0, dg) = (start[k] - x0[k], goal[k] - g[k]);
+            let (lo, hi) = (d0.min(dg), d0.max(dg));
+            let tolerance = 1e-9 * (1.0 + extent(&d));
+            for (p, q) in out.points().zip(base.points()) {
+                let shift = p[k] - q[k];
+                assert!(
+                    shift >= lo - tolerance && shift <= hi + tolerance,
+                    "start {start:?} goal {goal:?}: coordinate {k} shifted by {shift}, \
+                     outside [{lo}, {hi}]"
+                );
+            }
+        }
+        let end = out.point(out.len() - 1);
+        assert!(
+            trajectory_distance(end, &goal) < 1e-3 * extent(&d),
+            "{end:?}"
+        );
+    }
+}
+
+fn trajectory_distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// The spatial scaling (Koutras & Doulgeri 2020) is frame independent: with
+/// the start→goal vector turned and stretched, the rollout is the
+/// demonstrated rollout under the same similarity transform, exactly (the
+/// system is linear and `S` commutes with it). Hoffmann's per-coordinate
+/// scaling does not keep the shape: the same goal change distorts it.
+#[test]
+fn spatial_scaling_rotates_and_scales_the_whole_movement() {
+    let d = demo(40.0, 0.0);
+    let (x0, g) = (d.point(0).to_vec(), d.point(d.len() - 1).to_vec());
+    let v = [g[0] - x0[0], g[1] - x0[1]];
+    // Turn the start→goal vector by 90° and stretch it 1.5×, from a new start.
+    let (angle, scale) = (std::f64::consts::FRAC_PI_2, 1.5);
+    let (c, s) = (angle.cos() * scale, angle.sin() * scale);
+    let start = vec![200.0, -40.0];
+    let goal = vec![
+        start[0] + c * v[0] - s * v[1],
+        start[1] + s * v[0] + c * v[1],
+    ];
+    let transform = |p: &[f64]| {
+        let (dx, dy) = (p[0] - x0[0], p[1] - x0[1]);
+        [start[0] + c * dx - s * dy, start[1] + s * dx + c * dy]
+    };
+    let config = DmpConfig::new().start(start.clone()).goal(goal.clone());
+    let spatial = DmpParams::new(30)
+        .scaling(Scaling::Spatial)
+        .fit(&d)
         .unwrap();
-    let end = out.point(out.len() - 1);
-    assert!(
-        (end[0] - goal[0]).abs() < 0.5 && (end[1] - goal[1]).abs() < 0.5,
-        "{end:?}"
-    );
-    let peak = out
+    let base = spatial.rollout(&DmpConfig::new()).unwrap();
+    let moved = spatial.rollout(&config).unwrap();
+    let worst = moved
         .points()
-        .map(|p| p[0].abs().max(p[1].abs()))
+        .zip(base.points())
+        .map(|(p, q)| trajectory_distance(p, &transform(q)))
         .fold(0.0, f64::max);
     assert!(
-        peak < 3.0 * extent(&d),
-        "rollout stays bounded, peak {peak}"
+        worst < 1e-9 * extent(&d),
+        "spatial: {worst} off the similarity"
     );
+    let hoffmann = DmpParams::new(30).fit(&d).unwrap();
+    let base = hoffmann.rollout(&DmpConfig::new()).unwrap();
+    let moved = hoffmann.rollout(&config).unwrap();
+    let distortion = moved
+        .points()
+        .zip(base.points())
+        .map(|(p, q)| trajectory_distance(p, &transform(q)))
+        .fold(0.0, f64::max);
+    assert!(
+        distortion > 0.1 * extent(&d),
+        "Hoffmann keeps the shape? {distortion}"
+    );
+    // The scaling matrix itself: turns and stretches the vector.
+    let m = spatial_scaling(&v, &[goal[0] - start[0], goal[1] - start[1]]);
+    assert!((m[0] - c).abs() < 1e-12 && (m[1] + s).abs() < 1e-12);
+    assert!((m[2] - s).abs() < 1e-12 && (m[3] - c).abs() < 1e-12);
+}
+
+/// Classic scaling divides by g − x₀: a coordinate whose start and goal are
+/// 1% of its extent apart is flagged (moving the goal by 10% of the extent
+/// would multiply its forcing term by 11), the other scalings are not.
+#[test]
+fn classic_scaling_warns_when_start_and_goal_nearly_coincide() {
+    let n = 200;
+    let times: Vec<f64> = (0..n).map(|i| i as f64 / (n - 1) as f64).collect();
+    let pos: Vec<f64> = times
+        .iter()
+        .flat_map(|&t| {
+            let s = 10.0 * t.powi(3) - 15.0 * t.powi(4) + 6.0 * t.powi(5);
+            // y rises 100 and comes back to 1 above its start.
+            [100.0 * s, 100.0 * (std::f64::consts::PI * s).sin() + s]
+        })
+        .collect();
+    let d = Stroke::new(2, times, pos).unwrap();
+    let classic = DmpParams::new(30)
+        .scaling(Scaling::Classic)
+        .fit(&d)
+        .unwrap();
+    assert_eq!(classic.warnings.len(), 1, "{:?}", classic.warnings);
+    let DmpWarning::SmallAmplitude { dof, share } = classic.warnings[0];
+    assert_eq!(dof, 1);
+    assert!((share - 1.0).abs() < 0.01, "{share}% of the extent");
+    // What the warning is about: a goal moved by 10% of the extent.
+    let moved = |dmp: &lfd_core::dmp::Dmp| {
+        let goal = vec![100.0, 11.0];
+        let out = dmp.rollout(&DmpConfig::new().goal(goal)).unwrap();
+        out.points().map(|p| p[1].abs()).fold(0.0, f64::max)
+    };
+    let hoffmann = DmpParams::new(30).fit(&d).unwrap();
+    assert!(hoffmann.warnings.is_empty());
+    assert!(
+        moved(&classic) > 5.0 * 100.0,
+        "classic peak {}",
+        moved(&classic)
+    );
+    assert!(
+        moved(&hoffmann) < 1.2 * 100.0,
+        "Hoffmann peak {}",
+        moved(&hoffmann)
+    );
+    let spatial = DmpParams::new(30)
+        .scaling(Scaling::Spatial)
+        .fit(&d)
+        .unwrap();
+    assert!(spatial.warnings.is_empty());
 }
 
 #[test]
@@ -143,12 +266,7 @@ fn a_demo_that_returns_to_its_start() {
         .scaling(Scaling::Hoffmann)
         .fit(&circle)
         .unwrap();
-    let out = dmp
-        .rollout(&DmpConfig {
-            dt: Some(1.0 / 149.0),
-            ..Default::default()
-        })
-        .unwrap();
+    let out = dmp.rollout(&DmpConfig::new().horizon(1.0)).unwrap();
     assert!(rmse(&out, &circle).unwrap() < 0.02 * extent(&circle));
 }
 
@@ -165,12 +283,10 @@ fn dmp_gmr_reproduces_the_mean_better_than_any_single_demo_dmp() {
     .map(|&(a, p)| demo(a, p))
     .collect();
     let mean = mean_stroke(&demos).unwrap();
-    let config = DmpConfig {
-        start: Some(mean.point(0).to_vec()),
-        goal: Some(mean.point(mean.len() - 1).to_vec()),
-        dt: Some(mean.duration() / 199.0),
-        ..Default::default()
-    };
+    let config = DmpConfig::new()
+        .start(mean.point(0).to_vec())
+        .goal(mean.point(mean.len() - 1).to_vec())
+        .horizon(1.0);
     let params = DmpParams::new(30);
     let combined = DmpGmr::fit(&params, &GmmParams::new(8).regularization(1e-4), &demos).unwrap();
     let combined_err = rmse(&combined.rollout(&config).unwrap(), &mean).unwrap();
@@ -182,6 +298,70 @@ fn dmp_gmr_reproduces_the_mean_better_than_any_single_demo_dmp() {
             "demo {i}: DMP+GMR {combined_err} vs single {single_err}"
         );
     }
+}
+
+/// Every DMP variant settles on its goal by 3τ: the forcing term fades with
+/// the phase (s(3τ) = 10⁻⁶; DMP+GMR's GMR forcing is faded by s/s(τ) = 10⁻⁴
+/// past τ) and the spring's transient has decayed by e^(−2·√K) ≈ e^(−25). So
+/// the end point is within 10⁻³ of the extent of the goal, whether the goal
+/// is as demonstrated or moved. (Before the fade, DMP+GMR extrapolated GMR
+/// past τ and missed the goal by a large share of the extent.)
+#[test]
+fn every_dmp_variant_ends_on_its_goal_at_three_tau() {
+    let demos: Vec<Stroke> = [(35.0, 0.0), (45.0, 0.2), (40.0, -0.2), (38.0, 0.1)]
+        .iter()
+        .map(|&(a, p)| demo(a, p))
+        .collect();
+    let size = extent(&demos[0]);
+    for scaling in Scaling::ALL {
+        let params = DmpParams::new(30).scaling(scaling);
+        let single = params.fit(&demos[0]).unwrap();
+        let combined =
+            DmpGmr::fit(&params, &GmmParams::new(6).regularization(1e-4), &demos).unwrap();
+        for goal in [None, Some(vec![60.0, 90.0]), Some(vec![130.0, -30.0])] {
+            let config = DmpConfig {
+                goal: goal.clone(),
+                horizon: Some(3.0),
+                ..DmpConfig::new()
+            };
+            for (name, out, demo_goal) in [
+                ("DMP", single.rollout(&config).unwrap(), single.goal.clone()),
+                (
+                    "DMP+GMR",
+                    combined.rollout(&config).unwrap(),
+                    combined.goal.clone(),
+                ),
+            ] {
+                let want = goal.clone().unwrap_or(demo_goal);
+                let end = out.point(out.len() - 1);
+                let miss = trajectory_distance(end, &want);
+                assert!(
+                    miss < 1e-3 * size,
+                    "{name} {scaling:?} goal {want:?}: ends {miss} away ({end:?})"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_deserialised_model_of_the_wrong_shape_is_an_error() {
+    let d = demo(40.0, 0.0);
+    let mut dmp = DmpParams::new(30).fit(&d).unwrap();
+    dmp.weights.pop();
+    assert!(matches!(
+        dmp.rollout(&DmpConfig::new()),
+        Err(lfd_core::Error::ShapeMismatch { .. })
+    ));
+    let demos = vec![demo(40.0, 0.0), demo(42.0, 0.1)];
+    let mut combined = DmpGmr::fit(&DmpParams::new(20), &GmmParams::new(3), &demos).unwrap();
+    combined.dim = 3;
+    combined.start.push(0.0);
+    combined.goal.push(0.0);
+    assert!(matches!(
+        combined.rollout(&DmpConfig::new()),
+        Err(lfd_core::Error::DimensionMismatch { .. })
+    ));
 }
 
 #[test]
@@ -231,6 +411,8 @@ mod properties {
                                  same in any::<bool>(), hoffmann in any::<bool>()) {
             let d = demo(40.0, 0.0);
             let scaling = if hoffmann { Scaling::Hoffmann } else { Scaling::Classic };
+            // (The spatial scaling is checked exactly against the similarity
+            // transform in its own test.)
             let dmp = DmpParams::new(30).scaling(scaling).fit(&d).unwrap();
             let start = vec![sx, sy];
             let goal = if same { start.clone() } else { vec![gx, gy] };

@@ -135,7 +135,7 @@ fn warm_start_from_the_optimum_converges_at_once() {
 #[test]
 fn bic_chooses_the_true_number_of_components() {
     let data = sample(&BLOBS, 300, 13);
-    let sel = select_k_by_bic(&GmmParams::new(1), &data, 2, 1..=6).unwrap();
+    let sel = select_k_by_bic(&GmmParams::new(6), &data, 2).unwrap();
     assert_eq!(sel.best_k, 3, "scores {:?}", sel.scores);
     assert_eq!(sel.scores.len(), 6);
     let n = data.len() as f64 / 2.0;

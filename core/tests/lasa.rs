@@ -4,7 +4,7 @@
 #![allow(clippy::unwrap_used)] // helpers fail the test loudly, by design
 
 use lfd_core::gmm::GmmParams;
-use lfd_core::lasa::{default_dir, load_shape, parse_shape, SHAPE_NAMES};
+use lfd_core::lasa::{default_dir, load_shape, parse_shape, subsampled_rows, SHAPE_NAMES};
 
 #[test]
 fn loads_every_shape() {
@@ -41,41 +41,52 @@ fn malformed_files_are_errors() {
 }
 
 /// Same preparation as `core/scripts/make_fixtures.py`: every 10th sample of
-/// each demo, rows (t, x, y), K = 6, tol 1e-3, reg 1e-6.
+/// each demo, rows (t, x, y), K = 6, tol 1e-3, reg 1e-6, seed 0. Every shape
+/// is held to the value recorded by `core/examples/lasa_reference.rs`
+/// (beside scikit-learn's): EM is seeded and deterministic, so a change can
+/// only come from rounding, which moves where EM stops by at most one
+/// iteration — and at convergence one iteration changes the mean
+/// log-likelihood by less than the stopping tolerance, 1e-3.
 #[test]
-fn em_matches_scikit_learn_on_lasa() {
-    let fixtures: serde_json::Value =
+fn em_matches_the_recorded_reference_on_every_lasa_shape() {
+    let reference: serde_json::Value =
+        serde_json::from_str(include_str!("fixtures/lasa_gmm_reference.json")).unwrap();
+    let sklearn: serde_json::Value =
         serde_json::from_str(include_str!("fixtures/sklearn_lasa_ll.json")).unwrap();
+    let tolerance = 1e-3;
     let dir = default_dir();
-    let mut within = 0;
-    let mut report = Vec::new();
+    let mut failures = Vec::new();
+    let (mut ours_sum, mut recorded_sum, mut sklearn_sum) = (0.0, 0.0, 0.0);
     for name in SHAPE_NAMES {
-        let shape = load_shape(&dir, name).unwrap();
-        let mut rows = Vec::new();
-        for d in &shape.demos {
-            for i in (0..d.times.len()).step_by(10) {
-                rows.extend([d.times[i], d.positions[2 * i], d.positions[2 * i + 1]]);
-            }
-        }
-        let fit = GmmParams::new(6).fit(&rows, 3).unwrap();
-        let theirs = fixtures["shapes"][name]["mean_log_likelihood"]
+        let rows = subsampled_rows(&load_shape(&dir, name).unwrap(), 10).unwrap();
+        let fit = GmmParams::new(6).fit_rows(&rows).unwrap();
+        let recorded = reference["shapes"][name]["ours"].as_f64().unwrap();
+        let theirs = sklearn["shapes"][name]["mean_log_likelihood"]
             .as_f64()
             .unwrap();
-        let ok = fit.log_likelihood >= theirs - 0.01 * theirs.abs();
-        within += usize::from(ok);
-        report.push(format!(
-            "{name}: ours {:.4} sklearn {theirs:.4} {}",
-            fit.log_likelihood,
-            if ok { "ok" } else { "BELOW" }
-        ));
+        // The fixture's peer column is the peer's own file, not a copy.
+        assert_eq!(reference["shapes"][name]["sklearn"].as_f64(), Some(theirs));
+        ours_sum += fit.log_likelihood;
+        recorded_sum += recorded;
+        sklearn_sum += theirs;
+        if fit.log_likelihood < recorded - tolerance {
+            failures.push(format!(
+                "{name}: {:.5} < recorded {recorded:.5} (scikit-learn {theirs:.5})",
+                fit.log_likelihood
+            ));
+        }
     }
+    assert!(failures.is_empty(), "regressed:\n{}", failures.join("\n"));
+    let n = SHAPE_NAMES.len() as f64;
     println!(
-        "{}\n{within}/30 shapes within 1% of scikit-learn or better",
-        report.join("\n")
+        "mean over 30 shapes: ours {:.5}, recorded {:.5}, scikit-learn {:.5}",
+        ours_sum / n,
+        recorded_sum / n,
+        sklearn_sum / n
     );
-    assert!(
-        within >= 25,
-        "only {within}/30 shapes within 1%:\n{}",
-        report.join("\n")
-    );
+    assert!(ours_sum / n >= recorded_sum / n - tolerance);
+    // The aggregate stays within 1% of the peer's (the criterion of the
+    // scikit-learn comparison; recorded: 0.17% below, from Leaf_2, Line,
+    // Multi_Models_2 and Worm, where the two runs reach other local optima).
+    assert!(ours_sum / n >= sklearn_sum / n - 0.01 * (sklearn_sum / n).abs());
 }

@@ -29,7 +29,11 @@ fn jerk_of_a_cubic() {
     let pos: Vec<f64> = times.iter().map(|t| t * t * t).collect();
     let s = Stroke::new(1, times, pos).unwrap();
     let j = mean_squared_jerk(&s).unwrap();
-    assert!((j - 36.0).abs() < 2.0, "{j}");
+    // The value is 36 up to rounding: the differences of t³ sampled at 0.01
+    // carry ~1e-16 relative error per sample, amplified by 1/h³ = 1e6 over
+    // three differences, so 36.000000000016 here; 1e-9 is far below any
+    // formula error (a wrong stencil or a missing factor is off by > 1e-2).
+    assert!((j - 36.0).abs() < 1e-9, "{j}");
     let line = Stroke::new(
         1,
         (0..50).map(f64::from).collect(),

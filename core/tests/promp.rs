@@ -43,7 +43,21 @@ fn mean_is_the_average_of_the_demo_weights() {
         .fold(DVector::zeros(40), |a, w| a + w)
         / 7.0;
     assert!((&promp.mean - avg).amax() < 1e-12);
-    // Each demo's weights reproduce it closely (smooth data, 20 basis).
+    // Each demo's weights reproduce it: the demos are one period of a sine
+    // plus a line over the phase, which 20 Gaussian basis functions fit to
+    // well under 1% of the extent (~100 units); a wrong basis, phase or
+    // weight layout misses by tens of units.
+    for (demo, weights) in demos().iter().zip(&promp.demo_weights) {
+        let single = lfd_core::promp::ProMp {
+            mean: weights.clone(),
+            ..promp.clone()
+        };
+        let phases: Vec<f64> = demo.times().iter().map(|t| t / 2.0).collect();
+        let fitted = single.trajectory_at(&phases, Some(2.0)).unwrap().mean;
+        let err = lfd_core::metrics::rmse(&fitted, demo).unwrap();
+        let extent = demo.bounds().iter().map(|(a, b)| b - a).fold(0.0, f64::max);
+        assert!(err < 0.01 * extent, "demo reproduced to {err} of {extent}");
+    }
     let t = promp.trajectory(100, None).unwrap();
     assert_eq!(t.mean.len(), 100);
     assert!((t.mean.duration() - 2.0).abs() < 1e-9);
@@ -98,6 +112,22 @@ fn conditioning_passes_through_via_points_and_none_changes_nothing() {
     let before = promp.trajectory(101, None).unwrap().mean.point(30)[1];
     let after = loose.trajectory(101, None).unwrap().mean.point(30)[1];
     assert!((after - before).abs() < 1.0);
+    // A via-point 8 units off the mean, with the noise of the demos' own
+    // spread there (σ ≈ 1), moves the mean at its phase by at least half the
+    // offset (exact conditioning moves it by σ²_prior / (σ²_prior + σ²) of
+    // it, and the prior spread at phase 0.3 is several units).
+    let prior = promp.trajectory(101, None).unwrap();
+    let at = prior.mean.point(30).to_vec();
+    let firm = promp
+        .condition(&[ViaPoint {
+            phase: 0.3,
+            position: vec![at[0], at[1] + 8.0],
+            velocity: None,
+            noise: 1.0,
+        }])
+        .unwrap();
+    let moved = firm.trajectory(101, None).unwrap().mean.point(30)[1] - at[1];
+    assert!((4.0..=8.0).contains(&moved), "moved {moved} of 8");
 }
 
 #[test]

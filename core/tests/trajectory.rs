@@ -5,6 +5,7 @@
 use wasm_bindgen_test::wasm_bindgen_test as test;
 
 use lfd_core::trajectory::{read_csv, time_position_rows, write_csv, Demonstration, Stroke};
+use lfd_core::Error;
 
 fn line(n: usize) -> Stroke {
     // x = t², y = 2t over t ∈ [0, 1] with uneven time steps.
@@ -170,17 +171,31 @@ fn csv_reads_three_dimensions_and_rejects_garbage() {
     assert_eq!(demos.len(), 2);
     assert_eq!(demos[0].dim(), 3);
     assert_eq!(demos[0].strokes()[0].point(1), &[4.0, 5.0, 6.0]);
-    for bad in [
-        "",
-        "a,b,c\n1,2,3\n",
-        "demo,stroke,t\n0,0,1\n",
-        "demo,stroke,t,x\n0,0,zero,1\n",
-        "demo,stroke,t,x\n0,0,1\n",
-        "demo,stroke,t,x\n0,0,1,NaN\n",
-        "demo,stroke,t,x\n0,0,1,1\n0,0,0,1\n",
-    ] {
+    // Each bad file gets the error that names its problem.
+    let header = |e: &Error| matches!(e, Error::Csv(m) if m.contains("header must start"));
+    type Expected<'a> = &'a dyn Fn(&Error) -> bool;
+    let cases: [(&str, Expected<'_>); 7] = [
+        ("", &header),
+        ("a,b,c\n1,2,3\n", &header),
+        ("demo,stroke,t\n0,0,1\n", &header),
+        (
+            "demo,stroke,t,x\n0,0,zero,1\n",
+            &|e| matches!(e, Error::Csv(m) if m.contains("row 2, column `t`")),
+        ),
+        (
+            "demo,stroke,t,x\n0,0,1\n",
+            &|e| matches!(e, Error::Csv(m) if m.contains("3 fields")),
+        ),
+        ("demo,stroke,t,x\n0,0,1,NaN\n", &|e| {
+            matches!(e, Error::NonFinite { .. })
+        }),
+        ("demo,stroke,t,x\n0,0,1,1\n0,0,0,1\n", &|e| {
+            matches!(e, Error::BadTimes { index: 1, .. })
+        }),
+    ];
+    for (bad, expected) in cases {
         let err = read_csv(bad.as_bytes()).unwrap_err();
-        assert!(!err.to_string().is_empty());
+        assert!(expected(&err), "{bad:?} gave {err:?}");
     }
 }
 
@@ -191,10 +206,10 @@ fn multi_stroke_concatenation_and_space_time_rows() {
     let demo = Demonstration::new(vec![a, b]).unwrap();
     let joined = demo.concatenated();
     assert_eq!(joined.times(), &[0.0, 1.0, 1.0, 2.0]);
-    assert_eq!(
-        time_position_rows(&[joined]).unwrap(),
-        vec![0.0, 0.0, 1.0, 1.0, 1.0, 5.0, 2.0, 6.0]
-    );
+    let rows = time_position_rows(&[joined]).unwrap();
+    assert_eq!((rows.dim(), rows.len()), (2, 4));
+    assert_eq!(&*rows, &[0.0, 0.0, 1.0, 1.0, 1.0, 5.0, 2.0, 6.0]);
+    assert_eq!(rows.row(2), &[1.0, 5.0]);
 }
 
 #[test]

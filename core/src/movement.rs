@@ -1,0 +1,381 @@
+//! One interface for every movement model, so comparisons, metrics, the arm
+//! and the studio work on any of them (in the spirit of `movement_primitives`'
+//! `imitate → configure → open_loop`):
+//!
+//! - [`Imitate`]: hyper-parameters that learn a model from DTW-aligned
+//!   demonstrations (`imitate(&demos, reference)`);
+//! - [`MovementModel`]: the learned model reproduces the movement for a
+//!   [`Reproduce`] configuration (new start/goal, duration, via-points,
+//!   samples) as a [`Reproduction`]: the mean trajectory, where the movement
+//!   part ends, per-sample covariances when the model has them, and random
+//!   samples when it is generative.
+//!
+//! GMR ([`TimeGmr`]), DMP, DMP+GMR and ProMP implement both.
+//!
+//! ```
+//! use lfd_core::movement::{Imitate, MovementModel, Reproduce};
+//! use lfd_core::dmp::DmpParams;
+//! use lfd_core::trajectory::Stroke;
+//! let t: Vec<f64> = (0..50).map(|i| i as f64 / 49.0).collect();
+//! let demo = Stroke::new(1, t.clone(), t.iter().map(|u| u * u).collect()).unwrap();
+//! let model = DmpParams::new(20).imitate(&[demo], 0).unwrap();
+//! let out = model.reproduce(&Reproduce::new(50).goal(vec![2.0])).unwrap();
+//! assert!((out.trajectory.point(out.trajectory.len() - 1)[0] - 2.0).abs() < 1e-3);
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+use crate::dmp::{Dmp, DmpConfig, DmpGmr, DmpParams, DmpWarning};
+use crate::error::{Error, Result};
+use crate::gmm::{Gmm, GmmParams};
+use crate::promp::{ProMp, ProMpParams, ViaPoint};
+use crate::trajectory::{time_position_rows, Stroke};
+
+/// How to reproduce a movement. Fields a model has no use for are ignored
+/// (GMR has no start or goal; only a ProMP takes via-points and samples).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Reproduce {
+    /// Samples over the movement itself (`t ∈ [0, duration]`), ≥ 2.
+    pub samples: usize,
+    /// Duration relative to the demonstrations (DMP τ, ProMP phase speed,
+    /// GMR time axis).
+    pub duration_scale: f64,
+    /// New start and goal (`None`: as demonstrated).
+    pub start: Option<Vec<f64>>,
+    pub goal: Option<Vec<f64>>,
+    /// Let a dynamical model run on for this many durations so it settles
+    /// on its goal (DMPs; ≥ 1).
+    pub horizon: f64,
+    /// Via-points to condition on (ProMP).
+    pub via_points: Vec<ViaPoint>,
+    /// Random trajectories to draw from the (conditioned) distribution.
+    pub random_samples: usize,
+    pub seed: u64,
+}
+
+impl Reproduce {
+    /// As demonstrated, `samples` samples over the movement, DMPs run on to
+    /// [`crate::dmp::DEFAULT_HORIZON`] τ.
+    pub fn new(samples: usize) -> Self {
+        Self {
+            samples,
+            duration_scale: 1.0,
+            start: None,
+            goal: None,
+            horizon: crate::dmp::DEFAULT_HORIZON,
+            via_points: Vec::new(),
+            random_samples: 0,
+            seed: 0,
+        }
+    }
+
+    pub fn start(mut self, start: Vec<f64>) -> Self {
+        self.start = Some(start);
+        self
+    }
+
+    pub fn goal(mut self, goal: Vec<f64>) -> Self {
+        self.goal = Some(goal);
+        self
+    }
+
+    pub fn duration_scale(mut self, scale: f64) -> Self {
+        self.duration_scale = scale;
+        self
+    }
+
+    pub fn horizon(mut self, horizon: f64) -> Self {
+        self.horizon = horizon;
+        self
+    }
+
+    pub fn via_points(mut self, via_points: Vec<ViaPoint>) -> Self {
+        self.via_points = via_points;
+        self
+    }
+
+    pub fn random_samples(mut self, count: usize, seed: u64) -> Self {
+        self.random_samples = count;
+        self.seed = seed;
+        self
+    }
+
+    fn check(&self) -> Result<()> {
+        if self.samples < 2 {
+            return Err(Error::invalid("samples", "must be ≥ 2"));
+        }
+        if !(self.duration_scale.is_finite() && self.duration_scale > 0.0) {
+            return Err(Error::invalid(
+                "duration_scale",
+                format!("must be > 0, got {}", self.duration_scale),
+            ));
+        }
+        if !(self.horizon.is_finite() && self.horizon >= 1.0) {
+            return Err(Error::invalid(
+                "horizon",
+                format!("must be ≥ 1, got {}", self.horizon),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What a model reproduced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reproduction {
+    /// The mean trajectory (times in seconds from 0); a DMP's includes the
+    /// settling after its duration.
+    pub trajectory: Stroke,
+    /// Samples of `trajectory` that make up the movement (`t ≤ duration`);
+    /// what metrics and the arm use.
+    pub movement_samples: usize,
+    /// Row-major `dim × dim` covariance per movement sample, for models with
+    /// a distribution (GMR, ProMP).
+    pub covariances: Option<Vec<f64>>,
+    /// Random trajectories from the model's distribution (ProMP).
+    pub random: Vec<Stroke>,
+}
+
+impl Reproduction {
+    /// The movement without any settling tail.
+    pub fn movement(&self) -> Result<Stroke> {
+        let n = self.movement_samples.clamp(1, self.trajectory.len());
+        let d = self.trajectory.dim();
+        Stroke::new(
+            d,
+            self.trajectory.times()[..n].to_vec(),
+            self.trajectory.positions()[..n * d].to_vec(),
+        )
+    }
+}
+
+/// A learned movement model.
+pub trait MovementModel: Send + Sync + std::fmt::Debug {
+    /// Degrees of freedom of the movement.
+    fn dim(&self) -> usize;
+    /// The demonstrated start and goal, when the model can be given new ones
+    /// (`None`: it cannot; GMR and ProMP are changed through via-points).
+    fn start_goal(&self) -> Option<(Vec<f64>, Vec<f64>)>;
+    /// Reproduces the movement for `config`.
+    fn reproduce(&self, config: &Reproduce) -> Result<Reproduction>;
+    /// What the user should know about the fit (empty: nothing).
+    fn warnings(&self) -> Vec<String> {
+        Vec::new()
+    }
+}
+
+/// Hyper-parameters that learn a [`MovementModel`] from DTW-aligned
+/// demonstrations (same length and time base); `reference` is the index of
+/// the demonstration the others were aligned to (a DMP learns from it alone).
+pub trait Imitate {
+    type Model: MovementModel + 'static;
+    fn imitate(&self, demos: &[Stroke], reference: usize) -> Result<Self::Model>;
+}
+
+/// The movement part of every DMP rollout: `samples` per τ.
+fn dmp_config(config: &Reproduce, tau: f64) -> DmpConfig {
+    let tau = tau * config.duration_scale;
+    DmpConfig {
+        start: config.start.clone(),
+        goal: config.goal.clone(),
+        tau: Some(tau),
+        dt: Some(tau / (config.samples - 1) as f64),
+        horizon: Some(config.horizon),
+        samples_per_tau: None,
+    }
+}
+
+fn warning_texts(warnings: &[DmpWarning]) -> Vec<String> {
+    warnings.iter().map(ToString::to_string).collect()
+}
+
+impl Imitate for DmpParams {
+    type Model = Dmp;
+
+    fn imitate(&self, demos: &[Stroke], reference: usize) -> Result<Dmp> {
+        let demo = demos.get(reference).ok_or(Error::NoDemonstrations)?;
+        self.fit(demo)
+    }
+}
+
+impl MovementModel for Dmp {
+    fn dim(&self) -> usize {
+        self.dim
+    }
+
+    fn start_goal(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+        Some((self.start.clone(), self.goal.clone()))
+    }
+
+    fn reproduce(&self, config: &Reproduce) -> Result<Reproduction> {
+        config.check()?;
+        Ok(Reproduction {
+            trajectory: self.rollout(&dmp_config(config, self.tau))?,
+            movement_samples: config.samples,
+            covariances: None,
+            random: Vec::new(),
+        })
+    }
+
+    fn warnings(&self) -> Vec<String> {
+        warning_texts(&self.warnings)
+    }
+}
+
+/// DMP+GMR's hyper-parameters: the DMP and the GMM on its forcing terms.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DmpGmrParams {
+    pub dmp: DmpParams,
+    pub gmm: GmmParams,
+}
+
+impl Imitate for DmpGmrParams {
+    type Model = DmpGmr;
+
+    fn imitate(&self, demos: &[Stroke], _reference: usize) -> Result<DmpGmr> {
+        DmpGmr::fit(&self.dmp, &self.gmm, demos)
+    }
+}
+
+impl MovementModel for DmpGmr {
+    fn dim(&self) -> usize {
+        self.dim
+    }
+
+    fn start_goal(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+        Some((self.start.clone(), self.goal.clone()))
+    }
+
+    fn reproduce(&self, config: &Reproduce) -> Result<Reproduction> {
+        config.check()?;
+        Ok(Reproduction {
+            trajectory: self.rollout(&dmp_config(config, self.tau))?,
+            movement_samples: config.samples,
+            covariances: None,
+            random: Vec::new(),
+        })
+    }
+
+    fn warnings(&self) -> Vec<String> {
+        warning_texts(&self.warnings)
+    }
+}
+
+impl Imitate for ProMpParams {
+    type Model = ProMp;
+
+    fn imitate(&self, demos: &[Stroke], _reference: usize) -> Result<ProMp> {
+        self.fit(demos)
+    }
+}
+
+impl MovementModel for ProMp {
+    fn dim(&self) -> usize {
+        self.dim
+    }
+
+    fn start_goal(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+        None
+    }
+
+    fn reproduce(&self, config: &Reproduce) -> Result<Reproduction> {
+        config.check()?;
+        let conditioned = self.condition(&config.via_points)?;
+        let duration = Some(self.duration * config.duration_scale);
+        let trajectory = conditioned.trajectory(config.samples, duration)?;
+        let random = if config.random_samples > 0 {
+            conditioned.sample(config.random_samples, config.samples, duration, config.seed)?
+        } else {
+            Vec::new()
+        };
+        Ok(Reproduction {
+            trajectory: trajectory.mean,
+            movement_samples: config.samples,
+            covariances: Some(trajectory.covariances),
+            random,
+        })
+    }
+}
+
+/// GMR of position on time as a movement model: a GMM on `(t, x, …)` rows,
+/// conditioned on `t` at evenly spaced times over the demonstrations'
+/// time span.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TimeGmr {
+    /// GMM on `(t, position)` rows.
+    pub gmm: Gmm,
+    /// The demonstrations' time span.
+    pub start_time: f64,
+    pub end_time: f64,
+}
+
+impl TimeGmr {
+    /// Wraps an already fitted mixture (e.g. the live pipeline's).
+    pub fn new(gmm: Gmm, start_time: f64, end_time: f64) -> Result<Self> {
+        if gmm.dim() < 2 {
+            return Err(Error::invalid(
+                "gmm",
+                "GMR on time needs a mixture on (t, position), dimension ≥ 2",
+            ));
+        }
+        if !(start_time.is_finite() && end_time.is_finite() && end_time > start_time) {
+            return Err(Error::invalid(
+                "time span",
+                format!("needs start < end, got {start_time} … {end_time}"),
+            ));
+        }
+        Ok(Self {
+            gmm,
+            start_time,
+            end_time,
+        })
+    }
+}
+
+/// GMR's hyper-parameters: the GMM on `(t, position)`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TimeGmrParams {
+    pub gmm: GmmParams,
+}
+
+impl Imitate for TimeGmrParams {
+    type Model = TimeGmr;
+
+    fn imitate(&self, demos: &[Stroke], reference: usize) -> Result<TimeGmr> {
+        let rows = time_position_rows(demos)?;
+        let fit = self.gmm.fit_rows(&rows)?;
+        let span = demos.get(reference).ok_or(Error::NoDemonstrations)?;
+        TimeGmr::new(fit.model, span.start_time(), span.end_time())
+    }
+}
+
+impl MovementModel for TimeGmr {
+    fn dim(&self) -> usize {
+        self.gmm.dim() - 1
+    }
+
+    fn start_goal(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+        None
+    }
+
+    fn reproduce(&self, config: &Reproduce) -> Result<Reproduction> {
+        config.check()?;
+        let n = config.samples;
+        let span = self.end_time - self.start_time;
+        let queries: Vec<f64> = (0..n)
+            .map(|i| self.start_time + span * i as f64 / (n - 1) as f64)
+            .collect();
+        let outputs: Vec<usize> = (1..self.gmm.dim()).collect();
+        let regression = self.gmm.condition(&[0], &outputs)?.predict_many(&queries)?;
+        let times = queries
+            .iter()
+            .map(|t| (t - self.start_time) * config.duration_scale)
+            .collect();
+        Ok(Reproduction {
+            trajectory: Stroke::new(self.dim(), times, regression.means)?,
+            movement_samples: n,
+            covariances: Some(regression.covariances),
+            random: Vec::new(),
+        })
+    }
+}
