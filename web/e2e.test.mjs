@@ -141,29 +141,41 @@ after(async () => {
   for (const d of profileDirs) rmSync(d, { recursive: true, force: true });
 });
 
-test('first start opens the sample session and fits it', async () => {
+/** A fresh browser profile (empty storage) on the studio; `query` e.g. '?blank'. */
+async function freshPage(query = '') {
   page = await launch();
-  await page.goto(baseUrl);
+  await page.goto(baseUrl + query);
+  return page;
+}
+
+// Every test starts from its own fresh profile: no test depends on another's
+// state. Wait predicates say what must happen; the asserts after them check
+// what the predicate did not already guarantee. Wall-clock rates are printed,
+// never asserted (a loaded machine would make them flaky).
+
+test('first start opens the sample session and fits it', async () => {
+  await freshPage();
   const s = await status((s) => s.fitted);
   assert.equal(s.demos, 5, 'the embedded sample has five demos');
-  assert.ok(s.k >= 1);
+  assert.equal(s.k, 6, "the sample's K");
+  assert.equal(s.view, 'gmr');
+  assert.equal(s.can_undo, false, 'a first start has nothing to undo');
   // The refit time of the sample in the browser (compare: lfd-studio bench-refit).
   const bench = await page.evaluate(() => window.lfdBenchRefit(30));
-  assert.ok(bench.median_refit_ms > 0 && Number.isFinite(bench.median_refit_ms));
+  assert.equal(bench.demos, 5);
   console.log(`browser refit of the sample session: ${JSON.stringify(bench)}`);
 });
 
 test('draw three strokes: three demos, a GMM fitted, the canvas not blank, timings reported', async () => {
-  // A fresh browser profile (empty storage), starting blank.
-  page = await launch();
-  await page.goto(baseUrl + '?blank');
+  await freshPage('?blank');
   let s = await status((s) => s.demos === 0);
   assert.equal(s.fitted, false);
   for (const dy of [-20, 0, 20]) await drawStroke(wave(dy));
   s = await status((s) => s.demos === 3 && s.fitted);
-  assert.equal(s.demos, 3);
-  assert.equal(s.fitted, true);
-  assert.ok(s.k >= 1 && s.log_likelihood !== null && Number.isFinite(s.log_likelihood));
+  assert.equal(s.k, 6, 'the default K');
+  assert.ok(Number.isFinite(s.log_likelihood));
+  assert.equal(s.strokes, 3);
+  assert.equal(s.can_undo, true, 'each stroke is an undo step');
   const shot = await page.screenshot();
   if (process.env.LFD_E2E_SHOTS) writeFileSync(join(process.env.LFD_E2E_SHOTS, 'drawn.png'), shot);
   const content = contentOf(shot);
@@ -171,42 +183,56 @@ test('draw three strokes: three demos, a GMM fitted, the canvas not blank, timin
   console.log(`browser refit (3 demos, last full refit): ${JSON.stringify(s.stages_ms)} fit_ms=${s.fit_ms.toFixed(2)}`);
 });
 
-test('reload keeps the three demos (autosave to browser storage)', async () => {
+test('reload keeps the drawn demos (autosave to browser storage)', async () => {
+  await freshPage('?blank');
+  await status((s) => s.demos === 0);
+  await drawStroke(wave(0));
+  await drawStroke(wave(30));
+  const drawn = await status((s) => s.demos === 2 && s.fitted);
   await page.reload();
   const s = await status((s) => s.fitted);
-  assert.equal(s.demos, 3);
+  assert.equal(s.demos, 2, 'the demos came back');
+  assert.equal(s.log_likelihood, drawn.log_likelihood, 'the same demos, the same fit');
 });
 
 test('a malformed or future session file shows an error and changes nothing', async () => {
-  const before = await status((s) => s.demos === 3);
+  await freshPage();
+  const before = await status((s) => s.fitted);
   await page.setInputFiles('#lfd-open', { name: 'broken.json', mimeType: 'application/json', buffer: Buffer.from('{"format": "lfd-studio-session", "version": 1, "demos": [{"strokes": [{"dim": 2, "t": [0, 1], "pos": [1]}]}]}') });
   let s = await status((s) => s.notice_is_error);
   assert.match(s.notice, /could not open broken\.json/);
-  assert.equal(s.demos, 3);
-  assert.equal(s.generation, before.generation, 'the demos were not touched');
+  assert.equal(s.demos, 5);
+  assert.equal(s.revision, before.revision, 'the session was not touched');
   await page.setInputFiles('#lfd-open', { name: 'future.json', mimeType: 'application/json', buffer: Buffer.from('{"format": "lfd-studio-session", "version": 99}') });
   s = await status((s) => s.notice && s.notice.includes('future.json'));
   assert.match(s.notice, /newer lfd-studio/);
-  assert.equal(s.demos, 3);
+  assert.equal(s.demos, 5);
+  assert.equal(s.revision, before.revision);
 });
 
-test('switch to the DMP, drag its goal: the rollout ends there', async () => {
+test('switch to the DMP, drag its goal: the rollout ends there; one undo puts it back', async () => {
+  await freshPage();
+  await status((s) => s.fitted);
   await page.mouse.click(600, 460);
   await page.keyboard.press('2');
-  let s = await status((s) => s.model === 'DMP' && s.view === 'model' && s.dmp_goal_screen);
-  const [gx, gy] = s.dmp_goal_screen;
-  const goalBefore = s.dmp_goal;
+  let s = await status((s) => s.model === 'DMP' && s.view === 'model' && s.goal_screen);
+  const [gx, gy] = s.goal_screen;
+  const goalBefore = s.goal;
   if (process.env.LFD_E2E_SHOTS) writeFileSync(join(process.env.LFD_E2E_SHOTS, 'dmp.png'), await page.screenshot());
   await page.mouse.move(gx, gy);
   await page.mouse.down();
   for (let k = 1; k <= 6; k++) await page.mouse.move(gx - 10 * k, gy + 8 * k);
   await page.mouse.up();
-  s = await until((s) => s.dmp_goal && Math.abs(s.dmp_goal[0] - goalBefore[0]) > 20);
-  assert.equal(s.demos, 3, 'dragging the handle drew nothing');
-  const [ex, ey] = s.rollout_end, [tx, ty] = s.dmp_goal;
-  assert.ok(Math.hypot(ex - tx, ey - ty) < 1, `rollout ends at ${s.rollout_end}, goal ${s.dmp_goal}`);
-  assert.ok(Math.abs(s.dmp_goal_screen[0] - (gx - 60)) < 3 && Math.abs(s.dmp_goal_screen[1] - (gy + 48)) < 3,
-    `the goal follows the pointer: ${s.dmp_goal_screen} vs ${[gx - 60, gy + 48]}`);
+  s = await until((s) => s.goal && Math.abs(s.goal[0] - goalBefore[0]) > 20);
+  assert.equal(s.demos, 5, 'dragging the handle drew nothing');
+  const [ex, ey] = s.rollout_end, [tx, ty] = s.goal;
+  assert.ok(Math.hypot(ex - tx, ey - ty) < 1, `rollout ends at ${s.rollout_end}, goal ${s.goal}`);
+  assert.ok(Math.abs(s.goal_screen[0] - (gx - 60)) < 3 && Math.abs(s.goal_screen[1] - (gy + 48)) < 3,
+    `the goal follows the pointer: ${s.goal_screen} vs ${[gx - 60, gy + 48]}`);
+  // Six pointer moves, one undo step.
+  await page.keyboard.press('Control+z');
+  s = await until((s) => s.can_redo);
+  assert.deepEqual(s.goal, goalBefore, 'one undo restores the goal');
 });
 
 /** Pixels that are the arm's red links (shaded): r high, g and b low. */
@@ -221,6 +247,8 @@ function redShare(png) {
 }
 
 test('the arm view: press play, the arm writes the model and the page shows it', async () => {
+  await freshPage();
+  await status((s) => s.fitted);
   await page.mouse.click(600, 460);
   await page.keyboard.press('a');
   let s = await status((s) => s.view === 'arm' && s.arm && s.arm.duration > 0);
@@ -237,9 +265,8 @@ test('the arm view: press play, the arm writes the model and the page shows it',
   s = await until((s) => s.arm.time > t0 + 0.5 || !s.arm.playing);
   const rate = (s.arm.time - t0) / ((Date.now() - wall0) / 1000);
   console.log(`arm playback: ${rate.toFixed(2)} s of writing per second (1.0 = real time at >= 10 fps)`);
-  assert.ok(rate > 0.5, `the studio stays interactive while the arm plays: ${rate}`);
   const playing = await page.screenshot();
-  assert.ok(redShare(playing) > 0.01 && contentOf(playing).colors > 200);
+  assert.ok(redShare(playing) > 0.01 && contentOf(playing).colors > 200, 'not blank while playing');
   s = await until((s) => !s.arm.playing, 60000);
   assert.ok(Math.abs(s.arm.time - s.arm.duration) < 1e-9, 'playback stops at the end');
   assert.ok(s.arm.ink_points > 50, `ink on the page: ${s.arm.ink_points}`);
@@ -250,6 +277,8 @@ test('the arm view: press play, the arm writes the model and the page shows it',
 });
 
 test('a panic is shown in the page, not a blank canvas', async () => {
+  await freshPage();
+  await status((s) => s.fitted);
   await page.evaluate(() => { try { window.lfdTestPanic(); } catch (e) { /* the panic unwinds into JS */ } });
   const text = await page.textContent('#lfd-message');
   assert.match(text, /crashed/);

@@ -4,6 +4,7 @@
 //! the pointer would be. Run: `cargo run -p lfd-studio --example make_sample`.
 
 use lfd_core::trajectory::{Demonstration, Stroke};
+use lfd_studio::session::Content;
 use lfd_studio::Session;
 
 /// A small deterministic generator (no RNG dependency for one asset).
@@ -48,7 +49,10 @@ fn main() {
         demos.push(Demonstration::single(stroke));
     }
     let session = Session {
-        demos,
+        content: Content {
+            demos,
+            ..Content::default()
+        },
         ..Session::default()
     };
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/sample-session.json");

@@ -1,33 +1,50 @@
 //! `lfd-studio`: the egui/eframe front end of lfd-studio. The only crate that
 //! knows egui; every algorithm comes from `lfd-core`.
 //!
-//! - [`session`]: the versioned session format (demos, parameters, view).
-//! - [`fit`]: the refit loop (preview while drawing, full on pen-up).
-//! - [`models`]: DMP, DMP+GMR and ProMP on the same aligned demos.
+//! State in three layers: the [`document`] (the session's content with
+//! undo/redo; what is saved), the [`derived`] results (fit, models, DTW,
+//! arm run — memoised on the document, never saved) and the transient UI
+//! state in [`state`]. Models and views each live in one registry
+//! ([`models::MODELS`], [`views::VIEWS`]).
+//!
+//! - [`session`]: the versioned session file (content + view state).
+//! - [`document`]: the content with whole-content undo/redo and revisions.
+//! - [`fit`]: the pipeline refit (preview while drawing, full on pen-up).
+//! - [`models`]: the model registry (GMR, DMP, DMP+GMR, ProMP panels).
+//! - [`derived`]: everything computed from the document, memoised.
 //! - [`paint`]: painting a session on the drawing plane — shared by the
 //!   window, the web page and the headless renderer.
-//! - [`plots`]: time plots, the DTW matrix, EM's log-likelihood.
-//! - [`arm_view`]: the arm writing the model: 3D view, joint plots, ILC.
-//! - [`scene3d`]: the wgpu paint-callback renderer of the 3D view.
-//! - [`studio`]: the platform-independent UI state and widgets.
-//! - [`app`]: the eframe app (persistence, files, PNG export).
+//! - [`views`]: the view registry (canvas, plots, DTW, compare, arm).
+//! - [`state`], [`studio`], [`controls`]: the studio's state, operations,
+//!   toolbar, keys and side panel.
+//! - [`platform`]: files, status and clock behind one interface;
+//!   [`app`]: the eframe app on top of it.
 //! - `render` (native): headless offscreen rendering with wgpu.
-//! - `web` (wasm32): the browser entry and its JS hooks.
+//! - `web` (wasm32): the browser platform and entry.
 
 pub mod app;
-pub mod arm_view;
+pub mod bench;
+pub mod controls;
+pub mod derived;
+pub mod document;
+pub mod error;
 pub mod fit;
 pub mod models;
 pub mod paint;
-pub mod plots;
+pub mod platform;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod render;
 pub mod scene3d;
 pub mod session;
+pub mod state;
+pub mod status;
 pub mod studio;
+pub mod theme;
+pub mod views;
 #[cfg(target_arch = "wasm32")]
 pub mod web;
 
 pub use app::StudioApp;
+pub use error::AppError;
 pub use session::{Session, View};
 pub use studio::Studio;

@@ -6,7 +6,8 @@ mod native {
     use std::path::PathBuf;
 
     use clap::{Parser, Subcommand};
-    use lfd_studio::{Session, StudioApp, View};
+    use lfd_studio::platform::NativePlatform;
+    use lfd_studio::{AppError, Session, StudioApp, View};
 
     #[derive(Parser)]
     #[command(
@@ -24,9 +25,9 @@ mod native {
         Render {
             /// Session JSON file (`-` or omitted: the embedded sample).
             session: Option<PathBuf>,
-            /// demos | gmm | gmr | dtw | time | model | dmp | compare | arm | joints
-            #[arg(long, default_value = "gmr")]
-            view: String,
+            /// The view to draw (every view of the studio's registry).
+            #[arg(long, value_enum, default_value_t = View::Gmr)]
+            view: View,
             #[arg(long)]
             out: PathBuf,
             /// Image size in pixels, `WIDTHxHEIGHT`.
@@ -50,52 +51,45 @@ mod native {
         },
     }
 
-    fn load(session: Option<PathBuf>) -> Result<Session, String> {
+    fn load(session: Option<PathBuf>) -> Result<Session, AppError> {
         match session.filter(|p| p.as_os_str() != "-") {
             Some(path) => {
+                let name = path.display().to_string();
                 let text = std::fs::read_to_string(&path)
-                    .map_err(|e| format!("{}: {e}", path.display()))?;
-                Session::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))
+                    .map_err(|e| AppError::io("cannot read", &name, e))?;
+                Session::from_json(&text).map_err(|e| AppError::io("cannot open", &name, e))
             }
             None => Ok(Session::sample()),
         }
     }
 
-    fn parse_size(s: &str) -> Result<[u32; 2], String> {
+    fn parse_size(s: &str) -> Result<[u32; 2], AppError> {
+        let bad = |why: &str| AppError::Format(format!("--size {s}: {why}"));
         let (w, h) = s
             .split_once('x')
-            .ok_or(format!("--size {s}: expected WIDTHxHEIGHT"))?;
-        let parse = |v: &str| -> Result<u32, String> {
+            .ok_or_else(|| bad("expected WIDTHxHEIGHT"))?;
+        let parse = |v: &str| -> Result<u32, AppError> {
             v.parse::<u32>()
                 .ok()
                 .filter(|n| (16..=8192).contains(n))
-                .ok_or(format!("--size {s}: sides must be 16…8192 pixels"))
+                .ok_or_else(|| bad("sides must be 16…8192 pixels"))
         };
         Ok([parse(w)?, parse(h)?])
     }
 
     fn render(
         session: Option<PathBuf>,
-        view: &str,
+        view: View,
         out: &PathBuf,
         size: &str,
-    ) -> Result<(), String> {
-        let view = View::from_name(view).ok_or(format!(
-            "unknown view `{view}` (demos, gmm, gmr, dtw, time, model, dmp, compare)"
-        ))?;
+    ) -> Result<(), AppError> {
         let size = parse_size(size)?;
-        let session = match session.filter(|p| p.as_os_str() != "-") {
-            Some(path) => {
-                let text = std::fs::read_to_string(&path)
-                    .map_err(|e| format!("{}: {e}", path.display()))?;
-                Session::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))?
-            }
-            None => Session::sample(),
-        };
+        let session = load(session)?;
         let image = lfd_studio::render::render_view(session, view, size)?;
+        let name = out.display().to_string();
         image
             .save(out)
-            .map_err(|e| format!("{}: {e}", out.display()))?;
+            .map_err(|e| AppError::io("cannot write", &name, e))?;
         println!(
             "wrote {} ({}x{})",
             out.display(),
@@ -120,12 +114,12 @@ mod native {
                 view,
                 out,
                 size,
-            }) => render(session, &view, &out, &size),
+            }) => render(session, view, &out, &size),
             Some(Command::BenchRefit { session, runs }) => load(session).map(|s| {
-                println!("{}", lfd_studio::fit::benchmark_refit_json(&s, runs));
+                println!("{}", lfd_studio::bench::refit_json(&s, runs));
             }),
             Some(Command::BenchArm { session, runs }) => load(session).map(|s| {
-                println!("{}", lfd_studio::arm_view::benchmark_arm_json(&s, runs));
+                println!("{}", lfd_studio::bench::arm_json(&s, runs));
             }),
             None => eframe::run_native(
                 "lfd-studio",
@@ -133,9 +127,15 @@ mod native {
                     viewport: egui::ViewportBuilder::default().with_inner_size([1200.0, 800.0]),
                     ..Default::default()
                 },
-                Box::new(|cc| Ok(Box::new(StudioApp::new(cc)))),
+                Box::new(|cc| {
+                    Ok(Box::new(StudioApp::new(
+                        cc,
+                        Box::new(NativePlatform::default()),
+                        false,
+                    )))
+                }),
             )
-            .map_err(|e| e.to_string()),
+            .map_err(|e| AppError::io("cannot start", "the window", e)),
         };
         if let Err(e) = result {
             eprintln!("lfd-studio: {e}");

@@ -4,30 +4,15 @@
 use egui::{Color32, Painter, Pos2, Rect, Shape, Stroke as Pen, Vec2};
 use lfd_core::gmm::Gmm;
 use lfd_core::gmr::GmrTrajectory;
-use lfd_core::trajectory::Stroke;
+use lfd_core::movement::Reproduction;
+use lfd_core::trajectory::{Demonstration, Stroke};
 
-use crate::fit::Fitter;
-use crate::session::{Camera, ModelKind, Session, View};
+use crate::derived::Derived;
+use crate::models::{HandleId, ModelPanel};
+use crate::session::{Camera, Content, ViewState};
+use crate::views::View;
 
-/// Distinct colours for demonstrations.
-pub const PALETTE: [Color32; 8] = [
-    Color32::from_rgb(31, 119, 180),
-    Color32::from_rgb(214, 39, 40),
-    Color32::from_rgb(44, 160, 44),
-    Color32::from_rgb(148, 103, 189),
-    Color32::from_rgb(255, 127, 14),
-    Color32::from_rgb(140, 86, 75),
-    Color32::from_rgb(227, 119, 194),
-    Color32::from_rgb(23, 190, 207),
-];
-pub const ELLIPSE: Color32 = Color32::from_rgb(230, 120, 20);
-pub const MEAN: Color32 = Color32::from_rgb(20, 20, 120);
-pub const BACKGROUND: Color32 = Color32::from_rgb(252, 251, 247);
-
-/// The colour of demo `i`.
-pub fn demo_color(i: usize) -> Color32 {
-    PALETTE[i % PALETTE.len()]
-}
+pub use crate::theme::*;
 
 /// Maps world coordinates (the drawing plane, y down) to the screen.
 #[derive(Clone, Copy, Debug)]
@@ -55,10 +40,10 @@ impl Transform {
 }
 
 /// A camera that shows every demo with a margin (or the default one).
-pub fn camera_to_fit(session: &Session, size: Vec2) -> Camera {
+pub fn camera_to_fit(demos: &[Demonstration], size: Vec2) -> Camera {
     let mut lo = [f64::INFINITY; 2];
     let mut hi = [f64::NEG_INFINITY; 2];
-    for demo in &session.demos {
+    for demo in demos {
         for s in demo.strokes() {
             for (k, (a, b)) in s.bounds().into_iter().enumerate().take(2) {
                 lo[k] = lo[k].min(a);
@@ -202,94 +187,100 @@ pub fn paint_regression(painter: &Painter, t: &Transform, regression: &GmrTrajec
     );
 }
 
-pub const TUBE: Color32 = Color32::from_rgb(60, 100, 220);
-pub const START: Color32 = Color32::from_rgb(30, 150, 60);
-pub const GOAL: Color32 = Color32::from_rgb(200, 40, 40);
-/// Radius of the draggable handles, screen points.
-pub const HANDLE_RADIUS: f32 = 7.0;
+/// Draws a model's reproduction: random samples (grey), the covariance tube
+/// when the model has one, the mean.
+pub fn paint_reproduction(painter: &Painter, t: &Transform, r: &Reproduction, color: Color32) {
+    for s in &r.random {
+        polyline(
+            painter,
+            t,
+            s,
+            Pen::new(1.0, Color32::from_rgb(120, 120, 140)),
+        );
+    }
+    let mean = &r.trajectory;
+    let q = mean.dim();
+    match &r.covariances {
+        Some(cov) if q >= 2 && cov.len() >= r.movement_samples * q * q => paint_tube(
+            painter,
+            t,
+            r.movement_samples.min(mean.len()),
+            |i| [mean.point(i)[0], mean.point(i)[1]],
+            |i| &cov[i * q * q..(i + 1) * q * q],
+            q,
+            color,
+        ),
+        _ => polyline(painter, t, mean, Pen::new(3.0, color)),
+    }
+}
 
-/// Draws the selected movement model's reproduction and its handles.
-pub fn paint_model(
-    painter: &Painter,
-    t: &Transform,
-    session: &Session,
-    fitter: &Fitter,
-    kind: ModelKind,
-) {
-    let Some(models) = fitter.models.as_ref() else {
-        return;
-    };
-    match kind {
-        ModelKind::Gmr => {
-            if let Some(out) = &fitter.output {
-                paint_regression(painter, t, &out.regression);
-            }
+/// Draws a draggable handle: start green, goal red, via-points as rings.
+pub fn paint_handle(painter: &Painter, at: Pos2, id: HandleId) {
+    match id {
+        HandleId::Start | HandleId::Goal => {
+            let color = if id == HandleId::Start { START } else { GOAL };
+            painter.circle(at, HANDLE_RADIUS, color, Pen::new(1.5, Color32::WHITE));
         }
-        ModelKind::Dmp | ModelKind::DmpGmr => {
-            if let Some(rollout) = models.reproduction(kind) {
-                polyline(painter, t, rollout, Pen::new(3.0, MEAN));
-            }
-            if let Some((start, goal)) = models.dmp_handles(session, kind) {
-                for (p, color) in [(start, START), (goal, GOAL)] {
-                    painter.circle(
-                        t.to_screen(p),
-                        HANDLE_RADIUS,
-                        color,
-                        Pen::new(1.5, Color32::WHITE),
-                    );
-                }
-            }
-        }
-        ModelKind::ProMp => {
-            for s in &models.promp_samples {
-                polyline(
-                    painter,
-                    t,
-                    s,
-                    Pen::new(1.0, Color32::from_rgb(120, 120, 140)),
-                );
-            }
-            if let Ok(traj) = &models.promp_trajectory {
-                let q = traj.mean.dim();
-                paint_tube(
-                    painter,
-                    t,
-                    traj.mean.len(),
-                    |i| [traj.mean.point(i)[0], traj.mean.point(i)[1]],
-                    |i| &traj.covariances[i * q * q..(i + 1) * q * q],
-                    q,
-                    Color32::from_rgb(140, 60, 200),
-                );
-            }
-            for v in &session.models.via_points {
-                let p = t.to_screen(v.position);
-                painter.circle_stroke(p, HANDLE_RADIUS, Pen::new(2.5, Color32::BLACK));
-                painter.circle_filled(p, 2.5, Color32::BLACK);
-            }
+        HandleId::Via(_) => {
+            painter.circle_stroke(at, HANDLE_RADIUS, Pen::new(2.5, Color32::BLACK));
+            painter.circle_filled(at, 2.5, Color32::BLACK);
         }
     }
 }
 
-/// Paints the drawing plane of `session` for `view` (Demos, GMM or GMR; the
-/// other views are plots): background, demos, aligned demos, ellipses, tube,
-/// and the stroke being drawn. `gmm_override` replaces the fitted mixture
-/// (the EM step-through shows an intermediate model).
-pub fn paint_canvas(
+/// Draws a model's reproduction and its handles (nothing before it is fitted).
+pub fn paint_model(
     painter: &Painter,
-    transform: &Transform,
-    session: &Session,
-    fitter: &Fitter,
-    view: View,
-    live: Option<&Stroke>,
-    gmm_override: Option<&Gmm>,
+    t: &Transform,
+    content: &Content,
+    derived: &Derived,
+    panel: &dyn ModelPanel,
 ) {
+    let Some(fitted) = derived.model(panel.id()) else {
+        return;
+    };
+    if let Ok(r) = &fitted.reproduction {
+        paint_reproduction(painter, t, r, panel.color());
+    }
+    if let Ok(model) = &fitted.model {
+        for h in panel.handles(&content.models, model.as_ref()) {
+            paint_handle(painter, t.to_screen(h.position), h.id);
+        }
+    }
+}
+
+/// What [`paint_canvas`] draws.
+pub struct Canvas<'a> {
+    pub content: &'a Content,
+    pub view_state: &'a ViewState,
+    pub derived: &'a Derived,
+    pub view: View,
+    /// The stroke being drawn.
+    pub live: Option<&'a Stroke>,
+    /// Replaces the fitted mixture (the EM step-through's iterate).
+    pub gmm_override: Option<&'a Gmm>,
+}
+
+/// Paints the drawing plane for a canvas view (Demos, GMM, GMR, Model):
+/// background, demos, aligned demos, ellipses, tube, the selected model, and
+/// the stroke being drawn — the one painting of a session, shared by the
+/// window, the page and the headless renderer.
+pub fn paint_canvas(painter: &Painter, transform: &Transform, canvas: &Canvas<'_>) {
+    let Canvas {
+        content,
+        view_state,
+        derived,
+        view,
+        live,
+        gmm_override,
+    } = *canvas;
     painter.rect_filled(transform.rect, 0.0, BACKGROUND);
-    let layers = session.view.layers;
-    let output = fitter.output.as_ref();
+    let layers = view_state.layers;
+    let output = derived.fitter.output.as_ref();
     let show_raw = layers.raw || view == View::Demos;
     if show_raw {
         let faded = (view == View::Gmr && layers.regression) || view == View::Model;
-        for (i, demo) in session.demos.iter().enumerate() {
+        for (i, demo) in content.demos.iter().enumerate() {
             let mut color = demo_color(i);
             if faded {
                 color = color.gamma_multiply(0.45);
@@ -318,7 +309,8 @@ pub fn paint_canvas(
                 paint_regression(painter, transform, &out.regression);
             }
             if view == View::Model {
-                paint_model(painter, transform, session, fitter, session.models.kind);
+                let panel = crate::models::selected(&content.models);
+                paint_model(painter, transform, content, derived, panel);
             }
         }
     }

@@ -2,6 +2,7 @@
 //! lavapipe on a machine without a GPU) through the same [`Studio::view_ui`]
 //! the window uses. Deterministic bytes for regression images.
 
+use crate::error::AppError;
 use crate::session::{Session, View};
 use crate::studio::Studio;
 
@@ -9,7 +10,7 @@ use crate::studio::Studio;
 /// whose numbers differ run to run).
 pub fn headless_studio(session: Session) -> Studio {
     let mut studio = Studio::new(session);
-    studio.show_hud = false;
+    studio.ui.show_hud = false;
     studio
 }
 
@@ -26,7 +27,7 @@ pub fn view_harness<'a>(
         eframe::egui_wgpu::RendererOptions::PREDICTABLE,
     );
     crate::scene3d::install(&render_state);
-    studio.gpu_scene = true;
+    studio.ui.gpu_scene = true;
     egui_kittest::Harness::builder()
         .with_size(egui::Vec2::new(size[0], size[1]))
         .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
@@ -45,7 +46,7 @@ pub fn render_view(
     session: Session,
     view: View,
     size: [u32; 2],
-) -> Result<image::RgbaImage, String> {
+) -> Result<image::RgbaImage, AppError> {
     let mut harness = view_harness(
         headless_studio(session),
         view,
@@ -53,5 +54,7 @@ pub fn render_view(
     );
     // A few frames: the first lays out, later ones settle plot bounds.
     harness.run_steps(4);
-    harness.render()
+    harness
+        .render()
+        .map_err(|e| AppError::io("cannot render", view.name(), e))
 }

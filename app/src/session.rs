@@ -1,23 +1,36 @@
-//! The studio's session: demonstrations + parameters + view, as one versioned
-//! JSON document. Loading checks the format and version first, then every
-//! stroke is re-validated by `lfd-core`'s types; any failure is an error
-//! message and the caller's current session stays untouched.
+//! The session file: one versioned JSON document holding the [`Content`]
+//! (demonstrations and every setting that shapes a result — what undo and
+//! redo restore) and the [`ViewState`] (what the user looked at, restored
+//! with the file but never undone). Loading checks the format and version,
+//! migrates version 1 files, re-validates every stroke through `lfd-core`'s
+//! types and every model's settings through its panel; any failure is an
+//! [`AppError`] and the caller's current session stays untouched.
+
+use std::collections::BTreeMap;
 
 use lfd_core::dtw::Reference;
 use lfd_core::trajectory::{Demonstration, Stroke};
 use serde::{Deserialize, Serialize};
 
+use crate::error::AppError;
+use crate::scene3d::OrbitCamera;
+
 /// The format tag every session file carries.
 pub const FORMAT: &str = "lfd-studio-session";
 /// The newest session version this build reads and the one it writes.
-pub const VERSION: u32 = 1;
+/// Version 2: per-model settings keyed by model id, the arm camera and
+/// playback speed in the view state, ProMP via-point spread relative to the
+/// demos' extent.
+pub const VERSION: u32 = 2;
 
 /// The sample session a first start opens (written by
 /// `app/examples/make_sample.rs`).
 pub const SAMPLE_SESSION: &str = include_str!("../../assets/sample-session.json");
 
-/// Which views the studio offers (also the headless renderer's `--view`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+/// Which views the studio offers (saved in sessions by their lowercase name,
+/// the headless renderer's `--view`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(not(target_arch = "wasm32"), derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum View {
     /// Raw demonstrations only.
@@ -31,50 +44,20 @@ pub enum View {
     Dtw,
     /// x(t), y(t) with the GMM ellipses in (t, x) and (t, y).
     Time,
-    /// The selected movement model (GMR, DMP, DMP+GMR, ProMP) with its
-    /// handles: start/goal, via-points.
+    /// The selected movement model with its handles.
     Model,
-    /// DMP internals: forcing term target vs learned, basis activations,
-    /// canonical phase.
+    /// DMP internals: forcing term, basis activations, canonical phase.
     Dmp,
     /// All models side by side on the same demos, with metrics.
     Compare,
-    /// The simulated Baxter arm writing the selected model on a page (3D).
+    /// The simulated Baxter arm writing the selected model (3D).
     Arm,
-    /// The arm's seven joint angles for the demos and the model (Li et al.
-    /// 2018, Fig. 6).
+    /// The arm's seven joint angles (Li et al. 2018, Fig. 6).
     Joints,
 }
 
 impl View {
-    pub const ALL: [Self; 10] = [
-        Self::Demos,
-        Self::Gmm,
-        Self::Gmr,
-        Self::Dtw,
-        Self::Time,
-        Self::Model,
-        Self::Dmp,
-        Self::Compare,
-        Self::Arm,
-        Self::Joints,
-    ];
-
-    pub fn label(self) -> &'static str {
-        match self {
-            Self::Demos => "Demos",
-            Self::Gmm => "GMM",
-            Self::Gmr => "GMR",
-            Self::Dtw => "DTW",
-            Self::Time => "Time plots",
-            Self::Model => "Model",
-            Self::Dmp => "DMP plots",
-            Self::Compare => "Compare",
-            Self::Arm => "Arm",
-            Self::Joints => "Joint plots",
-        }
-    }
-
+    /// The saved (and command-line) name.
     pub fn name(self) -> &'static str {
         match self {
             Self::Demos => "demos",
@@ -88,10 +71,6 @@ impl View {
             Self::Arm => "arm",
             Self::Joints => "joints",
         }
-    }
-
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|v| v.name() == name)
     }
 }
 
@@ -129,79 +108,31 @@ impl Default for FitParams {
     }
 }
 
-/// The movement models the studio reproduces the demos with.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub enum ModelKind {
-    /// GMR of position on time (the mean and covariance tube).
-    #[default]
-    Gmr,
-    /// A DMP learned from the reference demonstration.
-    Dmp,
-    /// One DMP whose forcing term is GMR over all demos (Li et al. 2018).
-    DmpGmr,
-    /// A ProMP over all demos, conditioned on via-points.
-    ProMp,
-}
-
-impl ModelKind {
-    pub const ALL: [Self; 4] = [Self::Gmr, Self::Dmp, Self::DmpGmr, Self::ProMp];
-
-    pub fn label(self) -> &'static str {
-        match self {
-            Self::Gmr => "GMR",
-            Self::Dmp => "DMP",
-            Self::DmpGmr => "DMP+GMR",
-            Self::ProMp => "ProMP",
-        }
-    }
-}
-
-/// A ProMP via-point the user placed: position at a phase in [0, 1].
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ViaPointSetting {
-    pub phase: f64,
-    pub position: [f64; 2],
-}
-
-/// The selected model and its handles.
+/// The selected movement model and every model's own settings, keyed by the
+/// model's id in the registry (`crate::models::MODELS`). Each panel reads
+/// and writes its own typed settings; a model without an entry uses its
+/// defaults.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct ModelSettings {
-    pub kind: ModelKind,
-    /// DMP start and goal (world coordinates); `None`: as demonstrated.
-    pub dmp_start: Option<[f64; 2]>,
-    pub dmp_goal: Option<[f64; 2]>,
+    /// The id of the selected model (`gmr`, `dmp`, `dmp_gmr`, `promp`, …).
+    pub kind: String,
     /// Duration relative to the demonstrations (DMP τ, ProMP phase speed).
     pub duration_scale: f64,
-    pub dmp_basis: usize,
-    pub promp_basis: usize,
-    pub via_points: Vec<ViaPointSetting>,
-    /// Observation noise variance of via-points (world units²).
-    pub via_noise: f64,
-    /// ProMP samples to draw (0: none).
-    pub samples: usize,
-    /// Seed of the samples ("New samples" draws another set).
-    pub sample_seed: u64,
+    pub settings: BTreeMap<String, serde_json::Value>,
 }
 
 impl Default for ModelSettings {
     fn default() -> Self {
         Self {
-            kind: ModelKind::Gmr,
-            dmp_start: None,
-            dmp_goal: None,
+            kind: "gmr".into(),
             duration_scale: 1.0,
-            dmp_basis: 30,
-            promp_basis: 20,
-            via_points: Vec::new(),
-            via_noise: 1.0,
-            samples: 0,
-            sample_seed: 0,
+            settings: BTreeMap::new(),
         }
     }
 }
 
-/// The arm view: ILC, playback and camera.
+/// The arm: how it learns and how fast it writes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct ArmSettings {
@@ -215,24 +146,33 @@ pub struct ArmSettings {
     pub slowdown: f64,
     /// The trial the arm plays (1-based; 0 or past the end: the last).
     pub shown_trial: usize,
-    /// Playback speed (× real time).
-    pub speed: f64,
     /// Draw the ink of the first trial and of the shown trial.
     pub first_ink: bool,
-    pub camera: crate::scene3d::OrbitCamera,
 }
 
 impl Default for ArmSettings {
     fn default() -> Self {
+        let core = lfd_core::arm::WritingRunSettings::default();
         Self {
-            ilc_trials: 10,
-            learning_rate: 1.0,
-            bandwidth: 12.0,
-            slowdown: 3.0,
+            ilc_trials: core.ilc_trials,
+            learning_rate: core.learning_rate,
+            bandwidth: core.bandwidth,
+            slowdown: core.slowdown,
             shown_trial: 0,
-            speed: 1.0,
             first_ink: true,
-            camera: crate::scene3d::OrbitCamera::default(),
+        }
+    }
+}
+
+impl ArmSettings {
+    /// The core's settings of a writing run.
+    pub fn run_settings(&self) -> lfd_core::arm::WritingRunSettings {
+        lfd_core::arm::WritingRunSettings {
+            ilc_trials: self.ilc_trials.max(1),
+            learning_rate: self.learning_rate,
+            bandwidth: self.bandwidth,
+            slowdown: self.slowdown,
+            ..Default::default()
         }
     }
 }
@@ -275,7 +215,7 @@ impl Default for Camera {
     }
 }
 
-/// What the user looks at.
+/// What the user looks at: saved with the session, never undone.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct ViewState {
@@ -286,6 +226,9 @@ pub struct ViewState {
     pub dtw_pair: (usize, usize),
     /// Each pointer-down → up is a new demo (else strokes join the current demo).
     pub stroke_is_demo: bool,
+    /// The 3D arm view's camera and playback speed (× real time).
+    pub arm_camera: OrbitCamera,
+    pub arm_speed: f64,
 }
 
 impl Default for ViewState {
@@ -296,19 +239,80 @@ impl Default for ViewState {
             camera: Camera::default(),
             dtw_pair: (0, 1),
             stroke_is_demo: true,
+            arm_camera: OrbitCamera::default(),
+            arm_speed: 1.0,
         }
     }
 }
 
-/// One studio session.
+/// What undo and redo restore: the demonstrations and every setting that
+/// changes a result.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Content {
+    pub demos: Vec<Demonstration>,
+    pub params: FitParams,
+    pub models: ModelSettings,
+    pub arm: ArmSettings,
+}
+
+impl Content {
+    /// Every demo as one stroke (multi-stroke demos joined in time).
+    pub fn demo_strokes(&self) -> Vec<Stroke> {
+        self.demos.iter().map(Demonstration::concatenated).collect()
+    }
+
+    /// The largest side of the demos' bounding box (1 without demos): the
+    /// scale relative settings refer to.
+    pub fn extent(&self) -> f64 {
+        demos_extent(&self.demos)
+    }
+
+    /// The demonstrations as the core's CSV.
+    pub fn export_csv(&self) -> Result<String, AppError> {
+        let mut bytes = Vec::new();
+        lfd_core::trajectory::write_csv(&self.demos, &mut bytes)?;
+        String::from_utf8(bytes).map_err(|e| AppError::Format(e.to_string()))
+    }
+}
+
+/// The largest side of the bounding box of `demos` (1 when there are none).
+pub fn demos_extent(demos: &[Demonstration]) -> f64 {
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for s in demos.iter().flat_map(Demonstration::strokes) {
+        for (k, (a, b)) in s.bounds().into_iter().enumerate().take(2) {
+            lo[k] = lo[k].min(a);
+            hi[k] = hi[k].max(b);
+        }
+    }
+    let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    if extent.is_finite() && extent > 0.0 {
+        extent
+    } else {
+        1.0
+    }
+}
+
+/// Reads demonstrations from the core's CSV format (2-D, as the studio draws).
+pub fn demos_from_csv(text: &str) -> Result<Vec<Demonstration>, AppError> {
+    let demos = lfd_core::trajectory::read_csv(text.as_bytes())?;
+    if let Some(d) = demos.iter().position(|d| d.dim() != 2) {
+        return Err(AppError::Format(format!(
+            "the studio draws 2-D demonstrations; demo {d} of this CSV has {} coordinates",
+            demos[d].dim()
+        )));
+    }
+    Ok(demos)
+}
+
+/// One studio session as saved.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Session {
-    pub demos: Vec<Demonstration>,
-    pub params: FitParams,
+    #[serde(flatten)]
+    pub content: Content,
     pub view: ViewState,
-    pub models: ModelSettings,
-    pub arm: ArmSettings,
 }
 
 #[derive(Serialize)]
@@ -337,81 +341,253 @@ impl Session {
         .unwrap_or_default()
     }
 
-    /// Parses a session file; the message says what is wrong with it.
-    pub fn from_json(text: &str) -> Result<Self, String> {
+    /// Parses a session file (version 1 or 2).
+    pub fn from_json(text: &str) -> Result<Self, AppError> {
+        let bad = |m: String| AppError::Session(m);
         let value: serde_json::Value =
-            serde_json::from_str(text).map_err(|e| format!("not a JSON session file: {e}"))?;
+            serde_json::from_str(text).map_err(|e| bad(format!("not a JSON session file: {e}")))?;
         let format = value.get("format").and_then(|f| f.as_str());
         if format != Some(FORMAT) {
-            return Err(format!(
+            return Err(bad(format!(
                 "not an lfd-studio session (format is {}, expected \"{FORMAT}\")",
                 format.map_or("missing".to_owned(), |f| format!("\"{f}\""))
-            ));
+            )));
         }
         let version = value
             .get("version")
             .and_then(serde_json::Value::as_u64)
-            .ok_or("the session has no version number")?;
+            .ok_or_else(|| bad("the session has no version number".into()))?;
         if version > u64::from(VERSION) {
-            return Err(format!(
+            return Err(bad(format!(
                 "this session was written by a newer lfd-studio (version {version}); this one reads versions up to {VERSION}"
-            ));
+            )));
         }
-        let session: Self =
-            serde_json::from_value(value).map_err(|e| format!("malformed session: {e}"))?;
+        let session = if version < 2 {
+            let legacy: v1::SessionV1 = serde_json::from_value(value)
+                .map_err(|e| bad(format!("malformed session: {e}")))?;
+            legacy.migrate()
+        } else {
+            serde_json::from_value(value).map_err(|e| bad(format!("malformed session: {e}")))?
+        };
         session.check()?;
         Ok(session)
     }
 
     /// Cross-field checks serde cannot express.
-    fn check(&self) -> Result<(), String> {
-        if let Some(first) = self.demos.first() {
-            if let Some(bad) = self.demos.iter().position(|d| d.dim() != first.dim()) {
-                return Err(format!(
-                    "demo {bad} has {} dimensions, demo 0 has {}",
-                    self.demos[bad].dim(),
+    fn check(&self) -> Result<(), AppError> {
+        let bad = |m: String| AppError::Session(m);
+        let c = &self.content;
+        if let Some(first) = c.demos.first() {
+            if let Some(i) = c.demos.iter().position(|d| d.dim() != first.dim()) {
+                return Err(bad(format!(
+                    "demo {i} has {} dimensions, demo 0 has {}",
+                    c.demos[i].dim(),
                     first.dim()
-                ));
+                )));
             }
         }
-        let m = &self.models;
-        if m.dmp_basis < 2
-            || m.promp_basis < 2
-            || !(m.duration_scale.is_finite() && m.duration_scale > 0.0)
-        {
-            return Err("invalid model settings (basis counts or duration)".into());
+        let m = &c.models;
+        if !(m.duration_scale.is_finite() && m.duration_scale > 0.0) {
+            return Err(bad(format!(
+                "models.duration_scale must be > 0, got {}",
+                m.duration_scale
+            )));
         }
-        let p = &self.params;
-        if p.k == 0
-            || p.max_k == 0
-            || p.resample < 2
-            || !(p.regularization.is_finite() && p.regularization.is_sign_positive())
-        {
-            return Err("invalid fit parameters (K, resample count or regularisation)".into());
+        crate::models::check_settings(m)?;
+        let p = &c.params;
+        for (name, ok) in [
+            ("params.k", p.k > 0),
+            ("params.max_k", p.max_k > 0),
+            ("params.resample", p.resample >= 2),
+            (
+                "params.regularization",
+                p.regularization.is_finite() && p.regularization.is_sign_positive(),
+            ),
+        ] {
+            if !ok {
+                return Err(bad(format!("invalid fit parameter {name}")));
+            }
         }
         Ok(())
     }
+}
 
-    /// Every demo as one stroke (multi-stroke demos joined in time).
-    pub fn demo_strokes(&self) -> Vec<Stroke> {
-        self.demos.iter().map(Demonstration::concatenated).collect()
+/// Version 1 files: one flat model settings struct shared by DMP and ProMP,
+/// the arm camera inside the arm settings, the via-point noise absolute.
+mod v1 {
+    use serde::Deserialize;
+
+    use super::View;
+    use super::{Camera, Content, FitParams, Layers, ModelSettings, Session, ViewState};
+    use crate::scene3d::OrbitCamera;
+    use lfd_core::trajectory::Demonstration;
+
+    #[derive(Deserialize, Default)]
+    #[serde(default)]
+    pub struct SessionV1 {
+        demos: Vec<Demonstration>,
+        params: FitParams,
+        view: ViewV1,
+        models: ModelsV1,
+        arm: ArmV1,
     }
 
-    /// Reads demonstrations from the core's CSV format.
-    pub fn import_csv(&mut self, text: &str) -> Result<usize, String> {
-        let demos = lfd_core::trajectory::read_csv(text.as_bytes()).map_err(|e| e.to_string())?;
-        if demos.iter().any(|d| d.dim() != 2) {
-            return Err("the studio draws 2-D demonstrations; this CSV is not 2-D".into());
+    #[derive(Deserialize)]
+    #[serde(default)]
+    struct ViewV1 {
+        view: View,
+        layers: Layers,
+        camera: Camera,
+        dtw_pair: (usize, usize),
+        stroke_is_demo: bool,
+    }
+
+    impl Default for ViewV1 {
+        fn default() -> Self {
+            let v = ViewState::default();
+            Self {
+                view: v.view,
+                layers: v.layers,
+                camera: v.camera,
+                dtw_pair: v.dtw_pair,
+                stroke_is_demo: v.stroke_is_demo,
+            }
         }
-        let n = demos.len();
-        self.demos = demos;
-        Ok(n)
     }
 
-    /// The demonstrations as the core's CSV.
-    pub fn export_csv(&self) -> Result<String, String> {
-        let mut bytes = Vec::new();
-        lfd_core::trajectory::write_csv(&self.demos, &mut bytes).map_err(|e| e.to_string())?;
-        String::from_utf8(bytes).map_err(|e| e.to_string())
+    #[derive(Deserialize)]
+    struct ViaV1 {
+        phase: f64,
+        position: [f64; 2],
+    }
+
+    #[derive(Deserialize)]
+    #[serde(default)]
+    struct ModelsV1 {
+        kind: String,
+        dmp_start: Option<[f64; 2]>,
+        dmp_goal: Option<[f64; 2]>,
+        duration_scale: f64,
+        dmp_basis: usize,
+        promp_basis: usize,
+        via_points: Vec<ViaV1>,
+        via_noise: f64,
+        samples: usize,
+        sample_seed: u64,
+    }
+
+    impl Default for ModelsV1 {
+        fn default() -> Self {
+            Self {
+                kind: "Gmr".into(),
+                dmp_start: None,
+                dmp_goal: None,
+                duration_scale: 1.0,
+                dmp_basis: 30,
+                promp_basis: 20,
+                via_points: Vec::new(),
+                via_noise: 1.0,
+                samples: 0,
+                sample_seed: 0,
+            }
+        }
+    }
+
+    #[derive(Deserialize)]
+    #[serde(default)]
+    struct ArmV1 {
+        ilc_trials: usize,
+        learning_rate: f64,
+        bandwidth: f64,
+        slowdown: f64,
+        shown_trial: usize,
+        speed: f64,
+        first_ink: bool,
+        camera: OrbitCamera,
+    }
+
+    impl Default for ArmV1 {
+        fn default() -> Self {
+            let a = super::ArmSettings::default();
+            Self {
+                ilc_trials: a.ilc_trials,
+                learning_rate: a.learning_rate,
+                bandwidth: a.bandwidth,
+                slowdown: a.slowdown,
+                shown_trial: a.shown_trial,
+                speed: 1.0,
+                first_ink: a.first_ink,
+                camera: OrbitCamera::default(),
+            }
+        }
+    }
+
+    impl SessionV1 {
+        pub fn migrate(self) -> Session {
+            let m = self.models;
+            let kind = match m.kind.as_str() {
+                "Dmp" => "dmp",
+                "DmpGmr" => "dmp_gmr",
+                "ProMp" => "promp",
+                _ => "gmr",
+            };
+            let dmp = serde_json::json!({
+                "basis": m.dmp_basis,
+                "start": m.dmp_start,
+                "goal": m.dmp_goal,
+            });
+            // Version 1 stored the via-point noise as a variance in world
+            // units²; version 2 as a standard deviation relative to the demos.
+            let extent = super::demos_extent(&self.demos);
+            let spread = m.via_noise.max(0.0).sqrt() / extent;
+            let vias: Vec<serde_json::Value> = m
+                .via_points
+                .iter()
+                .map(|v| serde_json::json!({ "phase": v.phase, "position": v.position }))
+                .collect();
+            let promp = serde_json::json!({
+                "basis": m.promp_basis,
+                "via_points": vias,
+                "via_spread": spread,
+                "samples": m.samples,
+                "sample_seed": m.sample_seed,
+            });
+            let settings = [
+                ("dmp".to_owned(), dmp.clone()),
+                ("dmp_gmr".to_owned(), dmp),
+                ("promp".to_owned(), promp),
+            ]
+            .into_iter()
+            .collect();
+            let arm = self.arm;
+            Session {
+                content: Content {
+                    demos: self.demos,
+                    params: self.params,
+                    models: ModelSettings {
+                        kind: kind.into(),
+                        duration_scale: m.duration_scale,
+                        settings,
+                    },
+                    arm: super::ArmSettings {
+                        ilc_trials: arm.ilc_trials,
+                        learning_rate: arm.learning_rate,
+                        bandwidth: arm.bandwidth,
+                        slowdown: arm.slowdown,
+                        shown_trial: arm.shown_trial,
+                        first_ink: arm.first_ink,
+                    },
+                },
+                view: ViewState {
+                    view: self.view.view,
+                    layers: self.view.layers,
+                    camera: self.view.camera,
+                    dtw_pair: self.view.dtw_pair,
+                    stroke_is_demo: self.view.stroke_is_demo,
+                    arm_camera: arm.camera,
+                    arm_speed: arm.speed,
+                },
+            }
+        }
     }
 }

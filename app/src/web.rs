@@ -1,16 +1,20 @@
-//! The browser entry: starts the eframe web runner on the page's canvas, shows
-//! a panic in the page instead of a silently blank canvas, and exposes a small
-//! JS interface (status for tests, file upload/download).
+//! The browser: [`WebPlatform`] (the page's file picker, downloads, the JS
+//! status hook) and the entry that starts the eframe web runner on the
+//! page's canvas, shows a panic in the page instead of a silently blank
+//! canvas, and exposes a small JS interface (status, files, benchmarks).
 
 use std::cell::RefCell;
 
 use wasm_bindgen::prelude::*;
 
+use crate::platform::{FileRequest, Notice, Platform, PlatformEvent};
+
 thread_local! {
     /// The running app's context, to wake it when the page hands over a file.
     static CONTEXT: RefCell<Option<egui::Context>> = const { RefCell::new(None) };
     static STATUS: RefCell<String> = const { RefCell::new(String::new()) };
-    static OPENED: RefCell<Vec<(String, String)>> = const { RefCell::new(Vec::new()) };
+    /// What the page handed over (files picked) and messages, for the app.
+    static OPENED: RefCell<Vec<PlatformEvent>> = const { RefCell::new(Vec::new()) };
 }
 
 /// The studio's status as JSON (demos, fit, timings, notice): the test hook.
@@ -22,7 +26,7 @@ pub fn lfd_status() -> String {
 /// Called by the page when the user picked a file in `#lfd-open`.
 #[wasm_bindgen]
 pub fn lfd_open_file(name: String, text: String) {
-    OPENED.with(|o| o.borrow_mut().push((name, text)));
+    OPENED.with(|o| o.borrow_mut().push(PlatformEvent::Opened { name, text }));
     // egui paints only on input; a file from the page is input too.
     CONTEXT.with(|c| {
         if let Some(ctx) = c.borrow().as_ref() {
@@ -35,14 +39,14 @@ pub fn lfd_open_file(name: String, text: String) {
 /// JSON: compared with `lfd-studio bench-refit` natively.
 #[wasm_bindgen]
 pub fn lfd_bench_refit(runs: usize) -> String {
-    crate::fit::benchmark_refit_json(&crate::Session::sample(), runs)
+    crate::bench::refit_json(&crate::Session::sample(), runs)
 }
 
 /// Median times of the arm on the sample (IK along 1000 points, a whole arm
 /// run), as JSON: compared with `lfd-studio bench-arm` natively.
 #[wasm_bindgen]
 pub fn lfd_bench_arm(runs: usize) -> String {
-    crate::arm_view::benchmark_arm_json(&crate::Session::sample(), runs)
+    crate::bench::arm_json(&crate::Session::sample(), runs)
 }
 
 /// Panics on purpose: the browser test checks that a panic is shown in the
@@ -52,12 +56,38 @@ pub fn lfd_test_panic() {
     panic!("test panic requested from the page");
 }
 
-pub(crate) fn publish_status(status: String) {
-    STATUS.with(|s| *s.borrow_mut() = status);
-}
+/// The page as the app's platform.
+pub struct WebPlatform;
 
-pub(crate) fn take_opened_files() -> Vec<(String, String)> {
-    OPENED.with(|o| std::mem::take(&mut *o.borrow_mut()))
+impl Platform for WebPlatform {
+    fn pick_file(&mut self, request: FileRequest) {
+        pick_file(match request {
+            FileRequest::ImportCsv => ".csv,text/csv",
+            _ => ".json,application/json",
+        });
+    }
+
+    fn offer_file(&mut self, request: FileRequest, name: &str, bytes: Vec<u8>) {
+        let notice = match download(name, request.mime(), &bytes) {
+            Ok(()) => Notice::info(format!("downloaded {name}")),
+            Err(e) => {
+                Notice::error(crate::error::AppError::io("cannot download", name, e).to_string())
+            }
+        };
+        OPENED.with(|o| o.borrow_mut().push(PlatformEvent::Notice(notice)));
+    }
+
+    fn take_events(&mut self) -> Vec<PlatformEvent> {
+        OPENED.with(|o| std::mem::take(&mut *o.borrow_mut()))
+    }
+
+    fn publish_status(&mut self, status_json: String) {
+        STATUS.with(|s| *s.borrow_mut() = status_json);
+    }
+
+    /// Nothing over the app: the page has its own file picker (dropped
+    /// files are read asynchronously in a browser; the picker covers it).
+    fn ui(&mut self, _ctx: &egui::Context) {}
 }
 
 fn document() -> Option<web_sys::Document> {
@@ -65,7 +95,7 @@ fn document() -> Option<web_sys::Document> {
 }
 
 /// Opens the page's file picker (`<input id="lfd-open" type="file">`).
-pub(crate) fn pick_file(accept: &str) {
+fn pick_file(accept: &str) {
     let input = document()
         .and_then(|d| d.get_element_by_id("lfd-open"))
         .and_then(|e| e.dyn_into::<web_sys::HtmlInputElement>().ok());
@@ -77,7 +107,7 @@ pub(crate) fn pick_file(accept: &str) {
 }
 
 /// Offers `bytes` as a download named `name`.
-pub(crate) fn download(name: &str, mime: &str, bytes: &[u8]) -> Result<(), String> {
+fn download(name: &str, mime: &str, bytes: &[u8]) -> Result<(), String> {
     let err = |e: JsValue| format!("{e:?}");
     let array = js_sys::Uint8Array::from(bytes);
     let parts = js_sys::Array::of1(&array);
@@ -148,7 +178,11 @@ pub async fn start() {
             eframe::WebOptions::default(),
             Box::new(move |cc| {
                 CONTEXT.with(|c| *c.borrow_mut() = Some(cc.egui_ctx.clone()));
-                Ok(Box::new(crate::app::StudioApp::new_with(cc, blank)))
+                Ok(Box::new(crate::app::StudioApp::new(
+                    cc,
+                    Box::new(WebPlatform),
+                    blank,
+                )))
             }),
         )
         .await;

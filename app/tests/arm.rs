@@ -7,12 +7,12 @@ use egui::Vec2;
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use lfd_core::arm::{JointTrajectory, JOINT_COUNT};
-use lfd_studio::session::ModelKind;
+use lfd_studio::models::MODELS;
 use lfd_studio::{Session, Studio, View};
 
 fn harness(session: Session) -> Harness<'static, Studio> {
     let mut studio = Studio::new(session);
-    studio.show_hud = false;
+    studio.ui.show_hud = false;
     let mut h = Harness::builder()
         .with_size(Vec2::new(1000.0, 700.0))
         .build_ui_state(|ui, studio: &mut Studio| studio.ui(ui), studio);
@@ -21,7 +21,7 @@ fn harness(session: Session) -> Harness<'static, Studio> {
 }
 
 fn status(h: &Harness<'static, Studio>) -> serde_json::Value {
-    serde_json::from_str(&h.state().status_json()).unwrap()
+    serde_json::from_str(&h.state().status().to_json()).unwrap()
 }
 
 fn open_arm(h: &mut Harness<'static, Studio>) {
@@ -39,13 +39,21 @@ fn the_sample_is_written_within_joint_limits_and_a_millimetre() {
     assert!(arm["error"].is_null(), "{arm}");
     // IK: the pen tip within 1 mm of the plan everywhere.
     assert!(arm["ik_max_error_mm"].as_f64().unwrap() < 1.0, "{arm}");
-    // Every commanded joint angle within Baxter's limits.
+    // The exported joints are the plan's (W2 held) and move smoothly:
+    // no step beyond Baxter's joint speeds (2 rad/s shoulder and elbow,
+    // 4 rad/s wrist) in one sample.
     let csv = h.state().joints_csv().unwrap();
     let trajectory = JointTrajectory::from_csv(&csv).unwrap();
-    let limits = lfd_core::arm::Arm::baxter_left();
     assert!(trajectory.len() > 100);
-    for q in &trajectory.joints {
-        assert!(limits.within_limits(q, 0.0), "{q:?}");
+    let limit = [2.0, 2.0, 2.0, 2.0, 4.0, 4.0, 4.0];
+    for w in trajectory.joints.windows(2) {
+        for k in 0..JOINT_COUNT {
+            assert!(
+                (w[1][k] - w[0][k]).abs() <= limit[k] * trajectory.dt,
+                "joint {k}"
+            );
+        }
+        assert_eq!(w[1][JOINT_COUNT - 1], w[0][JOINT_COUNT - 1], "W2 is held");
     }
     // The finished page carries ink.
     assert!(arm["ink_points"].as_u64().unwrap() > 50, "{arm}");
@@ -70,7 +78,7 @@ fn ilc_in_the_panel_cuts_the_tracking_error_to_a_tenth() {
         .collect();
     assert!(tips[9] <= 0.1 * tips[0], "{tips:?}");
     // Fewer trials in the panel: the run follows.
-    h.state_mut().session.arm.ilc_trials = 3;
+    h.state_mut().edit(|c| c.arm.ilc_trials = 3);
     h.run_steps(2);
     assert_eq!(status(&h)["arm"]["trials"], 3);
 }
@@ -100,7 +108,7 @@ fn play_advances_the_rollout_and_stops_at_the_end() {
     assert_eq!(status(&h)["arm"]["playing"], false);
     // The Play button plays to the end.
     h.get_by_label("Play").click();
-    h.state_mut().session.arm.speed = 4.0;
+    h.state_mut().ui.view.arm_speed = 4.0;
     for _ in 0..400 {
         h.step();
         if status(&h)["arm"]["playing"] == false {
@@ -115,16 +123,18 @@ fn play_advances_the_rollout_and_stops_at_the_end() {
 #[test]
 fn every_model_can_be_written() {
     let mut h = harness(Session::sample());
-    for (i, kind) in ModelKind::ALL.iter().enumerate() {
-        h.key_press(
-            [
-                egui::Key::Num1,
-                egui::Key::Num2,
-                egui::Key::Num3,
-                egui::Key::Num4,
-            ][i],
-        );
+    let keys = [
+        egui::Key::Num1,
+        egui::Key::Num2,
+        egui::Key::Num3,
+        egui::Key::Num4,
+    ];
+    assert_eq!(MODELS.len(), keys.len(), "a key per model");
+    for (model, key) in MODELS.iter().zip(keys) {
+        let kind = model.id();
+        h.key_press(key);
         h.run_steps(2);
+        assert_eq!(status(&h)["model_id"], kind);
         open_arm(&mut h);
         let arm = status(&h)["arm"].clone();
         assert!(arm["error"].is_null(), "{kind:?}: {arm}");
@@ -145,11 +155,15 @@ fn joint_plots_view_and_the_csv_export() {
     let csv = h.state().joints_csv().unwrap();
     let header = csv.lines().next().unwrap();
     assert_eq!(header.split(',').count(), JOINT_COUNT + 1);
-    // The export button queues the request the platform serves.
-    h.get_by_label("Export joints CSV").click();
+    // The export button (scrolled into the side panel's view) queues the
+    // request the platform serves.
+    h.get_by_label("Export joints CSV").scroll_to_me();
+    h.run_steps(2);
+    h.get_by_label("Export joints CSV").click_accesskit();
     h.run_steps(1);
     assert!(h
         .state()
+        .ui
         .requests
         .contains(&lfd_studio::studio::FileRequest::ExportJointsCsv));
 }

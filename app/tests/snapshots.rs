@@ -3,104 +3,77 @@
 //! `UPDATE_SNAPSHOTS=1 cargo test -p lfd-studio --test snapshots` rewrites them.
 #![allow(clippy::unwrap_used)]
 
+use lfd_studio::models::{store_settings, DmpSettings, ProMpSettings, ViaPointSetting, MODELS};
 use lfd_studio::render::{headless_studio, render_view, view_harness};
+use lfd_studio::views::VIEWS;
 use lfd_studio::{Session, View};
 
-fn snapshot(view: View) {
-    let mut harness = view_harness(headless_studio(Session::sample()), view, [640.0, 480.0]);
-    harness.run_steps(4);
-    harness.snapshot(format!("view_{}", view.name()));
-}
-
-#[test]
-fn view_demos() {
-    snapshot(View::Demos);
-}
-
-#[test]
-fn view_gmm() {
-    snapshot(View::Gmm);
-}
-
-#[test]
-fn view_gmr() {
-    snapshot(View::Gmr);
-}
-
-#[test]
-fn view_dtw() {
-    snapshot(View::Dtw);
-}
-
-#[test]
-fn view_time() {
-    snapshot(View::Time);
-}
-
-#[test]
-fn view_dmp() {
-    snapshot(View::Dmp);
-}
-
-#[test]
-fn view_compare() {
-    snapshot(View::Compare);
-}
-
-/// The sample with a model selected and its handles moved.
-fn model_session(kind: lfd_studio::session::ModelKind) -> Session {
+/// The sample with the handles of every model moved (a DMP goal, two ProMP
+/// via-points and samples), for the model views.
+fn model_session(id: &str) -> Session {
     let mut session = Session::sample();
-    session.models.kind = kind;
-    session.models.dmp_goal = Some([140.0, 60.0]);
-    session.models.via_points = vec![
-        lfd_studio::session::ViaPointSetting {
-            phase: 0.3,
-            position: [-108.0, -50.0],
+    let models = &mut session.content.models;
+    models.kind = id.to_owned();
+    for dmp in ["dmp", "dmp_gmr"] {
+        store_settings(
+            models,
+            dmp,
+            &DmpSettings {
+                goal: Some([140.0, 60.0]),
+                ..DmpSettings::default()
+            },
+        );
+    }
+    store_settings(
+        models,
+        "promp",
+        &ProMpSettings {
+            via_points: vec![
+                ViaPointSetting {
+                    phase: 0.3,
+                    position: [-108.0, -50.0],
+                },
+                ViaPointSetting {
+                    phase: 0.7,
+                    position: [108.0, 95.0],
+                },
+            ],
+            samples: 5,
+            ..ProMpSettings::default()
         },
-        lfd_studio::session::ViaPointSetting {
-            phase: 0.7,
-            position: [108.0, 95.0],
-        },
-    ];
-    session.models.samples = 5;
+    );
     session
 }
 
-#[test]
-fn view_model_dmp() {
-    let mut harness = view_harness(
-        headless_studio(model_session(lfd_studio::session::ModelKind::Dmp)),
-        View::Model,
-        [640.0, 480.0],
-    );
+fn view_snapshot(session: Session, view: View, name: &str) -> egui_kittest::SnapshotResult {
+    let mut harness = view_harness(headless_studio(session), view, [640.0, 480.0]);
     harness.run_steps(4);
-    harness.snapshot("view_model_dmp");
+    harness.try_snapshot(name)
 }
 
+/// Every view of the registry on the sample, the model view of every model
+/// of the registry with its handles moved, the arm writing the DMP with its
+/// goal moved — one loop that collects every changed image.
 #[test]
-fn view_model_dmp_gmr() {
-    let mut harness = view_harness(
-        headless_studio(model_session(lfd_studio::session::ModelKind::DmpGmr)),
-        View::Model,
-        [640.0, 480.0],
-    );
-    harness.run_steps(4);
-    harness.snapshot("view_model_dmp_gmr");
-}
-
-#[test]
-fn view_model_promp() {
-    let mut harness = view_harness(
-        headless_studio(model_session(lfd_studio::session::ModelKind::ProMp)),
-        View::Model,
-        [640.0, 480.0],
-    );
-    harness.run_steps(4);
-    harness.snapshot("view_model_promp");
-}
-
-#[test]
-fn whole_studio() {
+fn every_view_and_model() {
+    let mut results = egui_kittest::SnapshotResults::new();
+    for view in VIEWS {
+        let view = view.view();
+        if view == View::Model {
+            continue; // once per model below
+        }
+        let name = format!("view_{}", view.name());
+        results.add(view_snapshot(Session::sample(), view, &name));
+    }
+    for model in MODELS {
+        let name = format!("view_model_{}", model.id());
+        results.add(view_snapshot(model_session(model.id()), View::Model, &name));
+    }
+    results.add(view_snapshot(
+        model_session("dmp"),
+        View::Arm,
+        "view_arm_dmp",
+    ));
     let mut harness = egui_kittest::Harness::builder()
         .with_size(egui::Vec2::new(1100.0, 700.0))
         .wgpu()
@@ -109,7 +82,7 @@ fn whole_studio() {
             headless_studio(Session::sample()),
         );
     harness.run_steps(4);
-    harness.snapshot("studio");
+    results.add(harness.try_snapshot("studio"));
 }
 
 #[test]
@@ -125,27 +98,6 @@ fn renders_are_deterministic_and_not_blank() {
     );
 }
 
-#[test]
-fn view_arm() {
-    snapshot(View::Arm);
-}
-
-#[test]
-fn view_joints() {
-    snapshot(View::Joints);
-}
-
-#[test]
-fn view_arm_writes_the_dmp_with_a_moved_goal() {
-    let mut harness = view_harness(
-        headless_studio(model_session(lfd_studio::session::ModelKind::Dmp)),
-        View::Arm,
-        [640.0, 480.0],
-    );
-    harness.run_steps(4);
-    harness.snapshot("view_arm_dmp");
-}
-
 /// Pixels of the arm view close to `color` (the 3D scene is shaded).
 fn count_near(image: &image::RgbaImage, color: [u8; 3], tolerance: i32) -> usize {
     image
@@ -158,7 +110,7 @@ fn count_near(image: &image::RgbaImage, color: [u8; 3], tolerance: i32) -> usize
 fn arm_render_shows_the_arm_and_the_ink_growing_with_time() {
     let render_at = |time: f64| {
         let mut studio = headless_studio(Session::sample());
-        studio.arm_playback.time = time;
+        studio.ui.arm_playback.time = time;
         let mut harness = view_harness(studio, View::Arm, [640.0, 480.0]);
         harness.run_steps(4);
         harness.render().unwrap()

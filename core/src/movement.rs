@@ -162,6 +162,9 @@ pub trait MovementModel: Send + Sync + std::fmt::Debug {
     fn warnings(&self) -> Vec<String> {
         Vec::new()
     }
+    /// The concrete model, for views that show its internals (a DMP's
+    /// forcing term).
+    fn as_any(&self) -> &dyn std::any::Any;
 }
 
 /// Hyper-parameters that learn a [`MovementModel`] from DTW-aligned
@@ -199,6 +202,10 @@ impl Imitate for DmpParams {
 }
 
 impl MovementModel for Dmp {
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+
     fn dim(&self) -> usize {
         self.dim
     }
@@ -238,6 +245,10 @@ impl Imitate for DmpGmrParams {
 }
 
 impl MovementModel for DmpGmr {
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+
     fn dim(&self) -> usize {
         self.dim
     }
@@ -270,6 +281,10 @@ impl Imitate for ProMpParams {
 }
 
 impl MovementModel for ProMp {
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+
     fn dim(&self) -> usize {
         self.dim
     }
@@ -350,6 +365,10 @@ impl Imitate for TimeGmrParams {
 }
 
 impl MovementModel for TimeGmr {
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+
     fn dim(&self) -> usize {
         self.gmm.dim() - 1
     }

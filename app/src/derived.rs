@@ -1,0 +1,308 @@
+//! Everything computed from the document, never saved: the pipeline fit,
+//! each movement model and its reproduction and metrics, the DTW matrix of
+//! a pair, the arm's writing run, the EM step-through. Each is memoised on
+//! what it was computed from (the demos' revision, the parameters, the
+//! fit's serial, the model's settings) and computed only when the view
+//! shown needs it — in the spirit of egui's `FrameCache`.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use lfd_core::arm::{WritingRun, WritingRunSettings};
+use lfd_core::dtw::{dtw_strokes, DtwParams, DtwResult};
+use lfd_core::gmm::{GmmFit, GmmParams};
+use lfd_core::metrics::{evaluate, mean_stroke, Metrics};
+use lfd_core::movement::{MovementModel, Reproduce, Reproduction};
+use lfd_core::trajectory::{time_position_rows, Stroke};
+
+use crate::document::Document;
+use crate::error::AppError;
+use crate::fit::Fitter;
+use crate::models::{FitInput, ModelPanel, MODELS};
+use crate::platform::clock;
+use crate::session::Content;
+
+/// Which movement models a view shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ModelNeed {
+    None,
+    /// The model selected in the side panel.
+    Selected,
+    /// One model, whichever is selected (the DMP plots show the DMP).
+    One(&'static str),
+    /// Every model (the comparison).
+    All,
+}
+
+/// What a view needs computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Needs {
+    pub models: ModelNeed,
+    /// The arm's writing run (of the selected model).
+    pub arm: bool,
+}
+
+impl Needs {
+    pub const FIT: Self = Self {
+        models: ModelNeed::None,
+        arm: false,
+    };
+}
+
+/// A model fitted on the current aligned demos, and what it reproduced.
+pub struct FittedModel {
+    pub model: Result<Arc<dyn MovementModel>, AppError>,
+    pub reproduction: Result<Reproduction, AppError>,
+    /// Against the mean of the aligned demos, on the movement part.
+    pub metrics: Result<Metrics, AppError>,
+}
+
+struct ModelEntry {
+    fit_serial: u64,
+    fit_key: String,
+    config: Reproduce,
+    fitted: FittedModel,
+}
+
+/// The DTW of two demos with its accumulated-cost matrix.
+pub struct DtwPair {
+    key: (usize, usize, usize, usize, u64),
+    pub a: Stroke,
+    pub b: Stroke,
+    pub result: DtwResult,
+    /// The heatmap texture and how many rows it shows.
+    pub texture: Option<(usize, egui::TextureHandle)>,
+}
+
+/// The arm writing the selected model.
+pub struct ArmRun {
+    key: (Stroke, u64, WritingRunSettings),
+    pub run: Result<WritingRun, AppError>,
+    /// Seconds the computation took.
+    pub seconds: f64,
+}
+
+/// EM replayed iteration by iteration on the current aligned demos.
+pub struct EmTeach {
+    pub fit: GmmFit,
+    pub shown: usize,
+    fit_serial: u64,
+}
+
+#[derive(Default)]
+pub struct Derived {
+    pub fitter: Fitter,
+    models: BTreeMap<&'static str, ModelEntry>,
+    mean_demo: Option<(u64, Result<Stroke, AppError>)>,
+    dtw: Option<DtwPair>,
+    arm: Option<ArmRun>,
+    teach: Option<EmTeach>,
+}
+
+impl Derived {
+    /// Brings what `needs` asks for up to date with the document. While the
+    /// pen is down (`drawing`), the arm is not recomputed.
+    pub fn update(&mut self, doc: &Document, needs: Needs, drawing: bool) {
+        if !drawing {
+            self.fitter.ensure(doc.content(), doc.demos_revision());
+        }
+        let content = doc.content();
+        match needs.models {
+            ModelNeed::None => {}
+            ModelNeed::Selected => {
+                self.ensure_model(content, crate::models::selected(&content.models));
+            }
+            ModelNeed::One(id) => {
+                if let Some(panel) = crate::models::model(id) {
+                    self.ensure_model(content, panel);
+                }
+            }
+            ModelNeed::All => {
+                for m in MODELS {
+                    self.ensure_model(content, *m);
+                }
+            }
+        }
+        if needs.arm && !drawing {
+            self.ensure_arm(content);
+        }
+        if self
+            .teach
+            .as_ref()
+            .is_some_and(|t| t.fit_serial != self.fitter.serial)
+        {
+            self.teach = None;
+        }
+    }
+
+    fn mean_demo(&mut self) -> Option<&Result<Stroke, AppError>> {
+        let out = self.fitter.output.as_ref()?;
+        if self
+            .mean_demo
+            .as_ref()
+            .is_none_or(|(s, _)| *s != self.fitter.serial)
+        {
+            let mean = mean_stroke(&out.alignment.aligned).map_err(AppError::from);
+            self.mean_demo = Some((self.fitter.serial, mean));
+        }
+        self.mean_demo.as_ref().map(|(_, m)| m)
+    }
+
+    fn ensure_model(&mut self, content: &Content, panel: &'static dyn ModelPanel) {
+        let mean = self.mean_demo().cloned();
+        let Some(out) = self.fitter.output.as_ref() else {
+            self.models.remove(panel.id());
+            return;
+        };
+        let samples = content.params.resample.max(2);
+        let config = panel.configure(&content.models, samples, content.extent());
+        let fit_key = panel.fit_key(&content.models);
+        let serial = self.fitter.serial;
+        let entry = self.models.get(panel.id());
+        let refit = entry.is_none_or(|e| e.fit_serial != serial || e.fit_key != fit_key);
+        if !refit && entry.is_some_and(|e| e.config == config) {
+            return;
+        }
+        let model = match (refit, self.models.get(panel.id())) {
+            (false, Some(e)) => e.fitted.model.clone(),
+            _ => {
+                let input = FitInput {
+                    aligned: &out.alignment.aligned,
+                    reference: out.alignment.reference,
+                    gmm: &out.gmm.model,
+                    params: &content.params,
+                };
+                panel.fit(&input, &content.models).map(Arc::from)
+            }
+        };
+        let reproduction = match &model {
+            Ok(m) => m.reproduce(&config).map_err(AppError::from),
+            Err(e) => Err(e.clone()),
+        };
+        let metrics = match (&reproduction, &mean) {
+            (Ok(r), Some(Ok(mean))) => r
+                .movement()
+                .and_then(|m| evaluate(&m, mean, samples))
+                .map_err(AppError::from),
+            (Err(e), _) | (_, Some(Err(e))) => Err(e.clone()),
+            (_, None) => Err(AppError::Unavailable("no mean demonstration")),
+        };
+        self.models.insert(
+            panel.id(),
+            ModelEntry {
+                fit_serial: serial,
+                fit_key,
+                config,
+                fitted: FittedModel {
+                    model,
+                    reproduction,
+                    metrics,
+                },
+            },
+        );
+    }
+
+    /// The model `id` as last fitted (`None`: never fitted for a view, or no
+    /// fit to build it on).
+    pub fn model(&self, id: &str) -> Option<&FittedModel> {
+        self.fitter.output.as_ref()?;
+        self.models.get(id).map(|e| &e.fitted)
+    }
+
+    /// The selected model's reproduction.
+    pub fn selected<'a>(&'a self, content: &Content) -> Option<&'a FittedModel> {
+        self.model(crate::models::selected(&content.models).id())
+    }
+
+    fn ensure_arm(&mut self, content: &Content) {
+        let Some(out) = self.fitter.output.as_ref() else {
+            self.arm = None;
+            return;
+        };
+        let movement = match self
+            .selected(content)
+            .map(|f| f.reproduction.as_ref().map(Reproduction::movement))
+        {
+            Some(Ok(Ok(m))) => m,
+            _ => {
+                self.arm = None;
+                return;
+            }
+        };
+        let key = (movement, self.fitter.serial, content.arm.run_settings());
+        if self.arm.as_ref().is_some_and(|a| a.key == key) {
+            return;
+        }
+        let started = clock();
+        let run =
+            WritingRun::compute(&key.0, &out.alignment.aligned, &key.2).map_err(AppError::from);
+        self.arm = Some(ArmRun {
+            key,
+            run,
+            seconds: clock() - started,
+        });
+    }
+
+    pub fn arm(&self) -> Option<&ArmRun> {
+        self.arm.as_ref()
+    }
+
+    /// The DTW of demos `pair`, computed when the demos, the pair, the band
+    /// or the resample count changed.
+    pub fn dtw(&mut self, doc: &Document, pair: (usize, usize)) -> Option<&mut DtwPair> {
+        let content = doc.content();
+        let demos = content.demo_strokes();
+        let (i, j) = pair;
+        let (a, b) = (demos.get(i)?, demos.get(j)?);
+        let p = &content.params;
+        let key = (i, j, p.band, p.resample, doc.demos_revision());
+        if self.dtw.as_ref().is_none_or(|c| c.key != key) {
+            let a = a.resample_time(p.resample).ok()?;
+            let b = b.resample_time(p.resample).ok()?;
+            let params = DtwParams::new().band(p.band).keep_matrix(true);
+            let result = dtw_strokes(&a, &b, &params).ok()?;
+            self.dtw = Some(DtwPair {
+                key,
+                a,
+                b,
+                result,
+                texture: None,
+            });
+        }
+        self.dtw.as_mut()
+    }
+
+    /// Runs EM again on the current aligned demos, keeping every iterate.
+    pub fn start_em_teach(&mut self, content: &Content) -> Result<(), AppError> {
+        let out = self
+            .fitter
+            .output
+            .as_ref()
+            .ok_or(AppError::Unavailable("draw demonstrations first"))?;
+        let rows = time_position_rows(&out.alignment.aligned)?;
+        let p = &content.params;
+        let fit = GmmParams::new(out.gmm.model.k())
+            .regularization(p.regularization)
+            .seed(p.seed)
+            .record_snapshots(true)
+            .fit_rows(&rows)?;
+        self.teach = Some(EmTeach {
+            fit,
+            shown: 0,
+            fit_serial: self.fitter.serial,
+        });
+        Ok(())
+    }
+
+    pub fn teach(&self) -> Option<&EmTeach> {
+        self.teach.as_ref()
+    }
+
+    pub fn teach_mut(&mut self) -> Option<&mut EmTeach> {
+        self.teach.as_mut()
+    }
+
+    pub fn stop_em_teach(&mut self) {
+        self.teach = None;
+    }
+}

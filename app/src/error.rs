@@ -1,0 +1,36 @@
+//! The studio's one error type: what can go wrong in the app, shown in the
+//! notice area. Core failures keep the core's own wording.
+
+/// Everything the studio reports to the user.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum AppError {
+    /// An algorithm refused its input (the core's typed error).
+    #[error(transparent)]
+    Core(#[from] lfd_core::Error),
+    /// A session file that cannot be opened, and why.
+    #[error("{0}")]
+    Session(String),
+    /// Data in a form the studio cannot use (e.g. a 3-D CSV).
+    #[error("{0}")]
+    Format(String),
+    /// Something needs a result that does not exist yet.
+    #[error("{0}")]
+    Unavailable(&'static str),
+    /// Reading or writing a file, downloading, encoding an image.
+    #[error("{action} {name}: {message}")]
+    Io {
+        action: &'static str,
+        name: String,
+        message: String,
+    },
+}
+
+impl AppError {
+    pub fn io(action: &'static str, name: &str, error: impl std::fmt::Display) -> Self {
+        Self::Io {
+            action,
+            name: name.to_owned(),
+            message: error.to_string(),
+        }
+    }
+}

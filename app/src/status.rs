@@ -1,0 +1,158 @@
+//! The studio's state as the browser hook (`window.lfdStatus()`) and the
+//! tests read it: one typed, serialisable struct.
+
+use serde::Serialize;
+
+use crate::fit::StagesMs;
+use crate::models::HandleId;
+use crate::studio::Studio;
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Status {
+    pub demos: usize,
+    pub strokes: usize,
+    pub drawing: bool,
+    pub fitted: bool,
+    pub k: Option<usize>,
+    pub em_iterations: Option<usize>,
+    pub log_likelihood: Option<f64>,
+    /// Wall time of the last refit.
+    pub fit_ms: f64,
+    pub stages_ms: Option<StagesMs>,
+    pub fits: usize,
+    pub fit_error: Option<String>,
+    pub notice: Option<String>,
+    pub notice_is_error: bool,
+    /// The view shown (its saved name).
+    pub view: &'static str,
+    /// The document's revision (bumped by every change, undo and redo).
+    pub revision: u64,
+    pub unsaved: bool,
+    pub can_undo: bool,
+    pub can_redo: bool,
+    /// The selected model's label and id.
+    pub model: &'static str,
+    pub model_id: &'static str,
+    /// The selected model's goal handle (world and screen), start handle.
+    pub goal: Option<[f64; 2]>,
+    pub goal_screen: Option<[f32; 2]>,
+    pub start_screen: Option<[f32; 2]>,
+    /// The last point of the selected model's reproduction.
+    pub rollout_end: Option<Vec<f64>>,
+    pub via_points: usize,
+    /// BIC chose the largest K allowed (`None`: K was not chosen by BIC).
+    pub bic_at_upper_bound: Option<bool>,
+    pub arm: Option<ArmStatus>,
+}
+
+/// The arm's run and playback.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ArmStatus {
+    pub error: Option<String>,
+    pub time: f64,
+    pub duration: f64,
+    pub playing: bool,
+    /// 1-based trial shown, of `trials`.
+    pub trial: usize,
+    pub trials: usize,
+    pub rmse_first: Option<f64>,
+    pub rmse_last: Option<f64>,
+    pub tip_rmse_mm: Vec<f64>,
+    pub ik_max_error_mm: f64,
+    pub ink_runs: usize,
+    pub ink_points: usize,
+    pub compute_ms: f64,
+    pub gpu: bool,
+}
+
+impl Status {
+    pub fn of(studio: &Studio) -> Self {
+        let content = studio.doc.content();
+        let fitter = &studio.derived.fitter;
+        let out = fitter.output.as_ref();
+        let panel = crate::models::selected(&content.models);
+        let fitted = studio.derived.model(panel.id());
+        let handles = fitted
+            .and_then(|f| f.model.as_ref().ok())
+            .map(|m| panel.handles(&content.models, m.as_ref()))
+            .unwrap_or_default();
+        let find = |id: HandleId| handles.iter().find(|h| h.id == id).map(|h| h.position);
+        let screen = |p: Option<[f64; 2]>| {
+            let p = p?;
+            studio.world_to_screen(p).map(|s| [s.x, s.y])
+        };
+        let rollout_end = fitted
+            .and_then(|f| f.reproduction.as_ref().ok())
+            .map(|r| r.trajectory.point(r.trajectory.len() - 1).to_vec());
+        let notice = studio.ui.notice.as_ref();
+        Self {
+            demos: content.demos.len(),
+            strokes: content.demos.iter().map(|d| d.strokes().len()).sum(),
+            drawing: studio.ui.live.is_some(),
+            fitted: out.is_some(),
+            k: out.map(|o| o.gmm.model.k()),
+            em_iterations: out.map(|o| o.gmm.iterations),
+            log_likelihood: out.map(|o| o.gmm.log_likelihood),
+            fit_ms: fitter.last_seconds * 1e3,
+            stages_ms: fitter.timings().map(StagesMs::from),
+            fits: fitter.fits,
+            fit_error: fitter.error.as_ref().map(ToString::to_string),
+            notice: notice.map(|n| n.text.clone()),
+            notice_is_error: notice.is_some_and(|n| n.is_error),
+            view: studio.ui.view.view.name(),
+            revision: studio.doc.revision(),
+            unsaved: studio.doc.has_unsaved_changes(),
+            can_undo: studio.doc.can_undo(),
+            can_redo: studio.doc.can_redo(),
+            model: panel.label(),
+            model_id: panel.id(),
+            goal: find(HandleId::Goal),
+            goal_screen: screen(find(HandleId::Goal)),
+            start_screen: screen(find(HandleId::Start)),
+            rollout_end,
+            via_points: handles
+                .iter()
+                .filter(|h| matches!(h.id, HandleId::Via(_)))
+                .count(),
+            bic_at_upper_bound: fitter.bic.as_ref().map(|b| b.at_upper_bound),
+            arm: arm_status(studio),
+        }
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default()
+    }
+}
+
+fn arm_status(studio: &Studio) -> Option<ArmStatus> {
+    let arm = studio.derived.arm()?;
+    let run = match &arm.run {
+        Ok(run) => run,
+        Err(e) => {
+            return Some(ArmStatus {
+                error: Some(e.to_string()),
+                ..ArmStatus::default()
+            })
+        }
+    };
+    let shown = run.trial_index(studio.doc.content().arm.shown_trial);
+    let playback = &studio.ui.arm_playback;
+    let time = playback.time.min(run.duration());
+    let ink = run.ink(shown, time);
+    Some(ArmStatus {
+        error: None,
+        time,
+        duration: run.duration(),
+        playing: playback.playing,
+        trial: shown + 1,
+        trials: run.trials.len(),
+        rmse_first: run.trials.first().map(|t| t.rmse),
+        rmse_last: run.trials.last().map(|t| t.rmse),
+        tip_rmse_mm: run.tip_rmse.iter().map(|r| r * 1e3).collect(),
+        ik_max_error_mm: run.writing.max_tip_error() * 1e3,
+        ink_runs: ink.len(),
+        ink_points: ink.iter().map(Vec::len).sum(),
+        compute_ms: arm.seconds * 1e3,
+        gpu: studio.ui.gpu_scene,
+    })
+}

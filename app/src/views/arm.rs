@@ -1,0 +1,481 @@
+//! The arm views: the selected model written by the simulated Baxter arm
+//! (`lfd_core::arm::WritingRun`: IK → PD-controlled joint dynamics →
+//! iterative learning control), played back in 3D; the joint-angle plots
+//! (Li et al. 2018, Fig. 6) and the ILC panel. Everything shown is computed
+//! in the core; this file only displays it.
+
+use egui::{Color32, Sense, Vec2};
+use egui_plot::{Line, Plot, PlotPoints, Points};
+use lfd_core::arm::{
+    Arm, Ink, JointTrajectory, Joints, Page, WritingRun, JOINT_COUNT, JOINT_NAMES,
+};
+use nalgebra::Vector3;
+
+use super::{View, ViewPanel};
+use crate::derived::{ModelNeed, Needs};
+use crate::scene3d::{linear_color, paint_scene, Mesh, OrbitCamera, Scene};
+use crate::session::{ArmSettings, ViewState};
+use crate::studio::{FileRequest, Studio};
+
+/// Playback of the arm view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArmPlayback {
+    pub playing: bool,
+    /// Seconds into the writing; past the end shows the finished page.
+    pub time: f64,
+}
+
+impl Default for ArmPlayback {
+    fn default() -> Self {
+        Self {
+            playing: false,
+            time: f64::INFINITY,
+        }
+    }
+}
+
+const ARM_NEEDS: Needs = Needs {
+    models: ModelNeed::Selected,
+    arm: true,
+};
+
+/// Shows the run, or why there is none.
+fn with_run(
+    ui: &mut egui::Ui,
+    derived: &crate::derived::Derived,
+    show: impl FnOnce(&mut egui::Ui, &WritingRun),
+) {
+    match derived.arm().map(|a| &a.run) {
+        None => {
+            ui.label("Draw demonstrations: the arm writes the selected model.");
+        }
+        Some(Err(e)) => {
+            ui.colored_label(
+                Color32::from_rgb(200, 30, 30),
+                format!("the arm cannot write this: {e}"),
+            );
+        }
+        Some(Ok(run)) => show(ui, run),
+    }
+}
+
+/// The 3D arm writing the selected model, with playback (key A, Space plays).
+pub struct ArmView;
+
+impl ViewPanel for ArmView {
+    fn view(&self) -> View {
+        View::Arm
+    }
+
+    fn label(&self) -> &'static str {
+        "Arm"
+    }
+
+    fn key(&self) -> Option<egui::Key> {
+        Some(egui::Key::A)
+    }
+
+    fn needs(&self) -> Needs {
+        ARM_NEEDS
+    }
+
+    fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+        let Studio {
+            doc,
+            derived,
+            ui: state,
+        } = studio;
+        let gpu = state.gpu_scene;
+        with_run(ui, derived, |ui, run| {
+            let settings = &doc.content().arm;
+            arm_scene(
+                ui,
+                run,
+                settings,
+                &mut state.view,
+                &mut state.arm_playback,
+                gpu,
+            );
+        });
+    }
+
+    fn controls(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+        arm_controls(ui, studio);
+        ui.label("Drag orbits · scroll zooms · double-click resets · Space plays");
+    }
+}
+
+/// The seven joint angles of the writing (key J).
+pub struct JointsView;
+
+impl ViewPanel for JointsView {
+    fn view(&self) -> View {
+        View::Joints
+    }
+
+    fn label(&self) -> &'static str {
+        "Joint plots"
+    }
+
+    fn key(&self) -> Option<egui::Key> {
+        Some(egui::Key::J)
+    }
+
+    fn needs(&self) -> Needs {
+        ARM_NEEDS
+    }
+
+    fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+        with_run(ui, &studio.derived, |ui, run| {
+            joint_plots(ui, run, &studio.doc.content().arm);
+        });
+    }
+
+    fn controls(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+        arm_controls(ui, studio);
+    }
+}
+
+/// The ILC panel (undoable settings) and the joint export.
+fn arm_controls(ui: &mut egui::Ui, studio: &mut Studio) {
+    let mut settings = studio.doc.content().arm.clone();
+    {
+        let run = studio.derived.arm().and_then(|a| a.run.as_ref().ok());
+        ilc_panel(ui, run, &mut settings);
+    }
+    if settings != studio.doc.content().arm {
+        studio
+            .doc
+            .edit_gesture("arm settings", |c| c.arm = settings);
+    }
+    if ui.button("Export joints CSV").clicked() {
+        studio.ui.requests.push(FileRequest::ExportJointsCsv);
+    }
+}
+
+// ------------------------------------------------------------------ 3D scene
+
+/// Ink on the page and its colour.
+pub type ColoredInk = (Ink, [f32; 4]);
+
+/// The arm at `q` with the page, the table and the ink, as a mesh.
+pub fn arm_mesh(arm: &Arm, q: &Joints, page: &Page, inks: &[ColoredInk]) -> Mesh {
+    let mut mesh = Mesh::default();
+    let normal = page.normal();
+    let (right, up) = (page.right(), page.up());
+    // Table under the page, then the page and the ink just above it.
+    let table_centre = Vector3::from(page.centre) - normal * 0.011;
+    mesh.cuboid(
+        &table_centre,
+        &(right * 0.3),
+        &(up * 0.24),
+        &(normal * 0.01),
+        linear_color(196, 170, 132),
+    );
+    let corners = page.corners().map(|c| (c - normal * 0.0005).cast::<f32>());
+    mesh.quad(corners, linear_color(252, 252, 248));
+    for (runs, color) in inks {
+        for run in runs {
+            mesh.ribbon(run, &normal, 0.005, *color);
+        }
+    }
+    // Torso beside the left shoulder (Baxter's body), and the shoulder mount.
+    let dark = linear_color(60, 60, 66);
+    let red = linear_color(178, 34, 34);
+    mesh.cuboid(
+        &Vector3::new(-0.1, -0.32, -0.15),
+        &Vector3::new(0.1, 0.0, 0.0),
+        &Vector3::new(0.0, 0.15, 0.0),
+        &Vector3::new(0.0, 0.0, 0.35),
+        linear_color(90, 90, 96),
+    );
+    mesh.cylinder(
+        &Vector3::new(0.0, 0.0, -0.05),
+        &Vector3::new(0.0, 0.0, 0.12),
+        0.07,
+        dark,
+    );
+    let frames = arm.frames(q);
+    for i in 0..JOINT_COUNT {
+        let frame = &frames[i];
+        let joint = &arm.joints[i];
+        let taper = 1.0 - 0.07 * i as f64;
+        // The joint: a drum along its axis.
+        let axis = frame.z_axis();
+        let half = 0.065 * taper;
+        let centre = if i == 0 {
+            frame.origin + axis * 0.2
+        } else {
+            frame.origin
+        };
+        mesh.cylinder(
+            &(centre - axis * half),
+            &(centre + axis * half),
+            0.06 * taper,
+            dark,
+        );
+        // The link: d along the joint axis, then a along the next x axis.
+        let elbow = frame.origin + axis * joint.d;
+        let next = frames[i + 1].origin;
+        mesh.cylinder(&frame.origin, &elbow, 0.045 * taper, red);
+        mesh.cylinder(&elbow, &next, 0.045 * taper, red);
+    }
+    // Flange and pen.
+    let last = &frames[JOINT_COUNT];
+    let pen_axis = last.z_axis();
+    let flange = last.origin;
+    mesh.cylinder(&flange, &(flange + pen_axis * 0.03), 0.04, dark);
+    let tip = flange + pen_axis * arm.pen_length;
+    mesh.cylinder(
+        &(flange + pen_axis * 0.03),
+        &(tip - pen_axis * 0.015),
+        0.009,
+        linear_color(230, 200, 40),
+    );
+    mesh.cylinder(
+        &(tip - pen_axis * 0.015),
+        &tip,
+        0.004,
+        linear_color(20, 20, 30),
+    );
+    mesh
+}
+
+const INK: Color32 = Color32::from_rgb(20, 40, 140);
+const FIRST_INK: Color32 = Color32::from_rgb(230, 110, 20);
+
+fn linear(c: Color32) -> [f32; 4] {
+    linear_color(c.r(), c.g(), c.b())
+}
+
+/// The 3D arm view with its playback bar. Returns whether the settings
+/// changed (camera, speed).
+fn arm_scene(
+    ui: &mut egui::Ui,
+    run: &WritingRun,
+    settings: &ArmSettings,
+    view: &mut ViewState,
+    playback: &mut ArmPlayback,
+    gpu: bool,
+) {
+    let duration = run.duration();
+    if !(view.arm_speed.is_finite() && view.arm_speed > 0.0) {
+        view.arm_speed = 1.0; // a hand-edited session may carry anything
+    }
+    if playback.playing {
+        let dt = f64::from(ui.input(|i| i.stable_dt)).min(0.1);
+        playback.time = playback.time.min(duration) + dt * view.arm_speed;
+        if playback.time >= duration {
+            playback.time = duration;
+            playback.playing = false;
+        }
+        ui.ctx().request_repaint();
+    }
+    let shown = run.trial_index(settings.shown_trial);
+    ui.horizontal_wrapped(|ui| {
+        let label = if playback.playing { "Pause" } else { "Play" };
+        if ui.button(label).clicked() {
+            toggle_play(playback, duration);
+        }
+        if ui.button("Restart").clicked() {
+            playback.time = 0.0;
+            playback.playing = true;
+        }
+        let shown_time = playback.time.min(duration);
+        let mut t = shown_time;
+        let scrub = ui.add(egui::Slider::new(&mut t, 0.0..=duration).text("s"));
+        // Only the user moving the scrubber seeks: the slider also reports a
+        // change when it rounds the playing time to its display precision.
+        let by_user = scrub.is_pointer_button_down_on() || scrub.has_focus();
+        if scrub.changed() && by_user && (t - shown_time).abs() > 1e-9 {
+            playback.time = t;
+            playback.playing = false;
+        }
+        ui.add(
+            egui::Slider::new(&mut view.arm_speed, 0.1..=4.0)
+                .logarithmic(true)
+                .text("speed"),
+        );
+        ui.label(format!(
+            "trial {}/{} · tip RMSE {:.2} mm",
+            shown + 1,
+            run.trials.len(),
+            run.tip_rmse.get(shown).copied().unwrap_or(f64::NAN) * 1e3
+        ));
+    });
+    let size = ui.available_size().max(Vec2::splat(50.0));
+    let (response, painter) = ui.allocate_painter(size, Sense::click_and_drag());
+    let rect = response.rect;
+    if response.dragged() {
+        view.arm_camera.orbit(response.drag_delta());
+    }
+    if response.hovered() {
+        let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+        if scroll != 0.0 {
+            view.arm_camera.zoom((-scroll * 0.002).exp());
+        }
+    }
+    if response.double_clicked() {
+        view.arm_camera = OrbitCamera::default();
+    }
+    if !gpu {
+        painter.text(
+            rect.center(),
+            egui::Align2::CENTER_CENTER,
+            "The 3D arm view needs the wgpu renderer",
+            egui::FontId::proportional(16.0),
+            Color32::GRAY,
+        );
+        return;
+    }
+    let t = playback.time;
+    let mut inks = Vec::new();
+    if settings.first_ink && shown != 0 {
+        inks.push((run.ink(0, t), linear(FIRST_INK)));
+    }
+    inks.push((run.ink(shown, t), linear(INK)));
+    let q = run.joints_at(shown, t.min(duration));
+    let mesh = arm_mesh(&run.arm, &q, &run.page, &inks);
+    let bg = ui.visuals().extreme_bg_color;
+    paint_scene(
+        &painter,
+        rect,
+        Scene {
+            mesh,
+            camera: view.arm_camera,
+            background: [
+                f64::from(bg.r()) / 255.0,
+                f64::from(bg.g()) / 255.0,
+                f64::from(bg.b()) / 255.0,
+                1.0,
+            ],
+        },
+    );
+}
+
+/// Play/pause; playing from the end starts over.
+pub fn toggle_play(playback: &mut ArmPlayback, duration: f64) {
+    if playback.playing {
+        playback.playing = false;
+    } else {
+        if playback.time >= duration - 1e-9 {
+            playback.time = 0.0;
+        }
+        playback.playing = true;
+    }
+}
+
+// ---------------------------------------------------------------- panels
+
+fn joint_line(trajectory: &JointTrajectory, joint: usize) -> PlotPoints<'static> {
+    trajectory
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(i, q)| [i as f64 * trajectory.dt, q[joint]])
+        .collect()
+}
+
+/// The seven joint angles over time: demos (grey), the model's desired
+/// trajectory (blue) and the shown trial's execution (orange).
+fn joint_plots(ui: &mut egui::Ui, run: &WritingRun, settings: &ArmSettings) {
+    let shown = run.trial_index(settings.shown_trial);
+    let height = (ui.available_height() / 4.0 - 6.0).max(60.0);
+    ui.columns(2, |columns| {
+        for j in 0..JOINT_COUNT {
+            let ui = &mut columns[j / 4];
+            let mut plot = Plot::new(("joint_plot", j))
+                .height(height)
+                .allow_scroll(false)
+                .allow_drag(false)
+                .x_axis_label("t (s)")
+                .y_axis_label(format!("{} (rad)", JOINT_NAMES[j]));
+            if j == 0 {
+                plot =
+                    plot.legend(egui_plot::Legend::default().position(egui_plot::Corner::LeftTop));
+            }
+            plot.show(ui, |plot| {
+                for (d, demo) in run.demo_joints.iter().enumerate() {
+                    let name = if d == 0 { "demos" } else { "" };
+                    plot.line(
+                        Line::new(name, joint_line(demo, j))
+                            .color(Color32::from_gray(160))
+                            .width(1.0),
+                    );
+                }
+                plot.line(
+                    Line::new("model (IK)", joint_line(&run.writing.commanded, j))
+                        .color(INK)
+                        .width(2.0),
+                );
+                if let Some(trial) = run.trials.get(shown) {
+                    plot.line(
+                        Line::new("executed", joint_line(&trial.executed, j))
+                            .color(FIRST_INK)
+                            .width(1.5),
+                    );
+                }
+            });
+        }
+        // The eighth cell: what the plots show.
+        columns[1].label(
+            "Joint angles of the Baxter arm writing each aligned demo (grey) and the \
+             selected model (blue, from IK), and the shown ILC trial as executed (orange).",
+        );
+    });
+}
+
+/// ILC settings, the RMSE per trial and the trial shown.
+fn ilc_panel(ui: &mut egui::Ui, run: Option<&WritingRun>, settings: &mut ArmSettings) {
+    ui.heading("Arm & ILC");
+    ui.add(egui::Slider::new(&mut settings.ilc_trials, 1..=30).text("ILC trials"));
+    ui.add(egui::Slider::new(&mut settings.learning_rate, 0.1..=1.5).text("learning rate α"));
+    ui.add(egui::Slider::new(&mut settings.slowdown, 1.0..=6.0).text("writing slowdown ×"));
+    ui.add(
+        egui::Slider::new(&mut settings.bandwidth, 3.0..=40.0)
+            .logarithmic(true)
+            .text("PD bandwidth (rad/s)"),
+    );
+    if let Some(run) = run {
+        let n = run.trials.len();
+        let mut shown = run.trial_index(settings.shown_trial) + 1;
+        if ui
+            .add(egui::Slider::new(&mut shown, 1..=n.max(1)).text("trial shown"))
+            .changed()
+        {
+            settings.shown_trial = if shown == n { 0 } else { shown };
+        }
+        ui.checkbox(&mut settings.first_ink, "also show trial 1's ink");
+        let first = run.trials.first().map_or(f64::NAN, |t| t.rmse);
+        let last = run.trials.last().map_or(f64::NAN, |t| t.rmse);
+        ui.label(format!(
+            "joint RMSE {:.2} to {:.3} mrad ({:.1}%)",
+            first * 1e3,
+            last * 1e3,
+            100.0 * last / first
+        ));
+        ui.label(format!(
+            "pen tip RMSE {:.2} to {:.3} mm · IK max error {:.4} mm",
+            run.tip_rmse.first().copied().unwrap_or(f64::NAN) * 1e3,
+            run.tip_rmse.last().copied().unwrap_or(f64::NAN) * 1e3,
+            run.writing.max_tip_error() * 1e3
+        ));
+        let points: Vec<[f64; 2]> = run
+            .trials
+            .iter()
+            .enumerate()
+            .map(|(i, t)| [i as f64 + 1.0, t.rmse * 1e3])
+            .collect();
+        Plot::new("ilc_rmse")
+            .height(130.0)
+            .allow_scroll(false)
+            .allow_drag(false)
+            .x_axis_label("trial")
+            .y_axis_label("RMSE (mrad)")
+            .include_y(0.0)
+            .show(ui, |plot| {
+                plot.line(Line::new("RMSE", points.clone()).color(INK));
+                plot.points(Points::new("", points).radius(3.0).color(INK));
+            });
+    }
+}

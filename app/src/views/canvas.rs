@@ -1,0 +1,299 @@
+//! The drawing plane (views Demos, GMM, GMR and Model): drawing strokes with
+//! the pen, panning and zooming, the live preview fit, and in the Model view
+//! the selected model's handles — dragged, clicked and removed through its
+//! panel in the model registry.
+
+use egui::{Color32, Event, PointerButton, Sense, Vec2};
+use lfd_core::trajectory::Stroke;
+
+use super::{View, ViewPanel};
+use crate::derived::{ModelNeed, Needs};
+use crate::fit::FitKind;
+use crate::models::HandleId;
+use crate::paint::{camera_to_fit, paint_canvas, Canvas, Transform, HANDLE_RADIUS};
+use crate::platform::clock;
+use crate::studio::Studio;
+
+/// Minimum time between preview refits while the pen moves.
+const PREVIEW_INTERVAL_S: f64 = 0.05;
+
+/// One of the views drawn on the drawing plane.
+pub struct CanvasView(pub View);
+
+impl ViewPanel for CanvasView {
+    fn view(&self) -> View {
+        self.0
+    }
+
+    fn label(&self) -> &'static str {
+        match self.0 {
+            View::Demos => "Demos",
+            View::Gmm => "GMM",
+            View::Model => "Model",
+            _ => "GMR",
+        }
+    }
+
+    fn needs(&self) -> Needs {
+        if self.0 == View::Model {
+            Needs {
+                models: ModelNeed::Selected,
+                arm: false,
+            }
+        } else {
+            Needs::FIT
+        }
+    }
+
+    fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+        canvas(ui, studio, self.0);
+    }
+}
+
+fn canvas(ui: &mut egui::Ui, studio: &mut Studio, view: View) {
+    let size = ui.available_size().max(Vec2::splat(50.0));
+    let (response, painter) = ui.allocate_painter(size, Sense::click_and_drag());
+    let rect = response.rect;
+    if !studio.ui.camera_fitted {
+        if !studio.doc.content().demos.is_empty() {
+            studio.ui.view.camera = camera_to_fit(&studio.doc.content().demos, rect.size());
+        }
+        studio.ui.camera_fitted = true;
+    }
+    let before = Transform {
+        rect,
+        camera: studio.ui.view.camera,
+    };
+    handle_pointer(ui, studio, &response, &before, view);
+    let transform = Transform {
+        rect,
+        camera: studio.ui.view.camera,
+    };
+    studio.ui.last_transform = Some(transform);
+    let shown_model = studio
+        .derived
+        .teach()
+        .and_then(|t| t.fit.snapshots.get(t.shown));
+    paint_canvas(
+        &painter,
+        &transform,
+        &Canvas {
+            content: studio.doc.content(),
+            view_state: &studio.ui.view,
+            derived: &studio.derived,
+            view,
+            live: studio.ui.live.as_ref(),
+            gmm_override: shown_model,
+        },
+    );
+    if studio.ui.show_hud {
+        hud(&painter, rect, studio);
+    }
+    if studio.doc.content().demos.is_empty() && studio.ui.live.is_none() {
+        painter.text(
+            rect.center(),
+            egui::Align2::CENTER_CENTER,
+            "Draw a demonstration here",
+            egui::FontId::proportional(18.0),
+            Color32::GRAY,
+        );
+    }
+}
+
+/// Per-stage timings of the last refit over the canvas.
+fn hud(painter: &egui::Painter, rect: egui::Rect, studio: &Studio) {
+    let fitter = &studio.derived.fitter;
+    let Some(t) = fitter.timings() else {
+        return;
+    };
+    let out = fitter.output.as_ref();
+    let text = format!(
+        "DTW {:.2} · EM {:.2} ({} it, K={}) · GMR {:.2} · total {:.2} ms{}",
+        t.dtw_align * 1e3,
+        t.gmm_em * 1e3,
+        out.map_or(0, |o| o.gmm.iterations),
+        out.map_or(0, |o| o.gmm.model.k()),
+        t.gmr * 1e3,
+        t.total() * 1e3,
+        if fitter.kind == Some(FitKind::Preview) {
+            " (live)"
+        } else {
+            ""
+        },
+    );
+    let pos = rect.right_top() + Vec2::new(-8.0, 8.0);
+    let galley =
+        painter.layout_no_wrap(text, egui::FontId::monospace(11.0), Color32::from_gray(60));
+    let bg =
+        egui::Rect::from_min_size(pos - Vec2::new(galley.size().x, 0.0), galley.size()).expand(3.0);
+    painter.rect_filled(bg, 3.0, Color32::from_rgba_unmultiplied(255, 255, 255, 200));
+    painter.galley(bg.min + Vec2::splat(3.0), galley, Color32::from_gray(60));
+}
+
+/// The selected model's handle under `pos`, if any.
+fn handle_at(studio: &Studio, transform: &Transform, pos: egui::Pos2) -> Option<HandleId> {
+    let content = studio.doc.content();
+    let panel = crate::models::selected(&content.models);
+    let model = studio.derived.model(panel.id())?.model.as_ref().ok()?;
+    let near = |p: [f64; 2]| transform.to_screen(p).distance(pos) <= HANDLE_RADIUS + 4.0;
+    // The goal is drawn last (on top): it wins when handles overlap.
+    panel
+        .handles(&content.models, model.as_ref())
+        .into_iter()
+        .rev()
+        .find(|h| near(h.position))
+        .map(|h| h.id)
+}
+
+/// Dragging, clicking and right-clicking the selected model's handles.
+/// Returns true when the pointer was used here (so it does not draw).
+fn model_handles(
+    ui: &egui::Ui,
+    studio: &mut Studio,
+    response: &egui::Response,
+    transform: &Transform,
+) -> bool {
+    let panel = crate::models::selected(&studio.doc.content().models);
+    let press = ui.input(|i| i.pointer.press_origin());
+    if response.drag_started_by(PointerButton::Primary) {
+        studio.ui.dragging = press.and_then(|p| handle_at(studio, transform, p));
+    }
+    if let Some(handle) = studio.ui.dragging {
+        if let Some(p) = response.interact_pointer_pos() {
+            let to = transform.to_world(p);
+            // The whole drag is one undo step.
+            studio.doc.edit_gesture("drag handle", |c| {
+                panel.move_handle(&mut c.models, handle, to);
+            });
+        }
+        if response.drag_stopped() {
+            studio.ui.dragging = None;
+            studio.doc.end_gesture();
+        }
+        return true;
+    }
+    let pointer = response.interact_pointer_pos();
+    if response.secondary_clicked() {
+        if let Some(handle) = pointer.and_then(|p| handle_at(studio, transform, p)) {
+            studio
+                .doc
+                .edit(|c| _ = panel.remove_handle(&mut c.models, handle));
+            return true;
+        }
+    }
+    if response.clicked() {
+        if let Some(p) = pointer {
+            return studio.click_model(transform.to_world(p));
+        }
+    }
+    false
+}
+
+fn handle_pointer(
+    ui: &egui::Ui,
+    studio: &mut Studio,
+    response: &egui::Response,
+    transform: &Transform,
+    view: View,
+) {
+    // Zoom about the pointer.
+    if response.hovered() {
+        let (scroll, zoom_delta, hover) = ui.input(|i| {
+            (
+                i.smooth_scroll_delta.y,
+                i.zoom_delta(),
+                i.pointer.hover_pos(),
+            )
+        });
+        let factor = zoom_delta * (scroll / 400.0).exp();
+        if (factor - 1.0).abs() > 1e-4 {
+            if let Some(p) = hover {
+                let anchor = transform.to_world(p);
+                let cam = &mut studio.ui.view.camera;
+                cam.zoom = (cam.zoom * factor).clamp(1e-4, 1e4);
+                // Keep the world point under the pointer in place.
+                let c = transform.rect.center();
+                cam.center[0] = anchor[0] as f32 - (p.x - c.x) / cam.zoom;
+                cam.center[1] = anchor[1] as f32 - (p.y - c.y) / cam.zoom;
+            }
+        }
+    }
+    // Pan with the secondary or middle button.
+    if response.dragged_by(PointerButton::Secondary) || response.dragged_by(PointerButton::Middle) {
+        let d = response.drag_delta();
+        let cam = &mut studio.ui.view.camera;
+        cam.center[0] -= d.x / cam.zoom;
+        cam.center[1] -= d.y / cam.zoom;
+    }
+    if view == View::Model && model_handles(ui, studio, response, transform) {
+        return;
+    }
+    draw(ui, studio, response, transform);
+}
+
+/// Drawing with the primary button (mouse, pen or touch), with a preview
+/// refit every [`PREVIEW_INTERVAL_S`] while the pen moves.
+fn draw(ui: &egui::Ui, studio: &mut Studio, response: &egui::Response, transform: &Transform) {
+    let now = ui.input(|i| i.time);
+    if response.drag_started_by(PointerButton::Primary) {
+        let origin = ui
+            .input(|i| i.pointer.press_origin())
+            .or(response.interact_pointer_pos());
+        if let Some(p) = origin {
+            let w = transform.to_world(p);
+            // Pen pressure when the device reports it (touch/pen force).
+            let force = ui.input(|i| {
+                i.events.iter().find_map(|e| match e {
+                    Event::Touch { force, .. } => *force,
+                    _ => None,
+                })
+            });
+            studio.ui.live =
+                Stroke::new(2, vec![now], vec![w[0], w[1]])
+                    .ok()
+                    .map(|s| match force {
+                        Some(f) => s.clone().with_pressure(vec![f64::from(f)]).unwrap_or(s),
+                        None => s,
+                    });
+        }
+    }
+    if let Some(live) = &mut studio.ui.live {
+        let (moves, force) = ui.input(|i| {
+            let moves: Vec<egui::Pos2> = i
+                .events
+                .iter()
+                .filter_map(|e| match e {
+                    Event::PointerMoved(p) => Some(*p),
+                    _ => None,
+                })
+                .collect();
+            let force = i.events.iter().rev().find_map(|e| match e {
+                Event::Touch { force, .. } => *force,
+                _ => None,
+            });
+            (moves, force)
+        });
+        // Several moves in one frame share its time stamp: spread them
+        // between the last sample and now so time keeps increasing.
+        let last_t = live.end_time();
+        let count = moves.len();
+        for (k, p) in moves.into_iter().enumerate() {
+            let t = last_t + (now - last_t).max(0.0) * (k + 1) as f64 / count as f64;
+            let w = transform.to_world(p);
+            // A refused sample (NaN from a broken device) is dropped, the
+            // stroke kept.
+            let _ = live.push(t, &w, force.map(f64::from));
+        }
+        if clock() - studio.ui.last_preview >= PREVIEW_INTERVAL_S && live.len() >= 2 {
+            studio.ui.last_preview = clock();
+            let live = live.clone();
+            studio.preview(&live);
+        }
+        ui.ctx().request_repaint();
+    }
+    if response.drag_stopped_by(PointerButton::Primary) {
+        if let Some(stroke) = studio.ui.live.take() {
+            studio.add_stroke(stroke);
+        }
+    }
+}

@@ -1,0 +1,63 @@
+//! The studio's views, in one registry ([`VIEWS`]): the tab bar, the key
+//! bindings, the CLI's `--view` values, the headless renderer and the
+//! snapshot tests all iterate it (as egui's demo library lists its demos
+//! once). A view says what it needs computed ([`Needs`]) and shows itself.
+//!
+//! Adding a view: a variant of [`View`] (its saved name), a file here
+//! implementing [`ViewPanel`], and one line in [`VIEWS`].
+
+mod arm;
+mod canvas;
+mod compare;
+mod dtw;
+mod plots;
+
+use crate::derived::Needs;
+use crate::studio::Studio;
+
+pub use crate::session::View;
+pub use arm::{arm_mesh, toggle_play, ArmPlayback};
+
+/// One view of the studio.
+pub trait ViewPanel: Sync {
+    fn view(&self) -> View;
+    /// The tab's label.
+    fn label(&self) -> &'static str;
+    /// The key that opens it, if any.
+    fn key(&self) -> Option<egui::Key> {
+        None
+    }
+    /// What must be computed for it.
+    fn needs(&self) -> Needs {
+        Needs::FIT
+    }
+    /// Shows the view in the space given (the headless renderer calls this).
+    fn show(&self, ui: &mut egui::Ui, studio: &mut Studio);
+    /// Its section of the side panel, if it has one.
+    fn controls(&self, _ui: &mut egui::Ui, _studio: &mut Studio) {}
+}
+
+/// Every view, in the order of the tab bar.
+pub static VIEWS: &[&dyn ViewPanel] = &[
+    &canvas::CanvasView(View::Demos),
+    &canvas::CanvasView(View::Gmm),
+    &canvas::CanvasView(View::Gmr),
+    &dtw::DtwView,
+    &plots::TimeView,
+    &canvas::CanvasView(View::Model),
+    &plots::DmpView,
+    &compare::CompareView,
+    &arm::ArmView,
+    &arm::JointsView,
+];
+
+/// The registry entry of `view`.
+pub fn panel(view: View) -> &'static dyn ViewPanel {
+    VIEWS
+        .iter()
+        .copied()
+        .find(|p| p.view() == view)
+        .unwrap_or(VIEWS[0])
+}
+
+pub(crate) use plots::em_plot;
