@@ -170,7 +170,8 @@ impl Derived {
                     aligned: &out.alignment.aligned,
                     reference: out.alignment.reference,
                     gmm: &out.gmm.model,
-                    params: &content.params,
+                    regularization: content.params.regularization,
+                    seed: content.params.seed,
                 };
                 panel.fit(&input, &content.models).map(Arc::from)
             }

@@ -9,8 +9,7 @@ use lfd_core::trajectory::{Demonstration, Stroke};
 
 use crate::derived::Derived;
 use crate::models::{HandleId, ModelPanel};
-use crate::session::{Camera, Content, ViewState};
-use crate::views::View;
+use crate::session::{Camera, Content, View, ViewState};
 
 pub use crate::theme::*;
 

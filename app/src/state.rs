@@ -2,7 +2,9 @@
 //! undone), the [`Derived`] results (memoised on the document, never saved)
 //! and the transient [`UiState`] — and the operations on them that do not
 //! draw: adding strokes, undo and redo, opening files, selecting a model.
-//! The UI (`studio.rs`, `controls.rs`, the views) calls these.
+//! The UI (`studio.rs`, `controls.rs`, the views) calls these, and brings
+//! the derived results up to date for the view it shows every frame
+//! (`Studio::update_derived`, in `studio.rs`, which knows the views).
 
 use lfd_core::trajectory::{Demonstration, Stroke};
 
@@ -13,7 +15,23 @@ use crate::models::HandleId;
 use crate::paint::Transform;
 use crate::platform::{FileRequest, Notice};
 use crate::session::{demos_from_csv, Content, Session, View, ViewState};
-use crate::views::ArmPlayback;
+
+/// Playback of the arm view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArmPlayback {
+    pub playing: bool,
+    /// Seconds into the writing; past the end shows the finished page.
+    pub time: f64,
+}
+
+impl Default for ArmPlayback {
+    fn default() -> Self {
+        Self {
+            playing: false,
+            time: f64::INFINITY,
+        }
+    }
+}
 
 /// Transient UI state; `view` is saved with the session (never undone).
 pub struct UiState {
@@ -79,7 +97,7 @@ impl Studio {
             derived: Derived::default(),
             ui: UiState::new(session.view),
         };
-        studio.update_derived();
+        studio.update_derived_for(Needs::FIT);
         studio
     }
 
@@ -101,11 +119,8 @@ impl Studio {
         self.doc.edit(change)
     }
 
-    /// Brings the derived results up to date for the view shown.
-    pub fn update_derived(&mut self) {
-        self.update_derived_for(crate::views::panel(self.ui.view.view).needs());
-    }
-
+    /// Brings the derived results up to date with the document, computing
+    /// what `needs` asks for.
     pub fn update_derived_for(&mut self, needs: Needs) {
         let drawing = self.ui.live.is_some();
         self.derived.update(&self.doc, needs, drawing);
@@ -128,11 +143,11 @@ impl Studio {
         }
     }
 
-    /// A preview refit with the stroke being drawn (warm-started), and the
-    /// models the view shows (only those).
-    pub fn preview(&mut self, live: &Stroke) {
+    /// A preview refit with the stroke being drawn (warm-started), and what
+    /// the view shows (only that: `needs`).
+    pub fn preview(&mut self, live: &Stroke, needs: Needs) {
         self.derived.fitter.preview(self.doc.content(), live);
-        self.update_derived();
+        self.update_derived_for(needs);
     }
 
     /// Adds a finished stroke: a new demo, or the open demo's next stroke.
@@ -151,7 +166,6 @@ impl Studio {
             c.demos.push(Demonstration::single(stroke));
         });
         self.ui.demo_open = !self.ui.view.stroke_is_demo;
-        self.update_derived();
     }
 
     /// Closes the current multi-stroke demo: the next stroke starts a new one.
@@ -162,14 +176,11 @@ impl Studio {
     pub fn undo(&mut self) {
         if self.doc.undo() {
             self.ui.demo_open = false;
-            self.update_derived();
         }
     }
 
     pub fn redo(&mut self) {
-        if self.doc.redo() {
-            self.update_derived();
-        }
+        self.doc.redo();
     }
 
     pub fn delete_demo(&mut self, index: usize) {
@@ -178,13 +189,11 @@ impl Studio {
                 c.demos.remove(index);
             }
         });
-        self.update_derived();
     }
 
     pub fn clear(&mut self) {
         self.doc.edit(|c| c.demos.clear());
         self.ui.demo_open = false;
-        self.update_derived();
     }
 
     /// Replaces the content and view with a loaded session (undoable: undo
@@ -197,7 +206,6 @@ impl Studio {
                 self.ui.view = session.view;
                 self.ui.camera_fitted = false;
                 self.ui.notice = Some(Notice::info(format!("opened {name}")));
-                self.update_derived();
                 true
             }
             Err(e) => {
@@ -215,7 +223,6 @@ impl Studio {
                 self.doc.edit(|c| c.demos = demos);
                 self.ui.camera_fitted = false;
                 self.ui.notice = Some(Notice::info(format!("imported {n} demos from {name}")));
-                self.update_derived();
                 true
             }
             Err(e) => {
@@ -250,7 +257,6 @@ impl Studio {
 
     pub fn show_view(&mut self, view: View) {
         self.ui.view.view = view;
-        self.update_derived();
     }
 
     /// A click on the model view's canvas (not on a handle): the selected
@@ -264,11 +270,8 @@ impl Studio {
         else {
             return false;
         };
-        let used = self
-            .doc
-            .edit(|c| _ = panel.click(&mut c.models, at, &shown));
-        self.update_derived();
-        used
+        self.doc
+            .edit(|c| _ = panel.click(&mut c.models, at, &shown))
     }
 
     /// Where a world point was drawn on the last frame's canvas.
@@ -285,10 +288,5 @@ impl Studio {
                 "open the arm view of a fitted model first",
             )),
         }
-    }
-
-    /// The status for tests and tooling.
-    pub fn status(&self) -> crate::status::Status {
-        crate::status::Status::of(self)
     }
 }

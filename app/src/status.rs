@@ -5,7 +5,7 @@ use serde::Serialize;
 
 use crate::fit::StagesMs;
 use crate::models::HandleId;
-use crate::studio::Studio;
+use crate::state::Studio;
 
 #[derive(Clone, Debug, Serialize)]
 pub struct Status {
@@ -63,6 +63,13 @@ pub struct ArmStatus {
     pub ink_points: usize,
     pub compute_ms: f64,
     pub gpu: bool,
+}
+
+impl Studio {
+    /// The status for tests and tooling.
+    pub fn status(&self) -> Status {
+        Status::of(self)
+    }
 }
 
 impl Status {

@@ -65,6 +65,12 @@ impl Studio {
         view_panel.show(ui, self);
     }
 
+    /// Brings the derived results up to date for the view shown (what a
+    /// frame does before drawing it).
+    pub fn update_derived(&mut self) {
+        self.update_derived_for(panel(self.ui.view.view).needs());
+    }
+
     fn notices(&mut self, ui: &mut egui::Ui) {
         let red = Color32::from_rgb(200, 30, 30);
         if let Some(n) = self.ui.notice.clone() {

@@ -119,6 +119,7 @@ fn undo_redo_delete_clear() {
     s.delete_demo(0);
     assert_eq!(s.content().demos.len(), 1);
     s.clear();
+    s.update_derived();
     assert!(s.content().demos.is_empty());
     assert!(s.derived.fitter.output.is_none());
     s.undo();
@@ -268,6 +269,7 @@ fn one_sample_demos_are_kept_but_not_fitted() {
     let mut h = harness(Session::default());
     let s = h.state_mut();
     s.add_stroke(lfd_core::trajectory::Stroke::new(2, vec![0.0], vec![10.0, 10.0]).unwrap());
+    s.update_derived();
     assert_eq!(s.content().demos.len(), 1);
     assert!(s.derived.fitter.output.is_none());
     assert!(s.ui.notice.as_ref().unwrap().text.contains("single sample"));
@@ -447,6 +449,7 @@ fn via_point_noise_is_relative_to_the_data_scale() {
         session.content.models.kind = "promp".into();
         let mut h = harness(session);
         h.state_mut().show_view(View::Model);
+        h.state_mut().update_derived();
         let mean = promp_mean(&h);
         let middle = (mean.len() - 1) / 2;
         let p = mean.point(middle).to_vec();
@@ -578,4 +581,111 @@ fn promp_via_point_drag_and_remove() {
     h.step();
     h.step();
     assert!(via_points(&h).is_empty());
+}
+
+/// On the sample, DMP and DMP+GMR with every scaling end on their goal
+/// (as demonstrated and moved) at the end of their 3τ rollout, within 10⁻³
+/// of the extent (the bound derived in core/tests/dmp.rs).
+#[test]
+fn every_dmp_variant_ends_on_its_goal_on_the_sample() {
+    let mut h = harness(Session::sample());
+    let extent = h.state().content().extent();
+    for id in ["dmp", "dmp_gmr"] {
+        for scaling in lfd_core::dmp::Scaling::ALL {
+            for goal in [None, Some([140.0, 60.0])] {
+                h.state_mut().edit(|c| {
+                    c.models.kind = id.into();
+                    let settings = DmpSettings {
+                        scaling,
+                        goal,
+                        ..DmpSettings::default()
+                    };
+                    store_settings(&mut c.models, id, &settings);
+                });
+                h.state_mut().show_view(View::Model);
+                h.state_mut().update_derived();
+                let status = h.state().status();
+                let (end, want) = (status.rollout_end.unwrap(), status.goal.unwrap());
+                let miss = ((end[0] - want[0]).powi(2) + (end[1] - want[1]).powi(2)).sqrt();
+                assert!(
+                    miss < 1e-3 * extent,
+                    "{id} {scaling:?} goal {goal:?}: ends {miss} from {want:?}"
+                );
+            }
+        }
+    }
+}
+
+/// While the pen moves in the Model view, the preview refit fits the
+/// pipeline and the selected model only — not every model.
+#[test]
+fn the_preview_fits_only_what_the_view_shows() {
+    let mut h = harness(Session::sample());
+    h.state_mut().select_model("dmp");
+    h.run_steps(2);
+    let fits_before = h.state().derived.fitter.fits;
+    let points: Vec<Pos2> = wave(40.0)
+        .into_iter()
+        .map(|p| p + Vec2::new(0.0, 120.0))
+        .collect();
+    h.drag_at(points[0]);
+    h.step();
+    for p in &points[1..points.len() / 2] {
+        h.hover_at(*p);
+        h.step();
+    }
+    let s = h.state();
+    assert_eq!(
+        s.derived.fitter.kind,
+        Some(lfd_studio::fit::FitKind::Preview)
+    );
+    assert!(s.derived.fitter.fits > fits_before, "a preview refit ran");
+    assert!(
+        s.derived.model("dmp").is_some(),
+        "the selected model follows the pen"
+    );
+    for other in ["gmr", "dmp_gmr", "promp"] {
+        assert!(
+            s.derived.model(other).is_none(),
+            "{other} was fitted during the preview"
+        );
+    }
+    h.drop_at(*points.last().unwrap());
+    h.run_steps(2);
+    assert_eq!(h.state().content().demos.len(), 6);
+}
+
+/// A demo whose y ends 1% of its extent from where it starts, the DMP on
+/// classic scaling: the studio shows the core's typed warning under the
+/// model's settings (and none with the default Hoffmann scaling).
+#[test]
+fn a_small_classic_amplitude_is_shown_as_a_warning() {
+    let n = 120;
+    let times: Vec<f64> = (0..n).map(|i| i as f64 / (n - 1) as f64).collect();
+    let pos: Vec<f64> = times
+        .iter()
+        .flat_map(|&t| {
+            let s = 10.0 * t.powi(3) - 15.0 * t.powi(4) + 6.0 * t.powi(5);
+            [200.0 * s, 100.0 * (std::f64::consts::PI * s).sin() + s]
+        })
+        .collect();
+    let demo = lfd_core::trajectory::Stroke::new(2, times, pos).unwrap();
+    let mut session = Session::default();
+    session.content.demos = vec![lfd_core::trajectory::Demonstration::single(demo)];
+    session.content.models.kind = "dmp".into();
+    let mut h = harness(session);
+    h.state_mut().show_view(View::Model);
+    h.run_steps(2);
+    assert!(h
+        .query_by_label_contains("classic (g − x₀) scaling a moved goal")
+        .is_none());
+    h.state_mut().edit(|c| {
+        let settings = DmpSettings {
+            scaling: lfd_core::dmp::Scaling::Classic,
+            ..DmpSettings::default()
+        };
+        store_settings(&mut c.models, "dmp", &settings);
+    });
+    h.run_steps(3);
+    h.get_by_label_contains("coordinate 1 starts and ends 1.0% of its extent apart");
 }

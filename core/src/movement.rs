@@ -10,7 +10,9 @@
 //!   part ends, per-sample covariances when the model has them, and random
 //!   samples when it is generative.
 //!
-//! GMR ([`TimeGmr`]), DMP, DMP+GMR and ProMP implement both.
+//! GMR ([`TimeGmr`], here), DMP and DMP+GMR (in [`crate::dmp`]) and ProMP
+//! (in [`crate::promp`]) implement both; a new model implements them in its
+//! own module.
 //!
 //! ```
 //! use lfd_core::movement::{Imitate, MovementModel, Reproduce};
@@ -19,16 +21,15 @@
 //! let t: Vec<f64> = (0..50).map(|i| i as f64 / 49.0).collect();
 //! let demo = Stroke::new(1, t.clone(), t.iter().map(|u| u * u).collect()).unwrap();
 //! let model = DmpParams::new(20).imitate(&[demo], 0).unwrap();
-//! let out = model.reproduce(&Reproduce::new(50).goal(vec![2.0])).unwrap();
+//! let out = model.reproduce(&Reproduce::new(50).start_goal(None, Some(vec![2.0]))).unwrap();
 //! assert!((out.trajectory.point(out.trajectory.len() - 1)[0] - 2.0).abs() < 1e-3);
 //! ```
 
 use serde::{Deserialize, Serialize};
 
-use crate::dmp::{Dmp, DmpConfig, DmpGmr, DmpParams, DmpWarning};
 use crate::error::{Error, Result};
 use crate::gmm::{Gmm, GmmParams};
-use crate::promp::{ProMp, ProMpParams, ViaPoint};
+use crate::promp::ViaPoint;
 use crate::trajectory::{time_position_rows, Stroke};
 
 /// How to reproduce a movement. Fields a model has no use for are ignored
@@ -69,13 +70,9 @@ impl Reproduce {
         }
     }
 
-    pub fn start(mut self, start: Vec<f64>) -> Self {
-        self.start = Some(start);
-        self
-    }
-
-    pub fn goal(mut self, goal: Vec<f64>) -> Self {
-        self.goal = Some(goal);
+    /// A new start and goal (`None`: as demonstrated).
+    pub fn start_goal(mut self, start: Option<Vec<f64>>, goal: Option<Vec<f64>>) -> Self {
+        (self.start, self.goal) = (start, goal);
         self
     }
 
@@ -100,7 +97,9 @@ impl Reproduce {
         self
     }
 
-    fn check(&self) -> Result<()> {
+    /// Rejects configurations no model can reproduce (every model's
+    /// `reproduce` calls this first).
+    pub fn check(&self) -> Result<()> {
         if self.samples < 2 {
             return Err(Error::invalid("samples", "must be ≥ 2"));
         }
@@ -173,143 +172,6 @@ pub trait MovementModel: Send + Sync + std::fmt::Debug {
 pub trait Imitate {
     type Model: MovementModel + 'static;
     fn imitate(&self, demos: &[Stroke], reference: usize) -> Result<Self::Model>;
-}
-
-/// The movement part of every DMP rollout: `samples` per τ.
-fn dmp_config(config: &Reproduce, tau: f64) -> DmpConfig {
-    let tau = tau * config.duration_scale;
-    DmpConfig {
-        start: config.start.clone(),
-        goal: config.goal.clone(),
-        tau: Some(tau),
-        dt: Some(tau / (config.samples - 1) as f64),
-        horizon: Some(config.horizon),
-        samples_per_tau: None,
-    }
-}
-
-fn warning_texts(warnings: &[DmpWarning]) -> Vec<String> {
-    warnings.iter().map(ToString::to_string).collect()
-}
-
-impl Imitate for DmpParams {
-    type Model = Dmp;
-
-    fn imitate(&self, demos: &[Stroke], reference: usize) -> Result<Dmp> {
-        let demo = demos.get(reference).ok_or(Error::NoDemonstrations)?;
-        self.fit(demo)
-    }
-}
-
-impl MovementModel for Dmp {
-    fn as_any(&self) -> &dyn std::any::Any {
-        self
-    }
-
-    fn dim(&self) -> usize {
-        self.dim
-    }
-
-    fn start_goal(&self) -> Option<(Vec<f64>, Vec<f64>)> {
-        Some((self.start.clone(), self.goal.clone()))
-    }
-
-    fn reproduce(&self, config: &Reproduce) -> Result<Reproduction> {
-        config.check()?;
-        Ok(Reproduction {
-            trajectory: self.rollout(&dmp_config(config, self.tau))?,
-            movement_samples: config.samples,
-            covariances: None,
-            random: Vec::new(),
-        })
-    }
-
-    fn warnings(&self) -> Vec<String> {
-        warning_texts(&self.warnings)
-    }
-}
-
-/// DMP+GMR's hyper-parameters: the DMP and the GMM on its forcing terms.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct DmpGmrParams {
-    pub dmp: DmpParams,
-    pub gmm: GmmParams,
-}
-
-impl Imitate for DmpGmrParams {
-    type Model = DmpGmr;
-
-    fn imitate(&self, demos: &[Stroke], _reference: usize) -> Result<DmpGmr> {
-        DmpGmr::fit(&self.dmp, &self.gmm, demos)
-    }
-}
-
-impl MovementModel for DmpGmr {
-    fn as_any(&self) -> &dyn std::any::Any {
-        self
-    }
-
-    fn dim(&self) -> usize {
-        self.dim
-    }
-
-    fn start_goal(&self) -> Option<(Vec<f64>, Vec<f64>)> {
-        Some((self.start.clone(), self.goal.clone()))
-    }
-
-    fn reproduce(&self, config: &Reproduce) -> Result<Reproduction> {
-        config.check()?;
-        Ok(Reproduction {
-            trajectory: self.rollout(&dmp_config(config, self.tau))?,
-            movement_samples: config.samples,
-            covariances: None,
-            random: Vec::new(),
-        })
-    }
-
-    fn warnings(&self) -> Vec<String> {
-        warning_texts(&self.warnings)
-    }
-}
-
-impl Imitate for ProMpParams {
-    type Model = ProMp;
-
-    fn imitate(&self, demos: &[Stroke], _reference: usize) -> Result<ProMp> {
-        self.fit(demos)
-    }
-}
-
-impl MovementModel for ProMp {
-    fn as_any(&self) -> &dyn std::any::Any {
-        self
-    }
-
-    fn dim(&self) -> usize {
-        self.dim
-    }
-
-    fn start_goal(&self) -> Option<(Vec<f64>, Vec<f64>)> {
-        None
-    }
-
-    fn reproduce(&self, config: &Reproduce) -> Result<Reproduction> {
-        config.check()?;
-        let conditioned = self.condition(&config.via_points)?;
-        let duration = Some(self.duration * config.duration_scale);
-        let trajectory = conditioned.trajectory(config.samples, duration)?;
-        let random = if config.random_samples > 0 {
-            conditioned.sample(config.random_samples, config.samples, duration, config.seed)?
-        } else {
-            Vec::new()
-        };
-        Ok(Reproduction {
-            trajectory: trajectory.mean,
-            movement_samples: config.samples,
-            covariances: Some(trajectory.covariances),
-            random,
-        })
-    }
 }
 
 /// GMR of position on time as a movement model: a GMM on `(t, x, …)` rows,

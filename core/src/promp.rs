@@ -12,6 +12,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_basis_count, ensure_finite, Error, Result};
+use crate::movement::{Imitate, MovementModel, Reproduce, Reproduction};
 use crate::trajectory::Stroke;
 
 /// ProMP hyper-parameters.
@@ -433,5 +434,49 @@ impl ProMp {
                 &self.mean + &l * z
             })
             .collect())
+    }
+}
+
+// ---------------------------------------------------------------------------
+// The movement-model interface (crate::movement)
+// ---------------------------------------------------------------------------
+
+impl Imitate for ProMpParams {
+    type Model = ProMp;
+
+    fn imitate(&self, demos: &[Stroke], _reference: usize) -> Result<ProMp> {
+        self.fit(demos)
+    }
+}
+
+impl MovementModel for ProMp {
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+
+    fn dim(&self) -> usize {
+        self.dim
+    }
+
+    fn start_goal(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+        None
+    }
+
+    fn reproduce(&self, config: &Reproduce) -> Result<Reproduction> {
+        config.check()?;
+        let conditioned = self.condition(&config.via_points)?;
+        let duration = Some(self.duration * config.duration_scale);
+        let trajectory = conditioned.trajectory(config.samples, duration)?;
+        let random = if config.random_samples > 0 {
+            conditioned.sample(config.random_samples, config.samples, duration, config.seed)?
+        } else {
+            Vec::new()
+        };
+        Ok(Reproduction {
+            trajectory: trajectory.mean,
+            movement_samples: config.samples,
+            covariances: Some(trajectory.covariances),
+            random,
+        })
     }
 }

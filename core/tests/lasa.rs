@@ -90,3 +90,62 @@ fn em_matches_the_recorded_reference_on_every_lasa_shape() {
     // Multi_Models_2 and Worm, where the two runs reach other local optima).
     assert!(ours_sum / n >= sklearn_sum / n - 0.01 * (sklearn_sum / n).abs());
 }
+
+/// Every DMP variant, learned from LASA handwriting nobody here tuned them
+/// on, settles on its goal by 3τ — as demonstrated (the origin) and with the
+/// goal moved by a fifth of the shape's extent. The bound, 10⁻³ of the
+/// extent, is the one derived in `core/tests/dmp.rs`: the forcing term has
+/// faded to ≤ 10⁻⁴ of its value at τ and the spring's transient to e^(−25).
+#[test]
+fn every_dmp_variant_ends_on_its_goal_at_three_tau_on_lasa() {
+    use lfd_core::dmp::{DmpConfig, DmpGmr, DmpParams, Scaling};
+    use lfd_core::dtw::{align, DtwParams, Reference};
+    let dir = default_dir();
+    let mut report = Vec::new();
+    for name in ["Angle", "CShape", "Sshape", "Worm", "Leaf_2", "heee"] {
+        let strokes = load_shape(&dir, name).unwrap().strokes().unwrap();
+        let resampled: Vec<_> = strokes
+            .iter()
+            .map(|s| s.resample_time(200).unwrap())
+            .collect();
+        let aligned = align(&resampled, Reference::First, &DtwParams::new().band(20))
+            .unwrap()
+            .aligned;
+        let extent = aligned[0]
+            .bounds()
+            .iter()
+            .map(|(a, b)| b - a)
+            .fold(0.0, f64::max);
+        for scaling in Scaling::ALL {
+            let params = DmpParams::new(30).scaling(scaling);
+            let single = params.fit(&aligned[0]).unwrap();
+            let combined =
+                DmpGmr::fit(&params, &GmmParams::new(6).regularization(1e-3), &aligned).unwrap();
+            for moved in [false, true] {
+                let goal = moved.then(|| vec![0.2 * extent, -0.2 * extent]);
+                let config = DmpConfig {
+                    goal: goal.clone(),
+                    ..DmpConfig::new().horizon(3.0)
+                };
+                for (model, out, own_goal) in [
+                    ("DMP", single.rollout(&config).unwrap(), &single.goal),
+                    (
+                        "DMP+GMR",
+                        combined.rollout(&config).unwrap(),
+                        &combined.goal,
+                    ),
+                ] {
+                    let want = goal.clone().unwrap_or_else(|| own_goal.clone());
+                    let end = out.point(out.len() - 1);
+                    let miss = ((end[0] - want[0]).powi(2) + (end[1] - want[1]).powi(2)).sqrt();
+                    if miss >= 1e-3 * extent {
+                        report.push(format!(
+                            "{name} {model} {scaling:?} moved={moved}: {miss:.4} of {extent:.1}"
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    assert!(report.is_empty(), "missed the goal:\n{}", report.join("\n"));
+}

@@ -9,9 +9,10 @@
 //! moves sideways.
 
 use egui::Color32;
+use lfd_core::dmp::DmpGmrParams;
 use lfd_core::dmp::{DmpParams, Scaling};
 use lfd_core::gmm::GmmParams;
-use lfd_core::movement::{DmpGmrParams, Imitate, MovementModel, Reproduce};
+use lfd_core::movement::{Imitate, MovementModel, Reproduce};
 use serde::{Deserialize, Serialize};
 
 use super::{FitInput, Handle, HandleId, TypedModel};
@@ -100,8 +101,8 @@ impl TypedModel for DmpModel {
         }
         // The K the pipeline used (also when BIC chose it), not the slider's.
         let gmm = GmmParams::new(input.gmm.k())
-            .regularization(input.params.regularization)
-            .seed(input.params.seed);
+            .regularization(input.regularization)
+            .seed(input.seed);
         let model = DmpGmrParams { dmp, gmm }.imitate(input.aligned, input.reference)?;
         Ok(Box::new(model))
     }

@@ -12,18 +12,43 @@ mod dmp;
 mod gmr;
 mod promp;
 
+use std::collections::BTreeMap;
+
 use egui::Color32;
 use lfd_core::gmm::Gmm;
 use lfd_core::movement::{MovementModel, Reproduce, Reproduction};
 use lfd_core::trajectory::Stroke;
 use serde::de::DeserializeOwned;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::AppError;
-use crate::session::{FitParams, ModelSettings};
 
 pub use dmp::DmpSettings;
 pub use promp::{ProMpSettings, ViaPointSetting};
+
+/// The selected movement model and every model's own settings, keyed by the
+/// model's id in the registry ([`MODELS`]). Each panel reads
+/// and writes its own typed settings; a model without an entry uses its
+/// defaults.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ModelSettings {
+    /// The id of the selected model (`gmr`, `dmp`, `dmp_gmr`, `promp`, …).
+    pub kind: String,
+    /// Duration relative to the demonstrations (DMP τ, ProMP phase speed).
+    pub duration_scale: f64,
+    pub settings: BTreeMap<String, serde_json::Value>,
+}
+
+impl Default for ModelSettings {
+    fn default() -> Self {
+        Self {
+            kind: "gmr".into(),
+            duration_scale: 1.0,
+            settings: BTreeMap::new(),
+        }
+    }
+}
 
 /// Every model, in the order of the selector and the keys 1, 2, 3, …
 pub static MODELS: &[&dyn ModelPanel] = &[
@@ -66,7 +91,10 @@ pub struct FitInput<'a> {
     pub aligned: &'a [Stroke],
     pub reference: usize,
     pub gmm: &'a Gmm,
-    pub params: &'a FitParams,
+    /// The fit's covariance regularisation and seed (for models with a GMM
+    /// of their own).
+    pub regularization: f64,
+    pub seed: u64,
 }
 
 /// Something on the canvas the user can drag.

@@ -13,26 +13,10 @@ use nalgebra::Vector3;
 
 use super::{View, ViewPanel};
 use crate::derived::{ModelNeed, Needs};
+use crate::platform::FileRequest;
 use crate::scene3d::{linear_color, paint_scene, Mesh, OrbitCamera, Scene};
 use crate::session::{ArmSettings, ViewState};
-use crate::studio::{FileRequest, Studio};
-
-/// Playback of the arm view.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ArmPlayback {
-    pub playing: bool,
-    /// Seconds into the writing; past the end shows the finished page.
-    pub time: f64,
-}
-
-impl Default for ArmPlayback {
-    fn default() -> Self {
-        Self {
-            playing: false,
-            time: f64::INFINITY,
-        }
-    }
-}
+use crate::state::{ArmPlayback, Studio};
 
 const ARM_NEEDS: Needs = Needs {
     models: ModelNeed::Selected,

@@ -12,7 +12,7 @@ use crate::fit::FitKind;
 use crate::models::HandleId;
 use crate::paint::{camera_to_fit, paint_canvas, Canvas, Transform, HANDLE_RADIUS};
 use crate::platform::clock;
-use crate::studio::Studio;
+use crate::state::Studio;
 
 /// Minimum time between preview refits while the pen moves.
 const PREVIEW_INTERVAL_S: f64 = 0.05;
@@ -228,12 +228,18 @@ fn handle_pointer(
     if view == View::Model && model_handles(ui, studio, response, transform) {
         return;
     }
-    draw(ui, studio, response, transform);
+    draw(ui, studio, response, transform, super::panel(view).needs());
 }
 
 /// Drawing with the primary button (mouse, pen or touch), with a preview
 /// refit every [`PREVIEW_INTERVAL_S`] while the pen moves.
-fn draw(ui: &egui::Ui, studio: &mut Studio, response: &egui::Response, transform: &Transform) {
+fn draw(
+    ui: &egui::Ui,
+    studio: &mut Studio,
+    response: &egui::Response,
+    transform: &Transform,
+    needs: crate::derived::Needs,
+) {
     let now = ui.input(|i| i.time);
     if response.drag_started_by(PointerButton::Primary) {
         let origin = ui
@@ -287,7 +293,7 @@ fn draw(ui: &egui::Ui, studio: &mut Studio, response: &egui::Response, transform
         if clock() - studio.ui.last_preview >= PREVIEW_INTERVAL_S && live.len() >= 2 {
             studio.ui.last_preview = clock();
             let live = live.clone();
-            studio.preview(&live);
+            studio.preview(&live, needs);
         }
         ui.ctx().request_repaint();
     }

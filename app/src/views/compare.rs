@@ -8,7 +8,7 @@ use crate::derived::{Derived, ModelNeed, Needs};
 use crate::models::MODELS;
 use crate::paint::{demo_color, Transform, BACKGROUND};
 use crate::session::Content;
-use crate::studio::Studio;
+use crate::state::Studio;
 
 pub struct CompareView;
 

@@ -7,7 +7,7 @@ use egui::{Color32, ColorImage, Pos2, Rect, Shape, Stroke as Pen, TextureOptions
 use super::{View, ViewPanel};
 use crate::derived::DtwPair;
 use crate::paint::{demo_color, Transform, BACKGROUND};
-use crate::studio::Studio;
+use crate::state::Studio;
 
 pub struct DtwView;
 

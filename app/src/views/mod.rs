@@ -13,10 +13,10 @@ mod dtw;
 mod plots;
 
 use crate::derived::Needs;
-use crate::studio::Studio;
+use crate::state::Studio;
 
 pub use crate::session::View;
-pub use arm::{arm_mesh, toggle_play, ArmPlayback};
+pub use arm::{arm_mesh, toggle_play};
 
 /// One view of the studio.
 pub trait ViewPanel: Sync {

@@ -10,7 +10,7 @@ use super::{View, ViewPanel};
 use crate::derived::{Derived, ModelNeed, Needs};
 use crate::fit::Fitter;
 use crate::paint::{demo_color, ellipse_points, plane_marginals, ELLIPSE, MEAN};
-use crate::studio::Studio;
+use crate::state::Studio;
 
 pub struct TimeView;
 
