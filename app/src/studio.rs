@@ -37,6 +37,7 @@ impl Studio {
     /// The whole studio: toolbar, side panel, the selected view.
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         use_light_theme(ui.ctx());
+        let revision = self.doc.revision();
         self.shortcuts(ui);
         egui::Panel::top("toolbar").show(ui, |ui| self.toolbar(ui));
         egui::Panel::left("controls")
@@ -53,6 +54,13 @@ impl Studio {
         // A gesture (a slider or handle drag) lasts while a button is held.
         if !ui.input(|i| i.pointer.any_down()) {
             self.doc.end_gesture();
+        }
+        // What changed this frame (a pen-up, an undo) is refitted now, so the
+        // status and the next frame never show results of an older document;
+        // and the next frame is drawn even without further input.
+        if self.doc.revision() != revision {
+            self.update_derived();
+            ui.ctx().request_repaint();
         }
     }
 

@@ -48,7 +48,7 @@ fn draw(h: &mut Harness<'static, Studio>, points: &[Pos2]) -> bool {
         }
     }
     h.drop_at(*points.last().unwrap());
-    h.step();
+    // One frame: the pen-up's full refit happens within it.
     h.step();
     previewed
 }
@@ -85,6 +85,18 @@ fn drawing_strokes_fits_live_and_the_tube_follows_the_pen() {
     );
     assert_eq!(out.gmm.model.k(), studio.content().params.k);
     assert!(out.gmm.log_likelihood.is_finite());
+    // The frame that took the pen-up shows the full fit of the new demos,
+    // not the last preview: the same as a studio opened on them.
+    let fresh = Studio::new(studio.session());
+    let fresh_ll = fresh
+        .derived
+        .fitter
+        .output
+        .as_ref()
+        .unwrap()
+        .gmm
+        .log_likelihood;
+    assert_eq!(out.gmm.log_likelihood, fresh_ll);
     // The GMR mean runs from the strokes' start to their end (world units).
     let middle = studio.content().demos[0].strokes()[0].clone();
     let start = middle.point(0);
