@@ -155,10 +155,8 @@ fn bench_points(
     let total_s = stage(&mut || refit(demos, &params, None, &clock).map(drop))?;
     // Movement primitives on the same resampled demos.
     let dmp_params = DmpParams::new(30);
-    let dmp_config = DmpConfig {
-        dt: Some(resampled[0].duration() / (points - 1) as f64),
-        ..DmpConfig::default()
-    };
+    // P samples over one τ, as the movement_primitives peer rolls out.
+    let dmp_config = DmpConfig::new().horizon(1.0);
     let dmp_s = stage(&mut || {
         dmp_params
             .fit(&resampled[0])?
