@@ -20,6 +20,10 @@ pub struct StudioApp {
     screenshot: Arc<Mutex<Option<Arc<egui::ColorImage>>>>,
     /// What the last autosave held: the document's revision and the view.
     autosaved: Option<(u64, ViewState)>,
+    /// The last autosave was refused (told the user once).
+    storage_failed: bool,
+    /// An autosave that could not be read at start, kept (and offered).
+    pub unreadable_autosave: Option<String>,
 }
 
 impl StudioApp {
@@ -38,23 +42,40 @@ impl StudioApp {
             }
         };
         let stored = cc.storage.and_then(|s| s.get_string(STORAGE_KEY));
-        let (session, notice) = match stored.map(|text| Session::from_json(&text)) {
-            Some(Ok(session)) => (session, None),
-            Some(Err(e)) => (
-                fresh(),
-                Some(Notice::error(format!(
-                    "the autosaved session could not be read ({e}); opened the sample"
-                ))),
-            ),
+        let (session, unreadable) = match stored.map(|text| (Session::from_json(&text), text)) {
+            Some((Ok(session), _)) => (session, None),
+            Some((Err(e), text)) => (fresh(), Some((e, text))),
             None => (fresh(), None),
         };
         let mut studio = Studio::new(session);
-        studio.ui.notice = notice;
         if let Some(render_state) = &cc.wgpu_render_state {
             crate::scene3d::install(render_state);
             studio.ui.gpu_scene = true;
         }
-        Self::with_studio(studio, platform)
+        let mut app = Self::with_studio(studio, platform);
+        if let Some((e, text)) = unreadable {
+            app.keep_unreadable(&e, text);
+        }
+        app
+    }
+
+    /// An autosave that does not read is never replaced silently: it is
+    /// kept under its own key, offered as a download, and the user told.
+    pub fn keep_unreadable(&mut self, error: &AppError, text: String) {
+        let key = format!("{STORAGE_KEY}.unreadable");
+        if let Some(Err(e)) = self.platform.autosave(&key, &text) {
+            log::warn!("could not keep the unreadable autosave: {e}");
+        }
+        self.platform.offer_file(
+            FileRequest::SaveSession,
+            "unreadable-autosave.json",
+            text.clone().into_bytes(),
+        );
+        self.studio.ui.notice = Some(Notice::error(format!(
+            "the autosaved session could not be read ({error}); it is kept (as \"{key}\" in the \
+             browser's storage and offered as unreadable-autosave.json) and a new session opened"
+        )));
+        self.unreadable_autosave = Some(text);
     }
 
     pub fn with_studio(studio: Studio, platform: Box<dyn Platform>) -> Self {
@@ -64,19 +85,61 @@ impl StudioApp {
             platform,
             screenshot: Arc::new(Mutex::new(None)),
             autosaved,
+            storage_failed: false,
+            unreadable_autosave: None,
         }
     }
 
+    /// Stores the session whenever its revision or view changed — only a
+    /// text that reads back as the same session: a save that could not be
+    /// opened again would lose the work on the next start.
     fn autosave(&mut self, frame: &mut eframe::Frame) {
+        let unreadable = self.unreadable_autosave.clone();
+        self.autosave_with(|text| {
+            if let Some(storage) = frame.storage_mut() {
+                // The unreadable autosave is kept beside the new one.
+                if let Some(old) = unreadable {
+                    storage.set_string(&format!("{STORAGE_KEY}.unreadable"), old);
+                }
+                storage.set_string(STORAGE_KEY, text.to_owned());
+                storage.flush();
+            }
+        });
+    }
+
+    /// The autosave, with `fallback` storing the text where the platform has
+    /// no storage of its own (eframe's).
+    pub fn autosave_with(&mut self, fallback: impl FnOnce(&str)) {
         let now = (self.studio.doc.revision(), self.studio.ui.view.clone());
         if self.autosaved.as_ref() == Some(&now) {
             return;
         }
-        if let Some(storage) = frame.storage_mut() {
-            storage.set_string(STORAGE_KEY, self.studio.session().to_json());
-            storage.flush();
-        }
         self.autosaved = Some(now);
+        let session = self.studio.session();
+        let text = session.to_json();
+        if Session::from_json(&text).as_ref() != Ok(&session) {
+            self.studio.ui.notice = Some(Notice::error(
+                "this session would not read back from its autosave, so it was not autosaved: \
+                 save it to a file",
+            ));
+            return;
+        }
+        let stored = match self.platform.autosave(STORAGE_KEY, &text) {
+            Some(result) => result,
+            None => {
+                fallback(&text);
+                Ok(())
+            }
+        };
+        match stored {
+            Ok(()) => self.storage_failed = false,
+            // Said once, not every frame; the work stays in memory.
+            Err(e) if !self.storage_failed => {
+                self.storage_failed = true;
+                self.studio.ui.notice = Some(Notice::error(e.to_string()));
+            }
+            Err(_) => {}
+        }
     }
 
     fn serve_requests(&mut self, ctx: &egui::Context) {

@@ -13,6 +13,9 @@ pub enum AppError {
     /// Data in a form the studio cannot use (e.g. a 3-D CSV).
     #[error("{0}")]
     Format(String),
+    /// The autosave could not be stored (full, disabled or private storage).
+    #[error("the browser's storage refused the autosave ({0}): your work stays in this tab's memory — save the session to a file")]
+    Storage(String),
     /// Something needs a result that does not exist yet.
     #[error("{0}")]
     Unavailable(&'static str),

@@ -4,7 +4,7 @@
 //! live stroke and warm-starts EM from the last model. No algorithm lives
 //! here, only the choice of what to fit when.
 
-use lfd_core::dtw::{align, DtwParams};
+use lfd_core::dtw::{align, DtwParams, Reference};
 use lfd_core::gmm::{select_k_by_bic, Gmm, GmmParams};
 use lfd_core::pipeline::{refit, PipelineOutput, PipelineParams, StageTimings};
 use lfd_core::trajectory::{time_position_rows, Stroke};
@@ -145,7 +145,15 @@ impl Fitter {
             FitKind::Preview => self.model().cloned(),
             FitKind::Full => None,
         };
-        refit(demos, &pipeline_params(params, k), warm.as_ref(), &clock)
+        let mut pipeline = pipeline_params(params, k);
+        // The medoid compares every pair of demos: it is found on full fits
+        // only; a preview (the live stroke last) keeps the last full fit's.
+        if let (FitKind::Preview, Reference::Medoid, Some(out)) =
+            (kind, params.reference, self.output.as_ref())
+        {
+            pipeline.reference = Reference::Index(out.alignment.reference);
+        }
+        refit(demos, &pipeline, warm.as_ref(), &clock)
     }
 
     /// The fitted mixture, if any.

@@ -29,6 +29,9 @@ pub mod derived;
 pub mod document;
 pub mod error;
 pub mod fit;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod fuzz;
+pub mod limits;
 pub mod models;
 pub mod paint;
 pub mod platform;

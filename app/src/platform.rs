@@ -5,6 +5,8 @@
 //! dropped on the window); in the browser `web::WebPlatform` (file picker,
 //! downloads, the JS status hook).
 
+use crate::error::AppError;
+
 /// Something the user asked to do with files.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FileRequest {
@@ -93,6 +95,12 @@ pub trait Platform {
     fn take_events(&mut self) -> Vec<PlatformEvent>;
     /// The studio's status as JSON, for tests and tooling.
     fn publish_status(&mut self, status_json: String);
+    /// Stores the autosave in the platform's own storage and says whether
+    /// it was stored (`None`: the platform has none; the app then uses
+    /// eframe's storage). The previous autosave is kept beside it.
+    fn autosave(&mut self, _key: &str, _text: &str) -> Option<Result<(), AppError>> {
+        None
+    }
     /// The platform's own UI over the app (the native path prompt), and
     /// input only the platform sees (files dropped on the window).
     fn ui(&mut self, ctx: &egui::Context);
@@ -146,7 +154,7 @@ impl NativePlatform {
                 text: String::from_utf8_lossy(&bytes).into_owned(),
             }),
             Err(e) => self.events.push(PlatformEvent::Notice(Notice::error(
-                crate::error::AppError::io("cannot read", path, e).to_string(),
+                AppError::io("cannot read", path, e).to_string(),
             ))),
         }
     }
@@ -154,9 +162,7 @@ impl NativePlatform {
     fn write_path(&mut self, path: &str, bytes: &[u8]) {
         let notice = match std::fs::write(path, bytes) {
             Ok(()) => Notice::info(format!("wrote {path}")),
-            Err(e) => {
-                Notice::error(crate::error::AppError::io("cannot write", path, e).to_string())
-            }
+            Err(e) => Notice::error(AppError::io("cannot write", path, e).to_string()),
         };
         self.events.push(PlatformEvent::Notice(notice));
     }
@@ -197,7 +203,7 @@ impl Platform for NativePlatform {
                     text: String::from_utf8_lossy(&bytes).into_owned(),
                 },
                 Err(e) => PlatformEvent::Notice(Notice::error(
-                    crate::error::AppError::io("cannot read", &name, e).to_string(),
+                    AppError::io("cannot read", &name, e).to_string(),
                 )),
             };
             self.events.push(event);

@@ -225,7 +225,8 @@ impl OrbitCamera {
 
     /// Turns the camera by a pointer drag of `delta` points.
     pub fn orbit(&mut self, delta: egui::Vec2) {
-        self.yaw -= delta.x * 0.01;
+        // Wrapped: orbiting for a lecture never grows the angle unboundedly.
+        self.yaw = (self.yaw - delta.x * 0.01).rem_euclid(std::f32::consts::TAU);
         self.pitch = (self.pitch + delta.y * 0.01).clamp(-1.4, 1.5);
     }
 

@@ -7,6 +7,7 @@ use std::cell::RefCell;
 
 use wasm_bindgen::prelude::*;
 
+use crate::error::AppError;
 use crate::platform::{FileRequest, Notice, Platform, PlatformEvent};
 
 thread_local! {
@@ -70,9 +71,7 @@ impl Platform for WebPlatform {
     fn offer_file(&mut self, request: FileRequest, name: &str, bytes: Vec<u8>) {
         let notice = match download(name, request.mime(), &bytes) {
             Ok(()) => Notice::info(format!("downloaded {name}")),
-            Err(e) => {
-                Notice::error(crate::error::AppError::io("cannot download", name, e).to_string())
-            }
+            Err(e) => Notice::error(AppError::io("cannot download", name, e).to_string()),
         };
         OPENED.with(|o| o.borrow_mut().push(PlatformEvent::Notice(notice)));
     }
@@ -83,6 +82,25 @@ impl Platform for WebPlatform {
 
     fn publish_status(&mut self, status_json: String) {
         STATUS.with(|s| *s.borrow_mut() = status_json);
+    }
+
+    /// Straight into `localStorage`, whose `setItem` reports a full or
+    /// disabled storage (eframe's storage would drop the error); the last
+    /// good autosave is kept as `<key>.previous` first.
+    fn autosave(&mut self, key: &str, text: &str) -> Option<Result<(), AppError>> {
+        let failed = AppError::Storage;
+        let storage = match web_sys::window().map(|w| w.local_storage()) {
+            Some(Ok(Some(storage))) => storage,
+            _ => return Some(Err(failed("no local storage".into()))),
+        };
+        if let Ok(Some(previous)) = storage.get_item(key) {
+            let _ = storage.set_item(&format!("{key}.previous"), &previous);
+        }
+        Some(
+            storage
+                .set_item(key, text)
+                .map_err(|e| failed(format!("{e:?}"))),
+        )
     }
 
     /// Nothing over the app: the page has its own file picker (dropped

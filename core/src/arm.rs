@@ -740,17 +740,36 @@ pub fn plan_writing(
     let dt = motion.dt;
     let mut tips = Vec::new();
     let mut pen_down = Vec::new();
+    // Every count is checked against MAX_PLAN_SAMPLES before anything is
+    // allocated: a 1e-9 s step or a 2e9 s stroke is an error, not an abort.
+    let too_long = |samples: f64| {
+        Error::invalid(
+            "writing plan",
+            format!(
+                "{samples:.0} samples of {dt} s is more than a plan may have ({MAX_PLAN_SAMPLES}, \
+                 {:.0} s)",
+                MAX_PLAN_SAMPLES as f64 * dt
+            ),
+        )
+    };
     let push_move = |tips: &mut Vec<Vector3<f64>>,
                      pen_down: &mut Vec<bool>,
                      from: Vector3<f64>,
                      to: Vector3<f64>,
-                     duration: f64| {
-        let steps = (duration / dt).ceil().max(1.0) as usize;
+                     duration: f64|
+     -> Result<()> {
+        let steps = (duration / dt).ceil().max(1.0);
+        let total = tips.len() as f64 + steps;
+        if total.is_nan() || total > MAX_PLAN_SAMPLES as f64 {
+            return Err(too_long(total));
+        }
+        let steps = steps as usize;
         for k in 1..=steps {
             let s = min_jerk(k as f64 / steps as f64);
             tips.push(from + (to - from) * s);
             pen_down.push(false);
         }
+        Ok(())
     };
     let lift = motion.lift_height;
     for stroke in strokes {
@@ -764,7 +783,12 @@ pub fn plan_writing(
             return Err(Error::TooFewSamples { needed: 1, got: 0 });
         }
         // Uniform in (scaled) time at dt; a zero-duration stroke is one dot.
-        let samples = ((stroke.duration() * motion.time_scale / dt).round() as usize + 1).max(1);
+        let samples = (stroke.duration() * motion.time_scale / dt).round() + 1.0;
+        let total = tips.len() as f64 + samples;
+        if total.is_nan() || total > MAX_PLAN_SAMPLES as f64 {
+            return Err(too_long(total));
+        }
+        let samples = (samples as usize).max(1);
         let stroke = if samples >= 2 && stroke.len() >= 2 {
             stroke.resample_time(samples)?
         } else {
@@ -786,7 +810,7 @@ pub fn plan_writing(
             }
             Some(last) => {
                 let travel = (above_first - last).norm() / motion.travel_speed;
-                push_move(&mut tips, &mut pen_down, last, above_first, travel.max(dt));
+                push_move(&mut tips, &mut pen_down, last, above_first, travel.max(dt))?;
             }
         }
         push_move(
@@ -795,7 +819,7 @@ pub fn plan_writing(
             above_first,
             first,
             motion.lift_duration,
-        );
+        )?;
         if let Some(last) = pen_down.last_mut() {
             *last = true;
         }
@@ -810,7 +834,7 @@ pub fn plan_writing(
             end,
             end + page.normal() * lift,
             motion.lift_duration,
-        );
+        )?;
     }
     let values: Vec<f64> = tips.iter().flat_map(|p| p.iter().copied()).collect();
     ensure_finite("writing plan", &values, 3)?;
@@ -821,6 +845,10 @@ pub fn plan_writing(
         axis: -page.normal(),
     })
 }
+
+/// The most samples a writing plan may have: 10 minutes at the default
+/// 10 ms step (the arm then solves IK and simulates every one of them).
+pub const MAX_PLAN_SAMPLES: usize = 60_000;
 
 /// Joint angles sampled every `dt` seconds.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -1128,6 +1156,9 @@ impl JointDynamics {
     }
 }
 
+/// The most ILC trials a run may have (each simulates the whole plan).
+pub const MAX_ILC_TRIALS: usize = 100;
+
 /// One ILC trial: what was commanded, what the arm did, how far off it was.
 #[derive(Clone, Debug, PartialEq)]
 pub struct IlcTrial {
@@ -1146,8 +1177,11 @@ pub fn iterative_learning_control(
     trials: usize,
     learning_rate: f64,
 ) -> Result<Vec<IlcTrial>> {
-    if trials == 0 {
-        return Err(Error::invalid("trials", "must be at least 1"));
+    if !(1..=MAX_ILC_TRIALS).contains(&trials) {
+        return Err(Error::invalid(
+            "trials",
+            format!("must be 1…{MAX_ILC_TRIALS}, got {trials}"),
+        ));
     }
     if !(learning_rate.is_finite() && learning_rate > 0.0 && learning_rate <= 2.0) {
         return Err(Error::invalid("learning_rate", "must be in (0, 2]"));

@@ -87,11 +87,15 @@ pub(crate) fn ensure_finite(what: &'static str, values: &[f64], dim: usize) -> R
 
 /// Checks a basis-function count (movement primitives need at least two).
 pub(crate) fn check_basis_count(n_basis: usize) -> Result<()> {
-    if n_basis < 2 {
+    if !(2..=MAX_BASIS).contains(&n_basis) {
         return Err(Error::invalid(
             "n_basis",
-            "needs at least 2 basis functions",
+            format!("needs 2…{MAX_BASIS} basis functions, got {n_basis}"),
         ));
     }
     Ok(())
 }
+
+/// The most basis functions a movement primitive may have (the least
+/// squares are `n × n`).
+pub const MAX_BASIS: usize = 1000;

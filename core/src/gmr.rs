@@ -220,6 +220,16 @@ impl Gmr {
                 _ => self.predict_into(p, q, x, &mut scratch, mean, cov),
             }
         }
+        // Far outside the data (t = 1e300) or with huge covariances the
+        // arithmetic overflows: say so instead of returning NaN.
+        if let Err(e) = ensure_finite("GMR mean", &out.means, q)
+            .and_then(|()| ensure_finite("GMR covariance", &out.covariances, q * q))
+        {
+            return Err(Error::Numerical(format!(
+                "GMR produced a non-finite result ({e}); the query or the mixture is out of \
+                 range"
+            )));
+        }
         Ok(out)
     }
 

@@ -31,12 +31,21 @@ pub fn evaluate(trajectory: &Stroke, reference: &Stroke, samples: usize) -> Resu
     }
     let a = trajectory.resample_time(samples)?;
     let b = reference.resample_time(samples)?;
-    Ok(Metrics {
+    let metrics = Metrics {
         rmse: rmse(&a, &b)?,
         dtw: dtw_strokes(&a, &b, &DtwParams::new())?.distance,
         final_error: crate::trajectory::distance(a.point(a.len() - 1), b.point(b.len() - 1)),
         jerk: mean_squared_jerk(trajectory)?,
-    })
+    };
+    // Coordinates near 1e150 square past f64's range.
+    let values = [metrics.rmse, metrics.dtw, metrics.final_error, metrics.jerk];
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(metrics)
+    } else {
+        Err(Error::Numerical(
+            "the metrics overflow: the coordinates are too large to compare".into(),
+        ))
+    }
 }
 
 /// Pointwise RMSE of two strokes of equal length.

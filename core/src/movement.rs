@@ -100,8 +100,14 @@ impl Reproduce {
     /// Rejects configurations no model can reproduce (every model's
     /// `reproduce` calls this first).
     pub fn check(&self) -> Result<()> {
-        if self.samples < 2 {
-            return Err(Error::invalid("samples", "must be ≥ 2"));
+        if !(2..=crate::trajectory::MAX_RESAMPLE).contains(&self.samples) {
+            return Err(Error::invalid("samples", "must be 2…10⁶"));
+        }
+        if self.random_samples > crate::promp::MAX_DRAWS {
+            return Err(Error::invalid(
+                "random_samples",
+                format!("at most {}", crate::promp::MAX_DRAWS),
+            ));
         }
         if !(self.duration_scale.is_finite() && self.duration_scale > 0.0) {
             return Err(Error::invalid(

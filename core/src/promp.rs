@@ -198,6 +198,9 @@ pub struct ViaPoint {
     pub noise: f64,
 }
 
+/// The most trajectories [`ProMp::sample`] draws at once.
+pub const MAX_DRAWS: usize = 10_000;
+
 /// A learned (or conditioned) ProMP.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ProMp {
@@ -249,8 +252,8 @@ impl ProMp {
     /// Mean and covariance at `samples` phases evenly over `[0, 1]`, with
     /// times for a movement of `duration` seconds (`None`: the demos').
     pub fn trajectory(&self, samples: usize, duration: Option<f64>) -> Result<ProMpTrajectory> {
-        if samples < 2 {
-            return Err(Error::invalid("samples", "must be ≥ 2"));
+        if !(2..=crate::trajectory::MAX_RESAMPLE).contains(&samples) {
+            return Err(Error::invalid("samples", "must be 2…10⁶"));
         }
         let phases: Vec<f64> = (0..samples)
             .map(|i| i as f64 / (samples - 1) as f64)
@@ -394,8 +397,14 @@ impl ProMp {
     ) -> Result<Vec<Stroke>> {
         let duration = self.check_duration(duration)?;
         self.check_shape()?;
-        if samples < 2 {
-            return Err(Error::invalid("samples", "must be ≥ 2"));
+        if !(2..=crate::trajectory::MAX_RESAMPLE).contains(&samples) {
+            return Err(Error::invalid("samples", "must be 2…10⁶"));
+        }
+        if count > MAX_DRAWS {
+            return Err(Error::invalid(
+                "count",
+                format!("at most {MAX_DRAWS} trajectories are drawn at once, asked {count}"),
+            ));
         }
         let l = crate::gmm::robust_cholesky(&self.covariance, self.params.regularization)?;
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);

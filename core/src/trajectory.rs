@@ -67,7 +67,8 @@ impl Stroke {
         if times.is_empty() {
             return Err(Error::TooFewSamples { needed: 1, got: 0 });
         }
-        if positions.len() != times.len() * dim {
+        // `checked_mul`: a dimension of usize::MAX from a file must not overflow.
+        if times.len().checked_mul(dim) != Some(positions.len()) {
             return Err(Error::ShapeMismatch {
                 what: "stroke positions",
                 len: positions.len(),
@@ -242,7 +243,7 @@ impl Stroke {
         } else {
             (0..self.len()).map(|i| i as f64).collect()
         };
-        Ok(resample_by(self, &parameter, n))
+        finite_resampling(resample_by(self, &parameter, n))
     }
 
     /// `n` samples uniformly spaced in arc length (time stamps interpolated
@@ -253,7 +254,7 @@ impl Stroke {
         if arc.last().copied().unwrap_or(0.0) <= 0.0 {
             return self.resample_time(n);
         }
-        Ok(resample_by(self, &arc, n))
+        finite_resampling(resample_by(self, &arc, n))
     }
 
     /// The same stroke with time shifted and scaled to `[0, 1]`. A stroke of
@@ -337,11 +338,15 @@ impl Stroke {
     }
 }
 
+/// The most samples a resampling may produce (no allocation follows from an
+/// unchecked count).
+pub const MAX_RESAMPLE: usize = 1_000_000;
+
 fn check_resample(stroke: &Stroke, n: usize) -> Result<()> {
-    if n < 2 {
+    if !(2..=MAX_RESAMPLE).contains(&n) {
         return Err(Error::invalid(
             "resample count",
-            format!("must be ≥ 2, got {n}"),
+            format!("must be 2…{MAX_RESAMPLE}, got {n}"),
         ));
     }
     if stroke.len() < 2 {
@@ -351,6 +356,14 @@ fn check_resample(stroke: &Stroke, n: usize) -> Result<()> {
         });
     }
     Ok(())
+}
+
+/// Interpolating between coordinates near ±`f64::MAX` overflows: such a
+/// stroke is an error, never a stroke holding NaN.
+fn finite_resampling(stroke: Stroke) -> Result<Stroke> {
+    ensure_finite("resampled stroke", &stroke.positions, stroke.dim)?;
+    ensure_finite("resampled stroke times", &stroke.times, 1)?;
+    Ok(stroke)
 }
 
 fn cumulative_arc_length(stroke: &Stroke) -> Vec<f64> {
@@ -485,7 +498,10 @@ impl Demonstration {
     /// A demonstration of strokes that all share one dimension.
     pub fn new(strokes: Vec<Stroke>) -> Result<Self> {
         let Some(first) = strokes.first() else {
-            return Err(Error::TooFewSamples { needed: 1, got: 0 });
+            return Err(Error::invalid(
+                "strokes",
+                "a demonstration needs at least one stroke",
+            ));
         };
         let dim = first.dim();
         if let Some(bad) = strokes.iter().find(|s| s.dim() != dim) {
@@ -616,8 +632,10 @@ pub fn time_position_rows(strokes: &[Stroke]) -> Result<Rows> {
 
 /// Reads demonstrations from CSV with the header `demo,stroke,t,x,y[,z…][,pressure]`.
 ///
-/// Rows are grouped by `(demo, stroke)` in the order the ids first appear; the
-/// position columns are every column after `t` except `pressure`.
+/// Rows are grouped by `(demo, stroke)` in the order the ids first appear
+/// (in linear time); the position columns are every column after `t` except
+/// `pressure`, whose field may be empty for strokes without pressure. Errors
+/// name the row and column (or the demo and stroke ids).
 pub fn read_csv(reader: impl std::io::Read) -> Result<Vec<Demonstration>> {
     let mut csv = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
@@ -648,31 +666,36 @@ pub fn read_csv(reader: impl std::io::Read) -> Result<Vec<Demonstration>> {
         pressure: Vec<f64>,
     }
     let mut demos: Vec<(String, Vec<(String, Pending)>)> = Vec::new();
+    // Where each demo id, and each (demo, stroke) id pair, sits in `demos`.
+    let mut demo_slots: std::collections::HashMap<String, usize> = Default::default();
+    let mut stroke_slots: std::collections::HashMap<(usize, String), usize> = Default::default();
     for (line, record) in csv.records().enumerate() {
         let record = record.map_err(|e| Error::Csv(e.to_string()))?;
         let row = line + 2; // 1-based, after the header
         let number = |c: usize| -> Result<f64> {
             let field = record.get(c).unwrap_or("");
-            field.parse::<f64>().map_err(|_| {
-                Error::Csv(format!(
+            match field.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                Ok(_) => Err(Error::Csv(format!(
+                    "row {row}, column `{}`: `{field}` is not a finite number",
+                    names[c]
+                ))),
+                Err(_) => Err(Error::Csv(format!(
                     "row {row}, column `{}`: `{field}` is not a number",
                     names[c]
-                ))
-            })
+                ))),
+            }
         };
         let demo_id = record.get(0).unwrap_or("").to_owned();
         let stroke_id = record.get(1).unwrap_or("").to_owned();
-        let demo_index = match demos.iter().position(|(id, _)| *id == demo_id) {
-            Some(i) => i,
-            None => {
-                demos.push((demo_id, Vec::new()));
-                demos.len() - 1
-            }
-        };
+        let demo_index = *demo_slots.entry(demo_id.clone()).or_insert_with(|| {
+            demos.push((demo_id, Vec::new()));
+            demos.len() - 1
+        });
         let strokes = &mut demos[demo_index].1;
-        let stroke_index = match strokes.iter().position(|(id, _)| *id == stroke_id) {
-            Some(i) => i,
-            None => {
+        let stroke_index = *stroke_slots
+            .entry((demo_index, stroke_id.clone()))
+            .or_insert_with(|| {
                 strokes.push((
                     stroke_id,
                     Pending {
@@ -682,8 +705,7 @@ pub fn read_csv(reader: impl std::io::Read) -> Result<Vec<Demonstration>> {
                     },
                 ));
                 strokes.len() - 1
-            }
-        };
+            });
         let t = number(2)?;
         let mut coords = Vec::with_capacity(dim);
         for &c in &coord_cols {
@@ -693,20 +715,34 @@ pub fn read_csv(reader: impl std::io::Read) -> Result<Vec<Demonstration>> {
         pending.times.push(t);
         pending.positions.extend(coords);
         if let Some(c) = pressure_col {
-            pending.pressure.push(number(c)?);
+            // An empty field: this stroke has no pressure.
+            if !record.get(c).unwrap_or("").is_empty() {
+                pending.pressure.push(number(c)?);
+            }
         }
+    }
+    if demos.is_empty() {
+        return Err(Error::Csv(
+            "the file has a header but no rows of samples".into(),
+        ));
     }
     demos
         .into_iter()
-        .map(|(_, strokes)| {
+        .map(|(demo_id, strokes)| {
             let strokes = strokes
                 .into_iter()
-                .map(|(_, p)| {
-                    let s = Stroke::new(dim, p.times, p.positions)?;
-                    if pressure_col.is_some() {
-                        s.with_pressure(p.pressure)
-                    } else {
-                        Ok(s)
+                .map(|(stroke_id, p)| {
+                    let located = |e: Error| {
+                        Error::Csv(format!("demo `{demo_id}`, stroke `{stroke_id}`: {e}"))
+                    };
+                    let n = p.times.len();
+                    let s = Stroke::new(dim, p.times, p.positions).map_err(located)?;
+                    match p.pressure.len() {
+                        0 => Ok(s),
+                        k if k == n => s.with_pressure(p.pressure).map_err(located),
+                        k => Err(located(Error::Csv(format!(
+                            "{k} of its {n} rows have a pressure: all or none must"
+                        )))),
                     }
                 })
                 .collect::<Result<Vec<_>>>()?;
@@ -717,7 +753,7 @@ pub fn read_csv(reader: impl std::io::Read) -> Result<Vec<Demonstration>> {
 
 /// Writes demonstrations as CSV (`demo,stroke,t,x,y[,z…][,pressure]`, ids from
 /// 0). Coordinates beyond three are named `x3`, `x4`, …; a `pressure` column
-/// is written when every stroke has pressure.
+/// is written when any stroke has pressure (empty for strokes without).
 pub fn write_csv(demos: &[Demonstration], writer: impl std::io::Write) -> Result<()> {
     let first = demos.first().ok_or(Error::NoDemonstrations)?;
     let dim = first.dim();
@@ -729,7 +765,7 @@ pub fn write_csv(demos: &[Demonstration], writer: impl std::io::Write) -> Result
     }
     let with_pressure = demos
         .iter()
-        .all(|d| d.strokes().iter().all(|s| s.pressure().is_some()));
+        .any(|d| d.strokes().iter().any(|s| s.pressure().is_some()));
     let mut header = vec!["demo".to_owned(), "stroke".to_owned(), "t".to_owned()];
     header.extend((0..dim).map(|k| match k {
         0 => "x".to_owned(),
@@ -752,8 +788,12 @@ pub fn write_csv(demos: &[Demonstration], writer: impl std::io::Write) -> Result
                     format!("{}", stroke.times()[i]),
                 ];
                 record.extend(stroke.point(i).iter().map(|v| format!("{v}")));
-                if let (true, Some(p)) = (with_pressure, stroke.pressure()) {
-                    record.push(format!("{}", p[i]));
+                if with_pressure {
+                    record.push(
+                        stroke
+                            .pressure()
+                            .map_or(String::new(), |p| format!("{}", p[i])),
+                    );
                 }
                 csv.write_record(&record).map_err(err)?;
             }

@@ -241,3 +241,116 @@ fn tiny_band_never_gives_a_wrong_answer() {
     assert!(r.distance.is_finite());
     assert_eq!(r.path.last(), Some(&(99, 9)));
 }
+
+/// Numbers that would allocate without bound, run for minutes or overflow
+/// come back as typed errors (the classes of the robustness run): the work
+/// is bounded before any allocation, outputs are finite or an error.
+#[test]
+fn unbounded_work_and_overflow_are_typed_errors() {
+    use lfd_core::arm::{
+        iterative_learning_control, plan_writing, Arm, JointDynamics, Page, PageMapping, PenMotion,
+    };
+    use lfd_core::dmp::{DmpConfig, DmpParams};
+    use lfd_core::metrics::evaluate;
+    use lfd_core::promp::ProMpParams;
+    let line = |scale: f64, duration: f64| {
+        let times: Vec<f64> = (0..50).map(|i| duration * f64::from(i) / 49.0).collect();
+        let pos = times
+            .iter()
+            .flat_map(|t| [scale * t / duration, scale * (t / duration).powi(2)])
+            .collect();
+        Stroke::new(2, times, pos).unwrap()
+    };
+    let invalid = |r: Result<(), Error>| matches!(r, Err(Error::InvalidParameter { .. }));
+    // Counts: resampling, basis functions, ProMP draws, ILC trials, horizons.
+    assert!(invalid(line(1.0, 1.0).resample_time(usize::MAX).map(drop)));
+    assert!(invalid(
+        DmpParams::new(usize::MAX).fit(&line(1.0, 1.0)).map(drop)
+    ));
+    assert!(invalid(
+        ProMpParams::new(usize::MAX)
+            .fit(&[line(1.0, 1.0)])
+            .map(drop)
+    ));
+    let promp = ProMpParams::new(10)
+        .fit(&[line(1.0, 1.0), line(1.1, 1.0)])
+        .unwrap();
+    assert!(invalid(promp.sample(4_000_000_000, 100, None, 0).map(drop)));
+    assert!(invalid(promp.trajectory(usize::MAX, None).map(drop)));
+    let dmp = DmpParams::new(20).fit(&line(1.0, 1.0)).unwrap();
+    assert!(invalid(
+        dmp.rollout(&DmpConfig::new().horizon(1e7)).map(drop)
+    ));
+    let arm = Arm::baxter_left();
+    let page = Page::default();
+    let mapping = PageMapping::fit(&[line(100.0, 1.0)], &page, 0.7, true).unwrap();
+    for (stroke, dt) in [(line(100.0, 1.0), 1e-9), (line(100.0, 2e9), 0.01)] {
+        let motion = PenMotion {
+            dt,
+            ..PenMotion::default()
+        };
+        assert!(
+            invalid(plan_writing(&[stroke], &page, &mapping, &motion).map(drop)),
+            "dt {dt}"
+        );
+    }
+    let plan = plan_writing(&[line(100.0, 1.0)], &page, &mapping, &PenMotion::default()).unwrap();
+    let writing = arm
+        .write(
+            &plan,
+            &Arm::writing_posture(),
+            &lfd_core::arm::IkOptions::default(),
+        )
+        .unwrap();
+    let dynamics = JointDynamics::baxter(&arm, &Arm::writing_posture(), 12.0, 0.9).unwrap();
+    assert!(invalid(
+        iterative_learning_control(&dynamics, &writing.commanded, 100_000, 1.0).map(drop)
+    ));
+    // Overflow: interpolating near ±f64::MAX, squaring 1e160, GMR far away.
+    let huge = Stroke::new(2, vec![0.0, 1.0], vec![-1e308, 1e308, 1e308, -1e308]).unwrap();
+    assert!(matches!(
+        huge.resample_time(5),
+        Err(Error::NonFinite { .. })
+    ));
+    let big = line(1e160, 1.0);
+    let overflow = evaluate(&big, &line(-1e160, 1.0), 50);
+    assert!(matches!(overflow, Err(Error::Numerical(_))), "{overflow:?}");
+    let rows = lfd_core::trajectory::time_position_rows(&[line(1.0, 1.0)]).unwrap();
+    let gmm = GmmParams::new(2).fit_rows(&rows).unwrap().model;
+    let gmr = gmm.condition(&[0], &[1, 2]).unwrap();
+    assert!(matches!(
+        gmr.predict_many(&[1e300]),
+        Err(Error::Numerical(_))
+    ));
+    let loose = GmmParams::new(2).regularization(1e308).fit_rows(&rows);
+    if let Ok(fit) = loose {
+        let r = fit
+            .model
+            .condition(&[0], &[1, 2])
+            .unwrap()
+            .predict_many(&[0.5]);
+        assert!(r.is_err(), "infinite covariances come back as an error");
+    }
+}
+
+/// A deserialised ProMP whose weights do not fit its dimension is an error,
+/// not a panic (the core promises a malformed file is an `Error`).
+#[test]
+fn a_malformed_promp_is_an_error() {
+    let s = Stroke::new(1, vec![0.0, 0.5, 1.0], vec![0.0, 1.0, 0.0]).unwrap();
+    let mut promp = lfd_core::promp::ProMpParams::new(5)
+        .fit(&[s.clone(), s])
+        .unwrap();
+    promp.dim = 3;
+    assert!(matches!(
+        promp.trajectory(10, None),
+        Err(Error::ShapeMismatch { .. })
+    ));
+    assert!(matches!(
+        promp.sample(2, 10, None, 0),
+        Err(Error::ShapeMismatch { .. })
+    ));
+    assert!(promp
+        .condition(&[])
+        .is_ok_and(|p| p.trajectory(10, None).is_err()));
+}

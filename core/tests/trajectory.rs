@@ -174,7 +174,7 @@ fn csv_reads_three_dimensions_and_rejects_garbage() {
     // Each bad file gets the error that names its problem.
     let header = |e: &Error| matches!(e, Error::Csv(m) if m.contains("header must start"));
     type Expected<'a> = &'a dyn Fn(&Error) -> bool;
-    let cases: [(&str, Expected<'_>); 7] = [
+    let cases: [(&str, Expected<'_>); 9] = [
         ("", &header),
         ("a,b,c\n1,2,3\n", &header),
         ("demo,stroke,t\n0,0,1\n", &header),
@@ -186,12 +186,22 @@ fn csv_reads_three_dimensions_and_rejects_garbage() {
             "demo,stroke,t,x\n0,0,1\n",
             &|e| matches!(e, Error::Csv(m) if m.contains("3 fields")),
         ),
-        ("demo,stroke,t,x\n0,0,1,NaN\n", &|e| {
-            matches!(e, Error::NonFinite { .. })
-        }),
-        ("demo,stroke,t,x\n0,0,1,1\n0,0,0,1\n", &|e| {
-            matches!(e, Error::BadTimes { index: 1, .. })
-        }),
+        (
+            "demo,stroke,t,x\n0,0,1,NaN\n",
+            &|e| matches!(e, Error::Csv(m) if m.contains("row 2, column `x`: `NaN` is not a finite")),
+        ),
+        (
+            "demo,stroke,t,x\n0,0,1,1\n0,0,0,1\n",
+            &|e| matches!(e, Error::Csv(m) if m.contains("demo `0`, stroke `0`: time stamps must")),
+        ),
+        (
+            "demo,stroke,t,x,y\n",
+            &|e| matches!(e, Error::Csv(m) if m.contains("no rows")),
+        ),
+        (
+            "demo,stroke,t,x,pressure\n0,0,0,1,0.5\n0,0,1,1,\n",
+            &|e| matches!(e, Error::Csv(m) if m.contains("1 of its 2 rows have a pressure")),
+        ),
     ];
     for (bad, expected) in cases {
         let err = read_csv(bad.as_bytes()).unwrap_err();
@@ -226,4 +236,36 @@ fn session_json_is_validated_on_load() {
     ] {
         assert!(serde_json::from_str::<Stroke>(bad).is_err(), "{bad}");
     }
+}
+
+/// Pressure survives a round trip when only some strokes have it, and many
+/// demo ids group correctly (linear-time grouping by id).
+#[test]
+fn csv_keeps_partial_pressure_and_groups_many_ids() {
+    let with = Stroke::new(2, vec![0.0, 1.0], vec![0.0, 0.0, 1.0, 1.0])
+        .unwrap()
+        .with_pressure(vec![0.2, 0.7])
+        .unwrap();
+    let without = Stroke::new(2, vec![0.0, 1.0], vec![5.0, 5.0, 6.0, 6.0]).unwrap();
+    let demos = vec![
+        Demonstration::new(vec![with, without.clone()]).unwrap(),
+        Demonstration::single(without),
+    ];
+    let mut bytes = Vec::new();
+    write_csv(&demos, &mut bytes).unwrap();
+    assert_eq!(read_csv(bytes.as_slice()).unwrap(), demos);
+    // 5000 demos of one sample each, ids interleaved with a second stroke.
+    let mut text = String::from("demo,stroke,t,x\n");
+    for d in 0..5000 {
+        text.push_str(&format!("{d},0,0,{d}\n"));
+    }
+    for d in 0..5000 {
+        text.push_str(&format!("{d},1,1,{d}\n"));
+    }
+    let read = read_csv(text.as_bytes()).unwrap();
+    assert_eq!(read.len(), 5000);
+    assert!(read
+        .iter()
+        .enumerate()
+        .all(|(d, demo)| demo.strokes().len() == 2 && demo.strokes()[1].point(0) == [d as f64]));
 }

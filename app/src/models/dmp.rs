@@ -81,10 +81,10 @@ impl TypedModel for DmpModel {
     }
 
     fn check(&self, s: &DmpSettings) -> Result<(), AppError> {
-        DmpParams::new(s.basis).check()?;
+        crate::limits::check_usize("basis", s.basis, &crate::limits::BASIS)?;
         for (name, p) in [("start", s.start), ("goal", s.goal)] {
-            if p.is_some_and(|p| !p.iter().all(|v| v.is_finite())) {
-                return Err(AppError::Format(format!("the {name} is not finite")));
+            if let Some(p) = p {
+                crate::limits::check_point(name, &p)?;
             }
         }
         Ok(())

@@ -68,19 +68,18 @@ impl TypedModel for ProMpModel {
     }
 
     fn check(&self, s: &ProMpSettings) -> Result<(), AppError> {
-        ProMpParams::new(s.basis).check()?;
-        if !(s.via_spread.is_finite() && s.via_spread > 0.0) {
-            return Err(AppError::Format(format!(
-                "via_spread must be > 0, got {}",
-                s.via_spread
-            )));
-        }
-        if let Some(i) = s.via_points.iter().position(|v| {
-            !((0.0..=1.0).contains(&v.phase) && v.position.iter().all(|p| p.is_finite()))
-        }) {
-            return Err(AppError::Format(format!(
-                "via-point {i} needs a phase in [0, 1] and a finite position"
-            )));
+        use crate::limits::{self as lim, check_f64, check_point, check_usize};
+        check_usize("basis", s.basis, &lim::BASIS)?;
+        check_usize("samples", s.samples, &lim::PROMP_SAMPLES)?;
+        check_f64("via_spread", s.via_spread, &lim::VIA_SPREAD)?;
+        check_usize(
+            "via_points (count)",
+            s.via_points.len(),
+            &(0..=lim::VIA_POINTS),
+        )?;
+        for (i, v) in s.via_points.iter().enumerate() {
+            check_f64(&format!("via_points[{i}].phase"), v.phase, &(0.0..=1.0))?;
+            check_point(&format!("via_points[{i}].position"), &v.position)?;
         }
         Ok(())
     }

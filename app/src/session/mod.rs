@@ -290,6 +290,21 @@ pub struct Session {
     pub view: ViewState,
 }
 
+/// A version 2 file as read: every top-level field by name.
+#[derive(Deserialize, Default)]
+#[serde(default)]
+struct SessionFile {
+    #[allow(dead_code)] // checked before, kept for the full field list
+    format: String,
+    #[allow(dead_code)]
+    version: u32,
+    demos: Vec<Demonstration>,
+    params: FitParams,
+    models: ModelSettings,
+    arm: ArmSettings,
+    view: ViewState,
+}
+
 #[derive(Serialize)]
 struct Envelope<'a> {
     format: &'static str,
@@ -316,73 +331,164 @@ impl Session {
         .unwrap_or_default()
     }
 
-    /// Parses a session file (version 1 or 2).
+    /// Parses a session file (version 1 or 2) and holds every value to its
+    /// range ([`crate::limits`]). Errors say where: the field path for a value
+    /// of the wrong type (`demos[3].strokes[0].t[17]: invalid type …`) or out
+    /// of range, the key for one the format does not know.
     pub fn from_json(text: &str) -> Result<Self, AppError> {
         let bad = |m: String| AppError::Session(m);
         let value: serde_json::Value =
             serde_json::from_str(text).map_err(|e| bad(format!("not a JSON session file: {e}")))?;
-        let format = value.get("format").and_then(|f| f.as_str());
+        let Some(object) = value.as_object() else {
+            return Err(bad("not an lfd-studio session (not a JSON object)".into()));
+        };
+        let format = object.get("format").and_then(|f| f.as_str());
         if format != Some(FORMAT) {
             return Err(bad(format!(
                 "not an lfd-studio session (format is {}, expected \"{FORMAT}\")",
                 format.map_or("missing".to_owned(), |f| format!("\"{f}\""))
             )));
         }
-        let version = value
-            .get("version")
-            .and_then(serde_json::Value::as_u64)
-            .ok_or_else(|| bad("the session has no version number".into()))?;
+        let version = match object.get("version") {
+            None => return Err(bad("the session has no `version`".into())),
+            Some(v) => v
+                .as_u64()
+                .ok_or_else(|| bad(format!("`version` must be a whole number like 2, got {v}")))?,
+        };
         if version > u64::from(VERSION) {
             return Err(bad(format!(
                 "this session was written by a newer lfd-studio (version {version}); this one reads versions up to {VERSION}"
             )));
         }
+        const KEYS: [&str; 7] = [
+            "format", "version", "demos", "params", "models", "arm", "view",
+        ];
+        if let Some(key) = object.keys().find(|k| !KEYS.contains(&k.as_str())) {
+            return Err(bad(format!(
+                "unknown key `{key}` (a session has {})",
+                KEYS.join(", ")
+            )));
+        }
+        let located = |e: serde_path_to_error::Error<serde_json::Error>| {
+            bad(format!("{}: {}", e.path(), e.inner()))
+        };
         let session = if version < 2 {
-            let legacy: v1::SessionV1 = serde_json::from_value(value)
-                .map_err(|e| bad(format!("malformed session: {e}")))?;
+            let legacy: v1::SessionV1 = serde_path_to_error::deserialize(value).map_err(located)?;
             legacy.migrate()
         } else {
-            serde_json::from_value(value).map_err(|e| bad(format!("malformed session: {e}")))?
+            // Field by field (not through `Session`'s flatten, which buffers
+            // and loses the path of an error).
+            let file: SessionFile = serde_path_to_error::deserialize(value).map_err(located)?;
+            Session {
+                content: Content {
+                    demos: file.demos,
+                    params: file.params,
+                    models: file.models,
+                    arm: file.arm,
+                },
+                view: file.view,
+            }
         };
         session.check()?;
         Ok(session)
     }
 
-    /// Cross-field checks serde cannot express.
+    /// Every range and cross-field rule serde cannot express.
     fn check(&self) -> Result<(), AppError> {
+        use crate::limits::{self as lim, check_f64, check_point, check_usize};
         let bad = |m: String| AppError::Session(m);
         let c = &self.content;
-        if let Some(first) = c.demos.first() {
-            if let Some(i) = c.demos.iter().position(|d| d.dim() != first.dim()) {
-                return Err(bad(format!(
-                    "demo {i} has {} dimensions, demo 0 has {}",
-                    c.demos[i].dim(),
-                    first.dim()
-                )));
-            }
-        }
-        let m = &c.models;
-        if !(m.duration_scale.is_finite() && m.duration_scale > 0.0) {
+        if c.demos.len() > lim::DEMOS {
             return Err(bad(format!(
-                "models.duration_scale must be > 0, got {}",
-                m.duration_scale
+                "{} demos, more than a session may hold ({})",
+                c.demos.len(),
+                lim::DEMOS
             )));
         }
-        crate::models::check_settings(m)?;
-        let p = &c.params;
-        for (name, ok) in [
-            ("params.k", p.k > 0),
-            ("params.max_k", p.max_k > 0),
-            ("params.resample", p.resample >= 2),
-            (
-                "params.regularization",
-                p.regularization.is_finite() && p.regularization.is_sign_positive(),
-            ),
-        ] {
-            if !ok {
-                return Err(bad(format!("invalid fit parameter {name}")));
+        let mut samples = 0;
+        for (i, demo) in c.demos.iter().enumerate() {
+            if demo.dim() != 2 {
+                return Err(bad(format!(
+                    "demos[{i}] has {} coordinates: the studio draws 2-D demonstrations",
+                    demo.dim()
+                )));
             }
+            for (j, stroke) in demo.strokes().iter().enumerate() {
+                samples += stroke.len();
+                for (k, p) in stroke.points().enumerate() {
+                    check_point(&format!("demos[{i}].strokes[{j}].pos[{k}]"), p)?;
+                }
+                check_f64(
+                    &format!("demos[{i}].strokes[{j}] duration (s)"),
+                    stroke.duration(),
+                    &(0.0..=lim::DEMO_SECONDS),
+                )?;
+                check_f64(
+                    &format!("demos[{i}].strokes[{j}].t[0]"),
+                    stroke.start_time(),
+                    &(-lim::COORDINATE..=lim::COORDINATE),
+                )?;
+            }
+            check_f64(
+                &format!("demos[{i}] duration (s)"),
+                demo.concatenated().duration(),
+                &(0.0..=lim::DEMO_SECONDS),
+            )?;
         }
+        if samples > lim::SAMPLES {
+            return Err(bad(format!(
+                "{samples} samples, more than a session may hold ({})",
+                lim::SAMPLES
+            )));
+        }
+        let p = &c.params;
+        check_usize("params.k", p.k, &lim::K)?;
+        check_usize("params.max_k", p.max_k, &lim::K)?;
+        check_usize("params.band", p.band, &lim::BAND)?;
+        check_usize("params.resample", p.resample, &lim::RESAMPLE)?;
+        check_f64(
+            "params.regularization",
+            p.regularization,
+            &lim::REGULARIZATION,
+        )?;
+        if let Reference::Index(i) = p.reference {
+            check_usize(
+                "params.reference",
+                i,
+                &(0..=c.demos.len().saturating_sub(1)),
+            )?;
+        }
+        check_f64(
+            "models.duration_scale",
+            c.models.duration_scale,
+            &lim::DURATION_SCALE,
+        )?;
+        crate::models::check_settings(&c.models)?;
+        let a = &c.arm;
+        check_usize("arm.ilc_trials", a.ilc_trials, &lim::ILC_TRIALS)?;
+        check_f64("arm.learning_rate", a.learning_rate, &lim::LEARNING_RATE)?;
+        check_f64("arm.bandwidth", a.bandwidth, &lim::BANDWIDTH)?;
+        check_f64("arm.slowdown", a.slowdown, &lim::SLOWDOWN)?;
+        check_usize(
+            "arm.shown_trial",
+            a.shown_trial,
+            &(0..=*lim::ILC_TRIALS.end()),
+        )?;
+        let v = &self.view;
+        check_f64("view.camera.zoom", f64::from(v.camera.zoom), &lim::ZOOM)?;
+        check_point("view.camera.center", &v.camera.center.map(f64::from))?;
+        let cam = &v.arm_camera;
+        check_f64(
+            "view.arm_camera.distance",
+            f64::from(cam.distance),
+            &lim::ARM_DISTANCE,
+        )?;
+        check_point("view.arm_camera.target", &cam.target.map(f64::from))?;
+        check_point(
+            "view.arm_camera.yaw/pitch",
+            &[f64::from(cam.yaw), f64::from(cam.pitch)],
+        )?;
+        check_f64("view.arm_speed", v.arm_speed, &lim::ARM_SPEED)?;
         Ok(())
     }
 }

@@ -222,8 +222,9 @@ fn handle_pointer(
     if response.dragged_by(PointerButton::Secondary) || response.dragged_by(PointerButton::Middle) {
         let d = response.drag_delta();
         let cam = &mut studio.ui.view.camera;
-        cam.center[0] -= d.x / cam.zoom;
-        cam.center[1] -= d.y / cam.zoom;
+        let far = crate::limits::COORDINATE as f32;
+        cam.center[0] = (cam.center[0] - d.x / cam.zoom).clamp(-far, far);
+        cam.center[1] = (cam.center[1] - d.y / cam.zoom).clamp(-far, far);
     }
     if view == View::Model && model_handles(ui, studio, response, transform) {
         return;

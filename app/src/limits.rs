@@ -1,0 +1,105 @@
+//! Every number that enters the studio from outside — a session file, a CSV,
+//! the UI — has its range here, once. The sliders use these ranges (or a
+//! part of them), a loaded session is held to them before it replaces
+//! anything, and so every loop whose length comes from user data is bounded.
+//! Out of range → an error naming the field path and the range.
+
+use std::ops::RangeInclusive;
+
+use crate::error::AppError;
+
+/// GMM components (the slider: 1…15).
+pub const K: RangeInclusive<usize> = 1..=50;
+/// Sakoe–Chiba band radius (the slider: 0…100).
+pub const BAND: RangeInclusive<usize> = 0..=10_000;
+/// Samples per demo after resampling (the slider: 10…400). The DTW heatmap
+/// is one texel per sample pair: 2000 stays under GPUs' 8192 limit.
+pub const RESAMPLE: RangeInclusive<usize> = 2..=2000;
+/// Covariance regularisation (the slider: 1e-6…100).
+pub const REGULARIZATION: RangeInclusive<f64> = 0.0..=1e6;
+/// Movement duration relative to the demos (the slider: 0.25…4).
+pub const DURATION_SCALE: RangeInclusive<f64> = 0.05..=20.0;
+/// DMP and ProMP basis functions (the sliders: 5…80, 5…60).
+pub const BASIS: RangeInclusive<usize> = 2..=200;
+/// ProMP samples drawn (the slider: 0…20) and via-points.
+pub const PROMP_SAMPLES: RangeInclusive<usize> = 0..=100;
+pub const VIA_POINTS: usize = 100;
+/// Via-point σ relative to the demos' extent (the slider: 1e-3…0.5).
+pub const VIA_SPREAD: RangeInclusive<f64> = 1e-6..=1.0;
+/// ILC trials (the slider: 1…30); learning rate; PD bandwidth (rad/s);
+/// writing slowdown.
+pub const ILC_TRIALS: RangeInclusive<usize> = 1..=30;
+pub const LEARNING_RATE: RangeInclusive<f64> = 1e-3..=2.0;
+pub const BANDWIDTH: RangeInclusive<f64> = 0.5..=200.0;
+pub const SLOWDOWN: RangeInclusive<f64> = 0.1..=20.0;
+/// Arm playback speed; orbit camera distance (metres).
+pub const ARM_SPEED: RangeInclusive<f64> = 0.01..=100.0;
+pub const ARM_DISTANCE: RangeInclusive<f64> = 0.05..=100.0;
+/// Canvas zoom (screen points per world unit; zooming clamps to 1e-4…1e4).
+pub const ZOOM: RangeInclusive<f64> = 1e-6..=1e6;
+/// The largest coordinate magnitude (world units, camera centres, handles):
+/// far inside f64's range, so squares and sums in the models stay finite.
+pub const COORDINATE: f64 = 1e9;
+/// Demonstrations in a session, samples in all of them, a demo's duration
+/// (seconds: the arm writes it up to 20× slower at 100 Hz).
+pub const DEMOS: usize = 10_000;
+pub const SAMPLES: usize = 2_000_000;
+pub const DEMO_SECONDS: f64 = 600.0;
+
+fn out_of<T: std::fmt::Display>(path: &str, value: T, range: &str) -> AppError {
+    AppError::Session(format!("{path} is {value}, outside {range}"))
+}
+
+/// A number as a person reads it: 1e150, not 150 digits.
+fn readable(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// `value` within `range` (else an error naming `path`).
+pub fn check_usize(
+    path: &str,
+    value: usize,
+    range: &RangeInclusive<usize>,
+) -> Result<(), AppError> {
+    if range.contains(&value) {
+        Ok(())
+    } else {
+        Err(out_of(
+            path,
+            value,
+            &format!("{}…{}", range.start(), range.end()),
+        ))
+    }
+}
+
+/// `value` finite and within `range`.
+pub fn check_f64(path: &str, value: f64, range: &RangeInclusive<f64>) -> Result<(), AppError> {
+    if value.is_finite() && range.contains(&value) {
+        Ok(())
+    } else {
+        Err(out_of(
+            path,
+            readable(value),
+            &format!("{}…{}", readable(*range.start()), readable(*range.end())),
+        ))
+    }
+}
+
+/// Every coordinate finite and within ±[`COORDINATE`].
+pub fn check_point(path: &str, point: &[f64]) -> Result<(), AppError> {
+    match point
+        .iter()
+        .position(|v| !(v.is_finite() && v.abs() <= COORDINATE))
+    {
+        None => Ok(()),
+        Some(k) => Err(out_of(
+            &format!("{path}[{k}]"),
+            readable(point[k]),
+            &format!("±{COORDINATE:e}"),
+        )),
+    }
+}
