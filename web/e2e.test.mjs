@@ -110,13 +110,14 @@ function wave(offsetY) {
   return pts;
 }
 
-async function launch() {
+async function launch(options = {}) {
   const dir = mkdtempSync(join(tmpdir(), 'lfd-chromium-'));
   profileDirs.push(dir);
   const ctx = await chromium.launchPersistentContext(dir, {
     executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
     headless: true,
     viewport: VIEWPORT,
+    ...options,
     args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
       '--disable-component-update', '--disable-sync'],
   });
@@ -142,8 +143,8 @@ after(async () => {
 });
 
 /** A fresh browser profile (empty storage) on the studio; `query` e.g. '?blank'. */
-async function freshPage(query = '') {
-  page = await launch();
+async function freshPage(query = '', options = {}) {
+  page = await launch(options);
   await page.goto(baseUrl + query);
   return page;
 }
@@ -274,6 +275,53 @@ test('the arm view: press play, the arm writes the model and the page shows it',
   const bench = await page.evaluate(() => window.lfdBenchArm(10));
   console.log(`arm benchmark in the browser: ${JSON.stringify(bench)}`);
   assert.ok(bench.ik_max_error_mm < 1);
+});
+
+test('drawing with touch makes demos as the mouse does', async () => {
+  await freshPage('?blank', { hasTouch: true });
+  await status((s) => s.demos === 0);
+  const cdp = await page.context().newCDPSession(page);
+  const touch = (type, points) => cdp.send('Input.dispatchTouchEvent', {
+    type, touchPoints: points.map(([x, y]) => ({ x, y, id: 1, force: 0.5 })),
+  });
+  for (const dy of [-20, 20]) {
+    const pts = wave(dy);
+    await touch('touchStart', [pts[0]]);
+    for (const p of pts.slice(1)) await touch('touchMove', [p]);
+    await touch('touchEnd', []);
+  }
+  const s = await status((s) => s.demos === 2 && s.fitted);
+  assert.equal(s.strokes, 2, 'one stroke per touch');
+  assert.ok(Number.isFinite(s.log_likelihood));
+});
+
+test('a full browser storage: the studio says so and keeps every demo in memory', async () => {
+  await freshPage('?blank');
+  await status((s) => s.demos === 0);
+  // Fill this origin's localStorage to its quota.
+  const filled = await page.evaluate(() => {
+    // Big chunks, then smaller ones, until not one more character fits.
+    let i = 0;
+    for (let size = 1 << 20; size >= 1; size >>= 1) {
+      const chunk = 'x'.repeat(size);
+      try { for (;; i++) localStorage.setItem(`junk${i}`, chunk); } catch (e) { /* next size */ }
+    }
+    return i;
+  });
+  assert.ok(filled > 0);
+  await drawStroke(wave(0));
+  let s = await status((s) => s.demos === 1 && s.notice_is_error);
+  assert.match(s.notice, /refused the autosave \(QuotaExceededError\)/);
+  await drawStroke(wave(30));
+  s = await status((s) => s.demos === 2 && s.fitted);
+  assert.equal(s.strokes, 2, 'the work goes on in memory');
+  // Space again: the next autosave lands, and a reload has both demos.
+  await page.evaluate(() => { for (const k of Object.keys(localStorage)) if (k.startsWith('junk')) localStorage.removeItem(k); });
+  await drawStroke(wave(-30));
+  await status((s) => s.demos === 3 && s.fitted);
+  await page.reload();
+  s = await status((s) => s.fitted);
+  assert.equal(s.demos, 3, 'nothing was lost');
 });
 
 test('a panic is shown in the page, not a blank canvas', async () => {

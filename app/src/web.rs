@@ -96,11 +96,14 @@ impl Platform for WebPlatform {
         if let Ok(Some(previous)) = storage.get_item(key) {
             let _ = storage.set_item(&format!("{key}.previous"), &previous);
         }
-        Some(
-            storage
-                .set_item(key, text)
-                .map_err(|e| failed(format!("{e:?}"))),
-        )
+        Some(storage.set_item(key, text).map_err(|e| {
+            // The exception's name (`QuotaExceededError`, `SecurityError`),
+            // not its stack.
+            let name = js_sys::Reflect::get(&e, &JsValue::from_str("name"))
+                .ok()
+                .and_then(|n| n.as_string());
+            failed(name.unwrap_or_else(|| "storage error".into()))
+        }))
     }
 
     /// Nothing over the app: the page has its own file picker (dropped
