@@ -57,6 +57,11 @@ fn bad_sessions_fail_with_a_located_error_and_change_nothing() {
         ),
         // Class 5: quiet surprises.
         (sample_with(|v| v["demoss"] = serde_json::json!([])), "unknown key `demoss`"),
+        (sample_with(|v| v["params"]["kk"] = 3.into()), "params.kk: unknown field `kk`"),
+        (
+            sample_with(|v| v["models"]["settings"]["promp"] = serde_json::json!({"basiss": 3})),
+            "models.settings.promp: unknown field `basiss`",
+        ),
         (sample_with(|v| v["version"] = 1.0.into()), "`version` must be a whole number like 2, got 1.0"),
         // Class 7: errors say where.
         (

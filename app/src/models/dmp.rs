@@ -22,7 +22,7 @@ use crate::error::AppError;
 pub const BASIS_RANGE: std::ops::RangeInclusive<usize> = 5..=80;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct DmpSettings {
     /// Basis functions per coordinate.
     pub basis: usize,

@@ -31,7 +31,7 @@ pub use promp::{ProMpSettings, ViaPointSetting};
 /// and writes its own typed settings; a model without an entry uses its
 /// defaults.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct ModelSettings {
     /// The id of the selected model (`gmr`, `dmp`, `dmp_gmr`, `promp`, …).
     pub kind: String,

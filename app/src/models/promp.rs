@@ -23,7 +23,7 @@ pub struct ViaPointSetting {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct ProMpSettings {
     pub basis: usize,
     pub via_points: Vec<ViaPointSetting>,

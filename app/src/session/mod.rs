@@ -75,7 +75,7 @@ impl View {
 
 /// Fit parameters the user controls.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct FitParams {
     /// Number of GMM components.
     pub k: usize,
@@ -109,7 +109,7 @@ impl Default for FitParams {
 
 /// The arm: how it learns and how fast it writes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct ArmSettings {
     /// ILC trials to run on the model's joint trajectory.
     pub ilc_trials: usize,
@@ -154,7 +154,7 @@ impl ArmSettings {
 
 /// Which layers the canvas draws.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct Layers {
     pub raw: bool,
     pub aligned: bool,
@@ -192,7 +192,7 @@ impl Default for Camera {
 
 /// What the user looks at: saved with the session, never undone.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct ViewState {
     pub view: View,
     pub layers: Layers,
