@@ -223,7 +223,11 @@ impl eframe::App for StudioApp {
         let ctx = ui.ctx().clone();
         self.platform.ui(&ctx);
         self.serve_requests(&ctx);
-        self.autosave(frame);
+        // Not in the middle of a drag or a pan (each of its frames changes
+        // the session): once the button is released.
+        if !ctx.input(|i| i.pointer.any_down()) {
+            self.autosave(frame);
+        }
         self.platform.publish_status(self.studio.status().to_json());
     }
 

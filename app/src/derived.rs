@@ -94,6 +94,8 @@ pub struct Derived {
     pub fitter: Fitter,
     models: BTreeMap<&'static str, ModelEntry>,
     mean_demo: Option<(u64, Result<Stroke, AppError>)>,
+    /// The demos' extent and the demos' revision it was measured at.
+    extent: Option<(u64, f64)>,
     dtw: Option<DtwPair>,
     arm: Option<ArmRun>,
     teach: Option<EmTeach>,
@@ -107,19 +109,24 @@ impl Derived {
             self.fitter.ensure(doc.content(), doc.demos_revision());
         }
         let content = doc.content();
+        // The demos' extent (what relative settings scale by), once per demo set.
+        if self.extent.is_none_or(|(r, _)| r != doc.demos_revision()) {
+            self.extent = Some((doc.demos_revision(), content.extent()));
+        }
+        let extent = self.extent.map_or(1.0, |(_, e)| e);
         match needs.models {
             ModelNeed::None => {}
             ModelNeed::Selected => {
-                self.ensure_model(content, crate::models::selected(&content.models));
+                self.ensure_model(content, extent, crate::models::selected(&content.models));
             }
             ModelNeed::One(id) => {
                 if let Some(panel) = crate::models::model(id) {
-                    self.ensure_model(content, panel);
+                    self.ensure_model(content, extent, panel);
                 }
             }
             ModelNeed::All => {
                 for m in MODELS {
-                    self.ensure_model(content, *m);
+                    self.ensure_model(content, extent, *m);
                 }
             }
         }
@@ -148,14 +155,13 @@ impl Derived {
         self.mean_demo.as_ref().map(|(_, m)| m)
     }
 
-    fn ensure_model(&mut self, content: &Content, panel: &'static dyn ModelPanel) {
-        let mean = self.mean_demo().cloned();
-        let Some(out) = self.fitter.output.as_ref() else {
+    fn ensure_model(&mut self, content: &Content, extent: f64, panel: &'static dyn ModelPanel) {
+        if self.fitter.output.is_none() {
             self.models.remove(panel.id());
             return;
-        };
+        }
         let samples = content.params.resample.max(2);
-        let config = panel.configure(&content.models, samples, content.extent());
+        let config = panel.configure(&content.models, samples, extent);
         let fit_key = panel.fit_key(&content.models);
         let serial = self.fitter.serial;
         let entry = self.models.get(panel.id());
@@ -163,6 +169,11 @@ impl Derived {
         if !refit && entry.is_some_and(|e| e.config == config) {
             return;
         }
+        // Only now (a frame that changes something) the mean is copied out.
+        let mean = self.mean_demo().cloned();
+        let Some(out) = self.fitter.output.as_ref() else {
+            return;
+        };
         let model = match (refit, self.models.get(panel.id())) {
             (false, Some(e)) => e.fitted.model.clone(),
             _ => {
@@ -252,14 +263,14 @@ impl Derived {
     /// or the resample count changed.
     pub fn dtw(&mut self, doc: &Document, pair: (usize, usize)) -> Option<&mut DtwPair> {
         let content = doc.content();
-        let demos = content.demo_strokes();
         let (i, j) = pair;
-        let (a, b) = (demos.get(i)?, demos.get(j)?);
         let p = &content.params;
         let key = (i, j, p.band, p.resample, doc.demos_revision());
         if self.dtw.as_ref().is_none_or(|c| c.key != key) {
-            let a = a.resample_time(p.resample).ok()?;
-            let b = b.resample_time(p.resample).ok()?;
+            // Only the pair is joined and resampled, not every demo.
+            let (a, b) = (content.demos.get(i)?, content.demos.get(j)?);
+            let a = a.concatenated().resample_time(p.resample).ok()?;
+            let b = b.concatenated().resample_time(p.resample).ok()?;
             let params = DtwParams::new().band(p.band).keep_matrix(true);
             let result = dtw_strokes(&a, &b, &params).ok()?;
             self.dtw = Some(DtwPair {

@@ -100,32 +100,31 @@ impl Document {
 
     /// Restores the content before the last undo step.
     pub fn undo(&mut self) -> bool {
-        self.gesture = None;
-        let Some(previous) = self.undo.pop() else {
-            return false;
-        };
-        let current = std::mem::replace(&mut self.content, previous);
-        self.restored(&current);
-        self.redo.push(current);
-        true
+        self.step(false)
     }
 
     pub fn redo(&mut self) -> bool {
-        self.gesture = None;
-        let Some(next) = self.redo.pop() else {
-            return false;
-        };
-        let current = std::mem::replace(&mut self.content, next);
-        self.restored(&current);
-        self.undo.push(current);
-        true
+        self.step(true)
     }
 
-    fn restored(&mut self, replaced: &Content) {
+    /// Moves one step back (undo) or forward (redo) through the history.
+    fn step(&mut self, forward: bool) -> bool {
+        self.gesture = None;
+        let (from, to) = if forward {
+            (&mut self.redo, &mut self.undo)
+        } else {
+            (&mut self.undo, &mut self.redo)
+        };
+        let Some(restored) = from.pop() else {
+            return false;
+        };
+        let replaced = std::mem::replace(&mut self.content, restored);
         if replaced.demos != self.content.demos {
             self.demos_revision += 1;
         }
         self.revision += 1;
+        to.push(replaced);
+        true
     }
 
     /// Bumped on every change, undo and redo.

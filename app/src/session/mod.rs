@@ -429,9 +429,16 @@ impl Session {
                     &(-lim::COORDINATE..=lim::COORDINATE),
                 )?;
             }
+            // The duration `concatenated()` would have (strokes shifted so
+            // none starts before the last ended), without copying the demo.
+            let strokes = demo.strokes();
+            let end = strokes[1..].iter().fold(strokes[0].end_time(), |end, s| {
+                s.end_time() + (end - s.start_time()).max(0.0)
+            });
+            let span = end - strokes[0].start_time();
             check_f64(
                 &format!("demos[{i}] duration (s)"),
-                demo.concatenated().duration(),
+                span,
                 &(0.0..=lim::DEMO_SECONDS),
             )?;
         }
