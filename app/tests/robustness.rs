@@ -63,6 +63,10 @@ fn bad_sessions_fail_with_a_located_error_and_change_nothing() {
             "models.settings.promp: unknown field `basiss`",
         ),
         (sample_with(|v| v["version"] = 1.0.into()), "`version` must be a whole number like 2, got 1.0"),
+        (
+            sample_with(|v| v["demos"][2]["strokes"][0]["presure"] = serde_json::json!([])),
+            "demos[2].strokes[0].presure: unknown field `presure`",
+        ),
         // Class 7: errors say where.
         (
             sample_with(|v| v["demos"][3]["strokes"][0]["t"][17] = "3".into()),

@@ -43,6 +43,7 @@ pub struct DhJoint {
 
 /// A serial arm with a pen along the flange's z axis.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
 pub struct Arm {
     pub joints: [DhJoint; JOINT_COUNT],
     /// Distance from the last joint's frame to the pen tip along its z axis.
@@ -88,6 +89,24 @@ pub struct PenPose {
 }
 
 impl Arm {
+    /// Finite DH parameters, joint limits with `min ≤ max`, a finite pen
+    /// length (run on deserialisation).
+    pub fn validate(&self) -> Result<()> {
+        for (i, j) in self.joints.iter().enumerate() {
+            let values = [j.d, j.a, j.alpha, j.theta_offset, j.min, j.max];
+            if values.iter().any(|v| !v.is_finite()) || j.min > j.max {
+                return Err(Error::invalid(
+                    "joints",
+                    format!("joint {i}: DH values must be finite and min ≤ max"),
+                ));
+            }
+        }
+        if !self.pen_length.is_finite() {
+            return Err(Error::invalid("pen_length", "must be finite"));
+        }
+        Ok(())
+    }
+
     /// Baxter's left arm, DH table of Ju, Yang, Li et al. 2014 ("Kinematics
     /// modeling and experimental verification of Baxter robot", Table I).
     ///
@@ -478,6 +497,7 @@ impl Arm {
 
 /// A rectangular page lying in front of the robot.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
 pub struct Page {
     /// Centre of the page (base frame, metres).
     pub centre: [f64; 3],
@@ -559,7 +579,7 @@ impl Page {
         ]
     }
 
-    fn validate(&self) -> Result<()> {
+    pub fn validate(&self) -> Result<()> {
         let values = [self.centre, self.right, self.up].concat();
         ensure_finite("page", &values, 3)?;
         let (right, up) = (self.right(), self.up());
@@ -852,12 +872,39 @@ pub const MAX_PLAN_SAMPLES: usize = 60_000;
 
 /// Joint angles sampled every `dt` seconds.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
 pub struct JointTrajectory {
     pub dt: f64,
     pub joints: Vec<Joints>,
 }
 
 impl JointTrajectory {
+    /// A finite step > 0, at most [`MAX_PLAN_SAMPLES`] samples of finite
+    /// angles (run on deserialisation).
+    pub fn validate(&self) -> Result<()> {
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(Error::invalid(
+                "dt",
+                format!("must be > 0, got {}", self.dt),
+            ));
+        }
+        if self.joints.len() > MAX_PLAN_SAMPLES {
+            return Err(Error::invalid(
+                "joints",
+                format!("{} samples, at most {MAX_PLAN_SAMPLES}", self.joints.len()),
+            ));
+        }
+        for (i, q) in self.joints.iter().enumerate() {
+            if q.iter().any(|v| !v.is_finite()) {
+                return Err(Error::NonFinite {
+                    what: "joint trajectory",
+                    index: i,
+                });
+            }
+        }
+        Ok(())
+    }
+
     pub fn len(&self) -> usize {
         self.joints.len()
     }
@@ -1023,6 +1070,7 @@ const BAXTER_LINK_MASSES: [f64; JOINT_COUNT] = [5.70, 3.23, 4.31, 2.07, 2.25, 1.
 /// damping driven by a saturated PD torque (gravity is compensated, as on
 /// Baxter). The closed loop lags its command like the real arm.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
 pub struct JointDynamics {
     /// Effective inertia about each joint (kg m²).
     pub inertia: [f64; JOINT_COUNT],
@@ -1083,7 +1131,7 @@ impl JointDynamics {
         })
     }
 
-    fn validate(&self) -> Result<()> {
+    pub fn validate(&self) -> Result<()> {
         let values: Vec<f64> = [
             self.inertia,
             self.damping,
@@ -1472,3 +1520,5 @@ pub fn benchmark_writing(
         arm_run_ms: median(whole) * 1e3,
     })
 }
+
+validated_serde!(Arm, Page, JointTrajectory, JointDynamics);

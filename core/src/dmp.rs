@@ -86,8 +86,9 @@ pub enum Regression {
     LeastSquares,
 }
 
-/// DMP hyper-parameters; checked before fitting.
+/// DMP hyper-parameters; checked before fitting and on deserialisation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
 pub struct DmpParams {
     /// Basis functions per degree of freedom.
     pub n_basis: usize,
@@ -146,6 +147,10 @@ impl DmpParams {
             }
         }
         Ok(())
+    }
+
+    fn validate(&self) -> Result<()> {
+        self.check()
     }
 
     fn stiffness(&self) -> f64 {
@@ -426,8 +431,10 @@ impl DmpConfig {
     }
 }
 
-/// A learned DMP.
+/// A learned DMP. Deserialising checks every shape and value
+/// ([`Dmp::validate`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
 pub struct Dmp {
     pub params: DmpParams,
     pub dim: usize,
@@ -470,8 +477,12 @@ impl Dmp {
             .collect()
     }
 
-    /// Integrates the DMP from `config` (defaults: as demonstrated).
-    pub fn rollout(&self, config: &DmpConfig) -> Result<Stroke> {
+    /// The model is usable: parameters in range, the basis and weights fit
+    /// `n_basis` and `dim`, start and goal have `dim` values, everything is
+    /// finite, `τ > 0`. Run on deserialisation and before every rollout
+    /// (the fields are public).
+    pub fn validate(&self) -> Result<()> {
+        self.params.check()?;
         let n = self.params.n_basis;
         if self.weights.len() != self.dim * n || self.centers.len() != n || self.widths.len() != n {
             return Err(Error::ShapeMismatch {
@@ -481,6 +492,19 @@ impl Dmp {
                 dim: self.dim,
             });
         }
+        ensure_finite("DMP basis centres", &self.centers, 1)?;
+        ensure_finite("DMP basis widths", &self.widths, 1)?;
+        ensure_finite("DMP weights", &self.weights, n)?;
+        if self.widths.iter().any(|&h| h <= 0.0) {
+            return Err(Error::invalid("widths", "basis widths must be > 0"));
+        }
+        self.demonstrated().validate()
+    }
+
+    /// Integrates the DMP from `config` (defaults: as demonstrated).
+    pub fn rollout(&self, config: &DmpConfig) -> Result<Stroke> {
+        self.validate()?;
+        let n = self.params.n_basis;
         let mut scratch = vec![0.0; n];
         let forcing = |s: f64, f: &mut [f64]| {
             let active = features(&self.centers, &self.widths, s, &mut scratch);
@@ -503,6 +527,42 @@ struct Demonstrated<'a> {
     goal: &'a [f64],
     tau: f64,
     samples: usize,
+}
+
+impl Demonstrated<'_> {
+    /// Start and goal of `dim` finite values, a finite `τ > 0`, a sample
+    /// count a resampling could produce.
+    fn validate(&self) -> Result<()> {
+        if self.dim == 0 {
+            return Err(Error::ZeroDimension);
+        }
+        for (name, v) in [("start", self.start), ("goal", self.goal)] {
+            if v.len() != self.dim {
+                return Err(Error::DimensionMismatch {
+                    expected: self.dim,
+                    got: v.len(),
+                });
+            }
+            ensure_finite(name, v, self.dim)?;
+        }
+        if !(self.tau.is_finite() && self.tau > 0.0) {
+            return Err(Error::invalid(
+                "tau",
+                format!("the duration must be > 0, got {}", self.tau),
+            ));
+        }
+        if !(2..=crate::trajectory::MAX_RESAMPLE).contains(&self.samples) {
+            return Err(Error::invalid(
+                "samples",
+                format!(
+                    "needs 2…{} samples, got {}",
+                    crate::trajectory::MAX_RESAMPLE,
+                    self.samples
+                ),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The spatial scaling matrix `S` (row-major `dim × dim`): the similarity
@@ -660,7 +720,9 @@ fn integrate(
 
 /// One DMP whose forcing function is GMR on a GMM fitted to the forcing
 /// targets of several aligned demonstrations (Li et al. 2018).
+/// Deserialising checks it ([`DmpGmr::validate`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
 pub struct DmpGmr {
     pub params: DmpParams,
     pub dim: usize,
@@ -678,6 +740,20 @@ pub struct DmpGmr {
 }
 
 impl DmpGmr {
+    /// Parameters in range, a GMM on `(t/τ, f₁, …, f_D)` (dimension
+    /// `dim + 1`; the mixture checks itself), start and goal of `dim` finite
+    /// values, `τ > 0`. Run on deserialisation and before every rollout.
+    pub fn validate(&self) -> Result<()> {
+        self.params.check()?;
+        if self.gmm.dim() != self.dim + 1 {
+            return Err(Error::DimensionMismatch {
+                expected: self.dim + 1,
+                got: self.gmm.dim(),
+            });
+        }
+        self.demonstrated().validate()
+    }
+
     /// Fits from DTW-aligned demonstrations (same length and time base).
     pub fn fit(params: &DmpParams, gmm: &GmmParams, demos: &[Stroke]) -> Result<Self> {
         params.check()?;
@@ -733,12 +809,7 @@ impl DmpGmr {
     /// `τ` is its value at `τ` times `s / s(τ)`: continuous at `τ`, and
     /// vanishing with the phase, so the rollout settles on the goal.
     pub fn rollout(&self, config: &DmpConfig) -> Result<Stroke> {
-        if self.gmm.dim() != self.dim + 1 {
-            return Err(Error::DimensionMismatch {
-                expected: self.dim + 1,
-                got: self.gmm.dim(),
-            });
-        }
+        self.validate()?;
         let outputs: Vec<usize> = (1..=self.dim).collect();
         let gmr = self.gmm.condition(&[0], &outputs)?;
         let alpha_s = self.params.alpha_s;
@@ -852,3 +923,5 @@ impl Imitate for DmpGmrParams {
         DmpGmr::fit(&self.dmp, &self.gmm, demos)
     }
 }
+
+validated_serde!(DmpParams, Dmp, DmpGmr);

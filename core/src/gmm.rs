@@ -28,6 +28,7 @@ const LN_2PI: f64 = 1.837_877_066_409_345_5;
 /// Hyper-parameters of an EM fit; checked by [`GmmParams::check`] before any
 /// work is done.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
 pub struct GmmParams {
     /// Number of components K ≥ 1.
     pub k: usize,
@@ -90,6 +91,10 @@ impl GmmParams {
     pub fn record_snapshots(mut self, record: bool) -> Self {
         self.record_snapshots = record;
         self
+    }
+
+    fn validate(&self) -> Result<()> {
+        self.check()
     }
 
     /// Rejects parameters no fit could use.
@@ -242,6 +247,7 @@ pub struct Gmm {
 }
 
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct GmmData {
     dim: usize,
     components: Vec<Component>,
@@ -936,3 +942,5 @@ fn kmeans_with(
     }
     labels
 }
+
+validated_serde!(GmmParams);

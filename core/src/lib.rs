@@ -20,6 +20,28 @@
 //!   and the benchmark run.
 //! - `lasa` (native only): the LASA handwriting data set.
 
+/// Serde for a type that derives it with `#[serde(remote = "Self")]` and has
+/// a `validate(&self) -> Result<()>`: deserialising runs the validation, so a
+/// malformed file is an [`Error`] at load time, never a panic later (the
+/// derive's inherent `serialize`/`deserialize` do the field work).
+macro_rules! validated_serde {
+    ($($model:ty),+ $(,)?) => {$(
+        impl serde::Serialize for $model {
+            fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+                <$model>::serialize(self, serializer)
+            }
+        }
+
+        impl<'de> serde::Deserialize<'de> for $model {
+            fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+                let value = <$model>::deserialize(deserializer)?;
+                value.validate().map_err(serde::de::Error::custom)?;
+                Ok(value)
+            }
+        }
+    )+};
+}
+
 pub mod arm;
 pub mod dmp;
 pub mod dtw;

@@ -184,6 +184,7 @@ pub trait Imitate {
 /// conditioned on `t` at evenly spaced times over the demonstrations'
 /// time span.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
 pub struct TimeGmr {
     /// GMM on `(t, position)` rows.
     pub gmm: Gmm,
@@ -195,6 +196,19 @@ pub struct TimeGmr {
 impl TimeGmr {
     /// Wraps an already fitted mixture (e.g. the live pipeline's).
     pub fn new(gmm: Gmm, start_time: f64, end_time: f64) -> Result<Self> {
+        let model = Self {
+            gmm,
+            start_time,
+            end_time,
+        };
+        model.validate()?;
+        Ok(model)
+    }
+
+    /// A mixture on `(t, position)` (dimension ≥ 2) and a finite time span
+    /// with start < end; run on deserialisation too.
+    pub fn validate(&self) -> Result<()> {
+        let (gmm, start_time, end_time) = (&self.gmm, self.start_time, self.end_time);
         if gmm.dim() < 2 {
             return Err(Error::invalid(
                 "gmm",
@@ -207,11 +221,7 @@ impl TimeGmr {
                 format!("needs start < end, got {start_time} … {end_time}"),
             ));
         }
-        Ok(Self {
-            gmm,
-            start_time,
-            end_time,
-        })
+        Ok(())
     }
 }
 
@@ -266,3 +276,5 @@ impl MovementModel for TimeGmr {
         })
     }
 }
+
+validated_serde!(TimeGmr);

@@ -15,8 +15,9 @@ use crate::error::{check_basis_count, ensure_finite, Error, Result};
 use crate::movement::{Imitate, MovementModel, Reproduce, Reproduction};
 use crate::trajectory::Stroke;
 
-/// ProMP hyper-parameters.
+/// ProMP hyper-parameters (checked on deserialisation).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
 pub struct ProMpParams {
     /// Basis functions per degree of freedom.
     pub n_basis: usize,
@@ -62,6 +63,10 @@ impl ProMpParams {
             return Err(Error::invalid("width", "must be > 0"));
         }
         Ok(())
+    }
+
+    fn validate(&self) -> Result<()> {
+        self.check()
     }
 
     /// Per-demo weights by ridge regression, then their mean and covariance.
@@ -201,8 +206,10 @@ pub struct ViaPoint {
 /// The most trajectories [`ProMp::sample`] draws at once.
 pub const MAX_DRAWS: usize = 10_000;
 
-/// A learned (or conditioned) ProMP.
+/// A learned (or conditioned) ProMP. Deserialising checks it
+/// ([`ProMp::validate`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
 pub struct ProMp {
     pub params: ProMpParams,
     pub dim: usize,
@@ -226,6 +233,38 @@ pub struct ProMpTrajectory {
 }
 
 impl ProMp {
+    /// Parameters in range, `μ_w` and `Σ_w` (and every demo's weights) of
+    /// `dim · n_basis`, all finite, `Σ_w` symmetric, a duration > 0.
+    pub fn validate(&self) -> Result<()> {
+        self.params.check()?;
+        self.check_shape()?;
+        self.check_duration(None)?;
+        let n = self.mean.len();
+        ensure_finite("ProMP mean weights", self.mean.as_slice(), n)?;
+        ensure_finite("ProMP weight covariance", self.covariance.as_slice(), n)?;
+        let asymmetry = (&self.covariance - self.covariance.transpose()).amax();
+        if asymmetry > 1e-9 * self.covariance.amax().max(1.0) {
+            return Err(Error::invalid(
+                "covariance",
+                "the weight covariance must be symmetric",
+            ));
+        }
+        for (i, w) in self.demo_weights.iter().enumerate() {
+            if w.len() != n {
+                return Err(Error::ShapeMismatch {
+                    what: "ProMP demo weights",
+                    len: w.len(),
+                    count: self.params.n_basis,
+                    dim: self.dim,
+                });
+            }
+            ensure_finite("ProMP demo weights", w.as_slice(), n).map_err(|_| {
+                Error::invalid("demo_weights", format!("demo {i} has a non-finite weight"))
+            })?;
+        }
+        Ok(())
+    }
+
     fn basis(&self) -> Basis {
         Basis::new(self.params.n_basis, self.params.width)
     }
@@ -489,3 +528,5 @@ impl MovementModel for ProMp {
         })
     }
 }
+
+validated_serde!(ProMpParams, ProMp);

@@ -27,6 +27,7 @@ pub struct Stroke {
 
 /// The unchecked serialised form of a [`Stroke`].
 #[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct StrokeData {
     dim: usize,
     t: Vec<f64>,
@@ -483,6 +484,7 @@ pub struct Demonstration {
 }
 
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct DemonstrationData {
     strokes: Vec<Stroke>,
 }

@@ -354,3 +354,130 @@ fn a_malformed_promp_is_an_error() {
         .condition(&[])
         .is_ok_and(|p| p.trajectory(10, None).is_err()));
 }
+
+/// Every model the core serialises is checked when it is read back: a file
+/// whose shapes, values or keys are wrong is an error at load time (with the
+/// reason), not a panic or a NaN at the first rollout; a model's own file
+/// reads back equal.
+#[test]
+fn malformed_model_files_are_errors_at_load_time() {
+    use lfd_core::arm::{Arm, JointDynamics, Page};
+    use lfd_core::dmp::{Dmp, DmpGmr, DmpParams};
+    use lfd_core::gmm::Gmm;
+    use lfd_core::movement::{Imitate, TimeGmr, TimeGmrParams};
+    use lfd_core::promp::{ProMp, ProMpParams};
+    use serde_json::{json, Value};
+
+    let demos: Vec<Stroke> = (0..3)
+        .map(|k| {
+            let t: Vec<f64> = (0..50).map(|i| i as f64 / 49.0).collect();
+            let pos = t
+                .iter()
+                .flat_map(|&t| [t * 10.0, (t * 3.0).sin() + 0.1 * k as f64])
+                .collect();
+            Stroke::new(2, t, pos).unwrap()
+        })
+        .collect();
+
+    /// `value` with one field replaced (a JSON pointer) must not load as `T`;
+    /// the error must mention `needle`.
+    fn refused<T: serde::de::DeserializeOwned>(
+        good: &Value,
+        pointer: &str,
+        bad: Value,
+        needle: &str,
+    ) {
+        let mut value = good.clone();
+        *value.pointer_mut(pointer).unwrap() = bad;
+        let err = serde_json::from_value::<T>(value)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            err.contains(needle),
+            "{pointer}: `{err}` should mention `{needle}`"
+        );
+    }
+    fn round_trip<
+        T: serde::Serialize + serde::de::DeserializeOwned + PartialEq + std::fmt::Debug,
+    >(
+        model: &T,
+    ) -> Value {
+        let value = serde_json::to_value(model).unwrap();
+        assert_eq!(&serde_json::from_value::<T>(value.clone()).unwrap(), model);
+        value
+    }
+
+    let dmp = round_trip(&DmpParams::new(20).fit(&demos[0]).unwrap());
+    refused::<Dmp>(&dmp, "/weights", json!([1.0, 2.0]), "weights");
+    refused::<Dmp>(&dmp, "/dim", json!(3), "weights");
+    refused::<Dmp>(&dmp, "/tau", json!(-1.0), "tau");
+    refused::<Dmp>(&dmp, "/goal", json!([1.0]), "dimension");
+    refused::<Dmp>(&dmp, "/widths/0", json!(-2.0), "widths");
+    refused::<Dmp>(&dmp, "/samples", json!(0), "samples");
+    refused::<Dmp>(&dmp, "/params/n_basis", json!(u64::MAX), "n_basis");
+    refused::<Dmp>(&dmp, "/params/alpha_z", json!(0.0), "alpha_z");
+    let mut extra = dmp.clone();
+    extra["weightz"] = json!([]);
+    assert!(serde_json::from_value::<Dmp>(extra)
+        .unwrap_err()
+        .to_string()
+        .contains("unknown field `weightz`"));
+
+    let dmp_gmr =
+        round_trip(&DmpGmr::fit(&DmpParams::new(15), &GmmParams::new(3), &demos).unwrap());
+    refused::<DmpGmr>(&dmp_gmr, "/dim", json!(1), "dimension");
+    refused::<DmpGmr>(&dmp_gmr, "/start", json!([0.0, 1.0, 0.0]), "dimension");
+    refused::<DmpGmr>(&dmp_gmr, "/gmm/components/0/weight", json!(-1.0), "weight");
+
+    let promp = round_trip(&ProMpParams::new(8).fit(&demos).unwrap());
+    refused::<ProMp>(&promp, "/dim", json!(3), "ProMP weights");
+    refused::<ProMp>(&promp, "/duration", json!(0.0), "duration");
+    refused::<ProMp>(
+        &promp,
+        "/demo_weights/1",
+        json!([[1.0], 1, null]),
+        "demo weights",
+    );
+    refused::<ProMp>(&promp, "/params/width", json!(-1.0), "width");
+    let mut asymmetric = promp.clone();
+    // nalgebra stores a matrix as [data, rows, cols], column-major.
+    asymmetric["covariance"][0][1] = json!(5.0);
+    assert!(serde_json::from_value::<ProMp>(asymmetric).is_err());
+
+    let time_gmr = round_trip(
+        &TimeGmrParams {
+            gmm: GmmParams::new(3),
+        }
+        .imitate(&demos, 0)
+        .unwrap(),
+    );
+    refused::<TimeGmr>(&time_gmr, "/end_time", json!(-5.0), "start < end");
+    refused::<Gmm>(&time_gmr["gmm"], "/dim", json!(5), "dimension");
+
+    let arm = round_trip(&Arm::baxter_left());
+    refused::<Arm>(&arm, "/joints/2/min", json!(10.0), "min ≤ max");
+    let page = round_trip(&Page::default());
+    refused::<Page>(&page, "/right", json!([2.0, 0.0, 0.0]), "unit");
+    let dynamics = round_trip(
+        &JointDynamics::baxter(
+            &Arm::baxter_left(),
+            &lfd_core::arm::Joints::zeros(),
+            20.0,
+            1.0,
+        )
+        .unwrap(),
+    );
+    refused::<JointDynamics>(&dynamics, "/inertia/0", json!(-1.0), "");
+
+    // Unknown keys inside a stroke or a demonstration are refused too.
+    let stroke = serde_json::to_value(&demos[0]).unwrap();
+    let mut misspelt = stroke.clone();
+    misspelt["presure"] = json!([]);
+    assert!(serde_json::from_value::<Stroke>(misspelt)
+        .unwrap_err()
+        .to_string()
+        .contains("unknown field `presure`"));
+    let demo = json!({ "strokes": [stroke], "colour": "red" });
+    assert!(serde_json::from_value::<lfd_core::trajectory::Demonstration>(demo).is_err());
+}
