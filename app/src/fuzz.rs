@@ -5,8 +5,12 @@
 //! (fit → every model → every view drawn on a CPU-only egui context → the
 //! arm). Each case must: not panic, finish within [`CASE_BUDGET_S`], and —
 //! when it loads — save and load back equal, with finite fit outputs.
+//!
+//! [`supervise`] runs the cases in child processes (`lfd-studio
+//! fuzz-child`) under an address-space limit and a hang timeout, so an
+//! abort or a hang is one reported case, not the end of the run.
 //! `app/tests/fuzz.rs` runs a bounded pass in CI; the long run is
-//! `cargo run --release -p lfd-studio --example fuzz -- CASES [SEED]`.
+//! `lfd-studio fuzz --cases 1000000` (release build).
 
 use rand::{Rng, SeedableRng};
 use serde_json::Value;
@@ -129,42 +133,308 @@ pub fn csv_case(base: &str, seed: u64) -> String {
     lines.join("\n")
 }
 
-/// Runs `cases` cases from `seed`; every `chain_every`-th loaded session
-/// drives the whole chain (the arm costs tens of milliseconds).
-pub fn run(cases: usize, seed: u64, chain_every: usize) -> Report {
+/// What to run: `cases` cases from case index `from`, derived from `seed`;
+/// about one loaded session in `chain_every` drives the whole chain (the arm
+/// costs tens of milliseconds).
+#[derive(Clone, Copy, Debug)]
+pub struct Plan {
+    pub from: u64,
+    pub cases: u64,
+    pub seed: u64,
+    pub chain_every: u64,
+}
+
+impl Plan {
+    fn case_seed(&self, case: u64) -> u64 {
+        self.seed.wrapping_mul(1_000_003).wrapping_add(case)
+    }
+}
+
+/// A fault the harness injects into a case, to test that the supervisor
+/// catches what `catch_unwind` cannot (an abort, a hang).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fault {
+    Abort(u64),
+    Hang(u64),
+    /// Asks for 1 GiB (dies under a smaller memory limit).
+    Alloc(u64),
+}
+
+impl std::str::FromStr for Fault {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let parse = |n: &str| n.parse().map_err(|_| format!("bad case index in `{s}`"));
+        match s.split_once('@') {
+            Some(("abort", n)) => Ok(Self::Abort(parse(n)?)),
+            Some(("hang", n)) => Ok(Self::Hang(parse(n)?)),
+            Some(("alloc", n)) => Ok(Self::Alloc(parse(n)?)),
+            _ => Err(format!(
+                "`{s}`: expected abort@CASE, hang@CASE or alloc@CASE"
+            )),
+        }
+    }
+}
+
+/// What one case did (or which property it broke).
+pub enum Event {
+    Started(u64),
+    Finished {
+        case: u64,
+        seconds: f64,
+        outcome: Result<CaseResult, String>,
+    },
+}
+
+/// Runs the cases of `plan` in this process, reporting each to `on_event`.
+/// A panic is caught and reported; an abort or a hang is not (that is what
+/// [`supervise`] is for).
+pub fn run_in_process(plan: Plan, faults: &[Fault], mut on_event: impl FnMut(Event)) {
     let base: Value = serde_json::from_str(&Session::sample().to_json()).unwrap_or(Value::Null);
     let csv = Session::sample().content.export_csv().unwrap_or_default();
-    let mut report = Report::default();
-    for case in 0..cases {
-        let case_seed = seed.wrapping_mul(1_000_003).wrapping_add(case as u64);
-        let started = crate::platform::clock();
-        let chain = report.loaded % chain_every.max(1) == 0;
-        let outcome = std::panic::catch_unwind(|| one_case(&base, &csv, case_seed, chain));
-        let seconds = crate::platform::clock() - started;
-        report.cases += 1;
-        report.slowest_s = report.slowest_s.max(seconds);
-        match outcome {
-            Ok(Ok(result)) => {
-                report.loaded += usize::from(result.loaded);
-                report.chained += usize::from(result.chained);
-                report.csv_imported += usize::from(result.csv_imported);
+    for case in plan.from..plan.from.saturating_add(plan.cases) {
+        on_event(Event::Started(case));
+        if faults.contains(&Fault::Abort(case)) {
+            std::process::abort();
+        }
+        if faults.contains(&Fault::Alloc(case)) {
+            std::hint::black_box(vec![1u8; 1 << 30]);
+        }
+        if faults.contains(&Fault::Hang(case)) {
+            loop {
+                std::thread::sleep(std::time::Duration::from_secs(1));
             }
-            Ok(Err(failure)) => report.failures.push(format!("seed {case_seed}: {failure}")),
-            Err(_) => report.failures.push(format!("seed {case_seed}: panicked")),
+        }
+        let case_seed = plan.case_seed(case);
+        let chain = case_seed % plan.chain_every.max(1) == 0;
+        let started = crate::platform::clock();
+        let outcome = std::panic::catch_unwind(|| one_case(&base, &csv, case_seed, chain))
+            .unwrap_or_else(|_| Err("panicked".into()));
+        on_event(Event::Finished {
+            case,
+            seconds: crate::platform::clock() - started,
+            outcome,
+        });
+    }
+}
+
+impl Report {
+    fn record(&mut self, plan: &Plan, event: Event) {
+        let Event::Finished {
+            case,
+            seconds,
+            outcome,
+        } = event
+        else {
+            return;
+        };
+        let case_seed = plan.case_seed(case);
+        self.cases += 1;
+        self.slowest_s = self.slowest_s.max(seconds);
+        match outcome {
+            Ok(result) => {
+                self.loaded += usize::from(result.loaded);
+                self.chained += usize::from(result.chained);
+                self.csv_imported += usize::from(result.csv_imported);
+            }
+            Err(failure) => self
+                .failures
+                .push(format!("case {case} (seed {case_seed}): {failure}")),
         }
         if seconds > CASE_BUDGET_S {
-            report
-                .failures
-                .push(format!("seed {case_seed}: took {seconds:.2} s"));
+            self.failures.push(format!(
+                "case {case} (seed {case_seed}): took {seconds:.2} s"
+            ));
+        }
+    }
+}
+
+/// Runs `plan` in this process and collects the report.
+pub fn run(plan: Plan) -> Report {
+    let mut report = Report::default();
+    run_in_process(plan, &[], |event| report.record(&plan, event));
+    report
+}
+
+/// The child's side of [`supervise`]: every event as one line on stdout.
+pub fn serve_child(plan: Plan, faults: &[Fault]) {
+    use std::io::Write;
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    run_in_process(plan, faults, |event| {
+        let line = match event {
+            Event::Started(case) => format!("started {case}"),
+            Event::Finished {
+                case,
+                seconds,
+                outcome: Ok(r),
+            } => format!(
+                "ok {case} {seconds} {} {} {}",
+                u8::from(r.loaded),
+                u8::from(r.chained),
+                u8::from(r.csv_imported)
+            ),
+            Event::Finished {
+                case,
+                seconds,
+                outcome: Err(failure),
+            } => format!("failed {case} {seconds} {}", failure.replace('\n', " ")),
+        };
+        // The supervisor must see `started` before a case can abort.
+        let _ = writeln!(out, "{line}").and_then(|()| out.flush());
+    });
+}
+
+fn parse_child_line(line: &str) -> Option<Event> {
+    let mut words = line.splitn(4, ' ');
+    let kind = words.next()?;
+    let case: u64 = words.next()?.parse().ok()?;
+    if kind == "started" {
+        return Some(Event::Started(case));
+    }
+    let seconds: f64 = words.next()?.parse().ok()?;
+    let rest = words.next().unwrap_or_default();
+    let outcome = match kind {
+        "ok" => {
+            let flag = |i: usize| rest.split(' ').nth(i) == Some("1");
+            Ok(CaseResult {
+                loaded: flag(0),
+                chained: flag(1),
+                csv_imported: flag(2),
+            })
+        }
+        _ => Err(rest.to_owned()),
+    };
+    Some(Event::Finished {
+        case,
+        seconds,
+        outcome,
+    })
+}
+
+/// How the supervisor isolates cases.
+#[derive(Clone, Debug)]
+pub struct Isolation {
+    /// The binary whose `fuzz-child` subcommand runs cases.
+    pub exe: std::path::PathBuf,
+    /// Address-space limit of the child (`ulimit -v`): an allocation beyond
+    /// it fails, the child aborts, the case is reported.
+    pub memory_limit_mb: u64,
+    /// A case silent for longer is a hang: the child is killed.
+    pub hang_after_s: f64,
+    pub faults: Vec<Fault>,
+}
+
+/// Runs `plan` in child processes under `isolation`: a case that aborts
+/// (e.g. an allocation over the memory limit) or hangs kills only its
+/// child; it is reported with its seed and the run goes on from the next
+/// case in a new child.
+pub fn supervise(plan: Plan, isolation: &Isolation) -> Report {
+    use std::io::BufRead;
+    use std::process::{Command, Stdio};
+    use std::sync::mpsc;
+
+    let mut report = Report::default();
+    let end = plan.from.saturating_add(plan.cases);
+    let mut next = plan.from;
+    while next < end {
+        let mut command = Command::new("sh");
+        command
+            .arg("-c")
+            .arg(format!(
+                "ulimit -v {} && exec \"$0\" \"$@\"",
+                isolation.memory_limit_mb * 1024
+            ))
+            .arg(&isolation.exe)
+            .args(["fuzz-child", "--from", &next.to_string()])
+            .args(["--cases", &(end - next).to_string()])
+            .args(["--seed", &plan.seed.to_string()])
+            .args(["--chain-every", &plan.chain_every.to_string()]);
+        for fault in &isolation.faults {
+            let text = match fault {
+                Fault::Abort(c) => format!("abort@{c}"),
+                Fault::Hang(c) => format!("hang@{c}"),
+                Fault::Alloc(c) => format!("alloc@{c}"),
+            };
+            command.args(["--fault", &text]);
+        }
+        let mut child = match command.stdout(Stdio::piped()).stderr(Stdio::null()).spawn() {
+            Ok(child) => child,
+            Err(e) => {
+                report.failures.push(format!("cannot start the child: {e}"));
+                return report;
+            }
+        };
+        let Some(stdout) = child.stdout.take() else {
+            report.failures.push("the child has no stdout".into());
+            return report;
+        };
+        let (lines_tx, lines) = mpsc::channel();
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(stdout).lines() {
+                let Ok(line) = line else { break };
+                if lines_tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        let timeout = std::time::Duration::from_secs_f64(isolation.hang_after_s);
+        let mut current = None;
+        let died = loop {
+            match lines.recv_timeout(timeout) {
+                Ok(line) => match parse_child_line(&line) {
+                    Some(Event::Started(case)) => current = Some(case),
+                    Some(event @ Event::Finished { case, .. }) => {
+                        report.record(&plan, event);
+                        next = case + 1;
+                        current = None;
+                    }
+                    None => {}
+                },
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    let _ = child.kill();
+                    break Some(format!("hung (silent for {:.0} s)", isolation.hang_after_s));
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                    break current.map(|_| match child.wait() {
+                        Ok(status) => format!("the process died ({status})"),
+                        Err(e) => format!("the process died ({e})"),
+                    });
+                }
+            }
+        };
+        let _ = child.wait();
+        match (died, current) {
+            (Some(why), Some(case)) => {
+                report.cases += 1;
+                report.failures.push(format!(
+                    "case {case} (seed {}): {why}",
+                    plan.case_seed(case)
+                ));
+                next = case + 1;
+            }
+            (Some(why), None) => {
+                report
+                    .failures
+                    .push(format!("the child {why} between cases"));
+                return report;
+            }
+            (None, _) => {
+                if next < end {
+                    report
+                        .failures
+                        .push(format!("the child stopped early, before case {next}"));
+                    return report;
+                }
+            }
         }
     }
     report
 }
 
-struct CaseResult {
-    loaded: bool,
-    chained: bool,
-    csv_imported: bool,
+pub struct CaseResult {
+    pub loaded: bool,
+    pub chained: bool,
+    pub csv_imported: bool,
 }
 
 fn one_case(base: &Value, csv: &str, seed: u64, chain: bool) -> Result<CaseResult, String> {

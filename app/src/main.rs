@@ -49,6 +49,64 @@ mod native {
             #[arg(long, default_value_t = 20)]
             runs: usize,
         },
+        /// Mutation fuzzing: session files, CSVs and the whole chain they
+        /// drive, each case in a child process under a memory limit and a
+        /// hang timeout. Prints the report; exits 1 when a case failed.
+        Fuzz {
+            #[arg(long, default_value_t = 1_000_000)]
+            cases: u64,
+            #[arg(long, default_value_t = 1)]
+            seed: u64,
+            /// About one loaded session in this many drives every view and
+            /// the arm.
+            #[arg(long, default_value_t = 50)]
+            chain_every: u64,
+            /// Address-space limit of the child process (MiB).
+            #[arg(long, default_value_t = 4096)]
+            memory_limit_mb: u64,
+            /// A case silent for this long is a hang (seconds).
+            #[arg(long, default_value_t = 10.0)]
+            hang_after_s: f64,
+            /// Inject a fault to test the harness: `abort@CASE`, `hang@CASE`.
+            #[arg(long)]
+            fault: Vec<lfd_studio::fuzz::Fault>,
+        },
+        /// The fuzzer's child process (run by `fuzz`).
+        #[command(hide = true)]
+        FuzzChild {
+            #[arg(long)]
+            from: u64,
+            #[arg(long)]
+            cases: u64,
+            #[arg(long)]
+            seed: u64,
+            #[arg(long)]
+            chain_every: u64,
+            #[arg(long)]
+            fault: Vec<lfd_studio::fuzz::Fault>,
+        },
+    }
+
+    fn fuzz(plan: lfd_studio::fuzz::Plan, isolation: &lfd_studio::fuzz::Isolation) {
+        let started = std::time::Instant::now();
+        let report = lfd_studio::fuzz::supervise(plan, isolation);
+        println!(
+            "{} cases in {:.0} s: {} sessions loaded, {} through the whole chain, {} CSVs imported, \
+             slowest case {:.3} s, {} failures",
+            report.cases,
+            started.elapsed().as_secs_f64(),
+            report.loaded,
+            report.chained,
+            report.csv_imported,
+            report.slowest_s,
+            report.failures.len()
+        );
+        for failure in report.failures.iter().take(50) {
+            println!("  {failure}");
+        }
+        if !report.failures.is_empty() {
+            std::process::exit(1);
+        }
     }
 
     fn load(session: Option<PathBuf>) -> Result<Session, AppError> {
@@ -121,6 +179,46 @@ mod native {
             Some(Command::BenchArm { session, runs }) => load(session).map(|s| {
                 println!("{}", lfd_studio::bench::arm_json(&s, runs));
             }),
+            Some(Command::Fuzz {
+                cases,
+                seed,
+                chain_every,
+                memory_limit_mb,
+                hang_after_s,
+                fault,
+            }) => std::env::current_exe()
+                .map_err(|e| AppError::io("cannot find", "this program", e))
+                .map(|exe| {
+                    let plan = lfd_studio::fuzz::Plan {
+                        from: 0,
+                        cases,
+                        seed,
+                        chain_every,
+                    };
+                    let isolation = lfd_studio::fuzz::Isolation {
+                        exe,
+                        memory_limit_mb,
+                        hang_after_s,
+                        faults: fault,
+                    };
+                    fuzz(plan, &isolation);
+                }),
+            Some(Command::FuzzChild {
+                from,
+                cases,
+                seed,
+                chain_every,
+                fault,
+            }) => {
+                let plan = lfd_studio::fuzz::Plan {
+                    from,
+                    cases,
+                    seed,
+                    chain_every,
+                };
+                lfd_studio::fuzz::serve_child(plan, &fault);
+                Ok(())
+            }
             None => eframe::run_native(
                 "lfd-studio",
                 eframe::NativeOptions {

@@ -1,18 +1,90 @@
-//! A bounded pass of the mutation fuzzer (`lfd_studio::fuzz`): mutated
-//! session files, CSVs and the whole chain they drive. The long run is
-//! `cargo run --release -p lfd-studio --example fuzz -- CASES [SEED]`.
+//! The mutation fuzzer (`lfd_studio::fuzz`) as CI runs it: a bounded pass of
+//! mutated session files, CSVs and the whole chain they drive, each case in a
+//! child process of the real binary (`lfd-studio fuzz-child`) under a memory
+//! limit and a hang timeout. The long run is `lfd-studio fuzz --cases
+//! 1000000` (release build).
+
+use std::path::PathBuf;
+
+use lfd_studio::fuzz::{supervise, Fault, Isolation, Plan};
+
+fn isolation(faults: Vec<Fault>, hang_after_s: f64) -> Isolation {
+    Isolation {
+        exe: PathBuf::from(env!("CARGO_BIN_EXE_lfd-studio")),
+        memory_limit_mb: 4096,
+        hang_after_s,
+        faults,
+    }
+}
 
 #[test]
 fn a_bounded_fuzz_pass_is_clean() {
     // Debug build on 2 cores: ~4 000 cases in well under 60 s, a tenth of
     // the loaded sessions through every view and the arm.
-    let report = lfd_studio::fuzz::run(4000, 2026, 10);
+    let plan = Plan {
+        from: 0,
+        cases: 4000,
+        seed: 2026,
+        chain_every: 10,
+    };
+    let report = supervise(plan, &isolation(Vec::new(), 10.0));
     println!("{report:?}");
     assert!(report.failures.is_empty(), "{:#?}", report.failures);
+    assert_eq!(report.cases, 4000);
     // The pass exercised both sides: refusals and sessions that load.
     assert!(
         report.loaded > 100 && report.loaded < report.cases,
         "{report:?}"
     );
     assert!(report.chained > 10, "{report:?}");
+}
+
+/// What `catch_unwind` cannot catch — an abort (as an allocation over the
+/// limit does) and a hang — costs one reported case, and the run goes on.
+#[test]
+fn the_supervisor_survives_an_abort_and_a_hang() {
+    let plan = Plan {
+        from: 100,
+        cases: 30,
+        seed: 7,
+        chain_every: 1000,
+    };
+    let report = supervise(
+        plan,
+        &isolation(vec![Fault::Abort(105), Fault::Hang(117)], 2.0),
+    );
+    assert_eq!(report.cases, 30, "{report:?}");
+    assert_eq!(report.failures.len(), 2, "{:#?}", report.failures);
+    assert!(
+        report.failures[0].starts_with("case 105 ") && report.failures[0].contains("died"),
+        "{}",
+        report.failures[0]
+    );
+    assert!(
+        report.failures[1].starts_with("case 117 ") && report.failures[1].contains("hung"),
+        "{}",
+        report.failures[1]
+    );
+}
+
+/// The memory limit is real: under 256 MiB a case runs, and a case that
+/// asks for 1 GiB dies instead of taking the machine.
+#[test]
+fn the_memory_limit_stops_a_huge_allocation() {
+    let child = |fault: &str| {
+        std::process::Command::new("sh")
+            .arg("-c")
+            .arg(format!(
+                "ulimit -v 262144 && exec \"$0\" fuzz-child --from 0 --cases 1 --seed 1 --chain-every 1 {fault}"
+            ))
+            .arg(env!("CARGO_BIN_EXE_lfd-studio"))
+            .output()
+            .unwrap()
+    };
+    let fine = child("");
+    assert!(fine.status.success(), "{fine:?}");
+    let greedy = child("--fault alloc@0");
+    assert!(!greedy.status.success(), "{greedy:?}");
+    assert!(String::from_utf8_lossy(&greedy.stderr)
+        .contains("memory allocation of 1073741824 bytes failed"));
 }
