@@ -228,7 +228,9 @@ mod native {
                 Box::new(|cc| {
                     Ok(Box::new(StudioApp::new(
                         cc,
-                        Box::new(NativePlatform::default()),
+                        Box::new(NativePlatform::with_dialog(std::sync::Arc::new(
+                            lfd_studio::platform::PortalDialog,
+                        ))),
                         false,
                     )))
                 }),

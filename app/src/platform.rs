@@ -1,9 +1,10 @@
 //! What only a running app's platform can do, behind one interface the app
 //! calls: let the user pick a file, offer a file for saving, report what
 //! happened (files opened, messages), publish the status for tests and
-//! tooling, and a clock. Natively [`NativePlatform`] (a path prompt, files
-//! dropped on the window); in the browser `web::WebPlatform` (file picker,
-//! downloads, the JS status hook).
+//! tooling, and a clock. Natively [`NativePlatform`] (the system file
+//! dialog where the desktop has one, else a path prompt; files dropped on
+//! the window); in the browser `web::WebPlatform` (file picker, downloads,
+//! the JS status hook).
 
 use crate::error::AppError;
 
@@ -126,8 +127,66 @@ pub fn clock() -> f64 {
     }
 }
 
-/// The desktop: a path prompt for opening and saving (no system dialog
-/// dependency), files dropped on the window, the status kept for tests.
+/// A system file dialog. `Ok(None)`: the user cancelled; `Err`: there is
+/// no dialog to show (the caller falls back to the path prompt).
+#[cfg(not(target_arch = "wasm32"))]
+pub trait FileDialog: Send + Sync {
+    fn choose(
+        &self,
+        request: FileRequest,
+        name: &str,
+    ) -> Result<Option<std::path::PathBuf>, String>;
+}
+
+/// The desktop's own dialog through the XDG desktop portal (`rfd`, D-Bus,
+/// no GTK).
+#[cfg(not(target_arch = "wasm32"))]
+pub struct PortalDialog;
+
+/// Why the desktop cannot show a portal dialog, judged from the
+/// environment (`None`: it has a session bus, so it may).
+#[cfg(not(target_arch = "wasm32"))]
+pub fn portal_unavailable(env: impl Fn(&str) -> Option<String>) -> Option<String> {
+    let bus_address = env("DBUS_SESSION_BUS_ADDRESS").filter(|a| !a.is_empty());
+    let bus_socket = env("XDG_RUNTIME_DIR")
+        .map(|dir| std::path::Path::new(&dir).join("bus"))
+        .filter(|socket| socket.exists());
+    (bus_address.is_none() && bus_socket.is_none())
+        .then(|| "this desktop has no D-Bus session bus for the file portal".to_owned())
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+impl FileDialog for PortalDialog {
+    fn choose(
+        &self,
+        request: FileRequest,
+        name: &str,
+    ) -> Result<Option<std::path::PathBuf>, String> {
+        if let Some(why) = portal_unavailable(|key| std::env::var(key).ok()) {
+            return Err(why);
+        }
+        let extension = name.rsplit('.').next().unwrap_or_default();
+        let dialog = rfd::FileDialog::new()
+            .set_title(request.title())
+            .set_file_name(name)
+            .add_filter(request.mime(), &[extension]);
+        let started = std::time::Instant::now();
+        let chosen = match request {
+            FileRequest::OpenSession | FileRequest::ImportCsv => dialog.pick_file(),
+            _ => dialog.save_file(),
+        };
+        // rfd reports a portal that is missing or refused like a cancel;
+        // no person cancels a dialog within a fifth of a second.
+        if chosen.is_none() && started.elapsed().as_secs_f64() < 0.2 {
+            return Err("the desktop's file portal did not answer".into());
+        }
+        Ok(chosen)
+    }
+}
+
+/// The desktop: the system file dialog when there is one (else, or when it
+/// fails, a path prompt), files dropped on the window, the status kept for
+/// tests.
 #[cfg(not(target_arch = "wasm32"))]
 #[derive(Default)]
 pub struct NativePlatform {
@@ -135,6 +194,18 @@ pub struct NativePlatform {
     events: Vec<PlatformEvent>,
     /// The last published status (what `lfdStatus` is in the page).
     pub status: String,
+    dialog: Option<std::sync::Arc<dyn FileDialog>>,
+    /// A dialog open on its own thread, and what it was for.
+    pending: Option<PendingDialog>,
+    ctx: Option<egui::Context>,
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+struct PendingDialog {
+    request: FileRequest,
+    name: String,
+    bytes: Option<Vec<u8>>,
+    answer: std::sync::mpsc::Receiver<Result<Option<std::path::PathBuf>, String>>,
 }
 
 #[cfg(not(target_arch = "wasm32"))]
@@ -147,6 +218,88 @@ struct Prompt {
 
 #[cfg(not(target_arch = "wasm32"))]
 impl NativePlatform {
+    /// Opens and saves through `dialog` (e.g. [`PortalDialog`]).
+    pub fn with_dialog(dialog: std::sync::Arc<dyn FileDialog>) -> Self {
+        Self {
+            dialog: Some(dialog),
+            ..Self::default()
+        }
+    }
+
+    /// The path prompt is showing (the fallback when there is no dialog).
+    pub fn prompt_open(&self) -> bool {
+        self.prompt.is_some()
+    }
+
+    /// A system dialog is open.
+    pub fn dialog_open(&self) -> bool {
+        self.pending.is_some()
+    }
+
+    /// Asks the dialog on its own thread (it blocks until the user
+    /// answers; the window keeps painting); without one, the prompt.
+    fn choose(&mut self, request: FileRequest, name: &str, bytes: Option<Vec<u8>>) {
+        let Some(dialog) = self.dialog.clone() else {
+            self.prompt = Some(Prompt {
+                request,
+                path: name.to_owned(),
+                bytes,
+            });
+            return;
+        };
+        let (send, answer) = std::sync::mpsc::channel();
+        let (thread_name, ctx) = (name.to_owned(), self.ctx.clone());
+        std::thread::spawn(move || {
+            let _ = send.send(dialog.choose(request, &thread_name));
+            if let Some(ctx) = ctx {
+                ctx.request_repaint();
+            }
+        });
+        self.pending = Some(PendingDialog {
+            request,
+            name: name.to_owned(),
+            bytes,
+            answer,
+        });
+    }
+
+    /// Acts on the dialog's answer once it has one.
+    fn poll_dialog(&mut self) {
+        let Some(pending) = self.pending.take() else {
+            return;
+        };
+        let answer = match pending.answer.try_recv() {
+            Ok(answer) => answer,
+            Err(std::sync::mpsc::TryRecvError::Empty) => {
+                self.pending = Some(pending);
+                return;
+            }
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                Err("the file dialog closed without an answer".into())
+            }
+        };
+        match answer {
+            Ok(Some(path)) => {
+                let path = path.display().to_string();
+                match &pending.bytes {
+                    Some(bytes) => self.write_path(&path, bytes),
+                    None => self.open_path(&path),
+                }
+            }
+            Ok(None) => {}
+            Err(why) => {
+                self.events.push(PlatformEvent::Notice(Notice::info(format!(
+                    "No system file dialog ({why}): type a path instead."
+                ))));
+                self.prompt = Some(Prompt {
+                    request: pending.request,
+                    path: pending.name,
+                    bytes: pending.bytes,
+                });
+            }
+        }
+    }
+
     fn open_path(&mut self, path: &str) {
         match std::fs::read(path) {
             Ok(bytes) => self.events.push(PlatformEvent::Opened {
@@ -171,22 +324,19 @@ impl NativePlatform {
 #[cfg(not(target_arch = "wasm32"))]
 impl Platform for NativePlatform {
     fn pick_file(&mut self, request: FileRequest) {
-        self.prompt = Some(Prompt {
-            request,
-            path: request.default_name().to_owned(),
-            bytes: None,
-        });
+        if self.pending.is_none() {
+            self.choose(request, request.default_name(), None);
+        }
     }
 
     fn offer_file(&mut self, request: FileRequest, name: &str, bytes: Vec<u8>) {
-        self.prompt = Some(Prompt {
-            request,
-            path: name.to_owned(),
-            bytes: Some(bytes),
-        });
+        if self.pending.is_none() {
+            self.choose(request, name, Some(bytes));
+        }
     }
 
     fn take_events(&mut self) -> Vec<PlatformEvent> {
+        self.poll_dialog();
         std::mem::take(&mut self.events)
     }
 
@@ -195,6 +345,12 @@ impl Platform for NativePlatform {
     }
 
     fn ui(&mut self, ctx: &egui::Context) {
+        self.ctx = Some(ctx.clone());
+        self.poll_dialog();
+        if self.pending.is_some() {
+            // Keep polling while the dialog is up (its thread also wakes us).
+            ctx.request_repaint_after(std::time::Duration::from_millis(250));
+        }
         for file in ctx.input(|i| i.raw.dropped_files.clone()) {
             let name = file.path().display().to_string();
             let event = match file.bytes() {
