@@ -26,6 +26,9 @@ pub struct StudioApp {
     pub unreadable_autosave: Option<String>,
 }
 
+/// Seconds of arm computation per frame in the window and the page.
+pub const ARM_FRAME_BUDGET_S: f64 = 0.008;
+
 impl StudioApp {
     /// The autosaved session if there is a readable one, else the sample
     /// (or an empty session when `first_start_blank`).
@@ -48,6 +51,10 @@ impl StudioApp {
             None => (fresh(), None),
         };
         let mut studio = Studio::new(session);
+        // The window never waits for the arm: its run is computed a few
+        // milliseconds per frame, with a progress bar (a frame at 60 Hz is
+        // 16.7 ms; this leaves room for the fit and the painting).
+        studio.derived.arm_frame_budget = Some(ARM_FRAME_BUDGET_S);
         if let Some(render_state) = &cc.wgpu_render_state {
             crate::scene3d::install(render_state);
             studio.ui.gpu_scene = true;

@@ -8,7 +8,7 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-use lfd_core::arm::{WritingRun, WritingRunSettings};
+use lfd_core::arm::{JobProgress, WritingRun, WritingRunJob, WritingRunSettings};
 use lfd_core::dtw::{dtw_strokes, DtwParams, DtwResult};
 use lfd_core::gmm::{GmmFit, GmmParams};
 use lfd_core::metrics::{evaluate, mean_stroke, Metrics};
@@ -74,12 +74,23 @@ pub struct DtwPair {
     pub texture: Option<(usize, egui::TextureHandle)>,
 }
 
+/// What an arm run is computed from: the movement, the fit it came from,
+/// the settings.
+type ArmKey = (Stroke, u64, WritingRunSettings);
+
 /// The arm writing the selected model.
 pub struct ArmRun {
-    key: (Stroke, u64, WritingRunSettings),
+    key: ArmKey,
     pub run: Result<WritingRun, AppError>,
-    /// Seconds the computation took.
+    /// Seconds of computation (the sum of its steps).
     pub seconds: f64,
+}
+
+/// An arm run being computed a few milliseconds per frame.
+struct ArmJob {
+    key: ArmKey,
+    job: WritingRunJob,
+    seconds: f64,
 }
 
 /// EM replayed iteration by iteration on the current aligned demos.
@@ -98,6 +109,13 @@ pub struct Derived {
     extent: Option<(u64, f64)>,
     dtw: Option<DtwPair>,
     arm: Option<ArmRun>,
+    arm_job: Option<ArmJob>,
+    /// The run the user stopped (not restarted until something changes).
+    arm_cancelled: Option<ArmKey>,
+    /// Seconds of arm work per frame (`None`: all at once, as headless
+    /// rendering, tests and benchmarks want; the window sets a budget so a
+    /// long run never stalls a frame).
+    pub arm_frame_budget: Option<f64>,
     teach: Option<EmTeach>,
 }
 
@@ -243,20 +261,93 @@ impl Derived {
         };
         let key = (movement, self.fitter.serial, content.arm.run_settings());
         if self.arm.as_ref().is_some_and(|a| a.key == key) {
+            self.arm_job = None;
             return;
         }
-        let started = clock();
-        let run =
-            WritingRun::compute(&key.0, &out.alignment.aligned, &key.2).map_err(AppError::from);
-        self.arm = Some(ArmRun {
-            key,
-            run,
-            seconds: clock() - started,
-        });
+        if self.arm_cancelled.as_ref() == Some(&key) {
+            return;
+        }
+        self.arm_cancelled = None;
+        if self.arm_job.as_ref().is_none_or(|j| j.key != key) {
+            match WritingRunJob::new(&key.0, &out.alignment.aligned, &key.2) {
+                Ok(job) => {
+                    self.arm_job = Some(ArmJob {
+                        key,
+                        job,
+                        seconds: 0.0,
+                    });
+                }
+                Err(e) => {
+                    self.arm_job = None;
+                    self.arm = Some(ArmRun {
+                        key,
+                        run: Err(e.into()),
+                        seconds: 0.0,
+                    });
+                    return;
+                }
+            }
+        }
+        self.step_arm();
     }
 
+    /// Steps the arm job until it is done or the frame's budget is spent.
+    fn step_arm(&mut self) {
+        let Some(mut job) = self.arm_job.take() else {
+            return;
+        };
+        let started = clock();
+        let finished = loop {
+            match job.job.step() {
+                Ok(Some(run)) => break Some(Ok(run)),
+                Err(e) => break Some(Err(AppError::from(e))),
+                Ok(None) => {
+                    if self
+                        .arm_frame_budget
+                        .is_some_and(|budget| clock() - started >= budget)
+                    {
+                        break None;
+                    }
+                }
+            }
+        };
+        job.seconds += clock() - started;
+        match finished {
+            Some(run) => {
+                self.arm = Some(ArmRun {
+                    key: job.key,
+                    run,
+                    seconds: job.seconds,
+                });
+            }
+            None => self.arm_job = Some(job),
+        }
+    }
+
+    /// The last finished arm run (while a new one computes, the one before).
     pub fn arm(&self) -> Option<&ArmRun> {
         self.arm.as_ref()
+    }
+
+    /// How far the arm run being computed has come.
+    pub fn arm_progress(&self) -> Option<JobProgress> {
+        self.arm_job.as_ref().map(|j| j.job.progress())
+    }
+
+    /// Stops the arm run being computed; it is not restarted until the
+    /// movement or the settings change, or [`Self::resume_arm`].
+    pub fn cancel_arm(&mut self) {
+        if let Some(job) = self.arm_job.take() {
+            self.arm_cancelled = Some(job.key);
+        }
+    }
+
+    pub fn arm_cancelled(&self) -> bool {
+        self.arm_cancelled.is_some()
+    }
+
+    pub fn resume_arm(&mut self) {
+        self.arm_cancelled = None;
     }
 
     /// The DTW of demos `pair`, computed when the demos, the pair, the band

@@ -329,6 +329,16 @@ pub struct Isolation {
 /// child; it is reported with its seed and the run goes on from the next
 /// case in a new child.
 pub fn supervise(plan: Plan, isolation: &Isolation) -> Report {
+    supervise_with_progress(plan, isolation, |_| {})
+}
+
+/// [`supervise`], calling `progress` with the report so far after every
+/// 10 000 cases (the long run prints it).
+pub fn supervise_with_progress(
+    plan: Plan,
+    isolation: &Isolation,
+    mut progress: impl FnMut(&Report),
+) -> Report {
     use std::io::BufRead;
     use std::process::{Command, Stdio};
     use std::sync::mpsc;
@@ -385,6 +395,9 @@ pub fn supervise(plan: Plan, isolation: &Isolation) -> Report {
                     Some(Event::Started(case)) => current = Some(case),
                     Some(event @ Event::Finished { case, .. }) => {
                         report.record(&plan, event);
+                        if report.cases % 10_000 == 0 {
+                            progress(&report);
+                        }
                         next = case + 1;
                         current = None;
                     }

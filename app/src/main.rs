@@ -89,7 +89,15 @@ mod native {
 
     fn fuzz(plan: lfd_studio::fuzz::Plan, isolation: &lfd_studio::fuzz::Isolation) {
         let started = std::time::Instant::now();
-        let report = lfd_studio::fuzz::supervise(plan, isolation);
+        let report = lfd_studio::fuzz::supervise_with_progress(plan, isolation, |so_far| {
+            eprintln!(
+                "{} of {} cases, {:.0} s, {} failures",
+                so_far.cases,
+                plan.cases,
+                started.elapsed().as_secs_f64(),
+                so_far.failures.len()
+            );
+        });
         println!(
             "{} cases in {:.0} s: {} sessions loaded, {} through the whole chain, {} CSVs imported, \
              slowest case {:.3} s, {} failures",

@@ -43,6 +43,9 @@ pub struct Status {
     /// BIC chose the largest K allowed (`None`: K was not chosen by BIC).
     pub bic_at_upper_bound: Option<bool>,
     pub arm: Option<ArmStatus>,
+    /// An arm run being computed over frames: fraction done and stage.
+    pub arm_progress: Option<(f64, &'static str)>,
+    pub arm_cancelled: bool,
 }
 
 /// The arm's run and playback.
@@ -123,6 +126,11 @@ impl Status {
                 .count(),
             bic_at_upper_bound: fitter.bic.as_ref().map(|b| b.at_upper_bound),
             arm: arm_status(studio),
+            arm_progress: studio
+                .derived
+                .arm_progress()
+                .map(|p| (p.fraction(), p.stage)),
+            arm_cancelled: studio.derived.arm_cancelled(),
         }
     }
 

@@ -177,3 +177,52 @@ fn an_empty_session_explains_instead_of_failing() {
     h.get_by_label("Draw demonstrations: the arm writes the selected model.");
     let _ = View::Arm;
 }
+
+/// In the window the arm's run is computed a few milliseconds per frame:
+/// the progress bar rises frame by frame, Cancel stops it (and it stays
+/// stopped until asked), "Run it" resumes, and the finished run is the one
+/// computed all at once.
+#[test]
+fn the_arm_run_spreads_over_frames_with_progress_and_cancel() {
+    let mut all_at_once = harness(Session::sample());
+    open_arm(&mut all_at_once);
+    let expected = status(&all_at_once)["arm"].clone();
+
+    let mut studio = Studio::new(Session::sample());
+    studio.ui.show_hud = false;
+    // A budget so small that every frame does one step.
+    studio.derived.arm_frame_budget = Some(1e-9);
+    let mut h = Harness::builder()
+        .with_size(Vec2::new(1000.0, 700.0))
+        .build_ui_state(|ui, studio: &mut Studio| studio.ui(ui), studio);
+    h.run_steps(2);
+    h.key_press(egui::Key::A);
+    h.run_steps(2);
+    let first = status(&h)["arm_progress"][0].as_f64().unwrap();
+    assert!(first > 0.0 && first < 1.0, "{}", status(&h));
+    assert!(status(&h)["arm"].is_null(), "nothing finished yet");
+    h.get_by_label("Cancel").click();
+    h.run_steps(3);
+    assert!(status(&h)["arm_progress"].is_null());
+    assert_eq!(status(&h)["arm_cancelled"], true);
+    h.get_by_label("Run it").click();
+    // The click is seen in the next frame, the job starts in the one after.
+    h.run_steps(2);
+    assert_eq!(status(&h)["arm_cancelled"], false);
+    let mut frames = 0;
+    let mut last = 0.0;
+    while let Some(fraction) = {
+        h.run_steps(1);
+        status(&h)["arm_progress"][0].as_f64()
+    } {
+        assert!(fraction >= last, "progress never goes back");
+        last = fraction;
+        frames += 1;
+        assert!(frames < 10_000);
+    }
+    assert!(frames > 5, "{frames} frames");
+    let mut got = status(&h)["arm"].clone();
+    // Only the time it took differs.
+    got["compute_ms"] = expected["compute_ms"].clone();
+    assert_eq!(got, expected);
+}

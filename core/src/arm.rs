@@ -711,7 +711,14 @@ impl WritingPlan {
 
     /// IK targets, one per sample.
     pub fn targets(&self) -> Vec<IkTarget> {
+        self.targets_between(0, self.tips.len())
+    }
+
+    /// The IK targets of samples `from..to`.
+    pub fn targets_between(&self, from: usize, to: usize) -> Vec<IkTarget> {
         self.tips
+            .get(from..to)
+            .unwrap_or_default()
             .iter()
             .map(|&tip| IkTarget {
                 tip,
@@ -1237,24 +1244,34 @@ pub fn iterative_learning_control(
     let mut command = desired.clone();
     let mut out = Vec::with_capacity(trials);
     for _ in 0..trials {
-        let executed = dynamics.simulate(&command)?;
-        let rmse = executed.rmse(desired)?;
-        let next = JointTrajectory {
-            dt: command.dt,
-            joints: command
-                .joints
-                .iter()
-                .zip(executed.joints.iter().zip(&desired.joints))
-                .map(|(u, (y, d))| u - (y - d) * learning_rate)
-                .collect(),
-        };
-        out.push(IlcTrial {
-            commanded: std::mem::replace(&mut command, next),
-            executed,
-            rmse,
-        });
+        out.push(ilc_trial(dynamics, &mut command, desired, learning_rate)?);
     }
     Ok(out)
+}
+
+/// One ILC trial: run `command`, then correct it for the next trial.
+fn ilc_trial(
+    dynamics: &JointDynamics,
+    command: &mut JointTrajectory,
+    desired: &JointTrajectory,
+    learning_rate: f64,
+) -> Result<IlcTrial> {
+    let executed = dynamics.simulate(command)?;
+    let rmse = executed.rmse(desired)?;
+    let next = JointTrajectory {
+        dt: command.dt,
+        joints: command
+            .joints
+            .iter()
+            .zip(executed.joints.iter().zip(&desired.joints))
+            .map(|(u, (y, d))| u - (y - d) * learning_rate)
+            .collect(),
+    };
+    Ok(IlcTrial {
+        commanded: std::mem::replace(command, next),
+        executed,
+        rmse,
+    })
 }
 
 // ---------------------------------------------------------------------------
@@ -1317,6 +1334,206 @@ pub struct WritingRun {
     pub tip_rmse: Vec<f64>,
 }
 
+/// IK samples one [`WritingRunJob::step`] solves (a few milliseconds).
+pub const IK_SAMPLES_PER_STEP: usize = 1000;
+
+/// How far a [`WritingRunJob`] has come, in units of work (an IK sample, or
+/// a simulated sample of one ILC trial).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JobProgress {
+    pub done: usize,
+    pub total: usize,
+    /// What it is doing now.
+    pub stage: &'static str,
+}
+
+impl JobProgress {
+    pub fn fraction(&self) -> f64 {
+        self.done as f64 / self.total.max(1) as f64
+    }
+}
+
+/// A [`WritingRun`] computed in bounded steps, so a caller can spread it
+/// over frames, show its progress and drop it to cancel. The movement and
+/// the demos are mapped together onto the page (canvas y down → page up
+/// away from the robot), so they share one scale; then each path is solved
+/// by IK [`IK_SAMPLES_PER_STEP`] samples per step, then one ILC trial per
+/// step.
+pub struct WritingRunJob {
+    arm: Arm,
+    page: Page,
+    mapping: PageMapping,
+    settings: WritingRunSettings,
+    ik: IkOptions,
+    /// Plans of the movement (first) and of every demo.
+    plans: Vec<WritingPlan>,
+    /// IK solutions of the path being solved, and of those done.
+    solving: Vec<IkSolution>,
+    solved: Vec<Writing>,
+    /// The ILC state once every path is solved.
+    ilc: Option<IlcState>,
+    done: usize,
+    total: usize,
+}
+
+struct IlcState {
+    dynamics: JointDynamics,
+    command: JointTrajectory,
+    trials: Vec<IlcTrial>,
+}
+
+impl WritingRunJob {
+    /// Checks the settings and plans every path (cheap); no IK yet.
+    pub fn new(movement: &Stroke, demos: &[Stroke], settings: &WritingRunSettings) -> Result<Self> {
+        if !(1..=MAX_ILC_TRIALS).contains(&settings.ilc_trials) {
+            return Err(Error::invalid(
+                "trials",
+                format!("must be 1…{MAX_ILC_TRIALS}, got {}", settings.ilc_trials),
+            ));
+        }
+        let rate = settings.learning_rate;
+        if !(rate.is_finite() && rate > 0.0 && rate <= 2.0) {
+            return Err(Error::invalid("learning_rate", "must be in (0, 2]"));
+        }
+        let page = Page::default();
+        let motion = PenMotion {
+            time_scale: settings.slowdown,
+            ..PenMotion::default()
+        };
+        let mut everything: Vec<Stroke> = demos.to_vec();
+        everything.push(movement.clone());
+        let mapping = PageMapping::fit(&everything, &page, settings.page_fill, true)?;
+        let plans = std::iter::once(movement)
+            .chain(demos)
+            .map(|stroke| plan_writing(std::slice::from_ref(stroke), &page, &mapping, &motion))
+            .collect::<Result<Vec<_>>>()?;
+        if plans.iter().any(|p| p.tips.is_empty()) {
+            return Err(Error::TooFewSamples { needed: 1, got: 0 });
+        }
+        let ik_samples: usize = plans.iter().map(|p| p.tips.len()).sum();
+        let total = ik_samples + settings.ilc_trials * plans[0].tips.len();
+        Ok(Self {
+            arm: Arm::baxter_left(),
+            page,
+            mapping,
+            settings: settings.clone(),
+            ik: IkOptions::default(),
+            plans,
+            solving: Vec::new(),
+            solved: Vec::new(),
+            ilc: None,
+            done: 0,
+            total,
+        })
+    }
+
+    pub fn progress(&self) -> JobProgress {
+        let stage = match (&self.ilc, self.solved.len()) {
+            (Some(_), _) => "iterative learning control",
+            (None, 0) => "inverse kinematics of the movement",
+            (None, _) => "inverse kinematics of the demonstrations",
+        };
+        JobProgress {
+            done: self.done,
+            total: self.total,
+            stage,
+        }
+    }
+
+    /// Does one bounded piece of the work; the finished run once it is all
+    /// done.
+    pub fn step(&mut self) -> Result<Option<WritingRun>> {
+        if self.ilc.is_none() {
+            self.step_ik()?;
+            return Ok(None);
+        }
+        let Some(ilc) = self.ilc.as_mut() else {
+            return Ok(None);
+        };
+        let desired = &self.solved[0].commanded;
+        let trial = ilc_trial(
+            &ilc.dynamics,
+            &mut ilc.command,
+            desired,
+            self.settings.learning_rate,
+        )?;
+        ilc.trials.push(trial);
+        self.done += desired.len();
+        if ilc.trials.len() < self.settings.ilc_trials {
+            return Ok(None);
+        }
+        let trials = std::mem::take(&mut ilc.trials);
+        self.ilc = None;
+        let mut solved = std::mem::take(&mut self.solved).into_iter();
+        let Some(writing) = solved.next() else {
+            return Err(Error::NoDemonstrations);
+        };
+        let desired_tips = self.arm.pen_path(&writing.commanded);
+        let trial_tips: Vec<Vec<Vector3<f64>>> = trials
+            .iter()
+            .map(|t| self.arm.pen_path(&t.executed))
+            .collect();
+        let tip_rmse = trial_tips
+            .iter()
+            .map(|tips| tip_rmse(&desired_tips, tips))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Some(WritingRun {
+            arm: self.arm.clone(),
+            page: self.page.clone(),
+            mapping: self.mapping,
+            writing,
+            demo_joints: solved.map(|w| w.commanded).collect(),
+            trials,
+            trial_tips,
+            tip_rmse,
+        }))
+    }
+
+    /// IK of the next [`IK_SAMPLES_PER_STEP`] samples of the current path,
+    /// each warm-started from the one before (as [`Arm::follow`]).
+    fn step_ik(&mut self) -> Result<()> {
+        let index = self.solved.len();
+        let plan = &self.plans[index];
+        let from = self.solving.len();
+        let to = (from + IK_SAMPLES_PER_STEP).min(plan.tips.len());
+        let seed = self
+            .solving
+            .last()
+            .map_or_else(Arm::writing_posture, |s| s.joints);
+        let targets = plan.targets_between(from, to);
+        self.solving
+            .extend(self.arm.follow(&targets, &seed, &self.ik));
+        self.done += to - from;
+        if to < plan.tips.len() {
+            return Ok(());
+        }
+        let solutions = std::mem::take(&mut self.solving);
+        self.solved.push(Writing {
+            plan: plan.clone(),
+            commanded: JointTrajectory {
+                dt: plan.dt,
+                joints: solutions.iter().map(|s| s.joints).collect(),
+            },
+            tip_errors: solutions.iter().map(|s| s.position_error).collect(),
+            axis_errors: solutions.iter().map(|s| s.axis_error).collect(),
+        });
+        if self.solved.len() == self.plans.len() {
+            let commanded = &self.solved[0].commanded;
+            self.ilc = Some(IlcState {
+                dynamics: JointDynamics::baxter(
+                    &self.arm,
+                    &commanded.joints[0],
+                    self.settings.bandwidth,
+                    self.settings.zeta,
+                )?,
+                command: commanded.clone(),
+                trials: Vec::new(),
+            });
+        }
+        Ok(())
+    }
+}
+
 /// RMSE between two pen paths of equal length (metres).
 pub fn tip_rmse(desired: &[Vector3<f64>], executed: &[Vector3<f64>]) -> Result<f64> {
     if desired.len() != executed.len() || desired.is_empty() {
@@ -1338,62 +1555,19 @@ pub fn tip_rmse(desired: &[Vector3<f64>], executed: &[Vector3<f64>]) -> Result<f
 }
 
 impl WritingRun {
-    /// Plans, solves, simulates and learns: the movement and the demos are
-    /// mapped together onto the page (canvas y down → page up away from the
-    /// robot), so they share one scale.
+    /// Plans, solves, simulates and learns in one go (see
+    /// [`WritingRunJob`] for the same work in steps).
     pub fn compute(
         movement: &Stroke,
         demos: &[Stroke],
         settings: &WritingRunSettings,
     ) -> Result<Self> {
-        let arm = Arm::baxter_left();
-        let page = Page::default();
-        let motion = PenMotion {
-            time_scale: settings.slowdown,
-            ..PenMotion::default()
-        };
-        let ik = IkOptions::default();
-        let mut everything: Vec<Stroke> = demos.to_vec();
-        everything.push(movement.clone());
-        let mapping = PageMapping::fit(&everything, &page, settings.page_fill, true)?;
-        let write = |stroke: &Stroke| -> Result<Writing> {
-            let plan = plan_writing(std::slice::from_ref(stroke), &page, &mapping, &motion)?;
-            arm.write(&plan, &Arm::writing_posture(), &ik)
-        };
-        let writing = write(movement)?;
-        let demo_joints = demos
-            .iter()
-            .map(|d| write(d).map(|w| w.commanded))
-            .collect::<Result<Vec<_>>>()?;
-        let dynamics = JointDynamics::baxter(
-            &arm,
-            &writing.commanded.joints[0],
-            settings.bandwidth,
-            settings.zeta,
-        )?;
-        let trials = iterative_learning_control(
-            &dynamics,
-            &writing.commanded,
-            settings.ilc_trials,
-            settings.learning_rate,
-        )?;
-        let desired_tips = arm.pen_path(&writing.commanded);
-        let trial_tips: Vec<Vec<Vector3<f64>>> =
-            trials.iter().map(|t| arm.pen_path(&t.executed)).collect();
-        let tip_rmse = trial_tips
-            .iter()
-            .map(|tips| tip_rmse(&desired_tips, tips))
-            .collect::<Result<Vec<_>>>()?;
-        Ok(Self {
-            arm,
-            page,
-            mapping,
-            writing,
-            demo_joints,
-            trials,
-            trial_tips,
-            tip_rmse,
-        })
+        let mut job = WritingRunJob::new(movement, demos, settings)?;
+        loop {
+            if let Some(run) = job.step()? {
+                return Ok(run);
+            }
+        }
     }
 
     /// Seconds the writing takes.

@@ -606,3 +606,75 @@ fn trajectory_interpolation_is_clamped_and_linear() {
     };
     assert!(empty.at(0.0).is_none());
 }
+
+/// The run in steps is the same work as the separate pieces in one go: IK of
+/// the movement's and each demo's plan (`Arm::write`, warm-started along the
+/// path) and ILC on the movement — equal to the last bit; progress rises by
+/// at most one step's work and ends at its total.
+#[test]
+fn a_writing_run_in_steps_equals_the_pieces_in_one_go() {
+    use lfd_core::arm::{WritingRunJob, IK_SAMPLES_PER_STEP};
+    let strokes = character();
+    let joined = lfd_core::trajectory::Demonstration::new(strokes.clone())
+        .unwrap()
+        .concatenated();
+    let settings = WritingRunSettings {
+        ilc_trials: 4,
+        ..WritingRunSettings::default()
+    };
+    let mut job = WritingRunJob::new(&joined, &strokes, &settings).unwrap();
+    let total = job.progress().total;
+    let mut steps = 0;
+    let mut last_done = 0;
+    let run = loop {
+        steps += 1;
+        let outcome = job.step().unwrap();
+        let progress = job.progress();
+        assert!(progress.done > last_done && progress.done <= total);
+        last_done = progress.done;
+        if let Some(run) = outcome {
+            break run;
+        }
+    };
+    assert_eq!(last_done, total);
+
+    let page = Page::default();
+    let motion = PenMotion {
+        time_scale: settings.slowdown,
+        ..PenMotion::default()
+    };
+    let mut everything = strokes.clone();
+    everything.push(joined.clone());
+    let mapping = PageMapping::fit(&everything, &page, settings.page_fill, true).unwrap();
+    let arm = Arm::baxter_left();
+    let write = |s: &Stroke| {
+        let plan = plan_writing(std::slice::from_ref(s), &page, &mapping, &motion).unwrap();
+        arm.write(&plan, &Arm::writing_posture(), &IkOptions::default())
+            .unwrap()
+    };
+    let writing = write(&joined);
+    assert_eq!(run.writing, writing);
+    for (demo, joints) in strokes.iter().zip(&run.demo_joints) {
+        assert_eq!(joints, &write(demo).commanded);
+    }
+    let dynamics = JointDynamics::baxter(
+        &arm,
+        &writing.commanded.joints[0],
+        settings.bandwidth,
+        settings.zeta,
+    )
+    .unwrap();
+    let trials =
+        iterative_learning_control(&dynamics, &writing.commanded, 4, settings.learning_rate)
+            .unwrap();
+    assert_eq!(run.trials, trials);
+    // Every path in chunks of IK_SAMPLES_PER_STEP, then one step per trial.
+    let chunks: usize = std::iter::once(&joined)
+        .chain(&strokes)
+        .map(|s| {
+            let plan = plan_writing(std::slice::from_ref(s), &page, &mapping, &motion).unwrap();
+            plan.tips.len().div_ceil(IK_SAMPLES_PER_STEP)
+        })
+        .sum();
+    assert_eq!(steps, chunks + 4);
+}

@@ -23,6 +23,34 @@ const ARM_NEEDS: Needs = Needs {
     arm: true,
 };
 
+/// While an arm run computes (a few milliseconds per frame): what it is
+/// doing, how far it is, and a button that stops it; once stopped, one that
+/// runs it again.
+fn job_bar(ui: &mut egui::Ui, derived: &mut crate::derived::Derived) {
+    if let Some(progress) = derived.arm_progress() {
+        ui.horizontal(|ui| {
+            ui.add(
+                egui::ProgressBar::new(progress.fraction() as f32)
+                    .desired_width(220.0)
+                    .show_percentage(),
+            );
+            ui.label(format!("computing the arm: {}", progress.stage));
+            if ui.button("Cancel").clicked() {
+                derived.cancel_arm();
+            }
+        });
+        ui.ctx().request_repaint();
+    } else if derived.arm_cancelled() {
+        ui.horizontal(|ui| {
+            ui.label("The arm run was stopped.");
+            if ui.button("Run it").clicked() {
+                derived.resume_arm();
+                ui.ctx().request_repaint();
+            }
+        });
+    }
+}
+
 /// Shows the run, or why there is none.
 fn with_run(
     ui: &mut egui::Ui,
@@ -64,6 +92,7 @@ impl ViewPanel for ArmView {
     }
 
     fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+        job_bar(ui, &mut studio.derived);
         let Studio {
             doc,
             derived,
@@ -110,6 +139,7 @@ impl ViewPanel for JointsView {
     }
 
     fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+        job_bar(ui, &mut studio.derived);
         with_run(ui, &studio.derived, |ui, run| {
             joint_plots(ui, run, &studio.doc.content().arm);
         });
