@@ -45,6 +45,10 @@ pub const COORDINATE: f64 = 1e9;
 pub const DEMOS: usize = 10_000;
 pub const SAMPLES: usize = 2_000_000;
 pub const DEMO_SECONDS: f64 = 600.0;
+/// Rows the GMM is fitted on (demos × resample): 1 000 demos at the
+/// slider's 400 samples; beyond it one EM iteration takes longer than a
+/// frame.
+pub const FIT_ROWS: usize = 400_000;
 
 fn out_of<T: std::fmt::Display>(path: &str, value: T, range: &str) -> AppError {
     AppError::Session(format!("{path} is {value}, outside {range}"))

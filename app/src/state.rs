@@ -217,7 +217,14 @@ impl Studio {
 
     /// Replaces the demos with those of a CSV file (undoable).
     pub fn import_csv_text(&mut self, name: &str, text: &str) -> bool {
-        match demos_from_csv(text) {
+        // The imported demos are held to the same limits as a session's.
+        let checked = demos_from_csv(text).and_then(|demos| {
+            let mut candidate = self.session();
+            candidate.content.demos = demos;
+            candidate.check()?;
+            Ok(candidate.content.demos)
+        });
+        match checked {
             Ok(demos) => {
                 let n = demos.len();
                 self.doc.edit(|c| c.demos = demos);

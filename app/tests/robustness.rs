@@ -34,6 +34,14 @@ fn bad_sessions_fail_with_a_located_error_and_change_nothing() {
         (sample_with(|v| v["params"]["resample"] = u64::MAX.into()), "params.resample"),
         (sample_with(|v| v["params"]["resample"] = 9000.into()), "params.resample is 9000, outside 2…2000"),
         (
+            sample_with(|v| {
+                let demo = v["demos"][0].clone();
+                v["demos"] = serde_json::Value::Array(vec![demo; 300]);
+                v["params"]["resample"] = 2000.into();
+            }),
+            "300 demos × params.resample 2000 = 600000 fit rows, more than a fit may have (400000)",
+        ),
+        (
             sample_with(|v| v["models"]["settings"]["dmp"] = serde_json::json!({"basis": u64::MAX})),
             "models.settings.dmp: basis",
         ),
@@ -112,6 +120,15 @@ fn bad_csvs_say_where_and_an_import_is_undoable() {
         (
             "demo,stroke,t,x\n0,0,0,1\n0,0,1,2\n",
             "demo 0 of this CSV has 1 coordinates",
+        ),
+        // The session's limits hold for an import too.
+        (
+            "demo,stroke,t,x,y\n0,0,0,1e150,2\n0,0,1,3,4\n",
+            "demos[0].strokes[0].pos[0][0] is 1e150",
+        ),
+        (
+            "demo,stroke,t,x,y\n0,0,0,1,2\n0,0,5000,3,4\n",
+            "demos[0].strokes[0] duration (s) is 5000",
         ),
     ] {
         assert!(!studio.import_csv_text("bad.csv", csv));

@@ -394,7 +394,7 @@ impl Session {
     }
 
     /// Every range and cross-field rule serde cannot express.
-    fn check(&self) -> Result<(), AppError> {
+    pub(crate) fn check(&self) -> Result<(), AppError> {
         use crate::limits::{self as lim, check_f64, check_point, check_usize};
         let bad = |m: String| AppError::Session(m);
         let c = &self.content;
@@ -453,6 +453,15 @@ impl Session {
         check_usize("params.max_k", p.max_k, &lim::K)?;
         check_usize("params.band", p.band, &lim::BAND)?;
         check_usize("params.resample", p.resample, &lim::RESAMPLE)?;
+        if c.demos.len() * p.resample > lim::FIT_ROWS {
+            return Err(bad(format!(
+                "{} demos × params.resample {} = {} fit rows, more than a fit may have ({})",
+                c.demos.len(),
+                p.resample,
+                c.demos.len() * p.resample,
+                lim::FIT_ROWS
+            )));
+        }
         check_f64(
             "params.regularization",
             p.regularization,
