@@ -415,7 +415,7 @@ fn malformed_model_files_are_errors_at_load_time() {
     refused::<Dmp>(&dmp, "/goal", json!([1.0]), "dimension");
     refused::<Dmp>(&dmp, "/widths/0", json!(-2.0), "widths");
     refused::<Dmp>(&dmp, "/samples", json!(0), "samples");
-    refused::<Dmp>(&dmp, "/params/n_basis", json!(u64::MAX), "n_basis");
+    refused::<Dmp>(&dmp, "/params/n_basis", json!(100_000), "n_basis");
     refused::<Dmp>(&dmp, "/params/alpha_z", json!(0.0), "alpha_z");
     let mut extra = dmp.clone();
     extra["weightz"] = json!([]);
