@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{ensure_finite, Error, Result};
 
-const LN_2PI: f64 = 1.837_877_066_409_345_5;
+pub(crate) const LN_2PI: f64 = 1.837_877_066_409_345_5;
 
 /// Hyper-parameters of an EM fit; checked by [`GmmParams::check`] before any
 /// work is done.
@@ -761,7 +761,7 @@ impl<'a> Em<'a> {
 
 /// k-means++ seeding (greedy, `2 + ln K` candidates per centre, as
 /// scikit-learn) followed by Lloyd iterations; returns a label per point.
-fn kmeans(
+pub(crate) fn kmeans(
     data: &[f64],
     dim: usize,
     k: usize,

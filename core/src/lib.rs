@@ -11,6 +11,7 @@
 //! - [`dtw`]: dynamic time warping, alignment, medoid, DBA.
 //! - [`gmm`]: Gaussian mixtures by EM, BIC.
 //! - [`gmr`]: Gaussian mixture regression (conditional mean and covariance).
+//! - [`hmm`]: Gaussian hidden Markov models: forward, Viterbi, Baum-Welch.
 //! - [`dmp`]: dynamic movement primitives (one demo) and DMP + GMR (several).
 //! - [`promp`]: probabilistic movement primitives with via-point conditioning.
 //! - [`metrics`]: RMSE, DTW distance, final-point error, jerk.
@@ -48,6 +49,7 @@ pub mod dtw;
 pub mod error;
 pub mod gmm;
 pub mod gmr;
+pub mod hmm;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod lasa;
 pub mod metrics;
