@@ -293,7 +293,7 @@ fn bad_input_is_a_typed_error() {
         .is_err());
     // Identical samples: a finite model, not a singular covariance.
     let flat = Rows::new(vec![1.0; 40], 2).unwrap();
-    let fit = HmmParams::new(2).fit(&[flat.clone()]).unwrap();
+    let fit = HmmParams::new(2).fit(std::slice::from_ref(&flat)).unwrap();
     assert!(fit.log_likelihood.is_finite());
     let model = fit.model;
     assert!(matches!(
