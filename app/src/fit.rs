@@ -119,6 +119,26 @@ impl Fitter {
         params: &FitParams,
         kind: FitKind,
     ) -> lfd_core::Result<PipelineOutput> {
+        // EM's work is rows × components (BIC tries K = 1…max_k): bounded,
+        // so one refit stays near a fifth of a second natively.
+        let components = if params.choose_k_by_bic {
+            params.max_k * (params.max_k + 1) / 2
+        } else {
+            params.k
+        };
+        let work = demos.len() * params.resample * components;
+        if work > crate::limits::FIT_WORK {
+            return Err(lfd_core::Error::InvalidParameter {
+                name: "resample",
+                reason: format!(
+                    "{} demos × {} samples × {components} components is {work} units of EM work, \
+                     more than a live fit does ({}): lower the resample count or K",
+                    demos.len(),
+                    params.resample,
+                    crate::limits::FIT_WORK
+                ),
+            });
+        }
         let mut k = params.k;
         if params.choose_k_by_bic && kind == FitKind::Full {
             let base = pipeline_params(params, params.max_k);

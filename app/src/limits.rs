@@ -49,6 +49,10 @@ pub const DEMO_SECONDS: f64 = 600.0;
 /// slider's 400 samples; beyond it one EM iteration takes longer than a
 /// frame.
 pub const FIT_ROWS: usize = 400_000;
+/// EM work of one fit: rows × components (BIC: rows × Σ K). 10⁶ is ~0.2 s
+/// natively (measured: 400 000 rows × K = 15 took 1.34 s); beyond it the
+/// fit refuses and says what to lower.
+pub const FIT_WORK: usize = 1_000_000;
 
 fn out_of<T: std::fmt::Display>(path: &str, value: T, range: &str) -> AppError {
     AppError::Session(format!("{path} is {value}, outside {range}"))

@@ -263,3 +263,29 @@ fn the_cli_refuses_a_bad_session_with_the_same_message() {
     assert!(!dir.join("out.png").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A session whose fit would be too much work for a live refit loads, says
+/// what to lower, and fits once it is lowered; nothing is lost.
+#[test]
+fn a_fit_beyond_the_work_bound_says_what_to_lower() {
+    let text = sample_with(|v| {
+        let demo = v["demos"][0].clone();
+        v["demos"] = serde_json::Value::Array(vec![demo; 200]);
+        v["params"]["resample"] = 400.into();
+        v["params"]["k"] = 15.into();
+    });
+    let session = Session::from_json(&text).unwrap();
+    let mut studio = Studio::new(session);
+    studio.update_derived();
+    let status = studio.status();
+    let error = status.fit_error.unwrap();
+    assert!(
+        error.contains("200 demos × 400 samples × 15 components is 1200000 units of EM work"),
+        "{error}"
+    );
+    assert_eq!(status.demos, 200);
+    studio.edit(|c| c.params.k = 6);
+    studio.update_derived();
+    assert!(studio.status().fit_error.is_none());
+    assert!(studio.status().fitted);
+}

@@ -6,6 +6,8 @@
 //!
 //! - [`arm`]: the simulated 7-DOF Baxter arm: kinematics, IK, writing on a
 //!   page, PD tracking with dynamics, iterative learning control.
+//! - [`character`]: a taught character's strokes as a library of primitives,
+//!   new characters composed from layouts, strokes and characters recognised.
 //! - [`trajectory`]: strokes and demonstrations, resampling, derivatives,
 //!   smoothing, CSV.
 //! - [`dtw`]: dynamic time warping, alignment, medoid, DBA.
@@ -14,6 +16,8 @@
 //! - [`hmm`]: Gaussian hidden Markov models: forward, Viterbi, Baum-Welch.
 //! - [`dmp`]: dynamic movement primitives (one demo) and DMP + GMR (several).
 //! - [`promp`]: probabilistic movement primitives with via-point conditioning.
+//! - [`segment`]: a recording cut into strokes by pen contact, by speed
+//!   minima and corners, or by Viterbi over chained stroke HMMs.
 //! - [`metrics`]: RMSE, DTW distance, final-point error, jerk.
 //! - [`movement`]: the one interface of every movement model (GMR, DMP,
 //!   DMP+GMR, ProMP): imitate aligned demos → reproduce with a configuration.
@@ -44,6 +48,7 @@ macro_rules! validated_serde {
 }
 
 pub mod arm;
+pub mod character;
 pub mod dmp;
 pub mod dtw;
 pub mod error;
@@ -56,6 +61,7 @@ pub mod metrics;
 pub mod movement;
 pub mod pipeline;
 pub mod promp;
+pub mod segment;
 pub mod trajectory;
 
 pub use error::{Error, Result};
