@@ -12,6 +12,7 @@ ensure_wasm_target
 ensure_wasm_bindgen_cli
 ensure_node
 ensure_lasa
+ensure_layouts
 ensure_headless_gpu
 ensure_chromium
 

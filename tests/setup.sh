@@ -47,6 +47,14 @@ apt_install() {
 
 ensure_node() {
   apt_install "command -v node" nodejs
+  apt_install "command -v npm" npm
+}
+
+# The character layouts the studio embeds (hanzi-writer-data medians, fetched
+# with npm at build time, never committed): assets/layouts/layouts.json.
+ensure_layouts() {
+  ensure_node
+  "$ROOT/assets/layouts/fetch.sh"
 }
 
 # Mesa's CPU Vulkan (lavapipe) for headless wgpu rendering without a GPU.

@@ -6,6 +6,7 @@ set -euo pipefail
 source "$(dirname "$0")/../tests/setup.sh"
 cd "$ROOT"
 ensure_wasm_target
+ensure_layouts
 ensure_wasm_bindgen_cli
 profile="${LFD_WEB_PROFILE:-web-release}"
 log "building the studio for wasm32 (profile $profile)"
