@@ -1385,6 +1385,19 @@ struct IlcState {
 impl WritingRunJob {
     /// Checks the settings and plans every path (cheap); no IK yet.
     pub fn new(movement: &Stroke, demos: &[Stroke], settings: &WritingRunSettings) -> Result<Self> {
+        Self::with_strokes(std::slice::from_ref(movement), demos, settings)
+    }
+
+    /// The movement as several strokes (a character): the pen lifts between
+    /// them and travels above the page.
+    pub fn with_strokes(
+        movement: &[Stroke],
+        demos: &[Stroke],
+        settings: &WritingRunSettings,
+    ) -> Result<Self> {
+        if movement.is_empty() {
+            return Err(Error::NoDemonstrations);
+        }
         if !(1..=MAX_ILC_TRIALS).contains(&settings.ilc_trials) {
             return Err(Error::invalid(
                 "trials",
@@ -1401,12 +1414,17 @@ impl WritingRunJob {
             ..PenMotion::default()
         };
         let mut everything: Vec<Stroke> = demos.to_vec();
-        everything.push(movement.clone());
+        everything.extend_from_slice(movement);
         let mapping = PageMapping::fit(&everything, &page, settings.page_fill, true)?;
-        let plans = std::iter::once(movement)
-            .chain(demos)
-            .map(|stroke| plan_writing(std::slice::from_ref(stroke), &page, &mapping, &motion))
-            .collect::<Result<Vec<_>>>()?;
+        let mut plans = vec![plan_writing(movement, &page, &mapping, &motion)?];
+        for demo in demos {
+            plans.push(plan_writing(
+                std::slice::from_ref(demo),
+                &page,
+                &mapping,
+                &motion,
+            )?);
+        }
         if plans.iter().any(|p| p.tips.is_empty()) {
             return Err(Error::TooFewSamples { needed: 1, got: 0 });
         }
@@ -1562,7 +1580,17 @@ impl WritingRun {
         demos: &[Stroke],
         settings: &WritingRunSettings,
     ) -> Result<Self> {
-        let mut job = WritingRunJob::new(movement, demos, settings)?;
+        Self::compute_strokes(std::slice::from_ref(movement), demos, settings)
+    }
+
+    /// [`Self::compute`] for a movement of several strokes (pen lifts
+    /// between them), e.g. a composed character.
+    pub fn compute_strokes(
+        movement: &[Stroke],
+        demos: &[Stroke],
+        settings: &WritingRunSettings,
+    ) -> Result<Self> {
+        let mut job = WritingRunJob::with_strokes(movement, demos, settings)?;
         loop {
             if let Some(run) = job.step()? {
                 return Ok(run);

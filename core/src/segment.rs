@@ -101,9 +101,9 @@ impl SpeedSegmentation {
 }
 
 /// The movement segments of a continuous recording: runs of samples where
-/// the pen moves (speed ≥ `stop_fraction` × peak), further cut at corners
-/// sharper than `corner_angle`; each run from its first to its last moving
-/// sample.
+/// the pen moves (speed ≥ `stop_fraction` × peak), widened to the speed
+/// minima on either side, further cut at corners sharper than
+/// `corner_angle`.
 pub fn by_speed(recording: &Stroke, params: &SpeedSegmentation) -> Result<Vec<Range<usize>>> {
     params.check()?;
     let n = recording.len();
@@ -120,7 +120,13 @@ pub fn by_speed(recording: &Stroke, params: &SpeedSegmentation) -> Result<Vec<Ra
     };
     let speed = speeds(&smooth)?;
     let peak = speed.iter().copied().fold(0.0, f64::max);
-    if peak <= 0.0 {
+    // A pen that does not move (up to the smoothing's rounding) has no
+    // movement segments.
+    let scale = recording
+        .positions()
+        .iter()
+        .fold(1.0, |m: f64, v| m.max(v.abs()));
+    if peak <= 1e-9 * scale / recording.duration().max(f64::MIN_POSITIVE) {
         return Ok(Vec::new());
     }
     let moving: Vec<bool> = speed
@@ -139,6 +145,19 @@ pub fn by_speed(recording: &Stroke, params: &SpeedSegmentation) -> Result<Vec<Ra
             }
             _ => {}
         }
+    }
+    // Each run reaches out to the speed minima on either side: a stroke
+    // starts where the pen began to speed up, not where it crossed the
+    // threshold (neighbouring segments then meet at the minimum).
+    let mut previous_end = 0;
+    for seg in &mut segments {
+        while seg.start > previous_end && speed[seg.start - 1] <= speed[seg.start] {
+            seg.start -= 1;
+        }
+        while seg.end < n && speed[seg.end] <= speed[seg.end - 1] {
+            seg.end += 1;
+        }
+        previous_end = seg.end;
     }
     // Corners inside a moving run.
     let dim = recording.dim();

@@ -3,8 +3,8 @@
 #![allow(clippy::unwrap_used)] // helpers fail the test loudly, by design
 
 use lfd_core::character::{
-    layouts_from_json, synthetic_demos, HandVariation, Layout, LibraryParams, Placement,
-    StrokeLibrary,
+    layouts_from_json, mean_dtw_distance, synthetic_demos, HandVariation, Layout, LibraryParams,
+    Placement, StrokeLibrary,
 };
 use lfd_core::trajectory::Demonstration;
 
@@ -29,63 +29,222 @@ fn taught(seed: u64) -> (StrokeLibrary, Vec<Demonstration>) {
     (library, demos)
 }
 
+/// The library's primitives are the four strokes of 木 (named by
+/// direction), with every model.
 #[test]
-fn explore() {
-    let (library, _) = taught(2018);
+fn teaching_mu_gives_four_primitives() {
+    let (library, demos) = taught(2018);
+    let names: Vec<&str> = library.primitives.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["横", "竖", "撇", "捺"]);
     for p in &library.primitives {
-        println!("{} len {:.1} dur {:.2}", p.name, p.length, p.duration);
+        assert_eq!(p.aligned.len(), 5);
+        assert_eq!(p.hmm.states(), 4);
+        assert_eq!(p.dmp.dim, 2);
     }
-    println!("placement {:?}", library.placement);
-    for a in &library.primitives {
-        for b in &library.primitives {
-            print!(
-                "{:.3} ",
-                lfd_core::character::mean_dtw_distance(&a.shape, &b.shape).unwrap()
-            );
+    // The placement recovers the box the demos were written in: the hand
+    // moves it by ±4 % and scales it by ±6 %.
+    let placement = library.placement;
+    assert!(
+        (placement.scale / BOX.scale - 1.0).abs() < 0.06,
+        "{placement:?}"
+    );
+    for k in 0..2 {
+        assert!((placement.origin[k] - BOX.origin[k]).abs() < 0.04 * BOX.scale);
+    }
+    // The library (with its models) is part of a session: it round-trips.
+    let json = serde_json::to_string(&library).unwrap();
+    assert_eq!(
+        serde_json::from_str::<StrokeLibrary>(&json).unwrap(),
+        library
+    );
+    // Renaming is data.
+    let mut renamed = library.clone();
+    renamed.rename("捺", "点").unwrap();
+    assert!(renamed.primitive("点").is_some() && renamed.primitive("捺").is_none());
+    assert!(renamed.rename("横", "竖").is_err());
+    let _ = demos;
+}
+
+/// How far the teacher's own strokes are from the layout (mean DTW
+/// distance per stroke, box units): the composed strokes carry this
+/// deviation and the shape difference between the taught stroke and the
+/// target's, so twice it bounds them.
+fn teacher_deviation(library: &StrokeLibrary, demos: &[Demonstration]) -> f64 {
+    let mu = layout("木");
+    let mut worst: f64 = 0.0;
+    for demo in demos {
+        for (k, stroke) in demo.strokes().iter().enumerate() {
+            let in_box: Vec<f64> = stroke
+                .points()
+                .flat_map(|p| library.placement.invert([p[0], p[1]]))
+                .collect();
+            let target = mu
+                .stroke(k)
+                .unwrap()
+                .resample_arc_length(lfd_core::character::SHAPE_SAMPLES)
+                .unwrap();
+            worst = worst.max(mean_dtw_distance(&in_box, target.positions()).unwrap());
         }
-        println!();
+    }
+    worst
+}
+
+/// Words → motion: the paper's 不 and nine more characters written from 木's
+/// strokes — complete, every stroke near its layout, and each recognised as
+/// itself among everything the library can write.
+#[test]
+fn mu_writes_bu_and_nine_more_characters() {
+    let (library, demos) = taught(2018);
+    let bound = 2.0 * teacher_deviation(&library, &demos);
+    println!("per-stroke bound: {bound:.3} of the character box");
+    let all = layouts();
+    let mut worst: f64 = 0.0;
+    for c in ["不", "本", "十", "大", "人", "土", "工", "王", "下", "上"] {
+        let composition = library.compose(&layout(c), BOX.shifted(1.2), 60).unwrap();
+        assert!(
+            composition.is_complete(),
+            "{c}: missing {:?}",
+            composition.missing
+        );
+        assert_eq!(composition.strokes.len(), layout(c).strokes.len());
+        for s in &composition.strokes {
+            worst = worst.max(s.layout_distance);
+            assert!(
+                s.layout_distance <= bound,
+                "{c} stroke {} ({}): {:.3} > {bound:.3}",
+                s.layout_stroke + 1,
+                s.primitive,
+                s.layout_distance
+            );
+            // The DMP was sent to the layout's ends.
+            let points = &layout(c).strokes[s.layout_stroke];
+            let goal = composition.placement.apply(points[points.len() - 1]);
+            let end = s.stroke.point(s.stroke.len() - 1);
+            assert!((end[0] - goal[0]).hypot(end[1] - goal[1]) < 0.03 * BOX.scale);
+        }
+        let written = composition.demonstration().unwrap();
+        let ranked = library.recognise(&written, &all).unwrap();
+        assert_eq!(ranked[0].character, c, "{c}: {:?}", &ranked[..3]);
+    }
+    println!("worst composed stroke: {worst:.3} of the box");
+}
+
+/// A character with a stroke the library lacks names it and the nearest
+/// primitive: 小 and 丁 need the vertical hook (竖钩), 古 the fold (横折).
+#[test]
+fn missing_strokes_are_named() {
+    let (library, _) = taught(2018);
+    for (c, stroke, closest) in [("小", 0, "竖"), ("丁", 1, "竖"), ("古", 3, "横")] {
+        let composition = library.compose(&layout(c), BOX, 60).unwrap();
+        assert!(!composition.is_complete());
+        assert_eq!(
+            composition.missing.len(),
+            1,
+            "{c}: {:?}",
+            composition.missing
+        );
+        assert_eq!(composition.missing[0].layout_stroke, stroke);
+        assert_eq!(composition.missing[0].closest, closest);
+        assert_eq!(composition.strokes.len(), layout(c).strokes.len() - 1);
     }
     let all = layouts();
-    for l in &all {
-        let c = library.compose(l, BOX.shifted(1.2), 60).unwrap();
-        println!(
-            "{}: complete {} strokes {:?} missing {:?}",
-            l.character,
-            c.is_complete(),
-            c.strokes
-                .iter()
-                .map(|s| (
-                    s.primitive.clone(),
-                    (s.match_distance * 1000.0).round() / 1000.0,
-                    (s.layout_distance * 1000.0).round() / 1000.0
-                ))
-                .collect::<Vec<_>>(),
-            c.missing
-                .iter()
-                .map(|m| (
-                    m.layout_stroke,
-                    m.closest.clone(),
-                    (m.distance * 1000.0).round() / 1000.0
-                ))
-                .collect::<Vec<_>>()
-        );
-    }
-    let writable: Vec<String> = library
-        .writable(&all)
+    let writable = library.writable(&all);
+    assert!(writable
         .iter()
-        .map(|l| l.character.clone())
-        .collect();
-    println!("writable {writable:?}");
-    for c in ["不", "本", "十", "大", "人", "土", "工", "王", "下", "上"] {
-        let held = synthetic_demos(&layout(c), 1, 77, BOX, &HandVariation::default()).unwrap();
-        let ranked = library.recognise(&held[0], &all).unwrap();
-        println!(
-            "{c}: {:?}",
-            ranked
+        .all(|l| !["小", "丁", "古"].contains(&l.character.as_str())));
+}
+
+/// Motion → words on data nobody tuned on: held-back demos (other seeds,
+/// a shakier hand) of each 木 stroke classified by HMM and by DTW — the
+/// confusion matrices are diagonal; held-back characters are ranked first.
+#[test]
+fn held_back_strokes_and_characters_are_recognised() {
+    let (library, _) = taught(2018);
+    let shaky = HandVariation {
+        tremor: 0.006,
+        bend: 0.03,
+        ..HandVariation::default()
+    };
+    let held = synthetic_demos(&layout("木"), 20, 99, BOX.shifted(-0.5), &shaky).unwrap();
+    let n = library.primitives.len();
+    let (mut by_hmm, mut by_dtw) = (vec![vec![0; n]; n], vec![vec![0; n]; n]);
+    for demo in &held {
+        for (k, stroke) in demo.strokes().iter().enumerate() {
+            let candidates = library.classify(stroke).unwrap();
+            let index = |name: &str| {
+                library
+                    .primitives
+                    .iter()
+                    .position(|p| p.name == name)
+                    .unwrap()
+            };
+            by_hmm[k][index(&candidates[0].name)] += 1;
+            let nearest = candidates
                 .iter()
-                .take(3)
-                .map(|r| (r.character.clone(), (r.distance * 1000.0).round() / 1000.0))
-                .collect::<Vec<_>>()
-        );
+                .min_by(|a, b| a.shape_distance.total_cmp(&b.shape_distance))
+                .unwrap();
+            by_dtw[k][index(&nearest.name)] += 1;
+        }
     }
+    println!("HMM confusion (rows: true 横 竖 撇 捺): {by_hmm:?}");
+    println!("DTW confusion: {by_dtw:?}");
+    for k in 0..n {
+        assert_eq!(by_hmm[k][k], 20, "HMM: {by_hmm:?}");
+        assert_eq!(by_dtw[k][k], 20, "DTW: {by_dtw:?}");
+    }
+    let all = layouts();
+    for c in ["十", "不", "大", "王", "上"] {
+        for seed in [5, 6, 7] {
+            let drawn = &synthetic_demos(&layout(c), 1, seed, BOX, &shaky).unwrap()[0];
+            let ranked = library.recognise(drawn, &all).unwrap();
+            assert_eq!(
+                ranked[0].character,
+                c,
+                "{c} seed {seed}: {:?}",
+                &ranked[..2]
+            );
+        }
+    }
+}
+
+/// Stroke correspondence: a demo with a stroke missing, one too many, or
+/// two strokes swapped is an error naming the demo and the stroke.
+#[test]
+fn a_bad_demo_is_named_not_mixed_in() {
+    let mu = layout("木");
+    let demos = synthetic_demos(&mu, 3, 4, BOX, &HandVariation::default()).unwrap();
+    let mut missing = demos.clone();
+    missing[1] = Demonstration::new(demos[1].strokes()[..3].to_vec()).unwrap();
+    let e = LibraryParams::default()
+        .teach(&mu, &missing, &[])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("demo 2 is missing strokes") && e.contains("stroke 4"),
+        "{e}"
+    );
+    let mut extra = demos.clone();
+    let mut strokes = demos[2].strokes().to_vec();
+    strokes.push(strokes[0].clone());
+    extra[2] = Demonstration::new(strokes).unwrap();
+    let e = LibraryParams::default()
+        .teach(&mu, &extra, &[])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("demo 3 has extra strokes") && e.contains("stroke 5"),
+        "{e}"
+    );
+    let mut swapped = demos.clone();
+    let mut strokes = demos[0].strokes().to_vec();
+    strokes.swap(0, 1);
+    swapped[0] = Demonstration::new(strokes).unwrap();
+    let e = LibraryParams::default()
+        .teach(&mu, &swapped, &[])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("demo 1 stroke 1 does not match stroke 1") && e.contains("looks like stroke 2"),
+        "{e}"
+    );
 }
