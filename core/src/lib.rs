@@ -8,6 +8,7 @@
 //!   page, PD tracking with dynamics, iterative learning control.
 //! - [`character`]: a taught character's strokes as a library of primitives,
 //!   new characters composed from layouts, strokes and characters recognised.
+//! - [`command`]: the command language (`teach 木`, `write 不`, …) and its parser.
 //! - [`trajectory`]: strokes and demonstrations, resampling, derivatives,
 //!   smoothing, CSV.
 //! - [`dtw`]: dynamic time warping, alignment, medoid, DBA.
@@ -49,6 +50,7 @@ macro_rules! validated_serde {
 
 pub mod arm;
 pub mod character;
+pub mod command;
 pub mod dmp;
 pub mod dtw;
 pub mod error;
