@@ -277,6 +277,58 @@ test('the arm view: press play, the arm writes the model and the page shows it',
   assert.ok(bench.ik_max_error_mm < 1);
 });
 
+test('type "write 不" in the command bar: four strokes written from 木, and the arm writes them', async () => {
+  await freshPage();
+  let s = await status((s) => s.fitted && s.command_bar_screen);
+  const [x, y] = s.command_bar_screen;
+  await page.mouse.click(x, y);
+  await page.keyboard.type('write 不');
+  await page.keyboard.press('Enter');
+  s = await status((s) => s.characters && s.characters.written.length === 1);
+  assert.equal(s.view, 'characters');
+  assert.equal(s.characters.taught, '木', 'a fresh start writes from the built-in 木');
+  assert.deepEqual(s.characters.written[0].strokes, ['横', '撇', '竖', '捺']);
+  assert.deepEqual(s.characters.written[0].missing, []);
+  console.log(`library learned in the page in ${s.characters.learn_ms.toFixed(1)} ms; 不 layout distances ${JSON.stringify(s.characters.written[0].layout_distances.map((d) => d.toFixed(3)))}`);
+  const shot = contentOf(await page.screenshot());
+  assert.ok(shot.colors > 50, `the characters are drawn: ${JSON.stringify(shot)}`);
+  if (process.env.LFD_E2E_SHOTS) writeFileSync(join(process.env.LFD_E2E_SHOTS, 'characters.png'), await page.screenshot());
+  // The arm writes the composed 不: four runs of ink, the pen lifted between.
+  await page.mouse.click(600, 460);
+  await page.keyboard.press('a');
+  s = await status((s) => s.view === 'arm' && s.arm && s.arm.duration > 0, 90000);
+  assert.equal(s.arm.ink_runs, 4, `ink runs ${s.arm.ink_runs}`);
+  assert.ok(s.arm.ink_points > 50);
+});
+
+test('a spoken command goes the Web Speech API way into the same parser', async () => {
+  page = await launch();
+  // A stand-in recogniser with the Web Speech API's shape: it "hears" a
+  // phrase and reports it through onresult, as Chromium's would.
+  await page.addInitScript(() => {
+    window.SpeechRecognition = class {
+      start() {
+        setTimeout(() => this.onresult({ results: [[{ transcript: 'write 十 大' }]] }), 50);
+      }
+    };
+  });
+  await page.goto(baseUrl);
+  let s = await status((s) => s.fitted && s.speak_button_screen);
+  const [x, y] = s.speak_button_screen;
+  await page.mouse.click(x, y);
+  s = await status((s) => s.characters && s.characters.written.length === 2);
+  assert.deepEqual(s.characters.written.map((w) => w.character), ['十', '大']);
+  assert.ok(s.notice.includes('heard “write 十 大”'), s.notice);
+  // Without the API the page says so and the typed bar still works.
+  page = await launch();
+  await page.addInitScript(() => { delete window.SpeechRecognition; delete window.webkitSpeechRecognition; });
+  await page.goto(baseUrl);
+  s = await status((s) => s.fitted && s.speak_button_screen);
+  await page.mouse.click(...s.speak_button_screen);
+  s = await status((s) => s.notice && s.notice.includes('no speech recognition'));
+  assert.equal(s.notice_is_error, true);
+});
+
 test('drawing with touch makes demos as the mouse does', async () => {
   await freshPage('?blank', { hasTouch: true });
   await status((s) => s.demos === 0);

@@ -204,6 +204,16 @@ impl StudioApp {
             match event {
                 PlatformEvent::Opened { name, text } => self.studio.open_text(&name, &text),
                 PlatformEvent::Notice(notice) => self.studio.ui.notice = Some(notice),
+                PlatformEvent::Command(text) => {
+                    self.studio.run_command_line(&text);
+                    if let Some(notice) = &mut self.studio.ui.notice {
+                        notice.text = format!(
+                            "heard “{}”: {}",
+                            crate::characters::printable(text.trim()),
+                            notice.text
+                        );
+                    }
+                }
             }
         }
     }
@@ -228,6 +238,12 @@ impl eframe::App for StudioApp {
         self.platform_events();
         self.studio.ui(ui);
         let ctx = ui.ctx().clone();
+        if std::mem::take(&mut self.studio.ui.speech_requested) {
+            self.studio.ui.notice = Some(match self.platform.start_speech() {
+                Ok(()) => Notice::info("listening: say a command (e.g. “write 不”)"),
+                Err(e) => Notice::error(e),
+            });
+        }
         self.platform.ui(&ctx);
         self.serve_requests(&ctx);
         // Not in the middle of a drag or a pan (each of its frames changes

@@ -22,6 +22,7 @@ pub fn arm_json(session: &Session, runs: usize) -> String {
         Needs {
             models: ModelNeed::Selected,
             arm: false,
+            characters: false,
         },
         false,
     );

@@ -9,6 +9,7 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use lfd_core::arm::{JobProgress, WritingRun, WritingRunJob, WritingRunSettings};
+use lfd_core::character::{Composition, StrokeLibrary};
 use lfd_core::dtw::{dtw_strokes, DtwParams, DtwResult};
 use lfd_core::gmm::{GmmFit, GmmParams};
 use lfd_core::metrics::{evaluate, mean_stroke, Metrics};
@@ -20,7 +21,7 @@ use crate::error::AppError;
 use crate::fit::Fitter;
 use crate::models::{FitInput, ModelPanel, MODELS};
 use crate::platform::clock;
-use crate::session::Content;
+use crate::session::{CharacterSettings, Content};
 
 /// Which movement models a view shows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -38,14 +39,18 @@ pub enum ModelNeed {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Needs {
     pub models: ModelNeed,
-    /// The arm's writing run (of the selected model).
+    /// The arm's writing run (of the selected model, or of the written
+    /// characters).
     pub arm: bool,
+    /// The stroke library and the written characters.
+    pub characters: bool,
 }
 
 impl Needs {
     pub const FIT: Self = Self {
         models: ModelNeed::None,
         arm: false,
+        characters: false,
     };
 }
 
@@ -76,7 +81,29 @@ pub struct DtwPair {
 
 /// What an arm run is computed from: the movement, the fit it came from,
 /// the settings.
-type ArmKey = (Stroke, u64, WritingRunSettings);
+type ArmKey = (Vec<Stroke>, u64, WritingRunSettings);
+
+/// The character mode's library and compositions, learned from the demos
+/// and the character settings.
+pub struct CharacterWork {
+    key: (u64, CharacterSettings),
+    pub library: Result<StrokeLibrary, AppError>,
+    pub compositions: Vec<Result<Composition, AppError>>,
+    /// Seconds learning the library and composing.
+    pub seconds: f64,
+}
+
+impl CharacterWork {
+    /// Every written character's strokes, when all of them are complete.
+    pub fn written_strokes(&self) -> Option<Vec<Stroke>> {
+        let mut out = Vec::new();
+        for c in &self.compositions {
+            let c = c.as_ref().ok().filter(|c| c.is_complete())?;
+            out.extend(c.strokes.iter().map(|s| s.stroke.clone()));
+        }
+        (!out.is_empty()).then_some(out)
+    }
+}
 
 /// The arm writing the selected model.
 pub struct ArmRun {
@@ -108,6 +135,7 @@ pub struct Derived {
     /// The demos' extent and the demos' revision it was measured at.
     extent: Option<(u64, f64)>,
     dtw: Option<DtwPair>,
+    characters: Option<CharacterWork>,
     arm: Option<ArmRun>,
     arm_job: Option<ArmJob>,
     /// The run the user stopped (not restarted until something changes).
@@ -147,6 +175,9 @@ impl Derived {
                     self.ensure_model(content, extent, *m);
                 }
             }
+        }
+        if (needs.characters || needs.arm && !content.characters.written.is_empty()) && !drawing {
+            self.ensure_characters(doc);
         }
         if needs.arm && !drawing {
             self.ensure_arm(content);
@@ -244,20 +275,59 @@ impl Derived {
         self.model(crate::models::selected(&content.models).id())
     }
 
+    fn ensure_characters(&mut self, doc: &Document) {
+        let content = doc.content();
+        let key = (doc.demos_revision(), content.characters.clone());
+        if self.characters.as_ref().is_some_and(|c| c.key == key) {
+            return;
+        }
+        let started = clock();
+        let library = if content.characters.taught.is_some() {
+            crate::characters::teach(content)
+        } else {
+            crate::characters::builtin_library().clone()
+        };
+        let compositions = match &library {
+            Ok(library) => crate::characters::compose(library, &content.characters),
+            Err(_) => Vec::new(),
+        };
+        self.characters = Some(CharacterWork {
+            key,
+            library,
+            compositions,
+            seconds: clock() - started,
+        });
+    }
+
+    pub fn characters(&self) -> Option<&CharacterWork> {
+        self.characters.as_ref()
+    }
+
     fn ensure_arm(&mut self, content: &Content) {
         let Some(out) = self.fitter.output.as_ref() else {
             self.arm = None;
             return;
         };
-        let movement = match self
-            .selected(content)
-            .map(|f| f.reproduction.as_ref().map(Reproduction::movement))
-        {
-            Some(Ok(Ok(m))) => m,
-            _ => {
-                self.arm = None;
-                return;
-            }
+        // The written characters when there are any, else the model.
+        let written = (!content.characters.written.is_empty())
+            .then(|| {
+                self.characters
+                    .as_ref()
+                    .and_then(CharacterWork::written_strokes)
+            })
+            .flatten();
+        let movement = match written {
+            Some(strokes) => strokes,
+            None => match self
+                .selected(content)
+                .map(|f| f.reproduction.as_ref().map(Reproduction::movement))
+            {
+                Some(Ok(Ok(m))) => vec![m],
+                _ => {
+                    self.arm = None;
+                    return;
+                }
+            },
         };
         let key = (movement, self.fitter.serial, content.arm.run_settings());
         if self.arm.as_ref().is_some_and(|a| a.key == key) {
@@ -269,7 +339,7 @@ impl Derived {
         }
         self.arm_cancelled = None;
         if self.arm_job.as_ref().is_none_or(|j| j.key != key) {
-            match WritingRunJob::new(&key.0, &out.alignment.aligned, &key.2) {
+            match WritingRunJob::with_strokes(&key.0, &out.alignment.aligned, &key.2) {
                 Ok(job) => {
                     self.arm_job = Some(ArmJob {
                         key,

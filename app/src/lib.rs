@@ -24,6 +24,7 @@
 
 pub mod app;
 pub mod bench;
+pub mod characters;
 pub mod controls;
 pub mod derived;
 pub mod document;

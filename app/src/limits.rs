@@ -35,6 +35,12 @@ pub const SLOWDOWN: RangeInclusive<f64> = 0.1..=20.0;
 /// Arm playback speed; orbit camera distance (metres).
 pub const ARM_SPEED: RangeInclusive<f64> = 0.01..=100.0;
 pub const ARM_DISTANCE: RangeInclusive<f64> = 0.05..=100.0;
+/// Character mode: strokes named, characters written at once, writing
+/// speed and size.
+pub const CHARACTER_STROKES: usize = 50;
+pub const WRITTEN: usize = 20;
+pub const CHARACTER_SPEED: RangeInclusive<f64> = 0.1..=10.0;
+pub const CHARACTER_SIZE: RangeInclusive<f64> = 0.2..=5.0;
 /// Canvas zoom (screen points per world unit; zooming clamps to 1e-4…1e4).
 pub const ZOOM: RangeInclusive<f64> = 1e-6..=1e6;
 /// The largest coordinate magnitude (world units, camera centres, handles):

@@ -49,6 +49,21 @@ mod native {
             #[arg(long, default_value_t = 20)]
             runs: usize,
         },
+        /// Runs a file of commands (`teach 木`, `write 不 本`, `recognise`, …,
+        /// one per line, as the paper's text-file bridge to the robot) on a
+        /// session (default: the sample 木 written five times); prints what
+        /// each did and renders a view to `--out`.
+        RunCommands {
+            file: PathBuf,
+            #[arg(long)]
+            session: Option<PathBuf>,
+            #[arg(long)]
+            out: Option<PathBuf>,
+            #[arg(long, value_enum, default_value_t = View::Characters)]
+            view: View,
+            #[arg(long, default_value = "1000x600")]
+            size: String,
+        },
         /// Mutation fuzzing: session files, CSVs and the whole chain they
         /// drive, each case in a child process under a memory limit and a
         /// hang timeout. Prints the report; exits 1 when a case failed.
@@ -115,6 +130,48 @@ mod native {
         if !report.failures.is_empty() {
             std::process::exit(1);
         }
+    }
+
+    fn run_commands(
+        file: &PathBuf,
+        session: Option<PathBuf>,
+        out: Option<&PathBuf>,
+        view: View,
+        size: &str,
+    ) -> Result<(), AppError> {
+        let size = parse_size(size)?;
+        let name = file.display().to_string();
+        let text =
+            std::fs::read_to_string(file).map_err(|e| AppError::io("cannot read", &name, e))?;
+        let commands = lfd_core::command::parse_script(&text)
+            .map_err(|(line, e)| AppError::Format(format!("{name}:{line}: {e}")))?;
+        let session = match session {
+            Some(path) => load(Some(path))?,
+            None => Session::from_json(lfd_studio::characters::MU_SESSION)?,
+        };
+        let mut studio = lfd_studio::render::headless_studio(session);
+        for (i, command) in commands.iter().enumerate() {
+            match studio.run_command(command) {
+                Ok(said) => println!("{}. {command:?}: {said}", i + 1),
+                Err(why) => {
+                    return Err(AppError::Format(format!(
+                        "{name}: command {} ({command:?}) failed: {why}",
+                        i + 1
+                    )))
+                }
+            }
+        }
+        if let Some(out) = out {
+            // The finished page, not a frame of the writing animation.
+            studio.ui.writing_started = None;
+            let image = lfd_studio::render::render_studio(studio, view, size)?;
+            let target = out.display().to_string();
+            image
+                .save(out)
+                .map_err(|e| AppError::io("cannot write", &target, e))?;
+            println!("wrote {target} ({}x{})", image.width(), image.height());
+        }
+        Ok(())
     }
 
     fn load(session: Option<PathBuf>) -> Result<Session, AppError> {
@@ -187,6 +244,13 @@ mod native {
             Some(Command::BenchArm { session, runs }) => load(session).map(|s| {
                 println!("{}", lfd_studio::bench::arm_json(&s, runs));
             }),
+            Some(Command::RunCommands {
+                file,
+                session,
+                out,
+                view,
+                size,
+            }) => run_commands(&file, session, out.as_ref(), view, &size),
             Some(Command::Fuzz {
                 cases,
                 seed,

@@ -83,6 +83,8 @@ pub enum PlatformEvent {
         text: String,
     },
     Notice(Notice),
+    /// A command heard by the speech recogniser (or sent by the page).
+    Command(String),
 }
 
 /// The platform interface `StudioApp` calls.
@@ -101,6 +103,14 @@ pub trait Platform {
     /// eframe's storage). The previous autosave is kept beside it.
     fn autosave(&mut self, _key: &str, _text: &str) -> Option<Result<(), AppError>> {
         None
+    }
+    /// Listens for one spoken command; what is heard arrives as
+    /// [`PlatformEvent::Command`]. `Err`: this platform cannot listen.
+    fn start_speech(&mut self) -> Result<(), String> {
+        Err(
+            "spoken commands need a browser with the Web Speech API; type the command instead"
+                .into(),
+        )
     }
     /// The platform's own UI over the app (the native path prompt), and
     /// input only the platform sees (files dropped on the window).

@@ -47,11 +47,16 @@ pub fn render_view(
     view: View,
     size: [u32; 2],
 ) -> Result<image::RgbaImage, AppError> {
-    let mut harness = view_harness(
-        headless_studio(session),
-        view,
-        [size[0] as f32, size[1] as f32],
-    );
+    render_studio(headless_studio(session), view, size)
+}
+
+/// Renders `view` of a studio as it stands (e.g. after commands ran).
+pub fn render_studio(
+    studio: Studio,
+    view: View,
+    size: [u32; 2],
+) -> Result<image::RgbaImage, AppError> {
+    let mut harness = view_harness(studio, view, [size[0] as f32, size[1] as f32]);
     // A few frames: the first lays out, later ones settle plot bounds.
     harness.run_steps(4);
     harness

@@ -37,6 +37,7 @@ impl Studio {
     /// The whole studio: toolbar, side panel, the selected view.
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         use_light_theme(ui.ctx());
+        crate::characters::install_font(ui.ctx());
         let revision = self.doc.revision();
         self.shortcuts(ui);
         egui::Panel::top("toolbar").show(ui, |ui| self.toolbar(ui));
@@ -67,6 +68,7 @@ impl Studio {
     /// One view, filling the available space (the headless renderer calls
     /// this directly).
     pub fn view_ui(&mut self, ui: &mut egui::Ui, view: View) {
+        crate::characters::install_font(ui.ctx());
         use_light_theme(ui.ctx());
         let view_panel = panel(view);
         self.update_derived_for(view_panel.needs());
@@ -201,6 +203,30 @@ impl Studio {
                     self.show_view(v.view());
                 }
             }
+            ui.separator();
+            self.command_bar(ui);
         });
+    }
+
+    /// The command language (`write 不`, `teach 木`, …), typed or spoken.
+    fn command_bar(&mut self, ui: &mut egui::Ui) {
+        let response = ui.add(
+            egui::TextEdit::singleline(&mut self.ui.command_line)
+                .hint_text("command: write 不")
+                .desired_width(200.0),
+        );
+        self.ui.command_bar_at = Some(response.rect.center().into());
+        let enter = response.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+        if ui.button("Run").clicked() || enter {
+            let line = std::mem::take(&mut self.ui.command_line);
+            self.run_command_line(&line);
+        }
+        let speak = ui
+            .button("Speak")
+            .on_hover_text("Say a command (Web Speech API, in the browser)");
+        self.ui.speak_button_at = Some(speak.rect.center().into());
+        if speak.clicked() {
+            self.ui.speech_requested = true;
+        }
     }
 }

@@ -36,6 +36,35 @@ pub fn lfd_open_file(name: String, text: String) {
     });
 }
 
+/// A command for the studio, as if typed in its command bar: what the
+/// page's speech recogniser heard (`window.lfdStartSpeech` in index.html,
+/// the Web Speech API), or a test's.
+#[wasm_bindgen]
+pub fn lfd_command(text: String) {
+    OPENED.with(|o| o.borrow_mut().push(PlatformEvent::Command(text)));
+    CONTEXT.with(|c| {
+        if let Some(ctx) = c.borrow().as_ref() {
+            ctx.request_repaint();
+        }
+    });
+}
+
+/// A message from the page (e.g. the speech recogniser's error).
+#[wasm_bindgen]
+pub fn lfd_notice(text: String, is_error: bool) {
+    let notice = if is_error {
+        Notice::error(text)
+    } else {
+        Notice::info(text)
+    };
+    OPENED.with(|o| o.borrow_mut().push(PlatformEvent::Notice(notice)));
+    CONTEXT.with(|c| {
+        if let Some(ctx) = c.borrow().as_ref() {
+            ctx.request_repaint();
+        }
+    });
+}
+
 /// Median time of `runs` full refits of the embedded sample session, as
 /// JSON: compared with `lfd-studio bench-refit` natively.
 #[wasm_bindgen]
@@ -104,6 +133,24 @@ impl Platform for WebPlatform {
                 .and_then(|n| n.as_string());
             failed(name.unwrap_or_else(|| "storage error".into()))
         }))
+    }
+
+    /// The page's `window.lfdStartSpeech()` starts the browser's speech
+    /// recogniser (the result comes back through [`lfd_command`]); it
+    /// returns false where the browser has no Web Speech API.
+    fn start_speech(&mut self) -> Result<(), String> {
+        let window = web_sys::window().ok_or("no window")?;
+        let start = js_sys::Reflect::get(&window, &JsValue::from_str("lfdStartSpeech"))
+            .ok()
+            .and_then(|f| f.dyn_into::<js_sys::Function>().ok())
+            .ok_or("the page has no speech hook")?;
+        match start.call0(&window) {
+            Ok(v) if v.as_bool() == Some(true) => Ok(()),
+            _ => Err(
+                "this browser has no speech recognition (Web Speech API): type the command instead"
+                    .into(),
+            ),
+        }
     }
 
     /// Nothing over the app: the page has its own file picker (dropped

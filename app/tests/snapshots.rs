@@ -45,6 +45,12 @@ fn model_session(id: &str) -> Session {
     session
 }
 
+fn character_session() -> Session {
+    let mut session = Session::from_json(lfd_studio::characters::MU_SESSION).unwrap();
+    session.content.characters.written = vec!['不', '本'];
+    session
+}
+
 fn view_snapshot(session: Session, view: View, name: &str) -> egui_kittest::SnapshotResult {
     let mut harness = view_harness(headless_studio(session), view, [640.0, 480.0]);
     harness.run_steps(4);
@@ -63,7 +69,14 @@ fn every_view_and_model() {
             continue; // once per model below
         }
         let name = format!("view_{}", view.name());
-        results.add(view_snapshot(Session::sample(), view, &name));
+        // The character mode on its own sample: 木 five times, 不 and 本
+        // written from its strokes.
+        let session = if view == View::Characters {
+            character_session()
+        } else {
+            Session::sample()
+        };
+        results.add(view_snapshot(session, view, &name));
     }
     for model in MODELS {
         let name = format!("view_model_{}", model.id());
@@ -74,6 +87,10 @@ fn every_view_and_model() {
         View::Arm,
         "view_arm_dmp",
     ));
+    // The arm writing 不, composed from 木's strokes (pen lifts between).
+    let mut bu = character_session();
+    bu.content.characters.written = vec!['不'];
+    results.add(view_snapshot(bu, View::Arm, "view_arm_bu"));
     let mut harness = egui_kittest::Harness::builder()
         .with_size(egui::Vec2::new(1100.0, 700.0))
         .wgpu()

@@ -53,6 +53,8 @@ pub enum View {
     Arm,
     /// The arm's seven joint angles (Li et al. 2018, Fig. 6).
     Joints,
+    /// Characters: teach one, write others from its strokes, recognise.
+    Characters,
 }
 
 impl View {
@@ -69,6 +71,7 @@ impl View {
             Self::Compare => "compare",
             Self::Arm => "arm",
             Self::Joints => "joints",
+            Self::Characters => "characters",
         }
     }
 }
@@ -229,6 +232,36 @@ pub struct Content {
     pub params: FitParams,
     pub models: ModelSettings,
     pub arm: ArmSettings,
+    pub characters: CharacterSettings,
+}
+
+/// The character mode: what is taught (the session's demos are its
+/// demonstrations), the strokes' names, and what to write. The stroke
+/// library itself is learned from these (it is derived, never stale).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CharacterSettings {
+    /// The character being taught (`None`: the built-in 木 library).
+    pub taught: Option<char>,
+    /// The taught character's stroke names, in stroke order (renames).
+    pub names: Vec<String>,
+    /// The characters of the last `write`.
+    pub written: Vec<char>,
+    /// Writing speed and size relative to the demonstrations.
+    pub speed: f64,
+    pub size: f64,
+}
+
+impl Default for CharacterSettings {
+    fn default() -> Self {
+        Self {
+            taught: None,
+            names: Vec::new(),
+            written: Vec::new(),
+            speed: 1.0,
+            size: 1.0,
+        }
+    }
 }
 
 impl Content {
@@ -302,6 +335,7 @@ struct SessionFile {
     params: FitParams,
     models: ModelSettings,
     arm: ArmSettings,
+    characters: CharacterSettings,
     view: ViewState,
 }
 
@@ -360,8 +394,15 @@ impl Session {
                 "this session was written by a newer lfd-studio (version {version}); this one reads versions up to {VERSION}"
             )));
         }
-        const KEYS: [&str; 7] = [
-            "format", "version", "demos", "params", "models", "arm", "view",
+        const KEYS: [&str; 8] = [
+            "format",
+            "version",
+            "demos",
+            "params",
+            "models",
+            "arm",
+            "characters",
+            "view",
         ];
         if let Some(key) = object.keys().find(|k| !KEYS.contains(&k.as_str())) {
             return Err(bad(format!(
@@ -385,6 +426,7 @@ impl Session {
                     params: file.params,
                     models: file.models,
                     arm: file.arm,
+                    characters: file.characters,
                 },
                 view: file.view,
             }
@@ -490,6 +532,37 @@ impl Session {
             a.shown_trial,
             &(0..=*lim::ILC_TRIALS.end()),
         )?;
+        let ch = &c.characters;
+        if let Some(t) = ch.taught {
+            if crate::characters::layout(t).is_none() {
+                return Err(bad(format!(
+                    "characters.taught is {t}, which has no layout (the studio ships {})",
+                    crate::characters::shipped()
+                )));
+            }
+        }
+        check_usize(
+            "characters.names (count)",
+            ch.names.len(),
+            &(0..=lim::CHARACTER_STROKES),
+        )?;
+        if let Some((i, n)) = ch
+            .names
+            .iter()
+            .enumerate()
+            .find(|(_, n)| n.chars().count() > 16 || n.is_empty())
+        {
+            return Err(bad(format!(
+                "characters.names[{i}] `{n}` must have 1…16 characters"
+            )));
+        }
+        check_usize(
+            "characters.written (count)",
+            ch.written.len(),
+            &(0..=lim::WRITTEN),
+        )?;
+        check_f64("characters.speed", ch.speed, &lim::CHARACTER_SPEED)?;
+        check_f64("characters.size", ch.size, &lim::CHARACTER_SIZE)?;
         let v = &self.view;
         check_f64("view.camera.zoom", f64::from(v.camera.zoom), &lim::ZOOM)?;
         check_point("view.camera.center", &v.camera.center.map(f64::from))?;

@@ -164,6 +164,7 @@ impl SessionV1 {
                     shown_trial: arm.shown_trial,
                     first_ink: arm.first_ink,
                 },
+                characters: Default::default(),
             },
             view: ViewState {
                 view: self.view.view,

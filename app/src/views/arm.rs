@@ -21,6 +21,7 @@ use crate::state::{ArmPlayback, Studio};
 const ARM_NEEDS: Needs = Needs {
     models: ModelNeed::Selected,
     arm: true,
+    characters: true,
 };
 
 /// While an arm run computes (a few milliseconds per frame): what it is

@@ -39,6 +39,7 @@ impl ViewPanel for CanvasView {
             Needs {
                 models: ModelNeed::Selected,
                 arm: false,
+                characters: false,
             }
         } else {
             Needs::FIT
@@ -50,13 +51,17 @@ impl ViewPanel for CanvasView {
     }
 }
 
-fn canvas(ui: &mut egui::Ui, studio: &mut Studio, view: View) {
+pub(super) fn canvas(ui: &mut egui::Ui, studio: &mut Studio, view: View) {
     let size = ui.available_size().max(Vec2::splat(50.0));
     let (response, painter) = ui.allocate_painter(size, Sense::click_and_drag());
     let rect = response.rect;
     if !studio.ui.camera_fitted {
-        if !studio.doc.content().demos.is_empty() {
-            studio.ui.view.camera = camera_to_fit(&studio.doc.content().demos, rect.size());
+        let mut shown = studio.doc.content().demos.clone();
+        if view == View::Characters {
+            shown.extend(super::characters::framed(studio));
+        }
+        if !shown.is_empty() {
+            studio.ui.view.camera = camera_to_fit(&shown, rect.size());
         }
         studio.ui.camera_fitted = true;
     }
@@ -81,15 +86,24 @@ fn canvas(ui: &mut egui::Ui, studio: &mut Studio, view: View) {
             content: studio.doc.content(),
             view_state: &studio.ui.view,
             derived: &studio.derived,
-            view,
+            // The character mode draws the raw demos; its own layer follows.
+            view: if view == View::Characters {
+                View::Demos
+            } else {
+                view
+            },
             live: studio.ui.live.as_ref(),
             gmm_override: shown_model,
         },
     );
+    if view == View::Characters {
+        super::characters::paint_overlay(ui, &painter, &transform, studio);
+    }
     if studio.ui.show_hud {
         hud(&painter, rect, studio);
     }
-    if studio.doc.content().demos.is_empty() && studio.ui.live.is_none() {
+    if studio.doc.content().demos.is_empty() && studio.ui.live.is_none() && view != View::Characters
+    {
         painter.text(
             rect.center(),
             egui::Align2::CENTER_CENTER,

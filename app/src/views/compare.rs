@@ -25,6 +25,7 @@ impl ViewPanel for CompareView {
         Needs {
             models: ModelNeed::All,
             arm: false,
+            characters: false,
         }
     }
 

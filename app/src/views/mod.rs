@@ -8,6 +8,7 @@
 
 mod arm;
 mod canvas;
+mod characters;
 mod compare;
 mod dtw;
 mod plots;
@@ -49,6 +50,7 @@ pub static VIEWS: &[&dyn ViewPanel] = &[
     &compare::CompareView,
     &arm::ArmView,
     &arm::JointsView,
+    &characters::CharactersView,
 ];
 
 /// The registry entry of `view`.

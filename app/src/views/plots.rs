@@ -44,6 +44,7 @@ impl ViewPanel for DmpView {
         Needs {
             models: ModelNeed::One("dmp"),
             arm: false,
+            characters: false,
         }
     }
 

@@ -1,0 +1,175 @@
+//! The character mode's data: the shipped layouts (hanzi-writer-data
+//! medians, fetched at build time by `assets/layouts/fetch.sh`), the
+//! built-in 木 library (learned from the embedded sample `assets/
+//! sample-mu-session.json`, five synthetic demonstrations made by
+//! `examples/make_character_sample.rs`), the CJK font subset, and the
+//! compositions a `write` command asks for.
+
+use std::sync::OnceLock;
+
+use lfd_core::character::{
+    layouts_from_json, Composition, Layout, LibraryParams, Placement, StrokeLibrary,
+};
+use lfd_core::trajectory::Stroke;
+
+use crate::error::AppError;
+use crate::session::{CharacterSettings, Content, Session};
+
+const LAYOUTS: &str = include_str!("../../assets/layouts/layouts.json");
+/// Five demonstrations of 木 (synthetic, documented in the example).
+pub const MU_SESSION: &str = include_str!("../../assets/sample-mu-session.json");
+/// `WenQuanYi Micro Hei` cut to the shipped characters and stroke names.
+pub const CJK_FONT: &[u8] = include_bytes!("../../assets/fonts/cjk-subset.ttf");
+
+/// Adds the CJK subset behind egui's fonts (once per context): characters
+/// and stroke names then render in labels, the command bar and the canvas.
+pub fn install_font(ctx: &egui::Context) {
+    let id = egui::Id::unique("lfd-cjk-font-installed");
+    if ctx.data(|d| d.get_temp::<bool>(id)).unwrap_or(false) {
+        return;
+    }
+    ctx.data_mut(|d| d.insert_temp(id, true));
+    use egui::epaint::text::{FontInsert, FontPriority, InsertFontFamily};
+    ctx.add_font(FontInsert::new(
+        "cjk-subset",
+        egui::FontData::from_static(CJK_FONT),
+        [egui::FontFamily::Proportional, egui::FontFamily::Monospace]
+            .into_iter()
+            .map(|family| InsertFontFamily {
+                family,
+                priority: FontPriority::Lowest,
+            })
+            .collect(),
+    ));
+}
+
+/// The box the sample writes in (canvas units).
+pub const SAMPLE_BOX: Placement = Placement {
+    origin: [-150.0, -150.0],
+    scale: 300.0,
+};
+
+/// Samples per composed stroke.
+const COMPOSED_SAMPLES: usize = 60;
+
+pub fn layouts() -> &'static [Layout] {
+    static LAYOUTS_PARSED: OnceLock<Vec<Layout>> = OnceLock::new();
+    LAYOUTS_PARSED.get_or_init(|| layouts_from_json(LAYOUTS).unwrap_or_default())
+}
+
+pub fn layout(c: char) -> Option<&'static Layout> {
+    let mut buffer = [0u8; 4];
+    let key = c.encode_utf8(&mut buffer);
+    layouts().iter().find(|l| l.character == *key)
+}
+
+/// The shipped characters, for messages.
+pub fn shipped() -> String {
+    layouts().iter().map(|l| l.character.as_str()).collect()
+}
+
+/// A character as the UI can show it: itself when the font has it (every
+/// shipped layout does), else its code point — never an empty box.
+pub fn label(c: char) -> String {
+    if c.is_ascii() || layout(c).is_some() || "横竖撇捺点提折钩字“”…·×—→".contains(c)
+    {
+        c.to_string()
+    } else {
+        format!("U+{:04X}", c as u32)
+    }
+}
+
+/// Text as the UI can show it: every character through [`label`].
+pub fn printable(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_ascii() || c.is_whitespace() {
+                c.to_string()
+            } else {
+                label(c)
+            }
+        })
+        .collect()
+}
+
+/// The built-in library: 木 from the embedded sample.
+pub fn builtin_library() -> &'static Result<StrokeLibrary, AppError> {
+    static BUILTIN: OnceLock<Result<StrokeLibrary, AppError>> = OnceLock::new();
+    BUILTIN.get_or_init(|| {
+        let session = Session::from_json(MU_SESSION)?;
+        teach(&session.content)
+    })
+}
+
+/// The library the content teaches (its demos of `characters.taught`).
+pub fn teach(content: &Content) -> Result<StrokeLibrary, AppError> {
+    let c = content.characters.taught.unwrap_or('木');
+    let layout = layout(c).ok_or_else(|| {
+        AppError::Format(format!(
+            "{} has no layout (the studio ships {})",
+            label(c),
+            shipped()
+        ))
+    })?;
+    if content.demos.is_empty() {
+        return Err(AppError::Format(format!(
+            "write {} a few times (each a demonstration of {} strokes)",
+            layout.character,
+            layout.strokes.len()
+        )));
+    }
+    Ok(LibraryParams::default().teach(layout, &content.demos, &content.characters.names)?)
+}
+
+/// The characters of `settings.written`, each composed beside the taught
+/// one (one box and a fifth apart), at the set size and speed.
+pub fn compose(
+    library: &StrokeLibrary,
+    settings: &CharacterSettings,
+) -> Vec<Result<Composition, AppError>> {
+    let base = Placement {
+        origin: library.placement.origin,
+        scale: library.placement.scale * settings.size,
+    };
+    settings
+        .written
+        .iter()
+        .enumerate()
+        .map(|(i, &c)| {
+            let layout = layout(c).ok_or_else(|| {
+                AppError::Format(format!(
+                    "{} has no layout (the studio ships {})",
+                    label(c),
+                    shipped()
+                ))
+            })?;
+            let placement = Placement {
+                origin: [
+                    library.placement.origin[0] + library.placement.scale * 1.2 * (i + 1) as f64,
+                    base.origin[1],
+                ],
+                scale: base.scale,
+            };
+            let mut composition = library.compose(layout, placement, COMPOSED_SAMPLES)?;
+            for s in &mut composition.strokes {
+                s.stroke = faster(&s.stroke, settings.speed)?;
+            }
+            Ok(composition)
+        })
+        .collect()
+}
+
+/// The stroke `speed` times faster (times divided, from its start).
+fn faster(stroke: &Stroke, speed: f64) -> Result<Stroke, AppError> {
+    let t0 = stroke.start_time();
+    let times = stroke
+        .times()
+        .iter()
+        .map(|t| t0 + (t - t0) / speed)
+        .collect();
+    Ok(Stroke::new(
+        stroke.dim(),
+        times,
+        stroke.positions().to_vec(),
+    )?)
+}

@@ -1,0 +1,303 @@
+//! The character mode (key C): teach a character by writing it several
+//! times over its faint, numbered layout; the studio segments (pen lifts),
+//! matches and learns its strokes live (the library); `write 不 本` composes
+//! characters from them beside it, drawn stroke by stroke; `recognise`
+//! names what was drawn. The command bar takes the command language, typed
+//! or spoken (Web Speech API in the browser).
+
+use egui::{Color32, Pos2, Stroke as Pen};
+use lfd_core::character::{Layout, Placement};
+use lfd_core::trajectory::{Demonstration, Stroke};
+
+use super::{View, ViewPanel};
+use crate::characters::{label, layout, SAMPLE_BOX};
+use crate::derived::{ModelNeed, Needs};
+use crate::paint::Transform;
+use crate::platform::clock;
+use crate::state::Studio;
+
+/// Pause between composed strokes in the animation (seconds).
+const PEN_UP_S: f64 = 0.25;
+
+pub struct CharactersView;
+
+impl ViewPanel for CharactersView {
+    fn view(&self) -> View {
+        View::Characters
+    }
+
+    fn label(&self) -> &'static str {
+        "Characters"
+    }
+
+    fn key(&self) -> Option<egui::Key> {
+        Some(egui::Key::C)
+    }
+
+    fn needs(&self) -> Needs {
+        Needs {
+            models: ModelNeed::None,
+            arm: false,
+            characters: true,
+        }
+    }
+
+    fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+        super::canvas::canvas(ui, studio, View::Characters);
+    }
+
+    fn controls(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+        controls(ui, studio);
+    }
+}
+
+/// Where the taught character is written: the library's placement, or the
+/// sample's box before there is one.
+fn taught_placement(studio: &Studio) -> Placement {
+    studio
+        .derived
+        .characters()
+        .and_then(|w| w.library.as_ref().ok())
+        .map_or(SAMPLE_BOX, |l| l.placement)
+}
+
+/// Invisible demos that frame the taught box and the written ones (for
+/// fitting the camera).
+pub(super) fn framed(studio: &Studio) -> Vec<Demonstration> {
+    let p = taught_placement(studio);
+    let boxes = 1 + studio.doc.content().characters.written.len();
+    let corners = [p.apply([-0.05, -0.1]), p.apply([1.2 * boxes as f64, 1.1])];
+    Stroke::new(2, vec![0.0, 1.0], corners.concat())
+        .map(|s| vec![Demonstration::single(s)])
+        .unwrap_or_default()
+}
+
+fn to_screen(transform: &Transform, p: [f64; 2]) -> Pos2 {
+    transform.to_screen(p)
+}
+
+/// A layout drawn faintly at `placement`, its strokes numbered.
+fn paint_layout(
+    painter: &egui::Painter,
+    transform: &Transform,
+    layout: &Layout,
+    placement: Placement,
+    numbered: bool,
+) {
+    let faint = Color32::from_rgba_unmultiplied(120, 120, 140, 70);
+    let width = (0.05 * placement.scale * f64::from(transform.camera.zoom)) as f32;
+    for (k, stroke) in layout.strokes.iter().enumerate() {
+        let points: Vec<Pos2> = stroke
+            .iter()
+            .map(|p| to_screen(transform, placement.apply(*p)))
+            .collect();
+        painter.add(egui::Shape::line(
+            points.clone(),
+            Pen::new(width.clamp(2.0, 40.0), faint),
+        ));
+        if numbered {
+            painter.text(
+                points[0],
+                egui::Align2::RIGHT_BOTTOM,
+                format!("{}", k + 1),
+                egui::FontId::proportional(14.0),
+                Color32::from_rgb(200, 60, 60),
+            );
+        }
+    }
+    // The box's outline.
+    let (a, b) = (
+        to_screen(transform, placement.apply([0.0, -0.05])),
+        to_screen(transform, placement.apply([1.0, 0.95])),
+    );
+    painter.rect_stroke(
+        egui::Rect::from_two_pos(a, b),
+        2.0,
+        Pen::new(1.0, Color32::from_gray(215)),
+        egui::StrokeKind::Inside,
+    );
+}
+
+/// The taught layout and the written characters, drawn stroke by stroke.
+pub(super) fn paint_overlay(
+    ui: &egui::Ui,
+    painter: &egui::Painter,
+    transform: &Transform,
+    studio: &Studio,
+) {
+    let content = studio.doc.content();
+    let taught = content.characters.taught.unwrap_or('木');
+    let placement = taught_placement(studio);
+    if let Some(l) = layout(taught) {
+        paint_layout(painter, transform, l, placement, true);
+    }
+    // What was drawn to be recognised (after `stop`).
+    for stroke in &studio.ui.query {
+        let points: Vec<Pos2> = stroke
+            .points()
+            .map(|p| to_screen(transform, [p[0], p[1]]))
+            .collect();
+        painter.add(egui::Shape::line(
+            points,
+            Pen::new(3.0, Color32::from_gray(30)),
+        ));
+    }
+    let Some(work) = studio.derived.characters() else {
+        return;
+    };
+    let elapsed = studio
+        .ui
+        .writing_started
+        .map_or(f64::INFINITY, |start| clock() - start);
+    let mut t = 0.0;
+    let mut animating = false;
+    let ink = Color32::from_rgb(30, 90, 200);
+    for (composition, c) in work.compositions.iter().zip(&content.characters.written) {
+        let Ok(composition) = composition else {
+            continue;
+        };
+        if let Some(l) = layout(*c) {
+            paint_layout(painter, transform, l, composition.placement, false);
+            for m in &composition.missing {
+                let points: Vec<Pos2> = l.strokes[m.layout_stroke]
+                    .iter()
+                    .map(|p| to_screen(transform, composition.placement.apply(*p)))
+                    .collect();
+                painter.add(egui::Shape::dashed_line(
+                    &points,
+                    Pen::new(2.0, Color32::from_rgb(220, 40, 40)),
+                    6.0,
+                    4.0,
+                ));
+            }
+        }
+        for s in &composition.strokes {
+            let stroke = &s.stroke;
+            let t0 = stroke.start_time();
+            let shown = stroke
+                .times()
+                .iter()
+                .take_while(|&&ts| t + (ts - t0) <= elapsed)
+                .count();
+            if shown < stroke.len() {
+                animating = true;
+            }
+            let points: Vec<Pos2> = stroke
+                .points()
+                .take(shown)
+                .map(|p| to_screen(transform, [p[0], p[1]]))
+                .collect();
+            if points.len() >= 2 {
+                painter.add(egui::Shape::line(points, Pen::new(3.0, ink)));
+            }
+            t += stroke.duration() + PEN_UP_S;
+        }
+        painter.text(
+            to_screen(transform, composition.placement.apply([0.5, 1.0])),
+            egui::Align2::CENTER_TOP,
+            label(*c),
+            egui::FontId::proportional(16.0),
+            Color32::from_gray(70),
+        );
+    }
+    if animating {
+        ui.ctx().request_repaint();
+    }
+}
+
+/// The command bar, the library, the compositions and the recognition.
+fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
+    ui.label("Commands (the bar at the top, typed or spoken): teach 木 · record · stop · write 不 本 · recognise · play · speed 2 · size 0.8 · rename 捺 点 · undo · clear");
+    if ui.button("Next demonstration").clicked() {
+        studio.run_command_line("record");
+    }
+    ui.separator();
+    let content = studio.doc.content();
+    let taught = content.characters.taught;
+    let Some(work) = studio.derived.characters() else {
+        return;
+    };
+    match &work.library {
+        Ok(library) => {
+            ui.label(format!(
+                "Library of {}{} — {} strokes, learned in {:.1} ms:",
+                library.taught,
+                if taught.is_none() {
+                    " (built-in sample)"
+                } else {
+                    ""
+                },
+                library.primitives.len(),
+                work.seconds * 1e3
+            ));
+            for p in &library.primitives {
+                ui.label(format!(
+                    "  {}  {} demos · DMP+GMR {} basis · GMR K={} · HMM {} states",
+                    p.name,
+                    p.aligned.len(),
+                    p.dmp.params.n_basis,
+                    p.gmr.gmm.k(),
+                    p.hmm.states()
+                ));
+            }
+        }
+        Err(e) => {
+            ui.colored_label(
+                Color32::from_rgb(200, 30, 30),
+                format!("No library yet: {e}"),
+            );
+        }
+    }
+    for (c, composition) in content.characters.written.iter().zip(&work.compositions) {
+        match composition {
+            Ok(comp) => {
+                let strokes: Vec<String> = comp
+                    .strokes
+                    .iter()
+                    .map(|s| format!("{} {:.3}", s.primitive, s.layout_distance))
+                    .collect();
+                ui.label(format!("{}: {}", label(*c), strokes.join(" · ")));
+                for m in &comp.missing {
+                    ui.colored_label(
+                        Color32::from_rgb(200, 30, 30),
+                        format!(
+                            "  missing stroke {} — closest {} ({:.2})",
+                            m.layout_stroke + 1,
+                            m.closest,
+                            m.distance
+                        ),
+                    );
+                }
+            }
+            Err(e) => {
+                ui.colored_label(
+                    Color32::from_rgb(200, 30, 30),
+                    format!("{}: {e}", label(*c)),
+                );
+            }
+        }
+    }
+    if let Some(r) = &studio.ui.recognition {
+        ui.separator();
+        let ranked: Vec<String> = r
+            .characters
+            .iter()
+            .take(5)
+            .map(|c| format!("{} {:.3}", c.character, c.distance))
+            .collect();
+        ui.label(format!("Recognised: {}", ranked.join(" · ")));
+        for (k, candidates) in r.strokes.iter().enumerate() {
+            let best: Vec<String> = candidates
+                .iter()
+                .take(2)
+                .map(|c| {
+                    format!(
+                        "{} (HMM {:.2}, DTW {:.3})",
+                        c.name, c.hmm_log_likelihood, c.shape_distance
+                    )
+                })
+                .collect();
+            ui.label(format!("  stroke {}: {}", k + 1, best.join(", ")));
+        }
+    }
+}

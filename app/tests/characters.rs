@@ -1,0 +1,273 @@
+//! The character mode through the UI, as a user works it: the sample 木
+//! (five demonstrations), `write 不` typed in the command bar, a character
+//! drawn by hand and recognised, teaching a new character by drawing it,
+//! parser errors that change nothing, the arm writing the composed 不 with
+//! pen lifts, and the same commands from a file through the CLI.
+#![allow(clippy::unwrap_used)]
+
+use egui::{Pos2, Vec2};
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use lfd_core::character::{synthetic_demos, HandVariation};
+use lfd_studio::characters::{layout, MU_SESSION, SAMPLE_BOX};
+use lfd_studio::{Session, Studio};
+
+fn harness(session: Session) -> Harness<'static, Studio> {
+    let mut studio = Studio::new(session);
+    studio.ui.show_hud = false;
+    let mut h = Harness::builder()
+        .with_size(Vec2::new(1200.0, 760.0))
+        .build_ui_state(|ui, studio: &mut Studio| studio.ui(ui), studio);
+    h.run_steps(3);
+    h
+}
+
+fn status(h: &Harness<'static, Studio>) -> serde_json::Value {
+    serde_json::from_str(&h.state().status().to_json()).unwrap()
+}
+
+/// Types `line` into the command bar and presses Enter.
+fn command(h: &mut Harness<'static, Studio>, line: &str) {
+    let bar = h.get_by_role(egui::accesskit::Role::TextInput);
+    bar.click();
+    h.run_steps(1);
+    h.get_by_role(egui::accesskit::Role::TextInput)
+        .type_text(line);
+    h.run_steps(1);
+    h.key_press(egui::Key::Enter);
+    h.run_steps(2);
+}
+
+fn mu_session() -> Session {
+    Session::from_json(MU_SESSION).unwrap()
+}
+
+/// Draws a stroke through world points with the pointer.
+fn draw_world(h: &mut Harness<'static, Studio>, points: &[[f64; 2]]) {
+    let screen: Vec<Pos2> = points
+        .iter()
+        .map(|p| h.state().world_to_screen(*p).unwrap())
+        .collect();
+    h.drag_at(screen[0]);
+    h.step();
+    for p in &screen[1..] {
+        h.hover_at(*p);
+        h.step();
+    }
+    h.drop_at(*screen.last().unwrap());
+    h.step();
+}
+
+/// Draws a synthetic demonstration of `c` (seed `seed`) by hand, at
+/// `placement`.
+fn draw_character(
+    h: &mut Harness<'static, Studio>,
+    c: char,
+    seed: u64,
+    placement: lfd_core::character::Placement,
+) {
+    let demo = &synthetic_demos(
+        layout(c).unwrap(),
+        1,
+        seed,
+        placement,
+        &HandVariation::default(),
+    )
+    .unwrap()[0];
+    for stroke in demo.strokes() {
+        // Every other sample: a pointer reports ~30 Hz in the harness.
+        let points: Vec<[f64; 2]> = stroke.points().step_by(2).map(|p| [p[0], p[1]]).collect();
+        draw_world(h, &points);
+    }
+}
+
+#[test]
+fn write_bu_from_the_sample_mu_in_the_command_bar() {
+    let mut h = harness(mu_session());
+    assert_eq!(status(&h)["view"], "characters");
+    command(&mut h, "write 不 本");
+    let s = status(&h);
+    let chars = &s["characters"];
+    assert_eq!(chars["taught"], "木", "{chars}");
+    assert_eq!(
+        chars["library"],
+        serde_json::json!(["横", "竖", "撇", "捺"])
+    );
+    let bu = &chars["written"][0];
+    assert_eq!(bu["character"], "不");
+    assert_eq!(bu["strokes"], serde_json::json!(["横", "撇", "竖", "捺"]));
+    assert!(bu["missing"].as_array().unwrap().is_empty());
+    assert_eq!(chars["written"][1]["strokes"].as_array().unwrap().len(), 5);
+    assert!(
+        s["notice"].as_str().unwrap().contains("不 (4 strokes)"),
+        "{}",
+        s["notice"]
+    );
+    // A character the library lacks a stroke for says which.
+    command(&mut h, "write 小");
+    let s = status(&h);
+    assert_eq!(
+        s["characters"]["written"][0]["missing"],
+        serde_json::json!([1])
+    );
+    assert!(
+        s["notice"]
+            .as_str()
+            .unwrap()
+            .contains("lacks stroke 1 (closest: 竖"),
+        "{}",
+        s["notice"]
+    );
+}
+
+#[test]
+fn a_bad_command_says_where_and_changes_nothing() {
+    let mut h = harness(mu_session());
+    let revision = h.state().doc.revision();
+    for (line, expected, typed) in [
+        ("wirte 不", "column 1: expected one of teach", true),
+        ("write 不 x", "column 9: expected a Chinese character", true),
+        ("speed fast", "column 7: expected a speed factor", true),
+        // Outside the font subset: named by code point, never a box (the
+        // harness panics on a missing glyph). Sent as the speech path does.
+        ("write 龍", "U+9F8D has no layout", false),
+        ("teach 龍", "U+9F8D has no layout", false),
+    ] {
+        if typed {
+            command(&mut h, line);
+        } else {
+            h.state_mut().run_command_line(line);
+            h.run_steps(2);
+        }
+        let s = status(&h);
+        assert!(s["notice_is_error"].as_bool().unwrap(), "{line}");
+        assert!(
+            s["notice"].as_str().unwrap().contains(expected),
+            "{line}: {}",
+            s["notice"]
+        );
+        assert_eq!(
+            h.state().doc.revision(),
+            revision,
+            "{line} changed the session"
+        );
+    }
+}
+
+#[test]
+fn a_hand_drawn_character_is_recognised() {
+    let mut h = harness(mu_session());
+    // Beside the sample, where nothing else is drawn.
+    let beside = SAMPLE_BOX.shifted(1.2);
+    command(&mut h, "stop");
+    let demos = h.state().content().demos.len();
+    draw_character(&mut h, '十', 404, beside);
+    command(&mut h, "recognise");
+    let s = status(&h);
+    assert_eq!(
+        s["characters"]["recognised"][0][0], "十",
+        "{}",
+        s["characters"]
+    );
+    assert!(
+        s["notice"].as_str().unwrap().contains("that is 十"),
+        "{}",
+        s["notice"]
+    );
+    // The drawn 十 is a query, not a demonstration of 木.
+    assert_eq!(h.state().content().demos.len(), demos);
+    assert_eq!(h.state().ui.query.len(), 2);
+    assert_eq!(s["characters"]["library"].as_array().unwrap().len(), 4);
+}
+
+#[test]
+fn teaching_a_new_character_by_drawing_it() {
+    let mut h = harness(Session::default());
+    command(&mut h, "teach 十");
+    assert_eq!(status(&h)["view"], "characters");
+    for seed in 0..3 {
+        command(&mut h, "record");
+        draw_character(&mut h, '十', seed, SAMPLE_BOX);
+    }
+    h.run_steps(2);
+    let s = status(&h);
+    assert_eq!(s["demos"], 3, "{s}");
+    assert_eq!(s["characters"]["taught"], "十");
+    assert_eq!(
+        s["characters"]["library"],
+        serde_json::json!(["横", "竖"]),
+        "{}",
+        s["characters"]
+    );
+    // 十's strokes write 二 and 干 (横 and 竖 only), not 人.
+    command(&mut h, "write 二 干 人");
+    let s = status(&h);
+    let written = s["characters"]["written"].as_array().unwrap();
+    assert!(written[0]["missing"].as_array().unwrap().is_empty());
+    assert!(written[1]["missing"].as_array().unwrap().is_empty());
+    assert!(!written[2]["missing"].as_array().unwrap().is_empty());
+    // Renaming is data in the session, and undoable.
+    command(&mut h, "rename 竖 shu");
+    assert_eq!(
+        status(&h)["characters"]["library"],
+        serde_json::json!(["横", "shu"])
+    );
+    command(&mut h, "undo");
+    assert_eq!(
+        status(&h)["characters"]["library"],
+        serde_json::json!(["横", "竖"])
+    );
+}
+
+#[test]
+fn the_arm_writes_the_composed_character_with_pen_lifts() {
+    let mut session = mu_session();
+    session.content.characters.written = vec!['不'];
+    let mut h = harness(session);
+    h.key_press(egui::Key::A);
+    h.run_steps(3);
+    let s = status(&h);
+    let arm = &s["arm"];
+    assert!(arm["error"].is_null(), "{arm}");
+    // The finished page: four strokes of ink, the pen lifted between them.
+    assert_eq!(arm["ink_runs"], 4, "{arm}");
+    assert!(arm["ik_max_error_mm"].as_f64().unwrap() < 1.0);
+}
+
+#[test]
+fn the_cli_runs_a_command_file_and_renders_it() {
+    let dir = std::env::temp_dir().join(format!("lfd-commands-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("commands.txt");
+    std::fs::write(&file, "# the paper's experiment\nwrite 不\nspeed 2\n").unwrap();
+    let png = dir.join("bu.png");
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_lfd-studio"))
+        .arg("run-commands")
+        .arg(&file)
+        .arg("--out")
+        .arg(&png)
+        .arg("--size")
+        .arg("400x300")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{output:?}");
+    assert!(
+        stdout.contains("不 (4 strokes)") && stdout.contains("speed ×2"),
+        "{stdout}"
+    );
+    assert_eq!(image::image_dimensions(&png).unwrap(), (400, 300));
+    // A bad line names the file, the line and the column; nothing runs.
+    std::fs::write(&file, "write 不\nwrite hello\n").unwrap();
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_lfd-studio"))
+        .arg("run-commands")
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("commands.txt:2: column 7: expected a Chinese character"),
+        "{stderr}"
+    );
+}
