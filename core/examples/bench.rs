@@ -202,7 +202,76 @@ fn bench_points(
         .iter()
         .map(|s| s.iterations)
         .sum();
+    // The character stages (Li et al. 2018's 木 → 不): five synthetic
+    // demonstrations of 木, its layout and every shipped layout.
+    let layouts =
+        lfd_core::character::layouts_from_json(include_str!("../../assets/layouts/layouts.json"))?;
+    let layout_of = |c: &str| {
+        layouts
+            .iter()
+            .find(|l| l.character == c)
+            .ok_or_else(|| lfd_core::Error::Dataset(format!("no layout for {c}")))
+    };
+    let (mu, bu) = (layout_of("木")?, layout_of("不")?);
+    let placement = lfd_core::character::Placement {
+        origin: [-150.0, -150.0],
+        scale: 300.0,
+    };
+    let mu_demos = lfd_core::character::synthetic_demos(
+        mu,
+        5,
+        2018,
+        placement,
+        &lfd_core::character::HandVariation::default(),
+    )?;
+    let library_params = lfd_core::character::LibraryParams::default();
+    let learn_s = stage(&mut || library_params.teach(mu, &mu_demos, &[]).map(drop))?;
+    let library = library_params.teach(mu, &mu_demos, &[])?;
+    let recognise_s = stage(&mut || library.recognise(&mu_demos[0], &layouts).map(drop))?;
+    let compose_s = stage(&mut || library.compose(bu, placement.shifted(1.2), 60).map(drop))?;
+    let features = mu_demos
+        .iter()
+        .map(|d| {
+            d.strokes()[0]
+                .resample_time(200)
+                .and_then(|s| lfd_core::segment::tangent_features(&s))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let hmm_s = stage(&mut || lfd_core::hmm::HmmParams::new(4).fit(&features).map(drop))?;
+    let joined: Vec<Stroke> = mu_demos.iter().map(|d| d.concatenated()).collect();
+    let segmentation = lfd_core::segment::SpeedSegmentation::default();
+    let segment_s = stage(&mut || {
+        for recording in &joined {
+            lfd_core::segment::by_speed(recording, &segmentation)?;
+        }
+        Ok(())
+    })?;
     Ok(vec![
+        StageResult {
+            stage: "segment",
+            median_s: segment_s,
+            iters: None,
+        },
+        StageResult {
+            stage: "hmm_fit",
+            median_s: hmm_s,
+            iters: None,
+        },
+        StageResult {
+            stage: "learn_library",
+            median_s: learn_s,
+            iters: None,
+        },
+        StageResult {
+            stage: "recognise",
+            median_s: recognise_s,
+            iters: None,
+        },
+        StageResult {
+            stage: "compose",
+            median_s: compose_s,
+            iters: None,
+        },
         StageResult {
             stage: "arm_ik",
             median_s: ik_s,

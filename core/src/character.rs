@@ -193,7 +193,8 @@ pub struct LibraryParams {
 impl Default for LibraryParams {
     /// Li et al. 2018's DMP (τ = 1 as demonstrated, K = 20, α = 8: `α_z β_z
     /// = 20` critically damped, `α_s = 8`) with spatial scaling, 20 basis
-    /// functions; a 4-component GMM; a 4-state left-right HMM; 100 samples.
+    /// functions; a 4-component GMM; a 4-state left-right HMM (tolerance
+    /// 1e-2, as hmmlearn); 100 samples.
     fn default() -> Self {
         let alpha_z = 2.0 * 20f64.sqrt();
         Self {
@@ -206,7 +207,8 @@ impl Default for LibraryParams {
                 regression: crate::dmp::Regression::LeastSquares,
             },
             gmm: GmmParams::new(4),
-            hmm: HmmParams::new(4),
+            // hmmlearn's default tolerance (1e-2 on the total log-likelihood).
+            hmm: HmmParams::new(4).tolerance(1e-2),
             resample: 100,
             match_threshold: 0.25,
         }

@@ -643,16 +643,22 @@ impl Hmm {
             }
             total += ll;
             for t in 0..len {
-                let x = DVector::from_column_slice(seq.row(t));
-                let outer = &x * x.transpose();
+                let x = seq.row(t);
                 for j in 0..n {
                     let gamma = (alpha[t * n + j] + beta[t * n + j] - ll).exp();
                     if t == 0 {
                         stats.start[j] += gamma;
                     }
                     stats.occupancy[j] += gamma;
-                    stats.first_moment[j] += &x * gamma;
-                    stats.second_moment[j] += &outer * gamma;
+                    // In place, no temporaries: this runs per sample and state.
+                    let (first, second) = (&mut stats.first_moment[j], &mut stats.second_moment[j]);
+                    for a in 0..dim {
+                        let gx = gamma * x[a];
+                        first[a] += gx;
+                        for b in 0..dim {
+                            second[(a, b)] += gx * x[b];
+                        }
+                    }
                 }
                 if t + 1 < len {
                     for i in 0..n {
