@@ -43,6 +43,10 @@ pub fn install_font(ctx: &egui::Context) {
     ));
 }
 
+/// The other characters in the font subset: stroke names, the Chinese
+/// command verbs, punctuation (`assets/fonts/ui-characters.txt`).
+const UI_CHARACTERS: &str = include_str!("../../assets/fonts/ui-characters.txt");
+
 /// The box the sample writes in (canvas units).
 pub const SAMPLE_BOX: Placement = Placement {
     origin: [-150.0, -150.0],
@@ -71,8 +75,7 @@ pub fn shipped() -> String {
 /// A character as the UI can show it: itself when the font has it (every
 /// shipped layout does), else its code point — never an empty box.
 pub fn label(c: char) -> String {
-    if c.is_ascii() || layout(c).is_some() || "横竖撇捺点提折钩字“”…·×—→".contains(c)
-    {
+    if c.is_ascii() || layout(c).is_some() || UI_CHARACTERS.contains(c) {
         c.to_string()
     } else {
         format!("U+{:04X}", c as u32)

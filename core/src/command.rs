@@ -8,7 +8,9 @@
 //! ```
 //!
 //! Words are case-insensitive; `recognize` and `write不` (no space) are
-//! accepted; `#` starts a comment. A bad line is a [`ParseError`] with the
+//! accepted, and so are the Chinese verbs a zh-CN speech recogniser writes
+//! (`写不本`, `教木`, `识别`, `清除`, `撤销`, `播放`, `开始`, `停止`, `速度 2`,
+//! `大小 0.8`, `改名 捺 点`); `#` starts a comment. A bad line is a [`ParseError`] with the
 //! column and what was expected there.
 
 use serde::{Deserialize, Serialize};
@@ -48,6 +50,21 @@ pub struct ParseError {
     pub found: String,
 }
 
+/// Chinese synonyms of the verbs.
+const CHINESE_VERBS: [(&str, &str); 11] = [
+    ("识别", "recognise"),
+    ("清除", "clear"),
+    ("撤销", "undo"),
+    ("播放", "play"),
+    ("开始", "record"),
+    ("停止", "stop"),
+    ("速度", "speed"),
+    ("大小", "size"),
+    ("改名", "rename"),
+    ("写", "write"),
+    ("教", "teach"),
+];
+
 const VERBS: &str =
     "one of teach, record, stop, play, write, clear, undo, speed, size, recognise, rename";
 
@@ -69,10 +86,18 @@ pub fn parse(line: &str) -> Result<Option<Command>, ParseError> {
     while at < end && chars[at].is_ascii_alphabetic() {
         at += 1;
     }
-    let verb: String = chars[verb_start..at]
+    let mut verb: String = chars[verb_start..at]
         .iter()
         .collect::<String>()
         .to_lowercase();
+    // A Chinese verb (what a zh-CN speech recogniser writes: 写不本).
+    if verb.is_empty() {
+        let rest: String = chars[verb_start..end].iter().collect();
+        if let Some((word, english)) = CHINESE_VERBS.iter().find(|(w, _)| rest.starts_with(w)) {
+            at = verb_start + word.chars().count();
+            verb = (*english).to_owned();
+        }
+    }
     let found = |from: usize, to: usize| -> String {
         if from >= end {
             "the end of the line".into()

@@ -32,6 +32,18 @@ fn every_command_parses() {
     for (line, command) in cases {
         assert_eq!(parse(line).unwrap(), Some(command), "{line}");
     }
+    // What a zh-CN speech recogniser writes.
+    for (line, command) in [
+        ("写不本", Command::Write(vec!['不', '本'])),
+        ("写 十", Command::Write(vec!['十'])),
+        ("教木", Command::Teach('木')),
+        ("识别", Command::Recognise),
+        ("速度 2", Command::Speed(2.0)),
+        ("停止", Command::Stop),
+    ] {
+        assert_eq!(parse(line).unwrap(), Some(command), "{line}");
+    }
+    assert_eq!(parse("写").unwrap_err().expected, "the characters to write");
     assert_eq!(parse("   # a comment").unwrap(), None);
     assert_eq!(parse("").unwrap(), None);
 }

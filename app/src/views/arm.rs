@@ -430,12 +430,26 @@ fn joint_plots(ui: &mut egui::Ui, run: &WritingRun, settings: &ArmSettings) {
                             .width(1.5),
                     );
                 }
+                // Where each stroke starts (the pen touches down): a
+                // character's strokes read off the joint plots one by one.
+                let plan = &run.writing.plan;
+                for (k, w) in plan.pen_down.windows(2).enumerate() {
+                    if !w[0] && w[1] {
+                        let name = if k == 0 || j != 0 { "" } else { "pen down" };
+                        plot.vline(
+                            egui_plot::VLine::new(name, plan.dt * (k + 1) as f64)
+                                .color(Color32::from_rgba_unmultiplied(40, 140, 60, 120))
+                                .width(1.0),
+                        );
+                    }
+                }
             });
         }
         // The eighth cell: what the plots show.
         columns[1].label(
             "Joint angles of the Baxter arm writing each aligned demo (grey) and the \
-             selected model (blue, from IK), and the shown ILC trial as executed (orange).",
+             selected model or the written characters (blue, from IK), and the shown ILC \
+             trial as executed (orange); green lines: each stroke's pen-down.",
         );
     });
 }

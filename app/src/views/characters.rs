@@ -230,16 +230,12 @@ fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
                 library.primitives.len(),
                 work.seconds * 1e3
             ));
-            for p in &library.primitives {
-                ui.label(format!(
-                    "  {}  {} demos · DMP+GMR {} basis · GMR K={} · HMM {} states",
-                    p.name,
-                    p.aligned.len(),
-                    p.dmp.params.n_basis,
-                    p.gmr.gmm.k(),
-                    p.hmm.states()
-                ));
-            }
+            ui.horizontal_wrapped(|ui| {
+                for p in &library.primitives {
+                    primitive_card(ui, p);
+                }
+            });
+            ui.label("grey: the aligned demos · blue: GMR mean · red: DMP+GMR rollout");
         }
         Err(e) => {
             ui.colored_label(
@@ -300,4 +296,59 @@ fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
             ui.label(format!("  stroke {}: {}", k + 1, best.join(", ")));
         }
     }
+}
+
+/// One primitive: its aligned demos, the GMR mean and the DMP+GMR rollout
+/// in a small box, with its name and models.
+fn primitive_card(ui: &mut egui::Ui, p: &lfd_core::character::Primitive) {
+    use lfd_core::movement::{MovementModel, Reproduce};
+    ui.vertical(|ui| {
+        let (rect, _) = ui.allocate_exact_size(egui::vec2(64.0, 64.0), egui::Sense::hover());
+        let painter = ui.painter_at(rect);
+        painter.rect_filled(rect, 3.0, Color32::WHITE);
+        let gmr = p
+            .gmr
+            .reproduce(&Reproduce::new(60))
+            .map(|r| r.trajectory)
+            .ok();
+        let dmp = p
+            .dmp
+            .rollout(&lfd_core::dmp::DmpConfig::new().samples(60).horizon(1.0))
+            .ok();
+        let mut all: Vec<&Stroke> = p.aligned.iter().collect();
+        all.extend(gmr.iter().chain(dmp.iter()));
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for s in &all {
+            for (k, (a, b)) in s.bounds().into_iter().enumerate().take(2) {
+                lo[k] = lo[k].min(a);
+                hi[k] = hi[k].max(b);
+            }
+        }
+        let size = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(f64::MIN_POSITIVE);
+        let to_card = |q: &[f64]| {
+            let u = ((q[0] - lo[0]) / size) as f32;
+            let v = ((q[1] - lo[1]) / size) as f32;
+            rect.min + egui::vec2(6.0 + 52.0 * u, 6.0 + 52.0 * v)
+        };
+        let line = |s: &Stroke, pen: Pen| {
+            painter.add(egui::Shape::line(s.points().map(to_card).collect(), pen));
+        };
+        for s in &p.aligned {
+            line(s, Pen::new(1.0, Color32::from_gray(170)));
+        }
+        if let Some(s) = &gmr {
+            line(s, Pen::new(2.0, Color32::from_rgb(40, 80, 200)));
+        }
+        if let Some(s) = &dmp {
+            line(s, Pen::new(1.5, Color32::from_rgb(200, 40, 40)));
+        }
+        ui.label(format!("{} · {} demos", p.name, p.aligned.len()))
+            .on_hover_text(format!(
+                "DMP+GMR: {} basis, K = {} · GMR K = {} · HMM {} states",
+                p.dmp.params.n_basis,
+                p.dmp.gmm.k(),
+                p.gmr.gmm.k(),
+                p.hmm.states()
+            ));
+    });
 }
