@@ -11,6 +11,8 @@
 //! - [`command`]: the command language (`teach 木`, `write 不`, …) and its parser.
 //! - [`trajectory`]: strokes and demonstrations, resampling, derivatives,
 //!   smoothing, CSV.
+//! - [`ds`]: stable dynamical systems: SEDS and CLF-DM (GMR + a learned
+//!   control Lyapunov function), RK4 rollouts.
 //! - [`dtw`]: dynamic time warping, alignment, medoid, DBA.
 //! - [`gmm`]: Gaussian mixtures by EM, BIC.
 //! - [`gmr`]: Gaussian mixture regression (conditional mean and covariance).
@@ -52,6 +54,7 @@ pub mod arm;
 pub mod character;
 pub mod command;
 pub mod dmp;
+pub mod ds;
 pub mod dtw;
 pub mod error;
 pub mod gmm;

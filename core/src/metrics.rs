@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::dtw::{dtw_strokes, DtwParams};
-use crate::error::{Error, Result};
+use crate::error::{ensure_finite, Error, Result};
 use crate::trajectory::Stroke;
 
 /// One row of the comparison table.
@@ -105,4 +105,107 @@ pub fn mean_stroke(strokes: &[Stroke]) -> Result<Stroke> {
         }
     }
     Stroke::new(first.dim(), first.times().to_vec(), positions)
+}
+
+/// The LASA literature's measures of a dynamical system on its
+/// demonstrations (ds-opt's protocol): velocity RMSE and mean cosine
+/// dissimilarity `1 − cos∠(ẋ, f(x))` on every demonstration sample; for a
+/// rollout from each demo's start (RK4 at the demo's mean step, until
+/// within 0.1 % of the extent of the attractor), the DTW distance (sum of
+/// Euclidean distances; the rollout resampled in time to the demo's sample
+/// count), the swept error area between the two (both resampled by arc
+/// length to the demo's count), and the distance of the rollout's end from
+/// the attractor. Each is the mean over the demos.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DsMetrics {
+    pub velocity_rmse: f64,
+    pub cosine_dissimilarity: f64,
+    pub dtwd: f64,
+    pub sea: f64,
+    pub final_distance: f64,
+}
+
+pub fn evaluate_ds(ds: &dyn crate::ds::DynamicalSystem, demos: &[Stroke]) -> Result<DsMetrics> {
+    let first = demos.first().ok_or(Error::NoDemonstrations)?;
+    let dim = first.dim();
+    let (mut sq, mut cos, mut count) = (0.0, 0.0, 0usize);
+    let mut lo = vec![f64::INFINITY; dim];
+    let mut hi = vec![f64::NEG_INFINITY; dim];
+    for d in demos {
+        let v = d.velocity()?;
+        for (i, p) in d.points().enumerate() {
+            let f = ds.velocity(p);
+            let vi = &v[i * dim..(i + 1) * dim];
+            let (mut e, mut dot, mut nf, mut nv) = (0.0, 0.0, 0.0, 0.0);
+            for k in 0..dim {
+                e += (f[k] - vi[k]).powi(2);
+                dot += f[k] * vi[k];
+                nf += f[k] * f[k];
+                nv += vi[k] * vi[k];
+            }
+            sq += e;
+            if nf > 0.0 && nv > 0.0 {
+                cos += (1.0 - dot / (nf.sqrt() * nv.sqrt())).abs();
+            }
+            count += 1;
+        }
+        for (k, (a, b)) in d.bounds().into_iter().enumerate() {
+            lo[k] = lo[k].min(a);
+            hi[k] = hi[k].max(b);
+        }
+    }
+    let extent = (0..dim).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+    let (mut dtwd, mut sea, mut final_distance) = (0.0, 0.0, 0.0);
+    for d in demos {
+        let dt = d.duration() / (d.len() - 1).max(1) as f64;
+        let rollout = crate::ds::Rollout {
+            dt,
+            max_steps: (20 * d.len()).min(crate::ds::MAX_ROLLOUT_STEPS),
+            stop_distance: 1e-3 * extent,
+        }
+        .run(ds, d.point(0), |_, _| {})?;
+        let in_time = rollout.resample_time(d.len())?;
+        dtwd +=
+            crate::dtw::dtw(in_time.positions(), d.positions(), dim, &DtwParams::new())?.distance;
+        let a = rollout.resample_arc_length(d.len())?;
+        let b = d.resample_arc_length(d.len())?;
+        if dim == 2 {
+            for i in 0..d.len() - 1 {
+                let quad = [a.point(i), a.point(i + 1), b.point(i + 1), b.point(i)];
+                let mut twice = 0.0;
+                for j in 0..4 {
+                    let (p, q) = (quad[j], quad[(j + 1) % 4]);
+                    twice += p[0] * q[1] - q[0] * p[1];
+                }
+                sea += twice.abs() / 2.0;
+            }
+        }
+        let end = rollout.point(rollout.len() - 1);
+        final_distance += end
+            .iter()
+            .zip(ds.attractor())
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+    }
+    let n = demos.len() as f64;
+    let out = DsMetrics {
+        velocity_rmse: (sq / count.max(1) as f64).sqrt(),
+        cosine_dissimilarity: cos / count.max(1) as f64,
+        dtwd: dtwd / n,
+        sea: sea / n,
+        final_distance: final_distance / n,
+    };
+    ensure_finite(
+        "DS metrics",
+        &[
+            out.velocity_rmse,
+            out.cosine_dissimilarity,
+            out.dtwd,
+            out.sea,
+            out.final_distance,
+        ],
+        1,
+    )?;
+    Ok(out)
 }

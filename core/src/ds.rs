@@ -1,0 +1,1044 @@
+//! Stable dynamical systems learned from demonstrations that end at one
+//! point: `ẋ = f(x)`, time-invariant, every start attracted to `x*`.
+//!
+//! - [`Seds`] (Khansari-Zadeh & Billard 2011): GMR of `ẋ` on `x` from a GMM on
+//!   `(x, ẋ)`, `f(x) = Σₖ hₖ(x)(Aₖx + bₖ)`, with the stability conditions
+//!   `Aₖ + Aₖᵀ ≺ 0`, `bₖ = −Aₖx*` **enforced by the parameterisation**:
+//!   `Aₖ = −(BₖBₖᵀ + εI) + (Sₖ − Sₖᵀ)`, and the joint covariance built as
+//!   `Σẋx = AₖΣx`, `Σẋ = AₖΣxAₖᵀ + CₖCₖᵀ`, so every parameter vector is a valid
+//!   GMM and a stable DS. Objective: the joint log-likelihood or the velocity
+//!   MSE (the paper's two), minimised by L-BFGS from the unconstrained EM fit
+//!   projected onto the constraints. (argmin's L-BFGS does not build for
+//!   wasm32 here — its `rand` → `getrandom` needs a target cfg flag — so a
+//!   small L-BFGS on nalgebra is in [`lbfgs`].)
+//! - [`ClfDm`] (Khansari-Zadeh & Billard 2014, with a learned quadratic
+//!   control Lyapunov function `V = x̃ᵀPx̃`, `x̃ = x − x*`): the accurate,
+//!   unconstrained GMR, vanishing at `x*`, corrected only where it would not
+//!   decrease `V` fast enough: `f = f̂ + u`, `u = −((∇Vᵀf̂ + γV)/‖∇V‖²)∇V`
+//!   when `∇Vᵀf̂ + γV > 0`. **Guarantee**: `V̇ = ∇Vᵀf ≤ −γV` everywhere, so
+//!   `V(t) ≤ V(0)e^{−γt}`: global exponential stability of `x*`. `P` is
+//!   learned to make the demonstrations violate `V̇ < 0` as little as
+//!   possible (which keeps the correction small).
+//!
+//! Both work in a normalised frame (`x*` at the origin, positions and
+//! velocities divided by their spreads) and integrate with RK4 at a stated
+//! step ([`Rollout`]).
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ensure_finite, Error, Result};
+use crate::gmm::GmmParams;
+use crate::trajectory::Stroke;
+
+/// A time-invariant dynamical system with an attractor.
+pub trait DynamicalSystem {
+    fn dim(&self) -> usize;
+    fn attractor(&self) -> &[f64];
+    /// `ẋ` at `x` (in the demonstrations' units).
+    fn velocity(&self, x: &[f64]) -> Vec<f64>;
+}
+
+/// Demonstrations prepared for a DS: positions and velocities (every
+/// `subsample`-th sample), the common end point, the frame's scales.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DsData {
+    pub dim: usize,
+    pub positions: Vec<DVector<f64>>,
+    pub velocities: Vec<DVector<f64>>,
+    pub attractor: DVector<f64>,
+    /// How far the demos' ends lie from their mean (the largest), and the
+    /// demos' extent (largest bounding-box side).
+    pub end_spread: f64,
+    pub extent: f64,
+    pub demos: Vec<Stroke>,
+    position_scale: f64,
+    velocity_scale: f64,
+}
+
+/// Demos' ends may spread this much (share of their extent) and still
+/// count as one attractor.
+pub const END_TOLERANCE: f64 = 0.05;
+
+impl DsData {
+    pub fn new(demos: &[Stroke], subsample: usize) -> Result<Self> {
+        let first = demos.first().ok_or(Error::NoDemonstrations)?;
+        let dim = first.dim();
+        let mut ends = DVector::zeros(dim);
+        let (mut lo, mut hi) = (vec![f64::INFINITY; dim], vec![f64::NEG_INFINITY; dim]);
+        for (i, d) in demos.iter().enumerate() {
+            if d.dim() != dim {
+                return Err(Error::DimensionMismatch {
+                    expected: dim,
+                    got: d.dim(),
+                });
+            }
+            if d.len() < 3 {
+                return Err(Error::invalid(
+                    "demos",
+                    format!(
+                        "demo {} has {} samples; a DS needs at least 3 (for velocities)",
+                        i + 1,
+                        d.len()
+                    ),
+                ));
+            }
+            ensure_finite("DS demo", d.positions(), dim)?;
+            ends += DVector::from_column_slice(d.point(d.len() - 1));
+            for (k, (a, b)) in d.bounds().into_iter().enumerate() {
+                lo[k] = lo[k].min(a);
+                hi[k] = hi[k].max(b);
+            }
+        }
+        let attractor = ends / demos.len() as f64;
+        let extent = (0..dim).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+        if !(extent.is_finite() && extent > 0.0) {
+            return Err(Error::invalid("demos", "the demos do not move"));
+        }
+        let end_spread = demos
+            .iter()
+            .map(|d| (DVector::from_column_slice(d.point(d.len() - 1)) - &attractor).norm())
+            .fold(0.0, f64::max);
+        if end_spread > END_TOLERANCE * extent {
+            return Err(Error::invalid(
+                "demos",
+                format!(
+                    "the demos do not end at a common point: their ends lie up to {end_spread:.3} \
+                     from their mean ({:.1} % of the demos' extent, at most {:.0} %)",
+                    100.0 * end_spread / extent,
+                    100.0 * END_TOLERANCE
+                ),
+            ));
+        }
+        let mut positions = Vec::new();
+        let mut velocities = Vec::new();
+        for d in demos {
+            let v = d.velocity()?;
+            for i in (0..d.len()).step_by(subsample.max(1)) {
+                positions.push(DVector::from_column_slice(d.point(i)));
+                velocities.push(DVector::from_column_slice(&v[i * dim..(i + 1) * dim]));
+            }
+        }
+        ensure_finite(
+            "DS velocities",
+            &velocities
+                .iter()
+                .flat_map(|v| v.iter().copied())
+                .collect::<Vec<_>>(),
+            dim,
+        )?;
+        let n = positions.len() as f64;
+        let position_scale = (positions
+            .iter()
+            .map(|p| (p - &attractor).norm_squared())
+            .sum::<f64>()
+            / n)
+            .sqrt()
+            .max(f64::MIN_POSITIVE);
+        let velocity_scale = (velocities.iter().map(|v| v.norm_squared()).sum::<f64>() / n)
+            .sqrt()
+            .max(f64::MIN_POSITIVE);
+        Ok(Self {
+            dim,
+            positions,
+            velocities,
+            attractor,
+            end_spread,
+            extent,
+            demos: demos.to_vec(),
+            position_scale,
+            velocity_scale,
+        })
+    }
+
+    /// `(x − x*)/s_x` and `ẋ/s_v`, the frame the models are fitted in.
+    fn normalised(&self) -> (Vec<DVector<f64>>, Vec<DVector<f64>>) {
+        (
+            self.positions
+                .iter()
+                .map(|p| (p - &self.attractor) / self.position_scale)
+                .collect(),
+            self.velocities
+                .iter()
+                .map(|v| v / self.velocity_scale)
+                .collect(),
+        )
+    }
+}
+
+/// `f(x) = Σₖ hₖ(x)(Aₖx + bₖ)` with `hₖ ∝ πₖ N(x; μₖ, Σₖ)`, in the
+/// normalised frame; the form of both SEDS and GMR of `ẋ` on `x`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "LinearMixtureData")]
+pub struct LinearMixture {
+    pub priors: Vec<f64>,
+    pub means: Vec<DVector<f64>>,
+    pub covariances: Vec<DMatrix<f64>>,
+    pub a: Vec<DMatrix<f64>>,
+    pub b: Vec<DVector<f64>>,
+    /// `L⁻¹` and `ln πₖ − ½ ln|2πΣₖ|`, for the activations (rebuilt from
+    /// the covariances when read).
+    #[serde(skip)]
+    prepared: Vec<(DMatrix<f64>, f64)>,
+}
+
+/// The serialised form of a [`LinearMixture`] (the prepared activations
+/// are rebuilt and every shape checked when it is read).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LinearMixtureData {
+    priors: Vec<f64>,
+    means: Vec<DVector<f64>>,
+    covariances: Vec<DMatrix<f64>>,
+    a: Vec<DMatrix<f64>>,
+    b: Vec<DVector<f64>>,
+}
+
+impl TryFrom<LinearMixtureData> for LinearMixture {
+    type Error = Error;
+    fn try_from(m: LinearMixtureData) -> Result<Self> {
+        let k = m.priors.len();
+        let d = m.means.first().map_or(0, DVector::len);
+        let shapes_fit = k > 0
+            && d > 0
+            && m.means.len() == k
+            && m.covariances.len() == k
+            && m.a.len() == k
+            && m.b.len() == k
+            && m.means.iter().chain(&m.b).all(|v| v.len() == d)
+            && m.covariances
+                .iter()
+                .chain(&m.a)
+                .all(|c| c.shape() == (d, d));
+        if !shapes_fit {
+            return Err(Error::invalid("mixture", "components of different shapes"));
+        }
+        let values: Vec<f64> = m
+            .priors
+            .iter()
+            .chain(m.means.iter().chain(&m.b).flat_map(|v| v.iter()))
+            .chain(m.covariances.iter().chain(&m.a).flat_map(|c| c.iter()))
+            .copied()
+            .collect();
+        ensure_finite("DS mixture", &values, 1)?;
+        Self::new(m.priors, m.means, m.covariances, m.a, m.b)
+    }
+}
+
+impl LinearMixture {
+    fn new(
+        priors: Vec<f64>,
+        means: Vec<DVector<f64>>,
+        covariances: Vec<DMatrix<f64>>,
+        a: Vec<DMatrix<f64>>,
+        b: Vec<DVector<f64>>,
+    ) -> Result<Self> {
+        let mut m = Self {
+            priors,
+            means,
+            covariances,
+            a,
+            b,
+            prepared: Vec::new(),
+        };
+        m.prepare()?;
+        Ok(m)
+    }
+
+    fn prepare(&mut self) -> Result<()> {
+        self.prepared = self
+            .covariances
+            .iter()
+            .zip(&self.priors)
+            .map(|(c, &p)| {
+                let l = crate::gmm::robust_cholesky(c, 1e-12)?;
+                let dim = c.nrows();
+                let inv = l
+                    .solve_lower_triangular(&DMatrix::identity(dim, dim))
+                    .ok_or_else(|| Error::Numerical("singular covariance".into()))?;
+                let log_det: f64 = 2.0 * (0..dim).map(|i| l[(i, i)].ln()).sum::<f64>();
+                Ok((
+                    inv,
+                    p.max(1e-300).ln() - 0.5 * (dim as f64 * crate::gmm::LN_2PI + log_det),
+                ))
+            })
+            .collect::<Result<_>>()?;
+        Ok(())
+    }
+
+    /// The activations `hₖ(x)` (summing to 1).
+    fn activations(&self, x: &DVector<f64>) -> Vec<f64> {
+        let logs: Vec<f64> = self
+            .prepared
+            .iter()
+            .zip(&self.means)
+            .map(|((inv, norm), mu)| norm - 0.5 * (inv * (x - mu)).norm_squared())
+            .collect();
+        let max = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let w: Vec<f64> = logs.iter().map(|l| (l - max).exp()).collect();
+        let total: f64 = w.iter().sum();
+        w.into_iter().map(|v| v / total).collect()
+    }
+
+    fn velocity(&self, x: &DVector<f64>) -> DVector<f64> {
+        let h = self.activations(x);
+        let mut f = DVector::zeros(x.len());
+        for (k, hk) in h.iter().enumerate() {
+            f += (&self.a[k] * x + &self.b[k]) * *hk;
+        }
+        f
+    }
+}
+
+// ---------------------------------------------------------------------------
+// L-BFGS (two-loop recursion, Armijo backtracking)
+// ---------------------------------------------------------------------------
+
+/// Minimises `f` from `x0` with forward-difference gradients; returns the
+/// minimiser, its value, and the iterations taken. Every accepted step
+/// decreases `f` (Armijo), so the result is never worse than `x0`.
+pub fn lbfgs(
+    f: &dyn Fn(&DVector<f64>) -> f64,
+    x0: DVector<f64>,
+    max_iterations: usize,
+    tolerance: f64,
+) -> (DVector<f64>, f64, usize) {
+    let gradient = |x: &DVector<f64>, fx: f64| {
+        let mut g = DVector::zeros(x.len());
+        let mut probe = x.clone();
+        for i in 0..x.len() {
+            let h = 1e-6 * x[i].abs().max(1.0);
+            probe[i] = x[i] + h;
+            g[i] = (f(&probe) - fx) / h;
+            probe[i] = x[i];
+        }
+        g
+    };
+    let memory = 8;
+    let mut x = x0;
+    let mut fx = f(&x);
+    if !fx.is_finite() {
+        return (x, fx, 0);
+    }
+    let mut g = gradient(&x, fx);
+    let mut history: Vec<(DVector<f64>, DVector<f64>, f64)> = Vec::new();
+    for iteration in 0..max_iterations {
+        // Two-loop recursion: d = −H g.
+        let mut q = g.clone();
+        let mut alphas = Vec::with_capacity(history.len());
+        for (s, y, rho) in history.iter().rev() {
+            let alpha = rho * s.dot(&q);
+            q -= y * alpha;
+            alphas.push(alpha);
+        }
+        if let Some((s, y, _)) = history.last() {
+            q *= s.dot(y) / y.dot(y);
+        }
+        for ((s, y, rho), alpha) in history.iter().zip(alphas.iter().rev()) {
+            let beta = rho * y.dot(&q);
+            q += s * (alpha - beta);
+        }
+        let mut direction = -q;
+        if direction.dot(&g) >= 0.0 {
+            direction = -g.clone(); // not a descent direction: steepest descent
+            history.clear();
+        }
+        let slope = direction.dot(&g);
+        let mut step = 1.0;
+        let mut accepted = None;
+        for _ in 0..40 {
+            let candidate = &x + &direction * step;
+            let fc = f(&candidate);
+            if fc.is_finite() && fc <= fx + 1e-4 * step * slope {
+                accepted = Some((candidate, fc));
+                break;
+            }
+            step *= 0.5;
+        }
+        let Some((next, f_next)) = accepted else {
+            return (x, fx, iteration);
+        };
+        let g_next = gradient(&next, f_next);
+        let s = &next - &x;
+        let y = &g_next - &g;
+        let sy = s.dot(&y);
+        if sy > 1e-12 {
+            history.push((s, y, 1.0 / sy));
+            if history.len() > memory {
+                history.remove(0);
+            }
+        }
+        let improvement = fx - f_next;
+        x = next;
+        fx = f_next;
+        g = g_next;
+        if improvement <= tolerance * fx.abs().max(1e-12) || g.amax() < 1e-10 {
+            return (x, fx, iteration + 1);
+        }
+    }
+    (x, fx, max_iterations)
+}
+
+// ---------------------------------------------------------------------------
+// SEDS
+// ---------------------------------------------------------------------------
+
+/// What SEDS minimises.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SedsObjective {
+    /// The negative log-likelihood of `(x, ẋ)` under the joint GMM.
+    #[default]
+    Likelihood,
+    /// The mean squared velocity error of `f` on the demonstrations.
+    Mse,
+}
+
+/// SEDS hyper-parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SedsParams {
+    pub k: usize,
+    pub objective: SedsObjective,
+    pub max_iterations: usize,
+    /// Stop when an iteration improves the objective by less than this
+    /// (relative).
+    pub tolerance: f64,
+    pub seed: u64,
+}
+
+impl SedsParams {
+    /// K components, likelihood, 100 L-BFGS iterations, tolerance 1e-7.
+    pub fn new(k: usize) -> Self {
+        Self {
+            k,
+            objective: SedsObjective::Likelihood,
+            max_iterations: 100,
+            tolerance: 1e-7,
+            seed: 0,
+        }
+    }
+
+    pub fn objective(mut self, objective: SedsObjective) -> Self {
+        self.objective = objective;
+        self
+    }
+
+    pub fn check(&self) -> Result<()> {
+        if !(1..=50).contains(&self.k) {
+            return Err(Error::invalid(
+                "k",
+                format!("needs 1…50 components, got {}", self.k),
+            ));
+        }
+        if !(1..=10_000).contains(&self.max_iterations) {
+            return Err(Error::invalid("max_iterations", "must be 1…10 000"));
+        }
+        if !(self.tolerance.is_finite() && self.tolerance >= 0.0) {
+            return Err(Error::invalid("tolerance", "must be finite and ≥ 0"));
+        }
+        Ok(())
+    }
+
+    /// Fits SEDS to `data`.
+    pub fn fit(&self, data: &DsData) -> Result<SedsFit> {
+        self.check()?;
+        let (x, v) = data.normalised();
+        if x.len() < self.k {
+            return Err(Error::TooManyComponents {
+                k: self.k,
+                n: x.len(),
+            });
+        }
+        let d = data.dim;
+        let rows: Vec<f64> = x
+            .iter()
+            .zip(&v)
+            .flat_map(|(p, q)| p.iter().chain(q.iter()).copied().collect::<Vec<_>>())
+            .collect();
+        let mut gmm_params = GmmParams::new(self.k);
+        gmm_params.seed = self.seed;
+        let gmm = gmm_params.fit(&rows, 2 * d)?.model;
+        let layout = Layout::new(d, self.k);
+        let theta0 = layout.initial(&gmm)?;
+        let objective = |theta: &DVector<f64>| -> f64 {
+            let Ok(params) = layout.decode(theta) else {
+                return f64::INFINITY;
+            };
+            match self.objective {
+                SedsObjective::Likelihood => params.negative_log_likelihood(&x, &v),
+                SedsObjective::Mse => params.mse(&x, &v),
+            }
+        };
+        let initial_objective = objective(&theta0);
+        let (theta, final_objective, iterations) =
+            lbfgs(&objective, theta0, self.max_iterations, self.tolerance);
+        let params = layout.decode(&theta)?;
+        let mixture = params.mixture()?;
+        Ok(SedsFit {
+            model: Seds {
+                dim: d,
+                attractor: data.attractor.iter().copied().collect(),
+                position_scale: data.position_scale,
+                velocity_scale: data.velocity_scale,
+                mixture,
+            },
+            initial_objective,
+            final_objective,
+            iterations,
+        })
+    }
+}
+
+/// Where each component's parameters sit in the optimiser's vector.
+struct Layout {
+    d: usize,
+    k: usize,
+}
+
+/// Decoded SEDS parameters (normalised frame).
+struct SedsParts {
+    priors: Vec<f64>,
+    means: Vec<DVector<f64>>,
+    sigma_x: Vec<DMatrix<f64>>,
+    a: Vec<DMatrix<f64>>,
+    /// `CCᵀ`: the velocity noise around `Aₖx̃`.
+    noise: Vec<DMatrix<f64>>,
+}
+
+/// The smallest `−λ(sym(Aₖ))` the parameterisation allows.
+const STABILITY_MARGIN: f64 = 1e-6;
+
+fn lower_count(d: usize) -> usize {
+    d * (d + 1) / 2
+}
+
+/// A lower-triangular matrix from its entries (log-diagonal).
+fn lower(values: &[f64], d: usize) -> DMatrix<f64> {
+    let mut m = DMatrix::zeros(d, d);
+    let mut it = values.iter();
+    for r in 0..d {
+        for c in 0..=r {
+            let v = *it.next().unwrap_or(&0.0);
+            m[(r, c)] = if r == c { v.exp() } else { v };
+        }
+    }
+    m
+}
+
+/// The entries of a lower-triangular Cholesky factor (log-diagonal).
+fn lower_entries(l: &DMatrix<f64>, out: &mut Vec<f64>) {
+    for r in 0..l.nrows() {
+        for c in 0..=r {
+            out.push(if r == c {
+                l[(r, c)].max(1e-150).ln()
+            } else {
+                l[(r, c)]
+            });
+        }
+    }
+}
+
+/// A symmetric matrix made positive definite (eigenvalues ≥ `floor`).
+fn positive_part(m: &DMatrix<f64>, floor: f64) -> DMatrix<f64> {
+    let sym = (m + m.transpose()) * 0.5;
+    let eig = sym.symmetric_eigen();
+    let values = eig.eigenvalues.map(|l| l.max(floor));
+    &eig.eigenvectors * DMatrix::from_diagonal(&values) * eig.eigenvectors.transpose()
+}
+
+impl Layout {
+    fn new(d: usize, k: usize) -> Self {
+        Self { d, k }
+    }
+
+    fn per_component(&self) -> usize {
+        let d = self.d;
+        1 + d + 3 * lower_count(d) + d * (d - 1) / 2
+    }
+
+    /// The unconstrained EM fit projected onto the constraints.
+    fn initial(&self, gmm: &crate::gmm::Gmm) -> Result<DVector<f64>> {
+        let d = self.d;
+        let mut theta = Vec::with_capacity(self.k * self.per_component());
+        for c in gmm.components() {
+            let sx = c.covariance.view((0, 0), (d, d)).into_owned();
+            let svx = c.covariance.view((d, 0), (d, d)).into_owned();
+            let sv = c.covariance.view((d, d), (d, d)).into_owned();
+            let sx = positive_part(&sx, 1e-9 * sx.trace().abs().max(1e-12));
+            let inverse = sx.clone().try_inverse().ok_or_else(|| {
+                Error::Numerical("a component's position covariance is singular".into())
+            })?;
+            let a0 = &svx * inverse;
+            // Project: the symmetric part's eigenvalues ≤ −2·margin.
+            let sym = (&a0 + a0.transpose()) * 0.5;
+            let skew = (&a0 - a0.transpose()) * 0.5;
+            let neg = positive_part(&(-&sym), 2.0 * STABILITY_MARGIN);
+            let bbt = &neg - DMatrix::identity(d, d) * STABILITY_MARGIN;
+            let b = crate::gmm::robust_cholesky(&bbt, 1e-12)?;
+            let a = -&neg + &skew;
+            let schur = &sv - &a * &sx * a.transpose();
+            let noise = positive_part(&schur, 1e-6 * sv.trace().abs().max(1e-9));
+            theta.push(c.weight.max(1e-12).ln());
+            theta.extend(c.mean.rows(0, d).iter());
+            lower_entries(&crate::gmm::robust_cholesky(&sx, 1e-12)?, &mut theta);
+            lower_entries(&b, &mut theta);
+            for r in 0..d {
+                for col in 0..r {
+                    theta.push(skew[(r, col)]);
+                }
+            }
+            lower_entries(&crate::gmm::robust_cholesky(&noise, 1e-12)?, &mut theta);
+        }
+        Ok(DVector::from_vec(theta))
+    }
+
+    fn decode(&self, theta: &DVector<f64>) -> Result<SedsParts> {
+        let (d, n) = (self.d, self.per_component());
+        if theta.len() != self.k * n || theta.iter().any(|v| !v.is_finite()) {
+            return Err(Error::Numerical("bad SEDS parameters".into()));
+        }
+        let lc = lower_count(d);
+        let mut parts = SedsParts {
+            priors: Vec::with_capacity(self.k),
+            means: Vec::with_capacity(self.k),
+            sigma_x: Vec::with_capacity(self.k),
+            a: Vec::with_capacity(self.k),
+            noise: Vec::with_capacity(self.k),
+        };
+        let logits: Vec<f64> = (0..self.k).map(|k| theta[k * n]).collect();
+        let max = logits.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let total: f64 = logits.iter().map(|l| (l - max).exp()).sum();
+        for k in 0..self.k {
+            let p = &theta.as_slice()[k * n..(k + 1) * n];
+            parts.priors.push((logits[k] - max).exp() / total);
+            parts.means.push(DVector::from_column_slice(&p[1..1 + d]));
+            let lx = lower(&p[1 + d..1 + d + lc], d);
+            parts.sigma_x.push(&lx * lx.transpose());
+            let b = lower(&p[1 + d + lc..1 + d + 2 * lc], d);
+            let mut skew = DMatrix::zeros(d, d);
+            let mut at = 1 + d + 2 * lc;
+            for r in 0..d {
+                for c in 0..r {
+                    skew[(r, c)] = p[at];
+                    skew[(c, r)] = -p[at];
+                    at += 1;
+                }
+            }
+            parts
+                .a
+                .push(-(&b * b.transpose() + DMatrix::identity(d, d) * STABILITY_MARGIN) + skew);
+            let c = lower(&p[at..at + lc], d);
+            parts.noise.push(&c * c.transpose());
+        }
+        Ok(parts)
+    }
+}
+
+impl SedsParts {
+    fn mixture(&self) -> Result<LinearMixture> {
+        let d = self.means[0].len();
+        LinearMixture::new(
+            self.priors.clone(),
+            self.means.clone(),
+            self.sigma_x.clone(),
+            self.a.clone(),
+            vec![DVector::zeros(d); self.a.len()],
+        )
+    }
+
+    /// `−(1/N) Σ ln Σₖ πₖ N(x; μₖ, Σx) N(ẋ; Aₖx̃, CCᵀ)` (the joint GMM factorised).
+    fn negative_log_likelihood(&self, x: &[DVector<f64>], v: &[DVector<f64>]) -> f64 {
+        let Ok(m) = self.mixture() else {
+            return f64::INFINITY;
+        };
+        let noise: Vec<(DMatrix<f64>, f64)> = match self
+            .noise
+            .iter()
+            .map(|c| {
+                let l = c.clone().cholesky()?.l();
+                let d = c.nrows();
+                let inv = l.solve_lower_triangular(&DMatrix::identity(d, d))?;
+                let log_det: f64 = 2.0 * (0..d).map(|i| l[(i, i)].ln()).sum::<f64>();
+                Some((inv, -0.5 * (d as f64 * crate::gmm::LN_2PI + log_det)))
+            })
+            .collect::<Option<Vec<_>>>()
+        {
+            Some(n) => n,
+            None => return f64::INFINITY,
+        };
+        let mut total = 0.0;
+        let mut logs = vec![0.0; self.a.len()];
+        for (xi, vi) in x.iter().zip(v) {
+            for (k, ((inv, norm), mu)) in m.prepared.iter().zip(&m.means).enumerate() {
+                let (ninv, nnorm) = &noise[k];
+                let residual = vi - &self.a[k] * xi;
+                logs[k] = norm - 0.5 * (inv * (xi - mu)).norm_squared() + nnorm
+                    - 0.5 * (ninv * residual).norm_squared();
+            }
+            total += crate::hmm::log_sum_exp(&logs);
+        }
+        -total / x.len() as f64
+    }
+
+    fn mse(&self, x: &[DVector<f64>], v: &[DVector<f64>]) -> f64 {
+        let Ok(m) = self.mixture() else {
+            return f64::INFINITY;
+        };
+        x.iter()
+            .zip(v)
+            .map(|(xi, vi)| (vi - m.velocity(xi)).norm_squared())
+            .sum::<f64>()
+            / x.len() as f64
+    }
+}
+
+/// A SEDS fit: the model and the objective before and after L-BFGS.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SedsFit {
+    pub model: Seds,
+    pub initial_objective: f64,
+    pub final_objective: f64,
+    pub iterations: usize,
+}
+
+/// A learned SEDS model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Seds {
+    pub dim: usize,
+    pub attractor: Vec<f64>,
+    pub position_scale: f64,
+    pub velocity_scale: f64,
+    /// In the normalised frame; `bₖ = 0` there (`= −Aₖx*` in the
+    /// original), `Aₖ + Aₖᵀ ≺ 0`.
+    pub mixture: LinearMixture,
+}
+
+impl Seds {
+    /// The largest eigenvalue of each `Aₖ + Aₖᵀ` (all < 0 by construction).
+    pub fn stability_eigenvalues(&self) -> Vec<f64> {
+        self.mixture
+            .a
+            .iter()
+            .map(|a| {
+                (a + a.transpose())
+                    .symmetric_eigen()
+                    .eigenvalues
+                    .iter()
+                    .copied()
+                    .fold(f64::NEG_INFINITY, f64::max)
+            })
+            .collect()
+    }
+
+    /// The same field with its attractor at `goal` (the field translates).
+    pub fn moved_to(&self, goal: &[f64]) -> Result<Self> {
+        check_point(goal, self.dim)?;
+        Ok(Self {
+            attractor: goal.to_vec(),
+            ..self.clone()
+        })
+    }
+}
+
+fn check_point(x: &[f64], dim: usize) -> Result<()> {
+    if x.len() != dim {
+        return Err(Error::DimensionMismatch {
+            expected: dim,
+            got: x.len(),
+        });
+    }
+    ensure_finite("DS point", x, dim)
+}
+
+impl DynamicalSystem for Seds {
+    fn dim(&self) -> usize {
+        self.dim
+    }
+
+    fn attractor(&self) -> &[f64] {
+        &self.attractor
+    }
+
+    fn velocity(&self, x: &[f64]) -> Vec<f64> {
+        let xn = DVector::from_iterator(
+            self.dim,
+            x.iter()
+                .zip(&self.attractor)
+                .map(|(a, b)| (a - b) / self.position_scale),
+        );
+        (self.mixture.velocity(&xn) * self.velocity_scale)
+            .iter()
+            .copied()
+            .collect()
+    }
+}
+
+// ---------------------------------------------------------------------------
+// CLF-DM: GMR + a learned quadratic control Lyapunov function
+// ---------------------------------------------------------------------------
+
+/// CLF-DM hyper-parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClfDmParams {
+    pub k: usize,
+    /// The decay rate γ (`V̇ ≤ −γV`) as a share of the demos' typical
+    /// `‖ẋ‖/‖x − x*‖`.
+    pub decay_fraction: f64,
+    pub seed: u64,
+}
+
+impl ClfDmParams {
+    pub fn new(k: usize) -> Self {
+        Self {
+            k,
+            decay_fraction: 0.1,
+            seed: 0,
+        }
+    }
+
+    pub fn fit(&self, data: &DsData) -> Result<ClfDm> {
+        if !(1..=50).contains(&self.k) {
+            return Err(Error::invalid(
+                "k",
+                format!("needs 1…50 components, got {}", self.k),
+            ));
+        }
+        if !(self.decay_fraction.is_finite() && self.decay_fraction > 0.0) {
+            return Err(Error::invalid("decay_fraction", "must be > 0"));
+        }
+        let (x, v) = data.normalised();
+        if x.len() < self.k {
+            return Err(Error::TooManyComponents {
+                k: self.k,
+                n: x.len(),
+            });
+        }
+        let d = data.dim;
+        let rows: Vec<f64> = x
+            .iter()
+            .zip(&v)
+            .flat_map(|(p, q)| p.iter().chain(q.iter()).copied().collect::<Vec<_>>())
+            .collect();
+        let mut gmm_params = GmmParams::new(self.k);
+        gmm_params.seed = self.seed;
+        let gmm = gmm_params.fit(&rows, 2 * d)?.model;
+        // GMR of ẋ on x as Σ hₖ (Aₖx + bₖ).
+        let (mut priors, mut means, mut covs, mut a, mut b) =
+            (vec![], vec![], vec![], vec![], vec![]);
+        for c in gmm.components() {
+            let sx = c.covariance.view((0, 0), (d, d)).into_owned();
+            let svx = c.covariance.view((d, 0), (d, d)).into_owned();
+            let mx = c.mean.rows(0, d).into_owned();
+            let mv = c.mean.rows(d, d).into_owned();
+            let inverse = sx.clone().try_inverse().ok_or_else(|| {
+                Error::Numerical("a component's position covariance is singular".into())
+            })?;
+            let ak = &svx * inverse;
+            b.push(&mv - &ak * &mx);
+            a.push(ak);
+            priors.push(c.weight);
+            means.push(mx);
+            covs.push(sx);
+        }
+        let gmr = LinearMixture::new(priors, means, covs, a, b)?;
+        // P = LLᵀ (trace d) minimising the demos' violations of V̇ < 0.
+        let violations = |theta: &DVector<f64>| -> f64 {
+            let p = clf_matrix(theta.as_slice(), d);
+            x.iter()
+                .zip(&v)
+                .map(|(xi, vi)| {
+                    let g = &p * xi;
+                    let denominator = g.norm() * vi.norm();
+                    if denominator <= 1e-12 {
+                        return 0.0;
+                    }
+                    (g.dot(vi) / denominator).max(0.0).powi(2)
+                })
+                .sum::<f64>()
+                / x.len() as f64
+        };
+        let mut theta0 = Vec::new();
+        lower_entries(&DMatrix::identity(d, d), &mut theta0);
+        let (theta, _, _) = lbfgs(&violations, DVector::from_vec(theta0), 100, 1e-9);
+        let p = clf_matrix(theta.as_slice(), d);
+        // γ: a share of the demos' typical ‖ẋ‖ / ‖x̃‖ (normalised frame).
+        let mut rates: Vec<f64> = x
+            .iter()
+            .zip(&v)
+            .filter(|(xi, _)| xi.norm() > 1e-9)
+            .map(|(xi, vi)| vi.norm() / xi.norm())
+            .collect();
+        rates.sort_by(f64::total_cmp);
+        let median = rates.get(rates.len() / 2).copied().unwrap_or(1.0);
+        let gamma = self.decay_fraction * median;
+        // The GMR's velocity at x* (removed near it, so x* is an equilibrium).
+        let at_attractor = gmr.velocity(&DVector::zeros(d));
+        Ok(ClfDm {
+            dim: d,
+            attractor: data.attractor.iter().copied().collect(),
+            position_scale: data.position_scale,
+            velocity_scale: data.velocity_scale,
+            gmr,
+            p,
+            gamma,
+            at_attractor,
+        })
+    }
+}
+
+/// `P = LLᵀ` scaled to trace `d`.
+fn clf_matrix(theta: &[f64], d: usize) -> DMatrix<f64> {
+    let l = lower(theta, d);
+    let p = &l * l.transpose();
+    let trace = p.trace().max(f64::MIN_POSITIVE);
+    p * (d as f64 / trace)
+}
+
+/// A learned CLF-DM model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClfDm {
+    pub dim: usize,
+    pub attractor: Vec<f64>,
+    pub position_scale: f64,
+    pub velocity_scale: f64,
+    /// The unconstrained GMR (normalised frame).
+    pub gmr: LinearMixture,
+    /// The Lyapunov function `V(x̃) = x̃ᵀPx̃` and the guaranteed decay rate.
+    pub p: DMatrix<f64>,
+    pub gamma: f64,
+    pub at_attractor: DVector<f64>,
+}
+
+impl ClfDm {
+    /// `V` at `x` (normalised frame): for level sets.
+    pub fn lyapunov(&self, x: &[f64]) -> f64 {
+        let xn = self.normalise(x);
+        xn.dot(&(&self.p * &xn))
+    }
+
+    fn normalise(&self, x: &[f64]) -> DVector<f64> {
+        DVector::from_iterator(
+            self.dim,
+            x.iter()
+                .zip(&self.attractor)
+                .map(|(a, b)| (a - b) / self.position_scale),
+        )
+    }
+
+    /// The field in the normalised frame, corrected so `V̇ ≤ −γV`.
+    fn corrected(&self, xn: &DVector<f64>) -> DVector<f64> {
+        // The GMR minus its value at x*, faded out over one unit (the
+        // demos' spread): f̂(x*) = 0.
+        let fade = (-xn.norm_squared()).exp();
+        let mut f = self.gmr.velocity(xn) - &self.at_attractor * fade;
+        let g = (&self.p * xn) * 2.0;
+        let v = xn.dot(&(&self.p * xn));
+        let excess = g.dot(&f) + self.gamma * v;
+        let gg = g.norm_squared();
+        if excess > 0.0 && gg > 0.0 {
+            f -= &g * (excess / gg);
+        }
+        f
+    }
+
+    /// `V̇ + γV` at `x` (≤ 0 everywhere: the guarantee, for tests).
+    pub fn decay_margin(&self, x: &[f64]) -> f64 {
+        let xn = self.normalise(x);
+        let f = self.corrected(&xn);
+        let g = (&self.p * &xn) * 2.0;
+        g.dot(&f) + self.gamma * xn.dot(&(&self.p * &xn))
+    }
+
+    pub fn moved_to(&self, goal: &[f64]) -> Result<Self> {
+        check_point(goal, self.dim)?;
+        Ok(Self {
+            attractor: goal.to_vec(),
+            ..self.clone()
+        })
+    }
+}
+
+impl DynamicalSystem for ClfDm {
+    fn dim(&self) -> usize {
+        self.dim
+    }
+
+    fn attractor(&self) -> &[f64] {
+        &self.attractor
+    }
+
+    fn velocity(&self, x: &[f64]) -> Vec<f64> {
+        let xn = self.normalise(x);
+        (self.corrected(&xn) * self.velocity_scale)
+            .iter()
+            .copied()
+            .collect()
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Rollouts
+// ---------------------------------------------------------------------------
+
+/// How a DS is integrated: classic RK4 at step `dt` seconds, until within
+/// `stop_distance` of the attractor or `max_steps`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Rollout {
+    pub dt: f64,
+    pub max_steps: usize,
+    pub stop_distance: f64,
+}
+
+/// The most steps a rollout may take.
+pub const MAX_ROLLOUT_STEPS: usize = 200_000;
+
+impl Rollout {
+    /// Integrates from `start`; `perturb(step, x)` may move the state (a
+    /// push mid-rollout).
+    pub fn run(
+        &self,
+        ds: &dyn DynamicalSystem,
+        start: &[f64],
+        mut perturb: impl FnMut(usize, &mut Vec<f64>),
+    ) -> Result<Stroke> {
+        let d = ds.dim();
+        check_point(start, d)?;
+        if !(self.dt.is_finite() && self.dt > 0.0) || self.max_steps > MAX_ROLLOUT_STEPS {
+            return Err(Error::invalid(
+                "rollout",
+                format!("dt must be > 0 and at most {MAX_ROLLOUT_STEPS} steps"),
+            ));
+        }
+        let attractor = ds.attractor().to_vec();
+        let mut x = start.to_vec();
+        let mut times = vec![0.0];
+        let mut positions = x.clone();
+        let add = |x: &[f64], k: &[f64], h: f64| -> Vec<f64> {
+            x.iter().zip(k).map(|(a, b)| a + h * b).collect()
+        };
+        for step in 1..=self.max_steps {
+            let k1 = ds.velocity(&x);
+            let k2 = ds.velocity(&add(&x, &k1, self.dt / 2.0));
+            let k3 = ds.velocity(&add(&x, &k2, self.dt / 2.0));
+            let k4 = ds.velocity(&add(&x, &k3, self.dt));
+            for i in 0..d {
+                x[i] += self.dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+            perturb(step, &mut x);
+            if x.iter().any(|v| !v.is_finite()) {
+                return Err(Error::Numerical("the rollout diverged".into()));
+            }
+            times.push(step as f64 * self.dt);
+            positions.extend_from_slice(&x);
+            let distance: f64 = x
+                .iter()
+                .zip(&attractor)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+                .sqrt();
+            if distance <= self.stop_distance {
+                break;
+            }
+        }
+        Stroke::new(d, times, positions)
+    }
+}

@@ -1,0 +1,219 @@
+//! Stable dynamical systems: SEDS's stability conditions hold by
+//! construction, every start in a grid covering 3× the demos converges, the
+//! attractor can be moved, a push mid-rollout is recovered; CLF-DM keeps
+//! `V̇ ≤ −γV`; SEDS never ends worse than it starts and, on a linear system
+//! with one component, finds the least-squares matrix; bad demos are
+//! typed errors naming the problem.
+#![allow(clippy::unwrap_used)] // helpers fail the test loudly, by design
+
+use lfd_core::ds::{ClfDmParams, DsData, DynamicalSystem, Rollout, SedsObjective, SedsParams};
+use lfd_core::nalgebra::{DMatrix, Matrix2, Vector2};
+use lfd_core::trajectory::Stroke;
+
+/// Three curved demos ending at (2, 1): a spiral-ish approach from three
+/// sides (not a linear system).
+fn curved_demos() -> Vec<Stroke> {
+    let goal = Vector2::new(2.0, 1.0);
+    [(0.0, 8.0), (2.2, 7.0), (4.2, 9.0)]
+        .iter()
+        .map(|&(phase, radius)| {
+            let n = 200;
+            let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.02).collect();
+            let pos = t
+                .iter()
+                .flat_map(|&ti| {
+                    let s = ti / t[n - 1];
+                    let r = radius * (1.0 - s).powi(2);
+                    let a = phase + 1.5 * s;
+                    [goal.x + r * a.cos(), goal.y + r * a.sin()]
+                })
+                .collect();
+            Stroke::new(2, t, pos).unwrap()
+        })
+        .collect()
+}
+
+fn grid_converges(ds: &dyn DynamicalSystem, extent: f64, what: &str) {
+    let a = ds.attractor().to_vec();
+    let rollout = Rollout {
+        dt: 0.02,
+        max_steps: 20_000,
+        stop_distance: 1e-3 * extent,
+    };
+    for i in 0..20 {
+        for j in 0..20 {
+            // A 20 × 20 grid over 3× the demos' extent around the attractor.
+            let start = [
+                a[0] + 1.5 * extent * (i as f64 / 19.0 * 2.0 - 1.0),
+                a[1] + 1.5 * extent * (j as f64 / 19.0 * 2.0 - 1.0),
+            ];
+            let r = rollout.run(ds, &start, |_, _| {}).unwrap();
+            let end = r.point(r.len() - 1);
+            let miss = (end[0] - a[0]).hypot(end[1] - a[1]);
+            assert!(
+                miss <= 1e-3 * extent,
+                "{what}: from {start:?} ends {miss} away"
+            );
+        }
+    }
+}
+
+#[test]
+fn seds_is_stable_by_construction_and_converges_from_everywhere() {
+    let demos = curved_demos();
+    let data = DsData::new(&demos, 2).unwrap();
+    for objective in [SedsObjective::Likelihood, SedsObjective::Mse] {
+        let fit = SedsParams::new(3).objective(objective).fit(&data).unwrap();
+        assert!(
+            fit.final_objective <= fit.initial_objective,
+            "{objective:?}: {fit:?}"
+        );
+        for e in fit.model.stability_eigenvalues() {
+            assert!(e < 0.0, "{objective:?}: sym(A) eigenvalue {e}");
+        }
+        grid_converges(&fit.model, data.extent, &format!("SEDS {objective:?}"));
+        // The field translates with its attractor.
+        let moved = fit.model.moved_to(&[-3.0, 4.0]).unwrap();
+        grid_converges(&moved, data.extent, "SEDS moved");
+    }
+}
+
+#[test]
+fn clf_dm_keeps_its_lyapunov_decrease_and_recovers_from_a_push() {
+    let demos = curved_demos();
+    let data = DsData::new(&demos, 2).unwrap();
+    let model = ClfDmParams::new(4).fit(&data).unwrap();
+    let a = model.attractor.clone();
+    for i in 0..20 {
+        for j in 0..20 {
+            let x = [
+                a[0] + 1.5 * data.extent * (i as f64 / 19.0 * 2.0 - 1.0),
+                a[1] + 1.5 * data.extent * (j as f64 / 19.0 * 2.0 - 1.0),
+            ];
+            // V̇ + γV ≤ 0 (up to rounding of the correction).
+            assert!(
+                model.decay_margin(&x) <= 1e-9,
+                "at {x:?}: {}",
+                model.decay_margin(&x)
+            );
+        }
+    }
+    grid_converges(&model, data.extent, "CLF-DM");
+    grid_converges(
+        &model.moved_to(&[10.0, -5.0]).unwrap(),
+        data.extent,
+        "CLF-DM moved",
+    );
+    // A push halfway: the rollout still ends at the attractor.
+    let rollout = Rollout {
+        dt: 0.02,
+        max_steps: 20_000,
+        stop_distance: 1e-3 * data.extent,
+    };
+    let start = demos[0].point(0).to_vec();
+    let pushed = rollout
+        .run(&model, &start, |step, x| {
+            if step == 100 {
+                x[0] += 3.0;
+                x[1] -= 2.0;
+            }
+        })
+        .unwrap();
+    let end = pushed.point(pushed.len() - 1);
+    assert!((end[0] - a[0]).hypot(end[1] - a[1]) <= 1e-3 * data.extent);
+}
+
+/// A linear system `ẋ = A(x − x*)` sampled exactly (`x(t) = x* +
+/// e^{At}(x₀ − x*)`): with one component, SEDS's MSE optimum is the
+/// least-squares matrix of the same (x, ẋ) pairs (it is stable, so the
+/// constraint is inactive).
+#[test]
+fn one_component_seds_finds_the_least_squares_linear_system() {
+    let a_true = Matrix2::new(-1.0, 0.8, -0.6, -1.5);
+    let goal = Vector2::new(1.0, -2.0);
+    let demos: Vec<Stroke> = [
+        Vector2::new(6.0, 3.0),
+        Vector2::new(-4.0, 5.0),
+        Vector2::new(3.0, -7.0),
+    ]
+    .iter()
+    .map(|&x0| {
+        let t: Vec<f64> = (0..400).map(|i| i as f64 * 0.01).collect();
+        let pos = t
+            .iter()
+            .flat_map(|&ti| {
+                let x = goal + (a_true * ti).exp() * (x0 - goal);
+                [x.x, x.y]
+            })
+            .collect();
+        Stroke::new(2, t, pos).unwrap()
+    })
+    .collect();
+    let data = DsData::new(&demos, 1).unwrap();
+    // The least-squares A of the very pairs SEDS sees.
+    let (mut vx, mut xx) = (DMatrix::zeros(2, 2), DMatrix::zeros(2, 2));
+    for (x, v) in data.positions.iter().zip(&data.velocities) {
+        let xt = x - &data.attractor;
+        vx += v * xt.transpose();
+        xx += &xt * xt.transpose();
+    }
+    let a_ls = vx * xx.try_inverse().unwrap();
+    let fit = SedsParams::new(1)
+        .objective(SedsObjective::Mse)
+        .fit(&data)
+        .unwrap();
+    // The model's A in the demos' units: f(x) = A(x − x*).
+    let probe = |x: [f64; 2]| fit.model.velocity(&x);
+    let a = data.attractor.clone();
+    let col = |k: usize| {
+        let mut x = [a[0], a[1]];
+        x[k] += 1.0;
+        probe(x)
+    };
+    let (c0, c1) = (col(0), col(1));
+    let a_fit = DMatrix::from_row_slice(2, 2, &[c0[0], c1[0], c0[1], c1[1]]);
+    // L-BFGS with forward differences stops at 1e-7 relative progress: the
+    // matrix agrees to ~1e-3 of its size. (The least-squares A itself is
+    // off the true one by the one-sided velocity differences at the demos'
+    // ends, which is why it, not `a_true`, is the reference.)
+    assert!(
+        (&a_fit - &a_ls).amax() < 1e-3 * a_ls.amax(),
+        "{a_fit} vs {a_ls}"
+    );
+}
+
+#[test]
+fn bad_demos_are_typed_errors() {
+    let mut demos = curved_demos();
+    // One demo ending elsewhere: the spread is reported.
+    let far = Stroke::new(2, vec![0.0, 1.0, 2.0], vec![0.0, 0.0, 1.0, 1.0, 9.0, 9.0]).unwrap();
+    demos.push(far);
+    let e = DsData::new(&demos, 1).unwrap_err().to_string();
+    assert!(
+        e.contains("do not end at a common point") && e.contains("% of the demos' extent"),
+        "{e}"
+    );
+    let short = Stroke::new(2, vec![0.0, 1.0], vec![0.0, 0.0, 1.0, 1.0]).unwrap();
+    assert!(DsData::new(&[short], 1)
+        .unwrap_err()
+        .to_string()
+        .contains("at least 3"));
+    assert!(DsData::new(&[], 1).is_err());
+    let data = DsData::new(&curved_demos(), 2).unwrap();
+    assert!(SedsParams::new(0).fit(&data).is_err());
+    let model = ClfDmParams::new(2).fit(&data).unwrap();
+    let rollout = Rollout {
+        dt: 0.02,
+        max_steps: 10,
+        stop_distance: 0.0,
+    };
+    assert!(rollout.run(&model, &[f64::NAN, 0.0], |_, _| {}).is_err());
+    assert!(rollout.run(&model, &[0.0], |_, _| {}).is_err());
+    // A model read from a file checks itself.
+    let json = serde_json::to_value(&model).unwrap();
+    let back: lfd_core::ds::ClfDm = serde_json::from_value(json.clone()).unwrap();
+    assert_eq!(back.velocity(&[3.0, 4.0]), model.velocity(&[3.0, 4.0]));
+    let mut bad = json;
+    bad["gmr"]["a"][0] = serde_json::json!([[1.0], 1, 1]);
+    assert!(serde_json::from_value::<lfd_core::ds::ClfDm>(bad).is_err());
+}
