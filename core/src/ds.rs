@@ -504,6 +504,11 @@ struct SedsParts {
     noise: Vec<DMatrix<f64>>,
 }
 
+/// Added to every position and velocity-noise covariance (normalised
+/// frame, where the data's variance is 1): the likelihood cannot collapse a
+/// component onto a few samples (the role of EM's `reg_covar`).
+const COVARIANCE_FLOOR: f64 = 1e-4;
+
 /// The smallest `−λ(sym(Aₖ))` the parameterisation allows.
 const STABILITY_MARGIN: f64 = 1e-6;
 
@@ -612,7 +617,9 @@ impl Layout {
             parts.priors.push((logits[k] - max).exp() / total);
             parts.means.push(DVector::from_column_slice(&p[1..1 + d]));
             let lx = lower(&p[1 + d..1 + d + lc], d);
-            parts.sigma_x.push(&lx * lx.transpose());
+            parts
+                .sigma_x
+                .push(&lx * lx.transpose() + DMatrix::identity(d, d) * COVARIANCE_FLOOR);
             let b = lower(&p[1 + d + lc..1 + d + 2 * lc], d);
             let mut skew = DMatrix::zeros(d, d);
             let mut at = 1 + d + 2 * lc;
@@ -627,7 +634,9 @@ impl Layout {
                 .a
                 .push(-(&b * b.transpose() + DMatrix::identity(d, d) * STABILITY_MARGIN) + skew);
             let c = lower(&p[at..at + lc], d);
-            parts.noise.push(&c * c.transpose());
+            parts
+                .noise
+                .push(&c * c.transpose() + DMatrix::identity(d, d) * COVARIANCE_FLOOR);
         }
         Ok(parts)
     }
@@ -979,8 +988,9 @@ impl DynamicalSystem for ClfDm {
 // Rollouts
 // ---------------------------------------------------------------------------
 
-/// How a DS is integrated: classic RK4 at step `dt` seconds, until within
-/// `stop_distance` of the attractor or `max_steps`.
+/// How a DS is integrated: classic RK4, one output sample every `dt`
+/// seconds (with adaptive sub-steps, by step doubling, where the field is
+/// stiff), until within `stop_distance` of the attractor or `max_steps`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Rollout {
     pub dt: f64,
@@ -1012,16 +1022,48 @@ impl Rollout {
         let mut x = start.to_vec();
         let mut times = vec![0.0];
         let mut positions = x.clone();
-        let add = |x: &[f64], k: &[f64], h: f64| -> Vec<f64> {
-            x.iter().zip(k).map(|(a, b)| a + h * b).collect()
+        let rk4 = |x: &[f64], h: f64| -> Vec<f64> {
+            let add = |x: &[f64], k: &[f64], h: f64| -> Vec<f64> {
+                x.iter().zip(k).map(|(a, b)| a + h * b).collect()
+            };
+            let k1 = ds.velocity(x);
+            let k2 = ds.velocity(&add(x, &k1, h / 2.0));
+            let k3 = ds.velocity(&add(x, &k2, h / 2.0));
+            let k4 = ds.velocity(&add(x, &k3, h));
+            (0..d)
+                .map(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+                .collect()
         };
+        // Sub-steps per output step, adapted by step doubling: one step of
+        // h against two of h/2 agree to 1e-6 of the distance to the
+        // attractor (a stiff field is integrated finely, not blown up).
+        let mut substeps: usize = 1;
         for step in 1..=self.max_steps {
-            let k1 = ds.velocity(&x);
-            let k2 = ds.velocity(&add(&x, &k1, self.dt / 2.0));
-            let k3 = ds.velocity(&add(&x, &k2, self.dt / 2.0));
-            let k4 = ds.velocity(&add(&x, &k3, self.dt));
-            for i in 0..d {
-                x[i] += self.dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            loop {
+                let h = self.dt / substeps as f64;
+                let whole = rk4(&x, h);
+                let halves = rk4(&rk4(&x, h / 2.0), h / 2.0);
+                let scale = x
+                    .iter()
+                    .zip(&attractor)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(self.stop_distance.max(1e-12), f64::max);
+                let error = whole
+                    .iter()
+                    .zip(&halves)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                if error <= 1e-6 * scale || substeps >= 4096 {
+                    x = halves;
+                    for _ in 1..substeps {
+                        x = rk4(&x, h);
+                    }
+                    if error < 1e-9 * scale && substeps > 1 {
+                        substeps /= 2;
+                    }
+                    break;
+                }
+                substeps *= 2;
             }
             perturb(step, &mut x);
             if x.iter().any(|v| !v.is_finite()) {
