@@ -52,6 +52,10 @@ pub struct DsData {
     pub end_spread: f64,
     pub extent: f64,
     pub demos: Vec<Stroke>,
+    /// The demos' mean start and mean duration (what a reproduction starts
+    /// from and takes).
+    pub start: DVector<f64>,
+    pub duration: f64,
     position_scale: f64,
     velocity_scale: f64,
 }
@@ -138,6 +142,12 @@ impl DsData {
         let velocity_scale = (velocities.iter().map(|v| v.norm_squared()).sum::<f64>() / n)
             .sqrt()
             .max(f64::MIN_POSITIVE);
+        let start = demos
+            .iter()
+            .map(|d| DVector::from_column_slice(d.point(0)))
+            .fold(DVector::zeros(dim), |a, b| a + b)
+            / demos.len() as f64;
+        let duration = demos.iter().map(Stroke::duration).sum::<f64>() / demos.len() as f64;
         Ok(Self {
             dim,
             positions,
@@ -145,6 +155,8 @@ impl DsData {
             attractor,
             end_spread,
             extent,
+            start,
+            duration,
             demos: demos.to_vec(),
             position_scale,
             velocity_scale,
@@ -477,6 +489,8 @@ impl SedsParams {
             model: Seds {
                 dim: d,
                 attractor: data.attractor.iter().copied().collect(),
+                start: data.start.iter().copied().collect(),
+                duration: data.duration,
                 position_scale: data.position_scale,
                 velocity_scale: data.velocity_scale,
                 mixture,
@@ -714,6 +728,9 @@ pub struct SedsFit {
 pub struct Seds {
     pub dim: usize,
     pub attractor: Vec<f64>,
+    /// The demos' mean start and duration.
+    pub start: Vec<f64>,
+    pub duration: f64,
     pub position_scale: f64,
     pub velocity_scale: f64,
     /// In the normalised frame; `bₖ = 0` there (`= −Aₖx*` in the
@@ -884,6 +901,8 @@ impl ClfDmParams {
         Ok(ClfDm {
             dim: d,
             attractor: data.attractor.iter().copied().collect(),
+            start: data.start.iter().copied().collect(),
+            duration: data.duration,
             position_scale: data.position_scale,
             velocity_scale: data.velocity_scale,
             gmr,
@@ -907,6 +926,9 @@ fn clf_matrix(theta: &[f64], d: usize) -> DMatrix<f64> {
 pub struct ClfDm {
     pub dim: usize,
     pub attractor: Vec<f64>,
+    /// The demos' mean start and duration.
+    pub start: Vec<f64>,
+    pub duration: f64,
     pub position_scale: f64,
     pub velocity_scale: f64,
     /// The unconstrained GMR (normalised frame).
@@ -1038,6 +1060,14 @@ impl Rollout {
         // h against two of h/2 agree to 1e-6 of the distance to the
         // attractor (a stiff field is integrated finely, not blown up).
         let mut substeps: usize = 1;
+        // The error is judged against the distance still to go, but never
+        // finer than a millionth of where the rollout started.
+        let floor = x
+            .iter()
+            .zip(&attractor)
+            .map(|(a, b)| (a - b).abs())
+            .fold(self.stop_distance, f64::max)
+            * 1e-6;
         for step in 1..=self.max_steps {
             loop {
                 let h = self.dt / substeps as f64;
@@ -1047,7 +1077,7 @@ impl Rollout {
                     .iter()
                     .zip(&attractor)
                     .map(|(a, b)| (a - b).abs())
-                    .fold(self.stop_distance.max(1e-12), f64::max);
+                    .fold(floor.max(1e-300), f64::max);
                 let error = whole
                     .iter()
                     .zip(&halves)
@@ -1084,3 +1114,95 @@ impl Rollout {
         Stroke::new(d, times, positions)
     }
 }
+
+// ---------------------------------------------------------------------------
+// The movement-model interface (crate::movement)
+// ---------------------------------------------------------------------------
+
+/// A DS reproduction: from the start (the demos' mean, or the one asked
+/// for) towards the attractor (moved to the goal asked for), `samples`
+/// samples over the demos' mean duration × `duration_scale`, then on for up
+/// to `horizon` durations until it settles.
+fn reproduce_ds(
+    ds: &dyn DynamicalSystem,
+    start: &[f64],
+    duration: f64,
+    config: &crate::movement::Reproduce,
+) -> Result<crate::movement::Reproduction> {
+    config.check()?;
+    let start = config.start.clone().unwrap_or_else(|| start.to_vec());
+    let dt = duration / (config.samples - 1) as f64;
+    let steps = ((config.samples - 1) as f64 * config.horizon.max(1.0)).ceil() as usize;
+    let rollout = Rollout {
+        dt,
+        max_steps: steps.min(MAX_ROLLOUT_STEPS),
+        stop_distance: 0.0,
+    }
+    .run(ds, &start, |_, _| {})?;
+    // The field has no clock: a slower reproduction is the same path with
+    // stretched time.
+    let times = rollout
+        .times()
+        .iter()
+        .map(|t| t * config.duration_scale)
+        .collect();
+    let trajectory = Stroke::new(ds.dim(), times, rollout.positions().to_vec())?;
+    Ok(crate::movement::Reproduction {
+        movement_samples: config.samples.min(trajectory.len()),
+        trajectory,
+        covariances: None,
+        random: Vec::new(),
+    })
+}
+
+macro_rules! ds_movement_model {
+    ($model:ty, $params:ty) => {
+        impl crate::movement::Imitate for $params {
+            type Model = $model;
+
+            /// From the aligned demos (every second sample).
+            fn imitate(&self, demos: &[Stroke], _reference: usize) -> Result<$model> {
+                let data = DsData::new(demos, 2)?;
+                Ok(self.fit(&data)?.into())
+            }
+        }
+
+        impl crate::movement::MovementModel for $model {
+            fn as_any(&self) -> &dyn std::any::Any {
+                self
+            }
+
+            fn dim(&self) -> usize {
+                self.dim
+            }
+
+            fn start_goal(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+                Some((self.start.clone(), self.attractor.clone()))
+            }
+
+            fn reproduce(
+                &self,
+                config: &crate::movement::Reproduce,
+            ) -> Result<crate::movement::Reproduction> {
+                let moved;
+                let ds: &$model = match &config.goal {
+                    Some(goal) => {
+                        moved = self.moved_to(goal)?;
+                        &moved
+                    }
+                    None => self,
+                };
+                reproduce_ds(ds, &self.start, self.duration, config)
+            }
+        }
+    };
+}
+
+impl From<SedsFit> for Seds {
+    fn from(fit: SedsFit) -> Self {
+        fit.model
+    }
+}
+
+ds_movement_model!(Seds, SedsParams);
+ds_movement_model!(ClfDm, ClfDmParams);

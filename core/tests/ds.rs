@@ -217,3 +217,26 @@ fn bad_demos_are_typed_errors() {
     bad["gmr"]["a"][0] = serde_json::json!([[1.0], 1, 1]);
     assert!(serde_json::from_value::<lfd_core::ds::ClfDm>(bad).is_err());
 }
+
+/// As a movement model (the studio's interface): reproduced from the demos'
+/// mean start it settles on the attractor, and on a moved goal.
+#[test]
+fn ds_models_reproduce_towards_their_goal() {
+    use lfd_core::movement::{Imitate, MovementModel, Reproduce};
+    let demos = curved_demos();
+    let extent = DsData::new(&demos, 1).unwrap().extent;
+    let model = ClfDmParams::new(3).imitate(&demos, 0).unwrap();
+    let mut config = Reproduce::new(100);
+    config.horizon = 20.0;
+    for goal in [None, Some(vec![-4.0, 6.0])] {
+        config.goal = goal.clone();
+        let r = model.reproduce(&config).unwrap();
+        let end = r.trajectory.point(r.trajectory.len() - 1);
+        let want = goal.unwrap_or_else(|| model.attractor.clone());
+        assert!(
+            (end[0] - want[0]).hypot(end[1] - want[1]) < 0.01 * extent,
+            "{end:?} vs {want:?}"
+        );
+        assert_eq!(r.movement_samples, 100);
+    }
+}
