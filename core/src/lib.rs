@@ -21,6 +21,8 @@
 //! - [`promp`]: probabilistic movement primitives with via-point conditioning.
 //! - [`segment`]: a recording cut into strokes by pen contact, by speed
 //!   minima and corners, or by Viterbi over chained stroke HMMs.
+//! - [`keyframes`]: way points from aligned demos (Douglas–Peucker), a cubic
+//!   spline through them, their variance.
 //! - [`metrics`]: RMSE, DTW distance, final-point error, jerk.
 //! - [`movement`]: the one interface of every movement model (GMR, DMP,
 //!   DMP+GMR, ProMP): imitate aligned demos → reproduce with a configuration.
@@ -60,6 +62,7 @@ pub mod error;
 pub mod gmm;
 pub mod gmr;
 pub mod hmm;
+pub mod keyframes;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod lasa;
 pub mod metrics;
