@@ -15,8 +15,10 @@ fn recorded(shape: &str, model: &str) -> DsMetrics {
         .lines()
         .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
         .find(|v| v["shape"] == shape && v["model"] == model)
-        .map(|v| serde_json::from_value(v["metrics"].clone()).unwrap())
-        .unwrap_or_else(|| panic!("no record for {shape} {model}"))
+        .map_or_else(
+            || panic!("no record for {shape} {model}"),
+            |v| serde_json::from_value(v["metrics"].clone()).unwrap(),
+        )
 }
 
 fn close(ours: f64, recorded: f64) -> bool {
