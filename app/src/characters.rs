@@ -95,6 +95,15 @@ pub fn printable(text: &str) -> String {
         .collect()
 }
 
+/// The error for a character without a shipped layout.
+pub fn no_layout(c: char) -> AppError {
+    AppError::Format(format!(
+        "{} has no layout (the studio ships {})",
+        label(c),
+        shipped()
+    ))
+}
+
 /// The built-in library: 木 from the embedded sample.
 pub fn builtin_library() -> &'static Result<StrokeLibrary, AppError> {
     static BUILTIN: OnceLock<Result<StrokeLibrary, AppError>> = OnceLock::new();
@@ -107,13 +116,7 @@ pub fn builtin_library() -> &'static Result<StrokeLibrary, AppError> {
 /// The library the content teaches (its demos of `characters.taught`).
 pub fn teach(content: &Content) -> Result<StrokeLibrary, AppError> {
     let c = content.characters.taught.unwrap_or('木');
-    let layout = layout(c).ok_or_else(|| {
-        AppError::Format(format!(
-            "{} has no layout (the studio ships {})",
-            label(c),
-            shipped()
-        ))
-    })?;
+    let layout = layout(c).ok_or_else(|| no_layout(c))?;
     if content.demos.is_empty() {
         return Err(AppError::Format(format!(
             "write {} a few times (each a demonstration of {} strokes)",
@@ -139,13 +142,7 @@ pub fn compose(
         .iter()
         .enumerate()
         .map(|(i, &c)| {
-            let layout = layout(c).ok_or_else(|| {
-                AppError::Format(format!(
-                    "{} has no layout (the studio ships {})",
-                    label(c),
-                    shipped()
-                ))
-            })?;
+            let layout = layout(c).ok_or_else(|| no_layout(c))?;
             let placement = Placement {
                 origin: [
                     library.placement.origin[0] + library.placement.scale * 1.2 * (i + 1) as f64,

@@ -353,16 +353,10 @@ impl Studio {
 
     /// Runs a command: `Ok` says what happened, `Err` why nothing did.
     pub fn run_command(&mut self, command: &lfd_core::command::Command) -> Result<String, String> {
-        use crate::characters::{label, layout, shipped};
+        use crate::characters::{label, layout};
         use crate::limits as lim;
         use lfd_core::command::Command;
-        let no_layout = |c: char| {
-            format!(
-                "{} has no layout (the studio ships {})",
-                label(c),
-                shipped()
-            )
-        };
+        let no_layout = |c: char| crate::characters::no_layout(c).to_string();
         match command {
             Command::Teach(c) => {
                 let layout = layout(*c).ok_or_else(|| no_layout(*c))?;

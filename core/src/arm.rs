@@ -1232,6 +1232,17 @@ pub fn iterative_learning_control(
     trials: usize,
     learning_rate: f64,
 ) -> Result<Vec<IlcTrial>> {
+    check_ilc(trials, learning_rate)?;
+    let mut command = desired.clone();
+    let mut out = Vec::with_capacity(trials);
+    for _ in 0..trials {
+        out.push(ilc_trial(dynamics, &mut command, desired, learning_rate)?);
+    }
+    Ok(out)
+}
+
+/// ILC's settings: 1…[`MAX_ILC_TRIALS`] trials, a learning rate in (0, 2].
+fn check_ilc(trials: usize, learning_rate: f64) -> Result<()> {
     if !(1..=MAX_ILC_TRIALS).contains(&trials) {
         return Err(Error::invalid(
             "trials",
@@ -1241,12 +1252,7 @@ pub fn iterative_learning_control(
     if !(learning_rate.is_finite() && learning_rate > 0.0 && learning_rate <= 2.0) {
         return Err(Error::invalid("learning_rate", "must be in (0, 2]"));
     }
-    let mut command = desired.clone();
-    let mut out = Vec::with_capacity(trials);
-    for _ in 0..trials {
-        out.push(ilc_trial(dynamics, &mut command, desired, learning_rate)?);
-    }
-    Ok(out)
+    Ok(())
 }
 
 /// One ILC trial: run `command`, then correct it for the next trial.
@@ -1398,16 +1404,7 @@ impl WritingRunJob {
         if movement.is_empty() {
             return Err(Error::NoDemonstrations);
         }
-        if !(1..=MAX_ILC_TRIALS).contains(&settings.ilc_trials) {
-            return Err(Error::invalid(
-                "trials",
-                format!("must be 1…{MAX_ILC_TRIALS}, got {}", settings.ilc_trials),
-            ));
-        }
-        let rate = settings.learning_rate;
-        if !(rate.is_finite() && rate > 0.0 && rate <= 2.0) {
-            return Err(Error::invalid("learning_rate", "must be in (0, 2]"));
-        }
+        check_ilc(settings.ilc_trials, settings.learning_rate)?;
         let page = Page::default();
         let motion = PenMotion {
             time_scale: settings.slowdown,

@@ -163,6 +163,29 @@ impl DsData {
         })
     }
 
+    /// The normalised positions and velocities and the unconstrained EM
+    /// fit of a `k`-component GMM on `(x, ẋ)` — where both models start.
+    #[allow(clippy::type_complexity)]
+    fn joint_gmm(
+        &self,
+        k: usize,
+        seed: u64,
+    ) -> Result<(Vec<DVector<f64>>, Vec<DVector<f64>>, crate::gmm::Gmm)> {
+        let (x, v) = self.normalised();
+        if x.len() < k {
+            return Err(Error::TooManyComponents { k, n: x.len() });
+        }
+        let rows: Vec<f64> = x
+            .iter()
+            .zip(&v)
+            .flat_map(|(p, q)| p.iter().chain(q.iter()).copied().collect::<Vec<_>>())
+            .collect();
+        let mut params = GmmParams::new(k);
+        params.seed = seed;
+        let gmm = params.fit(&rows, 2 * self.dim)?.model;
+        Ok((x, v, gmm))
+    }
+
     /// `(x − x*)/s_x` and `ẋ/s_v`, the frame the models are fitted in.
     fn normalised(&self) -> (Vec<DVector<f64>>, Vec<DVector<f64>>) {
         (
@@ -453,22 +476,8 @@ impl SedsParams {
     /// Fits SEDS to `data`.
     pub fn fit(&self, data: &DsData) -> Result<SedsFit> {
         self.check()?;
-        let (x, v) = data.normalised();
-        if x.len() < self.k {
-            return Err(Error::TooManyComponents {
-                k: self.k,
-                n: x.len(),
-            });
-        }
+        let (x, v, gmm) = data.joint_gmm(self.k, self.seed)?;
         let d = data.dim;
-        let rows: Vec<f64> = x
-            .iter()
-            .zip(&v)
-            .flat_map(|(p, q)| p.iter().chain(q.iter()).copied().collect::<Vec<_>>())
-            .collect();
-        let mut gmm_params = GmmParams::new(self.k);
-        gmm_params.seed = self.seed;
-        let gmm = gmm_params.fit(&rows, 2 * d)?.model;
         let layout = Layout::new(d, self.k);
         let theta0 = layout.initial(&gmm)?;
         let objective = |theta: &DVector<f64>| -> f64 {
@@ -831,22 +840,8 @@ impl ClfDmParams {
         if !(self.decay_fraction.is_finite() && self.decay_fraction > 0.0) {
             return Err(Error::invalid("decay_fraction", "must be > 0"));
         }
-        let (x, v) = data.normalised();
-        if x.len() < self.k {
-            return Err(Error::TooManyComponents {
-                k: self.k,
-                n: x.len(),
-            });
-        }
+        let (x, v, gmm) = data.joint_gmm(self.k, self.seed)?;
         let d = data.dim;
-        let rows: Vec<f64> = x
-            .iter()
-            .zip(&v)
-            .flat_map(|(p, q)| p.iter().chain(q.iter()).copied().collect::<Vec<_>>())
-            .collect();
-        let mut gmm_params = GmmParams::new(self.k);
-        gmm_params.seed = self.seed;
-        let gmm = gmm_params.fit(&rows, 2 * d)?.model;
         // GMR of ẋ on x as Σ hₖ (Aₖx + bₖ).
         let (mut priors, mut means, mut covs, mut a, mut b) =
             (vec![], vec![], vec![], vec![], vec![]);
