@@ -32,6 +32,8 @@ pub mod error;
 pub mod fit;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod fuzz;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod lasa;
 pub mod limits;
 pub mod models;
 pub mod paint;

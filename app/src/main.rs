@@ -86,6 +86,32 @@ mod native {
             #[arg(long)]
             fault: Vec<lfd_studio::fuzz::Fault>,
         },
+        /// The LASA benchmark: every model on the LASA shapes (fetched by
+        /// `core/scripts/fetch-lasa.sh`), shapes in parallel; writes
+        /// results.csv, results.json, results.md, shapes.png and
+        /// streamlines.png to --out and prints the summary.
+        Lasa {
+            /// Comma-separated model ids (default: all but `seds_likelihood`):
+            /// `gmr`, `dmp`, `dmp_gmr`, `promp`, `keyframes`, `seds`,
+            /// `seds_likelihood`, `clf_dm`, `lpv_ds`.
+            #[arg(long, value_delimiter = ',')]
+            models: Vec<String>,
+            /// Comma-separated shape names (default: all 30).
+            #[arg(long, value_delimiter = ',')]
+            shapes: Vec<String>,
+            /// all | train-test (fit 1,3,5,7; score 2,4,6) | ds-opt (fit 1–4;
+            /// score 5–7: the published numbers' protocol).
+            #[arg(long, default_value = "ds-opt")]
+            split: String,
+            #[arg(long, default_value = "lasa-results")]
+            out: PathBuf,
+            /// The LASA .mat files (default: where the fetch script puts them).
+            #[arg(long)]
+            data: Option<PathBuf>,
+            /// Tables only, no figures.
+            #[arg(long)]
+            no_figures: bool,
+        },
         /// The fuzzer's child process (run by `fuzz`).
         #[command(hide = true)]
         FuzzChild {
@@ -100,6 +126,58 @@ mod native {
             #[arg(long)]
             fault: Vec<lfd_studio::fuzz::Fault>,
         },
+    }
+
+    fn lasa(
+        models: &[String],
+        shapes: Vec<String>,
+        split: &str,
+        out: &std::path::Path,
+        data: Option<PathBuf>,
+        figures: bool,
+    ) -> Result<(), AppError> {
+        use lfd_core::benchmark::{BenchModel, Split};
+        let models = if models.is_empty() {
+            BenchModel::DEFAULT.to_vec()
+        } else {
+            models
+                .iter()
+                .map(|m| BenchModel::parse(m))
+                .collect::<Result<Vec<_>, _>>()?
+        };
+        let options = lfd_studio::lasa::LasaOptions {
+            models,
+            shapes,
+            split: Split::parse(split)?,
+            out: out.to_path_buf(),
+            data_dir: data.unwrap_or_else(lfd_core::lasa::default_dir),
+            figures,
+            progress: true,
+        };
+        let report = lfd_studio::lasa::run(&options)?;
+        let markdown = lfd_studio::lasa::markdown(&report);
+        // The summary tables: everything before the per-shape rows.
+        let summary = markdown.split("## Per shape").next().unwrap_or_default();
+        println!("{summary}");
+        for (shape, why) in &report.failures {
+            eprintln!("{shape} failed: {why}");
+        }
+        println!(
+            "{} shapes × {} models in {:.1} s; written to {}",
+            report.shapes.len(),
+            report.models.len(),
+            report.seconds,
+            out.display()
+        );
+        if report.failures.is_empty() {
+            Ok(())
+        } else {
+            Err(AppError::Format(format!(
+                "{} of {} shapes failed",
+                report.failures.len(),
+                report.shapes.len()
+            )))
+        }
     }
 
     fn fuzz(plan: lfd_studio::fuzz::Plan, isolation: &lfd_studio::fuzz::Isolation) {
@@ -238,6 +316,14 @@ mod native {
                 out,
                 size,
             }) => render(session, view, &out, &size),
+            Some(Command::Lasa {
+                models,
+                shapes,
+                split,
+                out,
+                data,
+                no_figures,
+            }) => lasa(&models, shapes, &split, &out, data, !no_figures),
             Some(Command::BenchRefit { session, runs }) => load(session).map(|s| {
                 println!("{}", lfd_studio::bench::refit_json(&s, runs));
             }),

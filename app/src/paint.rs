@@ -317,3 +317,22 @@ pub fn paint_canvas(painter: &Painter, transform: &Transform, canvas: &Canvas<'_
         polyline(painter, transform, s, Pen::new(2.5, Color32::BLACK));
     }
 }
+
+/// A speed colour map, `t ∈ [0, 1]`: blue (slow) → green → red (fast),
+/// for streamlines.
+pub fn speed_colour(t: f32) -> Color32 {
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let (r, g, b) = if t < 0.5 {
+        let s = t * 2.0;
+        (0.0, s, 1.0 - s)
+    } else {
+        let s = (t - 0.5) * 2.0;
+        (s, 1.0 - s, 0.0)
+    };
+    let channel = |v: f32| (40.0 + 200.0 * v) as u8;
+    Color32::from_rgb(channel(r), channel(g), channel(b))
+}

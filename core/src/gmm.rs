@@ -333,6 +333,29 @@ impl Gmm {
         &self.components
     }
 
+    /// The mixture's marginal on `dims` (each component's mean and
+    /// covariance restricted to them; weights unchanged).
+    pub fn marginal(&self, dims: &[usize]) -> Result<Self> {
+        if dims.is_empty() || dims.iter().any(|&i| i >= self.dim) {
+            return Err(Error::invalid(
+                "dims",
+                format!("must be a non-empty subset of 0…{}", self.dim - 1),
+            ));
+        }
+        Self::new(
+            self.components
+                .iter()
+                .map(|c| Component {
+                    weight: c.weight,
+                    mean: DVector::from_iterator(dims.len(), dims.iter().map(|&i| c.mean[i])),
+                    covariance: DMatrix::from_fn(dims.len(), dims.len(), |a, b| {
+                        c.covariance[(dims[a], dims[b])]
+                    }),
+                })
+                .collect(),
+        )
+    }
+
     /// Number of free parameters: `(K−1) + K·D + K·D(D+1)/2`.
     pub fn parameter_count(&self) -> usize {
         let (k, d) = (self.k(), self.dim);

@@ -53,6 +53,8 @@ macro_rules! validated_serde {
 }
 
 pub mod arm;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod benchmark;
 pub mod character;
 pub mod command;
 pub mod dmp;

@@ -108,14 +108,16 @@ pub fn mean_stroke(strokes: &[Stroke]) -> Result<Stroke> {
 }
 
 /// The LASA literature's measures of a dynamical system on its
-/// demonstrations (ds-opt's protocol): velocity RMSE and mean cosine
-/// dissimilarity `1 − cos∠(ẋ, f(x))` on every demonstration sample; for a
-/// rollout from each demo's start (RK4 at the demo's mean step, until
-/// within 0.1 % of the extent of the attractor), the DTW distance (sum of
-/// Euclidean distances; the rollout resampled in time to the demo's sample
-/// count), the swept error area between the two (both resampled by arc
-/// length to the demo's count), and the distance of the rollout's end from
-/// the attractor. Each is the mean over the demos.
+/// demonstrations, as ds-opt (Figueroa & Billard 2018) computes them:
+/// on every demonstration sample, the velocity error `‖f(x) − ẋ‖/√D`
+/// (the RMS over the dimensions) averaged over the samples, and the mean
+/// cosine dissimilarity `|1 − cos∠(ẋ, f(x))|`; for a rollout from each demo
+/// (from its sample `start_index`, see [`DsProtocol`]), the DTW distance to
+/// that demo (sum of Euclidean distances along the unconstrained warping
+/// path, the rollout at its own length), the swept error area between the
+/// two (both resampled by arc length to the demo's count), and the distance
+/// of the rollout's end from the attractor. The rollout terms are means
+/// over the demos.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct DsMetrics {
     pub velocity_rmse: f64,
@@ -125,13 +127,91 @@ pub struct DsMetrics {
     pub final_distance: f64,
 }
 
+/// How the reproductions behind DTWD, SEA and the final distance are run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DsProtocol {
+    /// The rollout starts at this sample of each demo.
+    pub start_index: usize,
+    /// Output step; `None`: the demo's mean sample step.
+    pub dt: Option<f64>,
+    /// Stop once the field's speed falls to this; `None`: once within
+    /// 0.1 % of the demos' extent of the attractor.
+    pub stop_speed: Option<f64>,
+    pub max_steps: Option<usize>,
+}
+
+impl Default for DsProtocol {
+    /// From each demo's first sample at its own step, until within 0.1 % of
+    /// the extent of the attractor (at most 20 × the demo's length).
+    fn default() -> Self {
+        Self {
+            start_index: 0,
+            dt: None,
+            stop_speed: None,
+            max_steps: None,
+        }
+    }
+}
+
+impl DsProtocol {
+    /// ds-opt's LASA evaluation: demos sub-sampled by 2 (the caller's part),
+    /// the rollout from the 20th sample, step 0.01 s, until the speed is
+    /// below 0.1 mm/s or 3000 steps (ds-opt integrates by explicit Euler;
+    /// we integrate the same field by RK4 at that step).
+    pub fn ds_opt() -> Self {
+        Self {
+            start_index: 19,
+            dt: Some(0.01),
+            stop_speed: Some(0.1),
+            max_steps: Some(3000),
+        }
+    }
+}
+
+/// The swept error area between a reproduction and a demo (2-D; 0 in
+/// other dimensions): both resampled by arc length to the demo's count,
+/// the areas of the quadrilaterals between corresponding segments summed.
+pub fn swept_error_area(reproduction: &Stroke, demo: &Stroke) -> Result<f64> {
+    if demo.dim() != 2 || reproduction.dim() != 2 {
+        return Ok(0.0);
+    }
+    let n = demo.len().max(2);
+    let a = reproduction.resample_arc_length(n)?;
+    let b = demo.resample_arc_length(n)?;
+    let mut area = 0.0;
+    for i in 0..n - 1 {
+        let quad = [a.point(i), a.point(i + 1), b.point(i + 1), b.point(i)];
+        let mut twice = 0.0;
+        for j in 0..4 {
+            let (p, q) = (quad[j], quad[(j + 1) % 4]);
+            twice += p[0] * q[1] - q[0] * p[1];
+        }
+        area += twice.abs() / 2.0;
+    }
+    Ok(area)
+}
+
 pub fn evaluate_ds(ds: &dyn crate::ds::DynamicalSystem, demos: &[Stroke]) -> Result<DsMetrics> {
+    evaluate_ds_with(ds, demos, &DsProtocol::default())
+}
+
+pub fn evaluate_ds_with(
+    ds: &dyn crate::ds::DynamicalSystem,
+    demos: &[Stroke],
+    protocol: &DsProtocol,
+) -> Result<DsMetrics> {
     let first = demos.first().ok_or(Error::NoDemonstrations)?;
     let dim = first.dim();
-    let (mut sq, mut cos, mut count) = (0.0, 0.0, 0usize);
+    let (mut velocity_error, mut cos, mut count) = (0.0, 0.0, 0usize);
     let mut lo = vec![f64::INFINITY; dim];
     let mut hi = vec![f64::NEG_INFINITY; dim];
     for d in demos {
+        if d.dim() != dim {
+            return Err(Error::DimensionMismatch {
+                expected: dim,
+                got: d.dim(),
+            });
+        }
         let v = d.velocity()?;
         for (i, p) in d.points().enumerate() {
             let f = ds.velocity(p);
@@ -143,7 +223,7 @@ pub fn evaluate_ds(ds: &dyn crate::ds::DynamicalSystem, demos: &[Stroke]) -> Res
                 nf += f[k] * f[k];
                 nv += vi[k] * vi[k];
             }
-            sq += e;
+            velocity_error += (e / dim as f64).sqrt();
             if nf > 0.0 && nv > 0.0 {
                 cos += (1.0 - dot / (nf.sqrt() * nv.sqrt())).abs();
             }
@@ -157,29 +237,26 @@ pub fn evaluate_ds(ds: &dyn crate::ds::DynamicalSystem, demos: &[Stroke]) -> Res
     let extent = (0..dim).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
     let (mut dtwd, mut sea, mut final_distance) = (0.0, 0.0, 0.0);
     for d in demos {
-        let dt = d.duration() / (d.len() - 1).max(1) as f64;
+        let start = protocol.start_index.min(d.len() - 1);
         let rollout = crate::ds::Rollout {
-            dt,
-            max_steps: (20 * d.len()).min(crate::ds::MAX_ROLLOUT_STEPS),
-            stop_distance: 1e-3 * extent,
+            dt: protocol
+                .dt
+                .unwrap_or(d.duration() / (d.len() - 1).max(1) as f64),
+            max_steps: protocol
+                .max_steps
+                .unwrap_or(20 * d.len())
+                .min(crate::ds::MAX_ROLLOUT_STEPS),
+            stop_distance: if protocol.stop_speed.is_some() {
+                0.0
+            } else {
+                1e-3 * extent
+            },
+            stop_speed: protocol.stop_speed.unwrap_or(0.0),
         }
-        .run(ds, d.point(0), |_, _| {})?;
-        let in_time = rollout.resample_time(d.len())?;
+        .run(ds, d.point(start), |_, _| {})?;
         dtwd +=
-            crate::dtw::dtw(in_time.positions(), d.positions(), dim, &DtwParams::new())?.distance;
-        let a = rollout.resample_arc_length(d.len())?;
-        let b = d.resample_arc_length(d.len())?;
-        if dim == 2 {
-            for i in 0..d.len() - 1 {
-                let quad = [a.point(i), a.point(i + 1), b.point(i + 1), b.point(i)];
-                let mut twice = 0.0;
-                for j in 0..4 {
-                    let (p, q) = (quad[j], quad[(j + 1) % 4]);
-                    twice += p[0] * q[1] - q[0] * p[1];
-                }
-                sea += twice.abs() / 2.0;
-            }
-        }
+            crate::dtw::dtw(rollout.positions(), d.positions(), dim, &DtwParams::new())?.distance;
+        sea += swept_error_area(&rollout, d)?;
         let end = rollout.point(rollout.len() - 1);
         final_distance += end
             .iter()
@@ -190,7 +267,7 @@ pub fn evaluate_ds(ds: &dyn crate::ds::DynamicalSystem, demos: &[Stroke]) -> Res
     }
     let n = demos.len() as f64;
     let out = DsMetrics {
-        velocity_rmse: (sq / count.max(1) as f64).sqrt(),
+        velocity_rmse: velocity_error / count.max(1) as f64,
         cosine_dissimilarity: cos / count.max(1) as f64,
         dtwd: dtwd / n,
         sea: sea / n,

@@ -247,6 +247,25 @@ impl Stroke {
         finite_resampling(resample_by(self, &parameter, n))
     }
 
+    /// Every `step`-th sample from the first (MATLAB's `1:step:end`), the
+    /// way LASA evaluations thin their 1000-sample demos.
+    pub fn every(&self, step: usize) -> Result<Self> {
+        if step == 0 {
+            return Err(Error::invalid("step", "must be at least 1"));
+        }
+        let keep: Vec<usize> = (0..self.len()).step_by(step).collect();
+        let times = keep.iter().map(|&i| self.times[i]).collect();
+        let positions = keep
+            .iter()
+            .flat_map(|&i| self.point(i).iter().copied())
+            .collect();
+        let stroke = Self::new(self.dim, times, positions)?;
+        match &self.pressure {
+            Some(p) => stroke.with_pressure(keep.iter().map(|&i| p[i]).collect()),
+            None => Ok(stroke),
+        }
+    }
+
     /// `n` samples uniformly spaced in arc length (time stamps interpolated
     /// along). A stroke that never moves falls back to [`Self::resample_time`].
     pub fn resample_arc_length(&self, n: usize) -> Result<Self> {

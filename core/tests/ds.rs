@@ -39,6 +39,7 @@ fn grid_converges(ds: &dyn DynamicalSystem, extent: f64, what: &str) {
         dt: 0.02,
         max_steps: 20_000,
         stop_distance: 1e-3 * extent,
+        stop_speed: 0.0,
     };
     for i in 0..20 {
         for j in 0..20 {
@@ -109,6 +110,7 @@ fn clf_dm_keeps_its_lyapunov_decrease_and_recovers_from_a_push() {
         dt: 0.02,
         max_steps: 20_000,
         stop_distance: 1e-3 * data.extent,
+        stop_speed: 0.0,
     };
     let start = demos[0].point(0).to_vec();
     let pushed = rollout
@@ -206,6 +208,7 @@ fn bad_demos_are_typed_errors() {
         dt: 0.02,
         max_steps: 10,
         stop_distance: 0.0,
+        stop_speed: 0.0,
     };
     assert!(rollout.run(&model, &[f64::NAN, 0.0], |_, _| {}).is_err());
     assert!(rollout.run(&model, &[0.0], |_, _| {}).is_err());
@@ -239,4 +242,146 @@ fn ds_models_reproduce_towards_their_goal() {
         );
         assert_eq!(r.movement_samples, 100);
     }
+}
+
+/// LPV-DS (Figueroa & Billard 2018, P-QLF): every `AₖᵀP + PAₖ ≺ 0` after
+/// fitting, `V̇ < 0` on a grid over 3× the extent, every start of the grid
+/// converges (also with the attractor moved), a push is recovered, and the
+/// fit never ends worse than its stable start.
+#[test]
+fn lpv_ds_keeps_its_lyapunov_condition_and_converges_from_everywhere() {
+    use lfd_core::ds::LpvDsParams;
+    let demos = curved_demos();
+    let data = DsData::new(&demos, 2).unwrap();
+    let model = LpvDsParams::new(6).fit(&data).unwrap();
+    assert!(model.stability_eigenvalues().iter().all(|l| *l < 0.0));
+    assert!(model.objective <= model.initial_objective);
+    let a = model.attractor.clone();
+    for i in 0..20 {
+        for j in 0..20 {
+            let x = [
+                a[0] + 1.5 * data.extent * (i as f64 / 19.0 * 2.0 - 1.0),
+                a[1] + 1.5 * data.extent * (j as f64 / 19.0 * 2.0 - 1.0),
+            ];
+            assert!(model.lyapunov_rate(&x) < 0.0, "at {x:?}");
+            assert!(model.lyapunov(&x) > 0.0);
+        }
+    }
+    grid_converges(&model, data.extent, "LPV-DS");
+    grid_converges(
+        &model.moved_to(&[10.0, -5.0]).unwrap(),
+        data.extent,
+        "LPV-DS moved",
+    );
+    let rollout = Rollout {
+        dt: 0.02,
+        max_steps: 20_000,
+        stop_distance: 1e-3 * data.extent,
+        stop_speed: 0.0,
+    };
+    let pushed = rollout
+        .run(&model, demos[1].point(0), |step, x| {
+            if step == 80 {
+                x[0] -= 4.0;
+                x[1] += 3.0;
+            }
+        })
+        .unwrap();
+    let end = pushed.point(pushed.len() - 1);
+    assert!((end[0] - a[0]).hypot(end[1] - a[1]) <= 1e-3 * data.extent);
+    // Close to the demos: the field follows them (velocity error below
+    // 10 % of their mean speed on these smooth spirals).
+    let m = lfd_core::metrics::evaluate_ds(&model, &demos).unwrap();
+    let mean_speed: f64 =
+        data.velocities.iter().map(|v| v.norm()).sum::<f64>() / data.velocities.len() as f64;
+    assert!(
+        m.velocity_rmse < 0.1 * mean_speed,
+        "{} vs {mean_speed}",
+        m.velocity_rmse
+    );
+}
+
+/// On an exactly sampled stable linear system with one component, LPV-DS's
+/// constrained least squares is the plain least-squares matrix whenever
+/// that matrix meets the learned P's condition (the constraint inactive) —
+/// the closed form.
+#[test]
+fn one_component_lpv_ds_finds_the_least_squares_linear_system() {
+    use lfd_core::ds::LpvDsParams;
+    // Symmetric negative definite: stable for P = I and any P close to it.
+    let a_true = Matrix2::new(-1.2, 0.3, 0.3, -0.9);
+    let goal = Vector2::new(1.0, -2.0);
+    let demos: Vec<Stroke> = [
+        Vector2::new(6.0, 3.0),
+        Vector2::new(-4.0, 5.0),
+        Vector2::new(3.0, -7.0),
+    ]
+    .iter()
+    .map(|&x0| {
+        let t: Vec<f64> = (0..400).map(|i| i as f64 * 0.01).collect();
+        let pos = t
+            .iter()
+            .flat_map(|&ti| {
+                let x = goal + (a_true * ti).exp() * (x0 - goal);
+                [x.x, x.y]
+            })
+            .collect();
+        Stroke::new(2, t, pos).unwrap()
+    })
+    .collect();
+    let data = DsData::new(&demos, 1).unwrap();
+    let (mut vx, mut xx) = (DMatrix::zeros(2, 2), DMatrix::zeros(2, 2));
+    for (x, v) in data.positions.iter().zip(&data.velocities) {
+        let xt = x - &data.attractor;
+        vx += v * xt.transpose();
+        xx += &xt * xt.transpose();
+    }
+    let a_ls = vx * xx.try_inverse().unwrap();
+    let mut params = LpvDsParams::new(1);
+    params.direction_weight = 0.0;
+    params.iterations = 20_000;
+    let model = params.fit(&data).unwrap();
+    // The least-squares A meets the condition for the learned P…
+    let p = &model.p;
+    let m = p * &a_ls;
+    assert!((&m + m.transpose()).symmetric_eigen().eigenvalues.max() < 0.0);
+    // …so the fit is it: probe f(x) = A(x − x*) column by column.
+    let a = data.attractor.clone();
+    let col = |k: usize| {
+        let mut x = [a[0], a[1]];
+        x[k] += 1.0;
+        model.velocity(&x)
+    };
+    let (c0, c1) = (col(0), col(1));
+    let a_fit = DMatrix::from_row_slice(2, 2, &[c0[0], c1[0], c0[1], c1[1]]);
+    // Accelerated projected gradient on a convex quadratic: converged to
+    // well under 1e-6 of the matrix's size in 20 000 steps.
+    assert!(
+        (&a_fit - &a_ls).amax() < 1e-6 * a_ls.amax(),
+        "{a_fit} vs {a_ls}"
+    );
+}
+
+#[test]
+fn lpv_ds_files_that_break_the_guarantee_are_refused() {
+    use lfd_core::ds::{LpvDs, LpvDsParams};
+    let data = DsData::new(&curved_demos(), 2).unwrap();
+    assert!(LpvDsParams::new(0).fit(&data).is_err());
+    let mut bad_margin = LpvDsParams::new(3);
+    bad_margin.margin = f64::NAN;
+    assert!(bad_margin.fit(&data).is_err());
+    let model = LpvDsParams::new(3).fit(&data).unwrap();
+    let json = serde_json::to_value(&model).unwrap();
+    let back: LpvDs = serde_json::from_value(json.clone()).unwrap();
+    assert_eq!(back, model);
+    // An unstable Aₖ (positive diagonal) in the file: refused, with why.
+    let mut unstable = json.clone();
+    unstable["mixture"]["a"][0] = serde_json::json!([[5.0, 0.0, 0.0, 5.0], 2, 2]);
+    let e = serde_json::from_value::<LpvDs>(unstable)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("AᵀP + PA"), "{e}");
+    let mut indefinite = json;
+    indefinite["p"] = serde_json::json!([[1.0, 0.0, 0.0, -1.0], 2, 2]);
+    assert!(serde_json::from_value::<LpvDs>(indefinite).is_err());
 }
