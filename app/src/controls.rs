@@ -166,6 +166,30 @@ impl Studio {
         if let Some(i) = delete {
             self.delete_demo(i);
         }
+        #[cfg(not(target_arch = "wasm32"))]
+        self.lasa_loader(ui);
+    }
+
+    /// Natively, when the LASA files were fetched: load a shape's demos.
+    #[cfg(not(target_arch = "wasm32"))]
+    fn lasa_loader(&mut self, ui: &mut egui::Ui) {
+        let dir = lfd_core::lasa::default_dir();
+        if !dir.join("Angle.mat").exists() {
+            return;
+        }
+        let mut chosen = None;
+        egui::ComboBox::from_label("LASA shape as demos")
+            .selected_text("load…")
+            .show_ui(ui, |ui| {
+                for name in lfd_core::lasa::SHAPE_NAMES {
+                    if ui.selectable_label(false, name).clicked() {
+                        chosen = Some(name);
+                    }
+                }
+            });
+        if let Some(name) = chosen {
+            self.load_lasa(&dir, name);
+        }
     }
 
     fn teach_controls(&mut self, ui: &mut egui::Ui) {

@@ -228,6 +228,7 @@ impl Derived {
             _ => {
                 let input = FitInput {
                     aligned: &out.alignment.aligned,
+                    resampled: &out.resampled,
                     reference: out.alignment.reference,
                     gmm: &out.gmm.model,
                     regularization: content.params.regularization,

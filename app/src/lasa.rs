@@ -547,7 +547,7 @@ mod figures {
             let (lo, hi) = bounds(run, 0.15);
             let field = pick(run);
             let traced = match &field {
-                Some((_, ds)) => lfd_core::ds::streamlines(ds, lo, hi, 14, 400)?,
+                Some((_, ds)) => lfd_core::ds::streamlines(ds, lo, hi, 14, 800)?,
                 None => Vec::new(),
             };
             let attractor = field.map(|(_, ds)| ds.attractor().to_vec());

@@ -248,6 +248,59 @@ pub fn paint_model(
     }
 }
 
+/// The model a canvas view shows and edits: the selected one in the Model
+/// view, the keyframes in the Keyframes view.
+pub fn canvas_model(content: &Content, view: View) -> Option<&'static dyn ModelPanel> {
+    match view {
+        View::Model => Some(crate::models::selected(&content.models)),
+        View::Keyframes => crate::models::model("keyframes"),
+        _ => None,
+    }
+}
+
+/// Each keyframe's 1σ and 2σ ellipses across the demos.
+fn paint_keyframe_spread(
+    painter: &Painter,
+    t: &Transform,
+    derived: &Derived,
+    panel: &dyn ModelPanel,
+) {
+    let Some(Ok(model)) = derived.model(panel.id()).map(|f| &f.model) else {
+        return;
+    };
+    let Some(k) = model
+        .as_any()
+        .downcast_ref::<crate::models::StudioKeyframes>()
+    else {
+        return;
+    };
+    for (mean, cov) in k.keyframes.means.iter().zip(&k.keyframes.covariances) {
+        if mean.len() != 2 || cov.len() != 4 {
+            continue;
+        }
+        for sigma in [1.0, 2.0] {
+            let ring: Vec<Pos2> = ellipse_points(
+                [mean[0], mean[1]],
+                [cov[0], cov[1], cov[2], cov[3]],
+                sigma,
+                48,
+            )
+            .into_iter()
+            .map(|p| t.to_screen(p))
+            .collect();
+            painter.add(egui::Shape::closed_line(
+                ring,
+                egui::Stroke::new(
+                    1.0,
+                    panel
+                        .color()
+                        .gamma_multiply(if sigma == 1.0 { 0.9 } else { 0.5 }),
+                ),
+            ));
+        }
+    }
+}
+
 /// What [`paint_canvas`] draws.
 pub struct Canvas<'a> {
     pub content: &'a Content,
@@ -278,7 +331,8 @@ pub fn paint_canvas(painter: &Painter, transform: &Transform, canvas: &Canvas<'_
     let output = derived.fitter.output.as_ref();
     let show_raw = layers.raw || view == View::Demos;
     if show_raw {
-        let faded = (view == View::Gmr && layers.regression) || view == View::Model;
+        let faded = (view == View::Gmr && layers.regression)
+            || matches!(view, View::Model | View::Keyframes);
         for (i, demo) in content.demos.iter().enumerate() {
             let mut color = demo_color(i);
             if faded {
@@ -307,9 +361,11 @@ pub fn paint_canvas(painter: &Painter, transform: &Transform, canvas: &Canvas<'_
             if layers.regression && view == View::Gmr {
                 paint_regression(painter, transform, &out.regression);
             }
-            if view == View::Model {
-                let panel = crate::models::selected(&content.models);
+            if let Some(panel) = canvas_model(content, view) {
                 paint_model(painter, transform, content, derived, panel);
+                if view == View::Keyframes {
+                    paint_keyframe_spread(painter, transform, derived, panel);
+                }
             }
         }
     }

@@ -76,6 +76,10 @@ pub struct UiState {
     /// points, for browser tests that type and click there).
     pub command_bar_at: Option<[f32; 2]>,
     pub speak_button_at: Option<[f32; 2]>,
+    /// The DS view: method, rollout, drags, its SEDS fit and streamlines.
+    pub ds: crate::views::DsViewState,
+    /// The Representations view's measured table.
+    pub representations: crate::views::RepresentationCache,
 }
 
 /// What `recognise` found for the last demonstration.
@@ -113,6 +117,8 @@ impl UiState {
             speech_requested: false,
             command_bar_at: None,
             speak_button_at: None,
+            ds: crate::views::DsViewState::default(),
+            representations: crate::views::RepresentationCache::default(),
         }
     }
 }
@@ -276,6 +282,50 @@ impl Studio {
         }
     }
 
+    /// Replaces the demos with a LASA shape's seven (undoable): every 10th
+    /// sample (100 per demo, the studio's resampling), y flipped so the
+    /// shape stands as published (the canvas' y grows downwards), in the
+    /// data's millimetres. Native only: the web build carries no LASA data
+    /// (the files are fetched, never committed, and 30 shapes would add
+    /// ~10 MB to the page).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn load_lasa(&mut self, dir: &std::path::Path, name: &str) -> bool {
+        let loaded = lfd_core::lasa::load_shape(dir, name)
+            .and_then(|shape| shape.strokes())
+            .and_then(|strokes| {
+                strokes
+                    .iter()
+                    .map(|s| {
+                        let thin = s.every(10)?;
+                        let flipped: Vec<f64> = thin.points().flat_map(|p| [p[0], -p[1]]).collect();
+                        Ok(lfd_core::trajectory::Demonstration::single(
+                            lfd_core::trajectory::Stroke::new(2, thin.times().to_vec(), flipped)?,
+                        ))
+                    })
+                    .collect::<lfd_core::Result<Vec<_>>>()
+            })
+            .map_err(AppError::from)
+            .and_then(|demos| {
+                let mut candidate = self.session();
+                candidate.content.demos = demos;
+                candidate.check()?;
+                Ok(candidate.content.demos)
+            });
+        match loaded {
+            Ok(demos) => {
+                let n = demos.len();
+                self.doc.edit(|c| c.demos = demos);
+                self.ui.camera_fitted = false;
+                self.ui.notice = Some(Notice::info(format!("loaded LASA {name}: {n} demos")));
+                true
+            }
+            Err(e) => {
+                self.fail(&format!("LASA {name}"), "load", &e);
+                false
+            }
+        }
+    }
+
     fn fail(&mut self, name: &str, verb: &str, e: &AppError) {
         self.ui.notice = Some(Notice::error(format!(
             "could not {verb} {name}: {e}. The current session is unchanged."
@@ -306,7 +356,15 @@ impl Studio {
     /// A click on the model view's canvas (not on a handle): the selected
     /// model decides (the ProMP adds a via-point there).
     pub fn click_model(&mut self, at: [f64; 2]) -> bool {
-        let panel = crate::models::selected(&self.doc.content().models);
+        self.click_model_in(crate::models::selected(&self.doc.content().models), at)
+    }
+
+    /// A click at `at` on the canvas of `panel`'s model.
+    pub fn click_model_in(
+        &mut self,
+        panel: &'static dyn crate::models::ModelPanel,
+        at: [f64; 2],
+    ) -> bool {
         let Some(Ok(shown)) = self
             .derived
             .model(panel.id())

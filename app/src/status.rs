@@ -49,6 +49,10 @@ pub struct Status {
     pub characters: Option<CharacterStatus>,
     pub command_bar_screen: Option<[f32; 2]>,
     pub speak_button_screen: Option<[f32; 2]>,
+    /// The DS view's field and rollout (when it is shown).
+    pub ds: Option<crate::views::DsStatus>,
+    /// The Representations view's measured table (when it was shown).
+    pub representations: Vec<crate::views::RepresentationRow>,
 }
 
 /// The character mode: the library, what was written, what was recognised.
@@ -160,6 +164,9 @@ impl Status {
             characters: character_status(studio),
             command_bar_screen: studio.ui.command_bar_at,
             speak_button_screen: studio.ui.speak_button_at,
+            ds: (studio.ui.view.view == crate::session::View::Ds)
+                .then(|| crate::views::ds::status(studio)),
+            representations: studio.ui.representations.rows.clone(),
         }
     }
 

@@ -128,6 +128,8 @@ fn every_model_can_be_written() {
         egui::Key::Num2,
         egui::Key::Num3,
         egui::Key::Num4,
+        egui::Key::Num5,
+        egui::Key::Num6,
     ];
     assert_eq!(MODELS.len(), keys.len(), "a key per model");
     for (model, key) in MODELS.iter().zip(keys) {

@@ -528,6 +528,27 @@ fn comparison_has_metrics_for_every_model() {
                 && m.final_error.is_finite()
                 && m.jerk.is_finite()
         );
+        if model.id() == "lpv_ds" {
+            // A field has no clock: its timing is its own, so its *path* is
+            // held to the demos' own spread — by arc length, no further
+            // from the mean path than the furthest demo.
+            let by_arc = |s: &lfd_core::trajectory::Stroke| s.resample_arc_length(200).unwrap();
+            let mean_path = by_arc(&mean);
+            let furthest = out
+                .alignment
+                .aligned
+                .iter()
+                .map(|d| lfd_core::metrics::rmse(&by_arc(d), &mean_path).unwrap())
+                .fold(0.0, f64::max);
+            let r = fitted.reproduction.as_ref().unwrap();
+            let path = lfd_core::metrics::rmse(&by_arc(&r.trajectory), &mean_path).unwrap();
+            println!("lpv_ds: path RMSE {path:.3} (furthest demo {furthest:.3})");
+            assert!(
+                path <= furthest,
+                "LPV-DS path RMSE {path} > the furthest demo's {furthest}"
+            );
+            continue;
+        }
         let bound = if model.id() == "dmp" {
             reference_to_mean + 0.01 * extent
         } else {

@@ -1371,7 +1371,7 @@ pub struct Streamline {
 }
 
 /// Streamlines of a 2-D field from a `grid × grid` lattice of seeds over
-/// the box `lo…hi`: each followed downstream in steps of 1/150 of the box's
+/// the box `lo…hi`: each followed downstream in steps of 1/300 of the box's
 /// larger side (midpoint rule on the unit direction — the path, not the
 /// timing, is what is drawn) until it leaves the box, reaches the
 /// attractor (within one step) or takes `max_steps`.
@@ -1395,7 +1395,7 @@ pub fn streamlines(
             "needs a box of positive finite size and 1…200 seeds a side",
         ));
     }
-    let step = size / 150.0;
+    let step = size / 300.0;
     let attractor = [ds.attractor()[0], ds.attractor()[1]];
     let direction = |p: [f64; 2]| -> Option<([f64; 2], f64)> {
         let v = ds.velocity(&p);

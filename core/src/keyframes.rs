@@ -2,8 +2,10 @@
 //! extracted from DTW-aligned demonstrations and interpolated in time.
 //!
 //! Extraction: Douglas–Peucker on the aligned mean (the fewest samples whose
-//! polyline stays within `tolerance` × the demos' extent of the mean path);
-//! the aligned demos correspond sample by sample, so keyframe `j` of every
+//! polyline stays within `tolerance` × the demos' extent of the mean path),
+//! then the mean's worst-fitting sample added until the timed spline is
+//! within that tolerance of the mean at every sample time (so the
+//! reproduction's RMSE to the mean is at most the tolerance); the aligned demos correspond sample by sample, so keyframe `j` of every
 //! demo is its sample at the same index — the keyframes are clustered
 //! across demos by the alignment, and each has a mean and a covariance (the
 //! keyframe variance). Reproduction: a natural cubic spline per coordinate
@@ -335,13 +337,38 @@ impl KeyframeParams {
             )
             .map(|(a, b)| b - a)
             .fold(0.0, f64::max);
-        let indices = douglas_peucker(
-            mean.positions(),
-            dim,
-            self.tolerance * extent,
-            self.max_keyframes,
-        )?;
+        let tolerance = self.tolerance * extent;
+        let mut indices = douglas_peucker(mean.positions(), dim, tolerance, self.max_keyframes)?;
+        // Douglas–Peucker bounds the polyline's distance from the path; the
+        // spline is timed, and may swing wide between keyframes: add the
+        // mean's worst-fitting sample until the spline is within the
+        // tolerance of the mean at every sample time (or the cap is met).
         let t0 = mean.start_time();
+        let sample_times: Vec<f64> = mean.times().iter().map(|t| t - t0).collect();
+        while indices.len() < self.max_keyframes.min(len) {
+            let knots = Keyframes {
+                dim,
+                times: indices.iter().map(|&i| sample_times[i]).collect(),
+                means: indices.iter().map(|&i| mean.point(i).to_vec()).collect(),
+                covariances: vec![vec![0.0; dim * dim]; indices.len()],
+            };
+            let curve = knots.positions_at(&sample_times);
+            let worst = (0..len)
+                .map(|j| {
+                    let e: f64 = (0..dim)
+                        .map(|k| (curve[j * dim + k] - mean.point(j)[k]).powi(2))
+                        .sum();
+                    (j, e.sqrt())
+                })
+                .max_by(|a, b| a.1.total_cmp(&b.1));
+            match worst {
+                Some((j, e)) if e > tolerance && !indices.contains(&j) => {
+                    let at = indices.partition_point(|&i| i < j);
+                    indices.insert(at, j);
+                }
+                _ => break,
+            }
+        }
         let n = aligned.len() as f64;
         let mut times = Vec::with_capacity(indices.len());
         let mut means = Vec::with_capacity(indices.len());

@@ -9,7 +9,9 @@
 //! a file here implementing [`TypedModel`], and one line in [`MODELS`].
 
 mod dmp;
+mod ds;
 mod gmr;
+mod keyframes;
 mod promp;
 
 use std::collections::BTreeMap;
@@ -24,6 +26,8 @@ use serde::{Deserialize, Serialize};
 use crate::error::AppError;
 
 pub use dmp::DmpSettings;
+pub use ds::LpvDsSettings;
+pub use keyframes::{KeyframeSettings, PlacedKeyframe, StudioKeyframes};
 pub use promp::{ProMpSettings, ViaPointSetting};
 
 /// The selected movement model and every model's own settings, keyed by the
@@ -56,6 +60,8 @@ pub static MODELS: &[&dyn ModelPanel] = &[
     &Panel(dmp::DmpModel { combined: false }),
     &Panel(dmp::DmpModel { combined: true }),
     &Panel(promp::ProMpModel),
+    &Panel(keyframes::KeyframesModel),
+    &Panel(ds::LpvDsModel),
 ];
 
 /// The panel of the model with `id`.
@@ -89,6 +95,9 @@ pub fn check_settings(settings: &ModelSettings) -> Result<(), AppError> {
 /// mixture (whose K is the one actually used, also when BIC chose it).
 pub struct FitInput<'a> {
     pub aligned: &'a [Stroke],
+    /// The demos resampled in time but not warped (what a dynamical system
+    /// learns velocities from).
+    pub resampled: &'a [Stroke],
     pub reference: usize,
     pub gmm: &'a Gmm,
     /// The fit's covariance regularisation and seed (for models with a GMM

@@ -55,6 +55,13 @@ pub enum View {
     Joints,
     /// Characters: teach one, write others from its strokes, recognise.
     Characters,
+    /// A stable dynamical system's field: streamlines, the draggable
+    /// attractor, rollouts from a click, perturbed by dragging.
+    Ds,
+    /// The keyframe model: way points with their variance, the spline.
+    Keyframes,
+    /// The lecture's comparison of representations, measured.
+    Representations,
 }
 
 impl View {
@@ -72,6 +79,9 @@ impl View {
             Self::Arm => "arm",
             Self::Joints => "joints",
             Self::Characters => "characters",
+            Self::Ds => "ds",
+            Self::Keyframes => "keyframes",
+            Self::Representations => "representations",
         }
     }
 }

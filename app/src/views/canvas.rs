@@ -30,19 +30,28 @@ impl ViewPanel for CanvasView {
             View::Demos => "Demos",
             View::Gmm => "GMM",
             View::Model => "Model",
+            View::Keyframes => "Keyframes",
             _ => "GMR",
         }
     }
 
+    fn key(&self) -> Option<egui::Key> {
+        (self.0 == View::Keyframes).then_some(egui::Key::K)
+    }
+
     fn needs(&self) -> Needs {
-        if self.0 == View::Model {
-            Needs {
+        match self.0 {
+            View::Model => Needs {
                 models: ModelNeed::Selected,
                 arm: false,
                 characters: false,
-            }
-        } else {
-            Needs::FIT
+            },
+            View::Keyframes => Needs {
+                models: ModelNeed::One("keyframes"),
+                arm: false,
+                characters: false,
+            },
+            _ => Needs::FIT,
         }
     }
 
@@ -144,10 +153,15 @@ fn hud(painter: &egui::Painter, rect: egui::Rect, studio: &Studio) {
     painter.galley(bg.min + Vec2::splat(3.0), galley, Color32::from_gray(60));
 }
 
-/// The selected model's handle under `pos`, if any.
-fn handle_at(studio: &Studio, transform: &Transform, pos: egui::Pos2) -> Option<HandleId> {
+/// The handle under `pos` of the model the view edits, if any.
+fn handle_at(
+    studio: &Studio,
+    transform: &Transform,
+    pos: egui::Pos2,
+    view: View,
+) -> Option<HandleId> {
     let content = studio.doc.content();
-    let panel = crate::models::selected(&content.models);
+    let panel = crate::paint::canvas_model(content, view)?;
     let model = studio.derived.model(panel.id())?.model.as_ref().ok()?;
     let near = |p: [f64; 2]| transform.to_screen(p).distance(pos) <= HANDLE_RADIUS + 4.0;
     // The goal is drawn last (on top): it wins when handles overlap.
@@ -159,18 +173,22 @@ fn handle_at(studio: &Studio, transform: &Transform, pos: egui::Pos2) -> Option<
         .map(|h| h.id)
 }
 
-/// Dragging, clicking and right-clicking the selected model's handles.
+/// Dragging, clicking and right-clicking the handles of the model the view
+/// edits (the selected one; the keyframes in the Keyframes view).
 /// Returns true when the pointer was used here (so it does not draw).
 fn model_handles(
     ui: &egui::Ui,
     studio: &mut Studio,
     response: &egui::Response,
     transform: &Transform,
+    view: View,
 ) -> bool {
-    let panel = crate::models::selected(&studio.doc.content().models);
+    let Some(panel) = crate::paint::canvas_model(studio.doc.content(), view) else {
+        return false;
+    };
     let press = ui.input(|i| i.pointer.press_origin());
     if response.drag_started_by(PointerButton::Primary) {
-        studio.ui.dragging = press.and_then(|p| handle_at(studio, transform, p));
+        studio.ui.dragging = press.and_then(|p| handle_at(studio, transform, p, view));
     }
     if let Some(handle) = studio.ui.dragging {
         if let Some(p) = response.interact_pointer_pos() {
@@ -188,7 +206,7 @@ fn model_handles(
     }
     let pointer = response.interact_pointer_pos();
     if response.secondary_clicked() {
-        if let Some(handle) = pointer.and_then(|p| handle_at(studio, transform, p)) {
+        if let Some(handle) = pointer.and_then(|p| handle_at(studio, transform, p, view)) {
             studio
                 .doc
                 .edit(|c| _ = panel.remove_handle(&mut c.models, handle));
@@ -197,7 +215,7 @@ fn model_handles(
     }
     if response.clicked() {
         if let Some(p) = pointer {
-            return studio.click_model(transform.to_world(p));
+            return studio.click_model_in(panel, transform.to_world(p));
         }
     }
     false
@@ -240,7 +258,9 @@ fn handle_pointer(
         cam.center[0] = (cam.center[0] - d.x / cam.zoom).clamp(-far, far);
         cam.center[1] = (cam.center[1] - d.y / cam.zoom).clamp(-far, far);
     }
-    if view == View::Model && model_handles(ui, studio, response, transform) {
+    if matches!(view, View::Model | View::Keyframes)
+        && model_handles(ui, studio, response, transform, view)
+    {
         return;
     }
     draw(ui, studio, response, transform, super::panel(view).needs());

@@ -10,14 +10,18 @@ mod arm;
 mod canvas;
 mod characters;
 mod compare;
+pub mod ds;
 mod dtw;
 mod plots;
+pub mod representations;
 
 use crate::derived::Needs;
 use crate::state::Studio;
 
 pub use crate::session::View;
 pub use arm::{arm_mesh, toggle_play};
+pub use ds::{DsDrag, DsMethod, DsRollout, DsStatus, DsViewState};
+pub use representations::{RepresentationCache, RepresentationRow};
 
 /// One view of the studio.
 pub trait ViewPanel: Sync {
@@ -51,6 +55,9 @@ pub static VIEWS: &[&dyn ViewPanel] = &[
     &arm::ArmView,
     &arm::JointsView,
     &characters::CharactersView,
+    &ds::DsView,
+    &canvas::CanvasView(View::Keyframes),
+    &representations::RepresentationsView,
 ];
 
 /// The registry entry of `view`.

@@ -1,0 +1,131 @@
+//! LPV-DS (Figueroa & Billard 2018) as a movement model: a time-invariant
+//! stable field `ẋ = Σₖ γₖ(x) Aₖ(x − x*)` learned from the demos'
+//! velocities (resampled, not time-warped: warping would fake the speeds),
+//! reproduced from the demos' mean start or a dragged one to the attractor —
+//! the goal handle moves the whole field. The DS view shows its streamlines.
+
+use egui::Color32;
+use lfd_core::ds::{DsData, LpvDsParams};
+use lfd_core::movement::{MovementModel, Reproduce};
+use serde::{Deserialize, Serialize};
+
+use super::{FitInput, Handle, HandleId, TypedModel};
+use crate::error::AppError;
+
+/// The component counts the slider offers (BIC chooses up to this).
+pub const MAX_K_RANGE: std::ops::RangeInclusive<usize> = 1..=20;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LpvDsSettings {
+    /// The most mixture components BIC may choose.
+    pub max_k: usize,
+    /// Start and attractor (world coordinates); `None`: as demonstrated.
+    pub start: Option<[f64; 2]>,
+    pub goal: Option<[f64; 2]>,
+}
+
+impl Default for LpvDsSettings {
+    /// Up to 8 components: a fit in a few tens of milliseconds at the
+    /// studio's sizes (the LASA benchmark uses 30).
+    fn default() -> Self {
+        Self {
+            max_k: 8,
+            start: None,
+            goal: None,
+        }
+    }
+}
+
+pub struct LpvDsModel;
+
+/// How many durations a DS reproduction may run on to settle.
+pub const DS_HORIZON: f64 = 3.0;
+
+impl TypedModel for LpvDsModel {
+    type Settings = LpvDsSettings;
+
+    fn id(&self) -> &'static str {
+        "lpv_ds"
+    }
+
+    fn label(&self) -> &'static str {
+        "LPV-DS"
+    }
+
+    fn hint(&self) -> &'static str {
+        "A stable vector field (no clock): drag the start or the attractor; the DS view shows the field."
+    }
+
+    fn color(&self) -> Color32 {
+        Color32::from_rgb(200, 40, 40)
+    }
+
+    fn check(&self, s: &LpvDsSettings) -> Result<(), AppError> {
+        crate::limits::check_usize("max_k", s.max_k, &MAX_K_RANGE)?;
+        for (name, p) in [("start", s.start), ("goal", s.goal)] {
+            if let Some(p) = p {
+                crate::limits::check_point(name, &p)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn fit(
+        &self,
+        input: &FitInput<'_>,
+        s: &LpvDsSettings,
+    ) -> Result<Box<dyn MovementModel>, AppError> {
+        let data = DsData::new(input.resampled, 1)?;
+        let mut params = LpvDsParams::new(s.max_k);
+        params.seed = input.seed;
+        Ok(Box::new(params.fit(&data)?))
+    }
+
+    fn fit_part(&self, s: &LpvDsSettings) -> serde_json::Value {
+        serde_json::json!(s.max_k)
+    }
+
+    fn configure(&self, s: &LpvDsSettings, base: Reproduce, _extent: f64) -> Reproduce {
+        Reproduce {
+            start: s.start.map(|p| p.to_vec()),
+            goal: s.goal.map(|p| p.to_vec()),
+            ..base
+        }
+        .horizon(DS_HORIZON)
+    }
+
+    fn settings_ui(&self, ui: &mut egui::Ui, s: &mut LpvDsSettings) {
+        ui.add(egui::Slider::new(&mut s.max_k, MAX_K_RANGE).text("max K (BIC)"));
+        ui.label("Drag the green start and the red attractor.");
+        if ui.button("Reset start and attractor").clicked() {
+            s.start = None;
+            s.goal = None;
+        }
+    }
+
+    fn handles(&self, s: &LpvDsSettings, model: &dyn MovementModel) -> Vec<Handle> {
+        let Some((start, goal)) = model.start_goal() else {
+            return Vec::new();
+        };
+        let pick = |p: &[f64]| [p[0], p.get(1).copied().unwrap_or(0.0)];
+        vec![
+            Handle {
+                id: HandleId::Start,
+                position: s.start.unwrap_or(pick(&start)),
+            },
+            Handle {
+                id: HandleId::Goal,
+                position: s.goal.unwrap_or(pick(&goal)),
+            },
+        ]
+    }
+
+    fn move_handle(&self, s: &mut LpvDsSettings, handle: HandleId, to: [f64; 2]) {
+        match handle {
+            HandleId::Start => s.start = Some(to),
+            HandleId::Goal => s.goal = Some(to),
+            HandleId::Via(_) => {}
+        }
+    }
+}
