@@ -416,14 +416,42 @@ mod figures {
         [width as u32, (rows as f32 * CELL + 40.0) as u32]
     }
 
-    fn cells(n: usize) -> impl Iterator<Item = Rect> {
-        (0..n).map(move |i| {
-            let (row, column) = (i / columns(n), i % columns(n));
-            Rect::from_min_size(
-                Pos2::new(column as f32 * CELL, 40.0 + row as f32 * CELL),
-                Vec2::splat(CELL),
-            )
-        })
+    /// A grid figure: the legend band, then each row of cells rendered on
+    /// its own and stitched (a whole 30-shape figure at once would hold
+    /// every row's mesh in memory together).
+    fn grid(
+        n: usize,
+        legend: impl Fn(&egui::Painter) + 'static,
+        cell: impl Fn(&egui::Painter, usize, Rect) + Clone + 'static,
+    ) -> Result<image::RgbaImage, AppError> {
+        let [width, height] = grid_size(n);
+        let mut out =
+            image::RgbaImage::from_pixel(width, height, image::Rgba([255, 255, 255, 255]));
+        let band = render([width, 40], legend)?;
+        image::imageops::overlay(&mut out, &band, 0, 0);
+        let per_row = columns(n);
+        for row in 0..n.div_ceil(per_row) {
+            let cell = cell.clone();
+            let image = render([width, CELL as u32], move |painter| {
+                for column in 0..per_row {
+                    let i = row * per_row + column;
+                    if i < n {
+                        let rect = Rect::from_min_size(
+                            Pos2::new(column as f32 * CELL, 0.0),
+                            Vec2::splat(CELL),
+                        );
+                        cell(painter, i, rect);
+                    }
+                }
+            })?;
+            image::imageops::overlay(
+                &mut out,
+                &image,
+                0,
+                40 + i64::from(row as u32) * CELL as i64,
+            );
+        }
+        Ok(out)
     }
 
     fn render(
@@ -493,15 +521,20 @@ mod figures {
 
     /// Every shape's fitted demos (grey) and each model's reproductions.
     pub fn shapes(runs: &[ShapeRun], models: &[BenchModel]) -> Result<image::RgbaImage, AppError> {
-        let runs = runs.to_vec();
+        let runs = std::sync::Arc::new(runs.to_vec());
         let models = models.to_vec();
-        render(grid_size(runs.len()), move |painter| {
-            legend(
-                painter,
-                &models,
-                "LASA: demos and every model's reproductions (from each demo's start)",
-            );
-            for (run, cell) in runs.iter().zip(cells(runs.len())) {
+        let n = runs.len();
+        grid(
+            n,
+            move |painter| {
+                legend(
+                    painter,
+                    &models,
+                    "LASA: demos and every model's reproductions (from each demo's start)",
+                );
+            },
+            move |painter, i, cell| {
+                let run = &runs[i];
                 let (lo, hi) = bounds(run, 0.05);
                 let frame = Frame::new(lo, hi, cell);
                 painter.with_clip_rect(cell).text(
@@ -525,8 +558,8 @@ mod figures {
                         polyline(&clipped, &frame, r, Stroke::new(1.0, model_colour(*model)));
                     }
                 }
-            }
-        })
+            },
+        )
     }
 
     /// Each shape's field as streamlines coloured by speed (blue slow → red
@@ -547,22 +580,27 @@ mod figures {
             let (lo, hi) = bounds(run, 0.15);
             let field = pick(run);
             let traced = match &field {
-                Some((_, ds)) => lfd_core::ds::streamlines(ds, lo, hi, 14, 800)?,
+                Some((_, ds)) => lfd_core::ds::streamlines(ds, lo, hi, 14, 600)?,
                 None => Vec::new(),
             };
             let attractor = field.map(|(_, ds)| ds.attractor().to_vec());
             lines.push((lo, hi, traced, attractor));
         }
-        let runs = runs.to_vec();
-        let image = render(grid_size(runs.len()), move |painter| {
-            legend(
-                painter,
-                &[model],
-                "LASA: the learned field's streamlines (colour: speed, blue slow, red fast)",
-            );
-            for ((run, cell), (lo, hi, traced, attractor)) in
-                runs.iter().zip(cells(runs.len())).zip(&lines)
-            {
+        let shared = std::sync::Arc::new((runs.to_vec(), lines));
+        let n = runs.len();
+        let image = grid(
+            n,
+            move |painter| {
+                legend(
+                    painter,
+                    &[model],
+                    "LASA: the learned field's streamlines (colour: speed, blue slow, red fast)",
+                );
+            },
+            move |painter, i, cell| {
+                let (runs, lines) = &*shared;
+                let run = &runs[i];
+                let (lo, hi, traced, attractor) = &lines[i];
                 let frame = Frame::new(*lo, *hi, cell);
                 painter.text(
                     cell.left_top() + Vec2::new(6.0, 8.0),
@@ -577,12 +615,20 @@ mod figures {
                     .flat_map(|l| l.speeds.iter().copied())
                     .fold(0.0_f64, f64::max)
                     .max(1e-12);
+                // Pieces of 8 segments share a colour (an eighth of the
+                // shapes to tessellate).
                 for line in traced {
-                    for (pair, speed) in line.points.windows(2).zip(&line.speeds) {
-                        clipped.line_segment(
-                            [frame.at(&pair[0]), frame.at(&pair[1])],
+                    let n = line.points.len();
+                    let mut from = 0;
+                    while from + 1 < n {
+                        let to = (from + 8).min(n - 1);
+                        let speed =
+                            line.speeds[from..=to].iter().sum::<f64>() / (to - from + 1) as f64;
+                        clipped.add(egui::Shape::line(
+                            line.points[from..=to].iter().map(|p| frame.at(p)).collect(),
                             Stroke::new(1.0, crate::paint::speed_colour((speed / top) as f32)),
-                        );
+                        ));
+                        from = to;
                     }
                 }
                 for d in &run.demos {
@@ -596,8 +642,8 @@ mod figures {
                 if let Some(a) = attractor {
                     clipped.circle_filled(frame.at(a), 4.0, Color32::BLACK);
                 }
-            }
-        })?;
+            },
+        )?;
         Ok(Some(image))
     }
 }

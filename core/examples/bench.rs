@@ -246,7 +246,38 @@ fn bench_points(
         }
         Ok(())
     })?;
+    // The stable systems and keyframes as the studio fits them: LPV-DS
+    // (BIC up to 8) on the resampled demos, SEDS as the DS view runs it
+    // (K = 4, velocity MSE, 60 L-BFGS iterations, every 2nd sample), the
+    // keyframes of the aligned demos.
+    let ds_data = lfd_core::ds::DsData::new(&resampled, 1)?;
+    let lpv_s = stage(&mut || lfd_core::ds::LpvDsParams::new(8).fit(&ds_data).map(drop))?;
+    let seds_data = lfd_core::ds::DsData::new(&resampled, 2)?;
+    let mut seds_params =
+        lfd_core::ds::SedsParams::new(4).objective(lfd_core::ds::SedsObjective::Mse);
+    seds_params.max_iterations = 60;
+    let seds_s = stage(&mut || seds_params.fit(&seds_data).map(drop))?;
+    let keyframes_s = stage(&mut || {
+        lfd_core::keyframes::KeyframeParams::default()
+            .extract(&alignment.aligned)
+            .map(drop)
+    })?;
     Ok(vec![
+        StageResult {
+            stage: "lpv_ds_fit",
+            median_s: lpv_s,
+            iters: None,
+        },
+        StageResult {
+            stage: "seds_fit",
+            median_s: seds_s,
+            iters: None,
+        },
+        StageResult {
+            stage: "keyframes_fit",
+            median_s: keyframes_s,
+            iters: None,
+        },
         StageResult {
             stage: "segment",
             median_s: segment_s,
