@@ -1115,6 +1115,10 @@ impl LpvDsParams {
         let n = x.len() as f64;
         h /= n;
         g /= n;
+        // (An eigen-decomposition of a non-finite matrix need not end.)
+        ensure_finite("LPV-DS normal equations", h.as_slice(), 1)?;
+        ensure_finite("LPV-DS normal equations", g.as_slice(), 1)?;
+        ensure_finite("LPV-DS Lyapunov matrix", p.as_slice(), 1)?;
         // ε: the margin times λmin(P) (normalised frame, unit time scale).
         let lambda_min = p.clone().symmetric_eigen().eigenvalues.min();
         let epsilon = self.margin * lambda_min;

@@ -118,3 +118,52 @@ fn lpv_ds_keeps_its_lyapunov_condition_on_lasa() {
         assert_eq!(checked, 900);
     }
 }
+
+/// Keyframes on real data keep their stated guarantee: the spline through
+/// them is within the Douglas–Peucker tolerance (2 % of the demos' extent)
+/// of the aligned mean at every sample time, so the reproduction's RMSE to
+/// the mean is at most that — on shapes with corners (Zshape, Sharpc, WShape).
+#[test]
+fn keyframes_stay_within_their_tolerance_of_the_mean_on_lasa() {
+    use lfd_core::dtw::{align, DtwParams, Reference};
+    use lfd_core::keyframes::KeyframeParams;
+    use lfd_core::movement::{MovementModel, Reproduce};
+    for shape in ["Zshape", "Sharpc", "WShape"] {
+        let demos: Vec<_> = load_shape(&default_dir(), shape)
+            .unwrap()
+            .strokes()
+            .unwrap()
+            .iter()
+            .map(|d| d.resample_time(200).unwrap())
+            .collect();
+        let aligned = align(&demos, Reference::First, &DtwParams::new().band(20))
+            .unwrap()
+            .aligned;
+        let mean = lfd_core::metrics::mean_stroke(&aligned).unwrap();
+        let extent = aligned
+            .iter()
+            .chain(std::iter::once(&mean))
+            .flat_map(|d| d.bounds())
+            .map(|(a, b)| b - a)
+            .fold(0.0, f64::max);
+        let params = KeyframeParams::default();
+        let model = params.extract(&aligned).unwrap();
+        let r = model.reproduce(&Reproduce::new(200)).unwrap().trajectory;
+        let worst = (0..200)
+            .map(|i| {
+                let (a, b) = (r.point(i), mean.point(i));
+                (a[0] - b[0]).hypot(a[1] - b[1])
+            })
+            .fold(0.0, f64::max);
+        assert!(
+            worst <= params.tolerance * extent + 1e-9,
+            "{shape}: {worst} > {}",
+            params.tolerance * extent
+        );
+        assert!(
+            model.times.len() < 60,
+            "{shape}: {} keyframes",
+            model.times.len()
+        );
+    }
+}
