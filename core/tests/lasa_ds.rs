@@ -122,7 +122,7 @@ fn lpv_ds_keeps_its_lyapunov_condition_on_lasa() {
 /// Keyframes on real data keep their stated guarantee: the spline through
 /// them is within the Douglas–Peucker tolerance (2 % of the demos' extent)
 /// of the aligned mean at every sample time, so the reproduction's RMSE to
-/// the mean is at most that — on shapes with corners (Zshape, Sharpc, WShape).
+/// the mean is at most that — on shapes with corners (`Zshape`, `Sharpc`, `WShape`).
 #[test]
 fn keyframes_stay_within_their_tolerance_of_the_mean_on_lasa() {
     use lfd_core::dtw::{align, DtwParams, Reference};
