@@ -70,6 +70,7 @@ pub mod lasa;
 pub mod metrics;
 pub mod movement;
 pub mod pipeline;
+pub mod policy;
 pub mod promp;
 pub mod segment;
 pub mod trajectory;

@@ -1,0 +1,630 @@
+//! Driving with a policy, and the interactive fixes for behavioural
+//! cloning's distribution shift: DAgger (Ross et al. 2011, Algorithm 3,
+//! with β-mixing), confidence-based autonomy (Chernova & Veloso 2009,
+//! Algorithm 2: confident execution + corrective demonstration), mixtures
+//! and products of experts, and a learned forward model.
+
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+use serde::{Deserialize, Serialize};
+
+use super::learn::{Learner, Policy, PolicyData, Prediction};
+use super::road::Road;
+use super::vehicle::{Pose, PurePursuit, Vehicle, DISCRETE_ACTIONS};
+use crate::error::{Error, Result};
+
+/// The driving task: road, vehicle, teacher.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Task {
+    pub road: Road,
+    pub vehicle: Vehicle,
+    pub expert: PurePursuit,
+}
+
+impl Default for Task {
+    fn default() -> Self {
+        Self {
+            road: Road::sample(),
+            vehicle: Vehicle::default(),
+            expert: PurePursuit::default(),
+        }
+    }
+}
+
+/// A learner's policy with how its output becomes a turn rate.
+#[derive(Clone, Debug)]
+pub struct Driver {
+    pub policy: Policy,
+    /// A classifier: its class is one of [`DISCRETE_ACTIONS`].
+    pub discrete: bool,
+}
+
+/// What drove one drive's step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Who {
+    Expert,
+    Learner,
+}
+
+/// One drive: every step's pose, observation, action, who chose it, the
+/// learner's confidence there.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Drive {
+    pub poses: Vec<Pose>,
+    pub states: Vec<Vec<f64>>,
+    pub actions: Vec<f64>,
+    pub who: Vec<Who>,
+    pub confidences: Vec<f64>,
+    /// Progress along the road (m) at each step.
+    pub progress: Vec<f64>,
+}
+
+/// Per-drive measures.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DriveMetrics {
+    /// Road travelled (m) before first leaving it (`|e| > width/2`); the
+    /// whole distance when it never left.
+    pub distance_before_leaving: f64,
+    pub left_road: bool,
+    pub mean_lateral_error: f64,
+    pub off_road_fraction: f64,
+    /// The learner's RMS action error against the expert on the states it
+    /// visited itself, and on the teacher's states: the distribution-shift
+    /// gap in numbers.
+    pub error_on_own_states: f64,
+    pub error_on_teacher_states: f64,
+    /// Completed the road (a lap, or its end) without leaving it.
+    pub completed: bool,
+}
+
+impl Driver {
+    pub fn new(learner: &Learner, data: &PolicyData, task: &Task, seed: u64) -> Result<Self> {
+        let discrete = learner.is_classifier();
+        let policy = if discrete {
+            learner.fit(&task.discretised(data), seed)?
+        } else {
+            learner.fit(data, seed)?
+        };
+        Ok(Self { policy, discrete })
+    }
+
+    /// The turn rate and confidence at observation `x`.
+    pub fn act(&self, task: &Task, x: &[f64]) -> (f64, Prediction) {
+        let p = self.policy.predict(x);
+        let action = match (self.discrete, p.class) {
+            (true, Some(c)) => DISCRETE_ACTIONS[c.min(2)] * task.vehicle.max_turn_rate,
+            _ => p.action,
+        };
+        (action, p)
+    }
+}
+
+impl Task {
+    pub fn check(&self) -> Result<()> {
+        self.vehicle.check()?;
+        if !(self.expert.look_ahead.is_finite() && self.expert.look_ahead > 0.0) {
+            return Err(Error::invalid("look_ahead", "must be > 0"));
+        }
+        Ok(())
+    }
+
+    /// The expert's turn rate at `pose`.
+    pub fn expert_action(&self, pose: Pose) -> f64 {
+        self.expert.action(&self.vehicle, &self.road, pose)
+    }
+
+    /// The class index of the discrete action nearest `omega`.
+    pub fn class_of(&self, omega: f64) -> usize {
+        let m = self.vehicle.max_turn_rate;
+        (0..DISCRETE_ACTIONS.len())
+            .min_by(|&a, &b| {
+                (DISCRETE_ACTIONS[a] * m - omega)
+                    .abs()
+                    .total_cmp(&(DISCRETE_ACTIONS[b] * m - omega).abs())
+            })
+            .unwrap_or(1)
+    }
+
+    /// The data with each turn rate replaced by its class.
+    pub fn discretised(&self, data: &PolicyData) -> PolicyData {
+        PolicyData {
+            states: data.states.clone(),
+            actions: data
+                .actions
+                .iter()
+                .map(|a| self.class_of(*a) as f64)
+                .collect(),
+            weights: data.weights.clone(),
+        }
+    }
+
+    /// The start pose: arc length 0, `lateral` left of the centre line.
+    pub fn start(&self, lateral: f64) -> Pose {
+        self.vehicle.start(&self.road, 0.0, lateral)
+    }
+
+    /// Steps that cover the road once (a lap; its length on an open road)
+    /// at the vehicle's speed.
+    pub fn lap_steps(&self) -> usize {
+        (self.road.length() / (self.vehicle.speed * self.vehicle.dt)).ceil() as usize
+    }
+
+    /// Drives `steps` from `start`; `choose(step, pose, observation)` gives
+    /// the turn rate, who chose it, and the learner's confidence. A drive
+    /// ends early once the vehicle is lost (three widths off the road) or
+    /// reaches an open road's end.
+    pub fn drive(
+        &self,
+        start: Pose,
+        steps: usize,
+        mut choose: impl FnMut(usize, Pose, &[f64]) -> (f64, Who, f64),
+    ) -> Drive {
+        let mut drive = Drive::default();
+        let mut pose = start;
+        let mut last_s = self.road.project([pose.x, pose.y]).s;
+        let mut progress = 0.0;
+        let length = self.road.length();
+        for step in 0..steps {
+            let x = self.vehicle.observe(&self.road, pose);
+            let (action, who, confidence) = choose(step, pose, &x);
+            drive.poses.push(pose);
+            drive.states.push(x.to_vec());
+            drive.actions.push(action);
+            drive.who.push(who);
+            drive.confidences.push(confidence);
+            drive.progress.push(progress);
+            pose = self.vehicle.step(pose, action);
+            let p = self.road.project([pose.x, pose.y]);
+            let mut ds = p.s - last_s;
+            if self.road.closed {
+                // Across the lap's seam.
+                if ds < -0.5 * length {
+                    ds += length;
+                } else if ds > 0.5 * length {
+                    ds -= length;
+                }
+            }
+            progress += ds;
+            last_s = p.s;
+            if p.lateral.abs() > 3.0 * self.road.width
+                || (!self.road.closed && p.s >= length - 1e-9)
+            {
+                break;
+            }
+        }
+        drive
+    }
+
+    /// The teacher's demonstrations: `drives` drives of `steps` from starts
+    /// offset across the road (so the data cover some width), the expert
+    /// driving, with small steering noise (σ = `noise` rad/s) as a person's.
+    pub fn expert_demos(&self, drives: usize, steps: usize, noise: f64, seed: u64) -> PolicyData {
+        let mut rng = Pcg64::seed_from_u64(seed);
+        let mut data = PolicyData::default();
+        for d in 0..drives {
+            let lateral = if drives > 1 {
+                (d as f64 / (drives - 1) as f64 - 0.5) * 0.5 * self.road.width
+            } else {
+                0.0
+            };
+            let drive = self.drive(self.start(lateral), steps, |_, pose, _| {
+                let u = self.expert_action(pose);
+                let jitter = if noise > 0.0 {
+                    noise * (rng.random::<f64>() * 2.0 - 1.0) * 3f64.sqrt()
+                } else {
+                    0.0
+                };
+                (u + jitter, Who::Expert, 1.0)
+            });
+            // The label is the expert's clean action at each visited state.
+            for (pose, state) in drive.poses.iter().zip(&drive.states) {
+                data.push(state.clone(), self.expert_action(*pose));
+            }
+        }
+        data
+    }
+
+    /// The learner alone for `steps` from the start.
+    pub fn roll_out(&self, driver: &Driver, steps: usize) -> Drive {
+        self.drive(self.start(0.0), steps, |_, _, x| {
+            let (u, p) = driver.act(self, x);
+            (u, Who::Learner, p.confidence)
+        })
+    }
+
+    /// The measures of a drive of `driver` (`teacher`: the teacher's pairs,
+    /// for the error on the teacher's states).
+    pub fn metrics(&self, drive: &Drive, driver: &Driver, teacher: &PolicyData) -> DriveMetrics {
+        let half = 0.5 * self.road.width;
+        let n = drive.states.len().max(1) as f64;
+        let laterals: Vec<f64> = drive.states.iter().map(|s| s[0]).collect();
+        let first_off = laterals.iter().position(|e| e.abs() > half);
+        let end_progress = drive.progress.last().copied().unwrap_or(0.0);
+        let distance_before_leaving = first_off.map_or(end_progress, |i| drive.progress[i]);
+        let error = |states: &[Vec<f64>], labels: &mut dyn Iterator<Item = f64>| -> f64 {
+            let mut sq = 0.0;
+            let mut count = 0usize;
+            for (s, label) in states.iter().zip(labels) {
+                let (u, _) = driver.act(self, s);
+                sq += (u - label).powi(2);
+                count += 1;
+            }
+            (sq / count.max(1) as f64).sqrt()
+        };
+        let own = error(
+            &drive.states,
+            &mut drive.poses.iter().map(|p| self.expert_action(*p)),
+        );
+        let teacher_error = error(&teacher.states, &mut teacher.actions.iter().copied());
+        DriveMetrics {
+            distance_before_leaving,
+            left_road: first_off.is_some(),
+            mean_lateral_error: laterals.iter().map(|e| e.abs()).sum::<f64>() / n,
+            off_road_fraction: laterals.iter().filter(|e| e.abs() > half).count() as f64 / n,
+            error_on_own_states: own,
+            error_on_teacher_states: teacher_error,
+            completed: first_off.is_none()
+                && end_progress >= self.road.length() - 2.0 * self.vehicle.speed * self.vehicle.dt,
+        }
+    }
+}
+
+/// DAgger's β schedule: β₁ = 1 (the first iteration is the teacher's
+/// demonstrations), then `β_i` for `i ≥ 2`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum BetaSchedule {
+    /// `β_i = 0` for `i ≥ 2` (Ross et al.'s simplest choice).
+    ZeroAfterFirst,
+    /// `β_i = p^(i−1)`.
+    Decay { p: f64 },
+}
+
+impl BetaSchedule {
+    pub fn beta(self, iteration: usize) -> f64 {
+        match self {
+            _ if iteration <= 1 => 1.0,
+            Self::ZeroAfterFirst => 0.0,
+            Self::Decay { p } => p.clamp(0.0, 1.0).powi((iteration - 1) as i32),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DaggerParams {
+    /// Iterations after the first (the teacher's demonstrations).
+    pub iterations: usize,
+    /// Steps of each iteration's drive (whose states the expert labels).
+    pub steps: usize,
+    pub beta: BetaSchedule,
+    pub seed: u64,
+}
+
+impl Default for DaggerParams {
+    fn default() -> Self {
+        Self {
+            iterations: 5,
+            steps: 0,
+            beta: BetaSchedule::Decay { p: 0.5 },
+            seed: 0,
+        }
+    }
+}
+
+/// One DAgger iteration: the learner π̂ᵢ fitted on everything so far and
+/// how it drives alone (the validation), the labels it was fitted on, and
+/// the β of the mixture this iteration then drove to collect new states.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct DaggerIteration {
+    pub iteration: usize,
+    pub beta: f64,
+    pub labels: usize,
+    pub validation: DriveMetrics,
+}
+
+#[derive(Clone, Debug)]
+pub struct DaggerRun {
+    pub iterations: Vec<DaggerIteration>,
+    /// The index (into `iterations`) of the best learner on validation.
+    pub best: usize,
+    pub driver: Driver,
+    pub data: PolicyData,
+}
+
+/// How good a validation drive is (lower is better): leaving the road
+/// dominates, then the lateral error.
+fn validation_cost(m: &DriveMetrics) -> f64 {
+    m.off_road_fraction * 1e3 + m.mean_lateral_error - if m.completed { 1e6 } else { 0.0 }
+}
+
+/// DAgger from the teacher's pairs `initial` (iteration 1, β₁ = 1): each
+/// further iteration fits π̂ᵢ on everything so far, drives the mixture
+/// `βᵢπ* + (1 − βᵢ)π̂ᵢ` (per step the expert's action with probability
+/// βᵢ), has the expert label every state visited, aggregates, and finally
+/// returns the best π̂ᵢ on validation (π̂ᵢ driving alone a lap).
+/// `label(pose)` is the teacher (the scripted expert, or the user's labels).
+pub fn dagger(
+    task: &Task,
+    learner: &Learner,
+    initial: &PolicyData,
+    params: &DaggerParams,
+    mut label: impl FnMut(Pose) -> f64,
+) -> Result<DaggerRun> {
+    task.check()?;
+    initial.check()?;
+    if params.iterations > 100 {
+        return Err(Error::invalid("iterations", "at most 100"));
+    }
+    let steps = if params.steps == 0 {
+        task.lap_steps()
+    } else {
+        params.steps
+    };
+    let mut rng = Pcg64::seed_from_u64(params.seed);
+    let mut data = initial.clone();
+    let mut iterations = Vec::new();
+    let mut drivers = Vec::new();
+    for i in 1..=params.iterations + 1 {
+        let driver = Driver::new(learner, &data, task, params.seed)?;
+        let validation = task.metrics(&task.roll_out(&driver, task.lap_steps()), &driver, initial);
+        let beta = params.beta.beta(i + 1);
+        iterations.push(DaggerIteration {
+            iteration: i,
+            beta,
+            labels: data.len(),
+            validation,
+        });
+        if i <= params.iterations {
+            let drive = task.drive(task.start(0.0), steps, |_, pose, x| {
+                if rng.random::<f64>() < beta {
+                    (task.expert_action(pose), Who::Expert, 1.0)
+                } else {
+                    let (u, p) = driver.act(task, x);
+                    (u, Who::Learner, p.confidence)
+                }
+            });
+            for (pose, state) in drive.poses.iter().zip(&drive.states) {
+                data.push(state.clone(), label(*pose));
+            }
+        }
+        drivers.push(driver);
+    }
+    let best = iterations
+        .iter()
+        .enumerate()
+        .min_by(|a, b| {
+            validation_cost(&a.1.validation).total_cmp(&validation_cost(&b.1.validation))
+        })
+        .map_or(0, |(i, _)| i);
+    Ok(DaggerRun {
+        driver: drivers.swap_remove(best),
+        iterations,
+        best,
+        data,
+    })
+}
+
+/// One lap of confidence-based autonomy.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CbaLap {
+    pub lap: usize,
+    /// Demonstrations the learner asked for in this lap.
+    pub requests: usize,
+    pub labels: usize,
+    pub metrics: DriveMetrics,
+}
+
+#[derive(Clone, Debug)]
+pub struct CbaRun {
+    pub laps: Vec<CbaLap>,
+    pub driver: Driver,
+    pub data: PolicyData,
+}
+
+/// Confidence-based autonomy: the learner drives while its confidence is
+/// at least `threshold`; below it, it stops and asks — the teacher's action
+/// is executed and the pair added, and the policy refitted at once. `laps`
+/// laps, each from the start.
+pub fn confidence_based_autonomy(
+    task: &Task,
+    learner: &Learner,
+    initial: &PolicyData,
+    threshold: f64,
+    laps: usize,
+    seed: u64,
+    mut label: impl FnMut(Pose) -> f64,
+) -> Result<CbaRun> {
+    task.check()?;
+    initial.check()?;
+    if !(threshold.is_finite() && (0.0..=1.0).contains(&threshold)) || laps > 100 {
+        return Err(Error::invalid(
+            "cba",
+            "threshold in [0, 1], at most 100 laps",
+        ));
+    }
+    let mut data = initial.clone();
+    let mut driver = Driver::new(learner, &data, task, seed)?;
+    let mut out = Vec::new();
+    for lap in 1..=laps {
+        let mut requests = 0;
+        let mut failure = None;
+        let drive = task.drive(task.start(0.0), task.lap_steps(), |_, pose, x| {
+            let (u, p) = driver.act(task, x);
+            if p.confidence >= threshold {
+                return (u, Who::Learner, p.confidence);
+            }
+            requests += 1;
+            let taught = label(pose);
+            data.push(x.to_vec(), taught);
+            match Driver::new(learner, &data, task, seed) {
+                Ok(d) => driver = d,
+                Err(e) => failure = Some(e),
+            }
+            (taught, Who::Expert, p.confidence)
+        });
+        if let Some(e) = failure {
+            return Err(e);
+        }
+        let metrics = task.metrics(&drive, &driver, initial);
+        out.push(CbaLap {
+            lap,
+            requests,
+            labels: data.len(),
+            metrics,
+        });
+    }
+    Ok(CbaRun {
+        laps: out,
+        driver,
+        data,
+    })
+}
+
+/// The lecture's mixture of experts `π(x) = Σ oᵢ(x)πᵢ(x) / Σ oᵢ(x)` with
+/// each gate `oᵢ` its expert's confidence; expert `i` is trained on the
+/// pairs of the `i`-th of `parts` equal stretches of the road.
+pub struct MixtureOfExperts {
+    pub experts: Vec<Driver>,
+}
+
+impl MixtureOfExperts {
+    pub fn fit(
+        task: &Task,
+        learner: &Learner,
+        data: &PolicyData,
+        poses: &[Pose],
+        parts: usize,
+        seed: u64,
+    ) -> Result<Self> {
+        data.check()?;
+        if poses.len() != data.len() || !(1..=20).contains(&parts) {
+            return Err(Error::invalid(
+                "mixture",
+                "one pose per pair and 1…20 parts",
+            ));
+        }
+        let length = task.road.length();
+        let mut experts = Vec::new();
+        for part in 0..parts {
+            let mut subset = PolicyData::default();
+            for ((s, a), pose) in data.states.iter().zip(&data.actions).zip(poses) {
+                let at = task.road.project([pose.x, pose.y]).s / length;
+                if ((at * parts as f64) as usize).min(parts - 1) == part {
+                    subset.push(s.clone(), *a);
+                }
+            }
+            if subset.len() >= 4 {
+                experts.push(Driver::new(learner, &subset, task, seed)?);
+            }
+        }
+        if experts.is_empty() {
+            return Err(Error::invalid("mixture", "no part of the road has data"));
+        }
+        Ok(Self { experts })
+    }
+
+    /// The gated action and the largest gate.
+    pub fn act(&self, task: &Task, x: &[f64]) -> (f64, f64) {
+        let mut num = 0.0;
+        let mut den = 0.0;
+        let mut top: f64 = 0.0;
+        for e in &self.experts {
+            let (u, p) = e.act(task, x);
+            num += p.confidence * u;
+            den += p.confidence;
+            top = top.max(p.confidence);
+        }
+        if den > 0.0 {
+            (num / den, top)
+        } else {
+            (0.0, 0.0)
+        }
+    }
+}
+
+/// The product of Gaussian experts `N(μᵢ, σᵢ²)`: precision-weighted,
+/// `μ = Σ(μᵢ/σᵢ²) / Σ(1/σᵢ²)`, `σ² = 1 / Σ(1/σᵢ²)` (None when no expert
+/// has a variance).
+pub fn product_of_experts(predictions: &[Prediction]) -> Option<(f64, f64)> {
+    let mut precision = 0.0;
+    let mut weighted = 0.0;
+    for p in predictions {
+        if let Some(s) = p.std.filter(|s| *s > 0.0 && s.is_finite()) {
+            precision += 1.0 / (s * s);
+            weighted += p.action / (s * s);
+        }
+    }
+    (precision > 0.0).then(|| (weighted / precision, 1.0 / precision))
+}
+
+/// A learned forward model `x' = f(x, u)` (LWR per observation dimension
+/// on `(x, u)`), and how its error grows with the prediction horizon.
+pub struct ForwardModel {
+    models: Vec<Policy>,
+}
+
+impl ForwardModel {
+    /// From a drive's consecutive states and actions.
+    pub fn fit(drive: &Drive, bandwidth: f64) -> Result<Self> {
+        let n = drive.states.len();
+        if n < 3 {
+            return Err(Error::TooFewSamples { needed: 3, got: n });
+        }
+        let inputs: Vec<Vec<f64>> = (0..n - 1)
+            .map(|i| {
+                let mut v = drive.states[i].clone();
+                v.push(drive.actions[i]);
+                v
+            })
+            .collect();
+        let d = drive.states[0].len();
+        let models = (0..d)
+            .map(|k| {
+                let targets: Vec<f64> = (0..n - 1)
+                    .map(|i| drive.states[i + 1][k] - drive.states[i][k])
+                    .collect();
+                Learner::Lwr { bandwidth }.fit(&PolicyData::new(inputs.clone(), targets)?, 0)
+            })
+            .collect::<Result<_>>()?;
+        Ok(Self { models })
+    }
+
+    pub fn predict(&self, x: &[f64], u: f64) -> Vec<f64> {
+        let mut input = x.to_vec();
+        input.push(u);
+        x.iter()
+            .zip(&self.models)
+            .map(|(v, m)| v + m.predict(&input).action)
+            .collect()
+    }
+
+    /// The mean error (Euclidean, observation units) of predictions `h`
+    /// steps ahead for `h = 1…horizon`, from every start of `drive` with
+    /// its recorded actions.
+    pub fn error_by_horizon(&self, drive: &Drive, horizon: usize) -> Vec<f64> {
+        let n = drive.states.len();
+        (1..=horizon)
+            .map(|h| {
+                let mut total = 0.0;
+                let mut count = 0usize;
+                for start in (0..n.saturating_sub(h)).step_by(5) {
+                    let mut x = drive.states[start].clone();
+                    for k in 0..h {
+                        x = self.predict(&x, drive.actions[start + k]);
+                    }
+                    let truth = &drive.states[start + h];
+                    total += x
+                        .iter()
+                        .zip(truth)
+                        .map(|(a, b)| (a - b).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    count += 1;
+                }
+                total / count.max(1) as f64
+            })
+            .collect()
+    }
+}
