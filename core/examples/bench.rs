@@ -108,6 +108,63 @@ struct StageResult {
     iters: Option<usize>,
 }
 
+/// The policy stages (issue 13): each learner fitted on 5 000 teacher
+/// pairs, a 1 000-step rollout of the LWR policy, one DAgger iteration with
+/// the GMR and the LWR policy (fit, validation lap, the mixture's lap and
+/// its labels), on the sample road with the scripted expert.
+fn bench_policies(repeats: usize) -> Result<(), lfd_core::Error> {
+    use lfd_core::policy::{dagger, DaggerParams, Driver, Learner, Task};
+    let task = Task::default();
+    let laps = 5000usize.div_ceil(task.lap_steps());
+    let mut pairs = task.expert_demos(laps, task.lap_steps(), 0.1, 1);
+    pairs.states.truncate(5000);
+    pairs.actions.truncate(5000);
+    let time =
+        |f: &mut dyn FnMut() -> Result<(), lfd_core::Error>| -> Result<f64, lfd_core::Error> {
+            let mut times = Vec::new();
+            f()?;
+            for _ in 0..repeats {
+                let t0 = Instant::now();
+                f()?;
+                times.push(t0.elapsed().as_secs_f64());
+            }
+            Ok(median(times))
+        };
+    for learner in Learner::all() {
+        let s = time(&mut || Driver::new(&learner, &pairs, &task, 0).map(drop))?;
+        println!(
+            "{}",
+            serde_json::json!({"stage": "bc_fit", "learner": learner.label(), "pairs": pairs.len(), "median_ms": s * 1e3})
+        );
+    }
+    let lwr = Driver::new(&Learner::Lwr { bandwidth: 0.5 }, &pairs, &task, 0)?;
+    let s = time(&mut || {
+        task.roll_out(&lwr, 1000);
+        Ok(())
+    })?;
+    println!(
+        "{}",
+        serde_json::json!({"stage": "rollout", "learner": "LWR", "steps": 1000, "median_ms": s * 1e3})
+    );
+    for learner in [Learner::Gmr { k: 4 }, Learner::Lwr { bandwidth: 0.5 }] {
+        let params = DaggerParams {
+            iterations: 1,
+            ..DaggerParams::default()
+        };
+        let s = time(&mut || {
+            dagger(&task, &learner, &pairs, &params, |pose| {
+                task.expert_action(pose)
+            })
+            .map(drop)
+        })?;
+        println!(
+            "{}",
+            serde_json::json!({"stage": "dagger_iter", "learner": learner.label(), "pairs": pairs.len(), "median_ms": s * 1e3})
+        );
+    }
+    Ok(())
+}
+
 fn bench_points(
     demos: &[Stroke],
     points: usize,
@@ -447,5 +504,6 @@ fn run() -> Result<(), String> {
             }
         }
     }
+    bench_policies(args.repeats.unwrap_or(5).min(20)).map_err(|e| e.to_string())?;
     Ok(())
 }

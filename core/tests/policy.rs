@@ -175,6 +175,13 @@ fn the_mlp_gradient_matches_finite_differences_and_it_fits_a_sine() {
             assert!((fd - gb[l][i]).abs() < 1e-8);
         }
     }
+    // The batch gradient (what training uses) is the same.
+    let xm = DMatrix::from_fn(3, 2, |i, j| x[i][j]);
+    let (loss, bw, bb) = net.batch_loss_and_gradient(&xm, &DVector::from_column_slice(&y));
+    assert!((loss - net.loss_and_gradient(&x, &y).0).abs() < 1e-14);
+    for l in 0..gw.len() {
+        assert!((&bw[l] - &gw[l]).amax() < 1e-14 && (&bb[l] - &gb[l]).amax() < 1e-14);
+    }
     // y = sin(x) on [−π, π]: an ensemble of 16-unit nets within 0.05 RMS.
     let states: Vec<Vec<f64>> = (0..100)
         .map(|i| vec![-3.1 + 6.2 * i as f64 / 99.0])

@@ -256,7 +256,14 @@ impl Task {
             &drive.states,
             &mut drive.poses.iter().map(|p| self.expert_action(*p)),
         );
-        let teacher_error = error(&teacher.states, &mut teacher.actions.iter().copied());
+        // At most 500 of the teacher's states (evenly spaced): the gap is a
+        // mean, and the check stays cheap inside DAgger's loop.
+        let stride = teacher.len().div_ceil(500).max(1);
+        let picked: Vec<Vec<f64>> = teacher.states.iter().step_by(stride).cloned().collect();
+        let teacher_error = error(
+            &picked,
+            &mut teacher.actions.iter().step_by(stride).copied(),
+        );
         DriveMetrics {
             distance_before_leaving,
             left_road: first_off.is_some(),

@@ -740,15 +740,58 @@ impl Mlp {
         (loss, gw, gb)
     }
 
+    /// The loss and gradient of [`Self::loss_and_gradient`], computed on
+    /// the whole batch at once with matrix products (what training uses).
+    pub fn batch_loss_and_gradient(
+        &self,
+        x: &DMatrix<f64>,
+        y: &DVector<f64>,
+    ) -> (f64, Vec<DMatrix<f64>>, Vec<DVector<f64>>) {
+        let n = x.nrows().max(1) as f64;
+        let last = self.weights.len() - 1;
+        // Activations, one row per sample.
+        let mut a = vec![x.clone()];
+        for (l, (w, b)) in self.weights.iter().zip(&self.biases).enumerate() {
+            let mut z = a[l].clone() * w.transpose();
+            for mut row in z.row_iter_mut() {
+                row += b.transpose();
+            }
+            a.push(if l == last { z } else { z.map(f64::tanh) });
+        }
+        let out = a[last + 1].column(0).into_owned();
+        let e = out - y;
+        let loss = 0.5 * e.norm_squared() / n;
+        let mut gw = Vec::with_capacity(self.weights.len());
+        let mut gb = Vec::with_capacity(self.weights.len());
+        let mut delta = DMatrix::from_column_slice(e.len(), 1, (e / n).as_slice());
+        for l in (0..=last).rev() {
+            gw.push(delta.transpose() * &a[l]);
+            gb.push(DVector::from_iterator(
+                delta.ncols(),
+                delta.column_iter().map(|c| c.sum()),
+            ));
+            if l > 0 {
+                let back = &delta * &self.weights[l];
+                delta = back.component_mul(&a[l].map(|v| 1.0 - v * v));
+            }
+        }
+        gw.reverse();
+        gb.reverse();
+        (loss, gw, gb)
+    }
+
     /// Full-batch Adam (β₁ 0.9, β₂ 0.999).
     pub fn train(&mut self, x: &[Vec<f64>], y: &[f64], epochs: usize, rate: f64) {
         let (b1, b2, eps) = (0.9, 0.999, 1e-8);
+        let d = x.first().map_or(0, Vec::len);
+        let xm = DMatrix::from_fn(x.len(), d, |i, j| x[i][j]);
+        let ym = DVector::from_column_slice(y);
         let mut mw: Vec<DMatrix<f64>> = self.weights.iter().map(|w| w * 0.0).collect();
         let mut vw = mw.clone();
         let mut mb: Vec<DVector<f64>> = self.biases.iter().map(|b| b * 0.0).collect();
         let mut vb = mb.clone();
         for t in 1..=epochs {
-            let (_, gw, gb) = self.loss_and_gradient(x, y);
+            let (_, gw, gb) = self.batch_loss_and_gradient(&xm, &ym);
             let (c1, c2) = (1.0 - b1_pow(b1, t), 1.0 - b1_pow(b2, t));
             for l in 0..self.weights.len() {
                 mw[l] = &mw[l] * b1 + &gw[l] * (1.0 - b1);
