@@ -80,6 +80,9 @@ pub struct UiState {
     pub ds: crate::views::DsViewState,
     /// The Representations view's measured table.
     pub representations: crate::views::RepresentationCache,
+    /// The Policies mode: tool, a person driving or labelling, the fitted
+    /// learner, rollouts and the comparison, the lesson.
+    pub policies: crate::views::PolicyViewState,
 }
 
 /// What `recognise` found for the last demonstration.
@@ -119,6 +122,7 @@ impl UiState {
             speak_button_at: None,
             ds: crate::views::DsViewState::default(),
             representations: crate::views::RepresentationCache::default(),
+            policies: crate::views::PolicyViewState::default(),
         }
     }
 }

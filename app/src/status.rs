@@ -53,6 +53,8 @@ pub struct Status {
     pub ds: Option<crate::views::DsStatus>,
     /// The Representations view's measured table (when it was shown).
     pub representations: Vec<crate::views::RepresentationRow>,
+    /// The Policies mode (when it is shown).
+    pub policies: Option<crate::views::PolicyStatus>,
 }
 
 /// The character mode: the library, what was written, what was recognised.
@@ -167,6 +169,8 @@ impl Status {
             ds: (studio.ui.view.view == crate::session::View::Ds)
                 .then(|| crate::views::ds::status(studio)),
             representations: studio.ui.representations.rows.clone(),
+            policies: (studio.ui.view.view == crate::session::View::Policies)
+                .then(|| crate::views::policies::status(studio)),
         }
     }
 

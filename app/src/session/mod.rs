@@ -62,6 +62,8 @@ pub enum View {
     Keyframes,
     /// The lecture's comparison of representations, measured.
     Representations,
+    /// Policies: behavioural cloning, distribution shift, DAgger, CBA.
+    Policies,
 }
 
 impl View {
@@ -82,6 +84,7 @@ impl View {
             Self::Ds => "ds",
             Self::Keyframes => "keyframes",
             Self::Representations => "representations",
+            Self::Policies => "policies",
         }
     }
 }
@@ -243,6 +246,65 @@ pub struct Content {
     pub models: ModelSettings,
     pub arm: ArmSettings,
     pub characters: CharacterSettings,
+    pub policies: PolicySettings,
+}
+
+/// The Policies mode: the road, the learner, the teacher's state–action
+/// pairs (and where they were driven), and the pairs labelled since
+/// (DAgger, confidence-based autonomy). Fitted policies are derived: the
+/// learners are seeded, so a loaded session refits the same policy.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PolicySettings {
+    /// `None`: the sample track.
+    pub road: Option<lfd_core::policy::Road>,
+    pub learner: lfd_core::policy::Learner,
+    pub teacher: lfd_core::policy::PolicyData,
+    pub teacher_poses: Vec<lfd_core::policy::Pose>,
+    pub aggregated: lfd_core::policy::PolicyData,
+    pub beta: lfd_core::policy::BetaSchedule,
+    pub cba_threshold: f64,
+    /// Frames per simulation step while a person drives (slow motion).
+    pub frames_per_step: usize,
+}
+
+impl Default for PolicySettings {
+    fn default() -> Self {
+        Self {
+            road: None,
+            learner: lfd_core::policy::Learner::Lwr { bandwidth: 0.5 },
+            teacher: lfd_core::policy::PolicyData::default(),
+            teacher_poses: Vec::new(),
+            aggregated: lfd_core::policy::PolicyData::default(),
+            beta: lfd_core::policy::BetaSchedule::Decay { p: 0.5 },
+            cba_threshold: 0.8,
+            frames_per_step: 2,
+        }
+    }
+}
+
+impl PolicySettings {
+    /// The road driven on.
+    pub fn road(&self) -> lfd_core::policy::Road {
+        self.road
+            .clone()
+            .unwrap_or_else(lfd_core::policy::Road::sample)
+    }
+
+    /// Everything the learner is fitted on: the teacher's pairs and the
+    /// labelled ones.
+    pub fn training_data(&self) -> lfd_core::policy::PolicyData {
+        let mut all = self.teacher.clone();
+        all.extend(&self.aggregated);
+        all
+    }
+
+    pub fn task(&self) -> lfd_core::policy::Task {
+        lfd_core::policy::Task {
+            road: self.road(),
+            ..lfd_core::policy::Task::default()
+        }
+    }
 }
 
 /// The character mode: what is taught (the session's demos are its
@@ -346,6 +408,7 @@ struct SessionFile {
     models: ModelSettings,
     arm: ArmSettings,
     characters: CharacterSettings,
+    policies: PolicySettings,
     view: ViewState,
 }
 
@@ -404,7 +467,7 @@ impl Session {
                 "this session was written by a newer lfd-studio (version {version}); this one reads versions up to {VERSION}"
             )));
         }
-        const KEYS: [&str; 8] = [
+        const KEYS: [&str; 9] = [
             "format",
             "version",
             "demos",
@@ -412,6 +475,7 @@ impl Session {
             "models",
             "arm",
             "characters",
+            "policies",
             "view",
         ];
         if let Some(key) = object.keys().find(|k| !KEYS.contains(&k.as_str())) {
@@ -437,6 +501,7 @@ impl Session {
                     models: file.models,
                     arm: file.arm,
                     characters: file.characters,
+                    policies: file.policies,
                 },
                 view: file.view,
             }
@@ -572,6 +637,28 @@ impl Session {
             &(0..=lim::WRITTEN),
         )?;
         check_f64("characters.speed", ch.speed, &lim::CHARACTER_SPEED)?;
+        let pol = &c.policies;
+        for (name, data) in [
+            ("policies.teacher", &pol.teacher),
+            ("policies.aggregated", &pol.aggregated),
+        ] {
+            if !data.is_empty() {
+                data.check()
+                    .map_err(|e| AppError::Session(format!("{name}: {e}")))?;
+                if data.dim() != lfd_core::policy::OBSERVATION_DIM {
+                    return Err(AppError::Session(format!(
+                        "{name}: states have {} numbers, the observation has {}",
+                        data.dim(),
+                        lfd_core::policy::OBSERVATION_DIM
+                    )));
+                }
+            }
+        }
+        if pol.teacher_poses.len() > lfd_core::policy::learn::MAX_PAIRS {
+            return Err(AppError::Session("policies.teacher_poses: too many".into()));
+        }
+        check_f64("policies.cba_threshold", pol.cba_threshold, &(0.0..=1.0))?;
+        check_usize("policies.frames_per_step", pol.frames_per_step, &(1..=60))?;
         check_f64("characters.size", ch.size, &lim::CHARACTER_SIZE)?;
         let v = &self.view;
         check_f64("view.camera.zoom", f64::from(v.camera.zoom), &lim::ZOOM)?;

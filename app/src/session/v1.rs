@@ -165,6 +165,7 @@ impl SessionV1 {
                     first_ink: arm.first_ink,
                 },
                 characters: Default::default(),
+                policies: Default::default(),
             },
             view: ViewState {
                 view: self.view.view,

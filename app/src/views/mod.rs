@@ -13,6 +13,7 @@ mod compare;
 pub mod ds;
 mod dtw;
 mod plots;
+pub mod policies;
 pub mod representations;
 
 use crate::derived::Needs;
@@ -21,6 +22,7 @@ use crate::state::Studio;
 pub use crate::session::View;
 pub use arm::{arm_mesh, toggle_play};
 pub use ds::{DsDrag, DsMethod, DsRollout, DsStatus, DsViewState};
+pub use policies::{PolicyStatus, PolicyTool, PolicyViewState};
 pub use representations::{RepresentationCache, RepresentationRow};
 
 /// One view of the studio.
@@ -58,6 +60,7 @@ pub static VIEWS: &[&dyn ViewPanel] = &[
     &ds::DsView,
     &canvas::CanvasView(View::Keyframes),
     &representations::RepresentationsView,
+    &policies::PoliciesView,
 ];
 
 /// The registry entry of `view`.

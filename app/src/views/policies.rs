@@ -1,0 +1,860 @@
+//! The Policies mode: a vehicle on a road, a policy cloned from the
+//! teacher's state–action pairs, its drift into states the teacher never
+//! showed, and the two interactive fixes — DAgger (the scripted expert or
+//! the user labels the learner's states) and confidence-based autonomy —
+//! compared at equal numbers of expert labels. A guided lesson clicks
+//! through it on a projector (presentation: larger text).
+
+use egui::{Color32, PointerButton, Pos2, Sense, Stroke, Vec2};
+use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
+use lfd_core::policy::{
+    confidence_based_autonomy, dagger, DaggerParams, Drive, DriveMetrics, Driver, Learner,
+    PolicyData, Pose, Task, Who,
+};
+use serde::Serialize;
+
+use super::{View, ViewPanel};
+use crate::derived::Needs;
+use crate::platform::Notice;
+use crate::state::Studio;
+
+/// What the pointer does on the road canvas.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub enum PolicyTool {
+    /// Drag to draw a new road's centre line.
+    DrawRoad,
+    /// Steer while driving (the pointer's direction from the vehicle).
+    #[default]
+    Steer,
+}
+
+/// A person driving (demonstrating, or labelling the learner's states).
+#[derive(Clone, Debug, Default)]
+pub struct Driving {
+    pub pose: Option<Pose>,
+    pub states: Vec<Vec<f64>>,
+    pub actions: Vec<f64>,
+    pub poses: Vec<Pose>,
+    pub steps: usize,
+    frames: usize,
+    pub last_turn_rate: f64,
+}
+
+/// The user labelling a rollout's visited states (DAgger with the user as
+/// the expert): one state per frame while the pointer is held down.
+#[derive(Clone, Debug, Default)]
+pub struct Labelling {
+    pub poses: Vec<Pose>,
+    pub states: Vec<Vec<f64>>,
+    pub labels: Vec<f64>,
+}
+
+/// One point of the comparison: which method, expert labels used, and
+/// the learner's lap on its own.
+#[derive(Clone, Debug, Serialize)]
+pub struct Compared {
+    pub method: &'static str,
+    pub labels: usize,
+    pub metrics: DriveMetrics,
+}
+
+/// The mode's transient state.
+#[derive(Default)]
+pub struct PolicyViewState {
+    pub tool: PolicyTool,
+    pub driving: Option<Driving>,
+    pub labelling: Option<Labelling>,
+    drawn_road: Vec<[f64; 2]>,
+    /// The learner fitted on the training data, keyed on what it was
+    /// fitted from.
+    fitted: Option<(String, Result<Driver, String>)>,
+    /// The last rollout of the learner alone and its measures.
+    pub rollout: Option<(Drive, DriveMetrics)>,
+    pub compared: Vec<Compared>,
+    pub lesson: usize,
+    pub presentation: bool,
+    /// World → screen of the road canvas: centre, scale (points per m).
+    frame: Option<(Pos2, [f64; 2], f32)>,
+}
+
+/// The steering a pointer gives: twice the angle from the vehicle's
+/// heading to the pointer, clamped to the vehicle's limit.
+pub fn steering(task: &Task, pose: Pose, target: [f64; 2]) -> f64 {
+    let bearing = (target[1] - pose.y).atan2(target[0] - pose.x);
+    let angle = lfd_core::policy::road::wrap_angle(bearing - pose.heading);
+    (2.0 * angle).clamp(-task.vehicle.max_turn_rate, task.vehicle.max_turn_rate)
+}
+
+pub struct PoliciesView;
+
+impl ViewPanel for PoliciesView {
+    fn view(&self) -> View {
+        View::Policies
+    }
+
+    fn label(&self) -> &'static str {
+        "Policies"
+    }
+
+    fn key(&self) -> Option<egui::Key> {
+        Some(egui::Key::P)
+    }
+
+    fn needs(&self) -> Needs {
+        Needs::FIT
+    }
+
+    fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+        let task = studio.doc.content().policies.task();
+        let height = ui.available_height();
+        ui.horizontal_top(|ui| {
+            let width = ui.available_width();
+            ui.vertical(|ui| {
+                ui.set_width(width * 0.55);
+                road_canvas(ui, studio, &task, height);
+            });
+            ui.vertical(|ui| {
+                egui::ScrollArea::both()
+                    .id_salt("policy panels")
+                    .show(ui, |ui| panels(ui, studio, &task, height));
+            });
+        });
+    }
+
+    fn controls(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+        controls(ui, studio);
+    }
+}
+
+/// The learner fitted on the document's data (cached on it).
+pub fn fitted(studio: &mut Studio) -> Option<&Driver> {
+    let policies = &studio.doc.content().policies;
+    let data = policies.training_data();
+    if data.is_empty() {
+        return None;
+    }
+    let key = format!(
+        "{} {} {}",
+        serde_json::to_string(&policies.learner).unwrap_or_default(),
+        data.len(),
+        serde_json::to_string(&policies.road)
+            .unwrap_or_default()
+            .len()
+    );
+    if studio
+        .ui
+        .policies
+        .fitted
+        .as_ref()
+        .is_none_or(|(k, _)| *k != key)
+    {
+        let task = policies.task();
+        let fit = Driver::new(&policies.learner, &data, &task, 0).map_err(|e| e.to_string());
+        studio.ui.policies.fitted = Some((key, fit));
+    }
+    studio
+        .ui
+        .policies
+        .fitted
+        .as_ref()
+        .and_then(|(_, f)| f.as_ref().ok())
+}
+
+/// Rolls the learner out alone for a lap and records the measures.
+pub fn roll_out(studio: &mut Studio, method: &'static str) {
+    let task = studio.doc.content().policies.task();
+    let teacher = studio.doc.content().policies.teacher.clone();
+    let labels = studio.doc.content().policies.training_data().len();
+    let Some(driver) = fitted(studio).cloned() else {
+        studio.ui.notice = Some(Notice::error("demonstrate first: the learner has no pairs"));
+        return;
+    };
+    let drive = task.roll_out(&driver, task.lap_steps());
+    let teacher = if teacher.is_empty() {
+        studio.doc.content().policies.training_data()
+    } else {
+        teacher
+    };
+    let metrics = task.metrics(&drive, &driver, &teacher);
+    studio.ui.policies.compared.push(Compared {
+        method,
+        labels,
+        metrics,
+    });
+    studio.ui.policies.rollout = Some((drive, metrics));
+}
+
+/// The scripted expert drives a lap (its pairs become teacher data).
+pub fn expert_lap(studio: &mut Studio) {
+    let task = studio.doc.content().policies.task();
+    let seed = studio.doc.content().policies.teacher.len() as u64;
+    let drive = task.drive(task.start(0.0), task.lap_steps(), |_, pose, _| {
+        (task.expert_action(pose), Who::Expert, 1.0)
+    });
+    studio.doc.edit(|c| {
+        for (pose, state) in drive.poses.iter().zip(&drive.states) {
+            c.policies
+                .teacher
+                .push(state.clone(), task.expert_action(*pose));
+            c.policies.teacher_poses.push(*pose);
+        }
+    });
+    let _ = seed;
+}
+
+/// One DAgger iteration with the scripted expert labelling.
+pub fn dagger_step(studio: &mut Studio) {
+    let policies = studio.doc.content().policies.clone();
+    let task = policies.task();
+    let data = policies.training_data();
+    if data.is_empty() {
+        studio.ui.notice = Some(Notice::error(
+            "demonstrate first: DAgger starts from the teacher's pairs",
+        ));
+        return;
+    }
+    let iteration = studio
+        .ui
+        .policies
+        .compared
+        .iter()
+        .filter(|c| c.method == "DAgger")
+        .count();
+    let params = DaggerParams {
+        iterations: 1,
+        beta: policies.beta,
+        seed: iteration as u64,
+        ..DaggerParams::default()
+    };
+    match dagger(&task, &policies.learner, &data, &params, |pose| {
+        task.expert_action(pose)
+    }) {
+        Ok(run) => {
+            let new: Vec<(Vec<f64>, f64)> = run.data.states[data.len()..]
+                .iter()
+                .cloned()
+                .zip(run.data.actions[data.len()..].iter().copied())
+                .collect();
+            studio.doc.edit(|c| {
+                for (s, a) in new {
+                    c.policies.aggregated.push(s, a);
+                }
+            });
+            roll_out(studio, "DAgger");
+        }
+        Err(e) => studio.ui.notice = Some(Notice::error(format!("DAgger: {e}"))),
+    }
+}
+
+/// One lap of confidence-based autonomy with the scripted expert teaching.
+pub fn cba_lap(studio: &mut Studio) {
+    let policies = studio.doc.content().policies.clone();
+    let task = policies.task();
+    let data = policies.training_data();
+    if data.is_empty() {
+        studio.ui.notice = Some(Notice::error(
+            "demonstrate first: CBA starts from the teacher's pairs",
+        ));
+        return;
+    }
+    match confidence_based_autonomy(
+        &task,
+        &policies.learner,
+        &data,
+        policies.cba_threshold,
+        1,
+        0,
+        |pose| task.expert_action(pose),
+    ) {
+        Ok(run) => {
+            let new: Vec<(Vec<f64>, f64)> = run.data.states[data.len()..]
+                .iter()
+                .cloned()
+                .zip(run.data.actions[data.len()..].iter().copied())
+                .collect();
+            let requests = new.len();
+            studio.doc.edit(|c| {
+                for (s, a) in new {
+                    c.policies.aggregated.push(s, a);
+                }
+            });
+            studio.ui.notice = Some(Notice::info(format!(
+                "CBA: the learner asked {requests} times this lap"
+            )));
+            roll_out(studio, "CBA");
+        }
+        Err(e) => studio.ui.notice = Some(Notice::error(format!("CBA: {e}"))),
+    }
+}
+
+/// Starts the user labelling the last rollout's states.
+pub fn start_labelling(studio: &mut Studio) {
+    let Some((drive, _)) = &studio.ui.policies.rollout else {
+        studio.ui.notice = Some(Notice::error("roll the learner out first"));
+        return;
+    };
+    // Every third state, at most 150: a person labels them in seconds.
+    let picked: Vec<usize> = (0..drive.poses.len()).step_by(3).take(150).collect();
+    studio.ui.policies.labelling = Some(Labelling {
+        poses: picked.iter().map(|&i| drive.poses[i]).collect(),
+        states: picked.iter().map(|&i| drive.states[i].clone()).collect(),
+        labels: Vec::new(),
+    });
+}
+
+/// The user's labels join the data; the learner is refitted and rolled out.
+pub fn finish_labelling(studio: &mut Studio) {
+    let Some(l) = studio.ui.policies.labelling.take() else {
+        return;
+    };
+    let n = l.labels.len();
+    if n == 0 {
+        return;
+    }
+    studio.doc.edit(|c| {
+        for (s, a) in l.states.iter().zip(&l.labels) {
+            c.policies.aggregated.push(s.clone(), *a);
+        }
+    });
+    studio.ui.notice = Some(Notice::info(format!(
+        "{n} states labelled; the learner is retrained"
+    )));
+    roll_out(studio, "DAgger (you)");
+}
+
+/// Starts the person driving from the road's start.
+pub fn start_driving(studio: &mut Studio) {
+    let task = studio.doc.content().policies.task();
+    studio.ui.policies.driving = Some(Driving {
+        pose: Some(task.start(0.0)),
+        ..Driving::default()
+    });
+}
+
+/// Stops driving: the pairs become the teacher's.
+pub fn stop_driving(studio: &mut Studio) {
+    let Some(d) = studio.ui.policies.driving.take() else {
+        return;
+    };
+    if d.actions.is_empty() {
+        return;
+    }
+    studio.doc.edit(|c| {
+        for ((s, a), p) in d.states.iter().zip(&d.actions).zip(&d.poses) {
+            c.policies.teacher.push(s.clone(), *a);
+            c.policies.teacher_poses.push(*p);
+        }
+    });
+}
+
+fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
+    let state = &mut studio.ui.policies;
+    ui.horizontal(|ui| {
+        ui.selectable_value(&mut state.tool, PolicyTool::Steer, "Drive");
+        ui.selectable_value(&mut state.tool, PolicyTool::DrawRoad, "Draw road");
+    });
+    if ui
+        .checkbox(&mut state.presentation, "Presentation (large text)")
+        .changed()
+    {
+        ui.ctx()
+            .set_zoom_factor(if state.presentation { 1.4 } else { 1.0 });
+    }
+    let mut learner = studio.doc.content().policies.learner.clone();
+    egui::ComboBox::from_label("learner")
+        .selected_text(learner.label())
+        .show_ui(ui, |ui| {
+            for l in Learner::all() {
+                let label = l.label();
+                ui.selectable_value(&mut learner, l, label);
+            }
+        });
+    if learner != studio.doc.content().policies.learner {
+        studio.doc.edit(|c| c.policies.learner = learner);
+    }
+    let mut threshold = studio.doc.content().policies.cba_threshold;
+    if ui
+        .add(egui::Slider::new(&mut threshold, 0.0..=1.0).text("CBA confidence c₀"))
+        .changed()
+    {
+        studio
+            .doc
+            .edit_gesture("cba threshold", |c| c.policies.cba_threshold = threshold);
+    }
+    ui.separator();
+    let driving = studio.ui.policies.driving.is_some();
+    if ui
+        .button(if driving {
+            "Stop driving"
+        } else {
+            "Drive a lap yourself"
+        })
+        .clicked()
+    {
+        if driving {
+            stop_driving(studio);
+        } else {
+            start_driving(studio);
+        }
+    }
+    if ui.button("The expert drives a lap").clicked() {
+        expert_lap(studio);
+    }
+    if ui.button("Clone and roll out").clicked() {
+        roll_out(studio, "BC");
+    }
+    if ui.button("DAgger iteration (expert labels)").clicked() {
+        dagger_step(studio);
+    }
+    let labelling = studio.ui.policies.labelling.is_some();
+    if ui
+        .button(if labelling {
+            "Done labelling"
+        } else {
+            "DAgger: label these states yourself"
+        })
+        .clicked()
+    {
+        if labelling {
+            finish_labelling(studio);
+        } else {
+            start_labelling(studio);
+        }
+    }
+    if ui.button("CBA lap (expert corrects)").clicked() {
+        cba_lap(studio);
+    }
+    if ui.button("Clear the pairs").clicked() {
+        studio.doc.edit(|c| {
+            c.policies.teacher = PolicyData::default();
+            c.policies.teacher_poses.clear();
+            c.policies.aggregated = PolicyData::default();
+        });
+        studio.ui.policies.compared.clear();
+        studio.ui.policies.rollout = None;
+    }
+    let p = &studio.doc.content().policies;
+    ui.label(format!(
+        "{} teacher pairs, {} labelled since",
+        p.teacher.len(),
+        p.aggregated.len()
+    ));
+    ui.separator();
+    lesson(ui, studio);
+}
+
+/// The guided lesson: each step sets the studio up and says what to watch.
+const LESSON: [(&str, &str); 6] = [
+    ("Demonstrate", "The expert drives the sample road once. Its state–action pairs are the whole training set: lateral offset, heading error, curvature ahead → turn rate."),
+    ("Clone", "Behavioural cloning: a regressor (LWR) fitted to the teacher's pairs, then driving alone. Watch where it leaves the road — the states there were never demonstrated."),
+    ("Why it drifts", "The learner's error on the states it visited itself is many times its error on the teacher's states: the distribution shift (ALVINN's car leaving the road)."),
+    ("DAgger", "Three DAgger iterations: the learner drives, the expert labels every state it visited, the data are aggregated, the learner retrained. Compare the curve with BC's at the same number of labels."),
+    ("Confidence-based autonomy", "The learner drives while it is confident and asks for a demonstration where it is not; each lap it asks less."),
+    ("Your turn", "Draw your own road (Draw road), drive it with the pointer, clone, and label the learner's states yourself."),
+];
+
+fn lesson(ui: &mut egui::Ui, studio: &mut Studio) {
+    ui.heading("Lesson");
+    let step = studio.ui.policies.lesson.min(LESSON.len() - 1);
+    let (title, text) = LESSON[step];
+    ui.label(egui::RichText::new(format!("{}. {title}", step + 1)).strong());
+    ui.label(text);
+    ui.horizontal(|ui| {
+        if ui.button("Restart").clicked() {
+            studio.ui.policies.lesson = 0;
+            apply_lesson_step(studio, 0);
+        }
+        if step + 1 < LESSON.len() && ui.button("Next step").clicked() {
+            studio.ui.policies.lesson = step + 1;
+            apply_lesson_step(studio, step + 1);
+        }
+    });
+}
+
+/// Sets the studio up for a lesson step.
+pub fn apply_lesson_step(studio: &mut Studio, step: usize) {
+    match step {
+        0 => {
+            studio.doc.edit(|c| {
+                c.policies = crate::session::PolicySettings::default();
+            });
+            studio.ui.policies.compared.clear();
+            studio.ui.policies.rollout = None;
+            expert_lap(studio);
+        }
+        1 | 2 => {
+            if studio.ui.policies.rollout.is_none() {
+                roll_out(studio, "BC");
+            }
+        }
+        3 => {
+            for _ in 0..3 {
+                dagger_step(studio);
+            }
+        }
+        4 => {
+            for _ in 0..2 {
+                cba_lap(studio);
+            }
+        }
+        _ => studio.ui.policies.tool = PolicyTool::DrawRoad,
+    }
+}
+
+/// The road canvas: road, teacher trails, the learner's trail coloured by
+/// confidence, the vehicle; drawing and steering with the pointer.
+fn road_canvas(ui: &mut egui::Ui, studio: &mut Studio, task: &Task, height: f32) {
+    let size = Vec2::new(ui.available_width(), (height * 0.98).max(100.0));
+    let (response, painter) = ui.allocate_painter(size, Sense::click_and_drag());
+    let rect = response.rect;
+    painter.rect_filled(rect, 0.0, crate::theme::BACKGROUND);
+    // Fit the road's box.
+    let points = task.road.points();
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in points {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let pad = task.road.width * 2.0;
+    let span = ((hi[0] - lo[0]) + 2.0 * pad)
+        .max((hi[1] - lo[1]) + 2.0 * pad)
+        .max(1e-6);
+    let scale = (rect.width().min(rect.height()) as f64 / span) as f32;
+    let centre = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
+    studio.ui.policies.frame = Some((rect.center(), centre, scale));
+    let to_screen = |p: [f64; 2]| {
+        rect.center()
+            + Vec2::new(
+                ((p[0] - centre[0]) as f32) * scale,
+                -((p[1] - centre[1]) as f32) * scale,
+            )
+    };
+    let to_world = |s: Pos2| {
+        [
+            centre[0] + f64::from((s.x - rect.center().x) / scale),
+            centre[1] - f64::from((s.y - rect.center().y) / scale),
+        ]
+    };
+    pointer(ui, studio, task, &response, &to_world);
+    // The road: tarmac as a wide line, the centre dashed.
+    let mut ring: Vec<Pos2> = points.iter().map(|p| to_screen(*p)).collect();
+    if task.road.closed {
+        if let Some(first) = ring.first().copied() {
+            ring.push(first);
+        }
+    }
+    painter.add(egui::Shape::line(
+        ring.clone(),
+        Stroke::new(task.road.width as f32 * scale, Color32::from_gray(215)),
+    ));
+    painter.add(egui::Shape::dashed_line(
+        &ring,
+        Stroke::new(1.0, Color32::from_gray(150)),
+        6.0,
+        6.0,
+    ));
+    let state = &studio.ui.policies;
+    let teacher = &studio.doc.content().policies.teacher_poses;
+    let trail: Vec<Pos2> = teacher.iter().map(|p| to_screen([p.x, p.y])).collect();
+    for chunk in trail.chunks(400) {
+        painter.add(egui::Shape::line(
+            chunk.to_vec(),
+            Stroke::new(1.5, Color32::from_rgb(90, 90, 90)),
+        ));
+    }
+    if let Some((drive, _)) = &state.rollout {
+        for (w, c) in drive.poses.windows(2).zip(&drive.confidences) {
+            let colour = crate::paint::speed_colour(*c as f32);
+            painter.line_segment(
+                [to_screen([w[0].x, w[0].y]), to_screen([w[1].x, w[1].y])],
+                Stroke::new(2.5, colour),
+            );
+        }
+    }
+    if let Some(d) = &state.driving {
+        let trail: Vec<Pos2> = d.poses.iter().map(|p| to_screen([p.x, p.y])).collect();
+        painter.add(egui::Shape::line(
+            trail,
+            Stroke::new(2.0, Color32::from_rgb(30, 90, 200)),
+        ));
+        if let Some(pose) = d.pose {
+            vehicle(
+                &painter,
+                to_screen([pose.x, pose.y]),
+                pose.heading,
+                Color32::from_rgb(30, 90, 200),
+            );
+        }
+    }
+    if let Some(l) = &state.labelling {
+        let i = l.labels.len().min(l.poses.len().saturating_sub(1));
+        if let Some(pose) = l.poses.get(i) {
+            vehicle(
+                &painter,
+                to_screen([pose.x, pose.y]),
+                pose.heading,
+                Color32::from_rgb(200, 120, 0),
+            );
+        }
+        painter.text(
+            rect.left_top() + Vec2::new(8.0, 8.0),
+            egui::Align2::LEFT_TOP,
+            format!(
+                "Hold the button and point where it should steer: {}/{} labelled",
+                l.labels.len(),
+                l.poses.len()
+            ),
+            egui::FontId::proportional(14.0),
+            Color32::BLACK,
+        );
+    }
+    if !state.drawn_road.is_empty() {
+        let line: Vec<Pos2> = state.drawn_road.iter().map(|p| to_screen(*p)).collect();
+        painter.add(egui::Shape::line(line, Stroke::new(2.0, Color32::BLACK)));
+    }
+    if studio.ui.policies.driving.is_some() || studio.ui.policies.labelling.is_some() {
+        ui.ctx().request_repaint();
+    }
+}
+
+fn vehicle(painter: &egui::Painter, at: Pos2, heading: f64, colour: Color32) {
+    let (c, s) = (heading.cos() as f32, -(heading.sin() as f32));
+    let forward = Vec2::new(c, s);
+    let side = Vec2::new(-s, c);
+    let tip = at + forward * 10.0;
+    let left = at - forward * 6.0 + side * 5.0;
+    let right = at - forward * 6.0 - side * 5.0;
+    painter.add(egui::Shape::convex_polygon(
+        vec![tip, left, right],
+        colour,
+        Stroke::new(1.0, Color32::BLACK),
+    ));
+}
+
+fn pointer(
+    ui: &egui::Ui,
+    studio: &mut Studio,
+    task: &Task,
+    response: &egui::Response,
+    to_world: &dyn Fn(Pos2) -> [f64; 2],
+) {
+    let hover = ui.input(|i| i.pointer.hover_pos());
+    match studio.ui.policies.tool {
+        PolicyTool::DrawRoad => {
+            if response.drag_started_by(PointerButton::Primary) {
+                if let Some(p) = ui.input(|i| i.pointer.press_origin()) {
+                    studio.ui.policies.drawn_road = vec![to_world(p)];
+                }
+            }
+            if response.dragged_by(PointerButton::Primary) {
+                if let Some(p) = response.interact_pointer_pos() {
+                    studio.ui.policies.drawn_road.push(to_world(p));
+                }
+            }
+            if response.drag_stopped() {
+                let drawn = std::mem::take(&mut studio.ui.policies.drawn_road);
+                let closed = drawn.len() > 2 && {
+                    let (a, b) = (drawn[0], drawn[drawn.len() - 1]);
+                    (a[0] - b[0]).hypot(a[1] - b[1]) < 2.0 * task.road.width
+                };
+                match lfd_core::policy::Road::new(&drawn, task.road.width, closed) {
+                    Ok(road) => {
+                        studio.doc.edit(|c| {
+                            c.policies.road = Some(road);
+                            // States are relative to the road, but a new road is a new task.
+                            c.policies.teacher = PolicyData::default();
+                            c.policies.teacher_poses.clear();
+                            c.policies.aggregated = PolicyData::default();
+                        });
+                        studio.ui.policies.rollout = None;
+                        studio.ui.policies.compared.clear();
+                        studio.ui.policies.tool = PolicyTool::Steer;
+                    }
+                    Err(e) => {
+                        studio.ui.notice =
+                            Some(Notice::error(format!("that road cannot be driven: {e}")));
+                    }
+                }
+            }
+        }
+        PolicyTool::Steer => {
+            let frames_per_step = studio.doc.content().policies.frames_per_step.max(1);
+            let lap = task.lap_steps();
+            if let Some(d) = studio.ui.policies.driving.as_mut() {
+                d.frames += 1;
+                if d.frames >= frames_per_step {
+                    d.frames = 0;
+                    if let (Some(pose), Some(target)) = (d.pose, hover.map(to_world)) {
+                        let omega = steering(task, pose, target);
+                        let x = task.vehicle.observe(&task.road, pose);
+                        d.states.push(x.to_vec());
+                        d.actions.push(omega);
+                        d.poses.push(pose);
+                        d.last_turn_rate = omega;
+                        d.pose = Some(task.vehicle.step(pose, omega));
+                        d.steps += 1;
+                    }
+                }
+                if d.steps >= lap {
+                    stop_driving(studio);
+                }
+                return;
+            }
+            let held = ui.input(|i| i.pointer.primary_down()) && response.hovered();
+            if let (Some(l), true) = (studio.ui.policies.labelling.as_mut(), held) {
+                let i = l.labels.len();
+                if let (Some(pose), Some(target)) = (l.poses.get(i), hover.map(to_world)) {
+                    l.labels.push(steering(task, *pose, target));
+                }
+                if l.labels.len() >= l.poses.len() {
+                    finish_labelling(studio);
+                }
+            }
+        }
+    }
+}
+
+/// The metrics table, the comparison plot and the visited states.
+fn panels(ui: &mut egui::Ui, studio: &mut Studio, _task: &Task, height: f32) {
+    let state = &studio.ui.policies;
+    ui.heading("BC, DAgger and CBA");
+    egui::Grid::new("policy metrics")
+        .striped(true)
+        .show(ui, |ui| {
+            for h in [
+                "method",
+                "labels",
+                "lateral (m)",
+                "on road (m)",
+                "off road",
+                "error own / teacher",
+            ] {
+                ui.label(egui::RichText::new(h).strong());
+            }
+            ui.end_row();
+            for c in state.compared.iter().rev().take(8) {
+                let m = &c.metrics;
+                ui.label(c.method);
+                ui.label(c.labels.to_string());
+                ui.label(format!("{:.2}", m.mean_lateral_error));
+                ui.label(format!(
+                    "{:.0}{}",
+                    m.distance_before_leaving,
+                    if m.completed { " (lap)" } else { "" }
+                ));
+                ui.label(format!("{:.0} %", 100.0 * m.off_road_fraction));
+                ui.label(format!(
+                    "{:.2} / {:.2}",
+                    m.error_on_own_states, m.error_on_teacher_states
+                ));
+                ui.end_row();
+            }
+        });
+    if state.compared.is_empty() {
+        ui.label(
+            "No rollouts yet: let the expert (or yourself) drive a lap, then clone and roll out.",
+        );
+    }
+    ui.add_space(8.0);
+    let series = |method: &str| -> Vec<[f64; 2]> {
+        state
+            .compared
+            .iter()
+            .filter(|c| c.method.starts_with(method))
+            .map(|c| [c.labels as f64, c.metrics.mean_lateral_error])
+            .collect()
+    };
+    let (bc, dagger, cba) = (series("BC"), series("DAgger"), series("CBA"));
+    Plot::new("policy comparison")
+        .height((height * 0.3).max(80.0))
+        .legend(Legend::default())
+        .x_axis_label("expert labels")
+        .y_axis_label("mean lateral error (m)")
+        .show(ui, |plot| {
+            plot.points(Points::new("BC", PlotPoints::from(bc)).radius(5.0));
+            plot.line(Line::new("DAgger", PlotPoints::from(dagger)));
+            plot.line(Line::new("CBA", PlotPoints::from(cba)));
+        });
+    // Where the learner went vs where the teacher showed.
+    let teacher: Vec<[f64; 2]> = studio
+        .doc
+        .content()
+        .policies
+        .teacher
+        .states
+        .iter()
+        .step_by(2)
+        .map(|s| [s[0], s[1]])
+        .collect();
+    let learner: Vec<[f64; 2]> = state
+        .rollout
+        .as_ref()
+        .map(|(d, _)| d.states.iter().map(|s| [s[0], s[1]]).collect())
+        .unwrap_or_default();
+    Plot::new("visited states")
+        .height((height * 0.3).max(80.0))
+        .legend(Legend::default())
+        .x_axis_label("lateral offset (m)")
+        .y_axis_label("heading error (rad)")
+        .show(ui, |plot| {
+            plot.points(
+                Points::new("teacher's states", PlotPoints::from(teacher))
+                    .color(Color32::from_gray(120))
+                    .radius(1.5),
+            );
+            plot.points(
+                Points::new("learner's states", PlotPoints::from(learner))
+                    .color(Color32::from_rgb(200, 40, 40))
+                    .radius(1.5),
+            );
+        });
+}
+
+/// What the status reports of the mode.
+#[derive(Clone, Debug, Serialize)]
+pub struct PolicyStatus {
+    pub road_length: f64,
+    pub teacher_pairs: usize,
+    pub aggregated_pairs: usize,
+    pub learner: &'static str,
+    pub driving_steps: Option<usize>,
+    pub labelling: Option<(usize, usize)>,
+    pub compared: Vec<Compared>,
+    pub lesson: usize,
+    pub fit_error: Option<String>,
+}
+
+pub fn status(studio: &Studio) -> PolicyStatus {
+    let p = &studio.doc.content().policies;
+    let s = &studio.ui.policies;
+    PolicyStatus {
+        road_length: p.road().length(),
+        teacher_pairs: p.teacher.len(),
+        aggregated_pairs: p.aggregated.len(),
+        learner: p.learner.label(),
+        driving_steps: s.driving.as_ref().map(|d| d.steps),
+        labelling: s
+            .labelling
+            .as_ref()
+            .map(|l| (l.labels.len(), l.poses.len())),
+        compared: s.compared.clone(),
+        lesson: s.lesson,
+        fit_error: s
+            .fitted
+            .as_ref()
+            .and_then(|(_, f)| f.as_ref().err().cloned()),
+    }
+}
+
+/// The screen point of a world point on the last road canvas.
+pub fn road_to_screen(studio: &Studio, p: [f64; 2]) -> Option<Pos2> {
+    let (c, centre, scale) = studio.ui.policies.frame?;
+    Some(
+        c + Vec2::new(
+            ((p[0] - centre[0]) as f32) * scale,
+            -((p[1] - centre[1]) as f32) * scale,
+        ),
+    )
+}

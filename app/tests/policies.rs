@@ -1,0 +1,210 @@
+//! The Policies mode through the UI (kittest): the scripted expert
+//! demonstrates, the clone leaves the road, DAgger and CBA keep it on,
+//! at comparable numbers of labels; a person drives with the pointer and
+//! labels the learner's states for two DAgger iterations; a road is drawn;
+//! the session keeps the pairs; the mode's snapshot.
+#![allow(clippy::unwrap_used)] // helpers fail the test loudly, by design
+
+use egui::{Pos2, Vec2};
+use egui_kittest::Harness;
+use lfd_studio::views::policies::{self, road_to_screen};
+use lfd_studio::views::PolicyTool;
+use lfd_studio::{Session, Studio, View};
+
+fn harness() -> Harness<'static, Studio> {
+    let mut studio = Studio::new(Session::default());
+    studio.ui.show_hud = false;
+    let mut h = Harness::builder()
+        .with_size(Vec2::new(1200.0, 760.0))
+        .build_ui_state(|ui, studio: &mut Studio| studio.ui(ui), studio);
+    h.run_steps(2);
+    h.state_mut().show_view(View::Policies);
+    h.run_steps(2);
+    h
+}
+
+#[test]
+fn the_lesson_shows_bc_drifting_and_dagger_and_cba_staying_on_the_road() {
+    let mut h = harness();
+    for step in 0..5 {
+        h.state_mut().ui.policies.lesson = step;
+        policies::apply_lesson_step(h.state_mut(), step);
+        h.run_steps(2);
+    }
+    let status = h.state().status().policies.unwrap();
+    assert!(status.fit_error.is_none(), "{status:?}");
+    let bc = status.compared.iter().find(|c| c.method == "BC").unwrap();
+    let dagger: Vec<_> = status
+        .compared
+        .iter()
+        .filter(|c| c.method == "DAgger")
+        .collect();
+    let cba: Vec<_> = status
+        .compared
+        .iter()
+        .filter(|c| c.method == "CBA")
+        .collect();
+    assert_eq!(dagger.len(), 3);
+    assert_eq!(cba.len(), 2);
+    assert!(bc.metrics.left_road, "the clone stays on the road: {bc:?}");
+    assert!(bc.metrics.error_on_own_states > 2.0 * bc.metrics.error_on_teacher_states);
+    let last = dagger.last().unwrap();
+    assert!(last.metrics.completed, "{last:?}");
+    assert!(last.metrics.mean_lateral_error < bc.metrics.mean_lateral_error);
+    assert!(cba.last().unwrap().metrics.completed, "{:?}", cba.last());
+    // CBA (after DAgger here) asks only where it is unsure: its two laps
+    // added fewer labels than one DAgger iteration, which labels a lap.
+    let cba_added = cba.last().unwrap().labels - last.labels;
+    let dagger_added = dagger[2].labels - dagger[1].labels;
+    assert!(cba_added < dagger_added, "{cba_added} vs {dagger_added}");
+    // The session keeps the pairs and the learner.
+    let saved = Session::from_json(&h.state().session().to_json()).unwrap();
+    assert_eq!(saved.content.policies, h.state().content().policies);
+}
+
+#[test]
+fn a_person_drives_with_the_pointer_and_labels_two_dagger_iterations() {
+    let mut h = harness();
+    policies::start_driving(h.state_mut());
+    // Point ahead of the vehicle along the road (it starts heading along
+    // the road at arc length 0): hover 30 m ahead of it, frame by frame.
+    let task = h.state().content().policies.task();
+    for _ in 0..120 {
+        let pose = h
+            .state()
+            .ui
+            .policies
+            .driving
+            .as_ref()
+            .unwrap()
+            .pose
+            .unwrap();
+        let s = task.road.project([pose.x, pose.y]).s;
+        let ahead = task.road.point_at(s + 8.0);
+        let at = road_to_screen(h.state(), ahead).unwrap_or(Pos2::new(400.0, 300.0));
+        h.hover_at(at);
+        h.step();
+    }
+    policies::stop_driving(h.state_mut());
+    h.run_steps(1);
+    let status = h.state().status().policies.unwrap();
+    // 120 frames at 2 frames per step.
+    assert!(status.teacher_pairs >= 55, "{status:?}");
+    policies::roll_out(h.state_mut(), "BC");
+    for iteration in 0..2 {
+        policies::start_labelling(h.state_mut());
+        let total = h
+            .state()
+            .ui
+            .policies
+            .labelling
+            .as_ref()
+            .unwrap()
+            .poses
+            .len();
+        assert!(total > 0);
+        // Hold the button down, pointing ahead of each shown state.
+        let first = h.state().ui.policies.labelling.as_ref().unwrap().poses[0];
+        let at = road_to_screen(h.state(), [first.x, first.y]).unwrap() + Vec2::new(5.0, 0.0);
+        h.drag_at(at);
+        for _ in 0..total + 2 {
+            let labelling = h.state().ui.policies.labelling.clone();
+            if let Some(l) = labelling {
+                let pose = l.poses[l.labels.len().min(l.poses.len() - 1)];
+                let s = task.road.project([pose.x, pose.y]).s;
+                let ahead = task.road.point_at(s + 8.0);
+                h.hover_at(road_to_screen(h.state(), ahead).unwrap());
+            }
+            h.step();
+        }
+        h.drop_at(at);
+        h.step();
+        let status = h.state().status().policies.unwrap();
+        assert!(
+            status.labelling.is_none(),
+            "iteration {iteration}: {status:?}"
+        );
+        assert!(
+            status.aggregated_pairs >= (iteration + 1) * total.min(10),
+            "{status:?}"
+        );
+    }
+    let status = h.state().status().policies.unwrap();
+    assert_eq!(
+        status
+            .compared
+            .iter()
+            .filter(|c| c.method == "DAgger (you)")
+            .count(),
+        2
+    );
+}
+
+#[test]
+fn a_drawn_road_replaces_the_track_and_a_bad_one_changes_nothing() {
+    let mut h = harness();
+    h.state_mut().ui.policies.tool = PolicyTool::DrawRoad;
+    h.run_steps(1);
+    let before = h.state().content().policies.clone();
+    // A loop of points on screen (a closed road).
+    let centre = Pos2::new(380.0, 380.0);
+    let loop_points: Vec<Pos2> = (0..=60)
+        .map(|i| {
+            let a = std::f32::consts::TAU * i as f32 / 60.0;
+            centre + Vec2::new(220.0 * a.cos(), 150.0 * a.sin())
+        })
+        .collect();
+    h.drag_at(loop_points[0]);
+    h.step();
+    for p in &loop_points[1..] {
+        h.hover_at(*p);
+        h.step();
+    }
+    h.drop_at(*loop_points.last().unwrap());
+    h.run_steps(2);
+    let road = h
+        .state()
+        .content()
+        .policies
+        .road
+        .clone()
+        .expect("a road was drawn");
+    assert!(road.closed);
+    assert_ne!(Some(road), before.road);
+    // A scribble that crosses itself is refused with the reason.
+    h.state_mut().ui.policies.tool = PolicyTool::DrawRoad;
+    let current = h.state().content().policies.clone();
+    let scribble = [
+        Pos2::new(300.0, 300.0),
+        Pos2::new(500.0, 500.0),
+        Pos2::new(500.0, 300.0),
+        Pos2::new(300.0, 500.0),
+    ];
+    h.drag_at(scribble[0]);
+    h.step();
+    for p in &scribble[1..] {
+        for k in 1..=10 {
+            let from = h.state().ui.policies.tool;
+            let _ = from;
+            h.hover_at(*p + Vec2::new(k as f32 * 0.1, 0.0));
+            h.step();
+        }
+    }
+    h.drop_at(scribble[3]);
+    h.run_steps(2);
+    assert_eq!(h.state().content().policies, current);
+    let notice = h.state().status().notice.unwrap_or_default();
+    assert!(notice.contains("crosses itself"), "{notice}");
+}
+
+#[test]
+fn policies_mode_snapshot() {
+    let mut studio = lfd_studio::render::headless_studio(Session::default());
+    studio.show_view(View::Policies);
+    for step in 0..4 {
+        policies::apply_lesson_step(&mut studio, step);
+    }
+    let mut harness = lfd_studio::render::view_harness(studio, View::Policies, [1000.0, 640.0]);
+    harness.run_steps(4);
+    harness.snapshot("policies_lesson");
+}
