@@ -11,6 +11,11 @@ use crate::platform::{FileRequest, Notice, Platform, PlatformEvent};
 use crate::session::{Session, ViewState};
 use crate::studio::Studio;
 
+/// Whether a readable autosave was found at start.
+fn stored_ok(unreadable: &Option<(AppError, String)>, cc: &eframe::CreationContext<'_>) -> bool {
+    unreadable.is_none() && cc.storage.and_then(|s| s.get_string(STORAGE_KEY)).is_some()
+}
+
 /// The storage key of the autosaved session.
 pub const STORAGE_KEY: &str = "lfd-studio-session";
 
@@ -59,11 +64,36 @@ impl StudioApp {
             crate::scene3d::install(render_state);
             studio.ui.gpu_scene = true;
         }
+        let had_autosave = stored_ok(&unreadable, cc);
         let mut app = Self::with_studio(studio, platform);
         if let Some((e, text)) = unreadable {
             app.keep_unreadable(&e, text);
         }
+        app.open_shared_link(had_autosave);
         app
+    }
+
+    /// A session in the page's link: opened at once on a first start;
+    /// asked about when the browser holds the student's own work.
+    pub fn open_shared_link(&mut self, had_autosave: bool) {
+        let Some(fragment) = self.platform.location_fragment() else {
+            return;
+        };
+        match crate::share::from_fragment(&fragment) {
+            None => {}
+            Some(Err(e)) => {
+                self.studio.ui.notice = Some(crate::platform::Notice::error(e.to_string()));
+                self.platform.clear_fragment();
+            }
+            Some(Ok(shared)) => {
+                if had_autosave && shared.content != *self.studio.content() {
+                    self.studio.ui.pending_share = Some(shared);
+                } else {
+                    self.studio.accept_shared(&shared);
+                }
+                self.platform.clear_fragment();
+            }
+        }
     }
 
     /// An autosave that does not read is never replaced silently: it is
@@ -243,6 +273,19 @@ impl eframe::App for StudioApp {
                 Ok(()) => Notice::info("listening: say a command (e.g. “write 不”)"),
                 Err(e) => Notice::error(e),
             });
+        }
+        if std::mem::take(&mut self.studio.ui.share_requested) {
+            match self.studio.share_link(self.platform.page_url().as_deref()) {
+                Ok(link) => {
+                    ctx.copy_text(link.clone());
+                    self.studio.ui.notice = Some(Notice::info(format!(
+                        "the link to this session is copied ({} kB): anyone who opens it gets this session",
+                        link.len().div_ceil(1024)
+                    )));
+                    self.studio.ui.share_link = Some(link);
+                }
+                Err(e) => self.studio.ui.notice = Some(Notice::error(e.to_string())),
+            }
         }
         self.platform.ui(&ctx);
         self.serve_requests(&ctx);

@@ -42,6 +42,7 @@ pub mod platform;
 pub mod render;
 pub mod scene3d;
 pub mod session;
+pub mod share;
 pub mod state;
 pub mod status;
 pub mod studio;

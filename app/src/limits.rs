@@ -43,6 +43,8 @@ pub const CHARACTER_SPEED: RangeInclusive<f64> = 0.1..=10.0;
 pub const CHARACTER_SIZE: RangeInclusive<f64> = 0.2..=5.0;
 /// Canvas zoom (screen points per world unit; zooming clamps to 1e-4…1e4).
 pub const ZOOM: RangeInclusive<f64> = 1e-6..=1e6;
+/// The most bytes a session from a shared link may inflate to.
+pub const SESSION_BYTES: usize = 64 * 1024 * 1024;
 /// The largest coordinate magnitude (world units, camera centres, handles):
 /// far inside f64's range, so squares and sums in the models stay finite.
 pub const COORDINATE: f64 = 1e9;

@@ -112,6 +112,16 @@ pub trait Platform {
                 .into(),
         )
     }
+    /// The page's URL fragment (`#…`) at start, where there is a page.
+    fn location_fragment(&self) -> Option<String> {
+        None
+    }
+    /// The URL of the page without its fragment (for a share link).
+    fn page_url(&self) -> Option<String> {
+        None
+    }
+    /// Forgets the fragment (the shared session was handled).
+    fn clear_fragment(&mut self) {}
     /// The platform's own UI over the app (the native path prompt), and
     /// input only the platform sees (files dropped on the window).
     fn ui(&mut self, ctx: &egui::Context);

@@ -83,6 +83,12 @@ pub struct UiState {
     /// The Policies mode: tool, a person driving or labelling, the fitted
     /// learner, rollouts and the comparison, the lesson.
     pub policies: crate::views::PolicyViewState,
+    /// A session from a shared link, waiting for the user to say whether
+    /// it may replace the work in this browser.
+    pub pending_share: Option<Session>,
+    /// The last share link made (shown for copying), and a request for one.
+    pub share_link: Option<String>,
+    pub share_requested: bool,
 }
 
 /// What `recognise` found for the last demonstration.
@@ -123,6 +129,9 @@ impl UiState {
             ds: crate::views::DsViewState::default(),
             representations: crate::views::RepresentationCache::default(),
             policies: crate::views::PolicyViewState::default(),
+            pending_share: None,
+            share_link: None,
+            share_requested: false,
         }
     }
 }
@@ -328,6 +337,34 @@ impl Studio {
                 false
             }
         }
+    }
+
+    /// Opens a shared session (undoable: the work it replaces comes back
+    /// with Undo, and the autosave keeps the previous one beside it).
+    pub fn accept_shared(&mut self, shared: &Session) {
+        self.ui.pending_share = None;
+        let text = shared.to_json();
+        if self.open_session_text("the shared link", &text) {
+            self.ui.notice = Some(Notice::info(
+                "opened the session from the link (Undo brings your previous work back)".to_owned(),
+            ));
+        }
+    }
+
+    /// Keeps the user's work; the shared session is dropped.
+    pub fn decline_shared(&mut self) {
+        if self.ui.pending_share.take().is_some() {
+            self.ui.notice = Some(Notice::info(
+                "kept your work; the shared session was not opened".to_owned(),
+            ));
+        }
+    }
+
+    /// The session as a link (`page_url` + `#session=…`, or just the
+    /// fragment where there is no page), or why it is too large.
+    pub fn share_link(&self, page_url: Option<&str>) -> Result<String, AppError> {
+        let fragment = crate::share::fragment(&self.session())?;
+        Ok(format!("{}#{fragment}", page_url.unwrap_or("")))
     }
 
     fn fail(&mut self, name: &str, verb: &str, e: &AppError) {

@@ -40,6 +40,7 @@ impl Studio {
         crate::characters::install_font(ui.ctx());
         let revision = self.doc.revision();
         self.shortcuts(ui);
+        self.shared_prompt(ui.ctx());
         egui::Panel::top("toolbar").show(ui, |ui| self.toolbar(ui));
         egui::Panel::left("controls")
             .resizable(true)
@@ -151,6 +152,44 @@ impl Studio {
         }
     }
 
+    /// A link brought a session while this browser holds the user's own
+    /// work: ask before replacing it.
+    fn shared_prompt(&mut self, ctx: &egui::Context) {
+        let Some(shared) = &self.ui.pending_share else {
+            return;
+        };
+        let demos = shared.content.demos.len();
+        let pairs = shared.content.policies.teacher.len();
+        let mut decision = None;
+        egui::Window::new("A shared session")
+            .collapsible(false)
+            .resizable(false)
+            .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
+            .show(ctx, |ui| {
+                ui.label(format!(
+                    "The link holds a session ({demos} demos, {pairs} driving pairs). \
+                     Open it instead of your own work here? Undo brings your work back."
+                ));
+                ui.horizontal(|ui| {
+                    if ui.button("Open the shared session").clicked() {
+                        decision = Some(true);
+                    }
+                    if ui.button("Keep my work").clicked() {
+                        decision = Some(false);
+                    }
+                });
+            });
+        match decision {
+            Some(true) => {
+                if let Some(shared) = self.ui.pending_share.take() {
+                    self.accept_shared(&shared);
+                }
+            }
+            Some(false) => self.decline_shared(),
+            None => {}
+        }
+    }
+
     fn toolbar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal_wrapped(|ui| {
             ui.strong("lfd-studio");
@@ -191,6 +230,13 @@ impl Studio {
             }
             if ui.button("Fit view").clicked() {
                 self.ui.camera_fitted = false;
+            }
+            if ui
+                .button("Share link")
+                .on_hover_text("the whole session in a link (copied)")
+                .clicked()
+            {
+                self.ui.share_requested = true;
             }
             ui.separator();
             for v in VIEWS {

@@ -138,6 +138,28 @@ impl Platform for WebPlatform {
     /// The page's `window.lfdStartSpeech()` starts the browser's speech
     /// recogniser (the result comes back through [`lfd_command`]); it
     /// returns false where the browser has no Web Speech API.
+    fn location_fragment(&self) -> Option<String> {
+        web_sys::window()
+            .and_then(|w| w.location().hash().ok())
+            .filter(|h| !h.is_empty())
+    }
+
+    fn page_url(&self) -> Option<String> {
+        let location = web_sys::window()?.location();
+        Some(format!(
+            "{}{}{}",
+            location.origin().ok()?,
+            location.pathname().ok()?,
+            location.search().ok().unwrap_or_default()
+        ))
+    }
+
+    fn clear_fragment(&mut self) {
+        if let Some(w) = web_sys::window() {
+            let _ = w.location().set_hash("");
+        }
+    }
+
     fn start_speech(&mut self) -> Result<(), String> {
         let window = web_sys::window().ok_or("no window")?;
         let start = js_sys::Reflect::get(&window, &JsValue::from_str("lfdStartSpeech"))
