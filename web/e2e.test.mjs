@@ -384,3 +384,41 @@ test('a panic is shown in the page, not a blank canvas', async () => {
   assert.match(text, /crashed/);
   assert.ok(await page.isVisible('#lfd-message'));
 });
+
+test('the Policies mode: draw a road, drive it with the pointer, clone, roll out, the metrics appear', async () => {
+  await freshPage('?blank');
+  await status((s) => s.view);
+  await page.evaluate(() => window.lfdPolicy('show'));
+  let s = await status((s) => s.view === 'policies' && s.policies && s.policies.canvas_rect);
+  const sampleLength = s.policies.road_length;
+  // Draw a closed loop in the road canvas.
+  await page.evaluate(() => window.lfdPolicy('draw-road'));
+  const [x0, y0, x1, y1] = s.policies.canvas_rect;
+  const cx = (x0 + x1) / 2, cy = (y0 + y1) / 2, rx = (x1 - x0) * 0.35, ry = (y1 - y0) * 0.3;
+  const loop = [];
+  for (let i = 0; i <= 40; i++) {
+    const a = (2 * Math.PI * i) / 40;
+    loop.push([cx + rx * Math.cos(a), cy + ry * Math.sin(a)]);
+  }
+  await drawStroke(loop);
+  s = await until((s) => s.policies && s.policies.road_closed && Math.abs(s.policies.road_length - sampleLength) > 1);
+  // Drive: keep the pointer a little ahead on the loop while the vehicle runs.
+  await page.evaluate(() => window.lfdPolicy('drive'));
+  for (let i = 0; i < 60; i++) {
+    const a = (2 * Math.PI * (i + 4)) / 60;
+    await page.mouse.move(cx + rx * Math.cos(a), cy + ry * Math.sin(a));
+    await new Promise((r) => setTimeout(r, 50));
+  }
+  await page.evaluate(() => window.lfdPolicy('stop'));
+  s = await status((s) => s.policies && s.policies.teacher_pairs > 10);
+  console.log(`drove ${s.policies.teacher_pairs} state–action pairs with the pointer`);
+  // Clone and roll out: the metrics are in the status and on the page.
+  await page.evaluate(() => window.lfdPolicy('clone'));
+  s = await status((s) => s.policies && s.policies.compared.length === 1);
+  const bc = s.policies.compared[0];
+  assert.equal(bc.method, 'BC');
+  assert.ok(Number.isFinite(bc.metrics.mean_lateral_error), JSON.stringify(bc));
+  assert.equal(bc.labels, s.policies.teacher_pairs);
+  const shot = contentOf(await page.screenshot());
+  assert.ok(shot.colors > 30, `the mode is drawn: ${JSON.stringify(shot)}`);
+});

@@ -234,6 +234,11 @@ impl StudioApp {
             match event {
                 PlatformEvent::Opened { name, text } => self.studio.open_text(&name, &text),
                 PlatformEvent::Notice(notice) => self.studio.ui.notice = Some(notice),
+                PlatformEvent::Policy(action) => {
+                    if let Err(e) = crate::views::policies::action(&mut self.studio, &action) {
+                        self.studio.ui.notice = Some(Notice::error(e));
+                    }
+                }
                 PlatformEvent::Command(text) => {
                     self.studio.run_command_line(&text);
                     if let Some(notice) = &mut self.studio.ui.notice {

@@ -85,6 +85,8 @@ pub enum PlatformEvent {
     Notice(Notice),
     /// A command heard by the speech recogniser (or sent by the page).
     Command(String),
+    /// A Policies-mode action sent by the page (`window.lfd_policy`).
+    Policy(String),
 }
 
 /// The platform interface `StudioApp` calls.

@@ -49,6 +49,18 @@ pub fn lfd_command(text: String) {
     });
 }
 
+/// A Policies-mode action from the page, as its buttons do (for browser
+/// tests and page scripts): see `views::policies::action`.
+#[wasm_bindgen]
+pub fn lfd_policy(action: String) {
+    OPENED.with(|o| o.borrow_mut().push(PlatformEvent::Policy(action)));
+    CONTEXT.with(|c| {
+        if let Some(ctx) = c.borrow().as_ref() {
+            ctx.request_repaint();
+        }
+    });
+}
+
 /// A message from the page (e.g. the speech recogniser's error).
 #[wasm_bindgen]
 pub fn lfd_notice(text: String, is_error: bool) {
@@ -135,9 +147,6 @@ impl Platform for WebPlatform {
         }))
     }
 
-    /// The page's `window.lfdStartSpeech()` starts the browser's speech
-    /// recogniser (the result comes back through [`lfd_command`]); it
-    /// returns false where the browser has no Web Speech API.
     fn location_fragment(&self) -> Option<String> {
         web_sys::window()
             .and_then(|w| w.location().hash().ok())
@@ -160,6 +169,9 @@ impl Platform for WebPlatform {
         }
     }
 
+    /// The page's `window.lfdStartSpeech()` starts the browser's speech
+    /// recogniser (the result comes back through [`lfd_command`]); it
+    /// returns false where the browser has no Web Speech API.
     fn start_speech(&mut self) -> Result<(), String> {
         let window = web_sys::window().ok_or("no window")?;
         let start = js_sys::Reflect::get(&window, &JsValue::from_str("lfdStartSpeech"))

@@ -75,6 +75,8 @@ pub struct PolicyViewState {
     pub presentation: bool,
     /// World → screen of the road canvas: centre, scale (points per m).
     frame: Option<(Pos2, [f64; 2], f32)>,
+    /// Where the road canvas was drawn (screen points, for browser tests).
+    pub canvas_rect: Option<[f32; 4]>,
 }
 
 /// The steering a pointer gives: twice the angle from the vehicle's
@@ -285,6 +287,32 @@ pub fn cba_lap(studio: &mut Studio) {
         }
         Err(e) => studio.ui.notice = Some(Notice::error(format!("CBA: {e}"))),
     }
+}
+
+/// The mode's buttons by name (the page's `lfd_policy` hook): `show`,
+/// `draw-road`, `steer`, `drive`, `stop`, `expert-lap`, `clone`,
+/// `dagger`, `label`, `label-done`, `cba`, `lesson-next`.
+pub fn action(studio: &mut Studio, name: &str) -> Result<(), String> {
+    match name {
+        "show" => studio.show_view(View::Policies),
+        "draw-road" => studio.ui.policies.tool = PolicyTool::DrawRoad,
+        "steer" => studio.ui.policies.tool = PolicyTool::Steer,
+        "drive" => start_driving(studio),
+        "stop" => stop_driving(studio),
+        "expert-lap" => expert_lap(studio),
+        "clone" => roll_out(studio, "BC"),
+        "dagger" => dagger_step(studio),
+        "label" => start_labelling(studio),
+        "label-done" => finish_labelling(studio),
+        "cba" => cba_lap(studio),
+        "lesson-next" => {
+            let next = (studio.ui.policies.lesson + 1).min(LESSON.len() - 1);
+            studio.ui.policies.lesson = next;
+            apply_lesson_step(studio, next);
+        }
+        other => return Err(format!("unknown Policies action \"{other}\"")),
+    }
+    Ok(())
 }
 
 /// Starts the user labelling the last rollout's states.
@@ -524,6 +552,7 @@ fn road_canvas(ui: &mut egui::Ui, studio: &mut Studio, task: &Task, height: f32)
     let scale = (rect.width().min(rect.height()) as f64 / span) as f32;
     let centre = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
     studio.ui.policies.frame = Some((rect.center(), centre, scale));
+    studio.ui.policies.canvas_rect = Some([rect.min.x, rect.min.y, rect.max.x, rect.max.y]);
     let to_screen = |p: [f64; 2]| {
         rect.center()
             + Vec2::new(
@@ -824,6 +853,8 @@ pub struct PolicyStatus {
     pub compared: Vec<Compared>,
     pub lesson: usize,
     pub fit_error: Option<String>,
+    pub canvas_rect: Option<[f32; 4]>,
+    pub road_closed: bool,
 }
 
 pub fn status(studio: &Studio) -> PolicyStatus {
@@ -845,6 +876,8 @@ pub fn status(studio: &Studio) -> PolicyStatus {
             .fitted
             .as_ref()
             .and_then(|(_, f)| f.as_ref().err().cloned()),
+        canvas_rect: s.canvas_rect,
+        road_closed: p.road().closed,
     }
 }
 
