@@ -5,6 +5,9 @@
 
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/lfd-studio/target}"
 export LFD_CACHE="${LFD_CACHE:-$HOME/.cache/lfd-studio}"
+# The cache is rebuilt by CI, never edited in place: incremental artifacts
+# only grow it (12 GB of 70 here before this).
+export CARGO_INCREMENTAL=0
 mkdir -p "$CARGO_TARGET_DIR" "$LFD_CACHE"
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 

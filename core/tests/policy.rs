@@ -523,3 +523,35 @@ fn beta_schedules() {
     let d = BetaSchedule::Decay { p: 0.5 };
     assert_eq!((d.beta(1), d.beta(2), d.beta(3)), (1.0, 0.5, 0.25));
 }
+
+/// The coarse-to-fine projection is exact: the same nearest point as a
+/// brute-force scan of every segment, at points on, near and far from the
+/// road.
+#[test]
+fn the_projection_equals_a_brute_force_scan() {
+    let road = Road::sample();
+    let pts = road.points().to_vec();
+    let n = pts.len();
+    let brute = |p: [f64; 2]| -> f64 {
+        (0..n)
+            .map(|i| {
+                let (a, b) = (pts[i], pts[(i + 1) % n]);
+                let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                let l2 = dx * dx + dy * dy;
+                let t = (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0);
+                (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut checked = 0;
+    for i in 0..60 {
+        for j in 0..40 {
+            let p = [-45.0 + 1.5 * i as f64, -25.0 + 1.25 * j as f64];
+            let ours = road.project(p).lateral.abs();
+            let want = brute(p);
+            assert!((ours - want).abs() < 1e-9, "at {p:?}: {ours} vs {want}");
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 2400);
+}

@@ -57,6 +57,9 @@ pub struct Projection {
     pub heading: f64,
 }
 
+/// Every how many centre-line points the projection's coarse pass looks.
+pub const COARSE: usize = 8;
+
 /// The most centre-line points after resampling.
 pub const MAX_ROAD_POINTS: usize = 4000;
 
@@ -250,10 +253,25 @@ impl Road {
     }
 
     /// The nearest centre-line point: arc length, signed lateral offset,
-    /// the road's heading there.
+    /// the road's heading there. Exact, coarse to fine: the distances to
+    /// every [`COARSE`]-th point bound where the nearest segment can be (it
+    /// lies within `COARSE/2` segments of a coarse point whose distance is
+    /// at most the nearest one's plus `COARSE/2` spacings), and only the
+    /// segments around those coarse points are measured.
     pub fn project(&self, p: [f64; 2]) -> Projection {
+        let m = self.segment_count();
+        let n = self.points.len();
+        let coarse: Vec<(usize, f64)> = (0..n)
+            .step_by(COARSE)
+            .map(|i| {
+                let q = self.points[i];
+                (i, (p[0] - q[0]).hypot(p[1] - q[1]))
+            })
+            .collect();
+        let nearest = coarse.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
+        let reach = nearest + COARSE as f64 * self.spacing;
         let mut best = (f64::INFINITY, 0.0, 0.0, 0.0);
-        for i in 0..self.segment_count() {
+        let mut measure = |i: usize| {
             let (a, b) = self.segment(i);
             let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
             let l2 = dx * dx + dy * dy;
@@ -274,6 +292,23 @@ impl Road {
                     d2.sqrt() * side.signum(),
                     heading,
                 );
+            }
+        };
+        for &(c, d) in &coarse {
+            if d > reach {
+                continue;
+            }
+            let span = COARSE as isize;
+            for offset in -span..=span {
+                let i = c as isize + offset;
+                let i = if self.closed {
+                    i.rem_euclid(m as isize) as usize
+                } else if i < 0 || i as usize >= m {
+                    continue;
+                } else {
+                    i as usize
+                };
+                measure(i);
             }
         }
         Projection {
