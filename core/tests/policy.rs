@@ -524,32 +524,49 @@ fn beta_schedules() {
     assert_eq!((d.beta(1), d.beta(2), d.beta(3)), (1.0, 0.5, 0.25));
 }
 
-/// The coarse-to-fine projection is exact: the same nearest point as a
-/// brute-force scan of every segment, at points on, near and far from the
-/// road.
+/// The coarse-to-fine projection is exact: the same nearest point, arc
+/// length and heading as a brute-force scan of every segment (ties to the
+/// lowest index), at points on, near and far from the road.
 #[test]
 fn the_projection_equals_a_brute_force_scan() {
     let road = Road::sample();
     let pts = road.points().to_vec();
     let n = pts.len();
-    let brute = |p: [f64; 2]| -> f64 {
-        (0..n)
-            .map(|i| {
-                let (a, b) = (pts[i], pts[(i + 1) % n]);
-                let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-                let l2 = dx * dx + dy * dy;
-                let t = (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0);
-                (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
-            })
-            .fold(f64::INFINITY, f64::min)
+    // (distance², heading) of the first nearest segment.
+    let brute = |p: [f64; 2]| -> (f64, f64) {
+        let mut best = (f64::INFINITY, 0.0);
+        for i in 0..n {
+            let (a, b) = (pts[i], pts[(i + 1) % n]);
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let l2 = dx * dx + dy * dy;
+            let t = (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0);
+            // The implementation's arithmetic, so ties at a shared vertex
+            // break the same way.
+            let (qx, qy) = (a[0] + t * dx, a[1] + t * dy);
+            let d2 = (p[0] - qx).powi(2) + (p[1] - qy).powi(2);
+            if d2 < best.0 {
+                best = (d2, dy.atan2(dx));
+            }
+        }
+        best
     };
     let mut checked = 0;
     for i in 0..60 {
         for j in 0..40 {
             let p = [-45.0 + 1.5 * i as f64, -25.0 + 1.25 * j as f64];
-            let ours = road.project(p).lateral.abs();
-            let want = brute(p);
-            assert!((ours - want).abs() < 1e-9, "at {p:?}: {ours} vs {want}");
+            let ours = road.project(p);
+            let (d2, heading) = brute(p);
+            assert!(
+                (ours.lateral.abs() - d2.sqrt()).abs() < 1e-9,
+                "at {p:?}: {ours:?} vs {}",
+                d2.sqrt()
+            );
+            assert_eq!(
+                ours.heading,
+                heading,
+                "at {p:?}: ours {ours:?}, brute d {} h {heading}",
+                d2.sqrt()
+            );
             checked += 1;
         }
     }

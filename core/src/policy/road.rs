@@ -294,22 +294,29 @@ impl Road {
                 );
             }
         };
+        // The candidate segments in index order, each once: ties resolve to
+        // the lowest index, as a full scan would.
+        let mut candidates = Vec::new();
         for &(c, d) in &coarse {
             if d > reach {
                 continue;
             }
-            let span = COARSE as isize;
+            // One segment beyond the proof's reach: both segments of a vertex
+            // (a tie) are candidates.
+            let span = COARSE as isize + 1;
             for offset in -span..=span {
                 let i = c as isize + offset;
-                let i = if self.closed {
-                    i.rem_euclid(m as isize) as usize
-                } else if i < 0 || i as usize >= m {
-                    continue;
-                } else {
-                    i as usize
-                };
-                measure(i);
+                if self.closed {
+                    candidates.push(i.rem_euclid(m as isize) as usize);
+                } else if i >= 0 && (i as usize) < m {
+                    candidates.push(i as usize);
+                }
             }
+        }
+        candidates.sort_unstable();
+        candidates.dedup();
+        for i in candidates {
+            measure(i);
         }
         Projection {
             s: best.1,
