@@ -208,3 +208,47 @@ fn policies_mode_snapshot() {
     harness.run_steps(4);
     harness.snapshot("policies_lesson");
 }
+
+#[test]
+fn a_person_teaches_a_cba_lap_where_the_learner_is_unsure() {
+    let mut h = harness();
+    policies::expert_lap(h.state_mut());
+    h.state_mut().edit(|c| c.policies.frames_per_step = 1);
+    policies::start_cba_with_user(h.state_mut());
+    h.run_steps(1);
+    let task = h.state().content().policies.task();
+    let ahead_of = |h: &Harness<'static, Studio>| {
+        let pose = h.state().ui.policies.cba.as_ref().and_then(|c| c.pose)?;
+        let s = task.road.project([pose.x, pose.y]).s;
+        road_to_screen(h.state(), task.road.point_at(s + 8.0))
+    };
+    let start = ahead_of(&h).unwrap();
+    h.drag_at(start);
+    let mut frames = 0;
+    while h.state().ui.policies.cba.is_some() && frames < 3000 {
+        if let Some(at) = ahead_of(&h) {
+            h.hover_at(at);
+        }
+        h.step();
+        frames += 1;
+    }
+    h.drop_at(start);
+    h.step();
+    let status = h.state().status().policies.unwrap();
+    assert!(status.cba.is_none(), "the lap ended: {status:?}");
+    let taught = status
+        .compared
+        .iter()
+        .find(|c| c.method == "CBA (you)")
+        .unwrap();
+    // It asked, each answer became a pair, and the learner was refitted on them.
+    assert!(status.aggregated_pairs > 0, "{status:?}");
+    assert_eq!(
+        taught.labels,
+        status.teacher_pairs + status.aggregated_pairs
+    );
+    println!(
+        "CBA with the user: {} requests in a lap ({frames} frames); the learner alone then: {:?}",
+        status.aggregated_pairs, taught.metrics
+    );
+}

@@ -49,6 +49,22 @@ pub struct Labelling {
     pub labels: Vec<f64>,
 }
 
+/// A lap of confidence-based autonomy with the user as the teacher: the
+/// learner drives while confident; below `c₀` it stops and waits until the
+/// user steers (button held, pointing where to go); the pair joins the
+/// data and the learner is refitted at once.
+#[derive(Clone, Debug, Default)]
+pub struct CbaSession {
+    pub pose: Option<Pose>,
+    pub steps: usize,
+    pub requests: usize,
+    /// Stopped, asking for a demonstration.
+    pub waiting: bool,
+    pub poses: Vec<Pose>,
+    pub confidences: Vec<f64>,
+    frames: usize,
+}
+
 /// One point of the comparison: which method, expert labels used, and
 /// the learner's lap on its own.
 #[derive(Clone, Debug, Serialize)]
@@ -64,6 +80,7 @@ pub struct PolicyViewState {
     pub tool: PolicyTool,
     pub driving: Option<Driving>,
     pub labelling: Option<Labelling>,
+    pub cba: Option<CbaSession>,
     drawn_road: Vec<[f64; 2]>,
     /// The learner fitted on the training data, keyed on what it was
     /// fitted from.
@@ -291,7 +308,7 @@ pub fn cba_lap(studio: &mut Studio) {
 
 /// The mode's buttons by name (the page's `lfd_policy` hook): `show`,
 /// `draw-road`, `steer`, `drive`, `stop`, `expert-lap`, `clone`,
-/// `dagger`, `label`, `label-done`, `cba`, `lesson-next`.
+/// `dagger`, `label`, `label-done`, `cba`, `cba-you`, `lesson-next`.
 pub fn action(studio: &mut Studio, name: &str) -> Result<(), String> {
     match name {
         "show" => studio.show_view(View::Policies),
@@ -305,6 +322,7 @@ pub fn action(studio: &mut Studio, name: &str) -> Result<(), String> {
         "label" => start_labelling(studio),
         "label-done" => finish_labelling(studio),
         "cba" => cba_lap(studio),
+        "cba-you" => start_cba_with_user(studio),
         "lesson-next" => {
             let next = (studio.ui.policies.lesson + 1).min(LESSON.len() - 1);
             studio.ui.policies.lesson = next;
@@ -313,6 +331,68 @@ pub fn action(studio: &mut Studio, name: &str) -> Result<(), String> {
         other => return Err(format!("unknown Policies action \"{other}\"")),
     }
     Ok(())
+}
+
+/// Starts a CBA lap with the user teaching.
+pub fn start_cba_with_user(studio: &mut Studio) {
+    if fitted(studio).is_none() {
+        studio.ui.notice = Some(Notice::error(
+            "demonstrate first: CBA starts from the teacher's pairs",
+        ));
+        return;
+    }
+    let task = studio.doc.content().policies.task();
+    studio.ui.policies.cba = Some(CbaSession {
+        pose: Some(task.start(0.0)),
+        ..CbaSession::default()
+    });
+}
+
+/// One frame of the user-taught CBA lap; `pointer`: where the user points
+/// while holding the button.
+fn cba_frame(studio: &mut Studio, task: &Task, pointer: Option<[f64; 2]>) {
+    let frames_per_step = studio.doc.content().policies.frames_per_step.max(1);
+    let threshold = studio.doc.content().policies.cba_threshold;
+    let Some(mut session) = studio.ui.policies.cba.take() else {
+        return;
+    };
+    session.frames += 1;
+    if session.frames >= frames_per_step {
+        session.frames = 0;
+        if let (Some(pose), Some(driver)) = (session.pose, fitted(studio).cloned()) {
+            let x = task.vehicle.observe(&task.road, pose);
+            let (u, p) = driver.act(task, &x);
+            let action = if p.confidence >= threshold && !session.waiting {
+                Some(u)
+            } else {
+                session.waiting = true;
+                pointer.map(|target| {
+                    let taught = steering(task, pose, target);
+                    studio
+                        .doc
+                        .edit(|c| c.policies.aggregated.push(x.to_vec(), taught));
+                    session.requests += 1;
+                    session.waiting = false;
+                    taught
+                })
+            };
+            if let Some(a) = action {
+                session.poses.push(pose);
+                session.confidences.push(p.confidence);
+                session.pose = Some(task.vehicle.step(pose, a));
+                session.steps += 1;
+            }
+        }
+    }
+    if session.steps >= task.lap_steps() {
+        let requests = session.requests;
+        studio.ui.notice = Some(Notice::info(format!(
+            "CBA with you: the learner asked {requests} times this lap"
+        )));
+        roll_out(studio, "CBA (you)");
+    } else {
+        studio.ui.policies.cba = Some(session);
+    }
 }
 
 /// Starts the user labelling the last rollout's states.
@@ -451,6 +531,15 @@ fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
     }
     if ui.button("CBA lap (expert corrects)").clicked() {
         cba_lap(studio);
+    }
+    if ui
+        .button("CBA lap (you correct)")
+        .on_hover_text(
+            "the learner stops where it is unsure: hold the button and point where it should go",
+        )
+        .clicked()
+    {
+        start_cba_with_user(studio);
     }
     if ui.button("Clear the pairs").clicked() {
         studio.doc.edit(|c| {
@@ -639,11 +728,38 @@ fn road_canvas(ui: &mut egui::Ui, studio: &mut Studio, task: &Task, height: f32)
             Color32::BLACK,
         );
     }
+    if let Some(c) = &state.cba {
+        let trail: Vec<Pos2> = c.poses.iter().map(|p| to_screen([p.x, p.y])).collect();
+        painter.add(egui::Shape::line(
+            trail,
+            Stroke::new(2.0, Color32::from_rgb(120, 60, 160)),
+        ));
+        if let Some(pose) = c.pose {
+            vehicle(
+                &painter,
+                to_screen([pose.x, pose.y]),
+                pose.heading,
+                Color32::from_rgb(120, 60, 160),
+            );
+        }
+        if c.waiting {
+            painter.text(
+                rect.left_top() + Vec2::new(8.0, 8.0),
+                egui::Align2::LEFT_TOP,
+                "The learner is unsure here: hold the button and point where it should go",
+                egui::FontId::proportional(14.0),
+                Color32::BLACK,
+            );
+        }
+    }
     if !state.drawn_road.is_empty() {
         let line: Vec<Pos2> = state.drawn_road.iter().map(|p| to_screen(*p)).collect();
         painter.add(egui::Shape::line(line, Stroke::new(2.0, Color32::BLACK)));
     }
-    if studio.ui.policies.driving.is_some() || studio.ui.policies.labelling.is_some() {
+    if studio.ui.policies.driving.is_some()
+        || studio.ui.policies.labelling.is_some()
+        || studio.ui.policies.cba.is_some()
+    {
         ui.ctx().request_repaint();
     }
 }
@@ -732,6 +848,11 @@ fn pointer(
                 return;
             }
             let held = ui.input(|i| i.pointer.primary_down()) && response.hovered();
+            if studio.ui.policies.cba.is_some() {
+                let pointer = if held { hover.map(to_world) } else { None };
+                cba_frame(studio, task, pointer);
+                return;
+            }
             if let (Some(l), true) = (studio.ui.policies.labelling.as_mut(), held) {
                 let i = l.labels.len();
                 if let (Some(pose), Some(target)) = (l.poses.get(i), hover.map(to_world)) {
@@ -850,6 +971,8 @@ pub struct PolicyStatus {
     pub learner: &'static str,
     pub driving_steps: Option<usize>,
     pub labelling: Option<(usize, usize)>,
+    /// A user-taught CBA lap: steps, requests, waiting for the user.
+    pub cba: Option<(usize, usize, bool)>,
     pub compared: Vec<Compared>,
     pub lesson: usize,
     pub fit_error: Option<String>,
@@ -870,6 +993,7 @@ pub fn status(studio: &Studio) -> PolicyStatus {
             .labelling
             .as_ref()
             .map(|l| (l.labels.len(), l.poses.len())),
+        cba: s.cba.as_ref().map(|c| (c.steps, c.requests, c.waiting)),
         compared: s.compared.clone(),
         lesson: s.lesson,
         fit_error: s
