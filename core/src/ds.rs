@@ -774,6 +774,14 @@ impl Seds {
     }
 }
 
+/// `(x − x*)/s`: a point in a model's normalised frame.
+fn normalise(x: &[f64], attractor: &[f64], scale: f64) -> DVector<f64> {
+    DVector::from_iterator(
+        attractor.len(),
+        x.iter().zip(attractor).map(|(a, b)| (a - b) / scale),
+    )
+}
+
 fn check_point(x: &[f64], dim: usize) -> Result<()> {
     if x.len() != dim {
         return Err(Error::DimensionMismatch {
@@ -923,12 +931,7 @@ impl ClfDm {
     }
 
     fn normalise(&self, x: &[f64]) -> DVector<f64> {
-        DVector::from_iterator(
-            self.dim,
-            x.iter()
-                .zip(&self.attractor)
-                .map(|(a, b)| (a - b) / self.position_scale),
-        )
+        normalise(x, &self.attractor, self.position_scale)
     }
 
     /// The field in the normalised frame, corrected so `V̇ ≤ −γV`.
@@ -1278,12 +1281,7 @@ impl LpvDs {
     }
 
     fn normalise(&self, x: &[f64]) -> DVector<f64> {
-        DVector::from_iterator(
-            self.dim,
-            x.iter()
-                .zip(&self.attractor)
-                .map(|(a, b)| (a - b) / self.position_scale),
-        )
+        normalise(x, &self.attractor, self.position_scale)
     }
 
     pub fn moved_to(&self, goal: &[f64]) -> Result<Self> {

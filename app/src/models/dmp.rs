@@ -136,27 +136,10 @@ impl TypedModel for DmpModel {
     }
 
     fn handles(&self, s: &DmpSettings, model: &dyn MovementModel) -> Vec<Handle> {
-        let Some((start, goal)) = model.start_goal() else {
-            return Vec::new();
-        };
-        let pick = |p: &[f64]| [p[0], p.get(1).copied().unwrap_or(0.0)];
-        vec![
-            Handle {
-                id: HandleId::Start,
-                position: s.start.unwrap_or(pick(&start)),
-            },
-            Handle {
-                id: HandleId::Goal,
-                position: s.goal.unwrap_or(pick(&goal)),
-            },
-        ]
+        super::start_goal_handles(s.start, s.goal, model)
     }
 
     fn move_handle(&self, s: &mut DmpSettings, handle: HandleId, to: [f64; 2]) {
-        match handle {
-            HandleId::Start => s.start = Some(to),
-            HandleId::Goal => s.goal = Some(to),
-            HandleId::Via(_) => {}
-        }
+        super::move_start_goal(&mut s.start, &mut s.goal, handle, to);
     }
 }

@@ -121,6 +121,43 @@ pub struct Handle {
     pub position: [f64; 2],
 }
 
+/// The start and goal handles of a model with both (DMPs, LPV-DS): where
+/// the user put them, else where the model has them.
+pub fn start_goal_handles(
+    start: Option<[f64; 2]>,
+    goal: Option<[f64; 2]>,
+    model: &dyn MovementModel,
+) -> Vec<Handle> {
+    let Some((model_start, model_goal)) = model.start_goal() else {
+        return Vec::new();
+    };
+    let pick = |p: &[f64]| [p[0], p.get(1).copied().unwrap_or(0.0)];
+    vec![
+        Handle {
+            id: HandleId::Start,
+            position: start.unwrap_or(pick(&model_start)),
+        },
+        Handle {
+            id: HandleId::Goal,
+            position: goal.unwrap_or(pick(&model_goal)),
+        },
+    ]
+}
+
+/// Moves the start or goal setting for a start/goal handle.
+pub fn move_start_goal(
+    start: &mut Option<[f64; 2]>,
+    goal: &mut Option<[f64; 2]>,
+    handle: HandleId,
+    to: [f64; 2],
+) {
+    match handle {
+        HandleId::Start => *start = Some(to),
+        HandleId::Goal => *goal = Some(to),
+        HandleId::Via(_) => {}
+    }
+}
+
 /// The interface the studio uses; implemented for every [`TypedModel`] by
 /// [`Panel`], which keeps the settings typed inside.
 pub trait ModelPanel: Sync {

@@ -147,18 +147,20 @@ impl ViewPanel for PoliciesView {
 
 /// The learner fitted on the document's data (cached on it).
 pub fn fitted(studio: &mut Studio) -> Option<&Driver> {
+    // Keyed on what the fit depends on — the learner, the pairs' counts
+    // (pairs are only ever appended or cleared), the road — read without
+    // copying the data or the road each frame (the c₀ slider, say, must
+    // not refit).
     let policies = &studio.doc.content().policies;
-    let data = policies.training_data();
-    if data.is_empty() {
-        return None;
-    }
     let key = format!(
-        "{} {} {}",
-        serde_json::to_string(&policies.learner).unwrap_or_default(),
-        data.len(),
-        serde_json::to_string(&policies.road)
-            .unwrap_or_default()
-            .len()
+        "{:?} {} {} {:?}",
+        policies.learner,
+        policies.teacher.len(),
+        policies.aggregated.len(),
+        policies
+            .road
+            .as_ref()
+            .map(|r| (r.drawn().len(), r.length(), r.width)),
     );
     if studio
         .ui
@@ -167,6 +169,12 @@ pub fn fitted(studio: &mut Studio) -> Option<&Driver> {
         .as_ref()
         .is_none_or(|(k, _)| *k != key)
     {
+        let policies = &studio.doc.content().policies;
+        let data = policies.training_data();
+        if data.is_empty() {
+            studio.ui.policies.fitted = None;
+            return None;
+        }
         let task = policies.task();
         let fit = Driver::new(&policies.learner, &data, &task, 0).map_err(|e| e.to_string());
         studio.ui.policies.fitted = Some((key, fit));
@@ -691,20 +699,16 @@ fn road_canvas(ui: &mut egui::Ui, studio: &mut Studio, task: &Task, height: f32)
             );
         }
     }
-    if let Some(d) = &state.driving {
-        let trail: Vec<Pos2> = d.poses.iter().map(|p| to_screen([p.x, p.y])).collect();
-        painter.add(egui::Shape::line(
-            trail,
-            Stroke::new(2.0, Color32::from_rgb(30, 90, 200)),
-        ));
-        if let Some(pose) = d.pose {
-            vehicle(
-                &painter,
-                to_screen([pose.x, pose.y]),
-                pose.heading,
-                Color32::from_rgb(30, 90, 200),
-            );
+    // A drive in progress: its trail and the vehicle.
+    let drive_in_progress = |poses: &[Pose], pose: Option<Pose>, colour: Color32| {
+        let trail: Vec<Pos2> = poses.iter().map(|p| to_screen([p.x, p.y])).collect();
+        painter.add(egui::Shape::line(trail, Stroke::new(2.0, colour)));
+        if let Some(pose) = pose {
+            vehicle(&painter, to_screen([pose.x, pose.y]), pose.heading, colour);
         }
+    };
+    if let Some(d) = &state.driving {
+        drive_in_progress(&d.poses, d.pose, Color32::from_rgb(30, 90, 200));
     }
     if let Some(l) = &state.labelling {
         let i = l.labels.len().min(l.poses.len().saturating_sub(1));
@@ -729,19 +733,7 @@ fn road_canvas(ui: &mut egui::Ui, studio: &mut Studio, task: &Task, height: f32)
         );
     }
     if let Some(c) = &state.cba {
-        let trail: Vec<Pos2> = c.poses.iter().map(|p| to_screen([p.x, p.y])).collect();
-        painter.add(egui::Shape::line(
-            trail,
-            Stroke::new(2.0, Color32::from_rgb(120, 60, 160)),
-        ));
-        if let Some(pose) = c.pose {
-            vehicle(
-                &painter,
-                to_screen([pose.x, pose.y]),
-                pose.heading,
-                Color32::from_rgb(120, 60, 160),
-            );
-        }
+        drive_in_progress(&c.poses, c.pose, Color32::from_rgb(120, 60, 160));
         if c.waiting {
             painter.text(
                 rect.left_top() + Vec2::new(8.0, 8.0),
