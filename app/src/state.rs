@@ -149,6 +149,7 @@ impl Studio {
             derived: Derived::default(),
             ui: UiState::new(session.view),
         };
+        crate::views::policies::restore_policy(&mut studio, session.policy);
         studio.update_derived_for(Needs::FIT);
         studio
     }
@@ -163,6 +164,7 @@ impl Studio {
         Session {
             content: self.doc.content().clone(),
             view: self.ui.view.clone(),
+            policy: crate::views::policies::saved_policy(self),
         }
     }
 
@@ -260,6 +262,7 @@ impl Studio {
             Ok(session) => {
                 self.doc.replace(session.content);
                 self.ui.view = session.view;
+                crate::views::policies::restore_policy(self, session.policy);
                 self.ui.camera_fitted = false;
                 self.ui.notice = Some(Notice::info(format!("opened {name}")));
                 true
@@ -363,7 +366,12 @@ impl Studio {
     /// The session as a link (`page_url` + `#session=…`, or just the
     /// fragment where there is no page), or why it is too large.
     pub fn share_link(&self, page_url: Option<&str>) -> Result<String, AppError> {
-        let fragment = crate::share::fragment(&self.session())?;
+        // A link carries what the policy is fitted from, not the fit (an
+        // LWR or GPR fit holds its pairs again): the class refits it, to
+        // the same policy (the learners are seeded).
+        let mut session = self.session();
+        session.policy = None;
+        let fragment = crate::share::fragment(&session)?;
         Ok(format!("{}#{fragment}", page_url.unwrap_or("")))
     }
 

@@ -63,6 +63,55 @@ fn the_lesson_shows_bc_drifting_and_dagger_and_cba_staying_on_the_road() {
 }
 
 #[test]
+fn sessions_keep_the_fitted_policy_and_links_leave_it_out() {
+    let mut studio = Studio::new(Session::default());
+    policies::expert_lap(&mut studio);
+    let fitted = policies::fitted(&mut studio).unwrap().clone();
+    let session = studio.session();
+    assert_eq!(session.policy.as_ref().unwrap().driver, fitted);
+    let text = session.to_json();
+    // Opened, the saved fit is the learner's fit — not a refit: a file
+    // whose saved policy was changed by hand (its bandwidth halved) is
+    // used as it is, as long as it was fitted on as many pairs.
+    let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let bandwidth = &mut value["policy"]["driver"]["policy"]["bandwidth"];
+    assert_eq!(bandwidth.as_f64(), Some(0.5), "the default learner is LWR");
+    *bandwidth = 0.25.into();
+    let mut opened = Studio::new(Session::default());
+    assert!(opened.open_session_text("saved.json", &value.to_string()));
+    let used = policies::fitted(&mut opened).unwrap();
+    assert!(
+        matches!(used.policy, lfd_core::policy::Policy::Lwr { bandwidth, .. } if bandwidth == 0.25)
+    );
+    // Saved for other pairs (one more labelled pair): refitted.
+    let mut other = value.clone();
+    other["policy"]["aggregated_pairs"] = 1.into();
+    let mut opened = Studio::new(Session::default());
+    assert!(opened.open_session_text("saved.json", &other.to_string()));
+    assert_eq!(policies::fitted(&mut opened).unwrap(), &fitted);
+    // Bad saved policies are refused whole, the session unchanged.
+    let mut bad = value.clone();
+    bad["policy"]["driver"]["policy"]["actions"] = serde_json::json!([1.0]);
+    let before = opened.content().clone();
+    assert!(!opened.open_session_text("bad.json", &bad.to_string()));
+    assert_eq!(opened.content(), &before);
+    let mut wrong_kind = value.clone();
+    wrong_kind["policy"]["driver"]["discrete"] = true.into();
+    assert!(Session::from_json(&wrong_kind.to_string()).is_err());
+    // A version 2 file (no policy) still opens and refits.
+    value["version"] = 2.into();
+    value.as_object_mut().unwrap().remove("policy");
+    let mut old = Studio::new(Session::default());
+    assert!(old.open_session_text("v2.json", &value.to_string()));
+    assert_eq!(policies::fitted(&mut old).unwrap(), &fitted);
+    // A link carries the pairs, not the fit.
+    let link = studio.share_link(None).unwrap();
+    let shared = lfd_studio::share::from_fragment(&link).unwrap().unwrap();
+    assert!(shared.policy.is_none());
+    assert_eq!(shared.content.policies, studio.content().policies);
+}
+
+#[test]
 fn a_person_drives_with_the_pointer_and_labels_two_dagger_iterations() {
     let mut h = harness();
     policies::start_driving(h.state_mut());

@@ -110,10 +110,12 @@ struct StageResult {
 
 /// The policy stages (issue 13): each learner fitted on 5 000 teacher
 /// pairs, a 1 000-step rollout of the LWR policy, one DAgger iteration with
-/// the GMR and the LWR policy (fit, validation lap, the mixture's lap and
-/// its labels), on the sample road with the scripted expert.
+/// the GMR and the LWR policy (the mixture's lap and its labels, the refit,
+/// the validation lap and its measures), on the sample road with the
+/// scripted expert.
 fn bench_policies(repeats: usize) -> Result<(), lfd_core::Error> {
-    use lfd_core::policy::{dagger, DaggerParams, Driver, Learner, Task};
+    use lfd_core::policy::{dagger_step, DaggerMix, Driver, Learner, Task};
+    use rand::SeedableRng;
     let task = Task::default();
     let laps = 5000usize.div_ceil(task.lap_steps());
     let mut pairs = task.expert_demos(laps, task.lap_steps(), 0.1, 1);
@@ -137,24 +139,51 @@ fn bench_policies(repeats: usize) -> Result<(), lfd_core::Error> {
             serde_json::json!({"stage": "bc_fit", "learner": learner.label(), "pairs": pairs.len(), "median_ms": s * 1e3})
         );
     }
-    let lwr = Driver::new(&Learner::Lwr { bandwidth: 0.5 }, &pairs, &task, 0)?;
-    let s = time(&mut || {
-        task.roll_out(&lwr, 1000);
-        Ok(())
-    })?;
-    println!(
-        "{}",
-        serde_json::json!({"stage": "rollout", "learner": "LWR", "steps": 1000, "median_ms": s * 1e3})
-    );
+    // A rollout of 1 000 steps (1.5 laps) by learners that stay on the
+    // road: trained by DAgger (5 iterations), since cloned ones leave it
+    // and a drive ends once the vehicle is lost.
     for learner in [Learner::Gmr { k: 4 }, Learner::Lwr { bandwidth: 0.5 }] {
-        let params = DaggerParams {
-            iterations: 1,
-            ..DaggerParams::default()
+        let few = task.expert_demos(2, task.lap_steps(), 0.1, 1);
+        let run = lfd_core::policy::dagger(
+            &task,
+            &learner,
+            &few,
+            &lfd_core::policy::DaggerParams::default(),
+            |pose| task.expert_action(pose),
+        )?;
+        let mut steps = 0;
+        let s = time(&mut || {
+            steps = task.roll_out(&run.driver, 1000).states.len();
+            Ok(())
+        })?;
+        println!(
+            "{}",
+            serde_json::json!({"stage": "rollout", "learner": learner.label(), "pairs": run.data.len(), "steps": steps, "median_ms": s * 1e3})
+        );
+    }
+    // One iteration as the studio runs it per click: π̂ᵢ is fitted
+    // already; the mixture (β = 0.5) drives a lap, the expert labels it, the
+    // 5 000 + lap pairs are refitted, the new learner validates on a lap.
+    for learner in [Learner::Gmr { k: 4 }, Learner::Lwr { bandwidth: 0.5 }] {
+        let current = Driver::new(&learner, &pairs, &task, 0)?;
+        let mix = DaggerMix {
+            beta: 0.5,
+            steps: task.lap_steps(),
+            seed: 0,
         };
         let s = time(&mut || {
-            dagger(&task, &learner, &pairs, &params, |pose| {
-                task.expert_action(pose)
-            })
+            let mut data = pairs.clone();
+            let mut rng = rand_pcg::Pcg64::seed_from_u64(1);
+            dagger_step(
+                &task,
+                &learner,
+                &current,
+                &mut data,
+                &pairs,
+                mix,
+                &mut rng,
+                |pose| task.expert_action(pose),
+            )
             .map(drop)
         })?;
         println!(

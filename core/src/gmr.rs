@@ -38,8 +38,9 @@ struct Conditional {
     covariance: Vec<f64>,
 }
 
-/// A GMM conditioned on its input dimensions.
-#[derive(Clone, Debug, PartialEq)]
+/// A GMM conditioned on its input dimensions (the default conditions
+/// nothing and predicts an error).
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Gmr {
     inputs: Vec<usize>,
     outputs: Vec<usize>,

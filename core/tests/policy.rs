@@ -192,6 +192,7 @@ fn the_mlp_gradient_matches_finite_differences_and_it_fits_a_sine() {
         hidden: vec![16],
         epochs: 2000,
         rate: 0.02,
+        batch: usize::MAX,
     }
     .fit(&data, 1)
     .unwrap();
@@ -203,6 +204,115 @@ fn the_mlp_gradient_matches_finite_differences_and_it_fits_a_sine() {
         / 100.0)
         .sqrt();
     assert!(rms < 0.05, "MLP RMS {rms}");
+    // Mini-batch Adam, 16 pairs a step (7 steps an epoch), reaches the
+    // same bound in 300 epochs.
+    let policy = Learner::Mlp {
+        hidden: vec![16],
+        epochs: 300,
+        rate: 0.02,
+        batch: 16,
+    }
+    .fit(&data, 1)
+    .unwrap();
+    let rms = (states
+        .iter()
+        .zip(&actions)
+        .map(|(s, a)| (policy.predict(s).action - a).powi(2))
+        .sum::<f64>()
+        / 100.0)
+        .sqrt();
+    assert!(rms < 0.05, "mini-batch MLP RMS {rms}");
+    let zero_batch = Learner::Mlp {
+        hidden: vec![16],
+        epochs: 10,
+        rate: 0.02,
+        batch: 0,
+    };
+    assert!(zero_batch.fit(&data, 1).is_err());
+}
+
+#[test]
+fn every_fitted_policy_survives_a_file_and_malformed_ones_are_refused() {
+    let task = Task::default();
+    let data = task.expert_demos(1, task.lap_steps(), 0.1, 1);
+    let probes: Vec<Vec<f64>> = data.states.iter().step_by(37).cloned().collect();
+    for learner in Learner::all() {
+        let driver = Driver::new(&learner, &data, &task, 0).unwrap();
+        let text = serde_json::to_string(&driver).unwrap();
+        let back: Driver = serde_json::from_str(&text).unwrap();
+        // What is rebuilt on load (the GMR conditional, the GPR Cholesky
+        // factor) is rebuilt by the same arithmetic: bit for bit.
+        assert_eq!(back, driver, "{}", learner.label());
+        for x in &probes {
+            let (a, p) = driver.act(&task, x);
+            let (b, q) = back.act(&task, x);
+            assert_eq!(
+                (a.to_bits(), p.confidence.to_bits()),
+                (b.to_bits(), q.confidence.to_bits())
+            );
+        }
+        // A file whose shapes do not chain is an error, never a panic in
+        // `predict`: every numeric array cut short by one.
+        let value: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let mut broken = 0;
+        for path in array_paths(&value["policy"], String::new()) {
+            let mut bad = value.clone();
+            let target = bad["policy"].pointer_mut(&path).unwrap();
+            target.as_array_mut().unwrap().pop();
+            if serde_json::from_value::<Driver>(bad).is_err() {
+                broken += 1;
+            } else {
+                panic!("{}: {path} one short still loads", learner.label());
+            }
+        }
+        assert!(broken > 0, "{}", learner.label());
+        // Out-of-range scalars.
+        for key in [
+            "bandwidth",
+            "length_scale",
+            "noise",
+            "signal",
+            "reference_std",
+            "target_sd",
+            "noise_variance",
+        ] {
+            if value["policy"].get(key).is_some() {
+                let mut bad = value.clone();
+                bad["policy"][key] = (-1.0).into();
+                assert!(
+                    serde_json::from_value::<Driver>(bad).is_err(),
+                    "{key} < 0 loads"
+                );
+            }
+        }
+        let mut unknown = value.clone();
+        unknown["policy"]["kind"] = "forest".into();
+        assert!(serde_json::from_value::<Driver>(unknown).is_err());
+    }
+}
+
+/// JSON pointers of every array of numbers (or of arrays) under `value`.
+fn array_paths(value: &serde_json::Value, at: String) -> Vec<String> {
+    let mut out = Vec::new();
+    match value {
+        serde_json::Value::Array(items) => {
+            if !items.is_empty() && items.iter().all(|i| i.is_number()) {
+                out.push(at.clone());
+            } else if !items.is_empty() && items.iter().all(|i| i.is_array()) {
+                out.push(at.clone());
+            }
+            for (i, item) in items.iter().enumerate().take(2) {
+                out.extend(array_paths(item, format!("{at}/{i}")));
+            }
+        }
+        serde_json::Value::Object(fields) => {
+            for (k, v) in fields {
+                out.extend(array_paths(v, format!("{at}/{k}")));
+            }
+        }
+        _ => {}
+    }
+    out
 }
 
 fn fixture() -> serde_json::Value {

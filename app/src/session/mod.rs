@@ -19,8 +19,9 @@ pub const FORMAT: &str = "lfd-studio-session";
 /// The newest session version this build reads and the one it writes.
 /// Version 2: per-model settings keyed by model id, the arm camera and
 /// playback speed in the view state, ProMP via-point spread relative to the
-/// demos' extent.
-pub const VERSION: u32 = 2;
+/// demos' extent. Version 3: the fitted policy of the Policies mode
+/// (`policy`, optional; version 2 files load unchanged).
+pub const VERSION: u32 = 3;
 
 /// The sample session a first start opens (written by
 /// `app/examples/make_sample.rs`).
@@ -251,8 +252,8 @@ pub struct Content {
 
 /// The Policies mode: the road, the learner, the teacher's state–action
 /// pairs (and where they were driven), and the pairs labelled since
-/// (DAgger, confidence-based autonomy). Fitted policies are derived: the
-/// learners are seeded, so a loaded session refits the same policy.
+/// (DAgger, confidence-based autonomy). The fitted policy is saved beside
+/// (the session's `policy`, [`SavedPolicy`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PolicySettings {
@@ -393,6 +394,32 @@ pub struct Session {
     #[serde(flatten)]
     pub content: Content,
     pub view: ViewState,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub policy: Option<SavedPolicy>,
+}
+
+/// The Policies mode's fitted policy, saved with the session so opening it
+/// does not refit (an MLP ensemble takes ~0.2 s natively, more in the
+/// page). It is used when it was fitted with the session's learner on as
+/// many teacher and labelled pairs as the session holds (pairs are only
+/// appended or cleared); otherwise the studio refits — the learners are
+/// seeded, so to the same policy.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SavedPolicy {
+    pub learner: lfd_core::policy::Learner,
+    pub teacher_pairs: usize,
+    pub aggregated_pairs: usize,
+    pub driver: lfd_core::policy::Driver,
+}
+
+impl SavedPolicy {
+    /// Whether it was fitted on what `policies` holds.
+    pub fn fits(&self, policies: &PolicySettings) -> bool {
+        self.learner == policies.learner
+            && self.teacher_pairs == policies.teacher.len()
+            && self.aggregated_pairs == policies.aggregated.len()
+    }
 }
 
 /// A version 2 file as read: every top-level field by name.
@@ -410,6 +437,7 @@ struct SessionFile {
     characters: CharacterSettings,
     policies: PolicySettings,
     view: ViewState,
+    policy: Option<SavedPolicy>,
 }
 
 #[derive(Serialize)]
@@ -467,7 +495,7 @@ impl Session {
                 "this session was written by a newer lfd-studio (version {version}); this one reads versions up to {VERSION}"
             )));
         }
-        const KEYS: [&str; 9] = [
+        const KEYS: [&str; 10] = [
             "format",
             "version",
             "demos",
@@ -477,6 +505,7 @@ impl Session {
             "characters",
             "policies",
             "view",
+            "policy",
         ];
         if let Some(key) = object.keys().find(|k| !KEYS.contains(&k.as_str())) {
             return Err(bad(format!(
@@ -504,6 +533,7 @@ impl Session {
                     policies: file.policies,
                 },
                 view: file.view,
+                policy: file.policy,
             }
         };
         session.check()?;
@@ -656,6 +686,20 @@ impl Session {
         }
         if pol.teacher_poses.len() > lfd_core::policy::learn::MAX_PAIRS {
             return Err(AppError::Session("policies.teacher_poses: too many".into()));
+        }
+        if let Some(saved) = &self.policy {
+            let dim = saved.driver.policy.input_dim();
+            if dim != lfd_core::policy::OBSERVATION_DIM {
+                return Err(bad(format!(
+                    "policy: reads {dim} numbers, the observation has {}",
+                    lfd_core::policy::OBSERVATION_DIM
+                )));
+            }
+            if saved.driver.discrete != saved.learner.is_classifier() {
+                return Err(bad(
+                    "policy: `discrete` must say whether its learner is a classifier".into(),
+                ));
+            }
         }
         check_f64("policies.cba_threshold", pol.cba_threshold, &(0.0..=1.0))?;
         check_usize("policies.frames_per_step", pol.frames_per_step, &(1..=60))?;

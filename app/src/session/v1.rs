@@ -176,6 +176,7 @@ impl SessionV1 {
                 arm_camera: arm.camera,
                 arm_speed: arm.speed,
             },
+            policy: None,
         }
     }
 }

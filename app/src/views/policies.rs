@@ -8,14 +8,15 @@
 use egui::{Color32, PointerButton, Pos2, Sense, Stroke, Vec2};
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
 use lfd_core::policy::{
-    confidence_based_autonomy, dagger, DaggerParams, Drive, DriveMetrics, Driver, Learner,
-    PolicyData, Pose, Task, Who,
+    confidence_based_autonomy, DaggerMix, Drive, DriveMetrics, Driver, Learner, PolicyData, Pose,
+    Task, Who,
 };
 use serde::Serialize;
 
 use super::{View, ViewPanel};
 use crate::derived::Needs;
 use crate::platform::Notice;
+use crate::session::{PolicySettings, SavedPolicy};
 use crate::state::Studio;
 
 /// What the pointer does on the road canvas.
@@ -145,14 +146,11 @@ impl ViewPanel for PoliciesView {
     }
 }
 
-/// The learner fitted on the document's data (cached on it).
-pub fn fitted(studio: &mut Studio) -> Option<&Driver> {
-    // Keyed on what the fit depends on — the learner, the pairs' counts
-    // (pairs are only ever appended or cleared), the road — read without
-    // copying the data or the road each frame (the c₀ slider, say, must
-    // not refit).
-    let policies = &studio.doc.content().policies;
-    let key = format!(
+/// What the learner's fit depends on — the learner, the pairs' counts
+/// (pairs are only ever appended or cleared), the road — read without
+/// copying the data or the road (the c₀ slider, say, must not refit).
+fn fit_key(policies: &PolicySettings) -> String {
+    format!(
         "{:?} {} {} {:?}",
         policies.learner,
         policies.teacher.len(),
@@ -161,7 +159,12 @@ pub fn fitted(studio: &mut Studio) -> Option<&Driver> {
             .road
             .as_ref()
             .map(|r| (r.drawn().len(), r.length(), r.width)),
-    );
+    )
+}
+
+/// The learner fitted on the document's data (cached on it).
+pub fn fitted(studio: &mut Studio) -> Option<&Driver> {
+    let key = fit_key(&studio.doc.content().policies);
     if studio
         .ui
         .policies
@@ -185,6 +188,30 @@ pub fn fitted(studio: &mut Studio) -> Option<&Driver> {
         .fitted
         .as_ref()
         .and_then(|(_, f)| f.as_ref().ok())
+}
+
+/// The fitted learner to save with the session, when it is the fit of
+/// what the document holds.
+pub fn saved_policy(studio: &Studio) -> Option<SavedPolicy> {
+    let policies = &studio.doc.content().policies;
+    match &studio.ui.policies.fitted {
+        Some((key, Ok(driver))) if *key == fit_key(policies) => Some(SavedPolicy {
+            learner: policies.learner.clone(),
+            teacher_pairs: policies.teacher.len(),
+            aggregated_pairs: policies.aggregated.len(),
+            driver: driver.clone(),
+        }),
+        _ => None,
+    }
+}
+
+/// A loaded session's fitted learner becomes the learner's fit when it was
+/// fitted on what the session holds (else the next use refits).
+pub fn restore_policy(studio: &mut Studio, saved: Option<SavedPolicy>) {
+    let policies = &studio.doc.content().policies;
+    studio.ui.policies.fitted = saved
+        .filter(|s| s.fits(policies))
+        .map(|s| (fit_key(policies), Ok(s.driver)));
 }
 
 /// Rolls the learner out alone for a lap and records the measures.
@@ -229,17 +256,18 @@ pub fn expert_lap(studio: &mut Studio) {
     let _ = seed;
 }
 
-/// One DAgger iteration with the scripted expert labelling.
+/// One DAgger iteration with the scripted expert labelling: the fitted
+/// learner π̂ᵢ (cached) and the expert drive the β-mixture, the expert
+/// labels the states, the learner is refitted once and driven alone.
 pub fn dagger_step(studio: &mut Studio) {
     let policies = studio.doc.content().policies.clone();
     let task = policies.task();
-    let data = policies.training_data();
-    if data.is_empty() {
+    let Some(current) = fitted(studio).cloned() else {
         studio.ui.notice = Some(Notice::error(
             "demonstrate first: DAgger starts from the teacher's pairs",
         ));
         return;
-    }
+    };
     let iteration = studio
         .ui
         .policies
@@ -247,27 +275,45 @@ pub fn dagger_step(studio: &mut Studio) {
         .iter()
         .filter(|c| c.method == "DAgger")
         .count();
-    let params = DaggerParams {
-        iterations: 1,
-        beta: policies.beta,
-        seed: iteration as u64,
-        ..DaggerParams::default()
+    let mut data = policies.training_data();
+    let before = data.len();
+    let teacher = if policies.teacher.is_empty() {
+        data.clone()
+    } else {
+        policies.teacher.clone()
     };
-    match dagger(&task, &policies.learner, &data, &params, |pose| {
-        task.expert_action(pose)
-    }) {
-        Ok(run) => {
-            let new: Vec<(Vec<f64>, f64)> = run.data.states[data.len()..]
-                .iter()
-                .cloned()
-                .zip(run.data.actions[data.len()..].iter().copied())
-                .collect();
+    // β of DAgger's iteration i + 2: iteration 1 is the teacher's data.
+    let mix = DaggerMix {
+        beta: policies.beta.beta(iteration + 2),
+        steps: task.lap_steps(),
+        seed: 0,
+    };
+    let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(iteration as u64);
+    match lfd_core::policy::dagger_step(
+        &task,
+        &policies.learner,
+        &current,
+        &mut data,
+        &teacher,
+        mix,
+        &mut rng,
+        |pose| task.expert_action(pose),
+    ) {
+        Ok(step) => {
             studio.doc.edit(|c| {
-                for (s, a) in new {
-                    c.policies.aggregated.push(s, a);
+                for (s, a) in data.states[before..].iter().zip(&data.actions[before..]) {
+                    c.policies.aggregated.push(s.clone(), *a);
                 }
             });
-            roll_out(studio, "DAgger");
+            // The refit is the cache's fit of the new data (no second fit).
+            let key = fit_key(&studio.doc.content().policies);
+            studio.ui.policies.fitted = Some((key, Ok(step.driver)));
+            studio.ui.policies.compared.push(Compared {
+                method: "DAgger",
+                labels: data.len(),
+                metrics: step.validation,
+            });
+            studio.ui.policies.rollout = Some((step.lap, step.validation));
         }
         Err(e) => studio.ui.notice = Some(Notice::error(format!("DAgger: {e}"))),
     }

@@ -33,7 +33,8 @@ impl Default for Task {
 }
 
 /// A learner's policy with how its output becomes a turn rate.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Driver {
     pub policy: Policy,
     /// A classifier: its class is one of [`DISCRETE_ACTIONS`].
@@ -371,32 +372,37 @@ pub fn dagger(
     };
     let mut rng = Pcg64::seed_from_u64(params.seed);
     let mut data = initial.clone();
-    let mut iterations = Vec::new();
-    let mut drivers = Vec::new();
-    for i in 1..=params.iterations + 1 {
-        let driver = Driver::new(learner, &data, task, params.seed)?;
-        let validation = task.metrics(&task.roll_out(&driver, task.lap_steps()), &driver, initial);
-        let beta = params.beta.beta(i + 1);
+    let first = Driver::new(learner, &data, task, params.seed)?;
+    let mut iterations = vec![DaggerIteration {
+        iteration: 1,
+        beta: params.beta.beta(2),
+        labels: data.len(),
+        validation: task.metrics(&task.roll_out(&first, task.lap_steps()), &first, initial),
+    }];
+    let mut drivers = vec![first];
+    for i in 2..=params.iterations + 1 {
+        let current = drivers.last().expect("the first driver is fitted above");
+        let step = dagger_step(
+            task,
+            learner,
+            current,
+            &mut data,
+            initial,
+            DaggerMix {
+                beta: params.beta.beta(i),
+                steps,
+                seed: params.seed,
+            },
+            &mut rng,
+            &mut label,
+        )?;
         iterations.push(DaggerIteration {
             iteration: i,
-            beta,
+            beta: params.beta.beta(i + 1),
             labels: data.len(),
-            validation,
+            validation: step.validation,
         });
-        if i <= params.iterations {
-            let drive = task.drive(task.start(0.0), steps, |_, pose, x| {
-                if rng.random::<f64>() < beta {
-                    (task.expert_action(pose), Who::Expert, 1.0)
-                } else {
-                    let (u, p) = driver.act(task, x);
-                    (u, Who::Learner, p.confidence)
-                }
-            });
-            for (pose, state) in drive.poses.iter().zip(&drive.states) {
-                data.push(state.clone(), label(*pose));
-            }
-        }
-        drivers.push(driver);
+        drivers.push(step.driver);
     }
     let best = iterations
         .iter()
@@ -410,6 +416,65 @@ pub fn dagger(
         iterations,
         best,
         data,
+    })
+}
+
+/// How one DAgger iteration drives: the mixture's β, the drive's length,
+/// the seed of the fit.
+#[derive(Clone, Copy, Debug)]
+pub struct DaggerMix {
+    pub beta: f64,
+    pub steps: usize,
+    pub seed: u64,
+}
+
+/// What one DAgger iteration produced.
+#[derive(Clone, Debug)]
+pub struct DaggerStep {
+    /// π̂ᵢ₊₁, fitted on the aggregated data.
+    pub driver: Driver,
+    /// Pairs labelled this iteration.
+    pub labelled: usize,
+    /// π̂ᵢ₊₁ driving a lap alone, and its measures.
+    pub lap: Drive,
+    pub validation: DriveMetrics,
+}
+
+/// One DAgger iteration from π̂ᵢ (`current`, fitted on `data`), as the
+/// studio runs it per click: drive the mixture `βπ* + (1 − β)π̂ᵢ` (per step
+/// the expert's action with probability β), have `label(pose)` label every
+/// state visited, aggregate them into `data`, fit π̂ᵢ₊₁ and validate it by
+/// a lap alone (its error on the teacher's states measured on `teacher`).
+#[allow(clippy::too_many_arguments)]
+pub fn dagger_step(
+    task: &Task,
+    learner: &Learner,
+    current: &Driver,
+    data: &mut PolicyData,
+    teacher: &PolicyData,
+    mix: DaggerMix,
+    rng: &mut impl Rng,
+    mut label: impl FnMut(Pose) -> f64,
+) -> Result<DaggerStep> {
+    let drive = task.drive(task.start(0.0), mix.steps, |_, pose, x| {
+        if rng.random::<f64>() < mix.beta {
+            (task.expert_action(pose), Who::Expert, 1.0)
+        } else {
+            let (u, p) = current.act(task, x);
+            (u, Who::Learner, p.confidence)
+        }
+    });
+    for (pose, state) in drive.poses.iter().zip(&drive.states) {
+        data.push(state.clone(), label(*pose));
+    }
+    let driver = Driver::new(learner, data, task, mix.seed)?;
+    let lap = task.roll_out(&driver, task.lap_steps());
+    let validation = task.metrics(&lap, &driver, teacher);
+    Ok(DaggerStep {
+        driver,
+        labelled: drive.states.len(),
+        lap,
+        validation,
     })
 }
 

@@ -48,11 +48,15 @@ pub enum Learner {
         noise: f64,
         max_points: usize,
     },
-    /// Hidden layer widths (tanh), epochs of full-batch Adam, learning rate.
+    /// Hidden layer widths (tanh), epochs (passes over the data) of
+    /// mini-batch Adam, learning rate, pairs per batch (≥ the data: full
+    /// batch; files from before batches existed load as full batch).
     Mlp {
         hidden: Vec<usize>,
         epochs: usize,
         rate: f64,
+        #[serde(default = "full_batch")]
+        batch: usize,
     },
     /// Inverse regularisation strength (scikit-learn's `C`).
     Logistic {
@@ -93,8 +97,9 @@ impl Learner {
             },
             Self::Mlp {
                 hidden: vec![16],
-                epochs: 300,
+                epochs: 20,
                 rate: 0.02,
+                batch: 128,
             },
             Self::Logistic { c: 1.0 },
             Self::LinearSvm { c: 1.0 },
@@ -221,6 +226,7 @@ pub struct Prediction {
 
 /// Input standardisation (mean, sd per dimension).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Scaler {
     mean: Vec<f64>,
     sd: Vec<f64>,
@@ -254,8 +260,18 @@ impl Scaler {
     }
 }
 
-/// A fitted policy.
-#[derive(Clone, Debug)]
+/// A fitted policy. Saved with serde: what a fit derives from the saved
+/// parts (the GMR conditional, the GPR kernel's Cholesky factor) is not
+/// written but rebuilt on load, and a loaded policy is checked shape by
+/// shape ([`Policy::restore`]), so a malformed file is an error, never a
+/// panic in `predict`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(
+    remote = "Self",
+    tag = "kind",
+    rename_all = "snake_case",
+    deny_unknown_fields
+)]
 pub enum Policy {
     /// `u = wᵀ[1, x]` with the Bayesian linear model's `(ΦᵀWΦ)⁻¹` and noise.
     Linear {
@@ -270,6 +286,10 @@ pub enum Policy {
         bandwidth: f64,
     },
     Gmr {
+        /// The joint GMM on `(x, u)`, its last dimension the action.
+        gmm: crate::gmm::Gmm,
+        /// `gmm` conditioned on the state (rebuilt on load).
+        #[serde(skip)]
         gmr: crate::gmr::Gmr,
         reference_std: f64,
     },
@@ -277,8 +297,12 @@ pub enum Policy {
         scaler: Scaler,
         states: Vec<Vec<f64>>,
         alpha: DVector<f64>,
+        /// Lower Cholesky factor of the kernel matrix (rebuilt on load).
+        #[serde(skip, default = "empty_matrix")]
         cholesky: DMatrix<f64>,
         length_scale: f64,
+        /// Noise as a share of the signal variance.
+        noise: f64,
         signal: f64,
         mean: f64,
     },
@@ -361,14 +385,22 @@ impl Learner {
                 params.regularization = 1e-6;
                 let gmm = params.fit(&rows, d + 1)?.model;
                 let gmr = gmm.condition(&(0..d).collect::<Vec<_>>(), &[d])?;
+                // The median over at most 500 evenly spaced states: a
+                // median, and the fit stays cheap inside DAgger's loop.
+                let stride = data.len().div_ceil(500).max(1);
                 let mut stds: Vec<f64> = data
                     .states
                     .iter()
+                    .step_by(stride)
                     .map(|s| gmr.predict(s).map(|p| p.covariance[0].max(0.0).sqrt()))
                     .collect::<Result<_>>()?;
                 stds.sort_by(f64::total_cmp);
                 let reference_std = stds[stds.len() / 2].max(1e-12);
-                Ok(Policy::Gmr { gmr, reference_std })
+                Ok(Policy::Gmr {
+                    gmm,
+                    gmr,
+                    reference_std,
+                })
             }
             Self::Gpr {
                 length_scale,
@@ -379,6 +411,7 @@ impl Learner {
                 hidden,
                 epochs,
                 rate,
+                batch,
             } => {
                 if hidden.is_empty()
                     || hidden.len() > 2
@@ -388,6 +421,9 @@ impl Learner {
                 }
                 if !((1..=100_000).contains(epochs) && rate.is_finite() && *rate > 0.0) {
                     return Err(Error::invalid("mlp", "epochs 1…100000, rate > 0"));
+                }
+                if *batch == 0 {
+                    return Err(Error::invalid("batch", "at least one pair per batch"));
                 }
                 let scaler = Scaler::fit(&data.states);
                 let x: Vec<Vec<f64>> = data.states.iter().map(|s| scaler.apply(s)).collect();
@@ -401,8 +437,9 @@ impl Learner {
                         let mut layers = vec![data.dim()];
                         layers.extend(hidden);
                         layers.push(1);
-                        let mut net = Mlp::new(&layers, seed.wrapping_add(m as u64));
-                        net.train(&x, &y, *epochs, *rate);
+                        let net_seed = seed.wrapping_add(m as u64);
+                        let mut net = Mlp::new(&layers, net_seed);
+                        net.train(&x, &y, *epochs, *rate, *batch, net_seed);
                         net
                     })
                     .collect();
@@ -481,13 +518,7 @@ fn gpr(data: &PolicyData, length_scale: f64, noise: f64, max_points: usize) -> R
     let m = y.len();
     let mean = y.iter().sum::<f64>() / m as f64;
     let signal = (y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / m as f64).max(1e-12);
-    let k = DMatrix::from_fn(m, m, |i, j| {
-        signal * rbf(&states[i], &states[j], length_scale)
-            + if i == j { noise * signal } else { 0.0 }
-    });
-    let chol = k
-        .cholesky()
-        .ok_or_else(|| Error::Numerical("the GPR kernel matrix is not positive definite".into()))?;
+    let chol = gpr_kernel_cholesky(&states, length_scale, noise, signal)?;
     let alpha = chol.solve(&DVector::from_iterator(m, y.iter().map(|v| v - mean)));
     Ok(Policy::Gpr {
         scaler,
@@ -495,9 +526,30 @@ fn gpr(data: &PolicyData, length_scale: f64, noise: f64, max_points: usize) -> R
         alpha,
         cholesky: chol.l(),
         length_scale,
+        noise,
         signal,
         mean,
     })
+}
+
+/// The Cholesky factorisation of `σ²(K + noise·I)`, `K` the RBF kernel.
+fn gpr_kernel_cholesky(
+    states: &[Vec<f64>],
+    length_scale: f64,
+    noise: f64,
+    signal: f64,
+) -> Result<nalgebra::Cholesky<f64, nalgebra::Dyn>> {
+    let m = states.len();
+    let k = DMatrix::from_fn(m, m, |i, j| {
+        signal * rbf(&states[i], &states[j], length_scale)
+            + if i == j { noise * signal } else { 0.0 }
+    });
+    k.cholesky()
+        .ok_or_else(|| Error::Numerical("the GPR kernel matrix is not positive definite".into()))
+}
+
+fn empty_matrix() -> DMatrix<f64> {
+    DMatrix::zeros(0, 0)
 }
 
 /// The class of each pair: its action as an index of the discrete actions.
@@ -664,7 +716,8 @@ fn linear_svm(data: &PolicyData, c: f64) -> Result<Policy> {
 }
 
 /// A small MLP: tanh hidden layers, a linear output.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Mlp {
     pub weights: Vec<DMatrix<f64>>,
     pub biases: Vec<DVector<f64>>,
@@ -780,40 +833,250 @@ impl Mlp {
         (loss, gw, gb)
     }
 
-    /// Full-batch Adam (β₁ 0.9, β₂ 0.999).
-    pub fn train(&mut self, x: &[Vec<f64>], y: &[f64], epochs: usize, rate: f64) {
+    /// Mini-batch Adam (β₁ 0.9, β₂ 0.999): each epoch visits the pairs in
+    /// a fresh seeded order, `batch` at a time (one step per batch; a
+    /// batch ≥ the data is full-batch Adam, one step per epoch).
+    pub fn train(
+        &mut self,
+        x: &[Vec<f64>],
+        y: &[f64],
+        epochs: usize,
+        rate: f64,
+        batch: usize,
+        seed: u64,
+    ) {
         let (b1, b2, eps) = (0.9, 0.999, 1e-8);
+        let n = x.len();
         let d = x.first().map_or(0, Vec::len);
-        let xm = DMatrix::from_fn(x.len(), d, |i, j| x[i][j]);
-        let ym = DVector::from_column_slice(y);
+        let batch = batch.clamp(1, n.max(1));
+        let mut rng = Pcg64::seed_from_u64(seed ^ 0x5eed_ba7c);
+        let mut order: Vec<usize> = (0..n).collect();
         let mut mw: Vec<DMatrix<f64>> = self.weights.iter().map(|w| w * 0.0).collect();
         let mut vw = mw.clone();
         let mut mb: Vec<DVector<f64>> = self.biases.iter().map(|b| b * 0.0).collect();
         let mut vb = mb.clone();
-        for t in 1..=epochs {
-            let (_, gw, gb) = self.batch_loss_and_gradient(&xm, &ym);
-            let (c1, c2) = (1.0 - b1_pow(b1, t), 1.0 - b1_pow(b2, t));
-            for l in 0..self.weights.len() {
-                mw[l] = &mw[l] * b1 + &gw[l] * (1.0 - b1);
-                vw[l] = &vw[l] * b2 + gw[l].map(|g| g * g) * (1.0 - b2);
-                mb[l] = &mb[l] * b1 + &gb[l] * (1.0 - b1);
-                vb[l] = &vb[l] * b2 + gb[l].map(|g| g * g) * (1.0 - b2);
-                let step_w =
-                    mw[l].zip_map(&vw[l], |m, v| rate * (m / c1) / ((v / c2).sqrt() + eps));
-                let step_b =
-                    mb[l].zip_map(&vb[l], |m, v| rate * (m / c1) / ((v / c2).sqrt() + eps));
-                self.weights[l] -= step_w;
-                self.biases[l] -= step_b;
+        let mut t = 0usize;
+        let full = (batch >= n).then(|| {
+            (
+                DMatrix::from_fn(n, d, |i, j| x[i][j]),
+                DVector::from_column_slice(y),
+            )
+        });
+        for _ in 0..epochs {
+            if full.is_none() {
+                // Fisher–Yates with the seeded generator.
+                for i in (1..n).rev() {
+                    order.swap(i, rng.random_range(0..=i));
+                }
+            }
+            for chunk in order.chunks(batch) {
+                let owned;
+                let (xm, ym) = match &full {
+                    Some((xm, ym)) => (xm, ym),
+                    None => {
+                        owned = (
+                            DMatrix::from_fn(chunk.len(), d, |i, j| x[chunk[i]][j]),
+                            DVector::from_iterator(chunk.len(), chunk.iter().map(|&i| y[i])),
+                        );
+                        (&owned.0, &owned.1)
+                    }
+                };
+                let (_, gw, gb) = self.batch_loss_and_gradient(xm, ym);
+                t += 1;
+                let (c1, c2) = (1.0 - b1_pow(b1, t), 1.0 - b1_pow(b2, t));
+                for l in 0..self.weights.len() {
+                    mw[l] = &mw[l] * b1 + &gw[l] * (1.0 - b1);
+                    vw[l] = &vw[l] * b2 + gw[l].map(|g| g * g) * (1.0 - b2);
+                    mb[l] = &mb[l] * b1 + &gb[l] * (1.0 - b1);
+                    vb[l] = &vb[l] * b2 + gb[l].map(|g| g * g) * (1.0 - b2);
+                    let step_w =
+                        mw[l].zip_map(&vw[l], |m, v| rate * (m / c1) / ((v / c2).sqrt() + eps));
+                    let step_b =
+                        mb[l].zip_map(&vb[l], |m, v| rate * (m / c1) / ((v / c2).sqrt() + eps));
+                    self.weights[l] -= step_w;
+                    self.biases[l] -= step_b;
+                }
             }
         }
     }
+}
+
+fn full_batch() -> usize {
+    usize::MAX
 }
 
 fn b1_pow(b: f64, t: usize) -> f64 {
     b.powi(t.min(i32::MAX as usize) as i32)
 }
 
+impl Serialize for Policy {
+    fn serialize<S: serde::Serializer>(
+        &self,
+        serializer: S,
+    ) -> std::result::Result<S::Ok, S::Error> {
+        Policy::serialize(self, serializer)
+    }
+}
+
+impl<'de> Deserialize<'de> for Policy {
+    fn deserialize<D: serde::Deserializer<'de>>(
+        deserializer: D,
+    ) -> std::result::Result<Self, D::Error> {
+        let mut policy = Policy::deserialize(deserializer)?;
+        policy.restore().map_err(serde::de::Error::custom)?;
+        Ok(policy)
+    }
+}
+
+/// `Err` naming `what` unless `ok`.
+fn require(ok: bool, what: &str) -> Result<()> {
+    if ok {
+        Ok(())
+    } else {
+        Err(Error::invalid("policy", what.to_owned()))
+    }
+}
+
+fn all_finite<'a>(values: impl IntoIterator<Item = &'a f64>) -> bool {
+    values.into_iter().all(|v| v.is_finite())
+}
+
+impl Scaler {
+    fn check(&self) -> Result<()> {
+        require(
+            !self.mean.is_empty()
+                && self.mean.len() == self.sd.len()
+                && all_finite(&self.mean)
+                && self.sd.iter().all(|s| s.is_finite() && *s > 0.0),
+            "the input scaling needs one finite mean and sd > 0 per dimension",
+        )
+    }
+}
+
 impl Policy {
+    /// The state dimension the policy reads.
+    pub fn input_dim(&self) -> usize {
+        match self {
+            Self::Linear { w, .. } => w.len().saturating_sub(1),
+            Self::Lwr { scaler, .. } | Self::Gpr { scaler, .. } | Self::Mlp { scaler, .. } => {
+                scaler.mean.len()
+            }
+            Self::Gmr { gmm, .. } => gmm.dim().saturating_sub(1),
+            Self::Logistic { w } | Self::LinearSvm { w } => w.ncols().saturating_sub(1),
+        }
+    }
+
+    /// Checks a loaded policy's shapes and numbers and rebuilds what is not
+    /// saved (the GMR conditional, the GPR Cholesky factor).
+    pub fn restore(&mut self) -> Result<()> {
+        let d = self.input_dim();
+        require(d >= 1, "a policy reads at least one state dimension")?;
+        match self {
+            Self::Linear {
+                w,
+                inverse_gram,
+                noise_variance,
+            } => require(
+                inverse_gram.shape() == (d + 1, d + 1)
+                    && all_finite(w.iter().chain(inverse_gram.iter()))
+                    && noise_variance.is_finite()
+                    && *noise_variance >= 0.0,
+                "a linear policy needs d + 1 weights, a (d + 1)² Gram inverse and a noise variance ≥ 0",
+            ),
+            Self::Lwr {
+                scaler,
+                states,
+                actions,
+                bandwidth,
+            } => {
+                scaler.check()?;
+                require(
+                    !states.is_empty()
+                        && states.len() == actions.len()
+                        && states.iter().all(|s| s.len() == d && all_finite(s))
+                        && all_finite(actions.iter())
+                        && bandwidth.is_finite()
+                        && *bandwidth > 0.0,
+                    "an LWR policy needs its pairs (one action per d-dimensional state) and a bandwidth > 0",
+                )
+            }
+            Self::Gmr {
+                gmm,
+                gmr,
+                reference_std,
+            } => {
+                require(
+                    reference_std.is_finite() && *reference_std > 0.0,
+                    "a GMR policy needs a reference σ > 0",
+                )?;
+                *gmr = gmm.condition(&(0..d).collect::<Vec<_>>(), &[d])?;
+                Ok(())
+            }
+            Self::Gpr {
+                scaler,
+                states,
+                alpha,
+                cholesky,
+                length_scale,
+                noise,
+                signal,
+                mean,
+            } => {
+                scaler.check()?;
+                require(
+                    !states.is_empty()
+                        && states.len() <= 5000
+                        && alpha.len() == states.len()
+                        && states.iter().all(|s| s.len() == d && all_finite(s))
+                        && all_finite(alpha.iter())
+                        && [*length_scale, *noise, *signal].iter().all(|v| v.is_finite() && *v > 0.0)
+                        && mean.is_finite(),
+                    "a GPR policy needs at most 5000 d-dimensional states, one weight each, and length scale, noise, signal > 0",
+                )?;
+                *cholesky = gpr_kernel_cholesky(states, *length_scale, *noise, *signal)?.l();
+                Ok(())
+            }
+            Self::Mlp {
+                scaler,
+                nets,
+                target_mean,
+                target_sd,
+            } => {
+                scaler.check()?;
+                require(
+                    !nets.is_empty()
+                        && target_mean.is_finite()
+                        && target_sd.is_finite()
+                        && *target_sd > 0.0,
+                    "an MLP policy needs at least one net and a target sd > 0",
+                )?;
+                for net in nets.iter() {
+                    let mut width = d;
+                    require(
+                        !net.weights.is_empty() && net.weights.len() == net.biases.len(),
+                        "an MLP needs one bias vector per weight matrix",
+                    )?;
+                    for (w, b) in net.weights.iter().zip(&net.biases) {
+                        require(
+                            w.ncols() == width
+                                && b.len() == w.nrows()
+                                && w.nrows() >= 1
+                                && all_finite(w.iter().chain(b.iter())),
+                            "an MLP's layers must chain (each matrix's columns = the previous layer's width)",
+                        )?;
+                        width = w.nrows();
+                    }
+                    require(width == 1, "an MLP policy has one output")?;
+                }
+                Ok(())
+            }
+            Self::Logistic { w } | Self::LinearSvm { w } => require(
+                w.nrows() >= 2 && w.nrows() <= 64 && all_finite(w.iter()),
+                "a classifier needs 2…64 classes of finite weights",
+            ),
+        }
+    }
+
     /// The action and the confidence at state `x` (the class for the
     /// classifiers, whose `action` is the class index as a number).
     pub fn predict(&self, x: &[f64]) -> Prediction {
@@ -842,20 +1105,37 @@ impl Policy {
             } => {
                 let q = scaler.apply(x);
                 let d = q.len() + 1;
-                let mut gram = DMatrix::<f64>::zeros(d, d);
-                let mut rhs = DVector::<f64>::zeros(d);
+                // Flat accumulators, no allocation per pair: the kernel
+                // sum runs over every stored pair at every query.
+                let mut gram = vec![0.0; d * d];
+                let mut rhs = vec![0.0; d];
+                let mut phi = vec![0.0; d];
+                phi[0] = 1.0;
                 let mut mass = 0.0;
+                // w < 1e-12 ⇔ ½‖s − q‖²/h² > ln 1e12: skip the exp.
+                let cutoff = 2.0 * bandwidth * bandwidth * 1e12f64.ln();
                 for (s, a) in states.iter().zip(actions) {
-                    let w = rbf(s, &q, *bandwidth);
-                    if w < 1e-12 {
+                    let mut d2 = 0.0;
+                    for (j, (sv, qv)) in s.iter().zip(&q).enumerate() {
+                        let local = sv - qv;
+                        phi[j + 1] = local;
+                        d2 += local * local;
+                    }
+                    if d2 > cutoff {
                         continue;
                     }
+                    let w = (-0.5 * d2 / (bandwidth * bandwidth)).exp();
                     mass += w;
-                    let local: Vec<f64> = s.iter().zip(&q).map(|(a, b)| a - b).collect();
-                    let phi = augmented(&local);
-                    gram += &phi * phi.transpose() * w;
-                    rhs += &phi * (a * w);
+                    for r in 0..d {
+                        let wr = w * phi[r];
+                        rhs[r] += wr * a;
+                        for c in r..d {
+                            gram[r * d + c] += wr * phi[c];
+                        }
+                    }
                 }
+                let mut gram = DMatrix::from_fn(d, d, |r, c| gram[r.min(c) * d + r.max(c)]);
+                let rhs = DVector::from_vec(rhs);
                 // Ridge on the slopes: far from data the local line falls
                 // back to the weighted mean.
                 for i in 1..d {
@@ -870,7 +1150,9 @@ impl Policy {
                     class: None,
                 }
             }
-            Self::Gmr { gmr, reference_std } => match gmr.predict(x) {
+            Self::Gmr {
+                gmr, reference_std, ..
+            } => match gmr.predict(x) {
                 Ok(p) => {
                     let std = p.covariance[0].max(0.0).sqrt();
                     Prediction {
@@ -895,6 +1177,7 @@ impl Policy {
                 length_scale,
                 signal,
                 mean,
+                ..
             } => {
                 let q = scaler.apply(x);
                 let kx = DVector::from_iterator(
