@@ -255,7 +255,7 @@ fn every_fitted_policy_survives_a_file_and_malformed_ones_are_refused() {
         // `predict`: every numeric array cut short by one.
         let value: serde_json::Value = serde_json::from_str(&text).unwrap();
         let mut broken = 0;
-        for path in array_paths(&value["policy"], String::new()) {
+        for path in array_paths(&value["policy"], "") {
             let mut bad = value.clone();
             let target = bad["policy"].pointer_mut(&path).unwrap();
             target.as_array_mut().unwrap().pop();
@@ -292,22 +292,22 @@ fn every_fitted_policy_survives_a_file_and_malformed_ones_are_refused() {
 }
 
 /// JSON pointers of every array of numbers (or of arrays) under `value`.
-fn array_paths(value: &serde_json::Value, at: String) -> Vec<String> {
+fn array_paths(value: &serde_json::Value, at: &str) -> Vec<String> {
     let mut out = Vec::new();
     match value {
         serde_json::Value::Array(items) => {
-            if !items.is_empty() && items.iter().all(|i| i.is_number()) {
-                out.push(at.clone());
-            } else if !items.is_empty() && items.iter().all(|i| i.is_array()) {
-                out.push(at.clone());
+            let numbers = items.iter().all(serde_json::Value::is_number);
+            let arrays = items.iter().all(serde_json::Value::is_array);
+            if !items.is_empty() && (numbers || arrays) {
+                out.push(at.to_owned());
             }
             for (i, item) in items.iter().enumerate().take(2) {
-                out.extend(array_paths(item, format!("{at}/{i}")));
+                out.extend(array_paths(item, &format!("{at}/{i}")));
             }
         }
         serde_json::Value::Object(fields) => {
             for (k, v) in fields {
-                out.extend(array_paths(v, format!("{at}/{k}")));
+                out.extend(array_paths(v, &format!("{at}/{k}")));
             }
         }
         _ => {}
