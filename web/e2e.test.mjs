@@ -421,4 +421,9 @@ test('the Policies mode: draw a road, drive it with the pointer, clone, roll out
   assert.equal(bc.labels, s.policies.teacher_pairs);
   const shot = contentOf(await page.screenshot());
   assert.ok(shot.colors > 30, `the mode is drawn: ${JSON.stringify(shot)}`);
+  // The learners' costs in the page on 5 000 pairs (compare: lfd-studio
+  // bench-policy), printed.
+  const bench = await page.evaluate(() => window.lfdBenchPolicy(3));
+  assert.equal(bench.pairs, 5000);
+  console.log(`policy benchmark in the browser: ${JSON.stringify(bench)}`);
 });

@@ -1,6 +1,7 @@
 //! The studio's benchmarks, the same measurement natively (`lfd-studio
-//! bench-refit`, `bench-arm`) and in the browser (`lfdBenchRefit`,
-//! `lfdBenchArm`), printed as JSON. The timed work is the core's.
+//! bench-refit`, `bench-arm`, `bench-policy`) and in the browser
+//! (`lfdBenchRefit`, `lfdBenchArm`, `lfdBenchPolicy`), printed as JSON. The
+//! timed work is the core's.
 
 use crate::derived::{Derived, ModelNeed, Needs};
 use crate::document::Document;
@@ -50,4 +51,73 @@ pub fn arm_json(session: &Session, runs: usize) -> String {
         Ok(bench) => serde_json::to_string(&bench).unwrap_or_default(),
         Err(e) => serde_json::json!({ "error": e.to_string() }).to_string(),
     }
+}
+
+/// The Policies mode's costs on 5 000 teacher pairs (the scripted expert on
+/// the sample road; median of `runs`, milliseconds, JSON): each learner's
+/// fit (`bc_fit`), and one DAgger iteration with GMR and LWR as the studio
+/// runs it per click (the mixture's lap and its labels, one refit, the
+/// validation lap) — the core bench's stages, here also in the page.
+pub fn policy_json(runs: usize) -> String {
+    use lfd_core::policy::{dagger_step, DaggerMix, Driver, Learner, Task};
+    use rand::SeedableRng;
+    let task = Task::default();
+    let mut pairs = task.expert_demos(
+        5000usize.div_ceil(task.lap_steps()),
+        task.lap_steps(),
+        0.1,
+        1,
+    );
+    pairs.states.truncate(5000);
+    pairs.actions.truncate(5000);
+    let runs = runs.clamp(1, 100);
+    let median_ms = |f: &mut dyn FnMut()| {
+        let mut times: Vec<f64> = (0..runs)
+            .map(|_| {
+                let t0 = clock();
+                f();
+                (clock() - t0) * 1e3
+            })
+            .collect();
+        times.sort_by(f64::total_cmp);
+        times[times.len() / 2]
+    };
+    let mut fits = serde_json::Map::new();
+    for learner in Learner::all() {
+        let ms = median_ms(&mut || drop(Driver::new(&learner, &pairs, &task, 0)));
+        fits.insert(learner.label().to_owned(), ms.into());
+    }
+    let mut dagger = serde_json::Map::new();
+    for learner in [Learner::Gmr { k: 4 }, Learner::Lwr { bandwidth: 0.5 }] {
+        let Ok(current) = Driver::new(&learner, &pairs, &task, 0) else {
+            continue;
+        };
+        let mix = DaggerMix {
+            beta: 0.5,
+            steps: task.lap_steps(),
+            seed: 0,
+        };
+        let ms = median_ms(&mut || {
+            let mut data = pairs.clone();
+            let mut rng = rand_pcg::Pcg64::seed_from_u64(1);
+            drop(dagger_step(
+                &task,
+                &learner,
+                &current,
+                &mut data,
+                &pairs,
+                mix,
+                &mut rng,
+                |pose| task.expert_action(pose),
+            ));
+        });
+        dagger.insert(learner.label().to_owned(), ms.into());
+    }
+    serde_json::json!({
+        "pairs": pairs.len(),
+        "runs": runs,
+        "bc_fit_ms": fits,
+        "dagger_iter_ms": dagger,
+    })
+    .to_string()
 }

@@ -49,6 +49,13 @@ mod native {
             #[arg(long, default_value_t = 20)]
             runs: usize,
         },
+        /// Time the Policies mode on 5 000 teacher pairs: each learner's fit
+        /// and one DAgger iteration with GMR and LWR (median of RUNS), as
+        /// JSON (the page: `lfdBenchPolicy`).
+        BenchPolicy {
+            #[arg(long, default_value_t = 5)]
+            runs: usize,
+        },
         /// Runs a file of commands (`teach 木`, `write 不 本`, `recognise`, …,
         /// one per line, as the paper's text-file bridge to the robot) on a
         /// session (default: the sample 木 written five times); prints what
@@ -330,6 +337,10 @@ mod native {
             Some(Command::BenchArm { session, runs }) => load(session).map(|s| {
                 println!("{}", lfd_studio::bench::arm_json(&s, runs));
             }),
+            Some(Command::BenchPolicy { runs }) => {
+                println!("{}", lfd_studio::bench::policy_json(runs));
+                Ok(())
+            }
             Some(Command::RunCommands {
                 file,
                 session,

@@ -91,6 +91,13 @@ pub fn lfd_bench_arm(runs: usize) -> String {
     crate::bench::arm_json(&crate::Session::sample(), runs)
 }
 
+/// The Policies mode's fits and a DAgger iteration on 5 000 pairs, as
+/// JSON: compared with `lfd-studio bench-policy` natively.
+#[wasm_bindgen]
+pub fn lfd_bench_policy(runs: usize) -> String {
+    crate::bench::policy_json(runs)
+}
+
 /// Panics on purpose: the browser test checks that a panic is shown in the
 /// page rather than leaving a blank canvas.
 #[wasm_bindgen]

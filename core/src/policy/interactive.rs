@@ -237,6 +237,17 @@ impl Task {
     /// The measures of a drive of `driver` (`teacher`: the teacher's pairs,
     /// for the error on the teacher's states).
     pub fn metrics(&self, drive: &Drive, driver: &Driver, teacher: &PolicyData) -> DriveMetrics {
+        self.metrics_of(drive, &|x: &[f64]| driver.act(self, x).0, teacher)
+    }
+
+    /// [`Self::metrics`] of any policy `act(x) → turn rate` (a mixture or
+    /// product of experts).
+    pub fn metrics_of(
+        &self,
+        drive: &Drive,
+        act: &dyn Fn(&[f64]) -> f64,
+        teacher: &PolicyData,
+    ) -> DriveMetrics {
         let half = 0.5 * self.road.width;
         let n = drive.states.len().max(1) as f64;
         let laterals: Vec<f64> = drive.states.iter().map(|s| s[0]).collect();
@@ -247,8 +258,7 @@ impl Task {
             let mut sq = 0.0;
             let mut count = 0usize;
             for (s, label) in states.iter().zip(labels) {
-                let (u, _) = driver.act(self, s);
-                sq += (u - label).powi(2);
+                sq += (act(s) - label).powi(2);
                 count += 1;
             }
             (sq / count.max(1) as f64).sqrt()

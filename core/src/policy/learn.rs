@@ -653,8 +653,13 @@ fn logistic(data: &PolicyData, c: f64) -> Result<Policy> {
             t *= 0.5;
             next = &w - &step * t;
         }
+        if t <= 1e-10 {
+            // No step lowers the objective: at the optimum to rounding.
+            break;
+        }
         w = next;
-        if grad.amax() < 1e-10 {
+        // The gradient is a sum over the pairs: its rounding grows with n.
+        if grad.amax() < 1e-10 * (phis.len() as f64).max(1.0) {
             break;
         }
     }
