@@ -256,6 +256,13 @@ fn policies_mode_snapshot() {
     let mut harness = lfd_studio::render::view_harness(studio, View::Policies, [1000.0, 640.0]);
     harness.run_steps(4);
     harness.snapshot("policies_lesson");
+    // The sixth step: the mixtures' and the product's rows, the forward
+    // model's error by horizon.
+    policies::apply_lesson_step(harness.state_mut(), 4);
+    policies::apply_lesson_step(harness.state_mut(), 5);
+    harness.set_size(egui::Vec2::new(1000.0, 900.0));
+    harness.run_steps(4);
+    harness.snapshot("policies_experts");
 }
 
 #[test]
@@ -299,5 +306,57 @@ fn a_person_teaches_a_cba_lap_where_the_learner_is_unsure() {
     println!(
         "CBA with the user: {} requests in a lap ({frames} frames); the learner alone then: {:?}",
         status.aggregated_pairs, taught.metrics
+    );
+}
+
+#[test]
+fn mixtures_products_and_a_forward_model_from_the_panel() {
+    let mut h = harness();
+    // The lesson through DAgger and CBA, then its sixth step: both
+    // mixtures, the product, the forward model.
+    for step in 0..=5 {
+        policies::apply_lesson_step(h.state_mut(), step);
+        h.run_steps(1);
+    }
+    let status = h.state().status().policies.unwrap();
+    let row = |method: &str| {
+        status
+            .compared
+            .iter()
+            .find(|c| c.method == method)
+            .unwrap_or_else(|| panic!("no {method} row"))
+            .clone()
+    };
+    let labels = status.teacher_pairs + status.aggregated_pairs;
+    let (by_confidence, by_part, product) = (row("MoE"), row("MoE (part)"), row("PoE"));
+    for c in [&by_confidence, &by_part, &product] {
+        assert_eq!(c.labels, labels, "{c:?}");
+        assert!(c.metrics.mean_lateral_error.is_finite(), "{c:?}");
+    }
+    // The lesson's point: confidence gates pick an expert that is sure of
+    // a state that looks alike elsewhere on the road; a gate that knows
+    // where the vehicle is keeps it on the road further.
+    assert!(
+        by_part.metrics.distance_before_leaving > by_confidence.metrics.distance_before_leaving,
+        "{by_part:?} vs {by_confidence:?}"
+    );
+    // The forward model: its error compounds with the horizon, and it is
+    // larger on the learner's own lap than on the drive it learned from.
+    let forward = status.forward.unwrap();
+    let teacher = &forward.on_teacher;
+    let learner = forward.on_learner.unwrap();
+    assert_eq!(teacher.len(), policies::FORWARD_HORIZON);
+    assert!(teacher[teacher.len() - 1] > 5.0 * teacher[0], "{teacher:?}");
+    assert!(learner[0] > 2.0 * teacher[0], "{learner:?} vs {teacher:?}");
+    eprintln!(
+        "MoE {:.1} m, MoE (part) {:.1} m, PoE {:.1} m; forward error 1 step {:.3} → {} steps {:.3} (learner's lap {:.3} → {:.3})",
+        by_confidence.metrics.distance_before_leaving,
+        by_part.metrics.distance_before_leaving,
+        product.metrics.distance_before_leaving,
+        teacher[0],
+        teacher.len(),
+        teacher[teacher.len() - 1],
+        learner[0],
+        learner[learner.len() - 1]
     );
 }

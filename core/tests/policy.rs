@@ -517,7 +517,8 @@ fn products_and_mixtures_of_experts_are_the_lecture_formulas() {
     assert!((m - 2.6).abs() < 1e-12 && (v - 0.2).abs() < 1e-12);
     assert_eq!(product_of_experts(&[Prediction { std: None, ..a }]), None);
     // A mixture of experts trained on the road's two halves: its action is
-    // the confidence-weighted mean of the experts' actions.
+    // the gate-weighted mean of the experts' actions, each gate the odds
+    // c/(1 − c) of the expert's confidence (LWR: its kernel mass).
     let task = Task::default();
     let demos = task.expert_demos(3, task.lap_steps(), 0.05, 7);
     let poses = poses_of(&task, 3, 0.05, 7);
@@ -541,10 +542,20 @@ fn products_and_mixtures_of_experts_are_the_lecture_formulas() {
                 (u, p.confidence)
             })
             .collect();
-        let want = parts.iter().map(|(u, o)| u * o).sum::<f64>()
-            / parts.iter().map(|(_, o)| o).sum::<f64>();
-        assert!((u - want).abs() < 1e-12);
+        let odds = |c: f64| c / (1.0 - c);
+        let want = parts.iter().map(|(u, c)| u * odds(*c)).sum::<f64>()
+            / parts.iter().map(|(_, c)| odds(*c)).sum::<f64>();
+        assert!((u - want).abs() < 1e-12, "{u} vs {want}");
         assert_eq!(gate, parts.iter().map(|p| p.1).fold(0.0, f64::max));
+        // Gated by the road part instead: that part's expert alone.
+        let pose = poses[demos.states.iter().position(|s| s == x).unwrap()];
+        let part = mixture.part_at(&task, pose);
+        let i = mixture
+            .expert_parts
+            .iter()
+            .position(|&p| p == part)
+            .unwrap();
+        assert_eq!(mixture.act_by_part(&task, pose, x).0, parts[i].0);
     }
 }
 

@@ -263,6 +263,9 @@ pub struct PolicySettings {
     pub teacher: lfd_core::policy::PolicyData,
     pub teacher_poses: Vec<lfd_core::policy::Pose>,
     pub aggregated: lfd_core::policy::PolicyData,
+    /// Where each labelled pair's state was visited (files from before it
+    /// have none: the mixture of experts then trains on the teacher's).
+    pub aggregated_poses: Vec<lfd_core::policy::Pose>,
     pub beta: lfd_core::policy::BetaSchedule,
     pub cba_threshold: f64,
     /// Frames per simulation step while a person drives (slow motion).
@@ -277,6 +280,7 @@ impl Default for PolicySettings {
             teacher: lfd_core::policy::PolicyData::default(),
             teacher_poses: Vec::new(),
             aggregated: lfd_core::policy::PolicyData::default(),
+            aggregated_poses: Vec::new(),
             beta: lfd_core::policy::BetaSchedule::Decay { p: 0.5 },
             cba_threshold: 0.8,
             frames_per_step: 2,
@@ -684,8 +688,19 @@ impl Session {
                 }
             }
         }
-        if pol.teacher_poses.len() > lfd_core::policy::learn::MAX_PAIRS {
-            return Err(AppError::Session("policies.teacher_poses: too many".into()));
+        for (name, poses) in [
+            ("policies.teacher_poses", &pol.teacher_poses),
+            ("policies.aggregated_poses", &pol.aggregated_poses),
+        ] {
+            if poses.len() > lfd_core::policy::learn::MAX_PAIRS {
+                return Err(bad(format!("{name}: too many")));
+            }
+            if poses
+                .iter()
+                .any(|p| !(p.x.is_finite() && p.y.is_finite() && p.heading.is_finite()))
+            {
+                return Err(bad(format!("{name}: every pose must be finite")));
+            }
         }
         if let Some(saved) = &self.policy {
             let dim = saved.driver.policy.input_dim();

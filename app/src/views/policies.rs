@@ -8,8 +8,8 @@
 use egui::{Color32, PointerButton, Pos2, Sense, Stroke, Vec2};
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
 use lfd_core::policy::{
-    confidence_based_autonomy, DaggerMix, Drive, DriveMetrics, Driver, Learner, PolicyData, Pose,
-    Task, Who,
+    confidence_based_autonomy, product_of_experts, DaggerMix, Drive, DriveMetrics, Driver,
+    ForwardModel, Learner, MixtureOfExperts, PolicyData, Pose, Task, Who,
 };
 use serde::Serialize;
 
@@ -75,6 +75,15 @@ pub struct Compared {
     pub metrics: DriveMetrics,
 }
 
+/// A forward model's mean prediction error (observation units) `h` steps
+/// ahead, `h = 1…FORWARD_HORIZON`: on the drive it was learned from, and
+/// on the learner's last lap.
+#[derive(Clone, Debug, Serialize)]
+pub struct ForwardErrors {
+    pub on_teacher: Vec<f64>,
+    pub on_learner: Option<Vec<f64>>,
+}
+
 /// The mode's transient state.
 #[derive(Default)]
 pub struct PolicyViewState {
@@ -89,6 +98,8 @@ pub struct PolicyViewState {
     /// The last rollout of the learner alone and its measures.
     pub rollout: Option<(Drive, DriveMetrics)>,
     pub compared: Vec<Compared>,
+    /// The learned forward model's error by horizon.
+    pub forward: Option<ForwardErrors>,
     pub lesson: usize,
     pub presentation: bool,
     /// World → screen of the road canvas: centre, scale (points per m).
@@ -304,6 +315,7 @@ pub fn dagger_step(studio: &mut Studio) {
                 for (s, a) in data.states[before..].iter().zip(&data.actions[before..]) {
                     c.policies.aggregated.push(s.clone(), *a);
                 }
+                c.policies.aggregated_poses.extend(&step.labelled_poses);
             });
             // The refit is the cache's fit of the new data (no second fit).
             let key = fit_key(&studio.doc.content().policies);
@@ -350,6 +362,7 @@ pub fn cba_lap(studio: &mut Studio) {
                 for (s, a) in new {
                     c.policies.aggregated.push(s, a);
                 }
+                c.policies.aggregated_poses.extend(&run.poses);
             });
             studio.ui.notice = Some(Notice::info(format!(
                 "CBA: the learner asked {requests} times this lap"
@@ -360,9 +373,158 @@ pub fn cba_lap(studio: &mut Studio) {
     }
 }
 
+/// Parts of the road the mixture's experts are trained on.
+pub const MIXTURE_PARTS: usize = 3;
+
+/// A policy for one lap: `(pose if known, observation) → (turn rate,
+/// confidence)`.
+type LapPolicy<'a> = dyn Fn(Option<Pose>, &[f64]) -> (f64, f64) + 'a;
+
+/// Records a lap of a policy `act(pose, x) → (turn rate, confidence)`
+/// driving alone, as `method` in the comparison.
+fn record_lap(studio: &mut Studio, method: &'static str, act: &LapPolicy<'_>) {
+    let policies = &studio.doc.content().policies;
+    let task = policies.task();
+    let labels = policies.training_data().len();
+    let teacher = policies.teacher.clone();
+    let teacher_poses = policies.teacher_poses.clone();
+    let drive = task.drive(task.start(0.0), task.lap_steps(), |_, pose, x| {
+        let (u, c) = act(Some(pose), x);
+        (u, Who::Learner, c)
+    });
+    let metrics = task.metrics_of(
+        &drive,
+        &|pose, x: &[f64]| act(pose, x).0,
+        &teacher,
+        Some(&teacher_poses),
+    );
+    studio.ui.policies.compared.push(Compared {
+        method,
+        labels,
+        metrics,
+    });
+    studio.ui.policies.rollout = Some((drive, metrics));
+}
+
+/// A mixture of experts drives a lap, twice: one learner per third of the
+/// road, each fitted on the pairs (the teacher's and the labelled) of
+/// states visited there, `π(x) = Σ oᵢ(x)πᵢ(x) / Σ oᵢ(x)` — first gated by
+/// the experts' own confidences (row `MoE`), then by where the vehicle is
+/// (row `MoE (part)`: the gate knows what the observation does not say).
+pub fn mixture_lap(studio: &mut Studio) {
+    let policies = studio.doc.content().policies.clone();
+    let task = policies.task();
+    // Every pair whose pose is known: the teacher's, and the labelled ones
+    // (sessions from before labelled poses were kept have only the former).
+    let mut data = policies.teacher.clone();
+    let mut poses = policies.teacher_poses.clone();
+    if policies.aggregated_poses.len() == policies.aggregated.len() {
+        data.extend(&policies.aggregated);
+        poses.extend(&policies.aggregated_poses);
+    }
+    if data.len() != poses.len() || data.is_empty() {
+        studio.ui.notice = Some(Notice::error(
+            "drive a lap first: the experts are trained on where the teacher drove",
+        ));
+        return;
+    }
+    match MixtureOfExperts::fit(&task, &policies.learner, &data, &poses, MIXTURE_PARTS, 0) {
+        Ok(moe) => {
+            record_lap(studio, "MoE", &|_, x| moe.act(&task, x));
+            record_lap(studio, "MoE (part)", &|pose, x| match pose {
+                Some(pose) => moe.act_by_part(&task, pose, x),
+                None => moe.act(&task, x),
+            });
+        }
+        Err(e) => studio.ui.notice = Some(Notice::error(format!("mixture of experts: {e}"))),
+    }
+}
+
+/// A product of two Gaussian experts drives a lap: GMR and GPR fitted on
+/// all pairs, combined in closed form (precision-weighted mean); the
+/// confidence is the product's σ against the sharper expert's.
+pub fn product_lap(studio: &mut Studio) {
+    let policies = studio.doc.content().policies.clone();
+    let task = policies.task();
+    let data = policies.training_data();
+    let experts: Result<Vec<Driver>, _> = Learner::all()
+        .into_iter()
+        .filter(|l| matches!(l, Learner::Gmr { .. } | Learner::Gpr { .. }))
+        .map(|l| Driver::new(&l, &data, &task, 0))
+        .collect();
+    match experts {
+        Ok(experts) => record_lap(studio, "PoE", &|_, x| {
+            let predictions: Vec<_> = experts.iter().map(|e| e.policy.predict(x)).collect();
+            match product_of_experts(&predictions) {
+                Some((mean, _)) => {
+                    let confidence = predictions.iter().map(|p| p.confidence).fold(0.0, f64::max);
+                    (mean, confidence)
+                }
+                None => (0.0, 0.0),
+            }
+        }),
+        Err(e) => studio.ui.notice = Some(Notice::error(format!("product of experts: {e}"))),
+    }
+}
+
+/// How far ahead the forward model predicts (steps).
+pub const FORWARD_HORIZON: usize = 40;
+
+/// A forward model `x' = f(x, u)` learned (LWR) from the teacher's longest
+/// continuous drive; its error by horizon on that drive and on the
+/// learner's last lap (states the teacher may never have shown).
+pub fn forward_model(studio: &mut Studio) {
+    let policies = &studio.doc.content().policies;
+    let task = policies.task();
+    // The teacher's pairs are laps one after another: cut where the pose
+    // jumps (a new lap's start), keep the longest run.
+    let step = task.vehicle.speed * task.vehicle.dt;
+    let poses = &policies.teacher_poses;
+    let mut best = (0, 0);
+    let mut start = 0;
+    for i in 1..=poses.len() {
+        let jump = i == poses.len()
+            || (poses[i].x - poses[i - 1].x).hypot(poses[i].y - poses[i - 1].y) > 2.0 * step;
+        if jump {
+            if i - start > best.1 - best.0 {
+                best = (start, i);
+            }
+            start = i;
+        }
+    }
+    if poses.len() != policies.teacher.len() || best.1 - best.0 < 3 {
+        studio.ui.notice = Some(Notice::error(
+            "drive a lap first: the model learns from the teacher's drive",
+        ));
+        return;
+    }
+    let teacher_drive = Drive {
+        states: policies.teacher.states[best.0..best.1].to_vec(),
+        actions: policies.teacher.actions[best.0..best.1].to_vec(),
+        ..Drive::default()
+    };
+    match ForwardModel::fit(&teacher_drive, 0.5) {
+        Ok(model) => {
+            let on_teacher = model.error_by_horizon(&teacher_drive, FORWARD_HORIZON);
+            let on_learner = studio
+                .ui
+                .policies
+                .rollout
+                .as_ref()
+                .map(|(d, _)| model.error_by_horizon(d, FORWARD_HORIZON));
+            studio.ui.policies.forward = Some(ForwardErrors {
+                on_teacher,
+                on_learner,
+            });
+        }
+        Err(e) => studio.ui.notice = Some(Notice::error(format!("forward model: {e}"))),
+    }
+}
+
 /// The mode's buttons by name (the page's `lfd_policy` hook): `show`,
 /// `draw-road`, `steer`, `drive`, `stop`, `expert-lap`, `clone`,
-/// `dagger`, `label`, `label-done`, `cba`, `cba-you`, `lesson-next`.
+/// `dagger`, `label`, `label-done`, `cba`, `cba-you`, `moe`, `poe`,
+/// `forward-model`, `lesson-next`.
 pub fn action(studio: &mut Studio, name: &str) -> Result<(), String> {
     match name {
         "show" => studio.show_view(View::Policies),
@@ -377,6 +539,9 @@ pub fn action(studio: &mut Studio, name: &str) -> Result<(), String> {
         "label-done" => finish_labelling(studio),
         "cba" => cba_lap(studio),
         "cba-you" => start_cba_with_user(studio),
+        "moe" => mixture_lap(studio),
+        "poe" => product_lap(studio),
+        "forward-model" => forward_model(studio),
         "lesson-next" => {
             let next = (studio.ui.policies.lesson + 1).min(LESSON.len() - 1);
             studio.ui.policies.lesson = next;
@@ -422,9 +587,10 @@ fn cba_frame(studio: &mut Studio, task: &Task, pointer: Option<[f64; 2]>) {
                 session.waiting = true;
                 pointer.map(|target| {
                     let taught = steering(task, pose, target);
-                    studio
-                        .doc
-                        .edit(|c| c.policies.aggregated.push(x.to_vec(), taught));
+                    studio.doc.edit(|c| {
+                        c.policies.aggregated.push(x.to_vec(), taught);
+                        c.policies.aggregated_poses.push(pose);
+                    });
                     session.requests += 1;
                     session.waiting = false;
                     taught
@@ -474,8 +640,9 @@ pub fn finish_labelling(studio: &mut Studio) {
         return;
     }
     studio.doc.edit(|c| {
-        for (s, a) in l.states.iter().zip(&l.labels) {
+        for ((s, a), pose) in l.states.iter().zip(&l.labels).zip(&l.poses) {
             c.policies.aggregated.push(s.clone(), *a);
+            c.policies.aggregated_poses.push(*pose);
         }
     });
     studio.ui.notice = Some(Notice::info(format!(
@@ -595,14 +762,38 @@ fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
     {
         start_cba_with_user(studio);
     }
+    ui.separator();
+    if ui
+        .button("Mixture of experts drives")
+        .on_hover_text("one learner per third of the road, gated by their confidences")
+        .clicked()
+    {
+        mixture_lap(studio);
+    }
+    if ui
+        .button("Product of experts drives")
+        .on_hover_text("GMR × GPR: the closed-form product of their Gaussians")
+        .clicked()
+    {
+        product_lap(studio);
+    }
+    if ui
+        .button("Learn a forward model")
+        .on_hover_text("x' = f(x, u) by LWR from the teacher's drive: its error by horizon")
+        .clicked()
+    {
+        forward_model(studio);
+    }
     if ui.button("Clear the pairs").clicked() {
         studio.doc.edit(|c| {
             c.policies.teacher = PolicyData::default();
             c.policies.teacher_poses.clear();
             c.policies.aggregated = PolicyData::default();
+            c.policies.aggregated_poses.clear();
         });
         studio.ui.policies.compared.clear();
         studio.ui.policies.rollout = None;
+        studio.ui.policies.forward = None;
     }
     let p = &studio.doc.content().policies;
     ui.label(format!(
@@ -615,12 +806,13 @@ fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
 }
 
 /// The guided lesson: each step sets the studio up and says what to watch.
-const LESSON: [(&str, &str); 6] = [
+const LESSON: [(&str, &str); 7] = [
     ("Demonstrate", "The expert drives the sample road once. Its state–action pairs are the whole training set: lateral offset, heading error, curvature ahead → turn rate."),
     ("Clone", "Behavioural cloning: a regressor (LWR) fitted to the teacher's pairs, then driving alone. Watch where it leaves the road — the states there were never demonstrated."),
     ("Why it drifts", "The learner's error on the states it visited itself is many times its error on the teacher's states: the distribution shift (ALVINN's car leaving the road)."),
     ("DAgger", "Three DAgger iterations: the learner drives, the expert labels every state it visited, the data are aggregated, the learner retrained. Compare the curve with BC's at the same number of labels."),
     ("Confidence-based autonomy", "The learner drives while it is confident and asks for a demonstration where it is not; each lap it asks less."),
+    ("Mixtures and models", "A mixture of three experts, each trained on a third of the road: gated by the experts' own confidences it leaves the road soon — an expert is sure of a state that looks the same elsewhere on the road — while gated by where the vehicle is it drives much further. A product of experts (GMR × GPR) combines two Gaussian policies in closed form. A forward model x' = f(x, u) learned from the teacher's drive: small error one step ahead, compounding over 40 steps, and larger on the learner's own lap."),
     ("Your turn", "Draw your own road (Draw road), drive it with the pointer, clone, and label the learner's states yourself."),
 ];
 
@@ -667,6 +859,11 @@ pub fn apply_lesson_step(studio: &mut Studio, step: usize) {
             for _ in 0..2 {
                 cba_lap(studio);
             }
+        }
+        5 => {
+            mixture_lap(studio);
+            product_lap(studio);
+            forward_model(studio);
         }
         _ => studio.ui.policies.tool = PolicyTool::DrawRoad,
     }
@@ -850,6 +1047,7 @@ fn pointer(
                             c.policies.teacher = PolicyData::default();
                             c.policies.teacher_poses.clear();
                             c.policies.aggregated = PolicyData::default();
+                            c.policies.aggregated_poses.clear();
                         });
                         studio.ui.policies.rollout = None;
                         studio.ui.policies.compared.clear();
@@ -907,7 +1105,7 @@ fn pointer(
 /// The metrics table, the comparison plot and the visited states.
 fn panels(ui: &mut egui::Ui, studio: &mut Studio, _task: &Task, height: f32) {
     let state = &studio.ui.policies;
-    ui.heading("BC, DAgger and CBA");
+    ui.heading("BC, DAgger, CBA and experts");
     egui::Grid::new("policy metrics")
         .striped(true)
         .show(ui, |ui| {
@@ -950,13 +1148,16 @@ fn panels(ui: &mut egui::Ui, studio: &mut Studio, _task: &Task, height: f32) {
         state
             .compared
             .iter()
-            .filter(|c| c.method.starts_with(method))
+            .filter(|c| c.method == method)
             .map(|c| [c.labels as f64, c.metrics.mean_lateral_error])
             .collect()
     };
     let (bc, dagger, cba) = (series("BC"), series("DAgger"), series("CBA"));
+    let (moe, moe_part, poe) = (series("MoE"), series("MoE (part)"), series("PoE"));
+    // Room for the forward model's plot when it is shown.
+    let plot_height = if state.forward.is_some() { 0.22 } else { 0.3 } * height;
     Plot::new("policy comparison")
-        .height((height * 0.3).max(80.0))
+        .height(plot_height.max(80.0))
         .legend(Legend::default())
         .x_axis_label("expert labels")
         .y_axis_label("mean lateral error (m)")
@@ -964,6 +1165,9 @@ fn panels(ui: &mut egui::Ui, studio: &mut Studio, _task: &Task, height: f32) {
             plot.points(Points::new("BC", PlotPoints::from(bc)).radius(5.0));
             plot.line(Line::new("DAgger", PlotPoints::from(dagger)));
             plot.line(Line::new("CBA", PlotPoints::from(cba)));
+            plot.points(Points::new("MoE", PlotPoints::from(moe)).radius(5.0));
+            plot.points(Points::new("MoE (part)", PlotPoints::from(moe_part)).radius(5.0));
+            plot.points(Points::new("PoE", PlotPoints::from(poe)).radius(5.0));
         });
     // Where the learner went vs where the teacher showed.
     let teacher: Vec<[f64; 2]> = studio
@@ -982,7 +1186,7 @@ fn panels(ui: &mut egui::Ui, studio: &mut Studio, _task: &Task, height: f32) {
         .map(|(d, _)| d.states.iter().map(|s| [s[0], s[1]]).collect())
         .unwrap_or_default();
     Plot::new("visited states")
-        .height((height * 0.3).max(80.0))
+        .height(plot_height.max(80.0))
         .legend(Legend::default())
         .x_axis_label("lateral offset (m)")
         .y_axis_label("heading error (rad)")
@@ -998,6 +1202,38 @@ fn panels(ui: &mut egui::Ui, studio: &mut Studio, _task: &Task, height: f32) {
                     .radius(1.5),
             );
         });
+    if let Some(forward) = &state.forward {
+        // log₁₀: the learner's lap errs 10× more, both curves stay visible.
+        let curve = |errors: &[f64]| -> Vec<[f64; 2]> {
+            errors
+                .iter()
+                .enumerate()
+                .map(|(h, e)| [(h + 1) as f64, e.max(1e-12).log10()])
+                .collect()
+        };
+        ui.label(format!(
+            "forward model x' = f(x, u): error {:.3} one step ahead, {:.3} at {FORWARD_HORIZON} steps",
+            forward.on_teacher.first().copied().unwrap_or(f64::NAN),
+            forward.on_teacher.last().copied().unwrap_or(f64::NAN),
+        ));
+        Plot::new("forward model")
+            .height(plot_height.max(80.0))
+            .legend(Legend::default())
+            .x_axis_label("steps predicted ahead")
+            .y_axis_label("log₁₀ prediction error")
+            .show(ui, |plot| {
+                plot.line(Line::new(
+                    "on the teacher's drive",
+                    PlotPoints::from(curve(&forward.on_teacher)),
+                ));
+                if let Some(on_learner) = &forward.on_learner {
+                    plot.line(Line::new(
+                        "on the learner's lap",
+                        PlotPoints::from(curve(on_learner)),
+                    ));
+                }
+            });
+    }
 }
 
 /// What the status reports of the mode.
@@ -1012,6 +1248,7 @@ pub struct PolicyStatus {
     /// A user-taught CBA lap: steps, requests, waiting for the user.
     pub cba: Option<(usize, usize, bool)>,
     pub compared: Vec<Compared>,
+    pub forward: Option<ForwardErrors>,
     pub lesson: usize,
     pub fit_error: Option<String>,
     pub canvas_rect: Option<[f32; 4]>,
@@ -1033,6 +1270,7 @@ pub fn status(studio: &Studio) -> PolicyStatus {
             .map(|l| (l.labels.len(), l.poses.len())),
         cba: s.cba.as_ref().map(|c| (c.steps, c.requests, c.waiting)),
         compared: s.compared.clone(),
+        forward: s.forward.clone(),
         lesson: s.lesson,
         fit_error: s
             .fitted

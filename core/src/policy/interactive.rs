@@ -237,16 +237,18 @@ impl Task {
     /// The measures of a drive of `driver` (`teacher`: the teacher's pairs,
     /// for the error on the teacher's states).
     pub fn metrics(&self, drive: &Drive, driver: &Driver, teacher: &PolicyData) -> DriveMetrics {
-        self.metrics_of(drive, &|x: &[f64]| driver.act(self, x).0, teacher)
+        self.metrics_of(drive, &|_, x: &[f64]| driver.act(self, x).0, teacher, None)
     }
 
-    /// [`Self::metrics`] of any policy `act(x) → turn rate` (a mixture or
-    /// product of experts).
+    /// [`Self::metrics`] of any policy `act(pose, x) → turn rate` (a
+    /// mixture or product of experts; the pose, where known, for a gate that
+    /// reads it), `teacher_poses` the poses of the teacher's pairs if known.
     pub fn metrics_of(
         &self,
         drive: &Drive,
-        act: &dyn Fn(&[f64]) -> f64,
+        act: &dyn Fn(Option<Pose>, &[f64]) -> f64,
         teacher: &PolicyData,
+        teacher_poses: Option<&[Pose]>,
     ) -> DriveMetrics {
         let half = 0.5 * self.road.width;
         let n = drive.states.len().max(1) as f64;
@@ -254,27 +256,26 @@ impl Task {
         let first_off = laterals.iter().position(|e| e.abs() > half);
         let end_progress = drive.progress.last().copied().unwrap_or(0.0);
         let distance_before_leaving = first_off.map_or(end_progress, |i| drive.progress[i]);
-        let error = |states: &[Vec<f64>], labels: &mut dyn Iterator<Item = f64>| -> f64 {
-            let mut sq = 0.0;
-            let mut count = 0usize;
-            for (s, label) in states.iter().zip(labels) {
-                sq += (act(s) - label).powi(2);
+        let rms = |errors: &mut dyn Iterator<Item = f64>| -> f64 {
+            let (mut sq, mut count) = (0.0, 0usize);
+            for e in errors {
+                sq += e * e;
                 count += 1;
             }
             (sq / count.max(1) as f64).sqrt()
         };
-        let own = error(
-            &drive.states,
-            &mut drive.poses.iter().map(|p| self.expert_action(*p)),
-        );
+        let own = rms(&mut drive
+            .states
+            .iter()
+            .zip(&drive.poses)
+            .map(|(s, p)| act(Some(*p), s) - self.expert_action(*p)));
         // At most 500 of the teacher's states (evenly spaced): the gap is a
         // mean, and the check stays cheap inside DAgger's loop.
         let stride = teacher.len().div_ceil(500).max(1);
-        let picked: Vec<Vec<f64>> = teacher.states.iter().step_by(stride).cloned().collect();
-        let teacher_error = error(
-            &picked,
-            &mut teacher.actions.iter().step_by(stride).copied(),
-        );
+        let poses = teacher_poses.filter(|p| p.len() == teacher.len());
+        let teacher_error = rms(&mut (0..teacher.len())
+            .step_by(stride)
+            .map(|i| act(poses.map(|p| p[i]), &teacher.states[i]) - teacher.actions[i]));
         DriveMetrics {
             distance_before_leaving,
             left_road: first_off.is_some(),
@@ -443,8 +444,8 @@ pub struct DaggerMix {
 pub struct DaggerStep {
     /// π̂ᵢ₊₁, fitted on the aggregated data.
     pub driver: Driver,
-    /// Pairs labelled this iteration.
-    pub labelled: usize,
+    /// Where each pair labelled this iteration was visited.
+    pub labelled_poses: Vec<Pose>,
     /// π̂ᵢ₊₁ driving a lap alone, and its measures.
     pub lap: Drive,
     pub validation: DriveMetrics,
@@ -482,7 +483,7 @@ pub fn dagger_step(
     let validation = task.metrics(&lap, &driver, teacher);
     Ok(DaggerStep {
         driver,
-        labelled: drive.states.len(),
+        labelled_poses: drive.poses,
         lap,
         validation,
     })
@@ -503,6 +504,8 @@ pub struct CbaRun {
     pub laps: Vec<CbaLap>,
     pub driver: Driver,
     pub data: PolicyData,
+    /// Where each pair added to `data` was demonstrated.
+    pub poses: Vec<Pose>,
 }
 
 /// Confidence-based autonomy: the learner drives while its confidence is
@@ -527,6 +530,7 @@ pub fn confidence_based_autonomy(
         ));
     }
     let mut data = initial.clone();
+    let mut poses = Vec::new();
     let mut driver = Driver::new(learner, &data, task, seed)?;
     let mut out = Vec::new();
     for lap in 1..=laps {
@@ -540,6 +544,7 @@ pub fn confidence_based_autonomy(
             requests += 1;
             let taught = label(pose);
             data.push(x.to_vec(), taught);
+            poses.push(pose);
             match Driver::new(learner, &data, task, seed) {
                 Ok(d) => driver = d,
                 Err(e) => failure = Some(e),
@@ -561,14 +566,18 @@ pub fn confidence_based_autonomy(
         laps: out,
         driver,
         data,
+        poses,
     })
 }
 
 /// The lecture's mixture of experts `π(x) = Σ oᵢ(x)πᵢ(x) / Σ oᵢ(x)` with
-/// each gate `oᵢ` its expert's confidence; expert `i` is trained on the
+/// each gate `oᵢ` from its expert's confidence ([`gate_of`]); expert `i` is trained on the
 /// pairs of the `i`-th of `parts` equal stretches of the road.
 pub struct MixtureOfExperts {
     pub experts: Vec<Driver>,
+    /// The road part each expert was trained on, of `parts`.
+    pub expert_parts: Vec<usize>,
+    pub parts: usize,
 }
 
 impl MixtureOfExperts {
@@ -587,24 +596,49 @@ impl MixtureOfExperts {
                 "one pose per pair and 1…20 parts",
             ));
         }
-        let length = task.road.length();
         let mut experts = Vec::new();
+        let mut expert_parts = Vec::new();
         for part in 0..parts {
             let mut subset = PolicyData::default();
             for ((s, a), pose) in data.states.iter().zip(&data.actions).zip(poses) {
-                let at = task.road.project([pose.x, pose.y]).s / length;
-                if ((at * parts as f64) as usize).min(parts - 1) == part {
+                if road_part(task, *pose, parts) == part {
                     subset.push(s.clone(), *a);
                 }
             }
             if subset.len() >= 4 {
                 experts.push(Driver::new(learner, &subset, task, seed)?);
+                expert_parts.push(part);
             }
         }
         if experts.is_empty() {
             return Err(Error::invalid("mixture", "no part of the road has data"));
         }
-        Ok(Self { experts })
+        Ok(Self {
+            experts,
+            expert_parts,
+            parts,
+        })
+    }
+
+    /// The road part (of `parts`) at `pose`.
+    pub fn part_at(&self, task: &Task, pose: Pose) -> usize {
+        road_part(task, pose, self.parts)
+    }
+
+    /// Gated by where the vehicle is instead: the gate is 1 for the expert
+    /// of the road part at `pose` and 0 for the others — a gate that knows
+    /// what the observation does not say (where on the road the vehicle
+    /// is). Where that part has no expert, the confidence gates decide.
+    /// Returns the action and that expert's confidence.
+    pub fn act_by_part(&self, task: &Task, pose: Pose, x: &[f64]) -> (f64, f64) {
+        let part = self.part_at(task, pose);
+        match self.expert_parts.iter().position(|&p| p == part) {
+            Some(i) => {
+                let (u, p) = self.experts[i].act(task, x);
+                (u, p.confidence)
+            }
+            None => self.act(task, x),
+        }
     }
 
     /// The gated action and the largest gate.
@@ -614,8 +648,9 @@ impl MixtureOfExperts {
         let mut top: f64 = 0.0;
         for e in &self.experts {
             let (u, p) = e.act(task, x);
-            num += p.confidence * u;
-            den += p.confidence;
+            let gate = gate_of(p.confidence);
+            num += gate * u;
+            den += gate;
             top = top.max(p.confidence);
         }
         if den > 0.0 {
@@ -624,6 +659,22 @@ impl MixtureOfExperts {
             (0.0, 0.0)
         }
     }
+}
+
+/// Which of `parts` equal stretches of the road `pose` is on.
+fn road_part(task: &Task, pose: Pose, parts: usize) -> usize {
+    let at = task.road.project([pose.x, pose.y]).s / task.road.length();
+    ((at * parts as f64) as usize).min(parts.saturating_sub(1))
+}
+
+/// An expert's gate from its confidence `c`: the odds `c / (1 − c)`. For
+/// LWR (`c = n/(n + 1)`) that is the kernel mass `n` itself, so the gates
+/// weigh the experts by how much of their data lies near `x` (the
+/// confidences saturate near 1 where several experts have data and would
+/// weigh them almost alike).
+fn gate_of(confidence: f64) -> f64 {
+    let c = confidence.clamp(0.0, 1.0 - 1e-12);
+    c / (1.0 - c)
 }
 
 /// The product of Gaussian experts `N(μᵢ, σᵢ²)`: precision-weighted,
