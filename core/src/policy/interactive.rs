@@ -571,8 +571,9 @@ pub fn confidence_based_autonomy(
 }
 
 /// The lecture's mixture of experts `π(x) = Σ oᵢ(x)πᵢ(x) / Σ oᵢ(x)` with
-/// each gate `oᵢ` from its expert's confidence ([`gate_of`]); expert `i` is trained on the
-/// pairs of the `i`-th of `parts` equal stretches of the road.
+/// each gate `oᵢ` the odds `c/(1 − c)` of its expert's confidence `c`;
+/// expert `i` is trained on the pairs of the `i`-th of `parts` equal
+/// stretches of the road.
 pub struct MixtureOfExperts {
     pub experts: Vec<Driver>,
     /// The road part each expert was trained on, of `parts`.
