@@ -216,7 +216,7 @@ fn sessions_round_trip_and_bad_files_change_nothing() {
     for bad in [
         "not json",
         r#"{"format":"something-else","version":1}"#,
-        r#"{"format":"lfd-studio-session","version":3}"#,
+        r#"{"format":"lfd-studio-session","version":4}"#,
         r#"{"format":"lfd-studio-session","version":2,"demos":[{"strokes":[]}]}"#,
         r#"{"format":"lfd-studio-session","version":2,"demos":[{"strokes":[{"dim":2,"t":[0,1],"pos":[0,0,1e400,1]}]}]}"#,
         r#"{"format":"lfd-studio-session","version":2,"params":{"k":0}}"#,

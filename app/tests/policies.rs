@@ -223,18 +223,14 @@ fn a_drawn_road_replaces_the_track_and_a_bad_one_changes_nothing() {
     // A scribble that crosses itself is refused with the reason.
     h.state_mut().ui.policies.tool = PolicyTool::DrawRoad;
     let current = h.state().content().policies.clone();
-    let scribble = [
-        Pos2::new(300.0, 300.0),
-        Pos2::new(500.0, 500.0),
-        Pos2::new(500.0, 300.0),
-        Pos2::new(300.0, 500.0),
-    ];
+    // A bow tie inside the road canvas.
+    let [x0, y0, x1, y1] = h.state().ui.policies.canvas_rect.unwrap();
+    let at = |u: f32, v: f32| Pos2::new(x0 + u * (x1 - x0), y0 + v * (y1 - y0));
+    let scribble = [at(0.3, 0.3), at(0.7, 0.7), at(0.7, 0.3), at(0.3, 0.7)];
     h.drag_at(scribble[0]);
     h.step();
     for p in &scribble[1..] {
         for k in 1..=10 {
-            let from = h.state().ui.policies.tool;
-            let _ = from;
             h.hover_at(*p + Vec2::new(k as f32 * 0.1, 0.0));
             h.step();
         }

@@ -8,8 +8,8 @@
 use egui::{Color32, PointerButton, Pos2, Sense, Stroke, Vec2};
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
 use lfd_core::policy::{
-    confidence_based_autonomy, product_of_experts, DaggerMix, Drive, DriveMetrics, Driver,
-    ForwardModel, Learner, MixtureOfExperts, PolicyData, Pose, Task, Who,
+    confidence_based_autonomy, product_of_experts, BetaSchedule, DaggerMix, Drive, DriveMetrics,
+    Driver, ForwardModel, Learner, MixtureOfExperts, PolicyData, Pose, Task, Who,
 };
 use serde::Serialize;
 
@@ -732,6 +732,7 @@ fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
     if ui.button("Clone and roll out").clicked() {
         roll_out(studio, "BC");
     }
+    dagger_schedule(ui, studio);
     if ui.button("DAgger iteration (expert labels)").clicked() {
         dagger_step(studio);
     }
@@ -803,6 +804,45 @@ fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
     ));
     ui.separator();
     lesson(ui, studio);
+}
+
+/// DAgger's β schedule (undoable) and where the iterations stand.
+fn dagger_schedule(ui: &mut egui::Ui, studio: &mut Studio) {
+    let beta = studio.doc.content().policies.beta;
+    let mut decay = match beta {
+        BetaSchedule::Decay { p } => Some(p),
+        BetaSchedule::ZeroAfterFirst => None,
+    };
+    ui.horizontal(|ui| {
+        ui.label("DAgger β:");
+        let mut zero = decay.is_none();
+        if ui.radio_value(&mut zero, true, "0 after 1st").clicked() {
+            decay = None;
+        }
+        if ui.radio_value(&mut zero, false, "p^(i-1)").clicked() && decay.is_none() {
+            decay = Some(0.5);
+        }
+    });
+    if let Some(p) = decay.as_mut() {
+        ui.add(egui::Slider::new(p, 0.0..=1.0).text("p"));
+    }
+    let chosen = decay.map_or(BetaSchedule::ZeroAfterFirst, |p| BetaSchedule::Decay { p });
+    if chosen != beta {
+        studio
+            .doc
+            .edit_gesture("dagger beta", |c| c.policies.beta = chosen);
+    }
+    let done = studio
+        .ui
+        .policies
+        .compared
+        .iter()
+        .filter(|c| c.method == "DAgger")
+        .count();
+    ui.label(format!(
+        "DAgger: {done} iterations run; the next mixes the expert in with β = {:.2}",
+        chosen.beta(done + 2)
+    ));
 }
 
 /// The guided lesson: each step sets the studio up and says what to watch.
