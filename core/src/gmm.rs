@@ -22,6 +22,8 @@ use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ensure_finite, Error, Result};
+use crate::fastmath;
+use multiversion::multiversion;
 
 pub(crate) const LN_2PI: f64 = 1.837_877_066_409_345_5;
 
@@ -137,11 +139,12 @@ impl GmmParams {
         let n = check_data(data, dim, self.k)?;
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(self.seed);
         let labels = kmeans(data, dim, self.k, self.kmeans_iterations, &mut rng);
+        // Responsibilities are component-major (`K × N`).
         let mut resp = vec![0.0; n * self.k];
         for (i, &label) in labels.iter().enumerate() {
-            resp[i * self.k + label] = 1.0;
+            resp[label * n + i] = 1.0;
         }
-        let em = Em::new(data, dim, self.k);
+        let mut em = Em::new(data, dim);
         let initial = em.m_step(&resp, self.regularization);
         self.run(em, initial, resp)
     }
@@ -155,7 +158,7 @@ impl GmmParams {
         }
         self.check()?;
         let n = check_data(data, dim, self.k)?;
-        let em = Em::new(data, dim, self.k);
+        let em = Em::new(data, dim);
         self.run(em, initial.components.clone(), vec![0.0; n * self.k])
     }
 
@@ -365,7 +368,7 @@ impl Gmm {
     /// Mean log-likelihood per sample of `(N × dim)` data.
     pub fn mean_log_likelihood(&self, data: &[f64]) -> Result<f64> {
         let n = check_data(data, self.dim, 1)?;
-        let mut em = Em::new(data, self.dim, self.k());
+        let mut em = Em::new(data, self.dim);
         let mut resp = vec![0.0; n * self.k()];
         let precomputed = Precomputed::new(&self.components, 0.0)?;
         Ok(em.e_step(&precomputed, &mut resp))
@@ -506,28 +509,6 @@ pub(crate) fn robust_cholesky(
     ))
 }
 
-/// Dimensions up to this use a stack buffer in the E-step.
-const MAX_STACK_DIM: usize = 8;
-
-/// [`mahalanobis_sq`] with the difference vector on the stack (`dim ≤ 8`).
-#[inline(always)]
-fn mahalanobis_sq_small(dim: usize, x: &[f64], mean: &[f64], whitening: &[f64]) -> f64 {
-    let mut diff = [0.0; MAX_STACK_DIM];
-    let (x, mean, whitening) = (&x[..dim], &mean[..dim], &whitening[..dim * dim]);
-    for r in 0..dim {
-        diff[r] = x[r] - mean[r];
-    }
-    let mut total = 0.0;
-    for r in 0..dim {
-        let mut z = 0.0;
-        for c in 0..=r {
-            z += whitening[r * dim + c] * diff[c];
-        }
-        total += z * z;
-    }
-    total
-}
-
 /// `L⁻¹` of a lower Cholesky factor, flat row-major.
 pub(crate) fn whitening_matrix(l: &DMatrix<f64>) -> Result<Vec<f64>> {
     let dim = l.nrows();
@@ -575,166 +556,103 @@ pub(crate) fn mahalanobis_sq(
 }
 
 /// The EM state for one data set: buffers allocated once per fit.
+///
+/// The work is laid out for the vector units: the data also as columns
+/// (`dim × N`), responsibilities component-major (`K × N`), so every inner
+/// loop runs over contiguous points — elementwise, or a sum with four
+/// independent accumulators ([`dot`]) — and the exps are `fastmath::exp`.
+/// The kernels are compiled twice natively, for any x86-64 (SSE2: 2 lanes)
+/// and for AVX2 + FMA (4 lanes), the CPU picking at run time
+/// (`multiversion`); in the page they use `simd128` when it is built in.
 struct Em<'a> {
     data: &'a [f64],
     dim: usize,
-    k: usize,
     n: usize,
-    scratch: Vec<f64>,
-    /// `ln πₖ N(xᵢ; μₖ, Σₖ)`, component-major `(K × N)`.
-    log_prob: Vec<f64>,
+    /// The data by dimension: `columns[j·N + i]` is point `i`'s `j`-th.
+    columns: Vec<f64>,
+    scratch: Scratch,
+}
+
+/// Per-point and per-dimension buffers of the kernels.
+struct Scratch {
     /// Per-point log-likelihood of the last E-step (used to re-seed).
     point_ll: Vec<f64>,
+    /// Per point, the largest `ln πₖ N(xᵢ)` and the inverse sum of the
+    /// shifted exps.
+    point_max: Vec<f64>,
+    point_sum: Vec<f64>,
+    /// `dim × N`: a component's centred columns; `N`: one row.
+    centred: Vec<f64>,
+    row: Vec<f64>,
+}
+
+/// `Σ aᵢbᵢ` with four running sums (a strict-order sum does not vectorise).
+#[inline(always)]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 impl<'a> Em<'a> {
-    fn new(data: &'a [f64], dim: usize, k: usize) -> Self {
+    fn new(data: &'a [f64], dim: usize) -> Self {
         let n = data.len() / dim;
+        let mut columns = vec![0.0; dim * n];
+        for (i, x) in data.chunks_exact(dim).enumerate() {
+            for (j, v) in x.iter().enumerate() {
+                columns[j * n + i] = *v;
+            }
+        }
         Self {
             data,
             dim,
-            k,
             n,
-            scratch: vec![0.0; dim],
-            log_prob: vec![0.0; k * n],
-            point_ll: vec![0.0; n],
+            columns,
+            scratch: Scratch {
+                point_ll: vec![0.0; n],
+                point_max: vec![0.0; n],
+                point_sum: vec![0.0; n],
+                centred: vec![0.0; dim * n],
+                row: vec![0.0; n],
+            },
         }
     }
 
-    /// Responsibilities into `resp` (N × K); returns the mean log-likelihood.
+    /// Per-point log-likelihood of the last E-step.
+    fn point_ll(&self) -> &[f64] {
+        &self.scratch.point_ll
+    }
+
+    /// Responsibilities into `resp` (component-major, `K × N`); returns the
+    /// mean log-likelihood.
     fn e_step(&mut self, pre: &Precomputed, resp: &mut [f64]) -> f64 {
-        // Literal dimensions let the compiler unroll the inner loops.
-        match self.dim {
-            1 => self.e_step_dim(1, pre, resp),
-            2 => self.e_step_dim(2, pre, resp),
-            3 => self.e_step_dim(3, pre, resp),
-            4 => self.e_step_dim(4, pre, resp),
-            d => self.e_step_dim(d, pre, resp),
-        }
+        e_step_kernel(
+            self.dim,
+            self.n,
+            &self.columns,
+            pre,
+            resp,
+            &mut self.scratch,
+        )
     }
 
-    #[inline(always)]
-    fn e_step_dim(&mut self, d: usize, pre: &Precomputed, resp: &mut [f64]) -> f64 {
-        let (k, n) = (self.k, self.n);
-        // Component-major first: one component's mean and whitening matrix
-        // stay in registers while all points stream past.
-        for c in 0..k {
-            let mean = &pre.means[c * d..(c + 1) * d];
-            let whitening = &pre.whitening[c * d * d..(c + 1) * d * d];
-            let log_norm = pre.log_norm[c];
-            let out = &mut self.log_prob[c * n..(c + 1) * n];
-            if d <= MAX_STACK_DIM {
-                for (o, x) in out.iter_mut().zip(self.data.chunks_exact(d)) {
-                    *o = log_norm - 0.5 * mahalanobis_sq_small(d, x, mean, whitening);
-                }
-            } else {
-                for (o, x) in out.iter_mut().zip(self.data.chunks_exact(d)) {
-                    *o = log_norm - 0.5 * mahalanobis_sq(d, x, mean, whitening, &mut self.scratch);
-                }
-            }
-        }
-        let mut total = 0.0;
-        for (i, row) in resp.chunks_exact_mut(k).enumerate() {
-            let mut max = f64::NEG_INFINITY;
-            for c in 0..k {
-                let lp = self.log_prob[c * n + i];
-                if lp > max {
-                    max = lp;
-                }
-            }
-            // log-sum-exp: never all-zero responsibilities, even far from
-            // every component.
-            let mut sum = 0.0;
-            for (c, r) in row.iter_mut().enumerate() {
-                // Below e^-40 ≈ 4e-18 a responsibility cannot change a sum
-                // that holds a 1: skip the exp (components are local in time,
-                // so most are skipped).
-                let shifted = self.log_prob[c * n + i] - max;
-                *r = if shifted < -40.0 { 0.0 } else { shifted.exp() };
-                sum += *r;
-            }
-            let inverse = 1.0 / sum;
-            for r in row.iter_mut() {
-                *r *= inverse;
-            }
-            let ll = max + sum.ln();
-            self.point_ll[i] = ll;
-            total += ll;
-        }
-        total / n as f64
-    }
-
-    /// New components from responsibilities (weights, means, covariances).
-    fn m_step(&self, resp: &[f64], regularization: f64) -> Vec<Component> {
-        match self.dim {
-            1 => self.m_step_dim(1, resp, regularization),
-            2 => self.m_step_dim(2, resp, regularization),
-            3 => self.m_step_dim(3, resp, regularization),
-            4 => self.m_step_dim(4, resp, regularization),
-            d => self.m_step_dim(d, resp, regularization),
-        }
-    }
-
-    #[inline(always)]
-    fn m_step_dim(&self, d: usize, resp: &[f64], regularization: f64) -> Vec<Component> {
-        let (k, n) = (self.k, self.n);
-        let mut nk = vec![0.0; k];
-        let mut means = vec![0.0; k * d];
-        for (x, row) in self.data.chunks_exact(d).zip(resp.chunks_exact(k)) {
-            for (c, &r) in row.iter().enumerate() {
-                if r == 0.0 {
-                    continue;
-                }
-                nk[c] += r;
-                for (m, v) in means[c * d..(c + 1) * d].iter_mut().zip(x) {
-                    *m += r * v;
-                }
-            }
-        }
-        // As scikit-learn: a tiny floor keeps empty components finite until
-        // they are re-seeded.
-        for (c, count) in nk.iter_mut().enumerate() {
-            *count += 10.0 * f64::EPSILON;
-            for m in &mut means[c * d..(c + 1) * d] {
-                *m /= *count;
-            }
-        }
-        // Two passes (means first) keep the covariance free of the
-        // cancellation a one-pass Σx² − μ² suffers at large coordinates.
-        let mut covs = vec![0.0; k * d * d];
-        let mut diff = vec![0.0; d];
-        for (x, row) in self.data.chunks_exact(d).zip(resp.chunks_exact(k)) {
-            for (c, &r) in row.iter().enumerate() {
-                if r == 0.0 {
-                    continue;
-                }
-                let mean = &means[c * d..(c + 1) * d];
-                for j in 0..d {
-                    diff[j] = x[j] - mean[j];
-                }
-                let cov = &mut covs[c * d * d..(c + 1) * d * d];
-                for a in 0..d {
-                    let ra = r * diff[a];
-                    for b in a..d {
-                        cov[a * d + b] += ra * diff[b];
-                    }
-                }
-            }
-        }
-        (0..k)
-            .map(|c| {
-                let cov = &covs[c * d * d..(c + 1) * d * d];
-                let covariance = DMatrix::from_fn(d, d, |a, b| {
-                    let (lo, hi) = (a.min(b), a.max(b));
-                    cov[lo * d + hi] / nk[c] + if a == b { regularization } else { 0.0 }
-                });
-                Component {
-                    weight: nk[c] / n as f64,
-                    mean: DVector::from_column_slice(&means[c * d..(c + 1) * d]),
-                    covariance,
-                }
-            })
-            .collect()
+    /// New components from responsibilities (`K × N`).
+    fn m_step(&mut self, resp: &[f64], regularization: f64) -> Vec<Component> {
+        m_step_kernel(
+            self.dim,
+            self.n,
+            &self.columns,
+            resp,
+            regularization,
+            &mut self.scratch,
+        )
     }
 
     /// Moves components that explain (almost) no point onto the worst-explained
@@ -748,7 +666,7 @@ impl<'a> Em<'a> {
             return 0;
         }
         let mut order: Vec<usize> = (0..n).collect();
-        order.sort_by(|&a, &b| self.point_ll[a].total_cmp(&self.point_ll[b]));
+        order.sort_by(|&a, &b| self.point_ll()[a].total_cmp(&self.point_ll()[b]));
         let mean: Vec<f64> = (0..d)
             .map(|j| (0..n).map(|i| self.data[i * d + j]).sum::<f64>() / n as f64)
             .collect();
@@ -780,6 +698,395 @@ impl<'a> Em<'a> {
         }
         empty.len()
     }
+}
+
+/// [`log_densities_fixed`] for any dimension, in passes over the points.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn log_densities_any(
+    d: usize,
+    n: usize,
+    columns: &[f64],
+    mean: &[f64],
+    whitening: &[f64],
+    log_norm: f64,
+    out: &mut [f64],
+    s: &mut Scratch,
+) {
+    for j in 0..d {
+        let column = &columns[j * n..(j + 1) * n];
+        for (o, x) in s.centred[j * n..(j + 1) * n].iter_mut().zip(column) {
+            *o = x - mean[j];
+        }
+    }
+    out.fill(0.0);
+    for r in 0..d {
+        s.row.fill(0.0);
+        for col in 0..=r {
+            let w = whitening[r * d + col];
+            for (z, x) in s.row.iter_mut().zip(&s.centred[col * n..(col + 1) * n]) {
+                *z += w * x;
+            }
+        }
+        for (o, z) in out.iter_mut().zip(&s.row) {
+            *o += z * z;
+        }
+    }
+    for o in out.iter_mut() {
+        *o = log_norm - 0.5 * *o;
+    }
+}
+
+/// `ln πₖ N(xᵢ)` of one component for every point in one pass: the mean and
+/// the whitening matrix in registers, points in the vector lanes.
+#[inline(always)]
+fn log_densities_fixed<const D: usize>(
+    columns: &[f64],
+    n: usize,
+    mean: &[f64],
+    whitening: &[f64],
+    log_norm: f64,
+    out: &mut [f64],
+) {
+    // Re-sliced to exactly `n`: the bounds checks leave the loop.
+    let cols: [&[f64]; D] = std::array::from_fn(|j| &columns[j * n..][..n]);
+    let mu: [f64; D] = std::array::from_fn(|j| mean[j]);
+    let w: [[f64; D]; D] = std::array::from_fn(|r| std::array::from_fn(|c| whitening[r * D + c]));
+    let out = &mut out[..n];
+    for i in 0..n {
+        let mut diff = [0.0; D];
+        for j in 0..D {
+            diff[j] = cols[j][i] - mu[j];
+        }
+        let mut total = 0.0;
+        for r in 0..D {
+            let mut z = 0.0;
+            for c in 0..=r {
+                z += w[r][c] * diff[c];
+            }
+            total += z * z;
+        }
+        out[i] = log_norm - 0.5 * total;
+    }
+}
+
+/// [`log_densities_fixed`] for `D = 3` (the studio's `(t, x, y)`) as one
+/// zipped iteration, which the loop vectoriser takes.
+#[inline(always)]
+fn log_densities_3(
+    columns: &[f64],
+    n: usize,
+    mean: &[f64],
+    whitening: &[f64],
+    log_norm: f64,
+    out: &mut [f64],
+) {
+    let (c0, rest) = columns.split_at(n);
+    let (c1, c2) = rest.split_at(n);
+    let [m0, m1, m2] = [mean[0], mean[1], mean[2]];
+    let (w00, w10, w11) = (whitening[0], whitening[3], whitening[4]);
+    let (w20, w21, w22) = (whitening[6], whitening[7], whitening[8]);
+    for (((o, x0), x1), x2) in out.iter_mut().zip(c0).zip(c1).zip(&c2[..n]) {
+        let (d0, d1, d2) = (x0 - m0, x1 - m1, x2 - m2);
+        let z0 = w00 * d0;
+        let z1 = w10 * d0 + w11 * d1;
+        let z2 = w20 * d0 + w21 * d1 + w22 * d2;
+        *o = log_norm - 0.5 * (z0 * z0 + z1 * z1 + z2 * z2);
+    }
+}
+
+/// A component's weight sum, mean and (unnormalised) scatter from its
+/// responsibilities `r` in two fused passes (means first), four points per
+/// step in independent sums so the passes vectorise.
+#[inline(always)]
+fn moments_fixed<const D: usize>(
+    columns: &[f64],
+    n: usize,
+    r: &[f64],
+) -> (f64, [f64; D], [[f64; D]; D]) {
+    let cols: [&[f64]; D] = std::array::from_fn(|j| &columns[j * n..][..n]);
+    let r = &r[..n];
+    let chunks = n / 4;
+    let mut weight = [0.0; 4];
+    let mut first = [[0.0; 4]; D];
+    for chunk in 0..chunks {
+        for l in 0..4 {
+            let i = 4 * chunk + l;
+            weight[l] += r[i];
+            for j in 0..D {
+                first[j][l] += r[i] * cols[j][i];
+            }
+        }
+    }
+    let mut count = (weight[0] + weight[1]) + (weight[2] + weight[3]);
+    let mut sums: [f64; D] =
+        std::array::from_fn(|j| (first[j][0] + first[j][1]) + (first[j][2] + first[j][3]));
+    for i in 4 * chunks..n {
+        count += r[i];
+        for j in 0..D {
+            sums[j] += r[i] * cols[j][i];
+        }
+    }
+    // As scikit-learn: a tiny floor keeps empty components finite until
+    // they are re-seeded.
+    count += 10.0 * f64::EPSILON;
+    let mean: [f64; D] = std::array::from_fn(|j| sums[j] / count);
+    let mut second = [[[0.0; 4]; D]; D];
+    for chunk in 0..chunks {
+        for l in 0..4 {
+            let i = 4 * chunk + l;
+            let mut diff = [0.0; D];
+            for j in 0..D {
+                diff[j] = cols[j][i] - mean[j];
+            }
+            for a in 0..D {
+                let ra = r[i] * diff[a];
+                for b in a..D {
+                    second[a][b][l] += ra * diff[b];
+                }
+            }
+        }
+    }
+    let mut scatter = [[0.0; D]; D];
+    for a in 0..D {
+        for b in a..D {
+            let lanes = second[a][b];
+            scatter[a][b] = (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
+        }
+    }
+    for i in 4 * chunks..n {
+        for a in 0..D {
+            let ra = r[i] * (cols[a][i] - mean[a]);
+            for b in a..D {
+                scatter[a][b] += ra * (cols[b][i] - mean[b]);
+            }
+        }
+    }
+    (count, mean, scatter)
+}
+
+/// [`moments_fixed`] for `D = 3` as zipped iterations over four points at
+/// a time, which the vectoriser takes.
+#[inline(always)]
+fn moments_3(columns: &[f64], n: usize, r: &[f64]) -> (f64, [f64; 3], [[f64; 3]; 3]) {
+    let (c0, rest) = columns.split_at(n);
+    let (c1, c2) = rest.split_at(n);
+    let (c2, r) = (&c2[..n], &r[..n]);
+    fn quads(v: &[f64]) -> std::slice::ChunksExact<'_, f64> {
+        v.chunks_exact(4)
+    }
+    let sum4 = |l: [f64; 4]| (l[0] + l[1]) + (l[2] + l[3]);
+    let body = n - n % 4;
+    let mut acc = [[0.0; 4]; 4];
+    for (((w, a), b), c) in quads(r).zip(quads(c0)).zip(quads(c1)).zip(quads(c2)) {
+        for l in 0..4 {
+            acc[0][l] += w[l];
+            acc[1][l] += w[l] * a[l];
+            acc[2][l] += w[l] * b[l];
+            acc[3][l] += w[l] * c[l];
+        }
+    }
+    let mut sums = acc.map(sum4);
+    for i in body..n {
+        sums[0] += r[i];
+        sums[1] += r[i] * c0[i];
+        sums[2] += r[i] * c1[i];
+        sums[3] += r[i] * c2[i];
+    }
+    // As scikit-learn: a tiny floor keeps empty components finite until
+    // they are re-seeded.
+    let count = sums[0] + 10.0 * f64::EPSILON;
+    let mean = [sums[1] / count, sums[2] / count, sums[3] / count];
+    // The six distinct entries of the scatter: 00 01 02 11 12 22.
+    let mut acc = [[0.0; 4]; 6];
+    for (((w, a), b), c) in quads(r).zip(quads(c0)).zip(quads(c1)).zip(quads(c2)) {
+        for l in 0..4 {
+            let (d0, d1, d2) = (a[l] - mean[0], b[l] - mean[1], c[l] - mean[2]);
+            let (w0, w1) = (w[l] * d0, w[l] * d1);
+            acc[0][l] += w0 * d0;
+            acc[1][l] += w0 * d1;
+            acc[2][l] += w0 * d2;
+            acc[3][l] += w1 * d1;
+            acc[4][l] += w1 * d2;
+            acc[5][l] += w[l] * d2 * d2;
+        }
+    }
+    let mut e = acc.map(sum4);
+    for i in body..n {
+        let (d0, d1, d2) = (c0[i] - mean[0], c1[i] - mean[1], c2[i] - mean[2]);
+        let (w0, w1) = (r[i] * d0, r[i] * d1);
+        e[0] += w0 * d0;
+        e[1] += w0 * d1;
+        e[2] += w0 * d2;
+        e[3] += w1 * d1;
+        e[4] += w1 * d2;
+        e[5] += r[i] * d2 * d2;
+    }
+    let scatter = [[e[0], e[1], e[2]], [e[1], e[3], e[4]], [e[2], e[4], e[5]]];
+    (count, mean, scatter)
+}
+
+/// A component from its moments.
+fn component_from_moments<const D: usize>(
+    count: f64,
+    n: usize,
+    mean: [f64; D],
+    scatter: [[f64; D]; D],
+    regularization: f64,
+) -> Component {
+    Component {
+        weight: count / n as f64,
+        mean: DVector::from_column_slice(&mean),
+        covariance: DMatrix::from_fn(D, D, |a, b| {
+            scatter[a.min(b)][a.max(b)] / count + if a == b { regularization } else { 0.0 }
+        }),
+    }
+}
+
+/// The E-step: `ln πₖ N(xᵢ) = log_normₖ − ½‖L⁻¹(xᵢ − μₖ)‖²` a component at
+/// a time (`z_r = Σ_{c ≤ r} W[r][c](x_c − μ_c)` over all points at once),
+/// then log-sum-exp per point: the shift (never all-zero responsibilities,
+/// even far from every component), the exps and their sums, the
+/// normalisation. Returns the mean log-likelihood.
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn e_step_kernel(
+    d: usize,
+    n: usize,
+    columns: &[f64],
+    pre: &Precomputed,
+    resp: &mut [f64],
+    s: &mut Scratch,
+) -> f64 {
+    for (c, out) in resp.chunks_exact_mut(n).enumerate() {
+        let mean = &pre.means[c * d..(c + 1) * d];
+        let whitening = &pre.whitening[c * d * d..(c + 1) * d * d];
+        let log_norm = pre.log_norm[c];
+        // One fused pass per component where the dimension is a literal.
+        match d {
+            1 => log_densities_fixed::<1>(columns, n, mean, whitening, log_norm, out),
+            2 => log_densities_fixed::<2>(columns, n, mean, whitening, log_norm, out),
+            3 => log_densities_3(columns, n, mean, whitening, log_norm, out),
+            4 => log_densities_fixed::<4>(columns, n, mean, whitening, log_norm, out),
+            _ => log_densities_any(d, n, columns, mean, whitening, log_norm, out, s),
+        }
+    }
+    let max = &mut s.point_max;
+    max.fill(f64::NEG_INFINITY);
+    for row in resp.chunks_exact(n) {
+        for (m, lp) in max.iter_mut().zip(row) {
+            *m = m.max(*lp);
+        }
+    }
+    let sum = &mut s.point_sum;
+    sum.fill(0.0);
+    for row in resp.chunks_exact_mut(n) {
+        for ((v, m), total) in row.iter_mut().zip(max.iter()).zip(sum.iter_mut()) {
+            let shifted = *v - m;
+            // Below e^-40 ≈ 4e-18 a responsibility cannot change a sum that
+            // holds a 1: exactly 0.
+            let e = if shifted < -40.0 {
+                0.0
+            } else {
+                fastmath::exp(shifted)
+            };
+            *v = e;
+            *total += e;
+        }
+    }
+    for total in sum.iter_mut() {
+        *total = 1.0 / *total;
+    }
+    for row in resp.chunks_exact_mut(n) {
+        for (v, inverse) in row.iter_mut().zip(sum.iter()) {
+            *v *= inverse;
+        }
+    }
+    for ((ll, m), inverse) in s.point_ll.iter_mut().zip(max.iter()).zip(sum.iter()) {
+        // ln(sum) = −ln(1/sum).
+        *ll = m - fastmath::ln(*inverse);
+    }
+    // The sum apart from the loop above, which then vectorises.
+    let ones = [1.0; 4];
+    let total: f64 = s.point_ll.chunks(4).map(|c| dot(c, &ones[..c.len()])).sum();
+    total / n as f64
+}
+
+/// The M-step: weights, means, covariances from `K × N` responsibilities
+/// (two passes, means first: a one-pass Σx² − μ² suffers cancellation at
+/// large coordinates).
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn m_step_kernel(
+    d: usize,
+    n: usize,
+    columns: &[f64],
+    resp: &[f64],
+    regularization: f64,
+    s: &mut Scratch,
+) -> Vec<Component> {
+    let mut components = Vec::with_capacity(resp.len() / n.max(1));
+    for r in resp.chunks_exact(n) {
+        macro_rules! fixed {
+            ($d:literal) => {{
+                let (count, mean, scatter) = moments_fixed::<$d>(columns, n, r);
+                components.push(component_from_moments(
+                    count,
+                    n,
+                    mean,
+                    scatter,
+                    regularization,
+                ));
+                continue;
+            }};
+        }
+        match d {
+            1 => fixed!(1),
+            2 => fixed!(2),
+            3 => {
+                let (count, mean, scatter) = moments_3(columns, n, r);
+                components.push(component_from_moments(
+                    count,
+                    n,
+                    mean,
+                    scatter,
+                    regularization,
+                ));
+                continue;
+            }
+            4 => fixed!(4),
+            _ => {}
+        }
+        // As scikit-learn: a tiny floor keeps empty components finite
+        // until they are re-seeded.
+        let count = r.iter().sum::<f64>() + 10.0 * f64::EPSILON;
+        let mean: Vec<f64> = (0..d)
+            .map(|j| dot(r, &columns[j * n..(j + 1) * n]) / count)
+            .collect();
+        for j in 0..d {
+            let column = &columns[j * n..(j + 1) * n];
+            for (o, x) in s.centred[j * n..(j + 1) * n].iter_mut().zip(column) {
+                *o = x - mean[j];
+            }
+        }
+        let mut covariance = DMatrix::zeros(d, d);
+        for a in 0..d {
+            let ca = &s.centred[a * n..(a + 1) * n];
+            for (o, (x, w)) in s.row.iter_mut().zip(ca.iter().zip(r)) {
+                *o = w * x;
+            }
+            for b in a..d {
+                let v = dot(&s.row, &s.centred[b * n..(b + 1) * n]) / count;
+                covariance[(a, b)] = v;
+                covariance[(b, a)] = v;
+            }
+            covariance[(a, a)] += regularization;
+        }
+        components.push(Component {
+            weight: count / n as f64,
+            mean: DVector::from_vec(mean),
+            covariance,
+        });
+    }
+    components
 }
 
 /// k-means++ seeding (greedy, `2 + ln K` candidates per centre, as

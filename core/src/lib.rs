@@ -15,6 +15,7 @@
 //!   control Lyapunov function), RK4 rollouts.
 //! - [`dtw`]: dynamic time warping, alignment, medoid, DBA.
 //! - [`gmm`]: Gaussian mixtures by EM, BIC.
+//! - [`fastmath`]: branch-free `exp` and `ln` the E-step vectorises.
 //! - [`gmr`]: Gaussian mixture regression (conditional mean and covariance).
 //! - [`hmm`]: Gaussian hidden Markov models: forward, Viterbi, Baum-Welch.
 //! - [`dmp`]: dynamic movement primitives (one demo) and DMP + GMR (several).
@@ -61,6 +62,7 @@ pub mod dmp;
 pub mod ds;
 pub mod dtw;
 pub mod error;
+pub mod fastmath;
 pub mod gmm;
 pub mod gmr;
 pub mod hmm;
