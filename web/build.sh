@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Builds the web studio into web/dist: wasm32 with the size profile, then the
-# pinned wasm-bindgen CLI. Installs the wasm target and the CLI when missing.
+# Builds the web studio into web/dist (SIMD build) and web/dist/scalar (the
+# fallback): wasm32 with the size profile, then the pinned wasm-bindgen CLI. Installs the wasm target and the CLI when missing.
 # Prints the wasm size (raw and gzip).
 set -euo pipefail
 source "$(dirname "$0")/../tests/setup.sh"
@@ -9,14 +9,26 @@ ensure_wasm_target
 ensure_layouts
 ensure_wasm_bindgen_cli
 profile="${LFD_WEB_PROFILE:-web-release}"
-log "building the studio for wasm32 (profile $profile)"
-cargo build -p lfd-studio --bin lfd-studio --target wasm32-unknown-unknown --profile "$profile"
 out="$ROOT/web/dist"
 rm -rf "$out"
-mkdir -p "$out"
+mkdir -p "$out/scalar"
+# Two builds: with wasm SIMD (simd128: every current browser; the hot
+# kernels vectorise) and without, in its own cache (other RUSTFLAGS would
+# rebuild everything each time). The page loads the SIMD build where
+# WebAssembly.validate accepts a SIMD probe, the scalar one elsewhere.
+log "building the studio for wasm32 with simd128 (profile $profile)"
+RUSTFLAGS="-C target-feature=+simd128" \
+  cargo build -p lfd-studio --bin lfd-studio --target wasm32-unknown-unknown --profile "$profile"
 wasm-bindgen --target web --no-typescript --out-dir "$out" \
   "$CARGO_TARGET_DIR/wasm32-unknown-unknown/$profile/lfd-studio.wasm"
+log "building the scalar fallback (profile $profile)"
+CARGO_TARGET_DIR="$CARGO_TARGET_DIR-scalar" \
+  cargo build -p lfd-studio --bin lfd-studio --target wasm32-unknown-unknown --profile "$profile"
+wasm-bindgen --target web --no-typescript --out-dir "$out/scalar" \
+  "$CARGO_TARGET_DIR-scalar/wasm32-unknown-unknown/$profile/lfd-studio.wasm"
 cp web/index.html "$out/"
-raw=$(stat -c %s "$out/lfd-studio_bg.wasm")
-gz=$(gzip -9 -c "$out/lfd-studio_bg.wasm" | wc -c)
-log "wasm: $((raw / 1024)) KiB raw, $((gz / 1024)) KiB gzip → $out"
+for wasm in "$out/lfd-studio_bg.wasm" "$out/scalar/lfd-studio_bg.wasm"; do
+  raw=$(stat -c %s "$wasm")
+  gz=$(gzip -9 -c "$wasm" | wc -c)
+  log "wasm: $((raw / 1024)) KiB raw, $((gz / 1024)) KiB gzip → $wasm"
+done

@@ -164,7 +164,17 @@ test('first start opens the sample session and fits it', async () => {
   // The refit time of the sample in the browser (compare: lfd-studio bench-refit).
   const bench = await page.evaluate(() => window.lfdBenchRefit(30));
   assert.equal(bench.demos, 5);
-  console.log(`browser refit of the sample session: ${JSON.stringify(bench)}`);
+  assert.equal(await page.evaluate(() => window.lfdSimd), true, 'Chromium runs the SIMD build');
+  console.log(`browser refit of the sample session (SIMD build): ${JSON.stringify(bench)}`);
+});
+
+test('the scalar fallback build opens and fits the sample too', async () => {
+  await freshPage('?scalar');
+  const s = await status((s) => s.fitted);
+  assert.equal(s.demos, 5);
+  assert.equal(await page.evaluate(() => window.lfdSimd), false);
+  const bench = await page.evaluate(() => window.lfdBenchRefit(30));
+  console.log(`browser refit of the sample session (scalar build): ${JSON.stringify(bench)}`);
 });
 
 test('draw three strokes: three demos, a GMM fitted, the canvas not blank, timings reported', async () => {
