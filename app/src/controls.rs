@@ -6,6 +6,7 @@
 
 use egui::{Color32, Sense};
 use lfd_core::dtw::Reference;
+use lfd_core::gmm::GmmInit;
 use lfd_core::trajectory::Stroke;
 
 use crate::models::MODELS;
@@ -45,6 +46,15 @@ impl Studio {
                 .logarithmic(true)
                 .text("regularisation"),
         );
+        egui::ComboBox::from_label("EM start")
+            .selected_text(match p.em_start {
+                GmmInit::KMeans => "k-means++",
+                GmmInit::TimeSlices => "time slices",
+            })
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut p.em_start, GmmInit::KMeans, "k-means++");
+                ui.selectable_value(&mut p.em_start, GmmInit::TimeSlices, "time slices");
+            });
         egui::ComboBox::from_label("reference demo")
             .selected_text(match p.reference {
                 Reference::First => "first".to_owned(),

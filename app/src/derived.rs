@@ -458,6 +458,7 @@ impl Derived {
         let fit = GmmParams::new(out.gmm.model.k())
             .regularization(p.regularization)
             .seed(p.seed)
+            .init(p.em_start)
             .record_snapshots(true)
             .fit_rows(&rows)?;
         self.teach = Some(EmTeach {

@@ -59,7 +59,8 @@ pub fn pipeline_params(p: &FitParams, k: usize) -> PipelineParams {
         reference: p.reference,
         gmm: GmmParams::new(k)
             .regularization(p.regularization)
-            .seed(p.seed),
+            .seed(p.seed)
+            .init(p.em_start),
         regression_points: p.resample,
     }
 }

@@ -33,6 +33,7 @@ struct Args {
     shape: String,
     repeats: Option<usize>,
     peers: bool,
+    init_table: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -42,6 +43,7 @@ fn parse_args() -> Result<Args, String> {
         shape: "Angle".into(),
         repeats: None,
         peers: false,
+        init_table: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
@@ -49,6 +51,7 @@ fn parse_args() -> Result<Args, String> {
         match a.as_str() {
             "--json" => args.json = true,
             "--peers" => args.peers = true,
+            "--init-table" => args.init_table = true,
             "--points" => {
                 let p = value("--points")?;
                 args.points = vec![p
@@ -477,6 +480,9 @@ fn main() {
 fn run() -> Result<(), String> {
     let args = parse_args()?;
     let dir = lasa_dir()?;
+    if args.init_table {
+        return init_table(&dir).map_err(|e| e.to_string());
+    }
     let shape = lfd_core::lasa::load_shape(&dir, &args.shape).map_err(|e| e.to_string())?;
     let demos = shape.strokes().map_err(|e| e.to_string())?;
     for &points in &args.points {
@@ -534,5 +540,51 @@ fn run() -> Result<(), String> {
         }
     }
     bench_policies(args.repeats.unwrap_or(5).min(20)).map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// EM's start compared on every LASA shape as the live refit sees it (7
+/// demos resampled to 200, DTW-aligned to the first with band 20, K = 6,
+/// tolerance 1e-3): the final mean log-likelihood and EM iterations from
+/// k-means++ and from K equal time slices. Prints a Markdown table.
+fn init_table(dir: &Path) -> Result<(), lfd_core::Error> {
+    use lfd_core::gmm::GmmInit;
+    let params = PipelineParams::default();
+    println!("| shape | ll k-means++ | iters | ll time slices | iters | Δll |");
+    println!("|---|---|---|---|---|---|");
+    let (mut better, mut fewer, mut total_k, mut total_t) = (0, 0, 0, 0);
+    let (mut sum_dll, mut count) = (0.0, 0);
+    for name in lfd_core::lasa::SHAPE_NAMES {
+        let shape = lfd_core::lasa::load_shape(dir, name)?;
+        let demos: Vec<Stroke> = shape
+            .strokes()?
+            .iter()
+            .map(|d| d.resample_time(200))
+            .collect::<Result<_, _>>()?;
+        let alignment = align(&demos, params.reference, &params.dtw)?;
+        let rows = time_position_rows(&alignment.aligned)?;
+        let gmm = lfd_core::gmm::GmmParams::new(6);
+        let by_kmeans = gmm.clone().init(GmmInit::KMeans).fit(&rows, 3)?;
+        let by_time = gmm.init(GmmInit::TimeSlices).fit(&rows, 3)?;
+        let dll = by_time.log_likelihood - by_kmeans.log_likelihood;
+        better += usize::from(dll >= -1e-9);
+        fewer += usize::from(by_time.iterations <= by_kmeans.iterations);
+        total_k += by_kmeans.iterations;
+        total_t += by_time.iterations;
+        sum_dll += dll;
+        count += 1;
+        println!(
+            "| {name} | {:.4} | {} | {:.4} | {} | {:+.4} |",
+            by_kmeans.log_likelihood,
+            by_kmeans.iterations,
+            by_time.log_likelihood,
+            by_time.iterations,
+            dll
+        );
+    }
+    println!(
+        "\ntime slices: log-likelihood ≥ k-means++'s on {better}/{count} shapes (mean Δ {:+.4}), iterations ≤ on {fewer}/{count}; iterations in all {total_t} vs {total_k}",
+        sum_dll / count as f64
+    );
     Ok(())
 }

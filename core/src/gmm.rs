@@ -47,6 +47,21 @@ pub struct GmmParams {
     pub kmeans_iterations: usize,
     /// Keep the model after every iteration (for stepping through EM).
     pub record_snapshots: bool,
+    /// How EM starts (files from before this option start by k-means).
+    #[serde(default)]
+    pub init: GmmInit,
+}
+
+/// The start of EM.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GmmInit {
+    /// k-means++ seeding, then Lloyd's k-means (scikit-learn's default).
+    #[default]
+    KMeans,
+    /// K equal slices of the first dimension (time, for trajectories), each
+    /// slice's points one component's (pbdlib's `init_GMM_timeBased`).
+    TimeSlices,
 }
 
 impl Default for GmmParams {
@@ -67,7 +82,13 @@ impl GmmParams {
             seed: 0,
             kmeans_iterations: 300,
             record_snapshots: false,
+            init: GmmInit::KMeans,
         }
+    }
+
+    pub fn init(mut self, init: GmmInit) -> Self {
+        self.init = init;
+        self
     }
 
     pub fn tolerance(mut self, tolerance: f64) -> Self {
@@ -133,12 +154,18 @@ impl GmmParams {
         self.fit_warm(rows, rows.dim(), initial)
     }
 
-    /// Fits a GMM to flat `(N × dim)` data from a k-means++ / k-means start.
+    /// Fits a GMM to flat `(N × dim)` data from the start [`Self::init`]
+    /// names.
     pub fn fit(&self, data: &[f64], dim: usize) -> Result<GmmFit> {
         self.check()?;
         let n = check_data(data, dim, self.k)?;
-        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(self.seed);
-        let labels = kmeans(data, dim, self.k, self.kmeans_iterations, &mut rng);
+        let labels = match self.init {
+            GmmInit::KMeans => {
+                let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(self.seed);
+                kmeans(data, dim, self.k, self.kmeans_iterations, &mut rng)
+            }
+            GmmInit::TimeSlices => time_slices(data, dim, self.k),
+        };
         // Responsibilities are component-major (`K × N`).
         let mut resp = vec![0.0; n * self.k];
         for (i, &label) in labels.iter().enumerate() {
@@ -1087,6 +1114,28 @@ fn m_step_kernel(
         });
     }
     components
+}
+
+/// The label of each point: which of `k` equal slices of the first
+/// dimension's range holds it.
+fn time_slices(data: &[f64], dim: usize, k: usize) -> Vec<usize> {
+    let (lo, hi) = data
+        .iter()
+        .step_by(dim)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| {
+            (lo.min(*t), hi.max(*t))
+        });
+    let span = hi - lo;
+    data.iter()
+        .step_by(dim)
+        .map(|t| {
+            if span > 0.0 {
+                (((t - lo) / span * k as f64) as usize).min(k - 1)
+            } else {
+                0
+            }
+        })
+        .collect()
 }
 
 /// k-means++ seeding (greedy, `2 + ln K` candidates per centre, as

@@ -156,3 +156,37 @@ fn serde_round_trip_and_validation() {
     let err = serde_json::from_value::<lfd_core::gmm::Gmm>(bad).unwrap_err();
     assert!(err.to_string().contains("positive definite"), "{err}");
 }
+
+#[test]
+fn time_slices_start_em_at_each_slice_s_mean() {
+    use lfd_core::gmm::GmmInit;
+    // 300 points on t ∈ [0, 1] (x = sin 4t): K = 3 slices of 100 points.
+    let data: Vec<f64> = (0..300)
+        .flat_map(|i| {
+            let t = f64::from(i) / 299.0;
+            [t, (4.0 * t).sin()]
+        })
+        .collect();
+    let fit = GmmParams::new(3)
+        .init(GmmInit::TimeSlices)
+        .record_snapshots(true)
+        .fit(&data, 2)
+        .unwrap();
+    let start = &fit.snapshots[0];
+    for (c, component) in start.components().iter().enumerate() {
+        let slice: Vec<&[f64]> = data
+            .chunks_exact(2)
+            .filter(|p| ((p[0] * 3.0) as usize).min(2) == c)
+            .collect();
+        let mean_t = slice.iter().map(|p| p[0]).sum::<f64>() / slice.len() as f64;
+        assert!((component.mean[0] - mean_t).abs() < 1e-12);
+        assert!((component.weight - slice.len() as f64 / 300.0).abs() < 1e-12);
+    }
+    assert!(fit.log_likelihood.is_finite());
+    // Parameters saved before the option existed start by k-means.
+    let old: GmmParams = serde_json::from_str(
+        r#"{"k":3,"tolerance":0.001,"max_iterations":100,"regularization":1e-6,"seed":0,"kmeans_iterations":300,"record_snapshots":false}"#,
+    )
+    .unwrap();
+    assert_eq!(old.init, GmmInit::KMeans);
+}

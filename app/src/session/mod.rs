@@ -107,6 +107,9 @@ pub struct FitParams {
     /// Added to every covariance diagonal.
     pub regularization: f64,
     pub seed: u64,
+    /// How EM starts: k-means++ (the default: on LASA it reaches the same
+    /// or better log-likelihood more often) or equal time slices.
+    pub em_start: lfd_core::gmm::GmmInit,
 }
 
 impl Default for FitParams {
@@ -120,6 +123,7 @@ impl Default for FitParams {
             resample: 100,
             regularization: 1e-3,
             seed: 0,
+            em_start: lfd_core::gmm::GmmInit::KMeans,
         }
     }
 }
