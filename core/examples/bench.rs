@@ -109,7 +109,21 @@ struct StageResult {
     stage: &'static str,
     median_s: f64,
     iters: Option<usize>,
+    /// The arithmetic the stage must do: floating-point operations, and
+    /// (DTW) the cells of the cost matrices.
+    work: Option<Work>,
 }
+
+#[derive(Clone, Copy)]
+struct Work {
+    flops: f64,
+    cells: Option<f64>,
+}
+
+/// The rate the floors assume: two 4-lane f64 operations per cycle at
+/// 3 GHz (24 GFLOP/s), one core's AVX2 peak without FMA — a floor no
+/// real kernel reaches (loads, stores, dependencies), not a target.
+const FLOOR_FLOPS_PER_S: f64 = 24e9;
 
 /// The policy stages (issue 13): each learner fitted on 5 000 teacher
 /// pairs, a 1 000-step rollout of the LWR policy, one DAgger iteration with
@@ -242,6 +256,64 @@ fn bench_points(
     let warm_s = stage(&mut || params.gmm.fit_warm(&rows, 3, &fit.model).map(drop))?;
     let gmr_s = stage(&mut || gmr.predict_many(&queries).map(drop))?;
     let total_s = stage(&mut || refit(demos, &params, None, &clock).map(drop))?;
+    // The studio on a pen move: the last demo has grown by 5 raw samples
+    // since the last refit, whose model warm-starts this one.
+    let mut before_move = demos.to_vec();
+    if let Some(last) = before_move.last_mut() {
+        let keep = last.len().saturating_sub(5).max(2);
+        *last = Stroke::new(
+            last.dim(),
+            last.times()[..keep].to_vec(),
+            last.positions()[..keep * last.dim()].to_vec(),
+        )?;
+    }
+    let previous = refit(&before_move, &params, None, &clock)?.gmm.model;
+    let live_iterations = refit(demos, &params, Some(&previous), &clock)?
+        .gmm
+        .iterations;
+    let live_s = stage(&mut || refit(demos, &params, Some(&previous), &clock).map(drop))?;
+    // The work (flops) of each stage, counted from the algorithms:
+    // EM per point and component per iteration — E-step d² + 2d (centre,
+    // whiten, square) + 32 (the exp's reduction and polynomial) + 5 (shift,
+    // sum, normalise), M-step 2(1 + d) (weights, means) + d + 3·d(d+1)/2
+    // (centre, scatter) — plus the final E-step; DTW 9 per cell of the
+    // band (distance 3d − 1, sqrt, min of 3, add) over the 6 alignments;
+    // GMR per query and component 12 + 32 (density and exp) + 6 (means and
+    // covariance of the 2 outputs); DMP per sample and basis 32 (the
+    // activation's exp) + 8 (the weighted fit of 2 dimensions) for the fit,
+    // 32 + 4 + 10 per step and basis for the rollout.
+    let d = 3.0;
+    let n_points = rows.len() as f64;
+    let k = 6.0;
+    let e_step = n_points * k * (d * d + 2.0 * d + 37.0);
+    let m_step = n_points * k * (2.0 * (1.0 + d) + d + 3.0 * d * (d + 1.0) / 2.0);
+    let em_work = |iterations: usize| Work {
+        flops: iterations as f64 * (e_step + m_step) + e_step,
+        cells: None,
+    };
+    let band = params.dtw.band.unwrap_or(points) as f64;
+    let cells =
+        (resampled.len() - 1) as f64 * points as f64 * (2.0 * band + 1.0).min(points as f64);
+    let dtw_work = Work {
+        flops: 9.0 * cells,
+        cells: Some(cells),
+    };
+    let gmr_work = Work {
+        flops: points as f64 * k * 50.0,
+        cells: None,
+    };
+    let total_work = Work {
+        flops: dtw_work.flops + em_work(fit.iterations).flops + gmr_work.flops,
+        cells: Some(cells),
+    };
+    let live_work = Work {
+        flops: dtw_work.flops + em_work(live_iterations).flops + gmr_work.flops,
+        cells: Some(cells),
+    };
+    let dmp_work = Work {
+        flops: points as f64 * 30.0 * (40.0 + 46.0),
+        cells: None,
+    };
     // Movement primitives on the same resampled demos.
     let dmp_params = DmpParams::new(30);
     // P samples over one τ, as the movement_primitives peer rolls out.
@@ -356,81 +428,103 @@ fn bench_points(
             stage: "lpv_ds_fit",
             median_s: lpv_s,
             iters: None,
+            work: None,
         },
         StageResult {
             stage: "seds_fit",
             median_s: seds_s,
             iters: None,
+            work: None,
         },
         StageResult {
             stage: "keyframes_fit",
             median_s: keyframes_s,
             iters: None,
+            work: None,
         },
         StageResult {
             stage: "segment",
             median_s: segment_s,
             iters: None,
+            work: None,
         },
         StageResult {
             stage: "hmm_fit",
             median_s: hmm_s,
             iters: None,
+            work: None,
         },
         StageResult {
             stage: "learn_library",
             median_s: learn_s,
             iters: None,
+            work: None,
         },
         StageResult {
             stage: "recognise",
             median_s: recognise_s,
             iters: None,
+            work: None,
         },
         StageResult {
             stage: "compose",
             median_s: compose_s,
             iters: None,
+            work: None,
         },
         StageResult {
             stage: "arm_ik",
             median_s: ik_s,
             iters: Some(ik_iterations),
+            work: None,
         },
         StageResult {
             stage: "dtw_align",
             median_s: dtw_s,
             iters: None,
+            work: Some(dtw_work),
         },
         StageResult {
             stage: "gmm_em",
             median_s: gmm_s,
             iters: Some(fit.iterations),
+            work: Some(em_work(fit.iterations)),
         },
         StageResult {
             stage: "gmm_em_warm",
             median_s: warm_s,
             iters: Some(warm.iterations),
+            work: Some(em_work(warm.iterations)),
         },
         StageResult {
             stage: "gmr",
             median_s: gmr_s,
             iters: None,
+            work: Some(gmr_work),
         },
         StageResult {
             stage: "total",
             median_s: total_s,
             iters: Some(fit.iterations),
+            work: Some(total_work),
+        },
+        StageResult {
+            stage: "refit_live",
+            median_s: live_s,
+            iters: Some(live_iterations),
+            work: Some(live_work),
         },
         StageResult {
             stage: "dmp",
             median_s: dmp_s,
             iters: None,
+            work: Some(dmp_work),
         },
         StageResult {
             stage: "promp",
             median_s: promp_s,
             iters: None,
+            work: None,
         },
     ])
 }
@@ -522,6 +616,15 @@ fn run() -> Result<(), String> {
                     }
                 }
             }
+            if let Some(work) = r.work {
+                line["flops"] = json!(work.flops);
+                line["gflop_per_s"] = json!(work.flops / r.median_s / 1e9);
+                line["floor_s"] = json!(work.flops / FLOOR_FLOPS_PER_S);
+                if let Some(cells) = work.cells {
+                    line["cells"] = json!(cells);
+                    line["ns_per_cell"] = json!(r.median_s * 1e9 / cells);
+                }
+            }
             if args.json {
                 println!("{line}");
             } else {
@@ -531,8 +634,24 @@ fn run() -> Result<(), String> {
                     .map(|r| format!("  peer ×{r:.1}"))
                     .unwrap_or_default();
                 let iters = r.iters.map(|i| format!("  {i} iters")).unwrap_or_default();
+                let floor = r
+                    .work
+                    .map(|w| {
+                        let cells = w
+                            .cells
+                            .filter(|_| r.stage == "dtw_align")
+                            .map(|c| format!(", {:.1} ns/cell", r.median_s * 1e9 / c))
+                            .unwrap_or_default();
+                        format!(
+                            "  [{:.2} MFLOP, {:.2} GFLOP/s, floor {:.3} ms{cells}]",
+                            w.flops / 1e6,
+                            w.flops / r.median_s / 1e9,
+                            w.flops / FLOOR_FLOPS_PER_S * 1e3
+                        )
+                    })
+                    .unwrap_or_default();
                 println!(
-                    "P={points:5} {:12} {:10.3} ms{iters}{ratio}",
+                    "P={points:5} {:12} {:10.3} ms{iters}{ratio}{floor}",
                     r.stage,
                     r.median_s * 1e3
                 );
