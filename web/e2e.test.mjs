@@ -437,3 +437,57 @@ test('the Policies mode: draw a road, drive it with the pointer, clone, roll out
   assert.equal(bench.pairs, 5000);
   console.log(`policy benchmark in the browser: ${JSON.stringify(bench)}`);
 });
+
+/** Frame intervals (ms) recorded by requestAnimationFrame while `act` runs. */
+async function frameTimes(act) {
+  await page.evaluate(() => {
+    window.lfdFrames = [];
+    window.lfdFramesOn = true;
+    const tick = (t) => { window.lfdFrames.push(t); if (window.lfdFramesOn) requestAnimationFrame(tick); };
+    requestAnimationFrame(tick);
+  });
+  await act();
+  const stamps = await page.evaluate(() => { window.lfdFramesOn = false; return window.lfdFrames; });
+  const gaps = stamps.slice(1).map((t, i) => t - stamps[i]).sort((a, b) => a - b);
+  const q = (p) => gaps[Math.min(gaps.length - 1, Math.floor(p * gaps.length))];
+  return { frames: gaps.length, p50: q(0.5), p95: q(0.95), max: gaps[gaps.length - 1], over33: gaps.filter((g) => g > 33).length };
+}
+
+test('frame times while drawing, dragging a DMP goal and opening the arm; the first frame', async () => {
+  await freshPage();
+  await status((s) => s.fitted);
+  const first = await page.evaluate(() => window.lfdFirstFrameMs);
+  assert.ok(Number.isFinite(first), 'the page records its first frame');
+  console.log(`first frame ${first.toFixed(0)} ms after navigation (fresh profile, local server)`);
+  const drawing = await frameTimes(async () => {
+    const pts = wave(60);
+    await page.mouse.move(pts[0][0], pts[0][1]);
+    await page.mouse.down();
+    for (let i = 1; i <= 40; i++) {
+      const s = i / 40;
+      await page.mouse.move(340 + 300 * s, 310 - 70 * Math.sin(2 * Math.PI * s));
+      await new Promise((r) => setTimeout(r, 16));
+    }
+    await page.mouse.up();
+    await status((s) => s.demos === 6);
+  });
+  await page.keyboard.press('2');
+  let s = await status((s) => s.model === 'DMP' && s.view === 'model' && s.goal_screen);
+  const [gx, gy] = s.goal_screen;
+  const dragging = await frameTimes(async () => {
+    await page.mouse.move(gx, gy);
+    await page.mouse.down();
+    for (let k = 1; k <= 30; k++) {
+      await page.mouse.move(gx - 2 * k, gy + 2 * k);
+      await new Promise((r) => setTimeout(r, 16));
+    }
+    await page.mouse.up();
+  });
+  const arm = await frameTimes(async () => {
+    await page.keyboard.press('a');
+    await status((s) => s.view === 'arm' && s.arm && s.arm.duration > 0);
+    await new Promise((r) => setTimeout(r, 300));
+  });
+  console.log(`frame intervals (ms): drawing ${JSON.stringify(drawing)}; DMP goal drag ${JSON.stringify(dragging)}; arm view ${JSON.stringify(arm)}`);
+  assert.ok(drawing.frames > 10 && dragging.frames > 10 && arm.frames > 2);
+});
