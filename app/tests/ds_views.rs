@@ -146,12 +146,14 @@ fn seds_can_be_shown_instead_and_converges_too() {
     assert_eq!(status.method, DsMethod::Seds);
     assert!(status.streamlines > 100);
     click(&mut h, Pos2::new(480.0, 580.0));
-    let done = run_rollout(&mut h, 600);
+    let done = run_rollout(&mut h, 3000);
     let extent = h.state().content().extent();
     let r = done.rollout.as_ref().unwrap();
     // Within 1 % of the extent: SEDS is slow near x* (the demos slow to a
     // stop there, and each component is one linear system through x*), so
-    // the last 0.2 % takes it far longer than LPV-DS.
+    // the last 0.2 % takes it far longer than LPV-DS — up to 3 000 frames
+    // (its fit, finite-difference L-BFGS, moves with the EM start's last
+    // ulp; the bound does not).
     assert!(
         done.distance_to_attractor.unwrap() <= 1e-2 * extent,
         "{:?} after {} steps, done {}",
