@@ -27,6 +27,10 @@ CARGO_TARGET_DIR="$CARGO_TARGET_DIR-scalar" \
 wasm-bindgen --target web --no-typescript --out-dir "$out/scalar" \
   "$CARGO_TARGET_DIR-scalar/wasm32-unknown-unknown/$profile/lfd-studio.wasm"
 cp web/index.html "$out/"
+# Precompressed twins: serve.py sends them to browsers that accept gzip.
+for f in "$out"/lfd-studio_bg.wasm "$out"/lfd-studio.js "$out"/scalar/lfd-studio_bg.wasm "$out"/scalar/lfd-studio.js; do
+  gzip -9 -k -f "$f"
+done
 for wasm in "$out/lfd-studio_bg.wasm" "$out/scalar/lfd-studio_bg.wasm"; do
   raw=$(stat -c %s "$wasm")
   gz=$(gzip -9 -c "$wasm" | wc -c)

@@ -132,7 +132,7 @@ const contexts = [], profileDirs = [];
 before(async () => {
   const port = await freePort();
   baseUrl = `http://127.0.0.1:${port}/`;
-  server = spawn('python3', ['-m', 'http.server', '--bind', '127.0.0.1', '--directory', dist, String(port)], { stdio: 'ignore' });
+  server = spawn('python3', [join(dirname(fileURLToPath(import.meta.url)), 'serve.py'), dist, String(port)], { stdio: 'ignore' });
   await waitForServer(baseUrl);
 });
 
@@ -454,11 +454,15 @@ async function frameTimes(act) {
 }
 
 test('frame times while drawing, dragging a DMP goal and opening the arm; the first frame', async () => {
-  await freshPage();
+  page = await launch();
+  const encodings = new Map();
+  page.on('response', (r) => { if (r.url().endsWith('.wasm')) encodings.set(r.url(), r.headers()['content-encoding']); });
+  await page.goto(baseUrl);
   await status((s) => s.fitted);
   const first = await page.evaluate(() => window.lfdFirstFrameMs);
   assert.ok(Number.isFinite(first), 'the page records its first frame');
-  console.log(`first frame ${first.toFixed(0)} ms after navigation (fresh profile, local server)`);
+  console.log(`first frame ${first.toFixed(0)} ms after navigation (fresh profile, local server, wasm served gzip-precompressed)`);
+  assert.deepEqual([...encodings.values()], ['gzip'], `the wasm came precompressed: ${JSON.stringify([...encodings])}`);
   const drawing = await frameTimes(async () => {
     const pts = wave(60);
     await page.mouse.move(pts[0][0], pts[0][1]);

@@ -7,4 +7,4 @@ port="${1:-${PORT:-8080}}"
 "$here/build.sh"
 echo
 echo "lfd-studio is served at  http://127.0.0.1:$port/   (Ctrl+C stops it)"
-exec python3 -m http.server --bind 127.0.0.1 --directory "$here/dist" "$port"
+exec python3 "$here/serve.py" "$here/dist" "$port"
