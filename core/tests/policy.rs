@@ -188,39 +188,28 @@ fn the_mlp_gradient_matches_finite_differences_and_it_fits_a_sine() {
         .collect();
     let actions: Vec<f64> = states.iter().map(|s| s[0].sin()).collect();
     let data = PolicyData::new(states.clone(), actions.clone()).unwrap();
-    let policy = Learner::Mlp {
-        hidden: vec![16],
-        epochs: 2000,
-        rate: 0.02,
-        batch: usize::MAX,
-    }
-    .fit(&data, 1)
-    .unwrap();
-    let rms = (states
-        .iter()
-        .zip(&actions)
-        .map(|(s, a)| (policy.predict(s).action - a).powi(2))
-        .sum::<f64>()
-        / 100.0)
-        .sqrt();
+    let rms_of = |epochs: usize, batch: usize| {
+        let policy = Learner::Mlp {
+            hidden: vec![16],
+            epochs,
+            rate: 0.02,
+            batch,
+        }
+        .fit(&data, 1)
+        .unwrap();
+        (states
+            .iter()
+            .zip(&actions)
+            .map(|(s, a)| (policy.predict(s).action - a).powi(2))
+            .sum::<f64>()
+            / 100.0)
+            .sqrt()
+    };
+    let rms = rms_of(2000, usize::MAX);
     assert!(rms < 0.05, "MLP RMS {rms}");
     // Mini-batch Adam, 16 pairs a step (7 steps an epoch), reaches the
     // same bound in 300 epochs.
-    let policy = Learner::Mlp {
-        hidden: vec![16],
-        epochs: 300,
-        rate: 0.02,
-        batch: 16,
-    }
-    .fit(&data, 1)
-    .unwrap();
-    let rms = (states
-        .iter()
-        .zip(&actions)
-        .map(|(s, a)| (policy.predict(s).action - a).powi(2))
-        .sum::<f64>()
-        / 100.0)
-        .sqrt();
+    let rms = rms_of(300, 16);
     assert!(rms < 0.05, "mini-batch MLP RMS {rms}");
     let zero_batch = Learner::Mlp {
         hidden: vec![16],

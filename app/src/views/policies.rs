@@ -228,31 +228,19 @@ pub fn restore_policy(studio: &mut Studio, saved: Option<SavedPolicy>) {
 /// Rolls the learner out alone for a lap and records the measures.
 pub fn roll_out(studio: &mut Studio, method: &'static str) {
     let task = studio.doc.content().policies.task();
-    let teacher = studio.doc.content().policies.teacher.clone();
-    let labels = studio.doc.content().policies.training_data().len();
     let Some(driver) = fitted(studio).cloned() else {
         studio.ui.notice = Some(Notice::error("demonstrate first: the learner has no pairs"));
         return;
     };
-    let drive = task.roll_out(&driver, task.lap_steps());
-    let teacher = if teacher.is_empty() {
-        studio.doc.content().policies.training_data()
-    } else {
-        teacher
-    };
-    let metrics = task.metrics(&drive, &driver, &teacher);
-    studio.ui.policies.compared.push(Compared {
-        method,
-        labels,
-        metrics,
+    record_lap(studio, method, &|_, x| {
+        let (u, p) = driver.act(&task, x);
+        (u, p.confidence)
     });
-    studio.ui.policies.rollout = Some((drive, metrics));
 }
 
 /// The scripted expert drives a lap (its pairs become teacher data).
 pub fn expert_lap(studio: &mut Studio) {
     let task = studio.doc.content().policies.task();
-    let seed = studio.doc.content().policies.teacher.len() as u64;
     let drive = task.drive(task.start(0.0), task.lap_steps(), |_, pose, _| {
         (task.expert_action(pose), Who::Expert, 1.0)
     });
@@ -264,7 +252,6 @@ pub fn expert_lap(studio: &mut Studio) {
             c.policies.teacher_poses.push(*pose);
         }
     });
-    let _ = seed;
 }
 
 /// One DAgger iteration with the scripted expert labelling: the fitted
@@ -386,8 +373,13 @@ fn record_lap(studio: &mut Studio, method: &'static str, act: &LapPolicy<'_>) {
     let policies = &studio.doc.content().policies;
     let task = policies.task();
     let labels = policies.training_data().len();
-    let teacher = policies.teacher.clone();
-    let teacher_poses = policies.teacher_poses.clone();
+    // The error on the teacher's states: on all pairs when only labelled
+    // ones exist.
+    let (teacher, teacher_poses) = if policies.teacher.is_empty() {
+        (policies.training_data(), Vec::new())
+    } else {
+        (policies.teacher.clone(), policies.teacher_poses.clone())
+    };
     let drive = task.drive(task.start(0.0), task.lap_steps(), |_, pose, x| {
         let (u, c) = act(Some(pose), x);
         (u, Who::Learner, c)
