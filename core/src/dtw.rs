@@ -13,6 +13,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ensure_finite, Error, Result};
+use multiversion::multiversion;
+
 use crate::trajectory::Stroke;
 
 /// How local costs are accumulated along the warping path.
@@ -124,6 +126,116 @@ fn min(a: f64, b: f64) -> f64 {
     }
 }
 
+/// Per row of an `n × m` grid: first column, last column (inclusive) and the
+/// row's offset into contiguous storage; and the number of cells in all.
+fn band_rows(n: usize, m: usize, band: Option<usize>) -> (Vec<(usize, usize, usize)>, usize) {
+    let mut rows = Vec::with_capacity(n);
+    let mut offset = 0;
+    for i in 0..n {
+        let (lo, hi) = match band {
+            Some(r) => (i.saturating_sub(r), (i + r).min(m - 1)),
+            None => (0, m - 1),
+        };
+        rows.push((lo, hi, offset));
+        offset += hi - lo + 1;
+    }
+    (rows, offset)
+}
+
+/// What the DP accumulates: one cost, or one cost per lane of
+/// [`dtw_to_many`]'s side-by-side alignments.
+trait Accumulated: Copy {
+    const INFINITY: Self;
+    const ZERO: Self;
+    fn plus(self, other: Self) -> Self;
+    fn least(self, other: Self) -> Self;
+}
+
+impl Accumulated for f64 {
+    const INFINITY: Self = f64::INFINITY;
+    const ZERO: Self = 0.0;
+    #[inline(always)]
+    fn plus(self, other: Self) -> Self {
+        self + other
+    }
+    #[inline(always)]
+    fn least(self, other: Self) -> Self {
+        min(self, other)
+    }
+}
+
+impl<const N: usize> Accumulated for [f64; N] {
+    const INFINITY: Self = [f64::INFINITY; N];
+    const ZERO: Self = [0.0; N];
+    #[inline(always)]
+    fn plus(self, other: Self) -> Self {
+        std::array::from_fn(|l| self[l] + other[l])
+    }
+    #[inline(always)]
+    fn least(self, other: Self) -> Self {
+        std::array::from_fn(|l| min(self[l], other[l]))
+    }
+}
+
+/// Fills a banded grid laid out by [`band_rows`], appending row by row to
+/// `acc`: `D(i,j) = c(i,j) + min(D(i−1,j−1), D(i−1,j), D(i,j−1))`.
+///
+/// `local_row(i, lo, hi, row)` first writes the row's local costs into the
+/// row itself (where they vectorise), which the recursion then accumulates in
+/// place. Band rows only move right by at most one column per row, so inside
+/// a row only the first cell can miss its diagonal and only the last its
+/// upper neighbour: the loop between them needs no bounds tests.
+#[inline(always)]
+fn fill_rows<V: Accumulated>(
+    rows: &[(usize, usize, usize)],
+    acc: &mut Vec<V>,
+    local_row: impl Fn(usize, usize, usize, &mut [V]),
+) {
+    acc.clear();
+    for i in 0..rows.len() {
+        let (lo, hi, off) = rows[i];
+        acc.resize(off + hi - lo + 1, V::ZERO);
+        let (before, row) = acc.split_at_mut(off);
+        local_row(i, lo, hi, row);
+        if i == 0 {
+            let mut left = V::ZERO;
+            for cell in row.iter_mut() {
+                left = left.plus(*cell);
+                *cell = left;
+            }
+            continue;
+        }
+        let (plo, phi, poff) = rows[i - 1];
+        let prev = &before[poff..=poff + phi - plo];
+        // First cell: up is prev[lo − plo]; the diagonal exists when lo > plo.
+        let up = if lo <= phi {
+            prev[lo - plo]
+        } else {
+            V::INFINITY
+        };
+        let diag = if lo > plo {
+            prev[lo - 1 - plo]
+        } else {
+            V::INFINITY
+        };
+        let mut left = row[0].plus(up.least(diag));
+        row[0] = left;
+        // Cells with both neighbours in the previous row.
+        let inner_end = hi.min(phi);
+        for j in lo + 1..=inner_end {
+            let up = prev[j - plo];
+            let diag = prev[j - 1 - plo];
+            left = row[j - lo].plus(up.least(diag).least(left));
+            row[j - lo] = left;
+        }
+        // A last cell beyond the previous row has only diagonal and left.
+        if hi > phi && hi > lo {
+            let diag = prev[hi - 1 - plo];
+            row[hi - lo] = row[hi - lo].plus(diag.least(left));
+        }
+    }
+}
+
 /// The cells of each row inside the band, stored contiguously.
 struct BandedGrid {
     cols: usize,
@@ -134,20 +246,11 @@ struct BandedGrid {
 
 impl BandedGrid {
     fn new(n: usize, m: usize, band: Option<usize>) -> Self {
-        let mut rows = Vec::with_capacity(n);
-        let mut offset = 0;
-        for i in 0..n {
-            let (lo, hi) = match band {
-                Some(r) => (i.saturating_sub(r), (i + r).min(m - 1)),
-                None => (0, m - 1),
-            };
-            rows.push((lo, hi, offset));
-            offset += hi - lo + 1;
-        }
+        let (rows, cells) = band_rows(n, m, band);
         Self {
             cols: m,
             rows,
-            acc: vec![f64::INFINITY; offset],
+            acc: Vec::with_capacity(cells),
         }
     }
 
@@ -161,86 +264,13 @@ impl BandedGrid {
         }
     }
 
-    /// Fills the grid: `D(i,j) = c(i,j) + min(D(i−1,j−1), D(i−1,j), D(i,j−1))`.
-    ///
-    /// Band rows only move right by at most one column per row, so inside a
-    /// row only the first cell can miss its diagonal and only the last its
-    /// upper neighbour: the loop between them needs no bounds tests. Local
-    /// costs of a row are computed first, into `costs`, where they vectorise.
-    fn fill(
-        &mut self,
-        costs: &mut Vec<f64>,
-        local_row: impl Fn(usize, usize, usize, &mut Vec<f64>),
-    ) {
-        for i in 0..self.rows.len() {
-            let (lo, hi, off) = self.rows[i];
-            costs.clear();
-            local_row(i, lo, hi, costs);
-            if i == 0 {
-                let mut left = 0.0;
-                for (cell, c) in self.acc[off..=off + hi - lo].iter_mut().zip(costs.iter()) {
-                    left += c;
-                    *cell = left;
-                }
-                continue;
-            }
-            let (plo, phi, poff) = self.rows[i - 1];
-            let (before, current) = self.acc.split_at_mut(off);
-            let prev = &before[poff..=poff + phi - plo];
-            let row = &mut current[..=hi - lo];
-            // First cell: up is prev[lo − plo]; the diagonal exists when lo > plo.
-            let up = if lo <= phi {
-                prev[lo - plo]
-            } else {
-                f64::INFINITY
-            };
-            let diag = if lo > plo {
-                prev[lo - 1 - plo]
-            } else {
-                f64::INFINITY
-            };
-            let mut left = costs[0] + min(up, diag);
-            row[0] = left;
-            // Cells with both neighbours in the previous row.
-            let inner_end = hi.min(phi);
-            for j in lo + 1..=inner_end {
-                let up = prev[j - plo];
-                let diag = prev[j - 1 - plo];
-                left = costs[j - lo] + min(min(up, diag), left);
-                row[j - lo] = left;
-            }
-            // A last cell beyond the previous row has only diagonal and left.
-            if hi > phi && hi > lo {
-                let diag = prev[hi - 1 - plo];
-                row[hi - lo] = costs[hi - lo] + min(diag, left);
-            }
-        }
+    /// Fills the grid with local costs from `local_row` (see [`fill_rows`]).
+    fn fill(&mut self, local_row: impl Fn(usize, usize, usize, &mut [f64])) {
+        fill_rows(&self.rows, &mut self.acc, local_row);
     }
 
     fn path(&self) -> Vec<(usize, usize)> {
-        let (mut i, mut j) = (self.rows.len() - 1, self.cols - 1);
-        let mut path = vec![(i, j)];
-        while i > 0 || j > 0 {
-            (i, j) = if i == 0 {
-                (0, j - 1)
-            } else if j == 0 {
-                (i - 1, 0)
-            } else {
-                let diag = self.get(i - 1, j - 1);
-                let up = self.get(i - 1, j);
-                let left = self.get(i, j - 1);
-                if diag <= up && diag <= left {
-                    (i - 1, j - 1)
-                } else if up <= left {
-                    (i - 1, j)
-                } else {
-                    (i, j - 1)
-                }
-            };
-            path.push((i, j));
-        }
-        path.reverse();
-        path
+        backtrack(self.rows.len(), self.cols, |i, j| self.get(i, j))
     }
 
     fn to_matrix(&self) -> CostMatrix {
@@ -255,6 +285,35 @@ impl BandedGrid {
             values,
         }
     }
+}
+
+/// The warping path from `(n−1, m−1)` back to `(0, 0)` through the cheapest
+/// predecessor (diagonal first on ties, then up), returned in forward order.
+fn backtrack(n: usize, m: usize, get: impl Fn(usize, usize) -> f64) -> Vec<(usize, usize)> {
+    let (mut i, mut j) = (n - 1, m - 1);
+    let mut path = Vec::with_capacity(n + m);
+    path.push((i, j));
+    while i > 0 || j > 0 {
+        (i, j) = if i == 0 {
+            (0, j - 1)
+        } else if j == 0 {
+            (i - 1, 0)
+        } else {
+            let diag = get(i - 1, j - 1);
+            let up = get(i - 1, j);
+            let left = get(i, j - 1);
+            if diag <= up && diag <= left {
+                (i - 1, j - 1)
+            } else if up <= left {
+                (i - 1, j)
+            } else {
+                (i, j - 1)
+            }
+        };
+        path.push((i, j));
+    }
+    path.reverse();
+    path
 }
 
 fn check_sequence(what: &'static str, values: &[f64], dim: usize) -> Result<usize> {
@@ -282,25 +341,25 @@ fn fill_grid(grid: &mut BandedGrid, a: &[f64], b: &[f64], dim: usize, cost: DtwC
     macro_rules! fill_with {
         ($d:expr) => {{
             let d = $d;
-            // Squared distances of a[i] to b[lo..=hi], appended to `out`.
-            let squares = |i: usize, lo: usize, hi: usize, out: &mut Vec<f64>| {
+            // Squared distances of a[i] to b[lo..=hi], into `row`.
+            let squares = |i: usize, lo: usize, hi: usize, row: &mut [f64]| {
                 let pa = &a[i * d..i * d + d];
-                out.extend(b[lo * d..(hi + 1) * d].chunks_exact(d).map(|pb| {
+                let pbs = b[lo * d..(hi + 1) * d].chunks_exact(d);
+                for (cell, pb) in row.iter_mut().zip(pbs) {
                     let mut s = 0.0;
                     for k in 0..d {
                         let diff = pa[k] - pb[k];
                         s += diff * diff;
                     }
-                    s
-                }));
+                    *cell = s;
+                }
             };
-            let mut costs = Vec::new();
             match cost {
-                DtwCost::Sum => grid.fill(&mut costs, |i, lo, hi, out| {
-                    squares(i, lo, hi, out);
-                    out.iter_mut().for_each(|c| *c = c.sqrt());
+                DtwCost::Sum => grid.fill(|i, lo, hi, row| {
+                    squares(i, lo, hi, row);
+                    row.iter_mut().for_each(|c| *c = c.sqrt());
                 }),
-                DtwCost::SqrtOfSquares => grid.fill(&mut costs, squares),
+                DtwCost::SqrtOfSquares => grid.fill(squares),
             }
         }};
     }
@@ -312,13 +371,15 @@ fn fill_grid(grid: &mut BandedGrid, a: &[f64], b: &[f64], dim: usize, cost: DtwC
     }
 }
 
-/// DTW between two flat row-major sequences of `dim`-dimensional points
-/// (lengths `N` and `M` may differ).
-pub fn dtw(a: &[f64], b: &[f64], dim: usize, params: &DtwParams) -> Result<DtwResult> {
-    let n = check_sequence("first DTW sequence", a, dim)?;
-    let m = check_sequence("second DTW sequence", b, dim)?;
+/// The band DTW runs with for lengths `n` and `m`, and the warning when the
+/// requested one had to be widened to reach the end.
+fn resolve_band(
+    n: usize,
+    m: usize,
+    requested: Option<usize>,
+) -> (Option<usize>, Option<DtwWarning>) {
     let gap = n.abs_diff(m);
-    let (band, warning) = match params.band {
+    match requested {
         Some(r) if r < gap => (
             Some(gap),
             Some(DtwWarning::BandWidened {
@@ -329,11 +390,12 @@ pub fn dtw(a: &[f64], b: &[f64], dim: usize, params: &DtwParams) -> Result<DtwRe
         // A band as wide as the longer sequence constrains nothing.
         Some(r) if r >= n.max(m) => (None, None),
         other => (other, None),
-    };
-    let mut grid = BandedGrid::new(n, m, band);
-    fill_grid(&mut grid, a, b, dim, params.cost);
-    let total = grid.get(n - 1, m - 1);
-    let distance = match params.cost {
+    }
+}
+
+/// The DTW distance from the accumulated cost of the last cell.
+fn distance_of(total: f64, cost: DtwCost) -> Result<f64> {
+    let distance = match cost {
         DtwCost::Sum => total,
         DtwCost::SqrtOfSquares => total.sqrt(),
     };
@@ -342,13 +404,178 @@ pub fn dtw(a: &[f64], b: &[f64], dim: usize, params: &DtwParams) -> Result<DtwRe
             "DTW distance overflowed ({distance}); coordinates are too large"
         )));
     }
+    Ok(distance)
+}
+
+/// DTW between two flat row-major sequences of `dim`-dimensional points
+/// (lengths `N` and `M` may differ).
+pub fn dtw(a: &[f64], b: &[f64], dim: usize, params: &DtwParams) -> Result<DtwResult> {
+    let n = check_sequence("first DTW sequence", a, dim)?;
+    let m = check_sequence("second DTW sequence", b, dim)?;
+    let (band, warning) = resolve_band(n, m, params.band);
+    let mut grid = BandedGrid::new(n, m, band);
+    fill_grid(&mut grid, a, b, dim, params.cost);
     Ok(DtwResult {
-        distance,
+        distance: distance_of(grid.get(n - 1, m - 1), params.cost)?,
         path: grid.path(),
         band,
         warning,
         matrix: params.keep_matrix.then(|| grid.to_matrix()),
     })
+}
+
+/// At most how many alignments [`dtw_to_many`] runs side by side in one DP:
+/// two AVX2 vectors (four wasm `f64x2`), so that each cell's add → min chain
+/// in one vector overlaps the other's instead of waiting on it. Smaller
+/// groups take the smallest even lane count that holds them, since every lane
+/// pays a square root per cell, the DP's throughput bound.
+const LANES: usize = 8;
+
+/// DTW of `a` against each of `others`, the same results as [`dtw_strokes`]
+/// one by one, bit for bit. Sequences of equal length (every demo after
+/// resampling) share one band layout, so up to [`LANES`] of them fill one
+/// grid of lane vectors together: the DP's latency chain, which bounds a
+/// single DTW, is paid once for all of them.
+pub fn dtw_to_many(a: &Stroke, others: &[&Stroke], params: &DtwParams) -> Result<Vec<DtwResult>> {
+    let dim = a.dim();
+    if let Some(bad) = others.iter().find(|b| b.dim() != dim) {
+        return Err(Error::DimensionMismatch {
+            expected: dim,
+            got: bad.dim(),
+        });
+    }
+    let n = check_sequence("first DTW sequence", a.positions(), dim)?;
+    for b in others {
+        check_sequence("second DTW sequence", b.positions(), dim)?;
+    }
+    let mut results: Vec<Option<DtwResult>> = vec![None; others.len()];
+    // Group by length, in the order of first appearance.
+    let mut pending: Vec<usize> = (0..others.len()).collect();
+    while let Some(&first) = pending.first() {
+        let m = others[first].len();
+        let (group, rest): (Vec<usize>, Vec<usize>) =
+            pending.iter().partition(|&&i| others[i].len() == m);
+        pending = rest;
+        for chunk in group.chunks(LANES) {
+            if chunk.len() == 1 || params.keep_matrix {
+                for &i in chunk {
+                    results[i] = Some(dtw_strokes(a, others[i], params)?);
+                }
+                continue;
+            }
+            let (band, warning) = resolve_band(n, m, params.band);
+            let input = LaneInput {
+                a: a.positions(),
+                others,
+                chunk,
+                rows: band_rows(n, m, band).0,
+                dim,
+                cost: params.cost,
+            };
+            let totals_and_paths = match chunk.len() {
+                2 => input.run::<2>(),
+                3 | 4 => input.run::<4>(),
+                5 | 6 => input.run::<6>(),
+                _ => input.run::<LANES>(),
+            };
+            for (&i, (total, path)) in chunk.iter().zip(totals_and_paths) {
+                results[i] = Some(DtwResult {
+                    distance: distance_of(total, params.cost)?,
+                    path,
+                    band,
+                    warning,
+                    matrix: None,
+                });
+            }
+        }
+    }
+    Ok(results.into_iter().flatten().collect())
+}
+
+/// One group of equal-length sequences for the lane DP.
+struct LaneInput<'a> {
+    a: &'a [f64],
+    others: &'a [&'a Stroke],
+    /// Indices into `others`, at most the lane count.
+    chunk: &'a [usize],
+    rows: Vec<(usize, usize, usize)>,
+    dim: usize,
+    cost: DtwCost,
+}
+
+impl LaneInput<'_> {
+    /// The accumulated cost of the last cell and the path, per member.
+    fn run<const N: usize>(&self) -> Vec<(f64, Vec<(usize, usize)>)> {
+        let (rows, dim) = (&self.rows, self.dim);
+        let m = self.others[self.chunk[0]].len();
+        // Lane-interleaved samples; lanes past the chunk repeat its first.
+        let b: Vec<[f64; N]> = (0..m * dim)
+            .map(|c| {
+                std::array::from_fn(|l| {
+                    let member = self.chunk.get(l).copied().unwrap_or(self.chunk[0]);
+                    self.others[member].positions()[c]
+                })
+            })
+            .collect();
+        let mut acc = Vec::with_capacity(rows.iter().map(|r| r.1 - r.0 + 1).sum());
+        fill_lanes::<N>(rows, &mut acc, self.a, &b, dim, self.cost);
+        let get = |i: usize, j: usize, l: usize| {
+            let (lo, hi, off) = rows[i];
+            if j < lo || j > hi {
+                f64::INFINITY
+            } else {
+                acc[off + j - lo][l]
+            }
+        };
+        let n = rows.len();
+        (0..self.chunk.len())
+            .map(|l| (get(n - 1, m - 1, l), backtrack(n, m, |r, c| get(r, c, l))))
+            .collect()
+    }
+}
+
+/// The lane DP of [`dtw_to_many`]: `a` against `N` sequences stored
+/// lane-interleaved in `b` (`b[j·dim + k][l]` is coordinate `k` of sample `j`
+/// of sequence `l`), the local cost computed per lane exactly as
+/// [`fill_grid`] does.
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn fill_lanes<const N: usize>(
+    rows: &[(usize, usize, usize)],
+    acc: &mut Vec<[f64; N]>,
+    a: &[f64],
+    b: &[[f64; N]],
+    dim: usize,
+    cost: DtwCost,
+) {
+    macro_rules! fill_with {
+        ($d:expr) => {{
+            let d = $d;
+            let local_row = |i: usize, lo: usize, hi: usize, row: &mut [[f64; N]]| {
+                let pa = &a[i * d..i * d + d];
+                let pbs = b[lo * d..(hi + 1) * d].chunks_exact(d);
+                for (cell, pb) in row.iter_mut().zip(pbs) {
+                    let mut s = [0.0; N];
+                    for k in 0..d {
+                        for l in 0..N {
+                            let diff = pa[k] - pb[k][l];
+                            s[l] += diff * diff;
+                        }
+                    }
+                    if cost == DtwCost::Sum {
+                        s.iter_mut().for_each(|c| *c = c.sqrt());
+                    }
+                    *cell = s;
+                }
+            };
+            fill_rows(rows, acc, local_row);
+        }};
+    }
+    match dim {
+        1 => fill_with!(1),
+        2 => fill_with!(2),
+        3 => fill_with!(3),
+        _ => fill_with!(dim),
+    }
 }
 
 /// DTW between two strokes' positions.
@@ -411,10 +638,10 @@ pub fn medoid(demos: &[Stroke], params: &DtwParams) -> Result<usize> {
     let n = demos.len();
     let mut sums = vec![0.0; n];
     for i in 0..n {
-        for j in i + 1..n {
-            let d = dtw_strokes(&demos[i], &demos[j], &params)?.distance;
-            sums[i] += d;
-            sums[j] += d;
+        let later: Vec<&Stroke> = demos[i + 1..].iter().collect();
+        for (j, result) in (i + 1..).zip(dtw_to_many(&demos[i], &later, &params)?) {
+            sums[i] += result.distance;
+            sums[j] += result.distance;
         }
     }
     Ok(sums
@@ -455,6 +682,12 @@ pub fn align(demos: &[Stroke], reference: Reference, params: &DtwParams) -> Resu
     };
     let mut sums = vec![0.0; n * dim];
     let mut counts = vec![0u32; n];
+    let others: Vec<&Stroke> = demos
+        .iter()
+        .enumerate()
+        .filter_map(|(d, demo)| (d != r).then_some(demo))
+        .collect();
+    let mut results = dtw_to_many(reference_stroke, &others, &params)?;
     for (d, demo) in demos.iter().enumerate() {
         if d == r {
             // The reference aligns to itself along the diagonal.
@@ -463,7 +696,8 @@ pub fn align(demos: &[Stroke], reference: Reference, params: &DtwParams) -> Resu
             out.paths.push((0..n).map(|i| (i, i)).collect());
             continue;
         }
-        let result = dtw_strokes(reference_stroke, demo, &params)?;
+        // `others` skips the reference.
+        let result = &mut results[d - usize::from(d > r)];
         if let Some(w) = result.warning {
             out.warnings.push((d, w));
         }
@@ -486,7 +720,7 @@ pub fn align(demos: &[Stroke], reference: Reference, params: &DtwParams) -> Resu
             positions,
         )?);
         out.distances.push(result.distance);
-        out.paths.push(result.path);
+        out.paths.push(std::mem::take(&mut result.path));
     }
     Ok(out)
 }
@@ -530,8 +764,9 @@ pub fn barycenter(
     for _ in 0..max_iterations {
         sums.iter_mut().for_each(|s| *s = 0.0);
         counts.iter_mut().for_each(|c| *c = 0);
-        for demo in demos {
-            for (i, j) in dtw_strokes(&average, demo, &params)?.path {
+        let all: Vec<&Stroke> = demos.iter().collect();
+        for (demo, result) in demos.iter().zip(dtw_to_many(&average, &all, &params)?) {
+            for (i, j) in result.path {
                 counts[i] += 1;
                 for (s, v) in sums[i * dim..(i + 1) * dim].iter_mut().zip(demo.point(j)) {
                     *s += v;

@@ -5,7 +5,10 @@
 #[cfg(target_arch = "wasm32")]
 use wasm_bindgen_test::wasm_bindgen_test as test;
 
-use lfd_core::dtw::{align, barycenter, dtw, medoid, DtwCost, DtwParams, DtwWarning, Reference};
+use lfd_core::dtw::{
+    align, barycenter, dtw, dtw_strokes, dtw_to_many, medoid, DtwCost, DtwParams, DtwWarning,
+    Reference,
+};
 use lfd_core::trajectory::Stroke;
 
 /// The textbook O(N·M) recursion over the full matrix, band by masking.
@@ -288,6 +291,48 @@ mod properties {
                 if requested >= n.max(m) {
                     prop_assert_eq!(r.distance, brute_force(&a, &b, dim, None, cost));
                 }
+            }
+        }
+    }
+
+    /// Up to 20 sequences of two or three lengths: groups larger than the
+    /// lane count, groups of one, and lengths that need the band widened.
+    fn many() -> impl Strategy<Value = (usize, Vec<f64>, Vec<Vec<f64>>)> {
+        (1usize..5, 1usize..12, 1usize..12).prop_flat_map(|(dim, n, m)| {
+            let lengths =
+                proptest::collection::vec(prop_oneof![Just(m), Just(n), Just(m + 3)], 0..20);
+            (
+                Just(dim),
+                proptest::collection::vec(-100.0..100.0f64, n * dim),
+                lengths.prop_flat_map(move |ls| {
+                    ls.into_iter()
+                        .map(|l| proptest::collection::vec(-100.0..100.0f64, l * dim))
+                        .collect::<Vec<_>>()
+                }),
+            )
+        })
+    }
+
+    proptest! {
+        /// The side-by-side lanes give what one DTW at a time gives, bit for
+        /// bit (distance, path, band, warning), in the input's order.
+        #[test]
+        fn many_at_once_equals_one_by_one((dim, a, others) in many(),
+                                          band in proptest::option::of(0usize..16),
+                                          sqrt in any::<bool>()) {
+            let cost = if sqrt { DtwCost::SqrtOfSquares } else { DtwCost::Sum };
+            let mut params = DtwParams::new().cost(cost);
+            params.band = band;
+            let stroke = |v: &Vec<f64>| Stroke::uniform(dim, 0.01, v.clone()).unwrap();
+            let a = stroke(&a);
+            let others: Vec<Stroke> = others.iter().map(stroke).collect();
+            let refs: Vec<&Stroke> = others.iter().collect();
+            let together = dtw_to_many(&a, &refs, &params).unwrap();
+            prop_assert_eq!(together.len(), others.len());
+            for (b, result) in others.iter().zip(&together) {
+                let alone = dtw_strokes(&a, b, &params).unwrap();
+                prop_assert_eq!(result.distance.to_bits(), alone.distance.to_bits());
+                prop_assert_eq!(result, &alone);
             }
         }
     }
