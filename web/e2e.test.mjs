@@ -118,7 +118,7 @@ async function launch(options = {}) {
     headless: true,
     viewport: VIEWPORT,
     ...options,
-    args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
+    args: ['--no-sandbox', ...(process.env.LFD_GPU_ARGS ?? '--disable-gpu').split(' ').filter(Boolean), '--disable-quic', '--no-first-run', '--disable-background-networking',
       '--disable-component-update', '--disable-sync'],
   });
   contexts.push(ctx);
@@ -446,11 +446,18 @@ async function frameTimes(act) {
     const tick = (t) => { window.lfdFrames.push(t); if (window.lfdFramesOn) requestAnimationFrame(tick); };
     requestAnimationFrame(tick);
   });
+  await page.evaluate(() => window.lfdFrameCpuMs());
   await act();
-  const stamps = await page.evaluate(() => { window.lfdFramesOn = false; return window.lfdFrames; });
-  const gaps = stamps.slice(1).map((t, i) => t - stamps[i]).sort((a, b) => a - b);
-  const q = (p) => gaps[Math.min(gaps.length - 1, Math.floor(p * gaps.length))];
-  return { frames: gaps.length, p50: q(0.5), p95: q(0.95), max: gaps[gaps.length - 1], over33: gaps.filter((g) => g > 33).length };
+  const [stamps, cpu] = await page.evaluate(() => { window.lfdFramesOn = false; return [window.lfdFrames, window.lfdFrameCpuMs()]; });
+  const gaps = stamps.slice(1).map((t, i) => t - stamps[i]);
+  const summary = (values) => {
+    const v = [...values].sort((a, b) => a - b);
+    const q = (p) => v[Math.min(v.length - 1, Math.floor(p * v.length))];
+    return { frames: v.length, p50: +q(0.5).toFixed(1), p95: +q(0.95).toFixed(1), max: +v[v.length - 1].toFixed(1), over33: v.filter((g) => g > 33).length };
+  };
+  // rAF intervals are the page's frames as shown; the studio's own CPU time
+  // per frame (update + tessellation) is what it controls, beside the GPU's.
+  return { ...summary(gaps), cpu: summary(cpu) };
 }
 
 test('frame times while drawing, dragging a DMP goal and opening the arm; the first frame', async () => {

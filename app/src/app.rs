@@ -271,6 +271,9 @@ pub fn encode_png(image: &egui::ColorImage) -> Result<Vec<u8>, AppError> {
 impl eframe::App for StudioApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         self.platform_events();
+        if let Some(seconds) = frame.info().cpu_usage {
+            self.platform.record_frame_cpu(seconds);
+        }
         self.studio.ui(ui);
         let ctx = ui.ctx().clone();
         if std::mem::take(&mut self.studio.ui.speech_requested) {

@@ -100,6 +100,9 @@ pub trait Platform {
     fn take_events(&mut self) -> Vec<PlatformEvent>;
     /// The studio's status as JSON, for tests and tooling.
     fn publish_status(&mut self, status_json: String);
+    /// The CPU time of the last frame (the app's update and tessellation,
+    /// as eframe measures it): the page keeps them for its frame-time test.
+    fn record_frame_cpu(&mut self, _seconds: f32) {}
     /// Stores the autosave in the platform's own storage and says whether
     /// it was stored (`None`: the platform has none; the app then uses
     /// eframe's storage). The previous autosave is kept beside it.

@@ -16,6 +16,8 @@ thread_local! {
     static STATUS: RefCell<String> = const { RefCell::new(String::new()) };
     /// What the page handed over (files picked) and messages, for the app.
     static OPENED: RefCell<Vec<PlatformEvent>> = const { RefCell::new(Vec::new()) };
+    /// Each frame's CPU time (ms) since the page last read them.
+    static FRAME_CPU_MS: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
 }
 
 /// The studio's status as JSON (demos, fit, timings, notice): the test hook.
@@ -98,6 +100,13 @@ pub fn lfd_bench_policy(runs: usize) -> String {
     crate::bench::policy_json(runs)
 }
 
+/// The CPU time of each frame since the last call, in milliseconds (the
+/// app's update and tessellation; the GPU's part is not in it).
+#[wasm_bindgen]
+pub fn lfd_frame_cpu_ms() -> Vec<f32> {
+    FRAME_CPU_MS.with(|f| std::mem::take(&mut *f.borrow_mut()))
+}
+
 /// Panics on purpose: the browser test checks that a panic is shown in the
 /// page rather than leaving a blank canvas.
 #[wasm_bindgen]
@@ -130,6 +139,17 @@ impl Platform for WebPlatform {
 
     fn publish_status(&mut self, status_json: String) {
         STATUS.with(|s| *s.borrow_mut() = status_json);
+    }
+
+    fn record_frame_cpu(&mut self, seconds: f32) {
+        FRAME_CPU_MS.with(|f| {
+            let mut frames = f.borrow_mut();
+            // Bounded when nobody reads them.
+            if frames.len() >= 100_000 {
+                frames.clear();
+            }
+            frames.push(seconds * 1e3);
+        });
     }
 
     /// Straight into `localStorage`, whose `setItem` reports a full or

@@ -18,10 +18,13 @@ use crate::scene3d::{linear_color, paint_scene, Mesh, OrbitCamera, Scene};
 use crate::session::{ArmSettings, ViewState};
 use crate::state::{ArmPlayback, Studio};
 
+/// The stroke library is derived only when the arm writes characters (the
+/// derived state asks for it then): teaching it is tens of milliseconds in
+/// the page, which opening the arm view must not pay in one frame.
 const ARM_NEEDS: Needs = Needs {
     models: ModelNeed::Selected,
     arm: true,
-    characters: true,
+    characters: false,
 };
 
 /// While an arm run computes (a few milliseconds per frame): what it is
