@@ -25,9 +25,11 @@
 //! several DTW-aligned demos, a GMM on `(t/τ, f)`, and GMR as the forcing
 //! function.
 
+use multiversion::multiversion;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_basis_count, ensure_finite, Error, Result};
+use crate::fastmath;
 use crate::gmm::{Gmm, GmmParams};
 use crate::movement::{Imitate, MovementModel, Reproduce, Reproduction};
 use crate::trajectory::Stroke;
@@ -290,33 +292,50 @@ impl ForcingTarget {
 /// Exponents beyond this give basis values below e^-40 ≈ 4e-18: treated as 0.
 const NEGLIGIBLE_EXPONENT: f64 = 40.0;
 
-/// `ψᵢ(s) s / Σ ψ` for every basis: the features the weights multiply.
-/// Returns the range of basis indices that are not negligible (the basis is
-/// local, so most exps are skipped).
-fn features(centers: &[f64], widths: &[f64], s: f64, out: &mut [f64]) -> std::ops::Range<usize> {
-    let mut sum = 0.0;
-    let (mut lo, mut hi) = (usize::MAX, 0);
-    for (i, ((o, c), h)) in out.iter_mut().zip(centers).zip(widths).enumerate() {
-        let exponent = h * (s - c) * (s - c);
-        // Natively the library's exp with the skip beats a branch-free
-        // vectorised one over 30 basis functions (measured: 105 vs 140 µs
-        // for fit + rollout).
+/// The features the weights multiply, `ψᵢ(sⱼ) sⱼ / Σᵢ ψᵢ(sⱼ)`, of many
+/// phases at once into `out` (`phases × basis`, row-major), with each row's
+/// range of basis indices that are not negligible (the basis is local).
+/// The exps are one branch-free [`fastmath::exp`] pass over the whole matrix,
+/// which runs in the vector lanes (natively compiled for AVX2 + FMA too,
+/// picked at run time): a rollout's phases do not depend on its state, so
+/// they are all known before it starts.
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn feature_rows(
+    centers: &[f64],
+    widths: &[f64],
+    phases: &[f64],
+    out: &mut Vec<f64>,
+) -> Vec<std::ops::Range<usize>> {
+    let n = centers.len();
+    out.clear();
+    out.resize(phases.len() * n, 0.0);
+    for (row, &s) in out.chunks_exact_mut(n.max(1)).zip(phases) {
+        for ((o, c), h) in row.iter_mut().zip(centers).zip(widths) {
+            *o = h * (s - c) * (s - c);
+        }
+    }
+    for o in out.iter_mut() {
+        let exponent = *o;
+        let psi = fastmath::exp(-exponent);
         *o = if exponent < NEGLIGIBLE_EXPONENT {
-            lo = lo.min(i);
-            hi = i + 1;
-            (-exponent).exp()
+            psi
         } else {
             0.0
         };
-        sum += *o;
     }
-    let scale = if sum > 1e-300 { s / sum } else { 0.0 };
-    out.iter_mut().for_each(|o| *o *= scale);
-    if lo == usize::MAX {
-        0..0
-    } else {
-        lo..hi
+    let ones = vec![1.0; n];
+    let mut ranges = Vec::with_capacity(phases.len());
+    for (row, &s) in out.chunks_exact_mut(n.max(1)).zip(phases) {
+        let sum = fastmath::dot(row, &ones);
+        let scale = if sum > 1e-300 { s / sum } else { 0.0 };
+        for o in row.iter_mut() {
+            *o *= scale;
+        }
+        let lo = row.iter().position(|&o| o != 0.0).unwrap_or(0);
+        let hi = row.iter().rposition(|&o| o != 0.0).map_or(0, |hi| hi + 1);
+        ranges.push(lo..hi.max(lo));
     }
+    ranges
 }
 
 /// The forcing weights of every dimension (`targets[k]` the forcing term's
@@ -356,9 +375,9 @@ fn regress(
             // along a contiguous row), Φᵀf for each dimension.
             let mut gram = vec![0.0; n * n];
             let mut rhs = vec![vec![0.0; n]; targets.len()];
-            let mut row = vec![0.0; n];
-            for (j, s) in phase.iter().enumerate() {
-                let active = features(centers, widths, *s, &mut row);
+            let mut rows = Vec::new();
+            let ranges = feature_rows(centers, widths, phase, &mut rows);
+            for (j, (row, active)) in rows.chunks_exact(n).zip(ranges).enumerate() {
                 for a in active.clone() {
                     let ra = row[a];
                     for (g, rb) in gram[a * n + a..a * n + active.end]
@@ -492,9 +511,13 @@ impl Dmp {
     /// The forcing term of DOF `k` at phase `s`.
     pub fn forcing(&self, k: usize, s: f64) -> f64 {
         let n = self.params.n_basis;
-        let mut f = vec![0.0; n];
-        let active = features(&self.centers, &self.widths, s, &mut f);
-        active.map(|i| f[i] * self.weights[k * n + i]).sum()
+        let mut f = Vec::new();
+        let active = feature_rows(&self.centers, &self.widths, &[s], &mut f);
+        active
+            .into_iter()
+            .flatten()
+            .map(|i| f[i] * self.weights[k * n + i])
+            .sum()
     }
 
     /// Basis activations `ψᵢ(s)` (for plots).
@@ -533,17 +556,21 @@ impl Dmp {
     /// Integrates the DMP from `config` (defaults: as demonstrated).
     pub fn rollout(&self, config: &DmpConfig) -> Result<Stroke> {
         self.validate()?;
-        let n = self.params.n_basis;
-        let mut scratch = vec![0.0; n];
-        let forcing = |s: f64, f: &mut [f64]| {
-            let active = features(&self.centers, &self.widths, s, &mut scratch);
-            for (k, fk) in f.iter_mut().enumerate() {
-                *fk = active
-                    .clone()
-                    .map(|i| scratch[i] * self.weights[k * n + i])
-                    .sum();
+        let (n, dim) = (self.params.n_basis, self.dim);
+        let forcing = |phases: &[f64]| {
+            let mut rows = Vec::new();
+            let ranges = feature_rows(&self.centers, &self.widths, phases, &mut rows);
+            let mut f = Vec::with_capacity(phases.len() * dim);
+            for (row, active) in rows.chunks_exact(n).zip(ranges) {
+                for k in 0..dim {
+                    let weights = &self.weights[k * n..(k + 1) * n];
+                    f.push(fastmath::dot(
+                        &row[active.clone()],
+                        &weights[active.clone()],
+                    ));
+                }
             }
-            Ok(())
+            Ok(f)
         };
         integrate(&self.params, &self.demonstrated(), config, forcing)
     }
@@ -639,7 +666,7 @@ fn integrate(
     params: &DmpParams,
     demonstrated: &Demonstrated<'_>,
     config: &DmpConfig,
-    mut forcing: impl FnMut(f64, &mut [f64]) -> Result<()>,
+    forcing: impl FnOnce(&[f64]) -> Result<Vec<f64>>,
 ) -> Result<Stroke> {
     let dim = demonstrated.dim;
     if demonstrated.start.len() != dim || demonstrated.goal.len() != dim {
@@ -702,18 +729,37 @@ fn integrate(
         let to: Vec<f64> = (0..dim).map(|k| goal[k] - start[k]).collect();
         spatial_scaling(&from, &to)
     });
+    // The canonical system does not depend on the state: every sub-step's
+    // phase first, then the forcing term of all of them in one batch.
+    let mut phases = Vec::with_capacity(steps * substeps);
+    let mut s = 1.0f64;
+    for _ in 0..steps * substeps {
+        phases.push(s);
+        s -= params.alpha_s * s / tau * h;
+    }
+    let forcing_rows = forcing(&phases)?;
+    if forcing_rows.len() != phases.len() * dim {
+        return Err(Error::Numerical(format!(
+            "the forcing term gave {} values for {} phases of dimension {dim}",
+            forcing_rows.len(),
+            phases.len()
+        )));
+    }
     let mut f = vec![0.0; dim];
     let mut scaled = vec![0.0; dim];
     let mut x = start.clone();
     let mut v = vec![0.0; dim];
-    let mut s = 1.0f64;
     let mut times = Vec::with_capacity(steps + 1);
     let mut positions = Vec::with_capacity((steps + 1) * dim);
     times.push(0.0);
     positions.extend_from_slice(&x);
+    let mut rows = forcing_rows.chunks_exact(dim.max(1)).zip(&phases);
     for step in 0..steps {
         for _ in 0..substeps {
-            forcing(s, &mut f)?;
+            let Some((row, &s)) = rows.next() else {
+                break;
+            };
+            f.copy_from_slice(row);
             if let Some(m) = &spatial {
                 for r in 0..dim {
                     scaled[r] = (0..dim).map(|c| m[r * dim + c] * f[c]).sum();
@@ -738,7 +784,6 @@ fn integrate(
                 v[k] += accel / tau * h;
                 x[k] += v[k] / tau * h;
             }
-            s -= params.alpha_s * s / tau * h;
         }
         times.push((step + 1) as f64 * dt);
         positions.extend_from_slice(&x);
@@ -843,15 +888,19 @@ impl DmpGmr {
         let gmr = self.gmm.condition(&[0], &outputs)?;
         let alpha_s = self.params.alpha_s;
         let s_end = (-alpha_s).exp();
-        let forcing = |s: f64, f: &mut [f64]| {
+        let forcing = |phases: &[f64]| {
             // The GMM's input is normalised time: recover it from the phase.
-            let u = (-s.max(1e-300).ln() / alpha_s).clamp(0.0, 1.0);
-            let fade = (s / s_end).min(1.0);
-            let p = gmr.predict_many(&[u])?;
-            for (fk, m) in f.iter_mut().zip(&p.means) {
-                *fk = m * fade;
+            let times: Vec<f64> = phases
+                .iter()
+                .map(|s| (-s.max(1e-300).ln() / alpha_s).clamp(0.0, 1.0))
+                .collect();
+            let p = gmr.predict_many(&times)?;
+            let mut f = p.means;
+            for (row, s) in f.chunks_exact_mut(self.dim).zip(phases) {
+                let fade = (s / s_end).min(1.0);
+                row.iter_mut().for_each(|m| *m *= fade);
             }
-            Ok(())
+            Ok(f)
         };
         integrate(&self.params, &self.demonstrated(), config, forcing)
     }

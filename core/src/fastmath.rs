@@ -7,8 +7,9 @@
 //! with `n = round(x / ln 2)`, `|r| ≤ ln 2 / 2`, `ln 2` split in a high part
 //! exact in 32 bits and a low part, so `r` is exact to an ulp; `e^r` by its
 //! Taylor series to degree 13, whose truncation error is below
-//! `(ln 2/2)^14 / 14! · e^(ln 2/2) < 4.4e-18` relative; `2^n` by building
-//! the exponent bits. What remains is the rounding of the ~16 operations:
+//! `(ln 2/2)^14 / 14! · e^(ln 2/2) < 4.4e-18` relative, evaluated by
+//! Estrin's scheme (short dependency chains); `2^n` by building the
+//! exponent bits. What remains is the rounding of the ~16 operations:
 //! below 3e-15 relative (test: `fast_exp_is_within_its_bound`, measured
 //! ≤ 2.3e-16, one ulp, on a dense grid). Valid for `x ∈ [−708, 709]` (the normal
 //! range of the result); below, it returns 0 — the E-step only asks in
@@ -34,21 +35,26 @@ pub fn exp(x: f64) -> f64 {
     let t = clamped * LOG2_E + ROUND;
     let n = t - ROUND;
     let r = (clamped - n * LN2_HI) - n * LN2_LO;
-    // Taylor to r^13 by Horner (1/k! as literals).
-    let mut p = 1.0 / 6_227_020_800.0;
-    p = p * r + 1.0 / 479_001_600.0;
-    p = p * r + 1.0 / 39_916_800.0;
-    p = p * r + 1.0 / 3_628_800.0;
-    p = p * r + 1.0 / 362_880.0;
-    p = p * r + 1.0 / 40_320.0;
-    p = p * r + 1.0 / 5_040.0;
-    p = p * r + 1.0 / 720.0;
-    p = p * r + 1.0 / 120.0;
-    p = p * r + 1.0 / 24.0;
-    p = p * r + 1.0 / 6.0;
-    p = p * r + 0.5;
-    p = p * r + 1.0;
-    p = p * r + 1.0;
+    // Taylor to r^13 (1/k! as literals) by Estrin's scheme: pairs, then
+    // pairs of pairs with r², r⁴, r⁸ — a dependency chain of 8 operations
+    // instead of Horner's 26, so consecutive elements overlap in the
+    // pipelines (the loops that call this are latency-bound otherwise).
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let b0 = 1.0 + r;
+    let b1 = 0.5 + r * (1.0 / 6.0);
+    let b2 = 1.0 / 24.0 + r * (1.0 / 120.0);
+    let b3 = 1.0 / 720.0 + r * (1.0 / 5_040.0);
+    let b4 = 1.0 / 40_320.0 + r * (1.0 / 362_880.0);
+    let b5 = 1.0 / 3_628_800.0 + r * (1.0 / 39_916_800.0);
+    let b6 = 1.0 / 479_001_600.0 + r * (1.0 / 6_227_020_800.0);
+    let c0 = b0 + r2 * b1;
+    let c1 = b2 + r2 * b3;
+    let c2 = b4 + r2 * b5;
+    let d0 = c0 + r4 * c1;
+    let d1 = c2 + r4 * b6;
+    let p = d0 + r8 * d1;
     // 2^n from the exponent bits: n sits in t's low bits (two's complement
     // in the 52-bit field); adding the bias and shifting builds 2^n.
     let bits = (t.to_bits().wrapping_add(1023) & 0x7ff) << 52;
@@ -93,4 +99,20 @@ pub fn exp_in_place(values: &mut [f64]) {
     for v in values {
         *v = exp(*v);
     }
+}
+
+/// `Σ aᵢbᵢ` over the common length with four running sums: a strict-order
+/// sum is one add's latency per element and does not vectorise.
+#[inline(always)]
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }

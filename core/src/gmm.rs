@@ -25,6 +25,8 @@ use crate::error::{ensure_finite, Error, Result};
 use crate::fastmath;
 use multiversion::multiversion;
 
+use crate::fastmath::dot;
+
 pub(crate) const LN_2PI: f64 = 1.837_877_066_409_345_5;
 
 /// Hyper-parameters of an EM fit; checked by [`GmmParams::check`] before any
@@ -613,21 +615,6 @@ struct Scratch {
     row: Vec<f64>,
 }
 
-/// `Σ aᵢbᵢ` with four running sums (a strict-order sum does not vectorise).
-#[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for l in 0..4 {
-            acc[l] += x[l] * y[l];
-        }
-    }
-    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
 impl<'a> Em<'a> {
     fn new(data: &'a [f64], dim: usize) -> Self {
         let n = data.len() / dim;
@@ -892,28 +879,42 @@ fn moments_fixed<const D: usize>(
     (count, mean, scatter)
 }
 
-/// [`moments_fixed`] for `D = 3` as zipped iterations over four points at
-/// a time, which the vectoriser takes.
+/// [`moments_fixed`] for `D = 3`: four points a step in named four-lane
+/// sums (which stay in vector registers), skipping the steps whose
+/// responsibilities are all exactly 0 (the E-step's negligible ones: adding
+/// their zero products changes no sum, bit for bit).
 #[inline(always)]
 fn moments_3(columns: &[f64], n: usize, r: &[f64]) -> (f64, [f64; 3], [[f64; 3]; 3]) {
-    let (c0, rest) = columns.split_at(n);
-    let (c1, c2) = rest.split_at(n);
-    let (c2, r) = (&c2[..n], &r[..n]);
-    fn quads(v: &[f64]) -> std::slice::ChunksExact<'_, f64> {
-        v.chunks_exact(4)
+    type Lanes = [f64; 4];
+    #[inline(always)]
+    fn quad(v: &[f64], i: usize) -> Lanes {
+        [v[i], v[i + 1], v[i + 2], v[i + 3]]
     }
-    let sum4 = |l: [f64; 4]| (l[0] + l[1]) + (l[2] + l[3]);
-    let body = n - n % 4;
-    let mut acc = [[0.0; 4]; 4];
-    for (((w, a), b), c) in quads(r).zip(quads(c0)).zip(quads(c1)).zip(quads(c2)) {
+    #[inline(always)]
+    fn add_product(acc: &mut Lanes, a: Lanes, b: Lanes) {
         for l in 0..4 {
-            acc[0][l] += w[l];
-            acc[1][l] += w[l] * a[l];
-            acc[2][l] += w[l] * b[l];
-            acc[3][l] += w[l] * c[l];
+            acc[l] += a[l] * b[l];
         }
     }
-    let mut sums = acc.map(sum4);
+    let sum4 = |l: Lanes| (l[0] + l[1]) + (l[2] + l[3]);
+    let (c0, rest) = columns.split_at(n);
+    let (c1, c2) = rest.split_at(n);
+    let (c0, c1, c2, r) = (&c0[..n], &c1[..n], &c2[..n], &r[..n]);
+    let body = n - n % 4;
+    let (mut count, mut s0, mut s1, mut s2) = ([0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4]);
+    for i in (0..body).step_by(4) {
+        let w = quad(r, i);
+        if w == [0.0; 4] {
+            continue;
+        }
+        for l in 0..4 {
+            count[l] += w[l];
+        }
+        add_product(&mut s0, w, quad(c0, i));
+        add_product(&mut s1, w, quad(c1, i));
+        add_product(&mut s2, w, quad(c2, i));
+    }
+    let mut sums = [sum4(count), sum4(s0), sum4(s1), sum4(s2)];
     for i in body..n {
         sums[0] += r[i];
         sums[1] += r[i] * c0[i];
@@ -925,20 +926,26 @@ fn moments_3(columns: &[f64], n: usize, r: &[f64]) -> (f64, [f64; 3], [[f64; 3];
     let count = sums[0] + 10.0 * f64::EPSILON;
     let mean = [sums[1] / count, sums[2] / count, sums[3] / count];
     // The six distinct entries of the scatter: 00 01 02 11 12 22.
-    let mut acc = [[0.0; 4]; 6];
-    for (((w, a), b), c) in quads(r).zip(quads(c0)).zip(quads(c1)).zip(quads(c2)) {
-        for l in 0..4 {
-            let (d0, d1, d2) = (a[l] - mean[0], b[l] - mean[1], c[l] - mean[2]);
-            let (w0, w1) = (w[l] * d0, w[l] * d1);
-            acc[0][l] += w0 * d0;
-            acc[1][l] += w0 * d1;
-            acc[2][l] += w0 * d2;
-            acc[3][l] += w1 * d1;
-            acc[4][l] += w1 * d2;
-            acc[5][l] += w[l] * d2 * d2;
+    let mut e4 = [[0.0; 4]; 6];
+    for i in (0..body).step_by(4) {
+        let w = quad(r, i);
+        if w == [0.0; 4] {
+            continue;
         }
+        let d0: Lanes = std::array::from_fn(|l| c0[i + l] - mean[0]);
+        let d1: Lanes = std::array::from_fn(|l| c1[i + l] - mean[1]);
+        let d2: Lanes = std::array::from_fn(|l| c2[i + l] - mean[2]);
+        let w0: Lanes = std::array::from_fn(|l| w[l] * d0[l]);
+        let w1: Lanes = std::array::from_fn(|l| w[l] * d1[l]);
+        let w2: Lanes = std::array::from_fn(|l| w[l] * d2[l]);
+        add_product(&mut e4[0], w0, d0);
+        add_product(&mut e4[1], w0, d1);
+        add_product(&mut e4[2], w0, d2);
+        add_product(&mut e4[3], w1, d1);
+        add_product(&mut e4[4], w1, d2);
+        add_product(&mut e4[5], w2, d2);
     }
-    let mut e = acc.map(sum4);
+    let mut e = e4.map(sum4);
     for i in body..n {
         let (d0, d1, d2) = (c0[i] - mean[0], c1[i] - mean[1], c2[i] - mean[2]);
         let (w0, w1) = (r[i] * d0, r[i] * d1);
@@ -1006,18 +1013,32 @@ fn e_step_kernel(
     }
     let sum = &mut s.point_sum;
     sum.fill(0.0);
+    // Below e^-40 ≈ 4e-18 a responsibility cannot change a sum that holds a
+    // 1: exactly 0. Components are local (in time, for trajectories), so
+    // whole runs of neighbouring points are negligible for one: a block that
+    // is all below skips its exps (the same zeros, bit for bit); the others
+    // run the plain elementwise loop, which vectorises.
+    const BLOCK: usize = 16;
     for row in resp.chunks_exact_mut(n) {
-        for ((v, m), total) in row.iter_mut().zip(max.iter()).zip(sum.iter_mut()) {
-            let shifted = *v - m;
-            // Below e^-40 ≈ 4e-18 a responsibility cannot change a sum that
-            // holds a 1: exactly 0.
-            let e = if shifted < -40.0 {
-                0.0
-            } else {
-                fastmath::exp(shifted)
-            };
-            *v = e;
-            *total += e;
+        let blocks = row
+            .chunks_mut(BLOCK)
+            .zip(max.chunks(BLOCK))
+            .zip(sum.chunks_mut(BLOCK));
+        for ((v, m), total) in blocks {
+            if v.iter().zip(m).all(|(v, m)| v - m < -40.0) {
+                v.fill(0.0);
+                continue;
+            }
+            for ((v, m), total) in v.iter_mut().zip(m).zip(total.iter_mut()) {
+                let shifted = *v - m;
+                let e = if shifted < -40.0 {
+                    0.0
+                } else {
+                    fastmath::exp(shifted)
+                };
+                *v = e;
+                *total += e;
+            }
         }
     }
     for total in sum.iter_mut() {
@@ -1213,10 +1234,20 @@ fn kmeans_with(
 ) -> Vec<usize> {
     let n = data.len() / dim;
     let point = |i: usize| &data[i * dim..(i + 1) * dim];
+    // The distance passes run over columns, all points in the vector lanes
+    // (the same sums in the same order as `sq`, so the same labels).
+    let mut columns = vec![0.0; dim * n];
+    for (i, x) in data.chunks_exact(dim).enumerate() {
+        for (j, v) in x.iter().enumerate() {
+            columns[j * n + i] = *v;
+        }
+    }
     let mut centers: Vec<f64> = Vec::with_capacity(k * dim);
     let first = rng.random_range(0..n);
     centers.extend_from_slice(point(first));
-    let mut closest: Vec<f64> = (0..n).map(|i| sq(point(i), point(first))).collect();
+    let mut closest = vec![0.0; n];
+    squared_distances_to(&columns, n, point(first), &mut closest);
+    let (mut trial, mut best_trial) = (vec![0.0; n], vec![0.0; n]);
     let trials = 2 + (k as f64).ln() as usize;
     for _ in 1..k {
         let potential: f64 = closest.iter().sum();
@@ -1237,17 +1268,17 @@ fn kmeans_with(
             } else {
                 rng.random_range(0..n)
             };
-            let new_potential: f64 = (0..n)
-                .map(|i| closest[i].min(sq(point(i), point(candidate))))
-                .sum();
+            squared_distances_to(&columns, n, point(candidate), &mut trial);
+            let new_potential: f64 = closest.iter().zip(&trial).map(|(c, t)| c.min(*t)).sum();
             if best.is_none_or(|(p, _)| new_potential < p) {
                 best = Some((new_potential, candidate));
+                std::mem::swap(&mut trial, &mut best_trial);
             }
         }
         let chosen = best.map_or(0, |(_, c)| c);
         centers.extend_from_slice(point(chosen));
-        for (i, c) in closest.iter_mut().enumerate() {
-            *c = c.min(sq(point(i), point(chosen)));
+        for (c, d) in closest.iter_mut().zip(&best_trial) {
+            *c = c.min(*d);
         }
     }
 
@@ -1260,21 +1291,14 @@ fn kmeans_with(
         (0..n).map(|i| sq(point(i), &mean)).sum::<f64>() / (n * dim) as f64
     };
     let mut labels = vec![0usize; n];
+    let mut previous = vec![0usize; n];
+    let mut nearest = vec![0.0; n];
     let mut sums = vec![0.0; k * dim];
     let mut counts = vec![0usize; k];
     for iteration in 0..max_iterations.max(1) {
-        let mut changed = false;
-        for (label, x) in labels.iter_mut().zip(data.chunks_exact(dim)) {
-            let mut best = (f64::INFINITY, 0);
-            for (c, center) in centers.chunks_exact(dim).enumerate() {
-                let d = sq(x, center);
-                if d < best.0 {
-                    best = (d, c);
-                }
-            }
-            changed |= *label != best.1;
-            *label = best.1;
-        }
+        std::mem::swap(&mut labels, &mut previous);
+        assign_nearest(&columns, n, &centers, &mut labels, &mut nearest, &mut trial);
+        let changed = labels != previous;
         if !changed && iteration > 0 {
             break;
         }
@@ -1308,18 +1332,54 @@ fn kmeans_with(
         }
         if shift <= shift_tolerance {
             // Final assignment to the converged centres.
-            for (i, label) in labels.iter_mut().enumerate() {
-                *label = (0..k)
-                    .min_by(|&a, &b| {
-                        sq(point(i), &centers[a * dim..(a + 1) * dim])
-                            .total_cmp(&sq(point(i), &centers[b * dim..(b + 1) * dim]))
-                    })
-                    .unwrap_or(0);
-            }
+            assign_nearest(&columns, n, &centers, &mut labels, &mut nearest, &mut trial);
             break;
         }
     }
     labels
+}
+
+/// `out[i] = Σⱼ (xᵢⱼ − centreⱼ)²` for every point of `columns` (`dim × n`),
+/// summed over `j` in order from 0 as [`squared_distance_fixed`] does.
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn squared_distances_to(columns: &[f64], n: usize, center: &[f64], out: &mut [f64]) {
+    let out = &mut out[..n];
+    out.fill(0.0);
+    for (j, &c) in center.iter().enumerate() {
+        for (o, x) in out.iter_mut().zip(&columns[j * n..(j + 1) * n]) {
+            let d = x - c;
+            *o += d * d;
+        }
+    }
+}
+
+/// Each point's nearest centre (the first on ties), over columns.
+#[multiversion(targets("x86_64+avx2+fma"))]
+fn assign_nearest(
+    columns: &[f64],
+    n: usize,
+    centers: &[f64],
+    labels: &mut [usize],
+    nearest: &mut [f64],
+    distances: &mut [f64],
+) {
+    let dim = columns.len() / n.max(1);
+    let (labels, nearest) = (&mut labels[..n], &mut nearest[..n]);
+    // As a scan from (∞, 0): an infinite distance keeps label 0.
+    nearest.fill(f64::INFINITY);
+    labels.fill(0);
+    for (c, center) in centers.chunks_exact(dim.max(1)).enumerate() {
+        squared_distances_to(columns, n, center, distances);
+        for ((label, best), &d) in labels
+            .iter_mut()
+            .zip(nearest.iter_mut())
+            .zip(&distances[..n])
+        {
+            let closer = d < *best;
+            *best = if closer { d } else { *best };
+            *label = if closer { c } else { *label };
+        }
+    }
 }
 
 validated_serde!(GmmParams);
