@@ -886,9 +886,12 @@ fn moments_fixed<const D: usize>(
 #[inline(always)]
 fn moments_3(columns: &[f64], n: usize, r: &[f64]) -> (f64, [f64; 3], [[f64; 3]; 3]) {
     type Lanes = [f64; 4];
+    // One bounds check per quad (the slice's), not four.
     #[inline(always)]
     fn quad(v: &[f64], i: usize) -> Lanes {
-        [v[i], v[i + 1], v[i + 2], v[i + 3]]
+        let mut q = [0.0; 4];
+        q.copy_from_slice(&v[i..i + 4]);
+        q
     }
     #[inline(always)]
     fn add_product(acc: &mut Lanes, a: Lanes, b: Lanes) {
@@ -901,10 +904,12 @@ fn moments_3(columns: &[f64], n: usize, r: &[f64]) -> (f64, [f64; 3], [[f64; 3];
     let (c1, c2) = rest.split_at(n);
     let (c0, c1, c2, r) = (&c0[..n], &c1[..n], &c2[..n], &r[..n]);
     let body = n - n % 4;
+    // Responsibilities are ≥ 0: a quad sums to 0 only when all four are 0.
+    let all_zero = |w: Lanes| (w[0] + w[1]) + (w[2] + w[3]) == 0.0;
     let (mut count, mut s0, mut s1, mut s2) = ([0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4]);
     for i in (0..body).step_by(4) {
         let w = quad(r, i);
-        if w == [0.0; 4] {
+        if all_zero(w) {
             continue;
         }
         for l in 0..4 {
@@ -925,27 +930,30 @@ fn moments_3(columns: &[f64], n: usize, r: &[f64]) -> (f64, [f64; 3], [[f64; 3];
     // they are re-seeded.
     let count = sums[0] + 10.0 * f64::EPSILON;
     let mean = [sums[1] / count, sums[2] / count, sums[3] / count];
-    // The six distinct entries of the scatter: 00 01 02 11 12 22.
-    let mut e4 = [[0.0; 4]; 6];
+    // The six distinct entries of the scatter: 00 01 02 11 12 22, each its
+    // own four-lane sum (named, so they stay in registers).
+    let (mut e00, mut e01, mut e02) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+    let (mut e11, mut e12, mut e22) = ([0.0; 4], [0.0; 4], [0.0; 4]);
     for i in (0..body).step_by(4) {
         let w = quad(r, i);
-        if w == [0.0; 4] {
+        if all_zero(w) {
             continue;
         }
-        let d0: Lanes = std::array::from_fn(|l| c0[i + l] - mean[0]);
-        let d1: Lanes = std::array::from_fn(|l| c1[i + l] - mean[1]);
-        let d2: Lanes = std::array::from_fn(|l| c2[i + l] - mean[2]);
+        let (x0, x1, x2) = (quad(c0, i), quad(c1, i), quad(c2, i));
+        let d0: Lanes = std::array::from_fn(|l| x0[l] - mean[0]);
+        let d1: Lanes = std::array::from_fn(|l| x1[l] - mean[1]);
+        let d2: Lanes = std::array::from_fn(|l| x2[l] - mean[2]);
         let w0: Lanes = std::array::from_fn(|l| w[l] * d0[l]);
         let w1: Lanes = std::array::from_fn(|l| w[l] * d1[l]);
         let w2: Lanes = std::array::from_fn(|l| w[l] * d2[l]);
-        add_product(&mut e4[0], w0, d0);
-        add_product(&mut e4[1], w0, d1);
-        add_product(&mut e4[2], w0, d2);
-        add_product(&mut e4[3], w1, d1);
-        add_product(&mut e4[4], w1, d2);
-        add_product(&mut e4[5], w2, d2);
+        add_product(&mut e00, w0, d0);
+        add_product(&mut e01, w0, d1);
+        add_product(&mut e02, w0, d2);
+        add_product(&mut e11, w1, d1);
+        add_product(&mut e12, w1, d2);
+        add_product(&mut e22, w2, d2);
     }
-    let mut e = e4.map(sum4);
+    let mut e = [e00, e01, e02, e11, e12, e22].map(sum4);
     for i in body..n {
         let (d0, d1, d2) = (c0[i] - mean[0], c1[i] - mean[1], c2[i] - mean[2]);
         let (w0, w1) = (r[i] * d0, r[i] * d1);
