@@ -1016,7 +1016,9 @@ fn e_step_kernel(
     max.fill(f64::NEG_INFINITY);
     for row in resp.chunks_exact(n) {
         for (m, lp) in max.iter_mut().zip(row) {
-            *m = m.max(*lp);
+            // A compare and select (the values are finite): `f64::max` is a
+            // libm call in wasm, which handles NaN.
+            *m = if *lp > *m { *lp } else { *m };
         }
     }
     let sum = &mut s.point_sum;
@@ -1221,6 +1223,17 @@ pub(crate) fn kmeans(
     }
 }
 
+/// `a.min(b)` for values that are never NaN: a compare and select, where
+/// `f64::min` is a libm call in wasm.
+#[inline(always)]
+fn least(a: f64, b: f64) -> f64 {
+    if b < a {
+        b
+    } else {
+        a
+    }
+}
+
 #[inline(always)]
 fn squared_distance_fixed<const D: usize>(a: &[f64], b: &[f64]) -> f64 {
     let (a, b) = (&a[..D], &b[..D]);
@@ -1277,7 +1290,7 @@ fn kmeans_with(
                 rng.random_range(0..n)
             };
             squared_distances_to(&columns, n, point(candidate), &mut trial);
-            let new_potential: f64 = closest.iter().zip(&trial).map(|(c, t)| c.min(*t)).sum();
+            let new_potential: f64 = closest.iter().zip(&trial).map(|(&c, &t)| least(c, t)).sum();
             if best.is_none_or(|(p, _)| new_potential < p) {
                 best = Some((new_potential, candidate));
                 std::mem::swap(&mut trial, &mut best_trial);
@@ -1286,7 +1299,7 @@ fn kmeans_with(
         let chosen = best.map_or(0, |(_, c)| c);
         centers.extend_from_slice(point(chosen));
         for (c, d) in closest.iter_mut().zip(&best_trial) {
-            *c = c.min(*d);
+            *c = least(*c, *d);
         }
     }
 
@@ -1373,12 +1386,15 @@ fn assign_nearest(
 ) {
     let dim = columns.len() / n.max(1);
     let (labels, nearest) = (&mut labels[..n], &mut nearest[..n]);
-    // As a scan from (∞, 0): an infinite distance keeps label 0.
+    // As a scan from (∞, 0): an infinite distance keeps label 0. The labels
+    // ride as f64 in the lanes beside the distances (wasm's 32-bit usize
+    // would mix lane widths and not vectorise).
     nearest.fill(f64::INFINITY);
-    labels.fill(0);
+    let mut chosen = vec![0.0; n];
     for (c, center) in centers.chunks_exact(dim.max(1)).enumerate() {
         squared_distances_to(columns, n, center, distances);
-        for ((label, best), &d) in labels
+        let c = c as f64;
+        for ((label, best), &d) in chosen
             .iter_mut()
             .zip(nearest.iter_mut())
             .zip(&distances[..n])
@@ -1387,6 +1403,9 @@ fn assign_nearest(
             *best = if closer { d } else { *best };
             *label = if closer { c } else { *label };
         }
+    }
+    for (label, &c) in labels.iter_mut().zip(&chosen) {
+        *label = c as usize;
     }
 }
 

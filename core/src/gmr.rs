@@ -251,11 +251,16 @@ impl Gmr {
             let m = mahalanobis_sq(p, x, &comp.mean_in, &comp.whitening_in, &mut s.z);
             let lh = comp.log_norm_in - 0.5 * m;
             s.log_h[c] = lh;
-            max = max.max(lh);
+            // Compare and select (finite values; `f64::max` is a libm call
+            // in wasm).
+            max = if lh > max { lh } else { max };
         }
         let mut sum = 0.0;
         for lh in &mut s.log_h {
-            *lh = (*lh - max).exp();
+            // `fastmath::exp` (one ulp; `f64::exp` is a software routine in
+            // wasm); below e^-708 it gives 0 where a subnormal would be
+            // negligible beside the largest term, 1.
+            *lh = crate::fastmath::exp(*lh - max);
             sum += *lh;
         }
         mean.iter_mut().for_each(|v| *v = 0.0);
