@@ -162,7 +162,7 @@ test('first start opens the sample session and fits it', async () => {
   assert.equal(s.view, 'gmr');
   assert.equal(s.can_undo, false, 'a first start has nothing to undo');
   // The refit time of the sample in the browser (compare: lfd-studio bench-refit).
-  const bench = await page.evaluate(() => window.lfdBenchRefit(30));
+  const bench = await page.evaluate(() => window.lfdBenchRefit(300));
   assert.equal(bench.demos, 5);
   assert.equal(await page.evaluate(() => window.lfdSimd), true, 'Chromium runs the SIMD build');
   console.log(`browser refit of the sample session (SIMD build): ${JSON.stringify(bench)}`);
@@ -173,7 +173,7 @@ test('the scalar fallback build opens and fits the sample too', async () => {
   const s = await status((s) => s.fitted);
   assert.equal(s.demos, 5);
   assert.equal(await page.evaluate(() => window.lfdSimd), false);
-  const bench = await page.evaluate(() => window.lfdBenchRefit(30));
+  const bench = await page.evaluate(() => window.lfdBenchRefit(300));
   console.log(`browser refit of the sample session (scalar build): ${JSON.stringify(bench)}`);
 });
 

@@ -196,6 +196,9 @@ pub struct RefitBenchmark {
     pub resample: usize,
     pub k: usize,
     pub median_refit_ms: f64,
+    /// The mean: finer than the median where the clock is coarse (the
+    /// page's `performance.now` ticks in 0.1 ms).
+    pub mean_refit_ms: f64,
     pub stages_ms: Option<StagesMs>,
 }
 
@@ -231,6 +234,7 @@ pub fn benchmark_refit(content: &Content, runs: usize) -> RefitBenchmark {
             (fitter.last_seconds, fitter.timings())
         })
         .collect();
+    let mean = samples.iter().map(|s| s.0).sum::<f64>() / samples.len() as f64;
     samples.sort_by(|a, b| a.0.total_cmp(&b.0));
     let (median, stages) = samples.swap_remove(samples.len() / 2);
     RefitBenchmark {
@@ -239,6 +243,7 @@ pub fn benchmark_refit(content: &Content, runs: usize) -> RefitBenchmark {
         resample: content.params.resample,
         k: content.params.k,
         median_refit_ms: median * 1e3,
+        mean_refit_ms: mean * 1e3,
         stages_ms: stages.map(StagesMs::from),
     }
 }
