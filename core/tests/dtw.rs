@@ -5,10 +5,7 @@
 #[cfg(target_arch = "wasm32")]
 use wasm_bindgen_test::wasm_bindgen_test as test;
 
-use lfd_core::dtw::{
-    align, barycenter, dtw, dtw_strokes, dtw_to_many, medoid, DtwCost, DtwParams, DtwWarning,
-    Reference,
-};
+use lfd_core::dtw::{align, barycenter, dtw, medoid, DtwCost, DtwParams, DtwWarning, Reference};
 use lfd_core::trajectory::Stroke;
 
 /// The textbook O(N·M) recursion over the full matrix, band by masking.
@@ -259,6 +256,7 @@ fn medoid_and_barycenter() {
 #[cfg(not(target_arch = "wasm32"))]
 mod properties {
     use super::*;
+    use lfd_core::dtw::{dtw_strokes, dtw_to_many};
     use proptest::prelude::*;
 
     fn sequence(dim: usize) -> impl Strategy<Value = Vec<f64>> {
