@@ -223,6 +223,27 @@ fn alignment_puts_every_demo_on_the_reference_time_base() {
     );
 }
 
+/// Bad input through the lanes gets the error one DTW at a time gives.
+#[test]
+fn many_at_once_refuses_what_one_by_one_refuses() {
+    use lfd_core::dtw::{dtw_strokes, dtw_to_many};
+    let params = DtwParams::new().band(3);
+    let a = stroke(&[0.0, 0.0, 1.0, 1.0, 2.0, 2.0]);
+    assert!(dtw_to_many(&a, &[], &params).unwrap().is_empty());
+    let three_d = Stroke::uniform(3, 0.01, vec![0.0; 9]).unwrap();
+    let err = dtw_to_many(&a, &[&a, &three_d], &params).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        dtw_strokes(&a, &three_d, &params).unwrap_err().to_string()
+    );
+    // Squared distances that overflow: refused, in a group of two (the lanes).
+    let huge = stroke(&[1e300, -1e300, -1e300, 1e300, 1e300, 1e300]);
+    let lanes = dtw_to_many(&a, &[&huge, &huge], &params).unwrap_err();
+    let alone = dtw_strokes(&a, &huge, &params).unwrap_err();
+    assert_eq!(lanes.to_string(), alone.to_string());
+    assert!(lanes.to_string().contains("overflowed"), "{lanes}");
+}
+
 #[test]
 fn medoid_and_barycenter() {
     let make = |offset: f64| -> Stroke {
