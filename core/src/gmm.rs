@@ -1083,9 +1083,10 @@ fn m_step_kernel(
 ) -> Vec<Component> {
     let mut components = Vec::with_capacity(resp.len() / n.max(1));
     for r in resp.chunks_exact(n) {
-        macro_rules! fixed {
-            ($d:literal) => {{
-                let (count, mean, scatter) = moments_fixed::<$d>(columns, n, r);
+        // One component from the moments of a fixed-dimension kernel.
+        macro_rules! push_from {
+            ($moments:expr) => {{
+                let (count, mean, scatter) = $moments;
                 components.push(component_from_moments(
                     count,
                     n,
@@ -1097,20 +1098,10 @@ fn m_step_kernel(
             }};
         }
         match d {
-            1 => fixed!(1),
-            2 => fixed!(2),
-            3 => {
-                let (count, mean, scatter) = moments_3(columns, n, r);
-                components.push(component_from_moments(
-                    count,
-                    n,
-                    mean,
-                    scatter,
-                    regularization,
-                ));
-                continue;
-            }
-            4 => fixed!(4),
+            1 => push_from!(moments_fixed::<1>(columns, n, r)),
+            2 => push_from!(moments_fixed::<2>(columns, n, r)),
+            3 => push_from!(moments_3(columns, n, r)),
+            4 => push_from!(moments_fixed::<4>(columns, n, r)),
             _ => {}
         }
         // As scikit-learn: a tiny floor keeps empty components finite
