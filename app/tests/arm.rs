@@ -30,6 +30,17 @@ fn open_arm(h: &mut Harness<'static, Studio>) {
     assert_eq!(status(h)["view"], "arm");
 }
 
+/// Opening the arm view on a model (nothing written) does not teach the
+/// stroke library: that was one 65 ms frame in the page.
+#[test]
+fn the_arm_view_derives_no_stroke_library_when_nothing_is_written() {
+    let mut h = harness(Session::sample());
+    assert!(h.state().session().content.characters.written.is_empty());
+    open_arm(&mut h);
+    assert!(status(&h)["arm"]["error"].is_null(), "the arm wrote the model");
+    assert!(h.state().derived.characters().is_none());
+}
+
 #[test]
 fn the_sample_is_written_within_joint_limits_and_a_millimetre() {
     let mut h = harness(Session::sample());
