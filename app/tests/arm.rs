@@ -37,7 +37,10 @@ fn the_arm_view_derives_no_stroke_library_when_nothing_is_written() {
     let mut h = harness(Session::sample());
     assert!(h.state().session().content.characters.written.is_empty());
     open_arm(&mut h);
-    assert!(status(&h)["arm"]["error"].is_null(), "the arm wrote the model");
+    assert!(
+        status(&h)["arm"]["error"].is_null(),
+        "the arm wrote the model"
+    );
     assert!(h.state().derived.characters().is_none());
 }
 
