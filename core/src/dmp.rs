@@ -293,49 +293,167 @@ impl ForcingTarget {
 const NEGLIGIBLE_EXPONENT: f64 = 40.0;
 
 /// The features the weights multiply, `ψᵢ(sⱼ) sⱼ / Σᵢ ψᵢ(sⱼ)`, of many
-/// phases at once into `out` (`phases × basis`, row-major), with each row's
-/// range of basis indices that are not negligible (the basis is local).
-/// The exps are one branch-free [`fastmath::exp`] pass over the whole matrix,
-/// which runs in the vector lanes (natively compiled for AVX2 + FMA too,
-/// picked at run time): a rollout's phases do not depend on its state, so
-/// they are all known before it starts.
-#[multiversion(targets("x86_64+avx2+fma"))]
-fn feature_rows(
-    centers: &[f64],
-    widths: &[f64],
-    phases: &[f64],
-    out: &mut Vec<f64>,
-) -> Vec<std::ops::Range<usize>> {
-    let n = centers.len();
-    out.clear();
-    out.resize(phases.len() * n, 0.0);
-    for (row, &s) in out.chunks_exact_mut(n.max(1)).zip(phases) {
-        for ((o, c), h) in row.iter_mut().zip(centers).zip(widths) {
-            *o = h * (s - c) * (s - c);
+/// phases at once, stored basis-major (one contiguous column of phases per
+/// basis function), so every pass runs along the phases in the vector lanes
+/// (natively compiled for AVX2 + FMA too, picked at run time): a rollout's
+/// phases do not depend on its state, so they are all known before it
+/// starts. The basis is local (`α_s = ln 100`, 30 basis: 16 of 30 live at a
+/// phase), so each column keeps the range of phases where it is not
+/// negligible, and a lane group of phases whose exponents are all
+/// negligible is zeroed without its exps — the same zeros the mask gives.
+struct Features {
+    phases: usize,
+    /// `values[i * phases + j]`: feature `i` at phase `j`.
+    values: Vec<f64>,
+    /// Per basis function, the phases outside which its feature is 0.
+    ranges: Vec<std::ops::Range<usize>>,
+}
+
+impl Features {
+    fn column(&self, i: usize) -> &[f64] {
+        &self.values[i * self.phases..(i + 1) * self.phases]
+    }
+
+    /// `Σᵢ wᵢ · featureᵢ` at every phase.
+    fn combine(&self, weights: &[f64]) -> Vec<f64> {
+        combine(self, weights)
+    }
+}
+
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+fn combine(features: &Features, weights: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; features.phases];
+    for (i, (range, w)) in features.ranges.iter().zip(weights).enumerate() {
+        let column = &features.column(i)[range.clone()];
+        for (o, v) in out[range.clone()].iter_mut().zip(column) {
+            *o += w * v;
         }
     }
-    for o in out.iter_mut() {
-        let exponent = *o;
-        let psi = fastmath::exp(-exponent);
-        *o = if exponent < NEGLIGIBLE_EXPONENT {
-            psi
+    out
+}
+
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+fn features(centers: &[f64], widths: &[f64], phases: &[f64]) -> Features {
+    const LANES: usize = 8;
+    // Where the code is compiled for FMA, the exps fuse their
+    // multiply-adds (a third fewer instructions, within the same bound).
+    let fused = multiversion::target::target_cfg_f!(target_feature = "fma");
+    let m = phases.len();
+    // The exponents (every element is written, so no zero fill first).
+    let mut values: Vec<f64> = Vec::with_capacity(centers.len() * m);
+    for (c, h) in centers.iter().zip(widths) {
+        values.extend(phases.iter().map(|s| h * (s - c) * (s - c)));
+    }
+    let mut ranges = Vec::with_capacity(centers.len());
+    for column in values.chunks_exact_mut(m.max(1)) {
+        let mut live_groups = None;
+        let mut groups = column.chunks_exact_mut(LANES);
+        for (g, group) in (&mut groups).enumerate() {
+            if group.iter().all(|&e| e >= NEGLIGIBLE_EXPONENT) {
+                group.fill(0.0);
+                continue;
+            }
+            for o in group.iter_mut() {
+                *o = if fused {
+                    basis_value::<true>(*o)
+                } else {
+                    basis_value::<false>(*o)
+                };
+            }
+            let (first, _) = live_groups.unwrap_or((g, g));
+            live_groups = Some((first, g));
+        }
+        let tail = groups.into_remainder();
+        for o in tail.iter_mut() {
+            *o = if fused {
+                basis_value::<true>(*o)
+            } else {
+                basis_value::<false>(*o)
+            };
+        }
+        // The exact range: scan within the first and last live groups.
+        let tail_start = m - m % LANES;
+        let from = live_groups.map_or(tail_start, |(first, _)| first * LANES);
+        let to = if column[tail_start..].iter().any(|&v| v != 0.0) {
+            m
         } else {
-            0.0
+            live_groups.map_or(0, |(_, last)| (last + 1) * LANES)
         };
+        let lo = (from..to).find(|&j| column[j] != 0.0).unwrap_or(to);
+        let hi = (lo..to)
+            .rev()
+            .find(|&j| column[j] != 0.0)
+            .map_or(lo, |j| j + 1);
+        ranges.push(lo..hi);
     }
-    let ones = vec![1.0; n];
-    let mut ranges = Vec::with_capacity(phases.len());
-    for (row, &s) in out.chunks_exact_mut(n.max(1)).zip(phases) {
-        let sum = fastmath::dot(row, &ones);
-        let scale = if sum > 1e-300 { s / sum } else { 0.0 };
-        for o in row.iter_mut() {
-            *o *= scale;
+    // Normalise by the sum over the basis at each phase (summed in basis
+    // order), times the phase.
+    let mut sums = vec![0.0; m];
+    for (column, range) in values.chunks_exact(m.max(1)).zip(&ranges) {
+        for (sum, v) in sums[range.clone()].iter_mut().zip(&column[range.clone()]) {
+            *sum += v;
         }
-        let lo = row.iter().position(|&o| o != 0.0).unwrap_or(0);
-        let hi = row.iter().rposition(|&o| o != 0.0).map_or(0, |hi| hi + 1);
-        ranges.push(lo..hi.max(lo));
     }
-    ranges
+    let scales: Vec<f64> = sums
+        .iter()
+        .zip(phases)
+        .map(|(&sum, &s)| if sum > 1e-300 { s / sum } else { 0.0 })
+        .collect();
+    for (column, range) in values.chunks_exact_mut(m.max(1)).zip(&ranges) {
+        for (v, scale) in column[range.clone()].iter_mut().zip(&scales[range.clone()]) {
+            *v *= scale;
+        }
+    }
+    Features {
+        phases: m,
+        values,
+        ranges,
+    }
+}
+
+/// `exp(−exponent)`, 0 where it is negligible (or NaN).
+#[inline(always)]
+fn basis_value<const FUSED: bool>(exponent: f64) -> f64 {
+    let psi = fastmath::exp_with::<FUSED>(-exponent);
+    if exponent < NEGLIGIBLE_EXPONENT {
+        psi
+    } else {
+        0.0
+    }
+}
+
+/// The normal equations of least squares on `features`: `ΦᵀΦ` (upper
+/// triangle, row-major) and `Φᵀf` per target, as dot products of basis
+/// columns over the phases where both are live (the same sums in the same
+/// order in every compiled version).
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+fn normal_equations(features: &Features, targets: &[Vec<f64>]) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let n = features.ranges.len();
+    let mut gram = vec![0.0; n * n];
+    for (a, ra) in features.ranges.iter().enumerate() {
+        let ca = features.column(a);
+        for (b, rb) in features.ranges.iter().enumerate().skip(a) {
+            let both = ra.start.max(rb.start)..ra.end.min(rb.end);
+            if both.start < both.end {
+                let cb = features.column(b);
+                gram[a * n + b] = fastmath::dot(&ca[both.clone()], &cb[both]);
+            }
+        }
+    }
+    let rhs = targets
+        .iter()
+        .map(|target| {
+            features
+                .ranges
+                .iter()
+                .enumerate()
+                .map(|(a, range)| {
+                    fastmath::dot(&features.column(a)[range.clone()], &target[range.clone()])
+                })
+                .collect()
+        })
+        .collect();
+    (gram, rhs)
 }
 
 /// The forcing weights of every dimension (`targets[k]` the forcing term's
@@ -371,26 +489,8 @@ fn regress(
             })
             .collect()),
         Regression::LeastSquares => {
-            // The upper triangle of ΦᵀΦ row-major (the inner loop runs
-            // along a contiguous row), Φᵀf for each dimension.
-            let mut gram = vec![0.0; n * n];
-            let mut rhs = vec![vec![0.0; n]; targets.len()];
-            let mut rows = Vec::new();
-            let ranges = feature_rows(centers, widths, phase, &mut rows);
-            for (j, (row, active)) in rows.chunks_exact(n).zip(ranges).enumerate() {
-                for a in active.clone() {
-                    let ra = row[a];
-                    for (g, rb) in gram[a * n + a..a * n + active.end]
-                        .iter_mut()
-                        .zip(&row[a..active.end])
-                    {
-                        *g += ra * rb;
-                    }
-                    for (r, target) in rhs.iter_mut().zip(targets) {
-                        r[a] += ra * target[j];
-                    }
-                }
-            }
+            let features = features(centers, widths, phase);
+            let (gram, rhs) = normal_equations(&features, targets);
             let mut ata = nalgebra::DMatrix::from_fn(n, n, |a, b| gram[a.min(b) * n + a.max(b)]);
             let ridge = 1e-10 * ata.trace().max(1e-300) / n as f64;
             for a in 0..n {
@@ -511,13 +611,7 @@ impl Dmp {
     /// The forcing term of DOF `k` at phase `s`.
     pub fn forcing(&self, k: usize, s: f64) -> f64 {
         let n = self.params.n_basis;
-        let mut f = Vec::new();
-        let active = feature_rows(&self.centers, &self.widths, &[s], &mut f);
-        active
-            .into_iter()
-            .flatten()
-            .map(|i| f[i] * self.weights[k * n + i])
-            .sum()
+        features(&self.centers, &self.widths, &[s]).combine(&self.weights[k * n..(k + 1) * n])[0]
     }
 
     /// Basis activations `ψᵢ(s)` (for plots).
@@ -556,19 +650,18 @@ impl Dmp {
     /// Integrates the DMP from `config` (defaults: as demonstrated).
     pub fn rollout(&self, config: &DmpConfig) -> Result<Stroke> {
         self.validate()?;
-        let (n, dim) = (self.params.n_basis, self.dim);
+        let n = self.params.n_basis;
+        let dim = self.dim;
         let forcing = |phases: &[f64]| {
-            let mut rows = Vec::new();
-            let ranges = feature_rows(&self.centers, &self.widths, phases, &mut rows);
+            let features = features(&self.centers, &self.widths, phases);
+            let per_dim: Vec<Vec<f64>> = self
+                .weights
+                .chunks_exact(n)
+                .map(|weights| features.combine(weights))
+                .collect();
             let mut f = Vec::with_capacity(phases.len() * dim);
-            for (row, active) in rows.chunks_exact(n).zip(ranges) {
-                for k in 0..dim {
-                    let weights = &self.weights[k * n..(k + 1) * n];
-                    f.push(fastmath::dot(
-                        &row[active.clone()],
-                        &weights[active.clone()],
-                    ));
-                }
+            for j in 0..phases.len() {
+                f.extend(per_dim.iter().map(|column| column[j]));
             }
             Ok(f)
         };
@@ -733,9 +826,10 @@ fn integrate(
     // phase first, then the forcing term of all of them in one batch.
     let mut phases = Vec::with_capacity(steps * substeps);
     let mut s = 1.0f64;
+    let rate = params.alpha_s / tau * h;
     for _ in 0..steps * substeps {
         phases.push(s);
-        s -= params.alpha_s * s / tau * h;
+        s -= rate * s;
     }
     let forcing_rows = forcing(&phases)?;
     if forcing_rows.len() != phases.len() * dim {
@@ -754,6 +848,10 @@ fn integrate(
     times.push(0.0);
     positions.extend_from_slice(&x);
     let mut rows = forcing_rows.chunks_exact(dim.max(1)).zip(&phases);
+    // v' = v + a·accel(x, v), x' = x + a·v' with a = h / τ.
+    let a = h / tau;
+    let v_from_v = 1.0 - a * d_gain;
+    let (x_from_x, x_from_v) = (1.0 - a * a * k_gain, a * v_from_v);
     for step in 0..steps {
         for _ in 0..substeps {
             let Some((row, &s)) = rows.next() else {
@@ -767,22 +865,19 @@ fn integrate(
                 f.copy_from_slice(&scaled);
             }
             for k in 0..dim {
-                let f = f[k];
-                let accel = match params.scaling {
-                    Scaling::Classic => {
-                        k_gain * (goal[k] - x[k]) - d_gain * v[k] + (goal[k] - start[k]) * f
-                    }
-                    Scaling::Hoffmann => {
-                        k_gain * (goal[k] - x[k])
-                            - d_gain * v[k]
-                            - k_gain * (goal[k] - start[k]) * s
-                            + k_gain * f
-                    }
-                    Scaling::Spatial => k_gain * (goal[k] - x[k]) - d_gain * v[k] + k_gain * f,
+                // accel = K (g − x) − D v + forcing = −K x − D v + u.
+                let forcing = match params.scaling {
+                    Scaling::Classic => (goal[k] - start[k]) * f[k],
+                    Scaling::Hoffmann => k_gain * (f[k] - (goal[k] - start[k]) * s),
+                    Scaling::Spatial => k_gain * f[k],
                 };
-                // Semi-implicit Euler: velocity first.
-                v[k] += accel / tau * h;
-                x[k] += v[k] / tau * h;
+                let u = k_gain * goal[k] + forcing;
+                // Semi-implicit Euler (velocity first, then the position
+                // with the new velocity), with both updates written in terms
+                // of the old state so they do not wait on each other.
+                let (xk, vk) = (x[k], v[k]);
+                x[k] = x_from_x * xk + x_from_v * vk + a * a * u;
+                v[k] = v_from_v * vk - a * k_gain * xk + a * u;
             }
         }
         times.push((step + 1) as f64 * dt);

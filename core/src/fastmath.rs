@@ -20,6 +20,8 @@
 //! `0.1716^22/23 · 1/(1 − s²) < 6e-19` relative to `ln m`'s scale; valid for
 //! positive normal `x` (measured ≤ 2.3e-16 over `[1e-300, 1e300]`).
 
+use wide::f64x4;
+
 const LN2_HI: f64 = 0.693_147_180_369_123_8; // 32 significant bits: n·LN2_HI is exact
 const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
 const LOG2_E: f64 = std::f64::consts::LOG2_E;
@@ -29,12 +31,22 @@ const ROUND: f64 = 6_755_399_441_055_744.0;
 /// `e^x` (see the module notes for the error bound and the range).
 #[inline(always)]
 pub fn exp(x: f64) -> f64 {
+    exp_with::<false>(x)
+}
+
+/// [`exp`] with its multiply-adds fused (`FUSED`): for code compiled for
+/// FMA, where each is one instruction and one rounding instead of two
+/// (within the same bound; not bit for bit [`exp`]). Without FMA in the
+/// compiled code a fused multiply-add is a slow library call.
+#[inline(always)]
+pub fn exp_with<const FUSED: bool>(x: f64) -> f64 {
+    let madd = |a: f64, b: f64, c: f64| if FUSED { a.mul_add(b, c) } else { a * b + c };
     // Clamp into the normal range (branch-free: min/max); the mask below
     // sends what was under it to 0.
     let clamped = x.clamp(-708.0, 709.0);
-    let t = clamped * LOG2_E + ROUND;
+    let t = madd(clamped, LOG2_E, ROUND);
     let n = t - ROUND;
-    let r = (clamped - n * LN2_HI) - n * LN2_LO;
+    let r = madd(-n, LN2_LO, madd(-n, LN2_HI, clamped));
     // Taylor to r^13 (1/k! as literals) by Estrin's scheme: pairs, then
     // pairs of pairs with r², r⁴, r⁸ — a dependency chain of 8 operations
     // instead of Horner's 26, so consecutive elements overlap in the
@@ -43,18 +55,18 @@ pub fn exp(x: f64) -> f64 {
     let r4 = r2 * r2;
     let r8 = r4 * r4;
     let b0 = 1.0 + r;
-    let b1 = 0.5 + r * (1.0 / 6.0);
-    let b2 = 1.0 / 24.0 + r * (1.0 / 120.0);
-    let b3 = 1.0 / 720.0 + r * (1.0 / 5_040.0);
-    let b4 = 1.0 / 40_320.0 + r * (1.0 / 362_880.0);
-    let b5 = 1.0 / 3_628_800.0 + r * (1.0 / 39_916_800.0);
-    let b6 = 1.0 / 479_001_600.0 + r * (1.0 / 6_227_020_800.0);
-    let c0 = b0 + r2 * b1;
-    let c1 = b2 + r2 * b3;
-    let c2 = b4 + r2 * b5;
-    let d0 = c0 + r4 * c1;
-    let d1 = c2 + r4 * b6;
-    let p = d0 + r8 * d1;
+    let b1 = madd(r, 1.0 / 6.0, 0.5);
+    let b2 = madd(r, 1.0 / 120.0, 1.0 / 24.0);
+    let b3 = madd(r, 1.0 / 5_040.0, 1.0 / 720.0);
+    let b4 = madd(r, 1.0 / 362_880.0, 1.0 / 40_320.0);
+    let b5 = madd(r, 1.0 / 39_916_800.0, 1.0 / 3_628_800.0);
+    let b6 = madd(r, 1.0 / 6_227_020_800.0, 1.0 / 479_001_600.0);
+    let c0 = madd(r2, b1, b0);
+    let c1 = madd(r2, b3, b2);
+    let c2 = madd(r2, b5, b4);
+    let d0 = madd(r4, c1, c0);
+    let d1 = madd(r4, b6, c2);
+    let p = madd(r8, d1, d0);
     // 2^n from the exponent bits: n sits in t's low bits (two's complement
     // in the 52-bit field); adding the bias and shifting builds 2^n.
     let bits = (t.to_bits().wrapping_add(1023) & 0x7ff) << 52;
@@ -105,14 +117,16 @@ pub fn exp_in_place(values: &mut [f64]) {
 /// sum is one add's latency per element and does not vectorise.
 #[inline(always)]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
+    // The four sums as one explicit 4-lane vector: left to itself the
+    // compiler vectorised across chunks and shuffled the lanes apart.
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
     let (ra, rb) = (ca.remainder(), cb.remainder());
+    let lanes = |x: &[f64]| f64x4::new([x[0], x[1], x[2], x[3]]);
+    let mut acc = f64x4::ZERO;
     for (x, y) in ca.zip(cb) {
-        for l in 0..4 {
-            acc[l] += x[l] * y[l];
-        }
+        acc += lanes(x) * lanes(y);
     }
+    let acc = acc.to_array();
     let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }

@@ -990,7 +990,7 @@ fn component_from_moments<const D: usize>(
 /// then log-sum-exp per point: the shift (never all-zero responsibilities,
 /// even far from every component), the exps and their sums, the
 /// normalisation. Returns the mean log-likelihood.
-#[multiversion(targets("x86_64+avx2+fma"))]
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
 fn e_step_kernel(
     d: usize,
     n: usize,
@@ -1072,7 +1072,7 @@ fn e_step_kernel(
 /// The M-step: weights, means, covariances from `K × N` responsibilities
 /// (two passes, means first: a one-pass Σx² − μ² suffers cancellation at
 /// large coordinates).
-#[multiversion(targets("x86_64+avx2+fma"))]
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
 fn m_step_kernel(
     d: usize,
     n: usize,
@@ -1353,7 +1353,7 @@ fn kmeans_with(
 
 /// `out[i] = Σⱼ (xᵢⱼ − centreⱼ)²` for every point of `columns` (`dim × n`),
 /// summed over `j` in order from 0 as [`squared_distance_fixed`] does.
-#[multiversion(targets("x86_64+avx2+fma"))]
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
 fn squared_distances_to(columns: &[f64], n: usize, center: &[f64], out: &mut [f64]) {
     let out = &mut out[..n];
     out.fill(0.0);
@@ -1366,7 +1366,7 @@ fn squared_distances_to(columns: &[f64], n: usize, center: &[f64], out: &mut [f6
 }
 
 /// Each point's nearest centre (the first on ties), over columns.
-#[multiversion(targets("x86_64+avx2+fma"))]
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
 fn assign_nearest(
     columns: &[f64],
     n: usize,

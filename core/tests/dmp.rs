@@ -425,3 +425,83 @@ mod properties {
         }
     }
 }
+
+/// The forcing term as the paper writes it, with `f64::exp` and no basis
+/// left out: `Σᵢ wᵢ ψᵢ(s) s / Σᵢ ψᵢ(s)`, and `Σᵢ |wᵢ ψᵢ(s) s / Σψ|` (the
+/// scale its rounding error is measured against).
+fn textbook_forcing(dmp: &lfd_core::dmp::Dmp, k: usize, s: f64) -> (f64, f64) {
+    let n = dmp.params.n_basis;
+    let psi: Vec<f64> = dmp
+        .centers
+        .iter()
+        .zip(&dmp.widths)
+        .map(|(c, h)| (-h * (s - c) * (s - c)).exp())
+        .collect();
+    let sum: f64 = psi.iter().sum();
+    let w = &dmp.weights[k * n..(k + 1) * n];
+    let terms = psi.iter().zip(w).map(|(p, w)| w * p * s / sum);
+    (terms.clone().sum(), terms.map(f64::abs).sum())
+}
+
+#[test]
+fn the_batched_forcing_term_and_rollout_are_the_textbook_ones() {
+    let params = DmpParams::new(30);
+    assert_eq!(params.scaling, Scaling::Hoffmann);
+    let dmp = params.fit(&demo(30.0, 0.4)).unwrap();
+    let n = dmp.params.n_basis;
+    let largest_weight = dmp.weights.iter().fold(0.0f64, |m, w| m.max(w.abs()));
+    // Each feature: exp within 3e-15 (fastmath's bound), the sum over 30
+    // basis and the scaling within 32 ulps: 1e-14 of Σ|terms| covers them.
+    // Basis values under e^-40 are left out: at most n of them, each below
+    // e^-40 · s / Σψ times its weight.
+    for i in 0..=2000 {
+        let s = f64::from(i) / 2000.0;
+        for k in 0..2 {
+            let (want, scale) = textbook_forcing(&dmp, k, s);
+            let psi_sum: f64 = dmp.activations(s).iter().sum();
+            let left_out = n as f64 * (-40f64).exp() * s / psi_sum * largest_weight;
+            let got = dmp.forcing(k, s);
+            assert!(
+                (got - want).abs() <= 1e-14 * scale + left_out,
+                "s = {s}, dof {k}: {got} vs {want}"
+            );
+        }
+    }
+    // The rollout against semi-implicit Euler stepped one sub-step at a
+    // time with the textbook forcing term, the same step and goal.
+    let config = DmpConfig::new().horizon(1.0);
+    let ours = dmp.rollout(&config).unwrap();
+    let (tau, steps) = (dmp.tau, ours.len() - 1);
+    let dt = tau / (dmp.samples - 1) as f64;
+    let (k_gain, d_gain) = (dmp.params.alpha_z * dmp.params.beta_z, dmp.params.alpha_z);
+    let substeps = (dt * k_gain.sqrt() / tau / 0.05).ceil() as usize;
+    let h = dt / substeps as f64;
+    let (mut x, mut v, mut s) = (dmp.start.clone(), [0.0; 2], 1.0f64);
+    let mut worst: f64 = 0.0;
+    for step in 0..steps {
+        for _ in 0..substeps {
+            for k in 0..2 {
+                let amplitude = dmp.goal[k] - dmp.start[k];
+                let f = textbook_forcing(&dmp, k, s).0;
+                // Hoffmann's scaling (the default).
+                let accel = k_gain * (dmp.goal[k] - x[k]) - d_gain * v[k] - k_gain * amplitude * s
+                    + k_gain * f;
+                v[k] += accel / tau * h;
+                x[k] += v[k] / tau * h;
+            }
+            s -= dmp.params.alpha_s * s / tau * h;
+        }
+        for k in 0..2 {
+            worst = worst.max((ours.point(step + 1)[k] - x[k]).abs());
+        }
+    }
+    // A damped system carries each sub-step's rounding (a few ulps of the
+    // state, here 4) forward without growing it, so the two drift apart by
+    // at most sub-steps × 4 ulps of the extent.
+    let bound = (steps * substeps * 4) as f64 * f64::EPSILON * extent(&ours);
+    assert!(
+        worst <= bound,
+        "rollouts differ by {worst:e} (bound {bound:e})"
+    );
+    println!("batched vs textbook rollout: {worst:e} (bound {bound:e})");
+}

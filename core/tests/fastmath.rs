@@ -28,11 +28,16 @@ fn fast_exp_is_within_its_bound() {
         let want = x.exp();
         let got = fastmath::exp(x);
         worst = worst.max(((got - want) / want).abs());
+        // The fused variant (FMA-compiled kernels use it) keeps the bound.
+        let fused = fastmath::exp_with::<true>(x);
+        worst = worst.max(((fused - want) / want).abs());
     }
     assert!(worst <= EXP_BOUND, "worst relative error {worst:e}");
     // Exact points and the limits.
     assert_eq!(fastmath::exp(0.0), 1.0);
     assert_eq!(fastmath::exp(-800.0), 0.0);
+    assert_eq!(fastmath::exp_with::<true>(-800.0), 0.0);
+    assert_eq!(fastmath::exp_with::<false>(-3.7), fastmath::exp(-3.7));
     assert_eq!(fastmath::exp(f64::NEG_INFINITY), 0.0);
     let mut values = vec![-1.0, -2.0, 0.5];
     fastmath::exp_in_place(&mut values);
