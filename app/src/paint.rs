@@ -154,18 +154,27 @@ pub fn paint_tube<'a>(
     if n < 2 || q < 2 {
         return;
     }
+    // One mesh of plain triangle fans: these fills are faint (alpha 7 and
+    // 12), so anti-aliased edges would not show, and egui's feathering
+    // triples a fill's triangles — 200 samples × 2 ellipses were three
+    // quarters of a frame's triangles, which a software GPU pays for.
+    const RIM: usize = 32;
+    let mut mesh = egui::Mesh::default();
     for (n_sigma, alpha) in [(2.0, 7u8), (1.0, 12)] {
         let fill = Color32::from_rgba_unmultiplied(color.r(), color.g(), color.b(), alpha);
         for i in 0..n {
             let c = covariance(i);
             let cov = [c[0], c[1], c[q], c[q + 1]];
-            let pts: Vec<Pos2> = ellipse_points(mean(i), cov, n_sigma, 32)
-                .into_iter()
-                .map(|p| t.to_screen(p))
-                .collect();
-            painter.add(Shape::convex_polygon(pts, fill, Pen::NONE));
+            let first = mesh.vertices.len() as u32;
+            for p in ellipse_points(mean(i), cov, n_sigma, RIM) {
+                mesh.colored_vertex(t.to_screen(p), fill);
+            }
+            for k in 1..RIM as u32 - 1 {
+                mesh.add_triangle(first, first + k, first + k + 1);
+            }
         }
     }
+    painter.add(Shape::mesh(mesh));
     let line: Vec<Pos2> = (0..n).map(|i| t.to_screen(mean(i))).collect();
     painter.add(Shape::line(line, Pen::new(2.5, MEAN)));
 }
