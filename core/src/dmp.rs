@@ -338,6 +338,13 @@ fn features(centers: &[f64], widths: &[f64], phases: &[f64]) -> Features {
     // Where the code is compiled for FMA, the exps fuse their
     // multiply-adds (a third fewer instructions, within the same bound).
     let fused = multiversion::target::target_cfg_f!(target_feature = "fma");
+    let value = |exponent| {
+        if fused {
+            basis_value::<true>(exponent)
+        } else {
+            basis_value::<false>(exponent)
+        }
+    };
     let m = phases.len();
     // The exponents (every element is written, so no zero fill first).
     let mut values: Vec<f64> = Vec::with_capacity(centers.len() * m);
@@ -354,22 +361,14 @@ fn features(centers: &[f64], widths: &[f64], phases: &[f64]) -> Features {
                 continue;
             }
             for o in group.iter_mut() {
-                *o = if fused {
-                    basis_value::<true>(*o)
-                } else {
-                    basis_value::<false>(*o)
-                };
+                *o = value(*o);
             }
             let (first, _) = live_groups.unwrap_or((g, g));
             live_groups = Some((first, g));
         }
         let tail = groups.into_remainder();
         for o in tail.iter_mut() {
-            *o = if fused {
-                basis_value::<true>(*o)
-            } else {
-                basis_value::<false>(*o)
-            };
+            *o = value(*o);
         }
         // The exact range: scan within the first and last live groups.
         let tail_start = m - m % LANES;
@@ -386,6 +385,8 @@ fn features(centers: &[f64], widths: &[f64], phases: &[f64]) -> Features {
             .map_or(lo, |j| j + 1);
         ranges.push(lo..hi);
     }
+    // No phases: no columns above, but every basis function has its range.
+    ranges.resize(centers.len(), 0..0);
     // Normalise by the sum over the basis at each phase (summed in basis
     // order), times the phase.
     let mut sums = vec![0.0; m];
