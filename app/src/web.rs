@@ -304,7 +304,13 @@ pub async fn start() {
     let started = runner
         .start(
             canvas,
-            eframe::WebOptions::default(),
+            // No dithering, as in the headless renderer: the studio's flat
+            // colours do not band, and on a software GPU the noise is a
+            // per-pixel cost (it is a shader constant, vendor/egui-wgpu).
+            eframe::WebOptions {
+                dithering: false,
+                ..Default::default()
+            },
             Box::new(move |cc| {
                 CONTEXT.with(|c| *c.borrow_mut() = Some(cc.egui_ctx.clone()));
                 Ok(Box::new(crate::app::StudioApp::new(
