@@ -71,14 +71,7 @@ pub fn ellipse_points(
     n_sigma: f64,
     segments: usize,
 ) -> Vec<[f64; 2]> {
-    let (a, b, c) = (cov[0], 0.5 * (cov[1] + cov[2]), cov[3]);
-    let half_trace = 0.5 * (a + c);
-    let radius = (0.25 * (a - c) * (a - c) + b * b).sqrt();
-    let (l1, l2) = (
-        (half_trace + radius).max(0.0),
-        (half_trace - radius).max(0.0),
-    );
-    let theta = 0.5 * (2.0 * b).atan2(a - c);
+    let (l1, l2, theta) = principal_axes(cov);
     let (ct, st) = (theta.cos(), theta.sin());
     (0..segments)
         .map(|i| {
@@ -90,6 +83,19 @@ pub fn ellipse_points(
             [mean[0] + ct * u - st * v, mean[1] + st * u + ct * v]
         })
         .collect()
+}
+
+/// A 2 × 2 covariance's eigenvalues (larger first, clamped at 0) and the
+/// angle of the first's axis.
+fn principal_axes(cov: [f64; 4]) -> (f64, f64, f64) {
+    let (a, b, c) = (cov[0], 0.5 * (cov[1] + cov[2]), cov[3]);
+    let half_trace = 0.5 * (a + c);
+    let radius = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+    (
+        (half_trace + radius).max(0.0),
+        (half_trace - radius).max(0.0),
+        0.5 * (2.0 * b).atan2(a - c),
+    )
 }
 
 /// The (x, y) marginal of every component: `(mean, covariance)`.
@@ -156,20 +162,34 @@ pub fn paint_tube<'a>(
     }
     // One mesh of plain triangle fans: these fills are faint (alpha 7 and
     // 12), so anti-aliased edges would not show, and egui's feathering
-    // triples a fill's triangles — 200 samples × 2 ellipses were three
-    // quarters of a frame's triangles, which a software GPU pays for.
-    const RIM: usize = 32;
+    // triples a fill's triangles. A software GPU (SwiftShader: WebGL without
+    // a GPU) pays about a microsecond per triangle, so the rims have as many
+    // sides as keep them within a quarter pixel of the ellipse, and stacked
+    // ellipses are merged ([`tube_runs`]).
+    let axes = |i: usize| {
+        let c = covariance(i);
+        let (major, minor, _) = principal_axes([c[0], c[1], c[q], c[q + 1]]);
+        let zoom = f64::from(t.camera.zoom);
+        (major.sqrt() * zoom, minor.sqrt() * zoom)
+    };
+    let runs = tube_runs(n, |i| t.to_screen(mean(i)), |i| axes(i).1 as f32);
     let mut mesh = egui::Mesh::default();
     for (n_sigma, alpha) in [(2.0, 7u8), (1.0, 12)] {
-        let fill = Color32::from_rgba_unmultiplied(color.r(), color.g(), color.b(), alpha);
-        for i in 0..n {
+        for &(i, count) in &runs {
+            let fill = Color32::from_rgba_unmultiplied(
+                color.r(),
+                color.g(),
+                color.b(),
+                combined_alpha(alpha, count),
+            );
             let c = covariance(i);
             let cov = [c[0], c[1], c[q], c[q + 1]];
             let first = mesh.vertices.len() as u32;
-            for p in ellipse_points(mean(i), cov, n_sigma, RIM) {
+            let sides = rim_sides(n_sigma * axes(i).0);
+            for p in ellipse_points(mean(i), cov, n_sigma, sides) {
                 mesh.colored_vertex(t.to_screen(p), fill);
             }
-            for k in 1..RIM as u32 - 1 {
+            for k in 1..sides as u32 - 1 {
                 mesh.add_triangle(first, first + k, first + k + 1);
             }
         }
@@ -177,6 +197,56 @@ pub fn paint_tube<'a>(
     painter.add(Shape::mesh(mesh));
     let line: Vec<Pos2> = (0..n).map(|i| t.to_screen(mean(i))).collect();
     painter.add(Shape::line(line, Pen::new(2.5, MEAN)));
+}
+
+/// Which samples of a tube get their ellipses drawn, and how many samples
+/// each stands for: a run of consecutive samples whose centres (on screen)
+/// stay within half the first one's smaller 1σ semi-axis (or a pixel, if
+/// that is larger) is drawn once, at its middle sample, as opaque as the run's
+/// ellipses together ([`combined_alpha`]). Where the pen slowed down, 200
+/// faint ellipses stacked 10–30 deep; each blended pixel costs a software
+/// GPU (`SwiftShader`: WebGL without a GPU) the same, and the tube looks the
+/// same at a few ellipses deep.
+fn tube_runs(
+    n: usize,
+    centre: impl Fn(usize) -> Pos2,
+    minor_semi_axis: impl Fn(usize) -> f32,
+) -> Vec<(usize, usize)> {
+    let mut runs = Vec::new();
+    let mut start = 0;
+    while start < n {
+        let reach = (0.5 * minor_semi_axis(start)).max(1.0);
+        let origin = centre(start);
+        let mut end = start + 1;
+        while end < n && centre(end).distance(origin) < reach {
+            end += 1;
+        }
+        runs.push((start + (end - start) / 2, end - start));
+        start = end;
+    }
+    runs
+}
+
+/// Sides of a polygon within a quarter pixel of a circle of `radius`
+/// pixels (its sagitta `r(1 − cos(π/n))`), 8 to 32.
+fn rim_sides(radius: f64) -> usize {
+    const MAX: usize = 32;
+    if radius <= 0.25 {
+        return 8;
+    }
+    let half_angle = (1.0 - 0.25 / radius).acos();
+    if half_angle <= std::f64::consts::PI / MAX as f64 {
+        return MAX;
+    }
+    ((std::f64::consts::PI / half_angle).ceil() as usize).clamp(8, MAX)
+}
+
+/// The opacity of one fill standing for `count` stacked fills of `alpha`:
+/// `1 − (1 − a)^count`, in 8 bits.
+fn combined_alpha(alpha: u8, count: usize) -> u8 {
+    let a = f64::from(alpha) / 255.0;
+    let exponent = i32::try_from(count).unwrap_or(i32::MAX);
+    (255.0 * (1.0 - (1.0 - a).powi(exponent))).round() as u8
 }
 
 /// Draws the GMR mean and its covariance tube.
@@ -400,4 +470,80 @@ pub fn speed_colour(t: f32) -> Color32 {
     };
     let channel = |v: f32| (40.0 + 200.0 * v) as u8;
     Color32::from_rgb(channel(r), channel(g), channel(b))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One fill of `combined_alpha(a, k)` over a background gives the
+    /// colour of `k` stacked fills of `a` (egui blends premultiplied:
+    /// `dst · (1 − a) + src · a`), within the one 8-bit step of rounding it.
+    #[test]
+    fn a_merged_fill_is_as_opaque_as_the_fills_it_stands_for() {
+        for alpha in [7u8, 12, 25, 45] {
+            for count in 1..=40 {
+                let a = f64::from(alpha) / 255.0;
+                let (mut stacked, background, ink) = (255.0_f64, 255.0, 60.0);
+                for _ in 0..count {
+                    stacked = stacked * (1.0 - a) + ink * a;
+                }
+                let m = f64::from(combined_alpha(alpha, count)) / 255.0;
+                let merged = background * (1.0 - m) + ink * m;
+                // Rounding m to 1/255 moves the colour by at most
+                // (background − ink) / 510.
+                let bound = (background - ink) / 510.0 + 1e-9;
+                assert!(
+                    (merged - stacked).abs() <= bound,
+                    "alpha {alpha} × {count}: {merged} vs {stacked}"
+                );
+            }
+        }
+        assert_eq!(combined_alpha(7, 1), 7);
+    }
+
+    /// The fewest sides whose sagitta `r(1 − cos(π/n))` is within a quarter
+    /// pixel, capped at 32 and at least 8.
+    #[test]
+    fn rims_have_the_fewest_sides_within_a_quarter_pixel() {
+        let sagitta = |r: f64, n: usize| r * (1.0 - (std::f64::consts::PI / n as f64).cos());
+        for r in [0.1, 0.3, 1.0, 2.5, 5.0, 10.0, 20.0, 40.0, 60.0, 200.0] {
+            let n = rim_sides(r);
+            assert!((8..=32).contains(&n), "r {r}: {n}");
+            if n < 32 {
+                assert!(sagitta(r, n) <= 0.25 + 1e-12, "r {r}: {n} sides");
+            }
+            if n > 8 {
+                assert!(sagitta(r, n - 1) > 0.25, "r {r}: {} sides would do", n - 1);
+            }
+        }
+        assert_eq!(rim_sides(1e9), 32);
+    }
+
+    /// Runs partition the samples in order; each run's samples lie within
+    /// its reach of its first and it is drawn at one of its own samples.
+    #[test]
+    fn tube_runs_partition_the_samples_within_their_reach() {
+        // A pen that slows down to a crawl and speeds up again.
+        let n = 300;
+        let x = |i: usize| {
+            let s = i as f32 / (n - 1) as f32;
+            400.0 * (s - 0.5).powi(3) + 50.0 * s
+        };
+        let centre = |i: usize| Pos2::new(x(i), 0.0);
+        let minor = |i: usize| 2.0 + 10.0 * (i as f32 / n as f32);
+        let runs = tube_runs(n, centre, minor);
+        let mut first = 0;
+        for &(drawn, count) in &runs {
+            assert!(count >= 1 && (first..first + count).contains(&drawn));
+            let reach = (0.5 * minor(first)).max(1.0);
+            for i in first..first + count {
+                assert!(centre(i).distance(centre(first)) < reach || i == first);
+            }
+            first += count;
+        }
+        assert_eq!(first, n);
+        // Where the pen crawls, runs merge several samples.
+        assert!(runs.len() < n / 2, "{} runs", runs.len());
+    }
 }
