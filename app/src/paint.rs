@@ -122,15 +122,64 @@ pub fn polyline(painter: &Painter, t: &Transform, s: &Stroke, pen: Pen) {
     if points.len() == 1 {
         painter.circle_filled(points[0], pen.width * 1.5, pen.color);
     } else {
-        painter.add(Shape::line(points, pen));
+        painter.add(Shape::line(simplified(&points, LINE_TOLERANCE), pen));
     }
+}
+
+/// How far (pixels) a drawn line may stray from the points it stands for.
+const LINE_TOLERANCE: f32 = 0.25;
+
+/// The points of a screen polyline without those the line passes within
+/// `tolerance` of anyway: each kept segment stays that close to every point
+/// it replaces. A raw demonstration has several samples per pixel, and each
+/// segment is four to six triangles, which a software GPU pays about a
+/// microsecond each for. Greedy, with runs of at most 64 points (linear
+/// time).
+pub fn simplified(points: &[Pos2], tolerance: f32) -> Vec<Pos2> {
+    const LONGEST_RUN: usize = 64;
+    let Some((&last, _)) = points.split_last() else {
+        return Vec::new();
+    };
+    let mut kept = vec![points[0]];
+    let mut anchor = 0;
+    let mut end = 1;
+    while end + 1 < points.len() {
+        let next = end + 1;
+        let covered = next - anchor <= LONGEST_RUN
+            && points[anchor + 1..next]
+                .iter()
+                .all(|&p| distance_to_segment(p, points[anchor], points[next]) <= tolerance);
+        if !covered {
+            kept.push(points[end]);
+            anchor = end;
+        }
+        end = next;
+    }
+    if points.len() > 1 {
+        kept.push(last);
+    }
+    kept
+}
+
+/// Distance from `p` to the segment `a`–`b`.
+fn distance_to_segment(p: Pos2, a: Pos2, b: Pos2) -> f32 {
+    let ab = b - a;
+    let length_sq = ab.length_sq();
+    let along = if length_sq > 0.0 {
+        ((p - a).dot(ab) / length_sq).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    p.distance(a + along * ab)
 }
 
 /// Draws the GMM's 1σ and 2σ ellipses in the drawing plane.
 pub fn paint_ellipses(painter: &Painter, t: &Transform, gmm: &Gmm) {
     for (mean, cov) in plane_marginals(gmm, [1, 2]) {
         for (n_sigma, alpha) in [(2.0, 25), (1.0, 45)] {
-            let pts: Vec<Pos2> = ellipse_points(mean, cov, n_sigma, 48)
+            let major = principal_axes(cov).0.sqrt() * f64::from(t.camera.zoom);
+            let sides = rim_sides(n_sigma * major, 48);
+            let pts: Vec<Pos2> = ellipse_points(mean, cov, n_sigma, sides)
                 .into_iter()
                 .map(|p| t.to_screen(p))
                 .collect();
@@ -185,7 +234,7 @@ pub fn paint_tube<'a>(
             let c = covariance(i);
             let cov = [c[0], c[1], c[q], c[q + 1]];
             let first = mesh.vertices.len() as u32;
-            let sides = rim_sides(n_sigma * axes(i).0);
+            let sides = rim_sides(n_sigma * axes(i).0, 32);
             for p in ellipse_points(mean(i), cov, n_sigma, sides) {
                 mesh.colored_vertex(t.to_screen(p), fill);
             }
@@ -196,7 +245,10 @@ pub fn paint_tube<'a>(
     }
     painter.add(Shape::mesh(mesh));
     let line: Vec<Pos2> = (0..n).map(|i| t.to_screen(mean(i))).collect();
-    painter.add(Shape::line(line, Pen::new(2.5, MEAN)));
+    painter.add(Shape::line(
+        simplified(&line, LINE_TOLERANCE),
+        Pen::new(2.5, MEAN),
+    ));
 }
 
 /// Which samples of a tube get their ellipses drawn, and how many samples
@@ -228,17 +280,17 @@ fn tube_runs(
 }
 
 /// Sides of a polygon within a quarter pixel of a circle of `radius`
-/// pixels (its sagitta `r(1 − cos(π/n))`), 8 to 32.
-fn rim_sides(radius: f64) -> usize {
-    const MAX: usize = 32;
-    if radius <= 0.25 {
+/// pixels (its sagitta `r(1 − cos(π/n))`), from 8 to `max`.
+fn rim_sides(radius: f64, max: usize) -> usize {
+    let max = max.max(8);
+    if radius <= f64::from(LINE_TOLERANCE) {
         return 8;
     }
-    let half_angle = (1.0 - 0.25 / radius).acos();
-    if half_angle <= std::f64::consts::PI / MAX as f64 {
-        return MAX;
+    let half_angle = (1.0 - f64::from(LINE_TOLERANCE) / radius).acos();
+    if half_angle <= std::f64::consts::PI / max as f64 {
+        return max;
     }
-    ((std::f64::consts::PI / half_angle).ceil() as usize).clamp(8, MAX)
+    ((std::f64::consts::PI / half_angle).ceil() as usize).clamp(8, max)
 }
 
 /// The opacity of one fill standing for `count` stacked fills of `alpha`:
@@ -508,7 +560,7 @@ mod tests {
     fn rims_have_the_fewest_sides_within_a_quarter_pixel() {
         let sagitta = |r: f64, n: usize| r * (1.0 - (std::f64::consts::PI / n as f64).cos());
         for r in [0.1, 0.3, 1.0, 2.5, 5.0, 10.0, 20.0, 40.0, 60.0, 200.0] {
-            let n = rim_sides(r);
+            let n = rim_sides(r, 32);
             assert!((8..=32).contains(&n), "r {r}: {n}");
             if n < 32 {
                 assert!(sagitta(r, n) <= 0.25 + 1e-12, "r {r}: {n} sides");
@@ -517,7 +569,48 @@ mod tests {
                 assert!(sagitta(r, n - 1) > 0.25, "r {r}: {} sides would do", n - 1);
             }
         }
-        assert_eq!(rim_sides(1e9), 32);
+        assert_eq!(rim_sides(1e9, 32), 32);
+        assert_eq!(rim_sides(1e9, 48), 48);
+    }
+
+    /// Every dropped point lies within the tolerance of the simplified line;
+    /// the ends stay; a dense straight line keeps only what its run cap
+    /// forces.
+    #[test]
+    fn simplified_lines_pass_within_the_tolerance_of_every_point() {
+        let wavy: Vec<Pos2> = (0..2000)
+            .map(|i| {
+                let s = i as f32 / 1999.0;
+                Pos2::new(600.0 * s, 100.0 * (9.0 * s).sin() + 0.1 * (i % 3) as f32)
+            })
+            .collect();
+        let kept = simplified(&wavy, LINE_TOLERANCE);
+        assert_eq!(kept.first(), wavy.first());
+        assert_eq!(kept.last(), wavy.last());
+        assert!(
+            kept.len() < wavy.len() / 4,
+            "{} of {}",
+            kept.len(),
+            wavy.len()
+        );
+        for p in &wavy {
+            let nearest = kept
+                .windows(2)
+                .map(|w| distance_to_segment(*p, w[0], w[1]))
+                .fold(f32::INFINITY, f32::min);
+            assert!(
+                nearest <= LINE_TOLERANCE + 1e-4,
+                "{p:?} is {nearest} px off"
+            );
+        }
+        let straight: Vec<Pos2> = (0..640).map(|i| Pos2::new(i as f32, 2.0)).collect();
+        // Anchors every 64 points, then the last.
+        assert_eq!(
+            simplified(&straight, LINE_TOLERANCE).len(),
+            639_usize.div_ceil(64) + 1
+        );
+        assert_eq!(simplified(&straight[..1], LINE_TOLERANCE), straight[..1]);
+        assert!(simplified(&[], LINE_TOLERANCE).is_empty());
     }
 
     /// Runs partition the samples in order; each run's samples lie within
