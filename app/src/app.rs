@@ -60,6 +60,7 @@ impl StudioApp {
         // milliseconds per frame, with a progress bar (a frame at 60 Hz is
         // 16.7 ms; this leaves room for the fit and the painting).
         studio.derived.arm_frame_budget = Some(ARM_FRAME_BUDGET_S);
+        studio.ui.host_clears_to_panel_fill = true;
         if let Some(render_state) = &cc.wgpu_render_state {
             crate::scene3d::install(render_state);
             studio.ui.gpu_scene = true;
@@ -269,6 +270,12 @@ pub fn encode_png(image: &egui::ColorImage) -> Result<Vec<u8>, AppError> {
 }
 
 impl eframe::App for StudioApp {
+    /// The panels' colour, so they need not fill themselves
+    /// (`host_clears_to_panel_fill`).
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         self.platform_events();
         if let Some(seconds) = frame.info().cpu_usage {

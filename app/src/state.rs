@@ -58,6 +58,10 @@ pub struct UiState {
     pub arm_playback: ArmPlayback,
     /// The platform set up the 3D renderer (`scene3d::install`).
     pub gpu_scene: bool,
+    /// The host clears each frame to the panels' colour (the app does:
+    /// `StudioApp::clear_color`), so the panels need not fill themselves:
+    /// on a software GPU a full-window fill costs ~3 ms a frame.
+    pub host_clears_to_panel_fill: bool,
     /// The fit's serial when the skipped-demo notice was last given.
     skipped_noted: u64,
     /// The character mode's command bar, the clock time the written
@@ -117,6 +121,7 @@ impl UiState {
             last_transform: None,
             arm_playback: ArmPlayback::default(),
             gpu_scene: false,
+            host_clears_to_panel_fill: false,
             skipped_noted: 0,
             command_line: String::new(),
             recording: true,

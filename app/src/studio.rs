@@ -41,18 +41,29 @@ impl Studio {
         let revision = self.doc.revision();
         self.shortcuts(ui);
         self.shared_prompt(ui.ctx());
-        egui::Panel::top("toolbar").show(ui, |ui| self.toolbar(ui));
+        // Panels over a clear of their own colour draw no fill.
+        let bare = self.ui.host_clears_to_panel_fill;
+        let panel_fill = |frame: egui::Frame| match bare {
+            true => frame.fill(egui::Color32::TRANSPARENT),
+            false => frame,
+        };
+        egui::Panel::top("toolbar")
+            .frame(panel_fill(egui::Frame::side_top_panel(ui.style())))
+            .show(ui, |ui| self.toolbar(ui));
         egui::Panel::left("controls")
+            .frame(panel_fill(egui::Frame::side_top_panel(ui.style())))
             .resizable(true)
             .default_size(250.0)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| self.controls(ui));
             });
-        egui::CentralPanel::default_margins().show(ui, |ui| {
-            self.notices(ui);
-            let view = self.ui.view.view;
-            self.view_ui(ui, view);
-        });
+        egui::CentralPanel::default_margins()
+            .frame(panel_fill(egui::Frame::central_panel(ui.style())))
+            .show(ui, |ui| {
+                self.notices(ui);
+                let view = self.ui.view.view;
+                self.view_ui(ui, view);
+            });
         // A gesture (a slider or handle drag) lasts while a button is held.
         if !ui.input(|i| i.pointer.any_down()) {
             self.doc.end_gesture();
