@@ -880,9 +880,9 @@ fn moments_fixed<const D: usize>(
 }
 
 /// [`moments_fixed`] for `D = 3`: four points a step in named four-lane
-/// sums (which stay in vector registers), skipping the steps whose
-/// responsibilities are all exactly 0 (the E-step's negligible ones: adding
-/// their zero products changes no sum, bit for bit).
+/// sums (which stay in vector registers), over the run of steps whose
+/// responsibilities are not all exactly 0 (the E-step's negligible ones:
+/// their zero products change no sum, bit for bit).
 #[inline(always)]
 fn moments_3(columns: &[f64], n: usize, r: &[f64]) -> (f64, [f64; 3], [[f64; 3]; 3]) {
     type Lanes = [f64; 4];
@@ -904,20 +904,40 @@ fn moments_3(columns: &[f64], n: usize, r: &[f64]) -> (f64, [f64; 3], [[f64; 3];
     let (c1, c2) = rest.split_at(n);
     let (c0, c1, c2, r) = (&c0[..n], &c1[..n], &c2[..n], &r[..n]);
     let body = n - n % 4;
-    // Responsibilities are ≥ 0: a quad sums to 0 only when all four are 0.
-    let all_zero = |w: Lanes| (w[0] + w[1]) + (w[2] + w[3]) == 0.0;
+    // Blocks of 16 points (the E-step's, which it zeroes whole) with a
+    // responsibility above 0, tested once per block without early exit so
+    // the test vectorises. A zero quad inside a live block adds ±0 products
+    // to sums that start at +0, which changes no sum, bit for bit.
+    const BLOCK: usize = 16;
+    let tail = body / BLOCK * BLOCK;
+    // Runs of consecutive live blocks, then the last part block.
+    let mut runs: Vec<(usize, usize)> = Vec::new();
+    for start in (0..tail).step_by(BLOCK) {
+        let mut live = false;
+        for &w in &r[start..start + BLOCK] {
+            live |= w != 0.0;
+        }
+        match runs.last_mut() {
+            Some((_, end)) if live && *end == start => *end += BLOCK,
+            _ if live => runs.push((start, start + BLOCK)),
+            _ => {}
+        }
+    }
+    match runs.last_mut() {
+        Some((_, end)) if *end == tail => *end = body,
+        _ => runs.push((tail, body)),
+    }
     let (mut count, mut s0, mut s1, mut s2) = ([0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4]);
-    for i in (0..body).step_by(4) {
-        let w = quad(r, i);
-        if all_zero(w) {
-            continue;
+    for &(start, end) in &runs {
+        for i in (start..end).step_by(4) {
+            let w = quad(r, i);
+            for l in 0..4 {
+                count[l] += w[l];
+            }
+            add_product(&mut s0, w, quad(c0, i));
+            add_product(&mut s1, w, quad(c1, i));
+            add_product(&mut s2, w, quad(c2, i));
         }
-        for l in 0..4 {
-            count[l] += w[l];
-        }
-        add_product(&mut s0, w, quad(c0, i));
-        add_product(&mut s1, w, quad(c1, i));
-        add_product(&mut s2, w, quad(c2, i));
     }
     let mut sums = [sum4(count), sum4(s0), sum4(s1), sum4(s2)];
     for i in body..n {
@@ -934,24 +954,23 @@ fn moments_3(columns: &[f64], n: usize, r: &[f64]) -> (f64, [f64; 3], [[f64; 3];
     // own four-lane sum (named, so they stay in registers).
     let (mut e00, mut e01, mut e02) = ([0.0; 4], [0.0; 4], [0.0; 4]);
     let (mut e11, mut e12, mut e22) = ([0.0; 4], [0.0; 4], [0.0; 4]);
-    for i in (0..body).step_by(4) {
-        let w = quad(r, i);
-        if all_zero(w) {
-            continue;
+    for &(start, end) in &runs {
+        for i in (start..end).step_by(4) {
+            let w = quad(r, i);
+            let (x0, x1, x2) = (quad(c0, i), quad(c1, i), quad(c2, i));
+            let d0: Lanes = std::array::from_fn(|l| x0[l] - mean[0]);
+            let d1: Lanes = std::array::from_fn(|l| x1[l] - mean[1]);
+            let d2: Lanes = std::array::from_fn(|l| x2[l] - mean[2]);
+            let w0: Lanes = std::array::from_fn(|l| w[l] * d0[l]);
+            let w1: Lanes = std::array::from_fn(|l| w[l] * d1[l]);
+            let w2: Lanes = std::array::from_fn(|l| w[l] * d2[l]);
+            add_product(&mut e00, w0, d0);
+            add_product(&mut e01, w0, d1);
+            add_product(&mut e02, w0, d2);
+            add_product(&mut e11, w1, d1);
+            add_product(&mut e12, w1, d2);
+            add_product(&mut e22, w2, d2);
         }
-        let (x0, x1, x2) = (quad(c0, i), quad(c1, i), quad(c2, i));
-        let d0: Lanes = std::array::from_fn(|l| x0[l] - mean[0]);
-        let d1: Lanes = std::array::from_fn(|l| x1[l] - mean[1]);
-        let d2: Lanes = std::array::from_fn(|l| x2[l] - mean[2]);
-        let w0: Lanes = std::array::from_fn(|l| w[l] * d0[l]);
-        let w1: Lanes = std::array::from_fn(|l| w[l] * d1[l]);
-        let w2: Lanes = std::array::from_fn(|l| w[l] * d2[l]);
-        add_product(&mut e00, w0, d0);
-        add_product(&mut e01, w0, d1);
-        add_product(&mut e02, w0, d2);
-        add_product(&mut e11, w1, d1);
-        add_product(&mut e12, w1, d2);
-        add_product(&mut e22, w2, d2);
     }
     let mut e = [e00, e01, e02, e11, e12, e22].map(sum4);
     for i in body..n {
@@ -1035,7 +1054,12 @@ fn e_step_kernel(
             .zip(max.chunks(BLOCK))
             .zip(sum.chunks_mut(BLOCK));
         for ((v, m), total) in blocks {
-            if v.iter().zip(m).all(|(v, m)| v - m < -40.0) {
+            // Without early exit, so the test vectorises.
+            let mut live = false;
+            for (v, m) in v.iter().zip(m) {
+                live |= v - m >= -40.0;
+            }
+            if !live {
                 v.fill(0.0);
                 continue;
             }
@@ -1259,39 +1283,44 @@ fn kmeans_with(
     centers.extend_from_slice(point(first));
     let mut closest = vec![0.0; n];
     squared_distances_to(&columns, n, point(first), &mut closest);
-    let (mut trial, mut best_trial) = (vec![0.0; n], vec![0.0; n]);
+    let mut potential: f64 = closest.iter().sum();
     let trials = 2 + (k as f64).ln() as usize;
+    // Each trial's `min(closest, distance to its candidate)`, trial-major.
+    let mut reduced = vec![0.0; trials * n];
+    let mut candidates = vec![0; trials];
     for _ in 1..k {
-        let potential: f64 = closest.iter().sum();
-        let mut best: Option<(f64, usize)> = None;
-        for _ in 0..trials {
-            // Sample a point with probability ∝ its squared distance to the
-            // nearest centre (uniformly when all points coincide).
-            let candidate = if potential > 0.0 {
-                let target = rng.random::<f64>() * potential;
-                let mut acc = 0.0;
-                closest
-                    .iter()
-                    .position(|&d| {
-                        acc += d;
-                        acc > target
-                    })
-                    .unwrap_or(n - 1)
-            } else {
-                rng.random_range(0..n)
-            };
-            squared_distances_to(&columns, n, point(candidate), &mut trial);
-            let new_potential: f64 = closest.iter().zip(&trial).map(|(&c, &t)| least(c, t)).sum();
-            if best.is_none_or(|(p, _)| new_potential < p) {
-                best = Some((new_potential, candidate));
-                std::mem::swap(&mut trial, &mut best_trial);
+        // Sample points with probability ∝ their squared distance to the
+        // nearest centre (uniformly when all points coincide). The draws
+        // depend on `closest` only, so they all come first, in the order
+        // the trials would take them.
+        if potential > 0.0 {
+            let targets: Vec<f64> = (0..trials)
+                .map(|_| rng.random::<f64>() * potential)
+                .collect();
+            first_exceeding(&closest, &targets, &mut candidates);
+        } else {
+            for candidate in &mut candidates {
+                *candidate = rng.random_range(0..n);
             }
         }
-        let chosen = best.map_or(0, |(_, c)| c);
-        centers.extend_from_slice(point(chosen));
-        for (c, d) in closest.iter_mut().zip(&best_trial) {
-            *c = least(*c, *d);
+        for (row, &candidate) in reduced.chunks_exact_mut(n).zip(&candidates) {
+            squared_distances_to(&columns, n, point(candidate), row);
+            for (r, &c) in row.iter_mut().zip(&closest) {
+                *r = least(c, *r);
+            }
         }
+        // The trial leaving the least potential wins (the first on ties).
+        let potentials = serial_sums(&reduced, n);
+        let mut best = 0;
+        for (trial, &p) in potentials.iter().enumerate() {
+            if p < potentials[best] {
+                best = trial;
+            }
+        }
+        centers.extend_from_slice(point(candidates[best]));
+        closest.copy_from_slice(&reduced[best * n..(best + 1) * n]);
+        // Σ closest, summed as the next draw's potential would be.
+        potential = potentials[best];
     }
 
     // scikit-learn's stopping rule: total squared centre shift ≤ 1e-4 × the
@@ -1304,6 +1333,7 @@ fn kmeans_with(
     };
     let mut labels = vec![0usize; n];
     let mut previous = vec![0usize; n];
+    let mut trial = vec![0.0; n];
     let mut nearest = vec![0.0; n];
     let mut sums = vec![0.0; k * dim];
     let mut counts = vec![0usize; k];
@@ -1314,14 +1344,7 @@ fn kmeans_with(
         if !changed && iteration > 0 {
             break;
         }
-        sums.iter_mut().for_each(|s| *s = 0.0);
-        counts.iter_mut().for_each(|c| *c = 0);
-        for (&label, x) in labels.iter().zip(data.chunks_exact(dim)) {
-            counts[label] += 1;
-            for (s, v) in sums[label * dim..(label + 1) * dim].iter_mut().zip(x) {
-                *s += v;
-            }
-        }
+        cluster_sums(data, dim, &labels, &mut sums, &mut counts);
         let mut shift = 0.0;
         for c in 0..k {
             if counts[c] == 0 {
@@ -1351,16 +1374,202 @@ fn kmeans_with(
     labels
 }
 
+/// For each target, the first index where the running sum of `weights`
+/// exceeds it (the last index if none does): one pass for all targets, the
+/// running sum added in index order.
+fn first_exceeding(weights: &[f64], targets: &[f64], found: &mut [usize]) {
+    let last = weights.len().saturating_sub(1);
+    found.iter_mut().for_each(|f| *f = last);
+    let mut pending: Vec<usize> = (0..targets.len()).collect();
+    let smallest = |pending: &[usize]| {
+        pending
+            .iter()
+            .map(|&t| targets[t])
+            .fold(f64::INFINITY, least)
+    };
+    let mut next = smallest(&pending);
+    let mut acc = 0.0;
+    for (i, &w) in weights.iter().enumerate() {
+        acc += w;
+        if acc <= next {
+            continue;
+        }
+        pending.retain(|&t| {
+            let exceeded = acc > targets[t];
+            if exceeded {
+                found[t] = i;
+            }
+            !exceeded
+        });
+        if pending.is_empty() {
+            break;
+        }
+        next = smallest(&pending);
+    }
+}
+
+/// The sum of each row of `rows` (`n` columns), each in index order from 0:
+/// up to eight rows side by side, in independent chains.
+fn serial_sums(rows: &[f64], n: usize) -> Vec<f64> {
+    let mut sums = Vec::with_capacity(rows.len() / n.max(1));
+    for block in rows.chunks(8 * n.max(1)) {
+        let count = block.len() / n.max(1);
+        let mut acc = [0.0; 8];
+        for i in 0..n {
+            for (a, row) in acc.iter_mut().zip(block.chunks_exact(n)) {
+                *a += row[i];
+            }
+        }
+        sums.extend_from_slice(&acc[..count]);
+    }
+    sums
+}
+
+/// Each cluster's point count and coordinate sums (`k × dim`), each sum in
+/// point order. Time-ordered data keep a label for long runs, so the running
+/// sums stay in registers and reach memory when the label changes.
+fn cluster_sums(
+    data: &[f64],
+    dim: usize,
+    labels: &[usize],
+    sums: &mut [f64],
+    counts: &mut [usize],
+) {
+    match dim {
+        1 => cluster_sums_fixed::<1>(data, labels, sums, counts),
+        2 => cluster_sums_fixed::<2>(data, labels, sums, counts),
+        3 => cluster_sums_fixed::<3>(data, labels, sums, counts),
+        4 => cluster_sums_fixed::<4>(data, labels, sums, counts),
+        _ => {
+            sums.fill(0.0);
+            counts.fill(0);
+            for (&label, x) in labels.iter().zip(data.chunks_exact(dim)) {
+                counts[label] += 1;
+                for (s, v) in sums[label * dim..(label + 1) * dim].iter_mut().zip(x) {
+                    *s += v;
+                }
+            }
+        }
+    }
+}
+
+fn cluster_sums_fixed<const D: usize>(
+    data: &[f64],
+    labels: &[usize],
+    sums: &mut [f64],
+    counts: &mut [usize],
+) {
+    sums.fill(0.0);
+    counts.fill(0);
+    let Some(&first) = labels.first() else {
+        return;
+    };
+    let (mut current, mut acc, mut count) = (first, [0.0; D], 0);
+    for (&label, x) in labels.iter().zip(data.chunks_exact(D)) {
+        if label != current {
+            sums[current * D..(current + 1) * D].copy_from_slice(&acc);
+            counts[current] += count;
+            current = label;
+            acc.copy_from_slice(&sums[label * D..(label + 1) * D]);
+            count = 0;
+        }
+        for (a, v) in acc.iter_mut().zip(x) {
+            *a += v;
+        }
+        count += 1;
+    }
+    sums[current * D..(current + 1) * D].copy_from_slice(&acc);
+    counts[current] += count;
+}
+
 /// `out[i] = Σⱼ (xᵢⱼ − centreⱼ)²` for every point of `columns` (`dim × n`),
 /// summed over `j` in order from 0 as [`squared_distance_fixed`] does.
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
 fn squared_distances_to(columns: &[f64], n: usize, center: &[f64], out: &mut [f64]) {
     let out = &mut out[..n];
-    out.fill(0.0);
-    for (j, &c) in center.iter().enumerate() {
-        for (o, x) in out.iter_mut().zip(&columns[j * n..(j + 1) * n]) {
-            let d = x - c;
-            *o += d * d;
+    match center.len() {
+        1 => squared_distances_fixed::<1>(columns, center, out),
+        2 => squared_distances_fixed::<2>(columns, center, out),
+        3 => squared_distances_fixed::<3>(columns, center, out),
+        4 => squared_distances_fixed::<4>(columns, center, out),
+        _ => {
+            out.fill(0.0);
+            for (j, &c) in center.iter().enumerate() {
+                for (o, x) in out.iter_mut().zip(&columns[j * n..(j + 1) * n]) {
+                    let d = x - c;
+                    *o += d * d;
+                }
+            }
+        }
+    }
+}
+
+/// [`squared_distances_to`] in one pass for a fixed dimension: the sum
+/// starts from 0 and adds the dimensions in order, as the passes do.
+#[inline(always)]
+fn squared_distances_fixed<const D: usize>(columns: &[f64], center: &[f64], out: &mut [f64]) {
+    let n = out.len();
+    let cols: [&[f64]; D] = std::array::from_fn(|j| &columns[j * n..][..n]);
+    let c: [f64; D] = std::array::from_fn(|j| center[j]);
+    for (i, o) in out.iter_mut().enumerate() {
+        let mut total = 0.0;
+        for j in 0..D {
+            let d = cols[j][i] - c[j];
+            total += d * d;
+        }
+        *o = total;
+    }
+}
+
+/// [`assign_nearest`]'s scan for a fixed dimension: eight points at a time
+/// against every centre in order, their best distances and labels in
+/// registers — the same comparisons in the same order as a pass per centre.
+#[inline(always)]
+fn nearest_fixed<const D: usize>(
+    columns: &[f64],
+    n: usize,
+    centers: &[f64],
+    chosen: &mut [f64],
+    nearest: &mut [f64],
+) {
+    const BLOCK: usize = 8;
+    let cols: [&[f64]; D] = std::array::from_fn(|j| &columns[j * n..][..n]);
+    let (chosen, nearest) = (&mut chosen[..n], &mut nearest[..n]);
+    let body = n - n % BLOCK;
+    // (No closure here: it would be compiled outside the caller's target
+    // features.)
+    for start in (0..body).step_by(BLOCK) {
+        let x: [[f64; BLOCK]; D] =
+            std::array::from_fn(|j| std::array::from_fn(|l| cols[j][start + l]));
+        let mut best = [f64::INFINITY; BLOCK];
+        let mut label = [0.0; BLOCK];
+        for (c, center) in centers.chunks_exact(D).enumerate() {
+            let c = c as f64;
+            for l in 0..BLOCK {
+                let mut d = 0.0;
+                for j in 0..D {
+                    let t = x[j][l] - center[j];
+                    d += t * t;
+                }
+                let closer = d < best[l];
+                best[l] = if closer { d } else { best[l] };
+                label[l] = if closer { c } else { label[l] };
+            }
+        }
+        nearest[start..start + BLOCK].copy_from_slice(&best);
+        chosen[start..start + BLOCK].copy_from_slice(&label);
+    }
+    for i in body..n {
+        for (c, center) in centers.chunks_exact(D).enumerate() {
+            let mut d = 0.0;
+            for j in 0..D {
+                let t = cols[j][i] - center[j];
+                d += t * t;
+            }
+            if d < nearest[i] {
+                nearest[i] = d;
+                chosen[i] = c as f64;
+            }
         }
     }
 }
@@ -1382,17 +1591,25 @@ fn assign_nearest(
     // would mix lane widths and not vectorise).
     nearest.fill(f64::INFINITY);
     let mut chosen = vec![0.0; n];
-    for (c, center) in centers.chunks_exact(dim.max(1)).enumerate() {
-        squared_distances_to(columns, n, center, distances);
-        let c = c as f64;
-        for ((label, best), &d) in chosen
-            .iter_mut()
-            .zip(nearest.iter_mut())
-            .zip(&distances[..n])
-        {
-            let closer = d < *best;
-            *best = if closer { d } else { *best };
-            *label = if closer { c } else { *label };
+    match dim {
+        1 => nearest_fixed::<1>(columns, n, centers, &mut chosen, nearest),
+        2 => nearest_fixed::<2>(columns, n, centers, &mut chosen, nearest),
+        3 => nearest_fixed::<3>(columns, n, centers, &mut chosen, nearest),
+        4 => nearest_fixed::<4>(columns, n, centers, &mut chosen, nearest),
+        _ => {
+            for (c, center) in centers.chunks_exact(dim.max(1)).enumerate() {
+                squared_distances_to(columns, n, center, distances);
+                let c = c as f64;
+                for ((label, best), &d) in chosen
+                    .iter_mut()
+                    .zip(nearest.iter_mut())
+                    .zip(&distances[..n])
+                {
+                    let closer = d < *best;
+                    *best = if closer { d } else { *best };
+                    *label = if closer { c } else { *label };
+                }
+            }
         }
     }
     for (label, &c) in labels.iter_mut().zip(&chosen) {
@@ -1401,3 +1618,149 @@ fn assign_nearest(
 }
 
 validated_serde!(GmmParams);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    /// FNV-1a of 64-bit words: a fingerprint to hold results to.
+    fn fingerprint(words: impl IntoIterator<Item = u64>) -> u64 {
+        words.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, w| {
+            (h ^ w).wrapping_mul(0x0100_0000_01b3)
+        })
+    }
+
+    /// Data sets of every kernel's dimension: time-indexed noisy curves (as
+    /// the studio's rows), uniform clouds, and one with duplicated points.
+    fn data_sets() -> Vec<(Vec<f64>, usize, usize)> {
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(2018);
+        let mut sets = Vec::new();
+        for (dim, k, n) in [
+            (1, 3, 500),
+            (2, 4, 700),
+            (3, 6, 1400),
+            (3, 10, 333),
+            (4, 5, 900),
+            (5, 3, 400),
+        ] {
+            let curve: Vec<f64> = (0..n)
+                .flat_map(|i| {
+                    let t = i as f64 / n as f64;
+                    (0..dim)
+                        .map(|j| match j {
+                            0 => t,
+                            _ => (3.0 * t * j as f64).sin() * 50.0 + rng.random::<f64>(),
+                        })
+                        .collect::<Vec<_>>()
+                })
+                .collect();
+            sets.push((curve, dim, k));
+            let cloud: Vec<f64> = (0..n * dim)
+                .map(|_| rng.random::<f64>() * 1e3 - 5e2)
+                .collect();
+            sets.push((cloud, dim, k));
+        }
+        let mut duplicated: Vec<f64> = (0..300).map(|i| f64::from(i / 30)).collect();
+        duplicated.extend(std::iter::repeat_n(7.5, 60));
+        sets.push((duplicated, 3, 4));
+        sets
+    }
+
+    /// k-means++ and Lloyd's give, bit for bit, the labels they gave before
+    /// their kernels were fused (fingerprints recorded from that version):
+    /// the kernels must sum in the same order.
+    #[test]
+    fn kmeans_labels_are_those_of_the_unfused_kernels() {
+        let fingerprints: Vec<u64> = data_sets()
+            .iter()
+            .map(|(data, dim, k)| {
+                let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0);
+                fingerprint(
+                    kmeans(data, *dim, *k, 300, &mut rng)
+                        .into_iter()
+                        .map(|l| l as u64),
+                )
+            })
+            .collect();
+        assert_eq!(fingerprints, RECORDED);
+    }
+
+    /// The EM's fits (log-likelihood, weights, means, covariances), bit for
+    /// bit those before the kernels were fused. Recorded per platform: wasm's
+    /// `f64::ln` (Rust's libm, in the normalising constants) and glibc's can
+    /// differ in the last bit.
+    #[test]
+    fn em_fits_are_those_of_the_unfused_kernels() {
+        let fingerprints: Vec<u64> = data_sets()
+            .iter()
+            .map(|(data, dim, k)| {
+                let fit = GmmParams::new(*k).fit(data, *dim);
+                let bits: Vec<u64> = match fit {
+                    Ok(fit) => std::iter::once(fit.log_likelihood)
+                        .chain(fit.model.components().iter().flat_map(|c| {
+                            std::iter::once(c.weight)
+                                .chain(c.mean.iter().copied())
+                                .chain(c.covariance.iter().copied())
+                        }))
+                        .map(f64::to_bits)
+                        .collect(),
+                    Err(_) => vec![u64::MAX],
+                };
+                fingerprint(bits)
+            })
+            .collect();
+        assert_eq!(fingerprints, FITS);
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    const FITS: [u64; 13] = [
+        18271168855144297203,
+        6695171915584062250,
+        17688233765779249868,
+        6199953431973880218,
+        1475368583783478613,
+        13911946382161007988,
+        5683679631890666458,
+        14936712250276870372,
+        12529836571939501782,
+        12206399675626117448,
+        15624179871471620277,
+        10929049708524450540,
+        17950472886100458521,
+    ];
+
+    #[cfg(target_arch = "wasm32")]
+    const FITS: [u64; 13] = [
+        17203446513676102497,
+        6695171915584062250,
+        2752036182724058001,
+        2301790520557590553,
+        8304333334360535353,
+        13911946382161007988,
+        8765030772452801113,
+        1582398043083263455,
+        10224816716819837064,
+        5405255195401352654,
+        5877219648396883235,
+        10929049708524450540,
+        17950472886100458521,
+    ];
+
+    const RECORDED: [u64; 13] = [
+        5223381048493024706,
+        6093327092653811709,
+        18107759482867637137,
+        6074559475857714333,
+        6813916069252418949,
+        12947325843129981910,
+        12128098602706996769,
+        139923731290885186,
+        14325383669118371872,
+        2754857420723161711,
+        15270018084558757723,
+        16900485128351845532,
+        13253218580543275747,
+    ];
+}
