@@ -111,6 +111,9 @@ function wave(offsetY) {
 }
 
 async function launch(options = {}) {
+  // One browser at a time: the last test's would otherwise keep running
+  // beside this one (and share the two cores its frame times measure).
+  while (contexts.length) await contexts.pop().close();
   const dir = mkdtempSync(join(tmpdir(), 'lfd-chromium-'));
   profileDirs.push(dir);
   const ctx = await chromium.launchPersistentContext(dir, {
@@ -453,7 +456,13 @@ async function frameTimes(act) {
   const summary = (values) => {
     const v = [...values].sort((a, b) => a - b);
     const q = (p) => v[Math.min(v.length - 1, Math.floor(p * v.length))];
-    return { frames: v.length, p50: +q(0.5).toFixed(1), p95: +q(0.95).toFixed(1), max: +v[v.length - 1].toFixed(1), over33: v.filter((g) => g > 33).length };
+    // rAF timestamps are vsync-aligned (16.7 ms here): a frame within the
+    // 33 ms budget shows as 16.7 or 33.3–33.4; `overTwoVsyncs` counts the
+    // ones that missed it (> 34 ms), `over33` also the 33.3s.
+    return {
+      frames: v.length, p50: +q(0.5).toFixed(1), p95: +q(0.95).toFixed(1), max: +v[v.length - 1].toFixed(1),
+      over33: v.filter((g) => g > 33).length, overTwoVsyncs: v.filter((g) => g > 34).length,
+    };
   };
   // rAF intervals are the page's frames as shown; the studio's own CPU time
   // per frame (update + tessellation) is what it controls, beside the GPU's.

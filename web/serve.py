@@ -1,7 +1,10 @@
 #!/usr/bin/env python3
 """Serves web/dist like `python3 -m http.server`, sending a file's `.gz`
 twin (written by build.sh) with `Content-Encoding: gzip` to a browser that
-accepts gzip: the 8 MB wasm travels as 3 MB.
+accepts gzip: the 8 MB wasm travels as 3 MB. Every response says the page
+is cross-origin isolated (COOP + COEP; it loads nothing from elsewhere), so
+the browser's `performance.now()` has 5 µs steps rather than 100 µs and the
+page's timings (`lfdBenchRefit`, frame CPU times) resolve what they time.
 
     serve.py DIRECTORY PORT
 """
@@ -11,6 +14,11 @@ import sys
 
 
 class Handler(http.server.SimpleHTTPRequestHandler):
+    def end_headers(self):
+        self.send_header("Cross-Origin-Opener-Policy", "same-origin")
+        self.send_header("Cross-Origin-Embedder-Policy", "require-corp")
+        super().end_headers()
+
     def send_head(self):
         path = self.translate_path(self.path)
         gz = path + ".gz"
