@@ -339,6 +339,9 @@ impl Derived {
             return;
         }
         self.arm_cancelled = None;
+        // Setting a job up (the page mapping, the first IK) counts against
+        // the frame's budget too.
+        let started = clock();
         if self.arm_job.as_ref().is_none_or(|j| j.key != key) {
             match WritingRunJob::with_strokes(&key.0, &out.alignment.aligned, &key.2) {
                 Ok(job) => {
@@ -359,15 +362,16 @@ impl Derived {
                 }
             }
         }
-        self.step_arm();
+        self.step_arm(started);
     }
 
-    /// Steps the arm job until it is done or the frame's budget is spent.
-    fn step_arm(&mut self) {
+    /// Steps the arm job until it is done or the frame's budget (counted from
+    /// `started`) is spent; at least one step, so it always advances.
+    fn step_arm(&mut self, started: f64) {
         let Some(mut job) = self.arm_job.take() else {
             return;
         };
-        let started = clock();
+        let stepping = clock();
         let finished = loop {
             match job.job.step() {
                 Ok(Some(run)) => break Some(Ok(run)),
@@ -382,7 +386,7 @@ impl Derived {
                 }
             }
         };
-        job.seconds += clock() - started;
+        job.seconds += clock() - stepping;
         match finished {
             Some(run) => {
                 self.arm = Some(ArmRun {

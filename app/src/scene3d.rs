@@ -503,6 +503,74 @@ pub fn install(render_state: &egui_wgpu::RenderState) {
             samples,
             targets: None,
         });
+    warm_up(render_state);
+}
+
+/// Draws one tiny frame through both pipelines: a software GPU (`SwiftShader`,
+/// WebGL without a GPU) compiles a pipeline's code at its first draw, ~60 ms
+/// that would otherwise stall the arm view's first frame; here it overlaps
+/// the start-up.
+fn warm_up(render_state: &egui_wgpu::RenderState) {
+    const SIZE: u32 = 4;
+    let (device, queue) = (&render_state.device, &render_state.queue);
+    let corner = |x: f32, y: f32| Vertex {
+        position: [x, y, 0.5],
+        normal: [0.0, 0.0, 1.0],
+        color: [1.0; 4],
+    };
+    let callback = SceneCallback {
+        vertices: vec![corner(-1.0, -1.0), corner(3.0, -1.0), corner(-1.0, 3.0)],
+        uniforms: bytemuck::Zeroable::zeroed(),
+        background: wgpu::Color::BLACK,
+        size_px: [SIZE; 2],
+    };
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("arm scene warm-up"),
+    });
+    let screen = egui_wgpu::ScreenDescriptor {
+        size_in_pixels: [SIZE; 2],
+        pixels_per_point: 1.0,
+    };
+    let mut renderer = render_state.renderer.write();
+    let resources = &mut renderer.callback_resources;
+    egui_wgpu::CallbackTrait::prepare(&callback, device, queue, &screen, &mut encoder, resources);
+    let target = device
+        .create_texture(&wgpu::TextureDescriptor {
+            label: Some("arm scene warm-up"),
+            size: wgpu::Extent3d {
+                width: SIZE,
+                height: SIZE,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: render_state.target_format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        })
+        .create_view(&wgpu::TextureViewDescriptor::default());
+    {
+        let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("arm scene warm-up"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &target,
+                resolve_target: None,
+                ops: wgpu::Operations::default(),
+                depth_slice: None,
+            })],
+            ..Default::default()
+        });
+        let rect = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::Vec2::splat(SIZE as f32));
+        let info = egui::PaintCallbackInfo {
+            viewport: rect,
+            clip_rect: rect,
+            pixels_per_point: 1.0,
+            screen_size_px: [SIZE; 2],
+        };
+        egui_wgpu::CallbackTrait::paint(&callback, info, &mut pass.forget_lifetime(), resources);
+    }
+    queue.submit([encoder.finish()]);
 }
 
 fn vertex_buffer(device: &wgpu::Device, bytes: u64) -> wgpu::Buffer {
