@@ -183,13 +183,11 @@ pub fn paint_ellipses(painter: &Painter, t: &Transform, gmm: &Gmm) {
                 .into_iter()
                 .map(|p| t.to_screen(p))
                 .collect();
-            // The fill as a plain fan under its outline: the outline covers
-            // the edge an anti-aliased fill would feather (two thirds of a
-            // filled polygon's triangles).
-            let fill =
-                Color32::from_rgba_unmultiplied(ELLIPSE.r(), ELLIPSE.g(), ELLIPSE.b(), alpha);
-            painter.add(Shape::mesh(fan(&pts, fill)));
-            painter.add(Shape::closed_line(pts, Pen::new(1.0, ELLIPSE)));
+            painter.add(Shape::convex_polygon(
+                pts,
+                Color32::from_rgba_unmultiplied(ELLIPSE.r(), ELLIPSE.g(), ELLIPSE.b(), alpha),
+                Pen::new(1.0, ELLIPSE),
+            ));
         }
         painter.circle_filled(t.to_screen(mean), 2.5, ELLIPSE);
     }
@@ -235,12 +233,14 @@ pub fn paint_tube<'a>(
             );
             let c = covariance(i);
             let cov = [c[0], c[1], c[q], c[q + 1]];
+            let first = mesh.vertices.len() as u32;
             let sides = rim_sides(n_sigma * axes(i).0, 32);
-            let rim: Vec<Pos2> = ellipse_points(mean(i), cov, n_sigma, sides)
-                .into_iter()
-                .map(|p| t.to_screen(p))
-                .collect();
-            mesh.append(fan(&rim, fill));
+            for p in ellipse_points(mean(i), cov, n_sigma, sides) {
+                mesh.colored_vertex(t.to_screen(p), fill);
+            }
+            for k in 1..sides as u32 - 1 {
+                mesh.add_triangle(first, first + k, first + k + 1);
+            }
         }
     }
     painter.add(Shape::mesh(mesh));
@@ -249,18 +249,6 @@ pub fn paint_tube<'a>(
         simplified(&line, LINE_TOLERANCE),
         Pen::new(2.5, MEAN),
     ));
-}
-
-/// A convex polygon as a plain triangle fan (no anti-aliased edge).
-fn fan(points: &[Pos2], fill: Color32) -> egui::Mesh {
-    let mut mesh = egui::Mesh::default();
-    for &p in points {
-        mesh.colored_vertex(p, fill);
-    }
-    for k in 1..points.len().saturating_sub(1) as u32 {
-        mesh.add_triangle(0, k, k + 1);
-    }
-    mesh
 }
 
 /// Which samples of a tube get their ellipses drawn, and how many samples
