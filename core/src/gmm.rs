@@ -785,7 +785,8 @@ fn log_densities_fixed<const D: usize>(
 }
 
 /// [`log_densities_fixed`] for `D = 3` (the studio's `(t, x, y)`) as one
-/// zipped iteration, which the loop vectoriser takes.
+/// zipped iteration, which the loop vectoriser takes, updating each point's
+/// running maximum `max` in the same pass.
 #[inline(always)]
 fn log_densities_3(
     columns: &[f64],
@@ -794,18 +795,27 @@ fn log_densities_3(
     whitening: &[f64],
     log_norm: f64,
     out: &mut [f64],
+    max: &mut [f64],
 ) {
     let (c0, rest) = columns.split_at(n);
     let (c1, c2) = rest.split_at(n);
     let [m0, m1, m2] = [mean[0], mean[1], mean[2]];
     let (w00, w10, w11) = (whitening[0], whitening[3], whitening[4]);
     let (w20, w21, w22) = (whitening[6], whitening[7], whitening[8]);
-    for (((o, x0), x1), x2) in out.iter_mut().zip(c0).zip(c1).zip(&c2[..n]) {
+    let points = out
+        .iter_mut()
+        .zip(&mut max[..n])
+        .zip(c0)
+        .zip(c1)
+        .zip(&c2[..n]);
+    for ((((o, m), x0), x1), x2) in points {
         let (d0, d1, d2) = (x0 - m0, x1 - m1, x2 - m2);
         let z0 = w00 * d0;
         let z1 = w10 * d0 + w11 * d1;
         let z2 = w20 * d0 + w21 * d1 + w22 * d2;
-        *o = log_norm - 0.5 * (z0 * z0 + z1 * z1 + z2 * z2);
+        let lp = log_norm - 0.5 * (z0 * z0 + z1 * z1 + z2 * z2);
+        *o = lp;
+        *m = if lp > *m { lp } else { *m };
     }
 }
 
@@ -1018,28 +1028,31 @@ fn e_step_kernel(
     resp: &mut [f64],
     s: &mut Scratch,
 ) -> f64 {
+    // Each point's largest `ln πₖ N(xᵢ)`, over the components in order (a
+    // compare and select — the values are finite; `f64::max` is a libm call
+    // in wasm, which handles NaN).
+    s.point_max.fill(f64::NEG_INFINITY);
     for (c, out) in resp.chunks_exact_mut(n).enumerate() {
         let mean = &pre.means[c * d..(c + 1) * d];
         let whitening = &pre.whitening[c * d * d..(c + 1) * d * d];
         let log_norm = pre.log_norm[c];
-        // One fused pass per component where the dimension is a literal.
+        // One fused pass per component where the dimension is a literal;
+        // for (t, x, y) it takes the maximum in the same pass.
         match d {
             1 => log_densities_fixed::<1>(columns, n, mean, whitening, log_norm, out),
             2 => log_densities_fixed::<2>(columns, n, mean, whitening, log_norm, out),
-            3 => log_densities_3(columns, n, mean, whitening, log_norm, out),
+            3 => {
+                log_densities_3(columns, n, mean, whitening, log_norm, out, &mut s.point_max);
+                continue;
+            }
             4 => log_densities_fixed::<4>(columns, n, mean, whitening, log_norm, out),
             _ => log_densities_any(d, n, columns, mean, whitening, log_norm, out, s),
         }
-    }
-    let max = &mut s.point_max;
-    max.fill(f64::NEG_INFINITY);
-    for row in resp.chunks_exact(n) {
-        for (m, lp) in max.iter_mut().zip(row) {
-            // A compare and select (the values are finite): `f64::max` is a
-            // libm call in wasm, which handles NaN.
+        for (m, lp) in s.point_max.iter_mut().zip(out.iter()) {
             *m = if *lp > *m { *lp } else { *m };
         }
     }
+    let max = &mut s.point_max;
     let sum = &mut s.point_sum;
     sum.fill(0.0);
     // Below e^-40 ≈ 4e-18 a responsibility cannot change a sum that holds a
