@@ -590,9 +590,10 @@ pub(crate) fn mahalanobis_sq(
 /// (`dim × N`), responsibilities component-major (`K × N`), so every inner
 /// loop runs over contiguous points — elementwise, or a sum with four
 /// independent accumulators ([`dot`]) — and the exps are `fastmath::exp`.
-/// The kernels are compiled twice natively, for any x86-64 (SSE2: 2 lanes)
-/// and for AVX2 + FMA (4 lanes), the CPU picking at run time
-/// (`multiversion`); in the page they use `simd128` when it is built in.
+/// The kernels are compiled three times natively, for any x86-64 (SSE2:
+/// 2 lanes), AVX2 + FMA (4 lanes) and AVX-512 (8 lanes), the CPU picking at
+/// run time (`multiversion`); in the page they use `simd128` when it is
+/// built in.
 struct Em<'a> {
     data: &'a [f64],
     dim: usize,
@@ -890,9 +891,9 @@ fn moments_fixed<const D: usize>(
 }
 
 /// [`moments_fixed`] for `D = 3`: four points a step in named four-lane
-/// sums (which stay in vector registers), over the run of steps whose
-/// responsibilities are not all exactly 0 (the E-step's negligible ones:
-/// their zero products change no sum, bit for bit).
+/// sums (which stay in vector registers), over the runs of 16-point blocks
+/// whose responsibilities are not all exactly 0 (the E-step zeroes its
+/// negligible blocks whole; zero products change no sum, bit for bit).
 #[inline(always)]
 fn moments_3(columns: &[f64], n: usize, r: &[f64]) -> (f64, [f64; 3], [[f64; 3]; 3]) {
     type Lanes = [f64; 4];
