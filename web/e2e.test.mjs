@@ -158,7 +158,17 @@ async function freshPage(query = '', options = {}) {
 // never asserted (a loaded machine would make them flaky).
 
 test('first start opens the sample session and fits it', async () => {
-  await freshPage();
+  page = await launch();
+  // The GLSL the page hands WebGL, to check egui's shader as compiled.
+  await page.addInitScript(() => {
+    window.lfdShaderSources = [];
+    const source = WebGL2RenderingContext.prototype.shaderSource;
+    WebGL2RenderingContext.prototype.shaderSource = function (shader, text) {
+      window.lfdShaderSources.push(text);
+      return source.call(this, shader, text);
+    };
+  });
+  await page.goto(baseUrl);
   const s = await status((s) => s.fitted);
   assert.equal(s.demos, 5, 'the embedded sample has five demos');
   assert.equal(s.k, 6, "the sample's K");
@@ -169,6 +179,22 @@ test('first start opens the sample session and fits it', async () => {
   assert.equal(bench.demos, 5);
   assert.equal(await page.evaluate(() => window.lfdSimd), true, 'Chromium runs the SIMD build');
   console.log(`browser refit of the sample session (SIMD build): ${JSON.stringify(bench)}`);
+  // serve.py isolates the page, so its timer resolves the refit (5 µs steps).
+  assert.equal(await page.evaluate(() => crossOriginIsolated), true);
+  // The patched egui-wgpu (app/vendor): its options are shader constants, so
+  // a software rasteriser runs no unused filter or dither code per pixel.
+  const fragment = (await page.evaluate(() => window.lfdShaderSources)).find((t) => t.includes('sample_texture'));
+  assert.ok(fragment, "egui's fragment shader was compiled");
+  assert.ok(fragment.includes('const bool PREDICTABLE_TEXTURE_FILTERING = false;'), fragment);
+  assert.ok(fragment.includes('const bool DITHERING = false;'), fragment);
+  assert.ok(!fragment.includes('.predictable_texture_filtering'), 'no branch on the uniform');
+  // The window clears to the panels' colour (they draw no fill of their own):
+  // the toolbar's and the side panel's corners show egui's light panel grey.
+  const img = decodePng(await page.screenshot());
+  for (const [x, y] of [[2, 2], [2, img.height - 3]]) {
+    const i = (y * img.width + x) * img.channels;
+    assert.deepEqual([...img.pixels.subarray(i, i + 3)], [248, 248, 248], `pixel (${x}, ${y})`);
+  }
 });
 
 test('the scalar fallback build opens and fits the sample too', async () => {
