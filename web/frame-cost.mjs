@@ -3,7 +3,7 @@
 // with the canvas's layers switched on and off, and prints the rAF
 // intervals beside the CPU each group of Chromium's threads spent per frame
 // (from /proc, so Linux only). A measurement, not a test:
-//   node web/frame-cost.mjs [--runs N] [--size 720x480,480x320]
+//   node web/frame-cost.mjs [--runs N] [--size 720x480,480x320] [--only all,tube]
 // (web/build.sh must have run; CHROMIUM overrides /usr/bin/chromium.)
 import { spawn } from 'node:child_process';
 import { readFileSync, readdirSync, mkdtempSync, rmSync } from 'node:fs';
@@ -20,6 +20,7 @@ const arg = (name, fallback) => {
 };
 const runs = Number(arg('--runs', 3));
 const sizes = arg('--size', '720x480').split(',').map((s) => s.split('x').map(Number));
+const only = arg('--only', '').split(',').filter(Boolean);
 const sample = JSON.parse(readFileSync(join(here, '..', 'assets', 'sample-session.json'), 'utf8'));
 // The canvas's layers (session `view.layers`): the sample shows all but the
 // aligned demos.
@@ -132,6 +133,7 @@ try {
     const groups = ['SwiftShader workers', 'GPU main (WebGL commands, blit)', 'page main (wasm, JS)', 'other threads'];
     console.log(['canvas layers', 'frames', 'interval p50', 'max', '> 2 vsyncs', ...groups, 'all'].join(' | '));
     for (const [name, layers] of Object.entries(variants)) {
+      if (only.length && !only.some((o) => name.includes(o))) continue;
       const results = [];
       for (let r = 0; r < runs; r++) results.push(await measure(layers, size));
       const cpu = groups.map((g) => median(results.map((x) => x.cpu[g] ?? 0)));

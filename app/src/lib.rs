@@ -47,6 +47,7 @@ pub mod state;
 pub mod status;
 pub mod studio;
 pub mod theme;
+pub mod tube_layer;
 pub mod views;
 #[cfg(target_arch = "wasm32")]
 pub mod web;

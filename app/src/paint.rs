@@ -243,7 +243,7 @@ pub fn paint_tube<'a>(
             }
         }
     }
-    painter.add(Shape::mesh(mesh));
+    crate::tube_layer::paint(painter, mesh);
     let line: Vec<Pos2> = (0..n).map(|i| t.to_screen(mean(i))).collect();
     painter.add(Shape::line(
         simplified(&line, LINE_TOLERANCE),

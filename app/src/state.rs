@@ -58,6 +58,9 @@ pub struct UiState {
     pub arm_playback: ArmPlayback,
     /// The platform set up the 3D renderer (`scene3d::install`).
     pub gpu_scene: bool,
+    /// Tubes go through the half-resolution layer (`tube_layer::install`
+    /// succeeded).
+    pub tube_layer: bool,
     /// The host clears each frame to the panels' colour (the app does:
     /// `StudioApp::clear_color`), so the panels need not fill themselves:
     /// on a software GPU a full-window fill costs ~3 ms a frame.
@@ -121,6 +124,7 @@ impl UiState {
             last_transform: None,
             arm_playback: ArmPlayback::default(),
             gpu_scene: false,
+            tube_layer: false,
             host_clears_to_panel_fill: false,
             skipped_noted: 0,
             command_line: String::new(),

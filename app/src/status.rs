@@ -25,6 +25,8 @@ pub struct Status {
     pub notice_is_error: bool,
     /// The view shown (its saved name).
     pub view: &'static str,
+    /// Tubes are drawn through the half-resolution layer (`tube_layer`).
+    pub tube_layer: bool,
     /// The document's revision (bumped by every change, undo and redo).
     pub revision: u64,
     pub unsaved: bool,
@@ -142,6 +144,7 @@ impl Status {
             notice: notice.map(|n| n.text.clone()),
             notice_is_error: notice.is_some_and(|n| n.is_error),
             view: studio.ui.view.view.name(),
+            tube_layer: studio.ui.tube_layer,
             revision: studio.doc.revision(),
             unsaved: studio.doc.has_unsaved_changes(),
             can_undo: studio.doc.can_undo(),

@@ -1,0 +1,568 @@
+//! The covariance tube drawn at half resolution: its faint ellipses stack
+//! 8–20 deep, and on a software GPU (`SwiftShader`: WebGL without a GPU,
+//! headless Chromium) each blended pixel costs the same, so at full
+//! resolution the tube was half of a drawing frame (`web/frame-cost.mjs`:
+//! ~16 of ~30 ms of the rasteriser's CPU at 720 × 480). Drawn into an
+//! offscreen texture with a texel per 2 × 2 pixels during `prepare` and put
+//! on the canvas as one bilinear-filtered quad in `paint`, it costs a
+//! quarter of the fill. The fills are faint and soft, so this shows only as
+//! their edges softened by about a pixel.
+//!
+//! The blending is egui's (premultiplied colours, `ONE, ONE_MINUS_SRC_ALPHA`):
+//! the texture holds the tube over transparency, and the quad puts it over
+//! the canvas, which composes to what drawing the fills there would.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use eframe::egui_wgpu::{self, wgpu};
+
+/// Pixels per texel along each axis.
+const DOWNSAMPLE: f32 = 2.0;
+/// Texture sizes grow in steps of this many texels (the tube's box changes
+/// every frame while the pen moves; reallocating each frame would churn).
+const TEXTURE_STEP: u32 = 128;
+/// Half floats: the fills are faint (alpha 7 of 255), and accumulated over
+/// transparency in 8 bits their premultiplied colours lose up to a tenth per
+/// fill to rounding — enough to move the tube's ink by 0.4 px (the test).
+const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+
+const SHADER: &str = r"
+struct Layer {
+    // The texels' area on screen (points) and the screen's size (points).
+    area_min: vec2<f32>,
+    area_extent: vec2<f32>,
+    screen_size: vec2<f32>,
+    // The part of the texture the area uses (0–1).
+    texture_fraction: vec2<f32>,
+};
+@group(0) @binding(0) var<uniform> layer: Layer;
+
+struct Fill {
+    @builtin(position) position: vec4<f32>,
+    @location(0) color: vec4<f32>,
+};
+
+@vertex
+fn vs_fill(@location(0) pos: vec2<f32>, @location(1) color: vec4<f32>) -> Fill {
+    let unit = (pos - layer.area_min) / layer.area_extent;
+    var out: Fill;
+    out.position = vec4<f32>(unit.x * 2.0 - 1.0, 1.0 - unit.y * 2.0, 0.0, 1.0);
+    out.color = color;
+    return out;
+}
+
+@fragment
+fn fs_fill(in: Fill) -> @location(0) vec4<f32> {
+    return in.color;
+}
+
+@group(1) @binding(0) var layer_texture: texture_2d<f32>;
+@group(1) @binding(1) var layer_sampler: sampler;
+
+struct Quad {
+    @builtin(position) position: vec4<f32>,
+    @location(0) uv: vec2<f32>,
+};
+
+@vertex
+fn vs_quad(@builtin(vertex_index) index: u32) -> Quad {
+    let corner = vec2<f32>(f32(index & 1u), f32(index >> 1u));
+    let p = (layer.area_min + corner * layer.area_extent) / layer.screen_size;
+    var out: Quad;
+    out.position = vec4<f32>(p.x * 2.0 - 1.0, 1.0 - p.y * 2.0, 0.0, 1.0);
+    out.uv = corner * layer.texture_fraction;
+    return out;
+}
+
+@fragment
+fn fs_quad(in: Quad) -> @location(0) vec4<f32> {
+    return textureSample(layer_texture, layer_sampler, in.uv);
+}
+
+// For an sRGB target, as egui's own shader does there: the gamma colour
+// converted, blended in linear space by the hardware.
+fn linear_from_gamma(gamma: vec3<f32>) -> vec3<f32> {
+    let cutoff = gamma < vec3<f32>(0.04045);
+    let lower = gamma / vec3<f32>(12.92);
+    let higher = pow((gamma + vec3<f32>(0.055)) / vec3<f32>(1.055), vec3<f32>(2.4));
+    return select(higher, lower, cutoff);
+}
+
+@fragment
+fn fs_quad_linear(in: Quad) -> @location(0) vec4<f32> {
+    let c = textureSample(layer_texture, layer_sampler, in.uv);
+    return vec4<f32>(linear_from_gamma(c.rgb), c.a);
+}
+";
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct LayerUniforms {
+    area_min: [f32; 2],
+    area_extent: [f32; 2],
+    screen_size: [f32; 2],
+    texture_fraction: [f32; 2],
+}
+
+/// One tube's texture and buffers (a frame may show several tubes: the
+/// Compare view).
+struct Slot {
+    uniforms: wgpu::Buffer,
+    uniform_bind_group: wgpu::BindGroup,
+    texture_size: [u32; 2],
+    view: wgpu::TextureView,
+    texture_bind_group: wgpu::BindGroup,
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+}
+
+struct Resources {
+    fill_pipeline: wgpu::RenderPipeline,
+    quad_pipeline: wgpu::RenderPipeline,
+    uniform_layout: wgpu::BindGroupLayout,
+    texture_layout: wgpu::BindGroupLayout,
+    sampler: wgpu::Sampler,
+    slots: Vec<Slot>,
+    /// The next slot a `prepare` takes this frame.
+    next: usize,
+}
+
+/// Sets up the tube layer for `render_state` (where the platform creates its
+/// renderer, beside `scene3d::install`); false where the adapter cannot
+/// blend into and filter half floats (WebGL2 without `EXT_color_buffer_float`).
+/// Without it tubes are drawn as egui meshes at full resolution.
+pub fn install(render_state: &egui_wgpu::RenderState) -> bool {
+    let needed =
+        wgpu::TextureFormatFeatureFlags::BLENDABLE | wgpu::TextureFormatFeatureFlags::FILTERABLE;
+    let format = render_state.adapter.get_texture_format_features(FORMAT);
+    if !format.flags.contains(needed)
+        || !format
+            .allowed_usages
+            .contains(wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING)
+    {
+        return false;
+    }
+    let device = &render_state.device;
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("tube layer"),
+        source: wgpu::ShaderSource::Wgsl(SHADER.into()),
+    });
+    let uniform_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("tube layer uniforms"),
+        entries: &[wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::VERTEX,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        }],
+    });
+    let texture_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("tube layer texture"),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    multisampled: false,
+                    sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 1,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                count: None,
+            },
+        ],
+    });
+    // egui's blending: premultiplied colours over what is there.
+    let premultiplied_over = wgpu::BlendState {
+        color: wgpu::BlendComponent {
+            src_factor: wgpu::BlendFactor::One,
+            dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+            operation: wgpu::BlendOperation::Add,
+        },
+        alpha: wgpu::BlendComponent {
+            src_factor: wgpu::BlendFactor::One,
+            dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+            operation: wgpu::BlendOperation::Add,
+        },
+    };
+    let fill_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("tube layer fill"),
+        bind_group_layouts: &[Some(&uniform_layout)],
+        immediate_size: 0,
+    });
+    let fill_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some("tube layer fill"),
+        layout: Some(&fill_layout),
+        vertex: wgpu::VertexState {
+            module: &module,
+            entry_point: Some("vs_fill"),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            // egui's own vertex layout: position, uv (unused), Color32.
+            buffers: &[Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<egui::epaint::Vertex>() as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &[
+                    wgpu::VertexAttribute {
+                        format: wgpu::VertexFormat::Float32x2,
+                        offset: 0,
+                        shader_location: 0,
+                    },
+                    wgpu::VertexAttribute {
+                        format: wgpu::VertexFormat::Unorm8x4,
+                        offset: std::mem::offset_of!(egui::epaint::Vertex, color) as u64,
+                        shader_location: 1,
+                    },
+                ],
+            })],
+        },
+        primitive: wgpu::PrimitiveState::default(),
+        depth_stencil: None,
+        multisample: wgpu::MultisampleState::default(),
+        fragment: Some(wgpu::FragmentState {
+            module: &module,
+            entry_point: Some("fs_fill"),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            targets: &[Some(wgpu::ColorTargetState {
+                format: FORMAT,
+                blend: Some(premultiplied_over),
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    });
+    let quad_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("tube layer quad"),
+        bind_group_layouts: &[Some(&uniform_layout), Some(&texture_layout)],
+        immediate_size: 0,
+    });
+    let quad_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some("tube layer quad"),
+        layout: Some(&quad_layout),
+        vertex: wgpu::VertexState {
+            module: &module,
+            entry_point: Some("vs_quad"),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            buffers: &[],
+        },
+        primitive: wgpu::PrimitiveState {
+            topology: wgpu::PrimitiveTopology::TriangleStrip,
+            ..Default::default()
+        },
+        depth_stencil: None,
+        multisample: wgpu::MultisampleState::default(),
+        fragment: Some(wgpu::FragmentState {
+            module: &module,
+            entry_point: Some(if render_state.target_format.is_srgb() {
+                "fs_quad_linear"
+            } else {
+                "fs_quad"
+            }),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            targets: &[Some(wgpu::ColorTargetState {
+                format: render_state.target_format,
+                blend: Some(premultiplied_over),
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    });
+    let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("tube layer"),
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        ..Default::default()
+    });
+    render_state
+        .renderer
+        .write()
+        .callback_resources
+        .insert(Resources {
+            fill_pipeline,
+            quad_pipeline,
+            uniform_layout,
+            texture_layout,
+            sampler,
+            slots: Vec::new(),
+            next: 0,
+        });
+    true
+}
+
+/// Whether tubes go through this layer in `ctx` (the studio says so each
+/// frame where the platform installed it).
+pub fn set_available(ctx: &egui::Context, available: bool) {
+    ctx.data_mut(|d| d.insert_temp(availability_id(), available));
+}
+
+fn available(ctx: &egui::Context) -> bool {
+    ctx.data(|d| d.get_temp::<bool>(availability_id()))
+        .unwrap_or(false)
+}
+
+fn availability_id() -> egui::Id {
+    egui::Id::unique("lfd-studio tube layer")
+}
+
+/// Adds a tube's fills (`mesh`, in points, egui's premultiplied colours) to
+/// `painter`: through the half-resolution layer where it is available,
+/// else as an egui mesh.
+pub fn paint(painter: &egui::Painter, mesh: egui::Mesh) {
+    if mesh.is_empty() {
+        return;
+    }
+    if !available(painter.ctx()) {
+        painter.add(egui::Shape::mesh(mesh));
+        return;
+    }
+    // The texels cover the fills' box (plus a point, so the bilinear
+    // filter's footprint stays inside) within the clip.
+    let area = mesh
+        .calc_bounds()
+        .expand(1.0)
+        .intersect(painter.clip_rect());
+    if !area.is_positive() {
+        return;
+    }
+    let callback = TubeCallback {
+        mesh,
+        area,
+        slot: AtomicUsize::new(usize::MAX),
+    };
+    painter.add(egui_wgpu::Callback::new_paint_callback(area, callback));
+}
+
+struct TubeCallback {
+    mesh: egui::Mesh,
+    area: egui::Rect,
+    /// The slot `prepare` drew into, for `paint`.
+    slot: AtomicUsize,
+}
+
+impl Resources {
+    /// Makes slot `index` exist, with a texture of at least `size` texels
+    /// and buffers of at least the given bytes.
+    fn ensure_slot(
+        &mut self,
+        device: &wgpu::Device,
+        index: usize,
+        size: [u32; 2],
+        vertex_bytes: u64,
+        index_bytes: u64,
+    ) {
+        let rounded = |n: u32| n.div_ceil(TEXTURE_STEP) * TEXTURE_STEP;
+        let buffer = |label, bytes: u64, usage| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: bytes.next_power_of_two().max(256),
+                usage: usage | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
+        };
+        while self.slots.len() <= index {
+            let uniforms = buffer(
+                "tube layer uniforms",
+                std::mem::size_of::<LayerUniforms>() as u64,
+                wgpu::BufferUsages::UNIFORM,
+            );
+            let uniform_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("tube layer uniforms"),
+                layout: &self.uniform_layout,
+                entries: &[wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniforms.as_entire_binding(),
+                }],
+            });
+            let (view, texture_bind_group) = self.texture(device, [TEXTURE_STEP; 2]);
+            self.slots.push(Slot {
+                uniforms,
+                uniform_bind_group,
+                texture_size: [TEXTURE_STEP; 2],
+                view,
+                texture_bind_group,
+                vertices: buffer("tube layer vertices", 0, wgpu::BufferUsages::VERTEX),
+                indices: buffer("tube layer indices", 0, wgpu::BufferUsages::INDEX),
+            });
+        }
+        let needed = [
+            self.slots[index].texture_size[0].max(rounded(size[0])),
+            self.slots[index].texture_size[1].max(rounded(size[1])),
+        ];
+        if needed != self.slots[index].texture_size {
+            let (view, bind_group) = self.texture(device, needed);
+            let slot = &mut self.slots[index];
+            slot.texture_size = needed;
+            slot.view = view;
+            slot.texture_bind_group = bind_group;
+        }
+        let slot = &mut self.slots[index];
+        if slot.vertices.size() < vertex_bytes {
+            slot.vertices = buffer(
+                "tube layer vertices",
+                vertex_bytes,
+                wgpu::BufferUsages::VERTEX,
+            );
+        }
+        if slot.indices.size() < index_bytes {
+            slot.indices = buffer("tube layer indices", index_bytes, wgpu::BufferUsages::INDEX);
+        }
+    }
+
+    fn texture(
+        &self,
+        device: &wgpu::Device,
+        size: [u32; 2],
+    ) -> (wgpu::TextureView, wgpu::BindGroup) {
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("tube layer"),
+            size: wgpu::Extent3d {
+                width: size[0],
+                height: size[1],
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("tube layer texture"),
+            layout: &self.texture_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::Sampler(&self.sampler),
+                },
+            ],
+        });
+        (view, bind_group)
+    }
+}
+
+impl egui_wgpu::CallbackTrait for TubeCallback {
+    fn prepare(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        screen: &egui_wgpu::ScreenDescriptor,
+        encoder: &mut wgpu::CommandEncoder,
+        resources: &mut egui_wgpu::CallbackResources,
+    ) -> Vec<wgpu::CommandBuffer> {
+        let Some(res) = resources.get_mut::<Resources>() else {
+            return Vec::new();
+        };
+        let ppp = screen.pixels_per_point;
+        let texels = [
+            ((self.area.width() * ppp / DOWNSAMPLE).ceil() as u32).max(1),
+            ((self.area.height() * ppp / DOWNSAMPLE).ceil() as u32).max(1),
+        ];
+        let vertex_bytes: &[u8] = bytemuck::cast_slice(&self.mesh.vertices);
+        let index_bytes: &[u8] = bytemuck::cast_slice(&self.mesh.indices);
+        let index = res.next;
+        res.next += 1;
+        self.slot.store(index, Ordering::Relaxed);
+        res.ensure_slot(
+            device,
+            index,
+            texels,
+            vertex_bytes.len() as u64,
+            index_bytes.len() as u64,
+        );
+        let (fill_pipeline, slot) = (&res.fill_pipeline, &res.slots[index]);
+        let uniforms = LayerUniforms {
+            area_min: self.area.min.into(),
+            // Whole texels: the area grows to their edge.
+            area_extent: [
+                texels[0] as f32 * DOWNSAMPLE / ppp,
+                texels[1] as f32 * DOWNSAMPLE / ppp,
+            ],
+            screen_size: [
+                screen.size_in_pixels[0] as f32 / ppp,
+                screen.size_in_pixels[1] as f32 / ppp,
+            ],
+            texture_fraction: [
+                texels[0] as f32 / slot.texture_size[0] as f32,
+                texels[1] as f32 / slot.texture_size[1] as f32,
+            ],
+        };
+        queue.write_buffer(&slot.uniforms, 0, bytemuck::bytes_of(&uniforms));
+        queue.write_buffer(&slot.vertices, 0, vertex_bytes);
+        queue.write_buffer(&slot.indices, 0, index_bytes);
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("tube layer"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &slot.view,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    store: wgpu::StoreOp::Store,
+                },
+                depth_slice: None,
+            })],
+            ..Default::default()
+        });
+        pass.set_viewport(0.0, 0.0, texels[0] as f32, texels[1] as f32, 0.0, 1.0);
+        pass.set_pipeline(fill_pipeline);
+        pass.set_bind_group(0, &slot.uniform_bind_group, &[]);
+        pass.set_vertex_buffer(0, slot.vertices.slice(..vertex_bytes.len() as u64));
+        pass.set_index_buffer(
+            slot.indices.slice(..index_bytes.len() as u64),
+            wgpu::IndexFormat::Uint32,
+        );
+        pass.draw_indexed(0..self.mesh.indices.len() as u32, 0, 0..1);
+        Vec::new()
+    }
+
+    fn finish_prepare(
+        &self,
+        _device: &wgpu::Device,
+        _queue: &wgpu::Queue,
+        _encoder: &mut wgpu::CommandEncoder,
+        resources: &mut egui_wgpu::CallbackResources,
+    ) -> Vec<wgpu::CommandBuffer> {
+        // Every `prepare` of the frame has run: the next frame starts over.
+        if let Some(res) = resources.get_mut::<Resources>() {
+            res.next = 0;
+        }
+        Vec::new()
+    }
+
+    fn paint(
+        &self,
+        info: egui::PaintCallbackInfo,
+        render_pass: &mut wgpu::RenderPass<'static>,
+        resources: &egui_wgpu::CallbackResources,
+    ) {
+        let Some(res) = resources.get::<Resources>() else {
+            return;
+        };
+        let Some(slot) = res.slots.get(self.slot.load(Ordering::Relaxed)) else {
+            return;
+        };
+        // The quad is placed in screen coordinates (the area may reach past
+        // the whole pixels egui's viewport rounds to); the clip still holds.
+        let [width, height] = info.screen_size_px;
+        render_pass.set_viewport(0.0, 0.0, width as f32, height as f32, 0.0, 1.0);
+        render_pass.set_pipeline(&res.quad_pipeline);
+        render_pass.set_bind_group(0, &slot.uniform_bind_group, &[]);
+        render_pass.set_bind_group(1, &slot.texture_bind_group, &[]);
+        render_pass.draw(0..4, 0..1);
+    }
+}
