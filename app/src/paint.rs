@@ -214,7 +214,9 @@ pub fn paint_tube<'a>(
     // triples a fill's triangles. A software GPU (SwiftShader: WebGL without
     // a GPU) pays about a microsecond per triangle, so the rims have as many
     // sides as keep them within a quarter pixel of the ellipse, and stacked
-    // ellipses are merged ([`tube_runs`]).
+    // ellipses are merged ([`tube_runs`]). Where the platform has wgpu the
+    // mesh is filled at half resolution (`tube_layer`): still 8–20 deep,
+    // its pixels were half of a drawing frame there.
     let axes = |i: usize| {
         let c = covariance(i);
         let (major, minor, _) = principal_axes([c[0], c[1], c[q], c[q + 1]]);
