@@ -245,7 +245,7 @@ pub fn paint_tube<'a>(
             }
         }
     }
-    crate::tube_layer::paint(painter, mesh);
+    crate::tube_layer::paint(painter, mesh, color);
     let line: Vec<Pos2> = (0..n).map(|i| t.to_screen(mean(i))).collect();
     painter.add(Shape::line(
         simplified(&line, LINE_TOLERANCE),

@@ -8,23 +8,27 @@
 //! quarter of the fill. The fills are faint and soft, so this shows only as
 //! their edges softened by about a pixel.
 //!
-//! The blending is egui's (premultiplied colours, `ONE, ONE_MINUS_SRC_ALPHA`):
-//! the texture holds the tube over transparency, and the quad puts it over
-//! the canvas, which composes to what drawing the fills there would.
+//! A tube's fills share one colour `C` (only their opacities differ), so
+//! drawn over a background `B` one after another, egui-style, they make
+//! `C (1 − T) + B T` with `T = Π (1 − aᵢ)` the light they let through. The
+//! texture holds `T` (one channel, each fill multiplying it by `1 − aᵢ`),
+//! and the quad puts `C` over the canvas with opacity `1 − T`: the same
+//! composition, with one byte per texel.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use eframe::egui_wgpu::{self, wgpu};
 
-/// Pixels per texel along each axis.
+/// Pixels per texel along each axis (tests also draw at 1).
 const DOWNSAMPLE: f32 = 2.0;
 /// Texture sizes grow in steps of this many texels (the tube's box changes
 /// every frame while the pen moves; reallocating each frame would churn).
 const TEXTURE_STEP: u32 = 128;
-/// Half floats: the fills are faint (alpha 7 of 255), and accumulated over
-/// transparency in 8 bits their premultiplied colours lose up to a tenth per
-/// fill to rounding — enough to move the tube's ink by 0.4 px (the test).
-const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+/// The transmittance `T` in 8 bits: near 1 a fill's rounding is below a
+/// fifth of a percent of it. (Premultiplied colours accumulated over
+/// transparency in 8 bits lost up to a tenth of each faint fill, the same
+/// way every time, and moved the tube's ink by 0.4 px.)
+const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R8Unorm;
 
 const SHADER: &str = r"
 struct Layer {
@@ -34,6 +38,8 @@ struct Layer {
     screen_size: vec2<f32>,
     // The part of the texture the area uses (0–1).
     texture_fraction: vec2<f32>,
+    // The fills' colour (egui's gamma space, opaque).
+    color: vec4<f32>,
 };
 @group(0) @binding(0) var<uniform> layer: Layer;
 
@@ -42,6 +48,8 @@ struct Fill {
     @location(0) color: vec4<f32>,
 };
 
+// Each fill multiplies the transmittance by 1 − its opacity (the blend
+// state: zero × source + (1 − source alpha) × destination).
 @vertex
 fn vs_fill(@location(0) pos: vec2<f32>, @location(1) color: vec4<f32>) -> Fill {
     let unit = (pos - layer.area_min) / layer.area_extent;
@@ -53,7 +61,7 @@ fn vs_fill(@location(0) pos: vec2<f32>, @location(1) color: vec4<f32>) -> Fill {
 
 @fragment
 fn fs_fill(in: Fill) -> @location(0) vec4<f32> {
-    return in.color;
+    return vec4<f32>(0.0, 0.0, 0.0, in.color.a);
 }
 
 @group(1) @binding(0) var layer_texture: texture_2d<f32>;
@@ -76,7 +84,8 @@ fn vs_quad(@builtin(vertex_index) index: u32) -> Quad {
 
 @fragment
 fn fs_quad(in: Quad) -> @location(0) vec4<f32> {
-    return textureSample(layer_texture, layer_sampler, in.uv);
+    let coverage = 1.0 - textureSample(layer_texture, layer_sampler, in.uv).r;
+    return vec4<f32>(layer.color.rgb * coverage, coverage);
 }
 
 // For an sRGB target, as egui's own shader does there: the gamma colour
@@ -90,8 +99,8 @@ fn linear_from_gamma(gamma: vec3<f32>) -> vec3<f32> {
 
 @fragment
 fn fs_quad_linear(in: Quad) -> @location(0) vec4<f32> {
-    let c = textureSample(layer_texture, layer_sampler, in.uv);
-    return vec4<f32>(linear_from_gamma(c.rgb), c.a);
+    let coverage = 1.0 - textureSample(layer_texture, layer_sampler, in.uv).r;
+    return vec4<f32>(linear_from_gamma(layer.color.rgb) * coverage, coverage);
 }
 ";
 
@@ -102,6 +111,7 @@ struct LayerUniforms {
     area_extent: [f32; 2],
     screen_size: [f32; 2],
     texture_fraction: [f32; 2],
+    color: [f32; 4],
 }
 
 /// One tube's texture and buffers (a frame may show several tubes: the
@@ -129,7 +139,7 @@ struct Resources {
 
 /// Sets up the tube layer for `render_state` (where the platform creates its
 /// renderer, beside `scene3d::install`); false where the adapter cannot
-/// blend into and filter half floats (WebGL2 without `EXT_color_buffer_float`).
+/// render into, blend and filter `R8Unorm` (WebGL2 and WebGPU can).
 /// Without it tubes are drawn as egui meshes at full resolution.
 pub fn install(render_state: &egui_wgpu::RenderState) -> bool {
     let needed =
@@ -151,7 +161,7 @@ pub fn install(render_state: &egui_wgpu::RenderState) -> bool {
         label: Some("tube layer uniforms"),
         entries: &[wgpu::BindGroupLayoutEntry {
             binding: 0,
-            visibility: wgpu::ShaderStages::VERTEX,
+            visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
             ty: wgpu::BindingType::Buffer {
                 ty: wgpu::BufferBindingType::Uniform,
                 has_dynamic_offset: false,
@@ -181,6 +191,16 @@ pub fn install(render_state: &egui_wgpu::RenderState) -> bool {
             },
         ],
     });
+    // The transmittance times 1 − each fill's opacity.
+    let transmit = wgpu::BlendComponent {
+        src_factor: wgpu::BlendFactor::Zero,
+        dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+        operation: wgpu::BlendOperation::Add,
+    };
+    let through_fills = wgpu::BlendState {
+        color: transmit,
+        alpha: transmit,
+    };
     // egui's blending: premultiplied colours over what is there.
     let premultiplied_over = wgpu::BlendState {
         color: wgpu::BlendComponent {
@@ -233,7 +253,7 @@ pub fn install(render_state: &egui_wgpu::RenderState) -> bool {
             compilation_options: wgpu::PipelineCompilationOptions::default(),
             targets: &[Some(wgpu::ColorTargetState {
                 format: FORMAT,
-                blend: Some(premultiplied_over),
+                blend: Some(through_fills),
                 write_mask: wgpu::ColorWrites::ALL,
             })],
         }),
@@ -310,14 +330,28 @@ fn available(ctx: &egui::Context) -> bool {
         .unwrap_or(false)
 }
 
+/// Pixels per texel in `ctx` from now on (2 unless set; tests compare 1).
+pub fn set_downsample(ctx: &egui::Context, pixels_per_texel: f32) {
+    ctx.data_mut(|d| d.insert_temp(downsample_id(), pixels_per_texel.max(1.0)));
+}
+
+fn downsample(ctx: &egui::Context) -> f32 {
+    ctx.data(|d| d.get_temp::<f32>(downsample_id()))
+        .unwrap_or(DOWNSAMPLE)
+}
+
+fn downsample_id() -> egui::Id {
+    egui::Id::unique("lfd-studio tube layer downsample")
+}
+
 fn availability_id() -> egui::Id {
     egui::Id::unique("lfd-studio tube layer")
 }
 
-/// Adds a tube's fills (`mesh`, in points, egui's premultiplied colours) to
-/// `painter`: through the half-resolution layer where it is available,
-/// else as an egui mesh.
-pub fn paint(painter: &egui::Painter, mesh: egui::Mesh) {
+/// Adds a tube's fills to `painter`: `mesh` in points with egui's
+/// premultiplied colours, all of them `color` at some opacity. Through the
+/// half-resolution layer where it is available, else as an egui mesh.
+pub fn paint(painter: &egui::Painter, mesh: egui::Mesh, color: egui::Color32) {
     if mesh.is_empty() {
         return;
     }
@@ -334,8 +368,22 @@ pub fn paint(painter: &egui::Painter, mesh: egui::Mesh) {
     if !area.is_positive() {
         return;
     }
+    // From a whole pixel: at one pixel per texel, texel centres are the
+    // pixel centres egui samples its own fills at.
+    let ppp = painter.ctx().pixels_per_point();
+    let area = egui::Rect::from_min_max(
+        ((area.min.to_vec2() * ppp).floor() / ppp).to_pos2(),
+        area.max,
+    );
     let callback = TubeCallback {
         mesh,
+        color: [
+            f32::from(color.r()) / 255.0,
+            f32::from(color.g()) / 255.0,
+            f32::from(color.b()) / 255.0,
+            1.0,
+        ],
+        pixels_per_texel: downsample(painter.ctx()),
         area,
         slot: AtomicUsize::new(usize::MAX),
     };
@@ -344,6 +392,9 @@ pub fn paint(painter: &egui::Painter, mesh: egui::Mesh) {
 
 struct TubeCallback {
     mesh: egui::Mesh,
+    /// The fills' colour, opaque, in egui's gamma space (0–1).
+    color: [f32; 4],
+    pixels_per_texel: f32,
     area: egui::Rect,
     /// The slot `prepare` drew into, for `paint`.
     slot: AtomicUsize,
@@ -470,8 +521,8 @@ impl egui_wgpu::CallbackTrait for TubeCallback {
         };
         let ppp = screen.pixels_per_point;
         let texels = [
-            ((self.area.width() * ppp / DOWNSAMPLE).ceil() as u32).max(1),
-            ((self.area.height() * ppp / DOWNSAMPLE).ceil() as u32).max(1),
+            ((self.area.width() * ppp / self.pixels_per_texel).ceil() as u32).max(1),
+            ((self.area.height() * ppp / self.pixels_per_texel).ceil() as u32).max(1),
         ];
         let vertex_bytes: &[u8] = bytemuck::cast_slice(&self.mesh.vertices);
         let index_bytes: &[u8] = bytemuck::cast_slice(&self.mesh.indices);
@@ -490,8 +541,8 @@ impl egui_wgpu::CallbackTrait for TubeCallback {
             area_min: self.area.min.into(),
             // Whole texels: the area grows to their edge.
             area_extent: [
-                texels[0] as f32 * DOWNSAMPLE / ppp,
-                texels[1] as f32 * DOWNSAMPLE / ppp,
+                texels[0] as f32 * self.pixels_per_texel / ppp,
+                texels[1] as f32 * self.pixels_per_texel / ppp,
             ],
             screen_size: [
                 screen.size_in_pixels[0] as f32 / ppp,
@@ -501,6 +552,7 @@ impl egui_wgpu::CallbackTrait for TubeCallback {
                 texels[0] as f32 / slot.texture_size[0] as f32,
                 texels[1] as f32 / slot.texture_size[1] as f32,
             ],
+            color: self.color,
         };
         queue.write_buffer(&slot.uniforms, 0, bytemuck::bytes_of(&uniforms));
         queue.write_buffer(&slot.vertices, 0, vertex_bytes);
@@ -511,7 +563,8 @@ impl egui_wgpu::CallbackTrait for TubeCallback {
                 view: &slot.view,
                 resolve_target: None,
                 ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    // Nothing drawn lets all light through.
+                    load: wgpu::LoadOp::Clear(wgpu::Color::WHITE),
                     store: wgpu::StoreOp::Store,
                 },
                 depth_slice: None,
