@@ -32,6 +32,7 @@ pub mod error;
 pub mod fit;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod fuzz;
+pub mod gpu;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod lasa;
 pub mod limits;

@@ -357,33 +357,23 @@ pub fn install(render_state: &egui_wgpu::RenderState) {
         label: Some("arm scene"),
         source: wgpu::ShaderSource::Wgsl(SHADER.into()),
     });
-    let uniform_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("arm scene uniforms"),
-        entries: &[wgpu::BindGroupLayoutEntry {
-            binding: 0,
-            visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        }],
-    });
+    let uniform_layout = crate::gpu::uniform_layout(
+        device,
+        "arm scene uniforms",
+        wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+    );
     let uniform_buffer = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("arm scene uniforms"),
         size: std::mem::size_of::<Uniforms>() as u64,
         usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });
-    let uniform_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("arm scene uniforms"),
-        layout: &uniform_layout,
-        entries: &[wgpu::BindGroupEntry {
-            binding: 0,
-            resource: uniform_buffer.as_entire_binding(),
-        }],
-    });
+    let uniform_bind_group = crate::gpu::uniform_bind_group(
+        device,
+        "arm scene uniforms",
+        &uniform_layout,
+        &uniform_buffer,
+    );
     let scene_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some("arm scene"),
         bind_group_layouts: &[Some(&uniform_layout)],
@@ -428,27 +418,7 @@ pub fn install(render_state: &egui_wgpu::RenderState) {
         multiview_mask: None,
         cache: None,
     });
-    let blit_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("arm scene blit"),
-        entries: &[
-            wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Texture {
-                    multisampled: false,
-                    sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                },
-                count: None,
-            },
-            wgpu::BindGroupLayoutEntry {
-                binding: 1,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                count: None,
-            },
-        ],
-    });
+    let blit_layout = crate::gpu::texture_layout(device, "arm scene blit");
     let blit_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some("arm scene blit"),
         bind_group_layouts: &[Some(&blit_layout)],
@@ -479,12 +449,7 @@ pub fn install(render_state: &egui_wgpu::RenderState) {
         multiview_mask: None,
         cache: None,
     });
-    let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-        label: Some("arm scene blit"),
-        mag_filter: wgpu::FilterMode::Linear,
-        min_filter: wgpu::FilterMode::Linear,
-        ..Default::default()
-    });
+    let sampler = crate::gpu::linear_sampler(device, "arm scene blit");
     let vertex_capacity = 1 << 16;
     let vertex_buffer = vertex_buffer(device, vertex_capacity);
     render_state
@@ -534,22 +499,14 @@ fn warm_up(render_state: &egui_wgpu::RenderState) {
     let mut renderer = render_state.renderer.write();
     let resources = &mut renderer.callback_resources;
     egui_wgpu::CallbackTrait::prepare(&callback, device, queue, &screen, &mut encoder, resources);
-    let target = device
-        .create_texture(&wgpu::TextureDescriptor {
-            label: Some("arm scene warm-up"),
-            size: wgpu::Extent3d {
-                width: SIZE,
-                height: SIZE,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: render_state.target_format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        })
-        .create_view(&wgpu::TextureViewDescriptor::default());
+    let target = crate::gpu::texture_view(
+        device,
+        "arm scene warm-up",
+        [SIZE; 2],
+        render_state.target_format,
+        1,
+        wgpu::TextureUsages::RENDER_ATTACHMENT,
+    );
     {
         let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("arm scene warm-up"),
@@ -586,22 +543,7 @@ impl SceneResources {
     fn targets(&mut self, device: &wgpu::Device, size: [u32; 2]) -> &Targets {
         if self.targets.as_ref().is_none_or(|t| t.size != size) {
             let texture = |label, format, sample_count, usage| {
-                device
-                    .create_texture(&wgpu::TextureDescriptor {
-                        label: Some(label),
-                        size: wgpu::Extent3d {
-                            width: size[0],
-                            height: size[1],
-                            depth_or_array_layers: 1,
-                        },
-                        mip_level_count: 1,
-                        sample_count,
-                        dimension: wgpu::TextureDimension::D2,
-                        format,
-                        usage,
-                        view_formats: &[],
-                    })
-                    .create_view(&wgpu::TextureViewDescriptor::default())
+                crate::gpu::texture_view(device, label, size, format, sample_count, usage)
             };
             let resolved = texture(
                 "arm scene colour",
@@ -623,20 +565,13 @@ impl SceneResources {
                 self.samples,
                 wgpu::TextureUsages::RENDER_ATTACHMENT,
             );
-            let blit_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("arm scene blit"),
-                layout: &self.blit_layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: wgpu::BindingResource::TextureView(&resolved),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::Sampler(&self.sampler),
-                    },
-                ],
-            });
+            let blit_bind_group = crate::gpu::texture_bind_group(
+                device,
+                "arm scene blit",
+                &self.blit_layout,
+                &resolved,
+                &self.sampler,
+            );
             self.targets = Some(Targets {
                 size,
                 msaa,

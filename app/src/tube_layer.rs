@@ -157,40 +157,12 @@ pub fn install(render_state: &egui_wgpu::RenderState) -> bool {
         label: Some("tube layer"),
         source: wgpu::ShaderSource::Wgsl(SHADER.into()),
     });
-    let uniform_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("tube layer uniforms"),
-        entries: &[wgpu::BindGroupLayoutEntry {
-            binding: 0,
-            visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        }],
-    });
-    let texture_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("tube layer texture"),
-        entries: &[
-            wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Texture {
-                    multisampled: false,
-                    sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                },
-                count: None,
-            },
-            wgpu::BindGroupLayoutEntry {
-                binding: 1,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                count: None,
-            },
-        ],
-    });
+    let uniform_layout = crate::gpu::uniform_layout(
+        device,
+        "tube layer uniforms",
+        wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+    );
+    let texture_layout = crate::gpu::texture_layout(device, "tube layer texture");
     // The transmittance times 1 − each fill's opacity.
     let transmit = wgpu::BlendComponent {
         src_factor: wgpu::BlendFactor::Zero,
@@ -297,12 +269,7 @@ pub fn install(render_state: &egui_wgpu::RenderState) -> bool {
         multiview_mask: None,
         cache: None,
     });
-    let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-        label: Some("tube layer"),
-        mag_filter: wgpu::FilterMode::Linear,
-        min_filter: wgpu::FilterMode::Linear,
-        ..Default::default()
-    });
+    let sampler = crate::gpu::linear_sampler(device, "tube layer");
     render_state
         .renderer
         .write()
@@ -426,14 +393,12 @@ impl Resources {
                 std::mem::size_of::<LayerUniforms>() as u64,
                 wgpu::BufferUsages::UNIFORM,
             );
-            let uniform_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("tube layer uniforms"),
-                layout: &self.uniform_layout,
-                entries: &[wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: uniforms.as_entire_binding(),
-                }],
-            });
+            let uniform_bind_group = crate::gpu::uniform_bind_group(
+                device,
+                "tube layer uniforms",
+                &self.uniform_layout,
+                &uniforms,
+            );
             let (view, texture_bind_group) = self.texture(device, [TEXTURE_STEP; 2]);
             self.slots.push(Slot {
                 uniforms,
@@ -474,35 +439,21 @@ impl Resources {
         device: &wgpu::Device,
         size: [u32; 2],
     ) -> (wgpu::TextureView, wgpu::BindGroup) {
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("tube layer"),
-            size: wgpu::Extent3d {
-                width: size[0],
-                height: size[1],
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
-        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("tube layer texture"),
-            layout: &self.texture_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::Sampler(&self.sampler),
-                },
-            ],
-        });
+        let view = crate::gpu::texture_view(
+            device,
+            "tube layer",
+            size,
+            FORMAT,
+            1,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+        );
+        let bind_group = crate::gpu::texture_bind_group(
+            device,
+            "tube layer texture",
+            &self.texture_layout,
+            &view,
+            &self.sampler,
+        );
         (view, bind_group)
     }
 }
