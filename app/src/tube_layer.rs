@@ -173,19 +173,6 @@ pub fn install(render_state: &egui_wgpu::RenderState) -> bool {
         color: transmit,
         alpha: transmit,
     };
-    // egui's blending: premultiplied colours over what is there.
-    let premultiplied_over = wgpu::BlendState {
-        color: wgpu::BlendComponent {
-            src_factor: wgpu::BlendFactor::One,
-            dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
-            operation: wgpu::BlendOperation::Add,
-        },
-        alpha: wgpu::BlendComponent {
-            src_factor: wgpu::BlendFactor::One,
-            dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
-            operation: wgpu::BlendOperation::Add,
-        },
-    };
     let fill_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some("tube layer fill"),
         bind_group_layouts: &[Some(&uniform_layout)],
@@ -262,7 +249,8 @@ pub fn install(render_state: &egui_wgpu::RenderState) -> bool {
             compilation_options: wgpu::PipelineCompilationOptions::default(),
             targets: &[Some(wgpu::ColorTargetState {
                 format: render_state.target_format,
-                blend: Some(premultiplied_over),
+                // egui's blending: premultiplied colour over what is there.
+                blend: Some(wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING),
                 write_mask: wgpu::ColorWrites::ALL,
             })],
         }),
