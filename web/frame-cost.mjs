@@ -4,7 +4,8 @@
 // intervals beside the CPU each group of Chromium's threads spent per frame
 // (from /proc, so Linux only). A measurement, not a test:
 //   node web/frame-cost.mjs [--runs N] [--size 720x480,480x320] [--only all,tube]
-// (web/build.sh must have run; CHROMIUM overrides /usr/bin/chromium.)
+// (web/build.sh must have run; CHROMIUM overrides /usr/bin/chromium, DIST
+// the directory served, for comparing builds.)
 import { spawn } from 'node:child_process';
 import { readFileSync, readdirSync, mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
@@ -36,7 +37,7 @@ const port = await new Promise((resolve) => {
   const s = net.createServer();
   s.listen(0, '127.0.0.1', () => { const { port } = s.address(); s.close(() => resolve(port)); });
 });
-const server = spawn('python3', [join(here, 'serve.py'), join(here, 'dist'), String(port)], { stdio: 'ignore' });
+const server = spawn('python3', [join(here, 'serve.py'), process.env.DIST ?? join(here, 'dist'), String(port)], { stdio: 'ignore' });
 for (let i = 0; i < 100; i++) {
   try { if ((await fetch(`http://127.0.0.1:${port}/`)).ok) break; } catch { /* not up yet */ }
   await new Promise((r) => setTimeout(r, 100));

@@ -15,8 +15,9 @@ pub use crate::state::{Studio, UiState};
 
 /// The studio draws on paper-like light backgrounds; its panels match.
 fn use_light_theme(ctx: &egui::Context) {
-    if ctx.global_style().visuals.dark_mode {
-        ctx.set_visuals(egui::Visuals::light());
+    let visuals = crate::theme::visuals();
+    if ctx.global_style().visuals != visuals {
+        ctx.set_visuals(visuals);
     }
 }
 

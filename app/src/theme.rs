@@ -28,3 +28,25 @@ pub const START: Color32 = Color32::from_rgb(30, 150, 60);
 pub const GOAL: Color32 = Color32::from_rgb(200, 40, 40);
 /// Radius of the draggable handles, screen points.
 pub const HANDLE_RADIUS: f32 = 7.0;
+
+/// egui's light visuals with square widgets. A rounded corner of radius r
+/// is drawn with 3 (r ≤ 2), 5 (r ≤ 5) or 9 (r < 18) points, a square one
+/// with one, and every point of a widget's frame is three to six triangles
+/// (fill, stroke, feathering): at egui's radius 6 the toolbar and side
+/// panel were 4,900 triangles a frame, square 1,400, and a software GPU
+/// (`SwiftShader`: WebGL without a GPU) pays about a microsecond for each
+/// (`web/frame-cost.mjs`: 3.5–4.3 ms less of its time per frame).
+pub fn visuals() -> egui::Visuals {
+    let mut visuals = egui::Visuals::light();
+    let widgets = &mut visuals.widgets;
+    for style in [
+        &mut widgets.noninteractive,
+        &mut widgets.inactive,
+        &mut widgets.hovered,
+        &mut widgets.active,
+        &mut widgets.open,
+    ] {
+        style.corner_radius = egui::CornerRadius::ZERO;
+    }
+    visuals
+}
