@@ -10,6 +10,7 @@ use lfd_core::trajectory::{Demonstration, Stroke};
 use crate::derived::Derived;
 use crate::models::{HandleId, ModelPanel};
 use crate::session::{Camera, Content, View, ViewState};
+use crate::tube_layer::EllipseFill;
 
 pub use crate::theme::*;
 
@@ -209,14 +210,10 @@ pub fn paint_tube<'a>(
     if n < 2 || q < 2 {
         return;
     }
-    // One mesh of plain triangle fans: these fills are faint (alpha 7 and
-    // 12), so anti-aliased edges would not show, and egui's feathering
-    // triples a fill's triangles. A software GPU (SwiftShader: WebGL without
-    // a GPU) pays about a microsecond per triangle, so the rims have as many
-    // sides as keep them within a quarter pixel of the ellipse, and stacked
-    // ellipses are merged ([`tube_runs`]). Where the platform has wgpu the
-    // mesh is filled at half resolution (`tube_layer`): still 8–20 deep,
-    // its pixels were half of a drawing frame there.
+    // Faint fills (alpha 7 and 12), stacked ellipses merged
+    // ([`tube_runs`]). Where the platform has wgpu they are filled at half
+    // resolution, a quad each (`tube_layer`): still 8–20 deep, their pixels
+    // were half of a drawing frame there; elsewhere as triangle fans.
     let axes = |i: usize| {
         let c = covariance(i);
         let (major, minor, _) = principal_axes([c[0], c[1], c[q], c[q + 1]]);
@@ -224,33 +221,72 @@ pub fn paint_tube<'a>(
         (major.sqrt() * zoom, minor.sqrt() * zoom)
     };
     let runs = tube_runs(n, |i| t.to_screen(mean(i)), |i| axes(i).1 as f32);
-    let mut mesh = egui::Mesh::default();
+    let mut fills = Vec::with_capacity(2 * runs.len());
     for (n_sigma, alpha) in [(2.0, 7u8), (1.0, 12)] {
         for &(i, count) in &runs {
-            let fill = Color32::from_rgba_unmultiplied(
-                color.r(),
-                color.g(),
-                color.b(),
-                combined_alpha(alpha, count),
-            );
             let c = covariance(i);
             let cov = [c[0], c[1], c[q], c[q + 1]];
-            let first = mesh.vertices.len() as u32;
-            let sides = rim_sides(n_sigma * axes(i).0, 32);
-            for p in ellipse_points(mean(i), cov, n_sigma, sides) {
-                mesh.colored_vertex(t.to_screen(p), fill);
-            }
-            for k in 1..sides as u32 - 1 {
-                mesh.add_triangle(first, first + k, first + k + 1);
-            }
+            fills.push(gaussian_fill(
+                t,
+                mean(i),
+                cov,
+                n_sigma,
+                combined_alpha(alpha, count),
+            ));
         }
     }
-    crate::tube_layer::paint(painter, mesh, color);
+    if !crate::tube_layer::paint(painter, &fills, color) {
+        painter.add(Shape::mesh(fills_mesh(&fills, color)));
+    }
     let line: Vec<Pos2> = (0..n).map(|i| t.to_screen(mean(i))).collect();
     painter.add(Shape::line(
         simplified(&line, LINE_TOLERANCE),
         Pen::new(2.5, MEAN),
     ));
+}
+
+/// The `n_sigma` ellipse of a 2-D Gaussian in world coordinates
+/// (covariance row-major) on the screen, at opacity `alpha`.
+fn gaussian_fill(
+    t: &Transform,
+    mean: [f64; 2],
+    cov: [f64; 4],
+    n_sigma: f64,
+    alpha: u8,
+) -> EllipseFill {
+    let (l1, l2, theta) = principal_axes(cov);
+    let (ct, st) = (theta.cos(), theta.sin());
+    let (a, b) = (n_sigma * l1.sqrt(), n_sigma * l2.sqrt());
+    let center = t.to_screen(mean);
+    let axis = |dx: f64, dy: f64| t.to_screen([mean[0] + dx, mean[1] + dy]) - center;
+    EllipseFill {
+        center,
+        axes: [axis(a * ct, a * st), axis(-b * st, b * ct)],
+        alpha,
+    }
+}
+
+/// Fills as plain triangle fans of `color` (where the tube layer is not
+/// available): faint fills' anti-aliased edges would not show, and egui's
+/// feathering triples a fill's triangles. A software GPU (`SwiftShader`:
+/// WebGL without a GPU) pays about a microsecond per triangle, so the rims
+/// have as many sides as keep them within a quarter pixel of the ellipse.
+fn fills_mesh(fills: &[EllipseFill], color: Color32) -> egui::Mesh {
+    let mut mesh = egui::Mesh::default();
+    for fill in fills {
+        let premultiplied =
+            Color32::from_rgba_unmultiplied(color.r(), color.g(), color.b(), fill.alpha);
+        let major = fill.axes[0].length().max(fill.axes[1].length());
+        let sides = rim_sides(f64::from(major), 32);
+        let first = mesh.vertices.len() as u32;
+        for p in fill.polygon(sides) {
+            mesh.colored_vertex(p, premultiplied);
+        }
+        for k in 1..sides as u32 - 1 {
+            mesh.add_triangle(first, first + k, first + k + 1);
+        }
+    }
+    mesh
 }
 
 /// Which samples of a tube get their ellipses drawn, and how many samples

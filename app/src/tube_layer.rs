@@ -14,6 +14,11 @@
 //! texture holds `T` (one channel, each fill multiplying it by `1 − aᵢ`),
 //! and the quad puts `C` over the canvas with opacity `1 − T`: the same
 //! composition, with one byte per texel.
+//!
+//! Each fill is one quad, the ellipse's bounding parallelogram,
+//! whose fragments test `|uv| ≤ 1` in the ellipse's own coordinates: two
+//! triangles where a polygon fan within a quarter pixel of the rim took
+//! 6–30, and `SwiftShader` pays about a microsecond per triangle.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -43,25 +48,36 @@ struct Layer {
 };
 @group(0) @binding(0) var<uniform> layer: Layer;
 
-struct Fill {
+struct Splat {
     @builtin(position) position: vec4<f32>,
-    @location(0) color: vec4<f32>,
+    // Where the fragment is in the ellipse's coordinates (inside: |uv| ≤ 1).
+    @location(0) uv: vec2<f32>,
+    @location(1) @interpolate(flat) alpha: f32,
 };
 
-// Each fill multiplies the transmittance by 1 − its opacity (the blend
-// state: zero × source + (1 − source alpha) × destination).
+// A corner of a fill's quad: where it is (points), where that is in the
+// ellipse's coordinates, the fill's opacity.
 @vertex
-fn vs_fill(@location(0) pos: vec2<f32>, @location(1) color: vec4<f32>) -> Fill {
+fn vs_fill(
+    @location(0) pos: vec2<f32>,
+    @location(1) uv: vec2<f32>,
+    @location(2) alpha: f32,
+) -> Splat {
     let unit = (pos - layer.area_min) / layer.area_extent;
-    var out: Fill;
+    var out: Splat;
     out.position = vec4<f32>(unit.x * 2.0 - 1.0, 1.0 - unit.y * 2.0, 0.0, 1.0);
-    out.color = color;
+    out.uv = uv;
+    out.alpha = alpha;
     return out;
 }
 
+// Each fill multiplies the transmittance by 1 − its opacity where it
+// covers the texel's centre (the blend state: zero × source + (1 − source
+// alpha) × destination; outside, alpha 0 leaves it).
 @fragment
-fn fs_fill(in: Fill) -> @location(0) vec4<f32> {
-    return vec4<f32>(0.0, 0.0, 0.0, in.color.a);
+fn fs_fill(in: Splat) -> @location(0) vec4<f32> {
+    let inside = dot(in.uv, in.uv) <= 1.0;
+    return vec4<f32>(0.0, 0.0, 0.0, select(0.0, in.alpha, inside));
 }
 
 @group(1) @binding(0) var layer_texture: texture_2d<f32>;
@@ -103,6 +119,65 @@ fn fs_quad_linear(in: Quad) -> @location(0) vec4<f32> {
     return vec4<f32>(linear_from_gamma(layer.color.rgb) * coverage, coverage);
 }
 ";
+
+/// A filled ellipse on the screen: its centre, its two semi-axes as vectors
+/// (points; any two conjugate semi-axes describe it) and its opacity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EllipseFill {
+    pub center: egui::Pos2,
+    pub axes: [egui::Vec2; 2],
+    pub alpha: u8,
+}
+
+impl EllipseFill {
+    /// The parallelogram `center ± axes[0] ± axes[1]`'s box: the ellipse's
+    /// box, and the quad's.
+    pub fn bounds(&self) -> egui::Rect {
+        let [a, b] = self.axes;
+        let reach = egui::vec2(a.x.abs() + b.x.abs(), a.y.abs() + b.y.abs());
+        egui::Rect::from_center_size(self.center, 2.0 * reach)
+    }
+
+    /// `sides` points on the rim, `center + cos φ a + sin φ b`, from φ = 0.
+    pub fn polygon(&self, sides: usize) -> impl Iterator<Item = egui::Pos2> + '_ {
+        (0..sides).map(move |i| {
+            let phi = std::f32::consts::TAU * i as f32 / sides as f32;
+            self.center + phi.cos() * self.axes[0] + phi.sin() * self.axes[1]
+        })
+    }
+}
+
+/// A corner of a fill's quad for the fill pipeline: the quad is
+/// `center ± axes[0] ± axes[1]`, `uv` the corner's signs.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct FillVertex {
+    pos: [f32; 2],
+    uv: [f32; 2],
+    alpha: f32,
+}
+
+/// The fills' quads: four corners each and their two triangles' indices.
+/// (One instance per fill instead cost Chromium's GPU thread 0.6–0.9 ms
+/// more per frame on `SwiftShader`, `web/frame-cost.mjs`.)
+fn fill_quads(fills: &[EllipseFill]) -> (Vec<FillVertex>, Vec<u32>) {
+    let mut vertices = Vec::with_capacity(4 * fills.len());
+    let mut indices = Vec::with_capacity(6 * fills.len());
+    for fill in fills {
+        let first = vertices.len() as u32;
+        let alpha = f32::from(fill.alpha) / 255.0;
+        for uv in [[-1.0, -1.0], [1.0, -1.0], [-1.0, 1.0], [1.0, 1.0]] {
+            let pos = fill.center + uv[0] * fill.axes[0] + uv[1] * fill.axes[1];
+            vertices.push(FillVertex {
+                pos: pos.into(),
+                uv,
+                alpha,
+            });
+        }
+        indices.extend([0, 1, 2, 2, 1, 3].map(|k| first + k));
+    }
+    (vertices, indices)
+}
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -185,21 +260,11 @@ pub fn install(render_state: &egui_wgpu::RenderState) -> bool {
             module: &module,
             entry_point: Some("vs_fill"),
             compilation_options: wgpu::PipelineCompilationOptions::default(),
-            // egui's own vertex layout: position, uv (unused), Color32.
             buffers: &[Some(wgpu::VertexBufferLayout {
-                array_stride: std::mem::size_of::<egui::epaint::Vertex>() as u64,
+                array_stride: std::mem::size_of::<FillVertex>() as u64,
                 step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &[
-                    wgpu::VertexAttribute {
-                        format: wgpu::VertexFormat::Float32x2,
-                        offset: 0,
-                        shader_location: 0,
-                    },
-                    wgpu::VertexAttribute {
-                        format: wgpu::VertexFormat::Unorm8x4,
-                        offset: std::mem::offset_of!(egui::epaint::Vertex, color) as u64,
-                        shader_location: 1,
-                    },
+                attributes: &wgpu::vertex_attr_array![
+                    0 => Float32x2, 1 => Float32x2, 2 => Float32
                 ],
             })],
         },
@@ -303,25 +368,25 @@ fn availability_id() -> egui::Id {
     egui::Id::unique("lfd-studio tube layer")
 }
 
-/// Adds a tube's fills to `painter`: `mesh` in points with egui's
-/// premultiplied colours, all of them `color` at some opacity. Through the
-/// half-resolution layer where it is available, else as an egui mesh.
-pub fn paint(painter: &egui::Painter, mesh: egui::Mesh, color: egui::Color32) {
-    if mesh.is_empty() {
-        return;
-    }
+/// Adds a tube's fills to `painter` through the half-resolution layer, all
+/// of them `color` at their opacities, one over another; false (nothing
+/// added) where the layer is not available: the caller draws them itself.
+pub fn paint(painter: &egui::Painter, fills: &[EllipseFill], color: egui::Color32) -> bool {
     if !available(painter.ctx()) {
-        painter.add(egui::Shape::mesh(mesh));
-        return;
+        return false;
     }
+    let Some(bounds) = fills
+        .iter()
+        .map(EllipseFill::bounds)
+        .reduce(|a, b| a.union(b))
+    else {
+        return true;
+    };
     // The texels cover the fills' box (plus a point, so the bilinear
     // filter's footprint stays inside) within the clip.
-    let area = mesh
-        .calc_bounds()
-        .expand(1.0)
-        .intersect(painter.clip_rect());
+    let area = bounds.expand(1.0).intersect(painter.clip_rect());
     if !area.is_positive() {
-        return;
+        return true;
     }
     // From a whole pixel: at one pixel per texel, texel centres are the
     // pixel centres egui samples its own fills at.
@@ -331,7 +396,7 @@ pub fn paint(painter: &egui::Painter, mesh: egui::Mesh, color: egui::Color32) {
         area.max,
     );
     let callback = TubeCallback {
-        mesh,
+        quads: fill_quads(fills),
         color: [
             f32::from(color.r()) / 255.0,
             f32::from(color.g()) / 255.0,
@@ -343,10 +408,12 @@ pub fn paint(painter: &egui::Painter, mesh: egui::Mesh, color: egui::Color32) {
         slot: AtomicUsize::new(usize::MAX),
     };
     painter.add(egui_wgpu::Callback::new_paint_callback(area, callback));
+    true
 }
 
 struct TubeCallback {
-    mesh: egui::Mesh,
+    /// The fills' quads' corners and triangles.
+    quads: (Vec<FillVertex>, Vec<u32>),
     /// The fills' colour, opaque, in egui's gamma space (0–1).
     color: [f32; 4],
     pixels_per_texel: f32,
@@ -463,8 +530,9 @@ impl egui_wgpu::CallbackTrait for TubeCallback {
             ((self.area.width() * ppp / self.pixels_per_texel).ceil() as u32).max(1),
             ((self.area.height() * ppp / self.pixels_per_texel).ceil() as u32).max(1),
         ];
-        let vertex_bytes: &[u8] = bytemuck::cast_slice(&self.mesh.vertices);
-        let index_bytes: &[u8] = bytemuck::cast_slice(&self.mesh.indices);
+        let (vertices, indices) = &self.quads;
+        let vertex_bytes: &[u8] = bytemuck::cast_slice(vertices);
+        let index_bytes: &[u8] = bytemuck::cast_slice(indices);
         let index = res.next;
         res.next += 1;
         self.slot.store(index, Ordering::Relaxed);
@@ -518,7 +586,7 @@ impl egui_wgpu::CallbackTrait for TubeCallback {
             slot.indices.slice(..index_bytes.len() as u64),
             wgpu::IndexFormat::Uint32,
         );
-        pass.draw_indexed(0..self.mesh.indices.len() as u32, 0, 0..1);
+        pass.draw_indexed(0..indices.len() as u32, 0, 0..1);
         Vec::new()
     }
 
