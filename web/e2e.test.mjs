@@ -174,6 +174,7 @@ test('first start opens the sample session and fits it', async () => {
   assert.equal(s.k, 6, "the sample's K");
   assert.equal(s.view, 'gmr');
   assert.equal(s.tube_layer, true, 'the covariance tube goes through the half-resolution layer');
+  assert.equal(s.ellipse_layer, true, 'the GMM ellipses are drawn a quad each');
   assert.equal(s.can_undo, false, 'a first start has nothing to undo');
   // The refit time of the sample in the browser (compare: lfd-studio bench-refit).
   const bench = await page.evaluate(() => window.lfdBenchRefit(300));

@@ -64,6 +64,7 @@ impl StudioApp {
         if let Some(render_state) = &cc.wgpu_render_state {
             crate::scene3d::install(render_state);
             studio.ui.tube_layer = crate::tube_layer::install(render_state);
+            studio.ui.ellipse_layer = crate::ellipse_layer::install(render_state);
             studio.ui.gpu_scene = true;
         }
         let had_autosave = stored_ok(&unreadable, cc);

@@ -128,3 +128,76 @@ pub fn texture_view(
         })
         .create_view(&wgpu::TextureViewDescriptor::default())
 }
+
+/// A vertex and an index buffer that grow (to powers of two) as a mesh
+/// needs, rewritten each frame: what a paint callback draws from.
+pub struct MeshBuffers {
+    pub vertices: wgpu::Buffer,
+    pub indices: wgpu::Buffer,
+}
+
+impl MeshBuffers {
+    pub fn new(device: &wgpu::Device, label: &str) -> Self {
+        Self {
+            vertices: growable_buffer(device, label, 0, wgpu::BufferUsages::VERTEX),
+            indices: growable_buffer(device, label, 0, wgpu::BufferUsages::INDEX),
+        }
+    }
+
+    /// Writes `vertices` and `indices` (u32), growing the buffers first
+    /// where they are too small.
+    pub fn write(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        label: &str,
+        vertices: &[u8],
+        indices: &[u32],
+    ) {
+        let index_bytes: &[u8] = bytemuck::cast_slice(indices);
+        if self.vertices.size() < vertices.len() as u64 {
+            self.vertices = growable_buffer(
+                device,
+                label,
+                vertices.len() as u64,
+                wgpu::BufferUsages::VERTEX,
+            );
+        }
+        if self.indices.size() < index_bytes.len() as u64 {
+            self.indices = growable_buffer(
+                device,
+                label,
+                index_bytes.len() as u64,
+                wgpu::BufferUsages::INDEX,
+            );
+        }
+        queue.write_buffer(&self.vertices, 0, vertices);
+        queue.write_buffer(&self.indices, 0, index_bytes);
+    }
+
+    /// Draws the first `index_count` indices of what was written.
+    pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>, vertex_bytes: u64, index_count: u32) {
+        pass.set_vertex_buffer(0, self.vertices.slice(..vertex_bytes));
+        pass.set_index_buffer(
+            self.indices.slice(..u64::from(index_count) * 4),
+            wgpu::IndexFormat::Uint32,
+        );
+        pass.draw_indexed(0..index_count, 0, 0..1);
+    }
+}
+
+/// A buffer of at least `bytes` (a power of two, at least 256) that can be
+/// written to.
+pub fn growable_buffer(
+    device: &wgpu::Device,
+    label: &str,
+    bytes: u64,
+    usage: wgpu::BufferUsages,
+) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: bytes.next_power_of_two().max(256),
+        usage: usage | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}

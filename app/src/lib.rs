@@ -28,6 +28,7 @@ pub mod characters;
 pub mod controls;
 pub mod derived;
 pub mod document;
+pub mod ellipse_layer;
 pub mod error;
 pub mod fit;
 #[cfg(not(target_arch = "wasm32"))]

@@ -8,6 +8,7 @@ use lfd_core::movement::Reproduction;
 use lfd_core::trajectory::{Demonstration, Stroke};
 
 use crate::derived::Derived;
+use crate::ellipse_layer::{Ellipse, OutlinedEllipse};
 use crate::models::{HandleId, ModelPanel};
 use crate::session::{Camera, Content, View, ViewState};
 use crate::tube_layer::EllipseFill;
@@ -174,25 +175,47 @@ fn distance_to_segment(p: Pos2, a: Pos2, b: Pos2) -> f32 {
     p.distance(a + along * ab)
 }
 
-/// Draws the GMM's 1σ and 2σ ellipses in the drawing plane.
+/// Draws the GMM's 1σ and 2σ ellipses in the drawing plane, and a dot at
+/// each mean.
 pub fn paint_ellipses(painter: &Painter, t: &Transform, gmm: &Gmm) {
+    let mut ellipses = Vec::new();
     for (mean, cov) in plane_marginals(gmm, [1, 2]) {
         for (n_sigma, alpha) in [(2.0, 25), (1.0, 45)] {
-            let major = principal_axes(cov).0.sqrt() * f64::from(t.camera.zoom);
-            let sides = rim_sides(n_sigma * major, 48);
-            let pts: Vec<Pos2> = ellipse_points(mean, cov, n_sigma, sides)
-                .into_iter()
-                .map(|p| t.to_screen(p))
-                .collect();
-            painter.add(Shape::convex_polygon(
-                pts,
-                Color32::from_rgba_unmultiplied(ELLIPSE.r(), ELLIPSE.g(), ELLIPSE.b(), alpha),
-                Pen::new(1.0, ELLIPSE),
-            ));
+            ellipses.push(OutlinedEllipse {
+                ellipse: gaussian_ellipse(t, mean, cov, n_sigma),
+                fill: Color32::from_rgba_unmultiplied(ELLIPSE.r(), ELLIPSE.g(), ELLIPSE.b(), alpha),
+                outline: Pen::new(1.0, ELLIPSE),
+            });
         }
-        painter.circle_filled(t.to_screen(mean), 2.5, ELLIPSE);
+        let center = t.to_screen(mean);
+        ellipses.push(OutlinedEllipse {
+            ellipse: Ellipse {
+                center,
+                axes: [Vec2::new(MEAN_DOT, 0.0), Vec2::new(0.0, MEAN_DOT)],
+            },
+            fill: ELLIPSE,
+            outline: Pen::NONE,
+        });
+    }
+    if crate::ellipse_layer::paint(painter, &ellipses) {
+        return;
+    }
+    for e in &ellipses {
+        if e.outline.width > 0.0 {
+            let sides = rim_sides(f64::from(e.ellipse.major()), 48);
+            painter.add(Shape::convex_polygon(
+                e.ellipse.polygon(sides).collect(),
+                e.fill,
+                e.outline,
+            ));
+        } else {
+            painter.circle_filled(e.ellipse.center, e.ellipse.major(), e.fill);
+        }
     }
 }
+
+/// The radius (points) of the dot at a component's mean.
+const MEAN_DOT: f32 = 2.5;
 
 /// Draws a mean path and its covariance tube: the 1σ and 2σ ellipse of the
 /// covariance at every sample, faint, so they add up to a tube (as pbdlib
@@ -226,13 +249,10 @@ pub fn paint_tube<'a>(
         for &(i, count) in &runs {
             let c = covariance(i);
             let cov = [c[0], c[1], c[q], c[q + 1]];
-            fills.push(gaussian_fill(
-                t,
-                mean(i),
-                cov,
-                n_sigma,
-                combined_alpha(alpha, count),
-            ));
+            fills.push(EllipseFill {
+                ellipse: gaussian_ellipse(t, mean(i), cov, n_sigma),
+                alpha: combined_alpha(alpha, count),
+            });
         }
     }
     if !crate::tube_layer::paint(painter, &fills, color) {
@@ -246,23 +266,16 @@ pub fn paint_tube<'a>(
 }
 
 /// The `n_sigma` ellipse of a 2-D Gaussian in world coordinates
-/// (covariance row-major) on the screen, at opacity `alpha`.
-fn gaussian_fill(
-    t: &Transform,
-    mean: [f64; 2],
-    cov: [f64; 4],
-    n_sigma: f64,
-    alpha: u8,
-) -> EllipseFill {
+/// (covariance row-major) on the screen, on its principal axes.
+fn gaussian_ellipse(t: &Transform, mean: [f64; 2], cov: [f64; 4], n_sigma: f64) -> Ellipse {
     let (l1, l2, theta) = principal_axes(cov);
     let (ct, st) = (theta.cos(), theta.sin());
     let (a, b) = (n_sigma * l1.sqrt(), n_sigma * l2.sqrt());
     let center = t.to_screen(mean);
     let axis = |dx: f64, dy: f64| t.to_screen([mean[0] + dx, mean[1] + dy]) - center;
-    EllipseFill {
+    Ellipse {
         center,
         axes: [axis(a * ct, a * st), axis(-b * st, b * ct)],
-        alpha,
     }
 }
 
@@ -276,10 +289,9 @@ fn fills_mesh(fills: &[EllipseFill], color: Color32) -> egui::Mesh {
     for fill in fills {
         let premultiplied =
             Color32::from_rgba_unmultiplied(color.r(), color.g(), color.b(), fill.alpha);
-        let major = fill.axes[0].length().max(fill.axes[1].length());
-        let sides = rim_sides(f64::from(major), 32);
+        let sides = rim_sides(f64::from(fill.ellipse.major()), 32);
         let first = mesh.vertices.len() as u32;
-        for p in fill.polygon(sides) {
+        for p in fill.ellipse.polygon(sides) {
             mesh.colored_vertex(p, premultiplied);
         }
         for k in 1..sides as u32 - 1 {

@@ -28,6 +28,7 @@ pub fn view_harness<'a>(
     );
     crate::scene3d::install(&render_state);
     studio.ui.tube_layer = crate::tube_layer::install(&render_state);
+    studio.ui.ellipse_layer = crate::ellipse_layer::install(&render_state);
     studio.ui.gpu_scene = true;
     egui_kittest::Harness::builder()
         .with_size(egui::Vec2::new(size[0], size[1]))

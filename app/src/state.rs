@@ -61,6 +61,9 @@ pub struct UiState {
     /// Tubes go through the half-resolution layer (`tube_layer::install`
     /// succeeded).
     pub tube_layer: bool,
+    /// GMM ellipses are drawn a quad each (`ellipse_layer::install`
+    /// succeeded).
+    pub ellipse_layer: bool,
     /// The host clears each frame to the panels' colour (the app does:
     /// `StudioApp::clear_color`), so the panels need not fill themselves:
     /// on a software GPU a full-window fill costs ~3 ms a frame.
@@ -125,6 +128,7 @@ impl UiState {
             arm_playback: ArmPlayback::default(),
             gpu_scene: false,
             tube_layer: false,
+            ellipse_layer: false,
             host_clears_to_panel_fill: false,
             skipped_noted: 0,
             command_line: String::new(),

@@ -27,6 +27,8 @@ pub struct Status {
     pub view: &'static str,
     /// Tubes are drawn through the half-resolution layer (`tube_layer`).
     pub tube_layer: bool,
+    /// GMM ellipses are drawn a quad each (`ellipse_layer`).
+    pub ellipse_layer: bool,
     /// The document's revision (bumped by every change, undo and redo).
     pub revision: u64,
     pub unsaved: bool,
@@ -145,6 +147,7 @@ impl Status {
             notice_is_error: notice.is_some_and(|n| n.is_error),
             view: studio.ui.view.view.name(),
             tube_layer: studio.ui.tube_layer,
+            ellipse_layer: studio.ui.ellipse_layer,
             revision: studio.doc.revision(),
             unsaved: studio.doc.has_unsaved_changes(),
             can_undo: studio.doc.can_undo(),

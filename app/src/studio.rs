@@ -83,6 +83,7 @@ impl Studio {
     pub fn view_ui(&mut self, ui: &mut egui::Ui, view: View) {
         crate::characters::install_font(ui.ctx());
         crate::tube_layer::set_available(ui.ctx(), self.ui.tube_layer);
+        crate::ellipse_layer::set_available(ui.ctx(), self.ui.ellipse_layer);
         use_light_theme(ui.ctx());
         let view_panel = panel(view);
         self.update_derived_for(view_panel.needs());

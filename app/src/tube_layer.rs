@@ -24,6 +24,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use eframe::egui_wgpu::{self, wgpu};
 
+use crate::ellipse_layer::Ellipse;
+
 /// Pixels per texel along each axis (tests also draw at 1).
 const DOWNSAMPLE: f32 = 2.0;
 /// Texture sizes grow in steps of this many texels (the tube's box changes
@@ -120,31 +122,11 @@ fn fs_quad_linear(in: Quad) -> @location(0) vec4<f32> {
 }
 ";
 
-/// A filled ellipse on the screen: its centre, its two semi-axes as vectors
-/// (points; any two conjugate semi-axes describe it) and its opacity.
+/// A faint filled ellipse of a tube, at opacity `alpha`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EllipseFill {
-    pub center: egui::Pos2,
-    pub axes: [egui::Vec2; 2],
+    pub ellipse: Ellipse,
     pub alpha: u8,
-}
-
-impl EllipseFill {
-    /// The parallelogram `center ± axes[0] ± axes[1]`'s box: the ellipse's
-    /// box, and the quad's.
-    pub fn bounds(&self) -> egui::Rect {
-        let [a, b] = self.axes;
-        let reach = egui::vec2(a.x.abs() + b.x.abs(), a.y.abs() + b.y.abs());
-        egui::Rect::from_center_size(self.center, 2.0 * reach)
-    }
-
-    /// `sides` points on the rim, `center + cos φ a + sin φ b`, from φ = 0.
-    pub fn polygon(&self, sides: usize) -> impl Iterator<Item = egui::Pos2> + '_ {
-        (0..sides).map(move |i| {
-            let phi = std::f32::consts::TAU * i as f32 / sides as f32;
-            self.center + phi.cos() * self.axes[0] + phi.sin() * self.axes[1]
-        })
-    }
 }
 
 /// A corner of a fill's quad for the fill pipeline: the quad is
@@ -167,7 +149,7 @@ fn fill_quads(fills: &[EllipseFill]) -> (Vec<FillVertex>, Vec<u32>) {
         let first = vertices.len() as u32;
         let alpha = f32::from(fill.alpha) / 255.0;
         for uv in [[-1.0, -1.0], [1.0, -1.0], [-1.0, 1.0], [1.0, 1.0]] {
-            let pos = fill.center + uv[0] * fill.axes[0] + uv[1] * fill.axes[1];
+            let pos = fill.ellipse.at(uv);
             vertices.push(FillVertex {
                 pos: pos.into(),
                 uv,
@@ -197,8 +179,7 @@ struct Slot {
     texture_size: [u32; 2],
     view: wgpu::TextureView,
     texture_bind_group: wgpu::BindGroup,
-    vertices: wgpu::Buffer,
-    indices: wgpu::Buffer,
+    quads: crate::gpu::MeshBuffers,
 }
 
 struct Resources {
@@ -377,7 +358,7 @@ pub fn paint(painter: &egui::Painter, fills: &[EllipseFill], color: egui::Color3
     }
     let Some(bounds) = fills
         .iter()
-        .map(EllipseFill::bounds)
+        .map(|fill| fill.ellipse.bounds())
         .reduce(|a, b| a.union(b))
     else {
         return true;
@@ -423,27 +404,12 @@ struct TubeCallback {
 }
 
 impl Resources {
-    /// Makes slot `index` exist, with a texture of at least `size` texels
-    /// and buffers of at least the given bytes.
-    fn ensure_slot(
-        &mut self,
-        device: &wgpu::Device,
-        index: usize,
-        size: [u32; 2],
-        vertex_bytes: u64,
-        index_bytes: u64,
-    ) {
+    /// Makes slot `index` exist, with a texture of at least `size` texels.
+    fn ensure_slot(&mut self, device: &wgpu::Device, index: usize, size: [u32; 2]) {
         let rounded = |n: u32| n.div_ceil(TEXTURE_STEP) * TEXTURE_STEP;
-        let buffer = |label, bytes: u64, usage| {
-            device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size: bytes.next_power_of_two().max(256),
-                usage: usage | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            })
-        };
         while self.slots.len() <= index {
-            let uniforms = buffer(
+            let uniforms = crate::gpu::growable_buffer(
+                device,
                 "tube layer uniforms",
                 std::mem::size_of::<LayerUniforms>() as u64,
                 wgpu::BufferUsages::UNIFORM,
@@ -461,8 +427,7 @@ impl Resources {
                 texture_size: [TEXTURE_STEP; 2],
                 view,
                 texture_bind_group,
-                vertices: buffer("tube layer vertices", 0, wgpu::BufferUsages::VERTEX),
-                indices: buffer("tube layer indices", 0, wgpu::BufferUsages::INDEX),
+                quads: crate::gpu::MeshBuffers::new(device, "tube layer quads"),
             });
         }
         let needed = [
@@ -475,17 +440,6 @@ impl Resources {
             slot.texture_size = needed;
             slot.view = view;
             slot.texture_bind_group = bind_group;
-        }
-        let slot = &mut self.slots[index];
-        if slot.vertices.size() < vertex_bytes {
-            slot.vertices = buffer(
-                "tube layer vertices",
-                vertex_bytes,
-                wgpu::BufferUsages::VERTEX,
-            );
-        }
-        if slot.indices.size() < index_bytes {
-            slot.indices = buffer("tube layer indices", index_bytes, wgpu::BufferUsages::INDEX);
         }
     }
 
@@ -532,17 +486,13 @@ impl egui_wgpu::CallbackTrait for TubeCallback {
         ];
         let (vertices, indices) = &self.quads;
         let vertex_bytes: &[u8] = bytemuck::cast_slice(vertices);
-        let index_bytes: &[u8] = bytemuck::cast_slice(indices);
         let index = res.next;
         res.next += 1;
         self.slot.store(index, Ordering::Relaxed);
-        res.ensure_slot(
-            device,
-            index,
-            texels,
-            vertex_bytes.len() as u64,
-            index_bytes.len() as u64,
-        );
+        res.ensure_slot(device, index, texels);
+        res.slots[index]
+            .quads
+            .write(device, queue, "tube layer quads", vertex_bytes, indices);
         let (fill_pipeline, slot) = (&res.fill_pipeline, &res.slots[index]);
         let uniforms = LayerUniforms {
             area_min: self.area.min.into(),
@@ -562,8 +512,6 @@ impl egui_wgpu::CallbackTrait for TubeCallback {
             color: self.color,
         };
         queue.write_buffer(&slot.uniforms, 0, bytemuck::bytes_of(&uniforms));
-        queue.write_buffer(&slot.vertices, 0, vertex_bytes);
-        queue.write_buffer(&slot.indices, 0, index_bytes);
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("tube layer"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -581,12 +529,8 @@ impl egui_wgpu::CallbackTrait for TubeCallback {
         pass.set_viewport(0.0, 0.0, texels[0] as f32, texels[1] as f32, 0.0, 1.0);
         pass.set_pipeline(fill_pipeline);
         pass.set_bind_group(0, &slot.uniform_bind_group, &[]);
-        pass.set_vertex_buffer(0, slot.vertices.slice(..vertex_bytes.len() as u64));
-        pass.set_index_buffer(
-            slot.indices.slice(..index_bytes.len() as u64),
-            wgpu::IndexFormat::Uint32,
-        );
-        pass.draw_indexed(0..indices.len() as u32, 0, 0..1);
+        slot.quads
+            .draw(&mut pass, vertex_bytes.len() as u64, indices.len() as u32);
         Vec::new()
     }
 

@@ -1,8 +1,11 @@
-//! The covariance tube drawn through the half-resolution layer
-//! (`tube_layer`) against the same fills drawn by egui at full resolution,
-//! on the sample's GMR view (headless wgpu).
+//! The canvas's wgpu layers against egui's shapes, and against the
+//! compositions they stand for, on headless wgpu: the covariance tube
+//! through the half-resolution layer (`tube_layer`) on the sample's GMR
+//! view, the GMM's outlined ellipses a quad each (`ellipse_layer`) on its
+//! GMM view.
 #![allow(clippy::unwrap_used)]
 
+use lfd_studio::ellipse_layer::{Ellipse, OutlinedEllipse};
 use lfd_studio::paint::{BACKGROUND, TUBE};
 use lfd_studio::render::{headless_studio, view_harness};
 use lfd_studio::tube_layer::EllipseFill;
@@ -175,15 +178,19 @@ fn the_layer_is_the_exact_composition_of_its_ellipses() {
             let along = egui::vec2(angle.cos(), angle.sin());
             let across = egui::vec2(-along.y, along.x);
             EllipseFill {
-                center,
-                axes: [a * along, b * (across + shear * along)],
+                ellipse: Ellipse {
+                    center,
+                    axes: [a * along, b * (across + shear * along)],
+                },
                 alpha: 40 + (110.0 * uniform(&mut state)) as u8,
             }
         })
         .collect();
     fills.push(EllipseFill {
-        center: egui::pos2(320.0, 240.0),
-        axes: [egui::vec2(50.0, 20.0), egui::Vec2::ZERO],
+        ellipse: Ellipse {
+            center: egui::pos2(320.0, 240.0),
+            axes: [egui::vec2(50.0, 20.0), egui::Vec2::ZERO],
+        },
         alpha: 200,
     });
     let color = TUBE;
@@ -199,12 +206,12 @@ fn the_layer_is_the_exact_composition_of_its_ellipses() {
         );
         let (mut transmittance, mut depth, mut on_a_rim) = (1.0_f64, 0, false);
         for fill in &fills {
-            let [a, b] = fill.axes;
+            let [a, b] = fill.ellipse.axes;
             let det = f64::from(a.x) * f64::from(b.y) - f64::from(a.y) * f64::from(b.x);
             if det == 0.0 {
                 continue;
             }
-            let d = p - fill.center;
+            let d = p - fill.ellipse.center;
             let u = (f64::from(d.x) * f64::from(b.y) - f64::from(d.y) * f64::from(b.x)) / det;
             let v = (f64::from(a.x) * f64::from(d.y) - f64::from(a.y) * f64::from(d.x)) / det;
             let r2 = u * u + v * v;
@@ -275,4 +282,223 @@ fn half_resolution_keeps_the_tube_in_place() {
         (0.98..1.02).contains(&ratio),
         "half resolution has {ratio} of the ink"
     );
+}
+
+/// The sample's GMM view with its ellipses through the layer or as egui's
+/// shapes; or without them.
+fn render_gmm(layer: Option<bool>) -> image::RgbaImage {
+    let mut session = Session::sample();
+    session.view.layers.ellipses = layer.is_some();
+    session.view.layers.raw = false;
+    let mut harness = view_harness(
+        headless_studio(session),
+        View::Gmm,
+        [SIZE[0] as f32, SIZE[1] as f32],
+    );
+    assert!(harness.state().ui.ellipse_layer, "lavapipe has the layer");
+    harness.state_mut().ui.ellipse_layer = layer.unwrap_or(false);
+    harness.run_steps(4);
+    harness.render().unwrap()
+}
+
+#[test]
+fn the_ellipse_layer_draws_egui_s_ellipses() {
+    let bare = render_gmm(None);
+    let shapes = render_gmm(Some(false));
+    let layer = render_gmm(Some(true));
+    let footprint = |image| -> Vec<bool> { ink(image, &bare).iter().map(|d| *d > 0.0).collect() };
+    let (egui_pixels, layer_pixels) = (footprint(&shapes), footprint(&layer));
+    assert!(
+        egui_pixels.iter().filter(|p| **p).count() > 10_000,
+        "the sample's ellipses cover a good part of the canvas"
+    );
+    // egui's polygons are within a quarter pixel inside the ellipses, and
+    // both anti-alias across about a pixel: the same pixels within one.
+    changes_near(&layer, &bare, &egui_pixels, 1);
+    changes_near(&shapes, &bare, &layer_pixels, 1);
+    // Both draw the same premultiplied colour bytes over the same areas, and
+    // outlines of the same width across (a pixel-wide filter of a 1-pt
+    // line); they differ by where the rim falls (≤ ¼ px) and its profile.
+    // Measured: 0.4 % more ink, centroids 0.14 px apart. A fill opacity
+    // not premultiplied (×10 at 25/255) or a missing outline moves the ink
+    // by a third or more; a quad half a pixel off moves the centroid 0.5 px.
+    let (at_layer, ink_layer) = centroid(&ink(&layer, &bare));
+    let (at_egui, ink_egui) = centroid(&ink(&shapes, &bare));
+    let ratio = ink_layer / ink_egui;
+    println!("ink layer / egui {ratio:.4}, centroid {at_layer:?} against {at_egui:?}");
+    assert!(
+        (0.98..1.02).contains(&ratio),
+        "the layer has {ratio} of egui's ink"
+    );
+    let shift = (at_layer[0] - at_egui[0]).hypot(at_layer[1] - at_egui[1]);
+    assert!(shift < 0.25, "the ellipses moved {shift} px");
+}
+
+/// `ellipses` drawn alone over `BACKGROUND` through the layer.
+fn render_ellipses(ellipses: Vec<OutlinedEllipse>) -> image::RgbaImage {
+    let render_state = egui_kittest::wgpu::create_render_state(
+        egui_kittest::wgpu::default_wgpu_setup(),
+        eframe::egui_wgpu::RendererOptions::PREDICTABLE,
+    );
+    assert!(lfd_studio::ellipse_layer::install(&render_state));
+    let mut harness = egui_kittest::Harness::builder()
+        .with_size(egui::Vec2::new(SIZE[0] as f32, SIZE[1] as f32))
+        .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
+            render_state,
+        ))
+        .build_ui(move |ui| {
+            lfd_studio::ellipse_layer::set_available(ui.ctx(), true);
+            let painter = ui.ctx().layer_painter(egui::LayerId::background());
+            painter.rect_filled(ui.ctx().content_rect(), 0.0, BACKGROUND);
+            assert!(lfd_studio::ellipse_layer::paint(&painter, &ellipses));
+        });
+    harness.run_steps(2);
+    harness.render().unwrap()
+}
+
+#[test]
+fn the_ellipse_layer_fills_inside_outlines_the_rim_and_leaves_the_rest() {
+    // Separate ellipses, one over another where they overlap, at every
+    // orientation; minor semi-axes ≥ 8 px, so a pixel 1.5 px from the rim
+    // is clear of the outline's pixel-wide filter however the rim's
+    // distance is estimated to first order.
+    let mut state = 11;
+    let ellipses: Vec<OutlinedEllipse> = (0..24)
+        .map(|_| {
+            let center = egui::pos2(
+                80.0 + 480.0 * uniform(&mut state),
+                80.0 + 320.0 * uniform(&mut state),
+            );
+            let angle = std::f32::consts::TAU * uniform(&mut state);
+            let a = 8.0 + 60.0 * uniform(&mut state);
+            let b = 8.0 + (a - 8.0) * uniform(&mut state);
+            let along = egui::vec2(angle.cos(), angle.sin());
+            OutlinedEllipse {
+                ellipse: Ellipse {
+                    center,
+                    axes: [a * along, b * egui::vec2(-along.y, along.x)],
+                },
+                fill: egui::Color32::from_rgba_unmultiplied(
+                    230,
+                    120,
+                    20,
+                    20 + (100.0 * uniform(&mut state)) as u8,
+                ),
+                outline: egui::Stroke::new(1.0, egui::Color32::from_rgb(230, 120, 20)),
+            }
+        })
+        .collect();
+    let image = render_ellipses(ellipses.clone());
+    let (mut inside, mut outside) = (0, 0);
+    for (i, pixel) in image.pixels().enumerate() {
+        let p = egui::pos2(
+            (i % SIZE[0] as usize) as f32 + 0.5,
+            (i / SIZE[0] as usize) as f32 + 0.5,
+        );
+        // Composed in order over the background, or skipped near a rim.
+        let mut expected = [BACKGROUND.r(), BACKGROUND.g(), BACKGROUND.b()].map(f64::from);
+        let mut near_a_rim = false;
+        let mut depth = 0;
+        for e in &ellipses {
+            let [a, b] = e.ellipse.axes;
+            let d = p - e.ellipse.center;
+            let (u, v) = (d.dot(a) / a.length_sq(), d.dot(b) / b.length_sq());
+            let r = u.hypot(v);
+            // The distance to the rim to first order, in pixels.
+            let gradient = (u / a.length()).hypot(v / b.length()) / r.max(1e-9);
+            let dist = (r - 1.0) / gradient;
+            if dist.abs() < 1.5 {
+                near_a_rim = true;
+            } else if dist < 0.0 {
+                depth += 1;
+                let fill = e.fill.to_array().map(f64::from);
+                for c in 0..3 {
+                    expected[c] = fill[c] + expected[c] * (1.0 - fill[3] / 255.0);
+                }
+            }
+        }
+        if near_a_rim {
+            continue;
+        }
+        if depth > 0 {
+            inside += 1;
+        } else {
+            outside += 1;
+        }
+        for c in 0..3 {
+            // Each fill composed rounds the canvas to a byte, as the colour
+            // bytes were: half a level each.
+            assert!(
+                (f64::from(pixel[c]) - expected[c]).abs() <= 0.5 * (depth + 1) as f64,
+                "({p:?}) channel {c}: {} against {:.2}",
+                pixel[c],
+                expected[c]
+            );
+        }
+    }
+    println!("{inside} pixels inside, {outside} outside");
+    assert!(inside > 20_000 && outside > 100_000, "both are tested");
+}
+
+#[test]
+fn the_ellipse_layer_s_outline_is_as_wide_as_its_stroke() {
+    // Outlines alone, apart from each other: the ink across a rim of a
+    // box-filtered line is its width, so an ellipse's outline holds its
+    // perimeter × the width in pixels of ink.
+    let color = egui::Color32::from_rgb(230, 120, 20);
+    let shapes: Vec<(f32, f32, f32, f32)> = vec![
+        // Semi-axes, the angle of the first, the width.
+        (10.0, 10.0, 0.0, 1.0),
+        (40.0, 40.0, 0.0, 1.0),
+        (50.0, 12.0, 0.4, 1.0),
+        (30.0, 15.0, 2.0, 2.0),
+        (45.0, 25.0, -0.9, 1.5),
+        (20.0, 8.0, 1.2, 1.0),
+    ];
+    let ellipses: Vec<OutlinedEllipse> = shapes
+        .iter()
+        .enumerate()
+        .map(|(k, &(a, b, angle, width))| {
+            let along = egui::vec2(angle.cos(), angle.sin());
+            OutlinedEllipse {
+                ellipse: Ellipse {
+                    center: egui::pos2(
+                        110.0 + 210.0 * (k % 3) as f32,
+                        120.0 + 240.0 * (k / 3) as f32,
+                    ),
+                    axes: [a * along, b * egui::vec2(-along.y, along.x)],
+                },
+                fill: egui::Color32::TRANSPARENT,
+                outline: egui::Stroke::new(width, color),
+            }
+        })
+        .collect();
+    let image = render_ellipses(ellipses.clone());
+    for (e, &(a, b, _, width)) in ellipses.iter().zip(&shapes) {
+        // The blue channel moves most (247 → 20): coverage from it.
+        let area = e.ellipse.bounds().expand(4.0);
+        let mut ink = 0.0;
+        for y in area.min.y as u32..area.max.y as u32 {
+            for x in area.min.x as u32..area.max.x as u32 {
+                let blue = f64::from(image.get_pixel(x, y)[2]);
+                ink += (f64::from(BACKGROUND.b()) - blue) / f64::from(BACKGROUND.b() - color.b());
+            }
+        }
+        // Ramanujan's perimeter (relative error ~1e-5 at these shapes).
+        let (a, b) = (f64::from(a), f64::from(b));
+        let h = ((a - b) / (a + b)).powi(2);
+        let perimeter =
+            std::f64::consts::PI * (a + b) * (1.0 + 3.0 * h / (10.0 + (4.0 - 3.0 * h).sqrt()));
+        let ratio = ink / (perimeter * f64::from(width));
+        println!("{a}×{b} width {width}: ink / (perimeter × width) = {ratio:.4}");
+        // The first-order distance errs more as the rim curves tighter:
+        // measured ±1.1 % at most here (20 × 8: curvature radius 3.2 px).
+        // A wrong width fails by far: fwidth's |∂x| + |∂y| for the gradient
+        // thins lines by up to 29 %, a tent filter of the wrong height by
+        // half.
+        assert!(
+            (0.97..1.03).contains(&ratio),
+            "a {a} × {b} outline {width} px wide has {ratio} of its ink"
+        );
+    }
 }
