@@ -1,6 +1,7 @@
 //! The wgpu pieces the studio's own render passes share (the arm view's
-//! scene, the tube layer): bind group layouts and groups of one uniform
-//! buffer or one sampled texture, a bilinear sampler, 2D texture views.
+//! scene, the tube and ellipse layers): bind group layouts and groups of one
+//! uniform buffer or one sampled texture, a bilinear sampler, 2D texture
+//! views, vertex and index buffers that grow.
 
 use eframe::egui_wgpu::wgpu;
 
