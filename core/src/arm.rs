@@ -1663,6 +1663,10 @@ pub struct WritingBenchmark {
     pub ik_max_error_mm: f64,
     /// A whole [`WritingRun`] (plans, IK of movement and demos, ILC).
     pub arm_run_ms: f64,
+    /// The same run as a [`WritingRunJob`]: its steps, and the longest one
+    /// (what one frame of the studio's arm view may have to wait for).
+    pub job_steps: usize,
+    pub longest_step_ms: f64,
 }
 
 /// Times IK along `movement` at 1000 points and a whole writing run, `runs`
@@ -1711,12 +1715,30 @@ pub fn benchmark_writing(
         WritingRun::compute(movement, demos, settings)?;
         whole.push(clock() - t0);
     }
+    let (mut longest, mut job_steps) = (Vec::with_capacity(runs), 0);
+    for _ in 0..runs {
+        let mut job = WritingRunJob::new(movement, demos, settings)?;
+        let (mut steps, mut worst) = (0, 0.0_f64);
+        loop {
+            let t0 = clock();
+            let finished = job.step()?.is_some();
+            worst = worst.max(clock() - t0);
+            steps += 1;
+            if finished {
+                break;
+            }
+        }
+        longest.push(worst);
+        job_steps = steps;
+    }
     Ok(WritingBenchmark {
         runs,
         ik_points: points,
         ik_ms: median(ik) * 1e3,
         ik_max_error_mm: worst_error * 1e3,
         arm_run_ms: median(whole) * 1e3,
+        job_steps,
+        longest_step_ms: median(longest) * 1e3,
     })
 }
 
