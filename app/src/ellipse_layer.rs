@@ -117,14 +117,8 @@ fn fs_main(in: Splat) -> @location(0) vec4<f32> {
 }
 
 // For an sRGB target, as egui's own shader does there: the gamma colour
-// converted, blended in linear space by the hardware.
-fn linear_from_gamma(gamma: vec3<f32>) -> vec3<f32> {
-    let cutoff = gamma < vec3<f32>(0.04045);
-    let lower = gamma / vec3<f32>(12.92);
-    let higher = pow((gamma + vec3<f32>(0.055)) / vec3<f32>(1.055), vec3<f32>(2.4));
-    return select(higher, lower, cutoff);
-}
-
+// converted (`gpu::LINEAR_FROM_GAMMA`), blended in linear space by the
+// hardware.
 @fragment
 fn fs_main_linear(in: Splat) -> @location(0) vec4<f32> {
     let gamma = composed(in);
@@ -183,8 +177,8 @@ struct Resources {
     uniform_bind_group: wgpu::BindGroup,
     /// One per callback of a frame.
     slots: Vec<crate::gpu::MeshBuffers>,
-    /// The next slot a `prepare` takes this frame.
-    next: usize,
+    /// The slots this frame's `prepare`s took.
+    slots_taken: crate::gpu::SlotCounter,
 }
 
 /// Sets up the ellipse layer for `render_state` (where the platform creates
@@ -194,7 +188,7 @@ pub fn install(render_state: &egui_wgpu::RenderState) -> bool {
     let device = &render_state.device;
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("ellipse layer"),
-        source: wgpu::ShaderSource::Wgsl(SHADER.into()),
+        source: wgpu::ShaderSource::Wgsl(crate::gpu::with_linear_from_gamma(SHADER).into()),
     });
     let uniform_layout =
         crate::gpu::uniform_layout(device, "ellipse layer", wgpu::ShaderStages::VERTEX);
@@ -256,7 +250,7 @@ pub fn install(render_state: &egui_wgpu::RenderState) -> bool {
             uniforms,
             uniform_bind_group,
             slots: Vec::new(),
-            next: 0,
+            slots_taken: crate::gpu::SlotCounter::default(),
         });
     true
 }
@@ -334,8 +328,7 @@ impl egui_wgpu::CallbackTrait for EllipseCallback {
             unused: 0.0,
         };
         queue.write_buffer(&res.uniforms, 0, bytemuck::bytes_of(&uniforms));
-        let index = res.next;
-        res.next += 1;
+        let index = res.slots_taken.take();
         self.slot.store(index, Ordering::Relaxed);
         while res.slots.len() <= index {
             res.slots
@@ -361,7 +354,7 @@ impl egui_wgpu::CallbackTrait for EllipseCallback {
     ) -> Vec<wgpu::CommandBuffer> {
         // Every `prepare` of the frame has run: the next frame starts over.
         if let Some(res) = resources.get_mut::<Resources>() {
-            res.next = 0;
+            res.slots_taken.start_frame();
         }
         Vec::new()
     }

@@ -156,24 +156,15 @@ impl MeshBuffers {
         indices: &[u32],
     ) {
         let index_bytes: &[u8] = bytemuck::cast_slice(indices);
-        if self.vertices.size() < vertices.len() as u64 {
-            self.vertices = growable_buffer(
-                device,
-                label,
-                vertices.len() as u64,
-                wgpu::BufferUsages::VERTEX,
-            );
+        for (buffer, bytes, usage) in [
+            (&mut self.vertices, vertices, wgpu::BufferUsages::VERTEX),
+            (&mut self.indices, index_bytes, wgpu::BufferUsages::INDEX),
+        ] {
+            if buffer.size() < bytes.len() as u64 {
+                *buffer = growable_buffer(device, label, bytes.len() as u64, usage);
+            }
+            queue.write_buffer(buffer, 0, bytes);
         }
-        if self.indices.size() < index_bytes.len() as u64 {
-            self.indices = growable_buffer(
-                device,
-                label,
-                index_bytes.len() as u64,
-                wgpu::BufferUsages::INDEX,
-            );
-        }
-        queue.write_buffer(&self.vertices, 0, vertices);
-        queue.write_buffer(&self.indices, 0, index_bytes);
     }
 
     /// Draws the first `index_count` indices of what was written.
@@ -201,4 +192,39 @@ pub fn growable_buffer(
         usage: usage | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     })
+}
+
+/// Which of a layer's per-callback slots the next `prepare` of this frame
+/// takes (a frame may paint a layer several times); `start_frame` in the
+/// callbacks' `finish_prepare`.
+#[derive(Default)]
+pub struct SlotCounter {
+    next: usize,
+}
+
+impl SlotCounter {
+    pub fn take(&mut self) -> usize {
+        self.next += 1;
+        self.next - 1
+    }
+
+    pub fn start_frame(&mut self) {
+        self.next = 0;
+    }
+}
+
+/// egui's sRGB decoding (`linear_from_gamma`) for shaders that draw into
+/// an sRGB target, as egui's own shader does there.
+pub const LINEAR_FROM_GAMMA: &str = r"
+fn linear_from_gamma(gamma: vec3<f32>) -> vec3<f32> {
+    let cutoff = gamma < vec3<f32>(0.04045);
+    let lower = gamma / vec3<f32>(12.92);
+    let higher = pow((gamma + vec3<f32>(0.055)) / vec3<f32>(1.055), vec3<f32>(2.4));
+    return select(higher, lower, cutoff);
+}
+";
+
+/// `shader` with [`LINEAR_FROM_GAMMA`] after it.
+pub fn with_linear_from_gamma(shader: &str) -> String {
+    format!("{shader}{LINEAR_FROM_GAMMA}")
 }

@@ -107,14 +107,8 @@ fn fs_quad(in: Quad) -> @location(0) vec4<f32> {
 }
 
 // For an sRGB target, as egui's own shader does there: the gamma colour
-// converted, blended in linear space by the hardware.
-fn linear_from_gamma(gamma: vec3<f32>) -> vec3<f32> {
-    let cutoff = gamma < vec3<f32>(0.04045);
-    let lower = gamma / vec3<f32>(12.92);
-    let higher = pow((gamma + vec3<f32>(0.055)) / vec3<f32>(1.055), vec3<f32>(2.4));
-    return select(higher, lower, cutoff);
-}
-
+// converted (`gpu::LINEAR_FROM_GAMMA`), blended in linear space by the
+// hardware.
 @fragment
 fn fs_quad_linear(in: Quad) -> @location(0) vec4<f32> {
     let coverage = 1.0 - textureSample(layer_texture, layer_sampler, in.uv).r;
@@ -189,8 +183,8 @@ struct Resources {
     texture_layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
     slots: Vec<Slot>,
-    /// The next slot a `prepare` takes this frame.
-    next: usize,
+    /// The slots this frame's `prepare`s took.
+    slots_taken: crate::gpu::SlotCounter,
 }
 
 /// Sets up the tube layer for `render_state` (where the platform creates its
@@ -211,7 +205,7 @@ pub fn install(render_state: &egui_wgpu::RenderState) -> bool {
     let device = &render_state.device;
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("tube layer"),
-        source: wgpu::ShaderSource::Wgsl(SHADER.into()),
+        source: wgpu::ShaderSource::Wgsl(crate::gpu::with_linear_from_gamma(SHADER).into()),
     });
     let uniform_layout = crate::gpu::uniform_layout(
         device,
@@ -315,7 +309,7 @@ pub fn install(render_state: &egui_wgpu::RenderState) -> bool {
             texture_layout,
             sampler,
             slots: Vec::new(),
-            next: 0,
+            slots_taken: crate::gpu::SlotCounter::default(),
         });
     true
 }
@@ -486,8 +480,7 @@ impl egui_wgpu::CallbackTrait for TubeCallback {
         ];
         let (vertices, indices) = &self.quads;
         let vertex_bytes: &[u8] = bytemuck::cast_slice(vertices);
-        let index = res.next;
-        res.next += 1;
+        let index = res.slots_taken.take();
         self.slot.store(index, Ordering::Relaxed);
         res.ensure_slot(device, index, texels);
         res.slots[index]
@@ -543,7 +536,7 @@ impl egui_wgpu::CallbackTrait for TubeCallback {
     ) -> Vec<wgpu::CommandBuffer> {
         // Every `prepare` of the frame has run: the next frame starts over.
         if let Some(res) = resources.get_mut::<Resources>() {
-            res.next = 0;
+            res.slots_taken.start_frame();
         }
         Vec::new()
     }

@@ -126,29 +126,36 @@ fn the_layer_covers_the_polygon_fills_and_their_rims() {
     );
 }
 
-/// The layer drawing `fills` alone over `BACKGROUND`, a texel per pixel.
-fn render_fills(fills: Vec<EllipseFill>, color: egui::Color32) -> image::RgbaImage {
+/// What `draw` paints over `BACKGROUND` alone, with the wgpu layers the
+/// canvas uses installed (headless wgpu).
+fn render_alone(mut draw: impl FnMut(&egui::Painter) + 'static) -> image::RgbaImage {
     let render_state = egui_kittest::wgpu::create_render_state(
         egui_kittest::wgpu::default_wgpu_setup(),
         eframe::egui_wgpu::RendererOptions::PREDICTABLE,
     );
     assert!(lfd_studio::tube_layer::install(&render_state));
+    assert!(lfd_studio::ellipse_layer::install(&render_state));
     let mut harness = egui_kittest::Harness::builder()
         .with_size(egui::Vec2::new(SIZE[0] as f32, SIZE[1] as f32))
         .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
             render_state,
         ))
         .build_ui(move |ui| {
-            let ctx = ui.ctx().clone();
-            let ctx = &ctx;
-            lfd_studio::tube_layer::set_available(ctx, true);
-            lfd_studio::tube_layer::set_downsample(ctx, 1.0);
-            let painter = ctx.layer_painter(egui::LayerId::background());
-            painter.rect_filled(ctx.content_rect(), 0.0, BACKGROUND);
-            assert!(lfd_studio::tube_layer::paint(&painter, &fills, color));
+            let painter = ui.ctx().layer_painter(egui::LayerId::background());
+            painter.rect_filled(ui.ctx().content_rect(), 0.0, BACKGROUND);
+            draw(&painter);
         });
     harness.run_steps(2);
     harness.render().unwrap()
+}
+
+/// The tube layer drawing `fills` alone, a texel per pixel.
+fn render_fills(fills: Vec<EllipseFill>, color: egui::Color32) -> image::RgbaImage {
+    render_alone(move |painter| {
+        lfd_studio::tube_layer::set_available(painter.ctx(), true);
+        lfd_studio::tube_layer::set_downsample(painter.ctx(), 1.0);
+        assert!(lfd_studio::tube_layer::paint(painter, &fills, color));
+    })
 }
 
 /// A pseudo-random number in [0, 1) (a fixed LCG: the same fills each run).
@@ -334,26 +341,12 @@ fn the_ellipse_layer_draws_egui_s_ellipses() {
     assert!(shift < 0.25, "the ellipses moved {shift} px");
 }
 
-/// `ellipses` drawn alone over `BACKGROUND` through the layer.
+/// `ellipses` drawn alone through the ellipse layer.
 fn render_ellipses(ellipses: Vec<OutlinedEllipse>) -> image::RgbaImage {
-    let render_state = egui_kittest::wgpu::create_render_state(
-        egui_kittest::wgpu::default_wgpu_setup(),
-        eframe::egui_wgpu::RendererOptions::PREDICTABLE,
-    );
-    assert!(lfd_studio::ellipse_layer::install(&render_state));
-    let mut harness = egui_kittest::Harness::builder()
-        .with_size(egui::Vec2::new(SIZE[0] as f32, SIZE[1] as f32))
-        .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
-            render_state,
-        ))
-        .build_ui(move |ui| {
-            lfd_studio::ellipse_layer::set_available(ui.ctx(), true);
-            let painter = ui.ctx().layer_painter(egui::LayerId::background());
-            painter.rect_filled(ui.ctx().content_rect(), 0.0, BACKGROUND);
-            assert!(lfd_studio::ellipse_layer::paint(&painter, &ellipses));
-        });
-    harness.run_steps(2);
-    harness.render().unwrap()
+    render_alone(move |painter| {
+        lfd_studio::ellipse_layer::set_available(painter.ctx(), true);
+        assert!(lfd_studio::ellipse_layer::paint(painter, &ellipses));
+    })
 }
 
 #[test]
