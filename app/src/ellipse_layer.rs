@@ -320,10 +320,7 @@ impl egui_wgpu::CallbackTrait for EllipseCallback {
         };
         let ppp = screen.pixels_per_point;
         let uniforms = ScreenUniforms {
-            size: [
-                screen.size_in_pixels[0] as f32 / ppp,
-                screen.size_in_pixels[1] as f32 / ppp,
-            ],
+            size: crate::gpu::screen_size_in_points(screen),
             pixels_per_point: ppp,
             unused: 0.0,
         };
@@ -372,8 +369,7 @@ impl egui_wgpu::CallbackTrait for EllipseCallback {
             return;
         };
         // The quads are placed in screen coordinates; the clip still holds.
-        let [width, height] = info.screen_size_px;
-        render_pass.set_viewport(0.0, 0.0, width as f32, height as f32, 0.0, 1.0);
+        crate::gpu::whole_screen_viewport(render_pass, &info);
         render_pass.set_pipeline(&res.pipeline);
         render_pass.set_bind_group(0, &res.uniform_bind_group, &[]);
         let (vertices, indices) = &self.quads;

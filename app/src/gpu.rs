@@ -228,3 +228,23 @@ fn linear_from_gamma(gamma: vec3<f32>) -> vec3<f32> {
 pub fn with_linear_from_gamma(shader: &str) -> String {
     format!("{shader}{LINEAR_FROM_GAMMA}")
 }
+
+/// The screen's size in points (what the layers place their quads in).
+pub fn screen_size_in_points(screen: &eframe::egui_wgpu::ScreenDescriptor) -> [f32; 2] {
+    let ppp = screen.pixels_per_point;
+    [
+        screen.size_in_pixels[0] as f32 / ppp,
+        screen.size_in_pixels[1] as f32 / ppp,
+    ]
+}
+
+/// A paint callback's viewport over the whole screen instead of its rect:
+/// the layers place their quads in screen coordinates (the clip still
+/// holds).
+pub fn whole_screen_viewport(
+    render_pass: &mut wgpu::RenderPass<'_>,
+    info: &egui::PaintCallbackInfo,
+) {
+    let [width, height] = info.screen_size_px;
+    render_pass.set_viewport(0.0, 0.0, width as f32, height as f32, 0.0, 1.0);
+}

@@ -494,10 +494,7 @@ impl egui_wgpu::CallbackTrait for TubeCallback {
                 texels[0] as f32 * self.pixels_per_texel / ppp,
                 texels[1] as f32 * self.pixels_per_texel / ppp,
             ],
-            screen_size: [
-                screen.size_in_pixels[0] as f32 / ppp,
-                screen.size_in_pixels[1] as f32 / ppp,
-            ],
+            screen_size: crate::gpu::screen_size_in_points(screen),
             texture_fraction: [
                 texels[0] as f32 / slot.texture_size[0] as f32,
                 texels[1] as f32 / slot.texture_size[1] as f32,
@@ -555,8 +552,7 @@ impl egui_wgpu::CallbackTrait for TubeCallback {
         };
         // The quad is placed in screen coordinates (the area may reach past
         // the whole pixels egui's viewport rounds to); the clip still holds.
-        let [width, height] = info.screen_size_px;
-        render_pass.set_viewport(0.0, 0.0, width as f32, height as f32, 0.0, 1.0);
+        crate::gpu::whole_screen_viewport(render_pass, &info);
         render_pass.set_pipeline(&res.quad_pipeline);
         render_pass.set_bind_group(0, &slot.uniform_bind_group, &[]);
         render_pass.set_bind_group(1, &slot.texture_bind_group, &[]);
