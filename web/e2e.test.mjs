@@ -295,6 +295,9 @@ test('the arm view: press play, the arm writes the model and the page shows it',
   await page.keyboard.press('a');
   let s = await status((s) => s.view === 'arm' && s.arm && s.arm.duration > 0);
   assert.equal(s.arm.gpu, true, 'the 3D renderer is installed');
+  // A software rasteriser (SwiftShader here) draws the arm with one sample
+  // a pixel, a GPU with four.
+  assert.equal(s.arm.samples, s.arm.software_rasteriser ? 1 : 4, `samples ${s.arm.samples}`);
   assert.ok(s.arm.ik_max_error_mm < 1, `IK error ${s.arm.ik_max_error_mm} mm`);
   assert.ok(s.arm.rmse_last <= 0.1 * s.arm.rmse_first, `ILC ${s.arm.rmse_first} -> ${s.arm.rmse_last}`);
   const finished = await page.screenshot();

@@ -62,10 +62,9 @@ impl StudioApp {
         studio.derived.arm_frame_budget = Some(ARM_FRAME_BUDGET_S);
         studio.ui.host_clears_to_panel_fill = true;
         if let Some(render_state) = &cc.wgpu_render_state {
-            crate::scene3d::install(render_state);
+            studio.ui.gpu_scene = Some(crate::scene3d::install(render_state));
             studio.ui.tube_layer = crate::tube_layer::install(render_state);
             studio.ui.ellipse_layer = crate::ellipse_layer::install(render_state);
-            studio.ui.gpu_scene = true;
         }
         let had_autosave = stored_ok(&unreadable, cc);
         let mut app = Self::with_studio(studio, platform);

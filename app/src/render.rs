@@ -26,10 +26,9 @@ pub fn view_harness<'a>(
         egui_kittest::wgpu::default_wgpu_setup(),
         eframe::egui_wgpu::RendererOptions::PREDICTABLE,
     );
-    crate::scene3d::install(&render_state);
+    studio.ui.gpu_scene = Some(crate::scene3d::install(&render_state));
     studio.ui.tube_layer = crate::tube_layer::install(&render_state);
     studio.ui.ellipse_layer = crate::ellipse_layer::install(&render_state);
-    studio.ui.gpu_scene = true;
     egui_kittest::Harness::builder()
         .with_size(egui::Vec2::new(size[0], size[1]))
         .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(

@@ -338,21 +338,40 @@ struct SceneResources {
     targets: Option<Targets>,
 }
 
-/// Sets up the 3D view's pipelines for `render_state` (call once, where the
-/// platform creates its renderer). Without it the arm view says so instead
-/// of drawing.
-pub fn install(render_state: &egui_wgpu::RenderState) {
-    let device = &render_state.device;
-    let samples = if render_state
-        .adapter
+/// The arm scene's samples per pixel: 4 (MSAA) where the adapter has them,
+/// except in the page on a software rasteriser (`SwiftShader` behind WebGL,
+/// where Chromium has no GPU): there 4 samples cost ~11 ms of the GPU
+/// process per arm frame (traced: `ReadPixels` 25 → 14 ms), more than the
+/// rest of the frame, and the frame budget is the page's. The headless
+/// renderer (lavapipe) keeps 4, so the snapshots show the antialiased arm.
+fn scene_samples(adapter: &wgpu::Adapter) -> u32 {
+    let software_in_page =
+        cfg!(target_arch = "wasm32") && adapter.get_info().device_type == wgpu::DeviceType::Cpu;
+    let has_4 = adapter
         .get_texture_format_features(SCENE_FORMAT)
         .flags
-        .sample_count_supported(4)
-    {
+        .sample_count_supported(4);
+    if has_4 && !software_in_page {
         4
     } else {
         1
-    };
+    }
+}
+
+/// What [`install`] set up: the scene's samples per pixel, and whether the
+/// adapter is a software rasteriser (reported in the page's status).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Installed {
+    pub samples: u32,
+    pub software: bool,
+}
+
+/// Sets up the 3D view's pipelines for `render_state` (call once, where the
+/// platform creates its renderer). Without it the arm view says so instead
+/// of drawing.
+pub fn install(render_state: &egui_wgpu::RenderState) -> Installed {
+    let device = &render_state.device;
+    let samples = scene_samples(&render_state.adapter);
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("arm scene"),
         source: wgpu::ShaderSource::Wgsl(SHADER.into()),
@@ -469,6 +488,10 @@ pub fn install(render_state: &egui_wgpu::RenderState) {
             targets: None,
         });
     warm_up(render_state);
+    Installed {
+        samples,
+        software: render_state.adapter.get_info().device_type == wgpu::DeviceType::Cpu,
+    }
 }
 
 /// Draws one tiny frame through both pipelines: a software GPU (`SwiftShader`,

@@ -56,8 +56,9 @@ pub struct UiState {
     /// The canvas' last world→screen mapping.
     pub last_transform: Option<Transform>,
     pub arm_playback: ArmPlayback,
-    /// The platform set up the 3D renderer (`scene3d::install`).
-    pub gpu_scene: bool,
+    /// The platform set up the 3D renderer (`scene3d::install`): its
+    /// samples per pixel and whether the adapter rasterises in software.
+    pub gpu_scene: Option<crate::scene3d::Installed>,
     /// Tubes go through the half-resolution layer (`tube_layer::install`
     /// succeeded).
     pub tube_layer: bool,
@@ -126,7 +127,7 @@ impl UiState {
             dragging: None,
             last_transform: None,
             arm_playback: ArmPlayback::default(),
-            gpu_scene: false,
+            gpu_scene: None,
             tube_layer: false,
             ellipse_layer: false,
             host_clears_to_panel_fill: false,

@@ -101,7 +101,12 @@ pub struct ArmStatus {
     pub ink_runs: usize,
     pub ink_points: usize,
     pub compute_ms: f64,
+    /// The 3D renderer is installed.
     pub gpu: bool,
+    /// The scene's samples per pixel (`scene3d::scene_samples`: 1 in the
+    /// page on a software rasteriser) and whether the adapter is one.
+    pub samples: u32,
+    pub software_rasteriser: bool,
 }
 
 impl Studio {
@@ -214,7 +219,9 @@ fn arm_status(studio: &Studio) -> Option<ArmStatus> {
         ink_runs: ink.len(),
         ink_points: ink.iter().map(Vec::len).sum(),
         compute_ms: arm.seconds * 1e3,
-        gpu: studio.ui.gpu_scene,
+        gpu: studio.ui.gpu_scene.is_some(),
+        samples: studio.ui.gpu_scene.map_or(0, |g| g.samples),
+        software_rasteriser: studio.ui.gpu_scene.is_some_and(|g| g.software),
     })
 }
 

@@ -102,7 +102,7 @@ impl ViewPanel for ArmView {
             derived,
             ui: state,
         } = studio;
-        let gpu = state.gpu_scene;
+        let gpu = state.gpu_scene.is_some();
         with_run(ui, derived, |ui, run| {
             let settings = &doc.content().arm;
             arm_scene(
