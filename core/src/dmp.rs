@@ -320,7 +320,17 @@ impl Features {
     }
 }
 
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+#[cfg_attr(
+    not(feature = "portable-kernels"),
+    multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
+)]
+#[cfg_attr(
+    feature = "portable-kernels",
+    multiversion(
+        targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"),
+        dispatcher = "static"
+    )
+)]
 fn combine(features: &Features, weights: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; features.phases];
     for (i, (range, w)) in features.ranges.iter().zip(weights).enumerate() {
@@ -332,7 +342,17 @@ fn combine(features: &Features, weights: &[f64]) -> Vec<f64> {
     out
 }
 
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+#[cfg_attr(
+    not(feature = "portable-kernels"),
+    multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
+)]
+#[cfg_attr(
+    feature = "portable-kernels",
+    multiversion(
+        targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"),
+        dispatcher = "static"
+    )
+)]
 fn features(centers: &[f64], widths: &[f64], phases: &[f64]) -> Features {
     const LANES: usize = 8;
     // Where the code is compiled for FMA, the exps fuse their
@@ -427,7 +447,17 @@ fn basis_value<const FUSED: bool>(exponent: f64) -> f64 {
 /// triangle, row-major) and `Φᵀf` per target, as dot products of basis
 /// columns over the phases where both are live (the same sums in the same
 /// order in every compiled version).
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+#[cfg_attr(
+    not(feature = "portable-kernels"),
+    multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
+)]
+#[cfg_attr(
+    feature = "portable-kernels",
+    multiversion(
+        targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"),
+        dispatcher = "static"
+    )
+)]
 fn normal_equations(features: &Features, targets: &[Vec<f64>]) -> (Vec<f64>, Vec<Vec<f64>>) {
     let n = features.ranges.len();
     let mut gram = vec![0.0; n * n];

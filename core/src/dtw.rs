@@ -538,7 +538,17 @@ impl LaneInput<'_> {
 /// lane-interleaved in `b` (`b[j·dim + k][l]` is coordinate `k` of sample `j`
 /// of sequence `l`), the local cost computed per lane exactly as
 /// [`fill_grid`] does.
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+#[cfg_attr(
+    not(feature = "portable-kernels"),
+    multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
+)]
+#[cfg_attr(
+    feature = "portable-kernels",
+    multiversion(
+        targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"),
+        dispatcher = "static"
+    )
+)]
 fn fill_lanes<const N: usize>(
     rows: &[(usize, usize, usize)],
     acc: &mut Vec<[f64; N]>,

@@ -1020,7 +1020,17 @@ fn component_from_moments<const D: usize>(
 /// then log-sum-exp per point: the shift (never all-zero responsibilities,
 /// even far from every component), the exps and their sums, the
 /// normalisation. Returns the mean log-likelihood.
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+#[cfg_attr(
+    not(feature = "portable-kernels"),
+    multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
+)]
+#[cfg_attr(
+    feature = "portable-kernels",
+    multiversion(
+        targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"),
+        dispatcher = "static"
+    )
+)]
 fn e_step_kernel(
     d: usize,
     n: usize,
@@ -1110,7 +1120,17 @@ fn e_step_kernel(
 /// The M-step: weights, means, covariances from `K × N` responsibilities
 /// (two passes, means first: a one-pass Σx² − μ² suffers cancellation at
 /// large coordinates).
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+#[cfg_attr(
+    not(feature = "portable-kernels"),
+    multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
+)]
+#[cfg_attr(
+    feature = "portable-kernels",
+    multiversion(
+        targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"),
+        dispatcher = "static"
+    )
+)]
 fn m_step_kernel(
     d: usize,
     n: usize,
@@ -1498,7 +1518,17 @@ fn cluster_sums_fixed<const D: usize>(
 
 /// `out[i] = Σⱼ (xᵢⱼ − centreⱼ)²` for every point of `columns` (`dim × n`),
 /// summed over `j` in order from 0 as [`squared_distance_fixed`] does.
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+#[cfg_attr(
+    not(feature = "portable-kernels"),
+    multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
+)]
+#[cfg_attr(
+    feature = "portable-kernels",
+    multiversion(
+        targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"),
+        dispatcher = "static"
+    )
+)]
 fn squared_distances_to(columns: &[f64], n: usize, center: &[f64], out: &mut [f64]) {
     let out = &mut out[..n];
     match center.len() {
@@ -1589,7 +1619,17 @@ fn nearest_fixed<const D: usize>(
 }
 
 /// Each point's nearest centre (the first on ties), over columns.
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+#[cfg_attr(
+    not(feature = "portable-kernels"),
+    multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
+)]
+#[cfg_attr(
+    feature = "portable-kernels",
+    multiversion(
+        targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"),
+        dispatcher = "static"
+    )
+)]
 fn assign_nearest(
     columns: &[f64],
     n: usize,
