@@ -497,7 +497,10 @@ async function frameTimes(act) {
   };
   // rAF intervals are the page's frames as shown; the studio's own CPU time
   // per frame (update + tessellation) is what it controls, beside the GPU's.
-  return { ...summary(gaps), cpu: summary(cpu) };
+  // Where the slow frames fell (frame index: interval), to tell a stroke's
+  // first frames from its middle.
+  const slow = gaps.flatMap((g, i) => (g > 34 ? [`${i}: ${g.toFixed(0)}`] : []));
+  return { ...summary(gaps), slow, cpu: summary(cpu) };
 }
 
 test('frame times while drawing, dragging a DMP goal and opening the arm; the first frame', async () => {
@@ -534,11 +537,28 @@ test('frame times while drawing, dragging a DMP goal and opening the arm; the fi
     }
     await page.mouse.up();
   });
+  // A ProMP via-point: click on the mean's middle to add one, then drag it.
+  await page.keyboard.press('4');
+  s = await status((s) => s.model === 'ProMP' && s.view === 'model' && s.rollout_middle_screen);
+  await page.mouse.click(...s.rollout_middle_screen);
+  s = await status((s) => s.via_points === 1 && s.via_screen.length === 1);
+  const [hx, hy] = s.via_screen[0];
+  const viaDrag = await frameTimes(async () => {
+    await page.mouse.move(hx, hy);
+    await page.mouse.down();
+    for (let k = 1; k <= 30; k++) {
+      await page.mouse.move(hx + k, hy - 2 * k);
+      await new Promise((r) => setTimeout(r, 16));
+    }
+    await page.mouse.up();
+  });
+  s = await status((s) => s.via_points === 1);
+  assert.ok(Math.hypot(s.via_screen[0][0] - (hx + 30), s.via_screen[0][1] - (hy - 60)) < 3, `the via-point followed the drag: ${s.via_screen[0]}`);
   const arm = await frameTimes(async () => {
     await page.keyboard.press('a');
     await status((s) => s.view === 'arm' && s.arm && s.arm.duration > 0);
     await new Promise((r) => setTimeout(r, 300));
   });
-  console.log(`frame intervals (ms): drawing ${JSON.stringify(drawing)}; DMP goal drag ${JSON.stringify(dragging)}; arm view ${JSON.stringify(arm)}`);
-  assert.ok(drawing.frames > 10 && dragging.frames > 10 && arm.frames > 2);
+  console.log(`frame intervals (ms): drawing ${JSON.stringify(drawing)}; DMP goal drag ${JSON.stringify(dragging)}; ProMP via-point drag ${JSON.stringify(viaDrag)}; arm view ${JSON.stringify(arm)}`);
+  assert.ok(drawing.frames > 10 && dragging.frames > 10 && viaDrag.frames > 10 && arm.frames > 2);
 });

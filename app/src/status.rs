@@ -43,7 +43,11 @@ pub struct Status {
     pub start_screen: Option<[f32; 2]>,
     /// The last point of the selected model's reproduction.
     pub rollout_end: Option<Vec<f64>>,
+    /// Its middle point (by sample) on screen.
+    pub rollout_middle_screen: Option<[f32; 2]>,
     pub via_points: usize,
+    /// The via-points' handles on screen, in order.
+    pub via_screen: Vec<[f32; 2]>,
     /// BIC chose the largest K allowed (`None`: K was not chosen by BIC).
     pub bic_at_upper_bound: Option<bool>,
     pub arm: Option<ArmStatus>,
@@ -135,6 +139,13 @@ impl Status {
         let rollout_end = fitted
             .and_then(|f| f.reproduction.as_ref().ok())
             .map(|r| r.trajectory.point(r.trajectory.len() - 1).to_vec());
+        let rollout_middle_screen =
+            fitted
+                .and_then(|f| f.reproduction.as_ref().ok())
+                .and_then(|r| {
+                    let p = r.trajectory.point(r.trajectory.len() / 2);
+                    screen(Some([*p.first()?, *p.get(1)?]))
+                });
         let notice = studio.ui.notice.as_ref();
         Self {
             demos: content.demos.len(),
@@ -163,10 +174,16 @@ impl Status {
             goal_screen: screen(find(HandleId::Goal)),
             start_screen: screen(find(HandleId::Start)),
             rollout_end,
+            rollout_middle_screen,
             via_points: handles
                 .iter()
                 .filter(|h| matches!(h.id, HandleId::Via(_)))
                 .count(),
+            via_screen: handles
+                .iter()
+                .filter(|h| matches!(h.id, HandleId::Via(_)))
+                .filter_map(|h| screen(Some(h.position)))
+                .collect(),
             bic_at_upper_bound: fitter.bic.as_ref().map(|b| b.at_upper_bound),
             arm: arm_status(studio),
             arm_progress: studio
