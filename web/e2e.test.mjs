@@ -175,6 +175,11 @@ test('first start opens the sample session and fits it', async () => {
   assert.equal(s.view, 'gmr');
   assert.equal(s.tube_layer, true, 'the covariance tube goes through the half-resolution layer');
   assert.equal(s.ellipse_layer, true, 'the GMM ellipses are drawn a quad each');
+  // The compilers' warm-up (app/src/warm_up.rs) runs untouched, then ends:
+  // past its 60 refit frames and, its scratch arm run computed, before its
+  // cap of 150.
+  const warmed = await status((s) => !s.warming_up, 10000);
+  assert.ok(warmed.warm_up_frames > 60 && warmed.warm_up_frames < 150, `warm-up frames ${warmed.warm_up_frames}`);
   assert.equal(s.can_undo, false, 'a first start has nothing to undo');
   // The refit time of the sample in the browser (compare: lfd-studio bench-refit).
   const bench = await page.evaluate(() => window.lfdBenchRefit(300));
@@ -513,6 +518,10 @@ test('frame times while drawing, dragging a DMP goal and opening the arm; the fi
   assert.ok(Number.isFinite(first), 'the page records its first frame');
   console.log(`first frame ${first.toFixed(0)} ms after navigation (fresh profile, local server, wasm served gzip-precompressed)`);
   assert.deepEqual([...encodings.values()], ['gzip'], `the wasm came precompressed: ${JSON.stringify([...encodings])}`);
+  // As a user would, the stroke starts after the page's first second and a
+  // half, when its warm-up (app/src/warm_up.rs) has had the optimising
+  // compiler compile the per-frame and per-pen-move code.
+  await status((s) => !s.warming_up, 10000);
   const drawing = await frameTimes(async () => {
     const pts = wave(60);
     await page.mouse.move(pts[0][0], pts[0][1]);

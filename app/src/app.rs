@@ -29,6 +29,9 @@ pub struct StudioApp {
     storage_failed: bool,
     /// An autosave that could not be read at start, kept (and offered).
     pub unreadable_autosave: Option<String>,
+    /// The page's first frames: the optimising compiler's warm-up
+    /// (`warm_up`), until the user presses anything.
+    warm_up: Option<crate::warm_up::WarmUp>,
 }
 
 /// Seconds of arm computation per frame in the window and the page.
@@ -119,6 +122,9 @@ impl StudioApp {
 
     pub fn with_studio(studio: Studio, platform: Box<dyn Platform>) -> Self {
         let autosaved = Some((studio.doc.revision(), studio.ui.view.clone()));
+        let warm_up = platform
+            .warms_up_compiler()
+            .then(crate::warm_up::WarmUp::default);
         Self {
             studio,
             platform,
@@ -126,6 +132,7 @@ impl StudioApp {
             autosaved,
             storage_failed: false,
             unreadable_autosave: None,
+            warm_up,
         }
     }
 
@@ -284,6 +291,21 @@ impl eframe::App for StudioApp {
         }
         self.studio.ui(ui);
         let ctx = ui.ctx().clone();
+        if let Some(warm_up) = &mut self.warm_up {
+            let user_acts = ctx.input(|i| {
+                i.pointer.any_down()
+                    || i.events
+                        .iter()
+                        .any(|e| matches!(e, egui::Event::Key { .. } | egui::Event::Text(_)))
+            });
+            if !user_acts && warm_up.step(&self.studio, ui) {
+                self.studio.ui.warm_up_frames += 1;
+                ctx.request_repaint();
+            } else {
+                self.warm_up = None;
+            }
+        }
+        self.studio.ui.warming_up = self.warm_up.is_some();
         if std::mem::take(&mut self.studio.ui.speech_requested) {
             self.studio.ui.notice = Some(match self.platform.start_speech() {
                 Ok(()) => Notice::info("listening: say a command (e.g. “write 不”)"),

@@ -51,6 +51,7 @@ pub mod studio;
 pub mod theme;
 pub mod tube_layer;
 pub mod views;
+pub mod warm_up;
 #[cfg(target_arch = "wasm32")]
 pub mod web;
 

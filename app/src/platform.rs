@@ -127,6 +127,11 @@ pub trait Platform {
     }
     /// Forgets the fragment (the shared session was handled).
     fn clear_fragment(&mut self) {}
+    /// Whether the app warms the platform's compilers up in its first
+    /// frames (`warm_up`: the page, whose wasm is compiled as it runs).
+    fn warms_up_compiler(&self) -> bool {
+        false
+    }
     /// The platform's own UI over the app (the native path prompt), and
     /// input only the platform sees (files dropped on the window).
     fn ui(&mut self, ctx: &egui::Context);

@@ -69,6 +69,10 @@ pub struct UiState {
     /// `StudioApp::clear_color`), so the panels need not fill themselves:
     /// on a software GPU a full-window fill costs ~3 ms a frame.
     pub host_clears_to_panel_fill: bool,
+    /// The page is warming its optimising compiler up (`warm_up`), and the
+    /// warm-up frames run so far.
+    pub warming_up: bool,
+    pub warm_up_frames: usize,
     /// The fit's serial when the skipped-demo notice was last given.
     skipped_noted: u64,
     /// The character mode's command bar, the clock time the written
@@ -131,6 +135,8 @@ impl UiState {
             tube_layer: false,
             ellipse_layer: false,
             host_clears_to_panel_fill: false,
+            warming_up: false,
+            warm_up_frames: 0,
             skipped_noted: 0,
             command_line: String::new(),
             recording: true,

@@ -29,6 +29,10 @@ pub struct Status {
     pub tube_layer: bool,
     /// GMM ellipses are drawn a quad each (`ellipse_layer`).
     pub ellipse_layer: bool,
+    /// The page is warming its optimising compiler up (`warm_up`), and the
+    /// warm-up frames run so far.
+    pub warming_up: bool,
+    pub warm_up_frames: usize,
     /// The document's revision (bumped by every change, undo and redo).
     pub revision: u64,
     pub unsaved: bool,
@@ -164,6 +168,8 @@ impl Status {
             view: studio.ui.view.view.name(),
             tube_layer: studio.ui.tube_layer,
             ellipse_layer: studio.ui.ellipse_layer,
+            warming_up: studio.ui.warming_up,
+            warm_up_frames: studio.ui.warm_up_frames,
             revision: studio.doc.revision(),
             unsaved: studio.doc.has_unsaved_changes(),
             can_undo: studio.doc.can_undo(),

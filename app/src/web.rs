@@ -118,6 +118,10 @@ pub fn lfd_test_panic() {
 pub struct WebPlatform;
 
 impl Platform for WebPlatform {
+    fn warms_up_compiler(&self) -> bool {
+        true
+    }
+
     fn pick_file(&mut self, request: FileRequest) {
         pick_file(match request {
             FileRequest::ImportCsv => ".csv,text/csv",

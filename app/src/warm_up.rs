@@ -1,0 +1,114 @@
+//! The page's warm-up of the browser's compilers.
+//!
+//! A browser runs wasm first in a baseline compiler and recompiles a
+//! function with its optimising one (V8: `Liftoff`, then `TurboFan`) once it
+//! has run enough; a function never run is compiled at its first call.
+//! After the page opens, few frames run until the user acts: so the first
+//! stroke is when the per-frame code (egui, epaint, wgpu) and the
+//! per-pen-move refit (DTW, EM, GMR) become hot — V8 spent ~450 ms of a
+//! core recompiling ~90 functions during a 30-move stroke (traced) — and
+//! the arm view's first opening compiled ~220 functions at their first
+//! call (~10 ms of its first frame). On two cores that competes with the
+//! frames themselves. So for its first frames, while the user has not
+//! pressed anything, the page draws frames, runs the refit of a stroke
+//! being drawn on a scratch [`Fitter`] (the first demo growing), lays out
+//! changing text, then runs the arm view and its side panel, unseen, on a
+//! scratch copy of the studio until its run is computed: the compilation
+//! happens before the user's first stroke or first opening of the arm view.
+
+use crate::fit::Fitter;
+use crate::session::View;
+use crate::state::Studio;
+use lfd_core::trajectory::Stroke;
+
+/// Frames of the refit warm-up: a second at 60 Hz (at 60 frames plus the
+/// arm's, the first stroke recompiled ~60 functions in ~180 ms, about what
+/// a second stroke does).
+pub const REFIT_FRAMES: usize = 60;
+/// At most this many frames in all (the arm phase ends when its run is
+/// computed, ~10–30 frames).
+pub const MAX_FRAMES: usize = 150;
+/// The scratch arm view's computation per frame (the view's own is 8 ms).
+const ARM_BUDGET_S: f64 = 0.002;
+/// Frames the arm view is shown once its run is computed (its scene).
+const ARM_SCENE_FRAMES: usize = 5;
+
+/// The warm-up's state.
+#[derive(Default)]
+pub struct WarmUp {
+    fitter: Fitter,
+    frame: usize,
+    /// The scratch studio of the arm phase, and its frames since its run
+    /// was computed.
+    arm: Option<(Box<Studio>, usize)>,
+}
+
+impl WarmUp {
+    /// One frame of the warm-up for `studio` (which it never changes),
+    /// unseen in `ui`. Returns whether more frames remain.
+    pub fn step(&mut self, studio: &Studio, ui: &mut egui::Ui) -> bool {
+        self.frame += 1;
+        if self.frame > MAX_FRAMES {
+            return false;
+        }
+        if self.frame <= REFIT_FRAMES {
+            return self.refit_frame(studio, ui.ctx());
+        }
+        let (scratch, shown) = self.arm.get_or_insert_with(|| {
+            let mut scratch = Studio::new(studio.session());
+            scratch.derived.arm_frame_budget = Some(ARM_BUDGET_S);
+            scratch.ui.gpu_scene = studio.ui.gpu_scene;
+            scratch.ui.view.view = View::Arm;
+            (Box::new(scratch), 0)
+        });
+        let rect = ui.max_rect();
+        ui.push_id("warm-up", |ui| {
+            ui.scope_builder(egui::UiBuilder::new().invisible().max_rect(rect), |ui| {
+                // The side panel's arm controls and ILC plots, then the view.
+                scratch.controls(ui);
+                scratch.view_ui(ui, View::Arm);
+            });
+        });
+        if scratch.derived.arm().is_some() {
+            *shown += 1;
+        }
+        *shown < ARM_SCENE_FRAMES
+    }
+
+    /// The refit of the first demo's first part, as if it were being
+    /// drawn, and text that changes every frame as the timings do while
+    /// drawing (its shaping, cached per text, runs only then).
+    fn refit_frame(&mut self, studio: &Studio, ctx: &egui::Context) -> bool {
+        let content = studio.doc.content();
+        let Some(demo) = content.demo_strokes().into_iter().next() else {
+            return false;
+        };
+        let len = (2 + self.frame * demo.len() / REFIT_FRAMES).min(demo.len());
+        if let Some(prefix) = prefix(&demo, len) {
+            self.fitter.preview(content, &prefix);
+        }
+        let text = format!(
+            "{:.3} ms, {} iterations",
+            self.frame as f64 * 0.137,
+            self.frame
+        );
+        for font in [
+            egui::FontId::proportional(14.0),
+            egui::FontId::monospace(12.0),
+        ] {
+            ctx.fonts_mut(|fonts| fonts.layout_no_wrap(text.clone(), font, egui::Color32::BLACK));
+        }
+        true
+    }
+}
+
+/// The first `len` samples of `stroke`.
+fn prefix(stroke: &Stroke, len: usize) -> Option<Stroke> {
+    let dim = stroke.dim();
+    Stroke::new(
+        dim,
+        stroke.times()[..len].to_vec(),
+        stroke.positions()[..len * dim].to_vec(),
+    )
+    .ok()
+}

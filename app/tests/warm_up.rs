@@ -1,0 +1,88 @@
+//! The page's compiler warm-up (`app/src/warm_up.rs`), driven through the
+//! whole app as eframe runs it: its frames, that it leaves the studio as it
+//! was, and that the user's first press ends it.
+#![allow(clippy::unwrap_used)]
+
+use egui_kittest::Harness;
+use lfd_studio::platform::{FileRequest, Platform, PlatformEvent};
+use lfd_studio::warm_up::{MAX_FRAMES, REFIT_FRAMES};
+use lfd_studio::{Session, Studio, StudioApp};
+
+/// A platform that asks for the warm-up, as the page does.
+struct WarmingPlatform;
+
+impl Platform for WarmingPlatform {
+    fn pick_file(&mut self, _request: FileRequest) {}
+    fn offer_file(&mut self, _request: FileRequest, _name: &str, _bytes: Vec<u8>) {}
+    fn take_events(&mut self) -> Vec<PlatformEvent> {
+        Vec::new()
+    }
+    fn publish_status(&mut self, _status_json: String) {}
+    fn ui(&mut self, _ctx: &egui::Context) {}
+    fn warms_up_compiler(&self) -> bool {
+        true
+    }
+}
+
+fn app_harness() -> Harness<'static, StudioApp> {
+    Harness::builder()
+        .with_size(egui::Vec2::new(1000.0, 700.0))
+        .build_eframe(|_| {
+            StudioApp::with_studio(Studio::new(Session::sample()), Box::new(WarmingPlatform))
+        })
+}
+
+#[test]
+fn the_warm_up_runs_its_phases_unseen_and_changes_nothing() {
+    let mut h = app_harness();
+    h.step();
+    let before = h.state().studio.session();
+    let revision = h.state().studio.doc.revision();
+    assert!(h.state().studio.ui.warming_up);
+    let mut frames = 1;
+    while h.state().studio.ui.warming_up && frames <= MAX_FRAMES + 1 {
+        h.step();
+        frames += 1;
+    }
+    let studio = &h.state().studio;
+    assert!(!studio.ui.warming_up, "the warm-up ends");
+    // Both phases ran: the refit frames, then the arm view's until its run
+    // was computed (ending at the cap would mean it never was).
+    let warm_frames = studio.ui.warm_up_frames;
+    assert!(
+        warm_frames > REFIT_FRAMES && warm_frames < MAX_FRAMES,
+        "warm-up frames {warm_frames}"
+    );
+    // Unseen and on scratch copies: the studio's session, revision, fits
+    // and arm are its own.
+    assert_eq!(studio.session(), before);
+    assert_eq!(studio.doc.revision(), revision);
+    assert_eq!(
+        studio.derived.fitter.fits, 1,
+        "only the studio's own first fit"
+    );
+    assert!(
+        studio.derived.arm().is_none(),
+        "the studio's arm was never asked for"
+    );
+    assert_eq!(studio.ui.view.view, lfd_studio::View::Gmr);
+}
+
+#[test]
+fn the_users_first_press_ends_the_warm_up() {
+    let mut h = app_harness();
+    h.run_steps(5);
+    assert!(h.state().studio.ui.warming_up);
+    let frames = h.state().studio.ui.warm_up_frames;
+    h.drag_at(egui::Pos2::new(600.0, 400.0));
+    h.step();
+    assert!(!h.state().studio.ui.warming_up);
+    assert_eq!(
+        h.state().studio.ui.warm_up_frames,
+        frames,
+        "the press's frame ran none"
+    );
+    h.drop_at(egui::Pos2::new(600.0, 400.0));
+    h.run_steps(3);
+    assert!(!h.state().studio.ui.warming_up, "and it does not come back");
+}
