@@ -25,6 +25,7 @@
 //! several DTW-aligned demos, a GMM on `(t/τ, f)`, and GMR as the forcing
 //! function.
 
+#[cfg(not(feature = "portable-kernels"))]
 use multiversion::multiversion;
 use serde::{Deserialize, Serialize};
 
@@ -324,13 +325,6 @@ impl Features {
     not(feature = "portable-kernels"),
     multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
 )]
-#[cfg_attr(
-    feature = "portable-kernels",
-    multiversion(
-        targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"),
-        dispatcher = "static"
-    )
-)]
 fn combine(features: &Features, weights: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; features.phases];
     for (i, (range, w)) in features.ranges.iter().zip(weights).enumerate() {
@@ -346,18 +340,14 @@ fn combine(features: &Features, weights: &[f64]) -> Vec<f64> {
     not(feature = "portable-kernels"),
     multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
 )]
-#[cfg_attr(
-    feature = "portable-kernels",
-    multiversion(
-        targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"),
-        dispatcher = "static"
-    )
-)]
 fn features(centers: &[f64], widths: &[f64], phases: &[f64]) -> Features {
     const LANES: usize = 8;
     // Where the code is compiled for FMA, the exps fuse their
     // multiply-adds (a third fewer instructions, within the same bound).
+    #[cfg(not(feature = "portable-kernels"))]
     let fused = multiversion::target::target_cfg_f!(target_feature = "fma");
+    #[cfg(feature = "portable-kernels")]
+    let fused = cfg!(target_feature = "fma");
     let value = |exponent| {
         if fused {
             basis_value::<true>(exponent)
@@ -450,13 +440,6 @@ fn basis_value<const FUSED: bool>(exponent: f64) -> f64 {
 #[cfg_attr(
     not(feature = "portable-kernels"),
     multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
-)]
-#[cfg_attr(
-    feature = "portable-kernels",
-    multiversion(
-        targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"),
-        dispatcher = "static"
-    )
 )]
 fn normal_equations(features: &Features, targets: &[Vec<f64>]) -> (Vec<f64>, Vec<Vec<f64>>) {
     let n = features.ranges.len();

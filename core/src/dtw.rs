@@ -10,10 +10,11 @@
 //! assert_eq!(r.distance, 0.0);
 //! ```
 
+#[cfg(not(feature = "portable-kernels"))]
+use multiversion::multiversion;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ensure_finite, Error, Result};
-use multiversion::multiversion;
 
 use crate::trajectory::Stroke;
 
@@ -541,13 +542,6 @@ impl LaneInput<'_> {
 #[cfg_attr(
     not(feature = "portable-kernels"),
     multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
-)]
-#[cfg_attr(
-    feature = "portable-kernels",
-    multiversion(
-        targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"),
-        dispatcher = "static"
-    )
 )]
 fn fill_lanes<const N: usize>(
     rows: &[(usize, usize, usize)],

@@ -17,13 +17,14 @@
 //! assert_eq!(fit.model.k(), 2);
 //! ```
 
+#[cfg(not(feature = "portable-kernels"))]
+use multiversion::multiversion;
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ensure_finite, Error, Result};
 use crate::fastmath;
-use multiversion::multiversion;
 
 use crate::fastmath::dot;
 
@@ -1024,13 +1025,6 @@ fn component_from_moments<const D: usize>(
     not(feature = "portable-kernels"),
     multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
 )]
-#[cfg_attr(
-    feature = "portable-kernels",
-    multiversion(
-        targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"),
-        dispatcher = "static"
-    )
-)]
 fn e_step_kernel(
     d: usize,
     n: usize,
@@ -1123,13 +1117,6 @@ fn e_step_kernel(
 #[cfg_attr(
     not(feature = "portable-kernels"),
     multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
-)]
-#[cfg_attr(
-    feature = "portable-kernels",
-    multiversion(
-        targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"),
-        dispatcher = "static"
-    )
 )]
 fn m_step_kernel(
     d: usize,
@@ -1522,13 +1509,6 @@ fn cluster_sums_fixed<const D: usize>(
     not(feature = "portable-kernels"),
     multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
 )]
-#[cfg_attr(
-    feature = "portable-kernels",
-    multiversion(
-        targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"),
-        dispatcher = "static"
-    )
-)]
 fn squared_distances_to(columns: &[f64], n: usize, center: &[f64], out: &mut [f64]) {
     let out = &mut out[..n];
     match center.len() {
@@ -1622,13 +1602,6 @@ fn nearest_fixed<const D: usize>(
 #[cfg_attr(
     not(feature = "portable-kernels"),
     multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
-)]
-#[cfg_attr(
-    feature = "portable-kernels",
-    multiversion(
-        targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"),
-        dispatcher = "static"
-    )
 )]
 fn assign_nearest(
     columns: &[f64],
