@@ -298,7 +298,7 @@ impl eframe::App for StudioApp {
                         .iter()
                         .any(|e| matches!(e, egui::Event::Key { .. } | egui::Event::Text(_)))
             });
-            if !user_acts && warm_up.step(&self.studio, ui) {
+            if !user_acts && warm_up.step(&mut self.studio, ui) {
                 self.studio.ui.warm_up_frames += 1;
                 ctx.request_repaint();
             } else {

@@ -12,9 +12,10 @@
 //! frames themselves. So for its first frames, while the user has not
 //! pressed anything, the page draws frames, runs the refit of a stroke
 //! being drawn on a scratch [`Fitter`] (the first demo growing), lays out
-//! changing text, then runs the arm view and its side panel, unseen, on a
-//! scratch copy of the studio until its run is computed: the compilation
-//! happens before the user's first stroke or first opening of the arm view.
+//! changing text, then runs the arm view and its side panel unseen (an
+//! invisible `Ui`) until the arm's run is computed: the compilation happens
+//! before the user's first stroke or first opening of the arm view, and
+//! that opening finds its run ready (when nothing changed since).
 
 use crate::fit::Fitter;
 use crate::session::View;
@@ -28,7 +29,7 @@ pub const REFIT_FRAMES: usize = 60;
 /// At most this many frames in all (the arm phase ends when its run is
 /// computed, ~10–30 frames).
 pub const MAX_FRAMES: usize = 150;
-/// The scratch arm view's computation per frame (the view's own is 8 ms).
+/// The warm-up's arm computation per frame (the arm view's own is 8 ms).
 const ARM_BUDGET_S: f64 = 0.002;
 /// Frames the arm view is shown once its run is computed (its scene).
 const ARM_SCENE_FRAMES: usize = 5;
@@ -38,15 +39,16 @@ const ARM_SCENE_FRAMES: usize = 5;
 pub struct WarmUp {
     fitter: Fitter,
     frame: usize,
-    /// The scratch studio of the arm phase, and its frames since its run
-    /// was computed.
-    arm: Option<(Box<Studio>, usize)>,
+    /// Frames of the arm phase since the arm's run was computed.
+    arm_shown: usize,
 }
 
 impl WarmUp {
-    /// One frame of the warm-up for `studio` (which it never changes),
-    /// unseen in `ui`. Returns whether more frames remain.
-    pub fn step(&mut self, studio: &Studio, ui: &mut egui::Ui) -> bool {
+    /// One frame of the warm-up for `studio`, unseen in `ui`. Returns
+    /// whether more frames remain. The studio's document and what it shows
+    /// are unchanged; its arm run is computed ahead (what the arm view's
+    /// first opening would compute).
+    pub fn step(&mut self, studio: &mut Studio, ui: &mut egui::Ui) -> bool {
         self.frame += 1;
         if self.frame > MAX_FRAMES {
             return false;
@@ -54,25 +56,26 @@ impl WarmUp {
         if self.frame <= REFIT_FRAMES {
             return self.refit_frame(studio, ui.ctx());
         }
-        let (scratch, shown) = self.arm.get_or_insert_with(|| {
-            let mut scratch = Studio::new(studio.session());
-            scratch.derived.arm_frame_budget = Some(ARM_BUDGET_S);
-            scratch.ui.gpu_scene = studio.ui.gpu_scene;
-            scratch.ui.view.view = View::Arm;
-            (Box::new(scratch), 0)
-        });
+        // The arm view and its side panel as they would show, at a smaller
+        // arm budget a frame; the view and the budget are put back.
+        let shown_view = std::mem::replace(&mut studio.ui.view.view, View::Arm);
+        let budget = studio.derived.arm_frame_budget.replace(ARM_BUDGET_S);
         let rect = ui.max_rect();
         ui.push_id("warm-up", |ui| {
             ui.scope_builder(egui::UiBuilder::new().invisible().max_rect(rect), |ui| {
-                // The side panel's arm controls and ILC plots, then the view.
-                scratch.controls(ui);
-                scratch.view_ui(ui, View::Arm);
+                studio.controls(ui);
+                studio.view_ui(ui, View::Arm);
             });
         });
-        if scratch.derived.arm().is_some() {
-            *shown += 1;
+        studio.derived.arm_frame_budget = budget;
+        studio.ui.view.view = shown_view;
+        match (studio.derived.arm(), studio.derived.arm_progress()) {
+            (Some(_), None) => self.arm_shown += 1,
+            // No run and none computing: nothing for the arm to write.
+            (None, None) => return false,
+            _ => {}
         }
-        *shown < ARM_SCENE_FRAMES
+        self.arm_shown < ARM_SCENE_FRAMES
     }
 
     /// The refit of the first demo's first part, as if it were being

@@ -1,6 +1,7 @@
 //! The page's compiler warm-up (`app/src/warm_up.rs`), driven through the
-//! whole app as eframe runs it: its frames, that it leaves the studio as it
-//! was, and that the user's first press ends it.
+//! whole app as eframe runs it: its frames, that it leaves the studio's
+//! document and view as they were (its arm run computed ahead), and that
+//! the user's first press ends it.
 #![allow(clippy::unwrap_used)]
 
 use egui_kittest::Harness;
@@ -33,7 +34,7 @@ fn app_harness() -> Harness<'static, StudioApp> {
 }
 
 #[test]
-fn the_warm_up_runs_its_phases_unseen_and_changes_nothing() {
+fn the_warm_up_runs_its_phases_unseen_and_computes_the_arm_ahead() {
     let mut h = app_harness();
     h.step();
     let before = h.state().studio.session();
@@ -53,19 +54,32 @@ fn the_warm_up_runs_its_phases_unseen_and_changes_nothing() {
         warm_frames > REFIT_FRAMES && warm_frames < MAX_FRAMES,
         "warm-up frames {warm_frames}"
     );
-    // Unseen and on scratch copies: the studio's session, revision, fits
-    // and arm are its own.
+    // Unseen: the studio's session (with its view), revision and fits are
+    // as they were (the refits ran on a scratch fitter) ...
     assert_eq!(studio.session(), before);
     assert_eq!(studio.doc.revision(), revision);
     assert_eq!(
         studio.derived.fitter.fits, 1,
         "only the studio's own first fit"
     );
-    assert!(
-        studio.derived.arm().is_none(),
-        "the studio's arm was never asked for"
-    );
     assert_eq!(studio.ui.view.view, lfd_studio::View::Gmr);
+    // ... and its arm run is computed ahead: the arm view's first opening
+    // starts no job and shows that run.
+    let run_seconds = studio.derived.arm().expect("the arm run is ready").seconds;
+    assert!(studio.derived.arm_progress().is_none());
+    h.state_mut().studio.ui.view.view = lfd_studio::View::Arm;
+    h.step();
+    let studio = &h.state().studio;
+    assert!(
+        studio.derived.arm_progress().is_none(),
+        "no job at the opening"
+    );
+    assert_eq!(
+        studio.derived.arm().unwrap().seconds,
+        run_seconds,
+        "the same run"
+    );
+    assert!(studio.status().arm.unwrap().duration > 0.0);
 }
 
 #[test]
