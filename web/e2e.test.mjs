@@ -11,6 +11,7 @@ import { fileURLToPath } from 'node:url';
 import { inflateSync } from 'node:zlib';
 import net from 'node:net';
 import { chromium } from 'playwright-core';
+import { startFrames, stopFrames } from './measure.mjs';
 
 const here = dirname(fileURLToPath(import.meta.url));
 const dist = join(here, 'dist');
@@ -479,16 +480,11 @@ test('the Policies mode: draw a road, drive it with the pointer, clone, roll out
 
 /** Frame intervals (ms) recorded by requestAnimationFrame while `act` runs. */
 async function frameTimes(act) {
-  await page.evaluate(() => {
-    window.lfdFrames = [];
-    window.lfdFramesOn = true;
-    const tick = (t) => { window.lfdFrames.push(t); if (window.lfdFramesOn) requestAnimationFrame(tick); };
-    requestAnimationFrame(tick);
-  });
+  await startFrames(page);
   await page.evaluate(() => window.lfdFrameCpuMs());
   await act();
-  const [stamps, cpu] = await page.evaluate(() => { window.lfdFramesOn = false; return [window.lfdFrames, window.lfdFrameCpuMs()]; });
-  const gaps = stamps.slice(1).map((t, i) => t - stamps[i]);
+  const gaps = await stopFrames(page);
+  const cpu = await page.evaluate(() => window.lfdFrameCpuMs());
   const summary = (values) => {
     const v = [...values].sort((a, b) => a - b);
     const q = (p) => v[Math.min(v.length - 1, Math.floor(p * v.length))];

@@ -5,11 +5,10 @@
 // app/src/warm_up.rs). A measurement, not a test:
 //   node web/first-use.mjs [--arm] [--delay MS] [--rounds N] [DIST ...]
 // (default DIST: web/dist; CHROMIUM overrides /usr/bin/chromium.)
-import { spawn } from 'node:child_process';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
-import net from 'node:net';
 import { chromium } from 'playwright-core';
+import { serveDist, startFrames, stopFrames } from './measure.mjs';
 
 const here = dirname(fileURLToPath(import.meta.url));
 const args = process.argv.slice(2);
@@ -22,22 +21,8 @@ const delay = option('--delay', 0);
 const rounds = option('--rounds', 5);
 const dists = args.length ? args : [join(here, 'dist')];
 
-const freePort = () => new Promise((resolve) => {
-  const s = net.createServer();
-  s.listen(0, '127.0.0.1', () => { const { port } = s.address(); s.close(() => resolve(port)); });
-});
 const builds = [];
-for (const dist of dists) {
-  const port = await freePort();
-  const server = spawn('python3', [join(here, 'serve.py'), dist, String(port)], { stdio: 'ignore' });
-  builds.push({ dist, port, server, frames: 0, slow: [] });
-}
-for (const { port } of builds) {
-  for (let i = 0; i < 100; i++) {
-    try { if ((await fetch(`http://127.0.0.1:${port}/`)).ok) break; } catch { /* not up yet */ }
-    await new Promise((r) => setTimeout(r, 100));
-  }
-}
+for (const dist of dists) builds.push({ ...(await serveDist(dist)), frames: 0, slow: [] });
 
 for (let round = 0; round < rounds; round++) {
   for (const build of builds) {
@@ -50,12 +35,7 @@ for (let round = 0; round < rounds; round++) {
     await page.goto(`http://127.0.0.1:${build.port}/`);
     await page.waitForFunction(() => window.lfdStatus?.()?.fitted, null, { timeout: 60000 });
     if (delay) await page.waitForTimeout(delay);
-    await page.evaluate(() => {
-      window.lfdFrames = [];
-      window.lfdFramesOn = true;
-      const tick = (t) => { window.lfdFrames.push(t); if (window.lfdFramesOn) requestAnimationFrame(tick); };
-      requestAnimationFrame(tick);
-    });
+    await startFrames(page);
     if (arm) {
       await page.keyboard.press('a');
       await page.waitForFunction(() => window.lfdStatus().arm?.duration > 0, null, { timeout: 60000 });
@@ -71,15 +51,14 @@ for (let round = 0; round < rounds; round++) {
       await page.mouse.up();
       await page.waitForFunction(() => window.lfdStatus().demos === 6);
     }
-    const stamps = await page.evaluate(() => { window.lfdFramesOn = false; return window.lfdFrames; });
-    const gaps = stamps.slice(1).map((t, i) => t - stamps[i]);
+    const gaps = await stopFrames(page);
     build.frames += gaps.length;
     // rAF timestamps are vsync-aligned: beyond 34 ms is three periods or more (frame index: interval).
     build.slow.push(...gaps.flatMap((g, i) => (g > 34 ? [`${i}: ${Math.round(g)}`] : [])));
     await browser.close();
   }
 }
-for (const { dist, frames, slow, server } of builds) {
+for (const { dist, frames, slow, stop } of builds) {
   console.log(`${dist}: ${arm ? 'arm view' : 'stroke'} ${delay} ms after the fit, ${rounds} rounds: ${slow.length} of ${frames} frames over two vsync periods ${JSON.stringify(slow)}`);
-  server.kill();
+  stop();
 }

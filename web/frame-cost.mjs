@@ -6,13 +6,12 @@
 //   node web/frame-cost.mjs [--runs N] [--size 720x480,480x320] [--only all,tube]
 // (web/build.sh must have run; CHROMIUM overrides /usr/bin/chromium, DIST
 // the directory served, for comparing builds.)
-import { spawn } from 'node:child_process';
 import { readFileSync, readdirSync, mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
-import net from 'node:net';
 import { chromium } from 'playwright-core';
+import { serveDist, startFrames, stopFrames } from './measure.mjs';
 
 const here = dirname(fileURLToPath(import.meta.url));
 const arg = (name, fallback) => {
@@ -33,15 +32,7 @@ const variants = {
   'GMR mean + tube only': { raw: false, aligned: false, ellipses: false, regression: true },
 };
 
-const port = await new Promise((resolve) => {
-  const s = net.createServer();
-  s.listen(0, '127.0.0.1', () => { const { port } = s.address(); s.close(() => resolve(port)); });
-});
-const server = spawn('python3', [join(here, 'serve.py'), process.env.DIST ?? join(here, 'dist'), String(port)], { stdio: 'ignore' });
-for (let i = 0; i < 100; i++) {
-  try { if ((await fetch(`http://127.0.0.1:${port}/`)).ok) break; } catch { /* not up yet */ }
-  await new Promise((r) => setTimeout(r, 100));
-}
+const { port, stop: stopServer } = await serveDist();
 
 /** CPU milliseconds so far of every thread of every Chromium process. */
 function threadCpu() {
@@ -89,12 +80,7 @@ async function measure(layers, [width, height]) {
     await page.goto(`http://127.0.0.1:${port}/`);
     await page.waitForFunction(() => window.lfdStatus && window.lfdStatus() && window.lfdStatus().fitted, null, { timeout: 60000 });
     await page.waitForTimeout(1000);
-    await page.evaluate(() => {
-      window.lfdFrames = [];
-      window.lfdFramesOn = true;
-      const tick = (t) => { window.lfdFrames.push(t); if (window.lfdFramesOn) requestAnimationFrame(tick); };
-      requestAnimationFrame(tick);
-    });
+    await startFrames(page);
     const before = threadCpu();
     // The browser test's stroke, scaled to the viewport.
     const at = (s) => [width * (0.47 + 0.42 * s), height * 0.65 - 70 * Math.sin(2 * Math.PI * s)];
@@ -106,8 +92,7 @@ async function measure(layers, [width, height]) {
     }
     await page.mouse.up();
     const after = threadCpu();
-    const stamps = await page.evaluate(() => { window.lfdFramesOn = false; return window.lfdFrames; });
-    const gaps = stamps.slice(1).map((t, i) => t - stamps[i]).sort((a, b) => a - b);
+    const gaps = (await stopFrames(page)).sort((a, b) => a - b);
     const frames = gaps.length;
     const cpu = {};
     for (const [key, now] of after) {
@@ -151,5 +136,5 @@ try {
     }
   }
 } finally {
-  server.kill();
+  stopServer();
 }

@@ -8,13 +8,10 @@
 //   node web/refit-ratio.mjs --native BIN [--portable BIN] [--rounds N] [--runs N]
 // (web/build.sh must have run; CHROMIUM overrides /usr/bin/chromium, DIST
 // the directory served.)
-import { spawn, execFileSync } from 'node:child_process';
-import { join, dirname } from 'node:path';
-import { fileURLToPath } from 'node:url';
-import net from 'node:net';
+import { execFileSync } from 'node:child_process';
 import { chromium } from 'playwright-core';
+import { serveDist } from './measure.mjs';
 
-const here = dirname(fileURLToPath(import.meta.url));
 const arg = (name, fallback) => {
   const i = process.argv.indexOf(name);
   return i > 0 ? process.argv[i + 1] : fallback;
@@ -28,15 +25,7 @@ if (!native) {
   process.exit(2);
 }
 
-const port = await new Promise((resolve) => {
-  const s = net.createServer();
-  s.listen(0, '127.0.0.1', () => { const { port } = s.address(); s.close(() => resolve(port)); });
-});
-const server = spawn('python3', [join(here, 'serve.py'), process.env.DIST ?? join(here, 'dist'), String(port)], { stdio: 'ignore' });
-for (let i = 0; i < 100; i++) {
-  try { if ((await fetch(`http://127.0.0.1:${port}/`)).ok) break; } catch { /* not up yet */ }
-  await new Promise((r) => setTimeout(r, 100));
-}
+const { port, stop: stopServer } = await serveDist();
 const browser = await chromium.launch({
   executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
   headless: true,
@@ -73,4 +62,4 @@ for (let round = 0; round < rounds; round++) {
   );
 }
 await browser.close();
-server.kill();
+stopServer();

@@ -344,9 +344,8 @@ struct SceneResources {
 /// process per arm frame (traced: `ReadPixels` 25 → 14 ms), more than the
 /// rest of the frame, and the frame budget is the page's. The headless
 /// renderer (lavapipe) keeps 4, so the snapshots show the antialiased arm.
-fn scene_samples(adapter: &wgpu::Adapter) -> u32 {
-    let software_in_page =
-        cfg!(target_arch = "wasm32") && adapter.get_info().device_type == wgpu::DeviceType::Cpu;
+fn scene_samples(adapter: &wgpu::Adapter, software: bool) -> u32 {
+    let software_in_page = cfg!(target_arch = "wasm32") && software;
     let has_4 = adapter
         .get_texture_format_features(SCENE_FORMAT)
         .flags
@@ -371,7 +370,8 @@ pub struct Installed {
 /// of drawing.
 pub fn install(render_state: &egui_wgpu::RenderState) -> Installed {
     let device = &render_state.device;
-    let samples = scene_samples(&render_state.adapter);
+    let software = render_state.adapter.get_info().device_type == wgpu::DeviceType::Cpu;
+    let samples = scene_samples(&render_state.adapter, software);
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("arm scene"),
         source: wgpu::ShaderSource::Wgsl(SHADER.into()),
@@ -488,10 +488,7 @@ pub fn install(render_state: &egui_wgpu::RenderState) -> Installed {
             targets: None,
         });
     warm_up(render_state);
-    Installed {
-        samples,
-        software: render_state.adapter.get_info().device_type == wgpu::DeviceType::Cpu,
-    }
+    Installed { samples, software }
 }
 
 /// Draws one tiny frame through both pipelines: a software GPU (`SwiftShader`,
