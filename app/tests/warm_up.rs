@@ -100,3 +100,46 @@ fn the_users_first_press_ends_the_warm_up() {
     h.run_steps(3);
     assert!(!h.state().studio.ui.warming_up, "and it does not come back");
 }
+
+/// Runs the app with the warm-up until it ends (or 200 frames).
+fn warm_up_frames(studio: Studio) -> (Harness<'static, StudioApp>, usize) {
+    let mut h = Harness::builder()
+        .with_size(egui::Vec2::new(1000.0, 700.0))
+        .build_eframe(|_| StudioApp::with_studio(studio, Box::new(WarmingPlatform)));
+    let mut frames = 0;
+    while frames < 200 {
+        h.step();
+        frames += 1;
+        if !h.state().studio.ui.warming_up {
+            break;
+        }
+    }
+    (h, frames)
+}
+
+#[test]
+fn the_warm_up_ends_at_once_without_demos_and_takes_a_one_point_demo() {
+    // No demos: nothing to refit, so no warm-up frame.
+    let (h, frames) = warm_up_frames(Studio::new(Session::default()));
+    assert_eq!(frames, 1);
+    assert_eq!(h.state().studio.ui.warm_up_frames, 0);
+    // A one-point demo first (the refit skips it): the warm-up runs and
+    // ends, and the document is as it was (the first frame fits the camera
+    // to the demos, as without the warm-up).
+    let mut studio = Studio::new(Session::sample());
+    studio.edit(|c| {
+        let dot = lfd_core::trajectory::Stroke::new(2, vec![0.0], vec![1.0, 2.0]).unwrap();
+        c.demos
+            .insert(0, lfd_core::trajectory::Demonstration::single(dot));
+    });
+    let before = studio.content().clone();
+    let (h, frames) = warm_up_frames(studio);
+    assert!(
+        !h.state().studio.ui.warming_up,
+        "ended after {frames} frames"
+    );
+    assert!(
+        h.state().studio.content() == &before,
+        "the document is unchanged"
+    );
+}
