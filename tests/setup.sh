@@ -29,9 +29,14 @@ ensure_wasm_bindgen_cli() {
   local want
   want="$(wasm_bindgen_version)"
   if [ "$(wasm-bindgen --version 2>/dev/null | awk '{print $2}')" != "$want" ]; then
-    log "installing wasm-bindgen-cli $want (a few minutes, once)"
+    log "installing wasm-bindgen-cli $want (~3 min on 2 cores, once)"
     # No --locked: its lock file wants a crate version this registry lacks.
-    cargo install wasm-bindgen-cli --version "$want" --force
+    # No default features: they are a TLS stack for ureq (rustls and its
+    # crypto: most of the ~24 min the default install took on a busy
+    # machine), for HTTPS that nothing here uses — the test runner runs the
+    # wasm tests in node. Only the two binaries the scripts call.
+    cargo install wasm-bindgen-cli --version "$want" --force --no-default-features \
+      --bin wasm-bindgen --bin wasm-bindgen-test-runner
   fi
 }
 

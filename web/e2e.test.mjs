@@ -44,7 +44,7 @@ async function status(predicate = () => true, timeout = 60000) {
 }
 
 /** Like `status`, but the predicate runs in node (it may use test variables). */
-async function until(predicate, timeout = 30000) {
+async function until(predicate, timeout = 60000) {
   const end = Date.now() + timeout;
   let last = null;
   while (Date.now() < end) {
@@ -176,11 +176,13 @@ test('first start opens the sample session and fits it', async () => {
   assert.equal(s.view, 'gmr');
   assert.equal(s.tube_layer, true, 'the covariance tube goes through the half-resolution layer');
   assert.equal(s.ellipse_layer, true, 'the GMM ellipses are drawn a quad each');
-  // The compilers' warm-up (app/src/warm_up.rs) runs untouched, then ends:
-  // past its 60 refit frames and, its scratch arm run computed, before its
-  // cap of 150.
-  const warmed = await status((s) => !s.warming_up, 10000);
-  assert.ok(warmed.warm_up_frames > 60 && warmed.warm_up_frames < 150, `warm-up frames ${warmed.warm_up_frames}`);
+  // The compilers' warm-up (app/src/warm_up.rs) runs untouched, then ends,
+  // past its 60 refit frames. How many arm frames follow (its run at 2 ms a
+  // frame; at most 150 frames in all) depends on how busy the machine is:
+  // printed, not asserted (app/tests/app/warm_up.rs counts them exactly).
+  const warmed = await status((s) => !s.warming_up, 60000);
+  assert.ok(warmed.warm_up_frames > 60, `warm-up frames ${warmed.warm_up_frames}`);
+  console.log(`warm-up: ${warmed.warm_up_frames} frames`);
   assert.equal(s.can_undo, false, 'a first start has nothing to undo');
   // The refit time of the sample in the browser (compare: lfd-studio bench-refit).
   const bench = await page.evaluate(() => window.lfdBenchRefit(300));
@@ -517,7 +519,7 @@ test('frame times while drawing, dragging a DMP goal and opening the arm; the fi
   // As a user would, the stroke starts after the page's first second and a
   // half, when its warm-up (app/src/warm_up.rs) has had the optimising
   // compiler compile the per-frame and per-pen-move code.
-  await status((s) => !s.warming_up, 10000);
+  await status((s) => !s.warming_up, 60000);
   const drawing = await frameTimes(async () => {
     const pts = wave(60);
     await page.mouse.move(pts[0][0], pts[0][1]);

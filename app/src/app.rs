@@ -31,7 +31,7 @@ pub struct StudioApp {
     pub unreadable_autosave: Option<String>,
     /// The page's first frames: the optimising compiler's warm-up
     /// (`warm_up`), until the user presses anything.
-    warm_up: Option<crate::warm_up::WarmUp>,
+    pub warm_up: Option<crate::warm_up::WarmUp>,
 }
 
 /// Seconds of arm computation per frame in the window and the page.

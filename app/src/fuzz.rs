@@ -3,13 +3,17 @@
 //! numbers, wrong types, missing and unknown keys, resized arrays — and raw
 //! byte damage), CSV imports, and the whole chain a loaded session drives
 //! (fit → every model → every view drawn on a CPU-only egui context → the
-//! arm). Each case must: not panic, finish within [`CASE_BUDGET_S`], and —
-//! when it loads — save and load back equal, with finite fit outputs.
+//! arm). Each case must: not panic, not hang (the supervisor's timeout), and
+//! — when it loads — save and load back equal, with finite fit outputs. How
+//! long a case takes is measured, not asserted: cases slower than
+//! [`SLOW_CASE_S`] are listed in the report (`lfd-studio fuzz` prints them,
+//! and fails on them only when given `--case-budget-s`), since a test on a
+//! shared, busy machine cannot tell a slow case from a slow machine.
 //!
 //! [`supervise`] runs the cases in child processes (`lfd-studio
 //! fuzz-child`) under an address-space limit and a hang timeout, so an
 //! abort or a hang is one reported case, not the end of the run.
-//! `app/tests/fuzz.rs` runs a bounded pass in CI; the long run is
+//! `app/tests/app/fuzz.rs` runs a bounded pass in CI; the long run is
 //! `lfd-studio fuzz --cases 1000000` (release build).
 
 use rand::{Rng, SeedableRng};
@@ -19,8 +23,9 @@ use crate::session::Session;
 use crate::studio::Studio;
 use crate::views::VIEWS;
 
-/// A case slower than this is a failure (the bound on user-driven work).
-pub const CASE_BUDGET_S: f64 = 1.0;
+/// A case slower than this is listed as slow (the bound on user-driven
+/// work that the release long run measures against).
+pub const SLOW_CASE_S: f64 = 1.0;
 
 /// What a run found.
 #[derive(Debug, Default)]
@@ -32,6 +37,9 @@ pub struct Report {
     pub chained: usize,
     pub csv_imported: usize,
     pub slowest_s: f64,
+    /// Cases slower than [`SLOW_CASE_S`], with their seeds and seconds: a
+    /// measurement (a busy machine makes any case slow), not a failure.
+    pub slow: Vec<String>,
     /// Every property that failed, with the case's seed.
     pub failures: Vec<String>,
 }
@@ -240,10 +248,9 @@ impl Report {
                 .failures
                 .push(format!("case {case} (seed {case_seed}): {failure}")),
         }
-        if seconds > CASE_BUDGET_S {
-            self.failures.push(format!(
-                "case {case} (seed {case_seed}): took {seconds:.2} s"
-            ));
+        if seconds > SLOW_CASE_S {
+            self.slow
+                .push(format!("case {case} (seed {case_seed}): {seconds:.2} s"));
         }
     }
 }

@@ -89,6 +89,10 @@ mod native {
             /// A case silent for this long is a hang (seconds).
             #[arg(long, default_value_t = 10.0)]
             hang_after_s: f64,
+            /// Also fail on cases slower than this (seconds); without it the
+            /// slow cases (over 1 s) are only listed, as a measurement.
+            #[arg(long)]
+            case_budget_s: Option<f64>,
             /// Inject a fault to test the harness: `abort@CASE`, `hang@CASE`.
             #[arg(long)]
             fault: Vec<lfd_studio::fuzz::Fault>,
@@ -187,7 +191,11 @@ mod native {
         }
     }
 
-    fn fuzz(plan: lfd_studio::fuzz::Plan, isolation: &lfd_studio::fuzz::Isolation) {
+    fn fuzz(
+        plan: lfd_studio::fuzz::Plan,
+        isolation: &lfd_studio::fuzz::Isolation,
+        case_budget_s: Option<f64>,
+    ) {
         let started = std::time::Instant::now();
         let report = lfd_studio::fuzz::supervise_with_progress(plan, isolation, |so_far| {
             eprintln!(
@@ -200,19 +208,31 @@ mod native {
         });
         println!(
             "{} cases in {:.0} s: {} sessions loaded, {} through the whole chain, {} CSVs imported, \
-             slowest case {:.3} s, {} failures",
+             slowest case {:.3} s, {} cases over {} s, {} failures",
             report.cases,
             started.elapsed().as_secs_f64(),
             report.loaded,
             report.chained,
             report.csv_imported,
             report.slowest_s,
+            report.slow.len(),
+            lfd_studio::fuzz::SLOW_CASE_S,
             report.failures.len()
         );
+        for slow in report.slow.iter().take(50) {
+            println!("  slow: {slow}");
+        }
         for failure in report.failures.iter().take(50) {
             println!("  {failure}");
         }
-        if !report.failures.is_empty() {
+        let over_budget = case_budget_s.is_some_and(|budget| report.slowest_s > budget);
+        if over_budget {
+            println!(
+                "  the slowest case is over the budget of {:.3} s",
+                case_budget_s.unwrap_or_default()
+            );
+        }
+        if !report.failures.is_empty() || over_budget {
             std::process::exit(1);
         }
     }
@@ -354,6 +374,7 @@ mod native {
                 chain_every,
                 memory_limit_mb,
                 hang_after_s,
+                case_budget_s,
                 fault,
             }) => std::env::current_exe()
                 .map_err(|e| AppError::io("cannot find", "this program", e))
@@ -370,7 +391,7 @@ mod native {
                         hang_after_s,
                         faults: fault,
                     };
-                    fuzz(plan, &isolation);
+                    fuzz(plan, &isolation, case_budget_s);
                 }),
             Some(Command::FuzzChild {
                 from,

@@ -30,17 +30,31 @@ pub const REFIT_FRAMES: usize = 60;
 /// computed, ~10–30 frames).
 pub const MAX_FRAMES: usize = 150;
 /// The warm-up's arm computation per frame (the arm view's own is 8 ms).
-const ARM_BUDGET_S: f64 = 0.002;
+pub const ARM_BUDGET_S: f64 = 0.002;
 /// Frames the arm view is shown once its run is computed (its scene).
-const ARM_SCENE_FRAMES: usize = 5;
+pub const ARM_SCENE_FRAMES: usize = 5;
 
 /// The warm-up's state.
-#[derive(Default)]
 pub struct WarmUp {
     fitter: Fitter,
     frame: usize,
     /// Frames of the arm phase since the arm's run was computed.
     arm_shown: usize,
+    /// Seconds of the arm's computation a frame ([`ARM_BUDGET_S`]): how
+    /// many frames the arm phase takes depends on the machine's speed, so a
+    /// test that counts frames gives it an unbounded budget.
+    pub arm_budget_s: f64,
+}
+
+impl Default for WarmUp {
+    fn default() -> Self {
+        Self {
+            fitter: Fitter::default(),
+            frame: 0,
+            arm_shown: 0,
+            arm_budget_s: ARM_BUDGET_S,
+        }
+    }
 }
 
 impl WarmUp {
@@ -59,7 +73,7 @@ impl WarmUp {
         // The arm view and its side panel as they would show, at a smaller
         // arm budget a frame; the view and the budget are put back.
         let shown_view = std::mem::replace(&mut studio.ui.view.view, View::Arm);
-        let budget = studio.derived.arm_frame_budget.replace(ARM_BUDGET_S);
+        let budget = studio.derived.arm_frame_budget.replace(self.arm_budget_s);
         let rect = ui.max_rect();
         ui.push_id("warm-up", |ui| {
             ui.scope_builder(egui::UiBuilder::new().invisible().max_rect(rect), |ui| {

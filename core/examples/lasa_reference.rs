@@ -2,7 +2,7 @@
 //! shape, scikit-learn's mean log-likelihood (from `sklearn_lasa_ll.json`,
 //! made by `core/scripts/make_fixtures.py`) beside ours, with the same data
 //! preparation (every 10th sample, rows (t, x, y), K = 6, tol 1e-3, reg
-//! 1e-6, seed 0). `core/tests/lasa.rs` holds every shape to its recorded
+//! 1e-6, seed 0). `core/tests/core/lasa.rs` holds every shape to its recorded
 //! value, so a regression on any one shape fails.
 //!
 //! ```sh

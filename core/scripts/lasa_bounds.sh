@@ -2,7 +2,7 @@
 # Writes core/tests/fixtures/lasa_bounds.json: every model's LASA metrics on
 # all 30 shapes (ds-opt split, fitted and held-out demos) as
 # `lfd-studio lasa` measures them, with ds-opt's published SEDS means beside
-# them, for core/tests/lasa_ds.rs to hold every shape to (within 1 %).
+# them, for core/tests/core/lasa_ds.rs to hold every shape to (within 1 %).
 # Rerun after an intended change of a model or a metric (~70 s).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"

@@ -2,7 +2,7 @@
 LogisticRegression (multinomial log loss, C = 1) and LinearSVC (hinge loss,
 one-vs-rest, C = 1) fitted to two fixed three-class data sets in the
 policies' state space (lateral offset, heading error, curvature) — one
-separable, one overlapping — for core/tests/policy.rs to compare with.
+separable, one overlapping — for core/tests/core/policy.rs to compare with.
 Run: python3 core/scripts/policy_reference.py (needs numpy, scikit-learn)."""
 import json
 import sys

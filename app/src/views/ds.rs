@@ -28,12 +28,27 @@ pub enum DsMethod {
     Seds,
 }
 
-/// RK4 steps the animated rollout advances per frame.
+/// RK4 steps the animated rollout advances per frame at speed ×1.
 pub const STEPS_PER_FRAME: usize = 4;
+/// The rollout's playback speeds (multiples of [`STEPS_PER_FRAME`]): ×1
+/// shows the motion at about the demos' pace; the faster ones show where a
+/// slow approach (SEDS near its attractor) ends without waiting for it.
+pub const ROLLOUT_SPEEDS: [usize; 3] = [1, 4, 16];
 /// Rollout steps per demo duration.
 pub const STEPS_PER_DURATION: f64 = 150.0;
 /// The most steps a rollout takes.
 pub const MAX_ROLLOUT_STEPS: usize = 20_000;
+
+/// The rollout's playback speed: RK4 steps a frame = `STEPS_PER_FRAME ×
+/// speed`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RolloutSpeed(pub usize);
+
+impl Default for RolloutSpeed {
+    fn default() -> Self {
+        Self(ROLLOUT_SPEEDS[0])
+    }
+}
 
 /// A rollout in the view: its trail, how far it went, perturbations.
 #[derive(Clone, Debug, Default, Serialize)]
@@ -55,6 +70,8 @@ pub enum DsDrag {
 #[derive(Default)]
 pub struct DsViewState {
     pub method: DsMethod,
+    /// The rollout's playback speed, one of [`ROLLOUT_SPEEDS`] (×1 by default).
+    pub speed: RolloutSpeed,
     pub rollout: Option<DsRollout>,
     pub dragging: Option<DsDrag>,
     /// The SEDS fit for the DS view, keyed on the pipeline fit's serial.
@@ -157,6 +174,12 @@ impl ViewPanel for DsView {
         ui.label(
             "Click to start a rollout; drag the moving point to push it; drag the red attractor.",
         );
+        ui.horizontal(|ui| {
+            ui.label("Rollout speed");
+            for speed in ROLLOUT_SPEEDS {
+                ui.selectable_value(&mut state.speed, RolloutSpeed(speed), format!("×{speed}"));
+            }
+        });
         if ui.button("Clear the rollout").clicked() {
             state.rollout = None;
         }
@@ -413,6 +436,13 @@ fn advance_rollout(studio: &mut Studio, field: &ShownField) {
     let dt = rollout_dt(studio);
     let extent = studio.doc.content().extent();
     let dragging_point = studio.ui.ds.dragging == Some(DsDrag::Point);
+    // A speed from outside the offered ones (a test's) is held to them.
+    let speed = studio
+        .ui
+        .ds
+        .speed
+        .0
+        .clamp(ROLLOUT_SPEEDS[0], ROLLOUT_SPEEDS[ROLLOUT_SPEEDS.len() - 1]);
     let Some(r) = studio.ui.ds.rollout.as_mut() else {
         return;
     };
@@ -425,7 +455,7 @@ fn advance_rollout(studio: &mut Studio, field: &ShownField) {
     };
     let step = Rollout {
         dt,
-        max_steps: STEPS_PER_FRAME,
+        max_steps: STEPS_PER_FRAME * speed,
         stop_distance: 2e-3 * extent,
         stop_speed: 0.0,
     };

@@ -21,7 +21,7 @@ use crate::state::Studio;
 
 pub use crate::session::View;
 pub use arm::{arm_mesh, toggle_play};
-pub use ds::{DsDrag, DsMethod, DsRollout, DsStatus, DsViewState};
+pub use ds::{DsDrag, DsMethod, DsRollout, DsStatus, DsViewState, RolloutSpeed, ROLLOUT_SPEEDS};
 pub use policies::{PolicyStatus, PolicyTool, PolicyViewState};
 pub use representations::{RepresentationCache, RepresentationRow};
 

@@ -19,7 +19,7 @@ const BOX: Placement = Placement {
 };
 
 fn mu_demos(count: usize, seed: u64) -> Vec<Demonstration> {
-    let layouts = layouts_from_json(include_str!("../../assets/layouts/layouts.json")).unwrap();
+    let layouts = layouts_from_json(include_str!("../../../assets/layouts/layouts.json")).unwrap();
     let mu = layouts.iter().find(|l| l.character == "木").unwrap();
     synthetic_demos(mu, count, seed, BOX, &HandVariation::default()).unwrap()
 }
@@ -91,7 +91,7 @@ fn speed_and_curvature_find_the_strokes_of_a_continuous_recording() {
 
 #[test]
 fn the_strokes_hmms_find_the_strokes_of_a_continuous_recording() {
-    let layouts = layouts_from_json(include_str!("../../assets/layouts/layouts.json")).unwrap();
+    let layouts = layouts_from_json(include_str!("../../../assets/layouts/layouts.json")).unwrap();
     let mu = layouts.iter().find(|l| l.character == "木").unwrap();
     let library = LibraryParams::default()
         .teach(mu, &mu_demos(5, 2018), &[])

@@ -305,7 +305,7 @@ fn array_paths(value: &serde_json::Value, at: &str) -> Vec<String> {
 }
 
 fn fixture() -> serde_json::Value {
-    serde_json::from_str(include_str!("fixtures/sklearn_policy_reference.json")).unwrap()
+    serde_json::from_str(include_str!("../fixtures/sklearn_policy_reference.json")).unwrap()
 }
 
 fn fixture_data(set: &serde_json::Value) -> PolicyData {

@@ -61,7 +61,7 @@ fn close(a: f64, b: f64, tolerance: f64) -> bool {
 #[test]
 fn forward_viterbi_posteriors_and_baum_welch_match_hmmlearn() {
     let fixture: Value =
-        serde_json::from_str(include_str!("fixtures/hmmlearn_reference.json")).unwrap();
+        serde_json::from_str(include_str!("../fixtures/hmmlearn_reference.json")).unwrap();
     for case in fixture["cases"].as_array().unwrap() {
         let name = case["name"].as_str().unwrap();
         let sequences: Vec<Rows> = case["sequences"]

@@ -11,7 +11,7 @@
 use egui::{Pos2, Vec2};
 use egui_kittest::Harness;
 use lfd_studio::models::{typed_settings, KeyframeSettings, LpvDsSettings};
-use lfd_studio::views::{DsMethod, DsStatus};
+use lfd_studio::views::{DsMethod, DsStatus, RolloutSpeed, ROLLOUT_SPEEDS};
 use lfd_studio::{Session, Studio, View};
 
 fn harness(view: View) -> Harness<'static, Studio> {
@@ -34,8 +34,11 @@ fn screen(p: [f32; 2]) -> Pos2 {
     Pos2::new(p[0], p[1])
 }
 
-/// Runs frames until the rollout is done (at most `frames`).
+/// Runs frames until the rollout is done (at most `frames`), at the
+/// fastest playback speed a user can pick (the same RK4 steps, 16 a frame
+/// instead of 4: a debug build paints every frame's ~300 streamlines).
 fn run_rollout(h: &mut Harness<'static, Studio>, frames: usize) -> DsStatus {
+    h.state_mut().ui.ds.speed = RolloutSpeed(ROLLOUT_SPEEDS[ROLLOUT_SPEEDS.len() - 1]);
     for _ in 0..frames {
         h.step();
         if ds(h).rollout.as_ref().is_some_and(|r| r.done) {

@@ -1,6 +1,6 @@
 //! Regression images of every view of the sample session, rendered headless
 //! with wgpu (lavapipe without a GPU) through the renderer the CLI uses.
-//! `UPDATE_SNAPSHOTS=1 cargo test -p lfd-studio --test snapshots` rewrites them.
+//! `UPDATE_SNAPSHOTS=1 cargo test -p lfd-studio --test app -- snapshots::` rewrites them.
 #![allow(clippy::unwrap_used)]
 
 use lfd_studio::models::{store_settings, DmpSettings, ProMpSettings, ViaPointSetting, MODELS};

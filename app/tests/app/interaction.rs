@@ -618,7 +618,7 @@ fn promp_via_point_drag_and_remove() {
 
 /// On the sample, DMP and DMP+GMR with every scaling end on their goal
 /// (as demonstrated and moved) at the end of their 3τ rollout, within 10⁻³
-/// of the extent (the bound derived in core/tests/dmp.rs).
+/// of the extent (the bound derived in core/tests/core/dmp.rs).
 #[test]
 fn every_dmp_variant_ends_on_its_goal_on_the_sample() {
     let mut h = harness(Session::sample());

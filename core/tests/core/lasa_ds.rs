@@ -13,7 +13,7 @@ use lfd_core::benchmark::{run_shape, BenchModel, LasaMetrics, Set, Split};
 use lfd_core::ds::{DsData, LpvDsParams};
 use lfd_core::lasa::{default_dir, load_shape, SHAPE_NAMES};
 
-const FIXTURE: &str = include_str!("fixtures/lasa_bounds.json");
+const FIXTURE: &str = include_str!("../fixtures/lasa_bounds.json");
 
 fn recorded(shape: &str, model: BenchModel, set: Set) -> LasaMetrics {
     let fixture: serde_json::Value = serde_json::from_str(FIXTURE).unwrap();

@@ -6,7 +6,7 @@
 
 use egui_kittest::Harness;
 use lfd_studio::platform::{FileRequest, Platform, PlatformEvent};
-use lfd_studio::warm_up::{MAX_FRAMES, REFIT_FRAMES};
+use lfd_studio::warm_up::{ARM_SCENE_FRAMES, MAX_FRAMES, REFIT_FRAMES};
 use lfd_studio::{Session, Studio, StudioApp};
 
 /// A platform that asks for the warm-up, as the page does.
@@ -36,6 +36,10 @@ fn app_harness() -> Harness<'static, StudioApp> {
 #[test]
 fn the_warm_up_runs_its_phases_unseen_and_computes_the_arm_ahead() {
     let mut h = app_harness();
+    // The arm's run in one frame, so the frame counts below are exact: at
+    // the page's 2 ms a frame, how many frames it takes depends on how
+    // busy the machine is.
+    h.state_mut().warm_up.as_mut().unwrap().arm_budget_s = f64::INFINITY;
     h.step();
     let before = h.state().studio.session();
     let revision = h.state().studio.doc.revision();
@@ -47,13 +51,17 @@ fn the_warm_up_runs_its_phases_unseen_and_computes_the_arm_ahead() {
     }
     let studio = &h.state().studio;
     assert!(!studio.ui.warming_up, "the warm-up ends");
-    // Both phases ran: the refit frames, then the arm view's until its run
-    // was computed (ending at the cap would mean it never was).
+    // Both phases ran: the refit frames, then the arm view's: the frame
+    // that computes its run shows it first, and the scene is shown for
+    // ARM_SCENE_FRAMES in all (the frame that returns "done" is not
+    // counted).
     let warm_frames = studio.ui.warm_up_frames;
-    assert!(
-        warm_frames > REFIT_FRAMES && warm_frames < MAX_FRAMES,
-        "warm-up frames {warm_frames}"
+    assert_eq!(
+        warm_frames,
+        REFIT_FRAMES + ARM_SCENE_FRAMES - 1,
+        "warm-up frames"
     );
+    assert!(warm_frames < MAX_FRAMES);
     // Unseen: the studio's session (with its view), revision and fits are
     // as they were (the refits ran on a scratch fitter) ...
     assert_eq!(studio.session(), before);

@@ -50,9 +50,9 @@ fn malformed_files_are_errors() {
 #[test]
 fn em_matches_the_recorded_reference_on_every_lasa_shape() {
     let reference: serde_json::Value =
-        serde_json::from_str(include_str!("fixtures/lasa_gmm_reference.json")).unwrap();
+        serde_json::from_str(include_str!("../fixtures/lasa_gmm_reference.json")).unwrap();
     let sklearn: serde_json::Value =
-        serde_json::from_str(include_str!("fixtures/sklearn_lasa_ll.json")).unwrap();
+        serde_json::from_str(include_str!("../fixtures/sklearn_lasa_ll.json")).unwrap();
     let tolerance = 1e-3;
     let dir = default_dir();
     let mut failures = Vec::new();
@@ -94,7 +94,7 @@ fn em_matches_the_recorded_reference_on_every_lasa_shape() {
 /// Every DMP variant, learned from LASA handwriting nobody here tuned them
 /// on, settles on its goal by 3τ — as demonstrated (the origin) and with the
 /// goal moved by a fifth of the shape's extent. The bound, 10⁻³ of the
-/// extent, is the one derived in `core/tests/dmp.rs`: the forcing term has
+/// extent, is the one derived in `core/tests/core/dmp.rs`: the forcing term has
 /// faded to ≤ 10⁻⁴ of its value at τ and the spring's transient to e^(−25).
 #[test]
 fn every_dmp_variant_ends_on_its_goal_at_three_tau_on_lasa() {

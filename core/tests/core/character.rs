@@ -9,7 +9,7 @@ use lfd_core::character::{
 use lfd_core::trajectory::Demonstration;
 
 fn layouts() -> Vec<Layout> {
-    layouts_from_json(include_str!("../../assets/layouts/layouts.json")).unwrap()
+    layouts_from_json(include_str!("../../../assets/layouts/layouts.json")).unwrap()
 }
 
 fn layout(c: &str) -> Layout {

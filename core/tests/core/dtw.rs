@@ -142,7 +142,7 @@ fn too_narrow_band_is_widened_with_a_warning() {
 #[test]
 fn matches_dtaidistance_fixtures() {
     let fixtures: serde_json::Value =
-        serde_json::from_str(include_str!("fixtures/dtaidistance_fixtures.json")).unwrap();
+        serde_json::from_str(include_str!("../fixtures/dtaidistance_fixtures.json")).unwrap();
     let cases = fixtures["cases"].as_array().unwrap();
     assert!(cases.len() >= 15);
     let vec = |v: &serde_json::Value| -> Vec<f64> {
