@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # Runs every test of lfd-studio, installing what a fresh machine lacks.
 # This is the README's test command; .ci/run calls exactly this.
-#   installs → fmt → clippy (native and wasm32) →
-#   workspace tests natively (core, headless wgpu snapshots, UI interaction,
-#   the bounded fuzz pass, doc tests) → the kernels' tests again with their
-#   portable (SSE2) versions → core tests on wasm32 under node → the page
-#   builds → browser end-to-end tests in Chromium.
+#   installs → fmt → workspace tests natively (core, headless wgpu
+#   snapshots, UI interaction, the bounded fuzz pass, doc tests) → the
+#   kernels' tests again with their portable (SSE2) versions → core tests on
+#   wasm32 under node → the page builds → browser end-to-end tests in
+#   Chromium; clippy lints every build of the workspace's crates on the way
+#   (native and wasm32, every target: what `cargo clippy --all-targets`
+#   covers).
 # Every step runs even when an earlier one failed (one failure does not hide
 # the others); each prints its duration at its end, and a table of all of
 # them closes the run. The exit status is non-zero when any step failed.
@@ -16,16 +18,22 @@ cd "$ROOT"
 run_started=$(date +%s)
 summary=()
 failed=()
+logs="$(mktemp -d)"
+trap 'rm -rf "$logs"' EXIT
+
 
 # step NAME COMMAND…: runs COMMAND with errexit on (in a subshell, so a
-# failure ends the step, not the run), then prints and records its time.
+# failure ends the step, not the run), then prints and records its time,
+# and whether the compilers warned about this workspace's crates on the way
+# (clippy's lints and rustc's: the `-D warnings` of CI).
 step() {
-  local name="$1" started rc seconds
+  local name="$1" started rc seconds out warned
   shift
   started=$(date +%s)
   log "$name"
+  out="$logs/step-${#summary[@]}.log"
   set +e
-  (set -e; "$@")
+  (set -eo pipefail; "$@" 2>&1 | tee "$out")
   rc=$?
   set -e
   seconds=$(($(date +%s) - started))
@@ -37,9 +45,15 @@ step() {
     summary+=("$(printf '%5d s  FAILED  %s' "$seconds" "$name")")
     failed+=("$name")
   fi
+  warned=$(grep -E '^warning: `lfd-(core|studio)` \(.*\) generated [0-9]+ warnings?' "$out" || true)
+  if [ -n "$warned" ]; then
+    summary+=("$(printf '%5s    FAILED  %s' "" "lints in: $name")")
+    failed+=("lints ($name): $(echo "$warned" | sed 's/^warning: //' | paste -sd ';' -)")
+  fi
 }
 
 installs() {
+  ensure_rust_components
   ensure_wasm_target
   ensure_wasm_bindgen_cli
   ensure_node
@@ -50,18 +64,12 @@ installs() {
   (cd "$ROOT/web" && npm install --no-audit --no-fund --silent)
 }
 
-clippy_wasm() {
-  cargo clippy -p lfd-core --target wasm32-unknown-unknown --lib --tests -- -D warnings
-  cargo clippy -p lfd-studio --target wasm32-unknown-unknown -- -D warnings
-}
-
 wasm_tests() {
   CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner \
     cargo test -p lfd-core --target wasm32-unknown-unknown --no-fail-fast --lib --tests
 }
 
 browser_tests() {
-  "$ROOT/web/build.sh"
   cd "$ROOT/web"
   node --test e2e.test.mjs
 }
@@ -74,9 +82,18 @@ installs
 summary+=("$(printf '%5d s  ok      %s' "$(($(date +%s) - installs_started))" "installs")")
 log "installs: ok in $(($(date +%s) - installs_started)) s"
 
+# Clippy inside the builds the tests need anyway: cargo runs a workspace
+# crate's compiler through RUSTC_WORKSPACE_WRAPPER (as `cargo clippy` itself
+# does), and clippy-driver compiles the crate as rustc would, linting it on
+# the way. A separate `cargo clippy` would build every dependency a second
+# time, in check mode (~5 min of a ~24 min run here, twice that on a busy
+# machine). Lints keep the workspace's levels (warn): a warning does not
+# stop the build (the tests still run), it fails the step's lint line below.
+RUSTC_WORKSPACE_WRAPPER="$(rustup which clippy-driver 2>/dev/null || command -v clippy-driver)"
+export RUSTC_WORKSPACE_WRAPPER
+export CLIPPY_ARGS=""
+
 step "format" cargo fmt --all -- --check
-step "clippy (native)" cargo clippy --workspace --all-targets -- -D warnings
-step "clippy (wasm32)" clippy_wasm
 step "tests (native)" cargo test --workspace --no-fail-fast
 # The kernels' any-x86-64 versions: on a machine with AVX-512 the run above
 # tests only that one (the fingerprints hold every version to the same bits).
@@ -84,13 +101,15 @@ step "tests (native)" cargo test --workspace --no-fail-fast
 step "kernel tests (native, portable kernels)" \
   cargo test -p lfd-core --features portable-kernels --no-fail-fast --lib --test core -- gmm:: dtw:: dmp::
 step "tests (wasm32, node)" wasm_tests
+step "page builds (SIMD and scalar)" "$ROOT/web/build.sh"
 step "browser end-to-end tests (Chromium, WebGL2)" browser_tests
 
 echo
 echo "== step times (total $(($(date +%s) - run_started)) s)"
 printf '%s\n' "${summary[@]}"
 if [ "${#failed[@]}" -gt 0 ]; then
-  echo "== FAILED: ${failed[*]}"
+  echo "== FAILED:"
+  printf '   %s\n' "${failed[@]}"
   exit 1
 fi
 log "all tests passed"

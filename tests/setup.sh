@@ -18,6 +18,16 @@ wasm_bindgen_version() {
   awk '/^name = "wasm-bindgen"$/ { getline; gsub(/version = |"/, ""); print; exit }' "$ROOT/Cargo.lock"
 }
 
+ensure_rust_components() {
+  local component
+  for component in clippy rustfmt; do
+    if ! rustup component list --installed 2>/dev/null | grep -q "^$component"; then
+      log "installing the $component component"
+      rustup component add "$component"
+    fi
+  done
+}
+
 ensure_wasm_target() {
   if ! rustup target list --installed 2>/dev/null | grep -qx wasm32-unknown-unknown; then
     log "installing the wasm32-unknown-unknown target"
@@ -34,8 +44,11 @@ ensure_wasm_bindgen_cli() {
     # No default features: they are a TLS stack for ureq (rustls and its
     # crypto: most of the ~24 min the default install took on a busy
     # machine), for HTTPS that nothing here uses — the test runner runs the
-    # wasm tests in node. Only the two binaries the scripts call.
-    cargo install wasm-bindgen-cli --version "$want" --force --no-default-features \
+    # wasm tests in node. Only the two binaries the scripts call, optimised
+    # at level 1: 2 min to build instead of 3, and the same output (its run
+    # on the studio's wasm: 1.5 s instead of 1.2 s).
+    CARGO_PROFILE_RELEASE_OPT_LEVEL=1 \
+      cargo install wasm-bindgen-cli --version "$want" --force --no-default-features \
       --bin wasm-bindgen --bin wasm-bindgen-test-runner
   fi
 }
