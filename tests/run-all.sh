@@ -66,7 +66,7 @@ installs() {
 
 wasm_tests() {
   CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner \
-    cargo test -p lfd-core --target wasm32-unknown-unknown --no-fail-fast --lib --tests
+    cargo test -p lfd-core --target wasm32-unknown-unknown --no-fail-fast --lib --tests "$@"
 }
 
 browser_tests() {
@@ -94,14 +94,24 @@ export RUSTC_WORKSPACE_WRAPPER
 export CLIPPY_ARGS=""
 
 step "format" cargo fmt --all -- --check
+# Built, then run: the step times tell compiling from testing.
+step "build (native tests)" cargo test --workspace --no-run
 step "tests (native)" cargo test --workspace --no-fail-fast
 # The kernels' any-x86-64 versions: on a machine with AVX-512 the run above
 # tests only that one (the fingerprints hold every version to the same bits).
-# Only the kernels' modules: the rest of the core does not change with it.
+# Only the kernels' tests (the lib's fingerprints, `tests/kernels.rs`), with
+# the core at opt-level 1: this build of it serves these small tests alone,
+# and the kernels' sums are the same at every level.
 step "kernel tests (native, portable kernels)" \
-  cargo test -p lfd-core --features portable-kernels --no-fail-fast --lib --test core -- gmm:: dtw:: dmp::
+  cargo --config 'profile.dev.package."lfd-core".opt-level=1' \
+  test -p lfd-core --features portable-kernels --no-fail-fast --lib --test kernels
+step "build (wasm32 tests)" wasm_tests --no-run
 step "tests (wasm32, node)" wasm_tests
-step "page builds (SIMD and scalar)" "$ROOT/web/build.sh"
+# The SIMD page only: the scalar fallback is a second build of every crate
+# (~6 min on a busy machine) for one browser test, which then says it is
+# skipped; `web/build.sh` (as `web/serve.sh` runs it) builds both, and
+# `node --test web/e2e.test.mjs` after it runs that test too.
+step "page build (SIMD)" "$ROOT/web/build.sh" --simd-only
 step "browser end-to-end tests (Chromium, WebGL2)" browser_tests
 
 echo

@@ -4,7 +4,7 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawn } from 'node:child_process';
-import { mkdtempSync, rmSync, writeFileSync } from 'node:fs';
+import { existsSync, mkdtempSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -207,7 +207,12 @@ test('first start opens the sample session and fits it', async () => {
   }
 });
 
-test('the scalar fallback build opens and fits the sample too', async () => {
+// CI builds the SIMD page only (`web/build.sh --simd-only`, tests/run-all.sh):
+// the fallback's test says so and is counted as skipped.
+const scalarBuilt = existsSync(join(dist, 'scalar', 'lfd-studio.js'));
+test('the scalar fallback build opens and fits the sample too', {
+  skip: !scalarBuilt && 'no scalar build in web/dist (web/build.sh --simd-only); web/build.sh builds it',
+}, async () => {
   await freshPage('?scalar');
   const s = await status((s) => s.fitted);
   assert.equal(s.demos, 5);
