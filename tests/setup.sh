@@ -39,7 +39,7 @@ ensure_wasm_bindgen_cli() {
   local want
   want="$(wasm_bindgen_version)"
   if [ "$(wasm-bindgen --version 2>/dev/null | awk '{print $2}')" != "$want" ]; then
-    log "installing wasm-bindgen-cli $want (~3 min on 2 cores, once)"
+    log "installing wasm-bindgen-cli $want (~2 min on 2 cores, ~5 on a busy machine; once)"
     # No --locked: its lock file wants a crate version this registry lacks.
     # No default features: they are a TLS stack for ureq (rustls and its
     # crypto: most of the ~24 min the default install took on a busy
