@@ -4,7 +4,7 @@
 #   installs → fmt → workspace tests natively (core, headless wgpu
 #   snapshots, UI interaction, the bounded fuzz pass, doc tests) → the
 #   kernels' tests again with their portable (SSE2) versions → core tests on
-#   wasm32 under node → the page builds → browser end-to-end tests in
+#   wasm32 under node → the SIMD page build → browser end-to-end tests in
 #   Chromium; clippy lints every build of the workspace's crates on the way
 #   (native and wasm32, every target: what `cargo clippy --all-targets`
 #   covers).
@@ -79,8 +79,9 @@ browser_tests() {
 log "installs (what a fresh machine lacks)"
 installs_started=$(date +%s)
 installs
-summary+=("$(printf '%5d s  ok      %s' "$(($(date +%s) - installs_started))" "installs")")
-log "installs: ok in $(($(date +%s) - installs_started)) s"
+installs_seconds=$(($(date +%s) - installs_started))
+summary+=("$(printf '%5d s  ok      %s' "$installs_seconds" "installs")")
+log "installs: ok in $installs_seconds s"
 
 # Clippy inside the builds the tests need anyway: cargo runs a workspace
 # crate's compiler through RUSTC_WORKSPACE_WRAPPER (as `cargo clippy` itself

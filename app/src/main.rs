@@ -225,14 +225,11 @@ mod native {
         for failure in report.failures.iter().take(50) {
             println!("  {failure}");
         }
-        let over_budget = case_budget_s.is_some_and(|budget| report.slowest_s > budget);
-        if over_budget {
-            println!(
-                "  the slowest case is over the budget of {:.3} s",
-                case_budget_s.unwrap_or_default()
-            );
+        let over_budget = case_budget_s.filter(|budget| report.slowest_s > *budget);
+        if let Some(budget) = over_budget {
+            println!("  the slowest case is over the budget of {budget:.3} s");
         }
-        if !report.failures.is_empty() || over_budget {
+        if !report.failures.is_empty() || over_budget.is_some() {
             std::process::exit(1);
         }
     }
