@@ -404,12 +404,14 @@ impl LibraryParams {
             })?);
         }
         let placement = fit_placement(layout, &primitives)?;
-        Ok(StrokeLibrary {
+        let library = StrokeLibrary {
             taught: layout.character.clone(),
             primitives,
             placement,
             params: self.clone(),
-        })
+        };
+        crate::finite::check_finite("the stroke library", &library)?;
+        Ok(library)
     }
 
     /// One primitive from the demos of one stroke.

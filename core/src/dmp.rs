@@ -193,7 +193,7 @@ impl DmpParams {
         for (k, w) in per_dim.iter().enumerate() {
             weights[k * self.n_basis..(k + 1) * self.n_basis].copy_from_slice(w);
         }
-        Ok(Dmp {
+        let dmp = Dmp {
             params: self.clone(),
             dim: d,
             centers,
@@ -204,7 +204,9 @@ impl DmpParams {
             goal: target.goal,
             samples: demo.len(),
             warnings: target.warnings,
-        })
+        };
+        crate::finite::check_finite("the DMP", &dmp)?;
+        Ok(dmp)
     }
 }
 
@@ -972,7 +974,7 @@ impl DmpGmr {
             }
         }
         let fit = gmm.fit(&rows, d + 1)?;
-        Ok(Self {
+        let model = Self {
             params: params.clone(),
             dim: d,
             gmm: fit.model,
@@ -981,7 +983,9 @@ impl DmpGmr {
             goal,
             samples: first.len(),
             warnings,
-        })
+        };
+        crate::finite::check_finite("DMP+GMR", &model)?;
+        Ok(model)
     }
 
     /// Integrates with the GMR forcing function.

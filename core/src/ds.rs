@@ -494,16 +494,18 @@ impl SedsParams {
             lbfgs(&objective, theta0, self.max_iterations, self.tolerance);
         let params = layout.decode(&theta)?;
         let mixture = params.mixture()?;
+        let model = Seds {
+            dim: d,
+            attractor: data.attractor.iter().copied().collect(),
+            start: data.start.iter().copied().collect(),
+            duration: data.duration,
+            position_scale: data.position_scale,
+            velocity_scale: data.velocity_scale,
+            mixture,
+        };
+        crate::finite::check_finite("SEDS", &model)?;
         Ok(SedsFit {
-            model: Seds {
-                dim: d,
-                attractor: data.attractor.iter().copied().collect(),
-                start: data.start.iter().copied().collect(),
-                duration: data.duration,
-                position_scale: data.position_scale,
-                velocity_scale: data.velocity_scale,
-                mixture,
-            },
+            model,
             initial_objective,
             final_objective,
             iterations,
@@ -882,7 +884,7 @@ impl ClfDmParams {
         let gamma = self.decay_fraction * median;
         // The GMR's velocity at x* (removed near it, so x* is an equilibrium).
         let at_attractor = gmr.velocity(&DVector::zeros(d));
-        Ok(ClfDm {
+        let model = ClfDm {
             dim: d,
             attractor: data.attractor.iter().copied().collect(),
             start: data.start.iter().copied().collect(),
@@ -893,7 +895,9 @@ impl ClfDmParams {
             p,
             gamma,
             at_attractor,
-        })
+        };
+        crate::finite::check_finite("CLF-DM", &model)?;
+        Ok(model)
     }
 }
 
@@ -1190,6 +1194,7 @@ impl LpvDsParams {
             initial_objective,
         };
         model.validate()?;
+        crate::finite::check_finite("LPV-DS", &model)?;
         Ok(model)
     }
 }

@@ -174,6 +174,7 @@ impl HmmParams {
             model = model.maximise(&stats, self.regularization)?;
         }
         let log_likelihood = model.log_likelihood_all(sequences)?;
+        crate::finite::check_finite("the HMM", &model)?;
         Ok(HmmFit {
             model,
             history,

@@ -131,6 +131,7 @@ impl Keyframes {
             covariances,
         };
         model.validate()?;
+        crate::finite::check_finite("the keyframes", &model)?;
         Ok(model)
     }
 

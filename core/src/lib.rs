@@ -15,6 +15,8 @@
 //!   control Lyapunov function), RK4 rollouts.
 //! - [`dtw`]: dynamic time warping, alignment, medoid, DBA.
 //! - [`gmm`]: Gaussian mixtures by EM, BIC.
+//! - [`finite`]: whether a fitted model holds only finite numbers (every
+//!   fit ends with the check).
 //! - [`fastmath`]: branch-free `exp` and `ln` the E-step vectorises.
 //! - [`gmr`]: Gaussian mixture regression (conditional mean and covariance).
 //! - [`hmm`]: Gaussian hidden Markov models: forward, Viterbi, Baum-Welch.
@@ -63,6 +65,7 @@ pub mod ds;
 pub mod dtw;
 pub mod error;
 pub mod fastmath;
+pub mod finite;
 pub mod gmm;
 pub mod gmr;
 pub mod hmm;

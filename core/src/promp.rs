@@ -137,14 +137,16 @@ impl ProMpParams {
         for i in 0..d * n {
             cov[(i, i)] += self.regularization;
         }
-        Ok(ProMp {
+        let promp = ProMp {
             params: self.clone(),
             dim: d,
             duration: if duration > 0.0 { duration } else { 1.0 },
             mean,
             covariance: cov,
             demo_weights: weights,
-        })
+        };
+        crate::finite::check_finite("the ProMP", &promp)?;
+        Ok(promp)
     }
 }
 

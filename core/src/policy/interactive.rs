@@ -495,6 +495,8 @@ pub struct CbaLap {
     pub lap: usize,
     /// Demonstrations the learner asked for in this lap.
     pub requests: usize,
+    /// Refits during the lap (the one after it not counted).
+    pub refits: usize,
     pub labels: usize,
     pub metrics: DriveMetrics,
 }
@@ -508,10 +510,24 @@ pub struct CbaRun {
     pub poses: Vec<Pose>,
 }
 
+/// CBA refits once the pairs have grown by this share since the last fit
+/// (at least one pair): after every demonstration while the data are
+/// small, then in batches, so a lap of `L` requests from `n₀` pairs costs
+/// about `ln((n₀ + L)/n₀) / ln(1 + share)` fits instead of `L`.
+pub const CBA_REFIT_GROWTH: f64 = 0.05;
+
+/// The most fit work (see [`Learner::fit_work`]) one CBA lap's refits may
+/// take together: four of the largest fits. Past it the lap goes on with
+/// the last policy, still asking and recording demonstrations (the studio
+/// refits on all of them after the lap).
+pub const CBA_LAP_FIT_WORK: f64 = 4.0 * super::learn::MAX_FIT_WORK;
+
 /// Confidence-based autonomy: the learner drives while its confidence is
 /// at least `threshold`; below it, it stops and asks — the teacher's action
-/// is executed and the pair added, and the policy refitted at once. `laps`
-/// laps, each from the start.
+/// is executed and the pair added, and the policy refitted (Chernova &
+/// Veloso refit after each demonstration; here after each while the data
+/// are small, then once they grew by [`CBA_REFIT_GROWTH`], within
+/// [`CBA_LAP_FIT_WORK`] a lap). `laps` laps, each from the start.
 pub fn confidence_based_autonomy(
     task: &Task,
     learner: &Learner,
@@ -532,10 +548,13 @@ pub fn confidence_based_autonomy(
     let mut data = initial.clone();
     let mut poses = Vec::new();
     let mut driver = Driver::new(learner, &data, task, seed)?;
+    let mut fitted_on = data.len();
     let mut out = Vec::new();
     for lap in 1..=laps {
         let mut requests = 0;
         let mut failure = None;
+        let mut lap_work = 0.0;
+        let mut refits = 0;
         let drive = task.drive(task.start(0.0), task.lap_steps(), |_, pose, x| {
             let (u, p) = driver.act(task, x);
             if p.confidence >= threshold {
@@ -545,19 +564,32 @@ pub fn confidence_based_autonomy(
             let taught = label(pose);
             data.push(x.to_vec(), taught);
             poses.push(pose);
-            match Driver::new(learner, &data, task, seed) {
-                Ok(d) => driver = d,
-                Err(e) => failure = Some(e),
+            let grown = data.len() - fitted_on;
+            let due = grown as f64 >= (CBA_REFIT_GROWTH * fitted_on as f64).max(1.0);
+            let work = learner.fit_work(&data);
+            if due && failure.is_none() && lap_work + work <= CBA_LAP_FIT_WORK {
+                lap_work += work;
+                refits += 1;
+                fitted_on = data.len();
+                match Driver::new(learner, &data, task, seed) {
+                    Ok(d) => driver = d,
+                    Err(e) => failure = Some(e),
+                }
             }
             (taught, Who::Expert, p.confidence)
         });
         if let Some(e) = failure {
             return Err(e);
         }
+        if fitted_on != data.len() {
+            driver = Driver::new(learner, &data, task, seed)?;
+            fitted_on = data.len();
+        }
         let metrics = task.metrics(&drive, &driver, initial);
         out.push(CbaLap {
             lap,
             requests,
+            refits,
             labels: data.len(),
             metrics,
         });
@@ -699,13 +731,24 @@ pub struct ForwardModel {
     models: Vec<Policy>,
 }
 
+/// The most transitions a forward model learns from (the drive's first):
+/// each LWR prediction weighs all of them, and the error by horizon makes
+/// `starts × horizon × dimensions` predictions.
+pub const FORWARD_MODEL_PAIRS: usize = 1000;
+
+/// The most starts [`ForwardModel::error_by_horizon`] averages over (every
+/// fifth state, or evenly spaced when there are more).
+pub const FORWARD_MODEL_STARTS: usize = 50;
+
 impl ForwardModel {
-    /// From a drive's consecutive states and actions.
+    /// From a drive's consecutive states and actions (the first
+    /// [`FORWARD_MODEL_PAIRS`] transitions).
     pub fn fit(drive: &Drive, bandwidth: f64) -> Result<Self> {
-        let n = drive.states.len();
+        let n = drive.states.len().min(drive.actions.len());
         if n < 3 {
             return Err(Error::TooFewSamples { needed: 3, got: n });
         }
+        let n = n.min(FORWARD_MODEL_PAIRS + 1);
         let inputs: Vec<Vec<f64>> = (0..n - 1)
             .map(|i| {
                 let mut v = drive.states[i].clone();
@@ -735,30 +778,33 @@ impl ForwardModel {
     }
 
     /// The mean error (Euclidean, observation units) of predictions `h`
-    /// steps ahead for `h = 1…horizon`, from every start of `drive` with
-    /// its recorded actions.
+    /// steps ahead for `h = 1…horizon`, from every fifth start of `drive`
+    /// (at most [`FORWARD_MODEL_STARTS`], evenly spaced) with its recorded
+    /// actions. Each start is rolled forward once, its error at every `h`
+    /// recorded on the way.
     pub fn error_by_horizon(&self, drive: &Drive, horizon: usize) -> Vec<f64> {
-        let n = drive.states.len();
-        (1..=horizon)
-            .map(|h| {
-                let mut total = 0.0;
-                let mut count = 0usize;
-                for start in (0..n.saturating_sub(h)).step_by(5) {
-                    let mut x = drive.states[start].clone();
-                    for k in 0..h {
-                        x = self.predict(&x, drive.actions[start + k]);
-                    }
-                    let truth = &drive.states[start + h];
-                    total += x
-                        .iter()
-                        .zip(truth)
-                        .map(|(a, b)| (a - b).powi(2))
-                        .sum::<f64>()
-                        .sqrt();
-                    count += 1;
-                }
-                total / count.max(1) as f64
-            })
+        let n = drive.states.len().min(drive.actions.len() + 1);
+        let stride = n.div_ceil(FORWARD_MODEL_STARTS).max(5);
+        let mut total = vec![0.0; horizon];
+        let mut count = vec![0usize; horizon];
+        for start in (0..n.saturating_sub(1)).step_by(stride) {
+            let mut x = drive.states[start].clone();
+            for h in 1..=horizon.min(n - 1 - start) {
+                x = self.predict(&x, drive.actions[start + h - 1]);
+                let truth = &drive.states[start + h];
+                total[h - 1] += x
+                    .iter()
+                    .zip(truth)
+                    .map(|(a, b)| (a - b).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                count[h - 1] += 1;
+            }
+        }
+        total
+            .iter()
+            .zip(&count)
+            .map(|(t, c)| t / (*c).max(1) as f64)
             .collect()
     }
 }

@@ -325,10 +325,97 @@ fn augmented(x: &[f64]) -> DVector<f64> {
     DVector::from_iterator(x.len() + 1, std::iter::once(1.0).chain(x.iter().copied()))
 }
 
+/// The most work one fit may take, in the units of
+/// [`Learner::fit_work`] (about one floating-point operation each): ~0.3 s
+/// natively (`lfd-studio bench` prints the measured rate). A fit beyond it
+/// is refused with what to lower, so no learner's loop on user data runs
+/// for long (the studio fits on every DAgger and CBA step).
+pub const MAX_FIT_WORK: f64 = 3e8;
+
+/// Dual coordinate descent's most passes over the data (liblinear's
+/// default `max_iter`).
+pub const SVM_PASSES: usize = 1000;
+
+/// EM iterations of the GMR learner's mixture (the GMM's default).
+const GMR_ITERATIONS: f64 = 100.0;
+
+/// Newton iterations of logistic regression at most.
+const LOGISTIC_ITERATIONS: usize = 100;
+
 impl Learner {
-    /// Fits on `data` (classifiers read the actions as class indices).
+    /// An upper estimate of the work (≈ floating-point operations) of
+    /// fitting on `data`: what [`MAX_FIT_WORK`] bounds. Each term is the
+    /// learner's loop count times the cost of its body.
+    pub fn fit_work(&self, data: &PolicyData) -> f64 {
+        let n = data.len() as f64;
+        let d1 = (data.dim() + 1) as f64;
+        // Classes of a classifier: the largest label + 1 (2 when unreadable:
+        // the fit refuses those anyway).
+        let classes = || {
+            data.actions
+                .iter()
+                .filter(|a| a.is_finite() && **a >= 0.0 && **a < 64.0)
+                .fold(1.0_f64, |k, a| k.max(a.floor() + 1.0))
+                .max(2.0)
+        };
+        match self {
+            Self::LeastSquares | Self::WeightedLeastSquares => n * d1 * d1,
+            Self::L1 => 51.0 * n * d1 * d1,
+            Self::Lwr { .. } => n * d1,
+            Self::Gmr { k } => GMR_ITERATIONS * n * *k as f64 * d1 * d1,
+            Self::Gpr { max_points, .. } => {
+                let m = n.min(*max_points as f64);
+                m * m * m / 3.0 + m * m * d1
+            }
+            Self::Mlp { hidden, epochs, .. } => {
+                let mut widths = vec![data.dim()];
+                widths.extend(hidden);
+                widths.push(1);
+                let weights: f64 = widths.windows(2).map(|w| (w[0] * w[1] + w[1]) as f64).sum();
+                // Forward, backward and the Adam update: ~3 passes a weight.
+                ENSEMBLE as f64 * *epochs as f64 * n * weights * 3.0
+            }
+            Self::Logistic { .. } => {
+                let p = classes() * d1;
+                LOGISTIC_ITERATIONS as f64 * n * p * p
+            }
+            Self::LinearSvm { .. } => SVM_PASSES as f64 * classes() * n * d1,
+        }
+    }
+
+    /// Fits on `data` (classifiers read the actions as class indices). A
+    /// fit whose work estimate exceeds [`MAX_FIT_WORK`] is refused, and a
+    /// fit that produced a non-finite parameter is an error.
     pub fn fit(&self, data: &PolicyData, seed: u64) -> Result<Policy> {
         data.check()?;
+        let work = self.fit_work(data);
+        if work > MAX_FIT_WORK {
+            return Err(Error::invalid(
+                "learner",
+                format!(
+                    "{} on {} pairs is ~{work:.1e} operations, more than a fit may take ({MAX_FIT_WORK:.0e}): {}",
+                    self.label(),
+                    data.len(),
+                    self.what_to_lower()
+                ),
+            ));
+        }
+        let policy = self.fit_unchecked(data, seed)?;
+        crate::finite::check_finite("the policy", &policy)?;
+        Ok(policy)
+    }
+
+    /// What makes this learner's fit cheaper.
+    fn what_to_lower(&self) -> &'static str {
+        match self {
+            Self::Gmr { .. } => "lower K or clear labelled pairs",
+            Self::Gpr { .. } => "lower max_points",
+            Self::Mlp { .. } => "lower the epochs or the hidden widths",
+            _ => "clear labelled pairs",
+        }
+    }
+
+    fn fit_unchecked(&self, data: &PolicyData, seed: u64) -> Result<Policy> {
         let n = data.len();
         match self {
             Self::LeastSquares => linear(data, &vec![1.0; n]),
@@ -341,7 +428,7 @@ impl Learner {
                 // loss match Σ|rᵢ| at the current residuals.
                 let mut weights = vec![1.0; n];
                 let mut policy = linear(data, &weights)?;
-                for _ in 0..50 {
+                for _ in 0..IRLS_ITERATIONS {
                     let residuals: Vec<f64> = data
                         .states
                         .iter()
@@ -458,6 +545,9 @@ impl Learner {
 
 /// Members of the MLP ensemble.
 pub const ENSEMBLE: usize = 5;
+
+/// Reweighting rounds of the l1 learner.
+const IRLS_ITERATIONS: usize = 50;
 
 fn linear(data: &PolicyData, weights: &[f64]) -> Result<Policy> {
     let d = data.dim() + 1;
@@ -609,7 +699,7 @@ fn logistic(data: &PolicyData, c: f64) -> Result<Policy> {
         }
         f
     };
-    for _ in 0..100 {
+    for _ in 0..LOGISTIC_ITERATIONS {
         let mut grad = DVector::<f64>::zeros(p);
         let mut hess = DMatrix::<f64>::zeros(p, p);
         for (phi, &y) in phis.iter().zip(&labels) {
@@ -677,7 +767,9 @@ fn logistic(data: &PolicyData, c: f64) -> Result<Policy> {
 /// One-vs-rest linear SVMs with the hinge loss, liblinear's objective:
 /// `½‖w‖² + C Σᵢ max(0, 1 − yᵢ wᵀ[1, xᵢ])` (the bias is the weight of a
 /// constant feature, so it is penalised too), by dual coordinate descent
-/// (Hsieh et al. 2008) to a duality gap of 1e-10 per pair.
+/// (Hsieh et al. 2008) until the projected gradient's spread is below
+/// 1e-9 or no dual variable moves (at most [`SVM_PASSES`] passes, as
+/// liblinear: the weights after them are kept, as liblinear keeps them).
 fn linear_svm(data: &PolicyData, c: f64) -> Result<Policy> {
     if !(c.is_finite() && c > 0.0) {
         return Err(Error::invalid("C", "must be > 0"));
@@ -694,13 +786,24 @@ fn linear_svm(data: &PolicyData, c: f64) -> Result<Policy> {
             .collect();
         let mut alpha = vec![0.0; phis.len()];
         let mut wc = DVector::<f64>::zeros(d);
-        for _ in 0..10_000 {
+        for _ in 0..SVM_PASSES {
             let mut largest_change: f64 = 0.0;
+            let (mut pg_max, mut pg_min) = (f64::NEG_INFINITY, f64::INFINITY);
             for i in 0..phis.len() {
                 if norms[i] <= 0.0 {
                     continue;
                 }
                 let g = y[i] * wc.dot(&phis[i]) - 1.0;
+                // The projected gradient: zero where the box holds alpha.
+                let pg = if alpha[i] <= 0.0 {
+                    g.min(0.0)
+                } else if alpha[i] >= c {
+                    g.max(0.0)
+                } else {
+                    g
+                };
+                pg_max = pg_max.max(pg);
+                pg_min = pg_min.min(pg);
                 let new = (alpha[i] - g / norms[i]).clamp(0.0, c);
                 let delta = new - alpha[i];
                 if delta != 0.0 {
@@ -709,7 +812,7 @@ fn linear_svm(data: &PolicyData, c: f64) -> Result<Policy> {
                     largest_change = largest_change.max(delta.abs());
                 }
             }
-            if largest_change < 1e-12 {
+            if largest_change < 1e-12 || pg_max - pg_min < 1e-9 {
                 break;
             }
         }

@@ -63,6 +63,20 @@ pub const COARSE: usize = 8;
 /// The most centre-line points after resampling.
 pub const MAX_ROAD_POINTS: usize = 4000;
 
+/// The longest road (m): a lap at the default 0.25 m a step is at most
+/// 4 000 steps, so a drive, a roll-out, a DAgger iteration and a CBA lap
+/// are bounded by it (the sample track is 173 m; the road canvas shows
+/// about 100 m).
+pub const MAX_ROAD_LENGTH: f64 = 1000.0;
+
+/// The widest road (m): wider than the canvas shows, the vehicle cannot
+/// leave it.
+pub const MAX_ROAD_WIDTH: f64 = 100.0;
+
+/// The most points a drawn centre line may have (a drag records one a
+/// frame: 10 000 is minutes of drawing).
+pub const MAX_DRAWN_POINTS: usize = 10_000;
+
 impl Road {
     /// Validates and resamples: at least two distinct finite points, a
     /// width above 0, a centre line that does not cross itself.
@@ -70,10 +84,19 @@ impl Road {
         if centre.iter().flatten().any(|v| !v.is_finite()) {
             return Err(Error::invalid("road", "a centre-line point is not finite"));
         }
-        if !(width.is_finite() && width > 0.0) {
+        if centre.len() > MAX_DRAWN_POINTS {
             return Err(Error::invalid(
                 "road",
-                format!("width must be > 0, got {width}"),
+                format!(
+                    "{} centre-line points; a road may have at most {MAX_DRAWN_POINTS}",
+                    centre.len()
+                ),
+            ));
+        }
+        if !(width.is_finite() && width > 0.0 && width <= MAX_ROAD_WIDTH) {
+            return Err(Error::invalid(
+                "road",
+                format!("width must be in (0, {MAX_ROAD_WIDTH}] m, got {width}"),
             ));
         }
         // Duplicates (a pen resting) carry no direction.
@@ -104,6 +127,12 @@ impl Road {
         let length = cumulative.last().copied().unwrap_or(0.0);
         if !(length.is_finite() && length > 0.0) {
             return Err(Error::invalid("road", "the centre line has no length"));
+        }
+        if length > MAX_ROAD_LENGTH {
+            return Err(Error::invalid(
+                "road",
+                format!("the centre line is {length:.4e} m long; a road may be at most {MAX_ROAD_LENGTH} m"),
+            ));
         }
         // Spacing: a tenth of the width, at most MAX_ROAD_POINTS points.
         let count = ((length / (0.1 * width)).ceil() as usize).clamp(8, MAX_ROAD_POINTS);

@@ -682,3 +682,116 @@ fn the_projection_equals_a_brute_force_scan() {
     }
     assert_eq!(checked, 2400);
 }
+
+/// The first hang of issue 27: a CBA lap whose learner is never confident
+/// (threshold 1, a linear SVM on two teacher pairs) asks at every step.
+/// Every request is answered and recorded, but the refits follow the
+/// growth rule: from 2 pairs, one per request up to 20 pairs
+/// (`1 ≥ 0.05·n` for n < 20), then one per 5 % growth — at most
+/// `18 + ln(N/20)/ln(1.05) + 1` for N pairs at the lap's end.
+#[test]
+fn a_never_confident_cba_lap_asks_every_step_and_refits_geometrically() {
+    let task = Task::default();
+    let teacher = PolicyData::new(
+        vec![vec![0.0, 1.0, 0.0], vec![2.9552e-10, 0.7648, 0.01]],
+        vec![0.0, 0.0998],
+    )
+    .unwrap();
+    let run = confidence_based_autonomy(
+        &task,
+        &Learner::LinearSvm { c: 1.0 },
+        &teacher,
+        1.0,
+        1,
+        0,
+        |pose| task.expert_action(pose),
+    )
+    .unwrap();
+    let lap = &run.laps[0];
+    let steps = lap.requests;
+    assert!(steps > 0 && steps <= task.lap_steps(), "{lap:?}");
+    assert_eq!(run.data.len(), 2 + steps);
+    let n = run.data.len() as f64;
+    let bound = 18.0 + (n / 20.0).ln() / 1.05f64.ln() + 1.0;
+    println!(
+        "{} requests, {} refits (bound {bound:.0})",
+        steps, lap.refits
+    );
+    assert!((lap.refits as f64) <= bound, "{lap:?}");
+    assert!(lap.refits >= 18, "{lap:?}");
+}
+
+/// The second hang: a straight road 1.4·10⁹ m long would be a lap of
+/// 5.6·10⁹ steps; roads are at most `MAX_ROAD_LENGTH` and
+/// `MAX_ROAD_WIDTH`, so a lap is at most `MAX_ROAD_LENGTH / (v·dt)` steps.
+#[test]
+fn roads_are_bounded_so_laps_are() {
+    use lfd_core::policy::road::{MAX_DRAWN_POINTS, MAX_ROAD_LENGTH, MAX_ROAD_WIDTH};
+    let e = Road::new(&[[0.0, 0.0], [1e9, 1e9]], 4.0, false)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("at most 1000 m"), "{e}");
+    assert!(Road::new(&[[0.0, 0.0], [MAX_ROAD_LENGTH, 0.0]], 4.0, false).is_ok());
+    assert!(Road::new(&[[0.0, 0.0], [MAX_ROAD_LENGTH + 1.0, 0.0]], 4.0, false).is_err());
+    assert!(Road::new(&[[0.0, 0.0], [10.0, 0.0]], MAX_ROAD_WIDTH * 2.0, false).is_err());
+    let many: Vec<[f64; 2]> = (0..=MAX_DRAWN_POINTS)
+        .map(|i| [i as f64 * 0.01, 0.0])
+        .collect();
+    assert!(Road::new(&many, 4.0, false).is_err());
+    let task = Task {
+        road: Road::new(&[[0.0, 0.0], [MAX_ROAD_LENGTH, 0.0]], 4.0, false).unwrap(),
+        ..Task::default()
+    };
+    assert_eq!(task.lap_steps(), 4000);
+}
+
+/// A fit whose work estimate is over `MAX_FIT_WORK` is refused with what to
+/// lower; the estimate is the learner's loop count (GPR: `m³/3 + m²(d+1)`).
+#[test]
+fn a_fit_beyond_the_work_bound_is_refused_with_what_to_lower() {
+    use lfd_core::policy::learn::MAX_FIT_WORK;
+    let data = linear_data(3000, 0.1);
+    let gpr = Learner::Gpr {
+        length_scale: 1.0,
+        noise: 0.01,
+        max_points: 3000,
+    };
+    let m = 3000.0f64;
+    assert_eq!(gpr.fit_work(&data), m * m * m / 3.0 + m * m * 4.0);
+    let e = gpr.fit(&data, 0).unwrap_err().to_string();
+    assert!(e.contains("lower max_points"), "{e}");
+    let mlp = Learner::Mlp {
+        hidden: vec![256, 256],
+        epochs: 100_000,
+        rate: 0.01,
+        batch: 32,
+    };
+    assert!(mlp.fit_work(&data) > MAX_FIT_WORK);
+    assert!(mlp
+        .fit(&data, 0)
+        .unwrap_err()
+        .to_string()
+        .contains("epochs"));
+    // The defaults on a lap's worth of pairs are well inside.
+    let lap = linear_data(700, 0.1);
+    for learner in Learner::all() {
+        assert!(learner.fit_work(&lap) < 0.2 * MAX_FIT_WORK, "{learner:?}");
+    }
+}
+
+/// Non-finite weights never come back as a policy: targets of 1e300 make
+/// the normal equations overflow, and the fit says where.
+#[test]
+fn a_fit_with_non_finite_parameters_is_an_error() {
+    let data = PolicyData::new(
+        vec![
+            vec![1e300, 0.0, 0.0],
+            vec![-1e300, 1.0, 0.0],
+            vec![0.0, 0.0, 1e300],
+        ],
+        vec![1e300, -1e300, 1e300],
+    )
+    .unwrap();
+    let e = Learner::LeastSquares.fit(&data, 0).unwrap_err().to_string();
+    assert!(e.contains("non-finite") || e.contains("singular"), "{e}");
+}
