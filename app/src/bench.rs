@@ -83,9 +83,18 @@ pub fn policy_json(runs: usize) -> String {
         times[times.len() / 2]
     };
     let mut fits = serde_json::Map::new();
+    // Nanoseconds per unit of the fit-work estimate (what MAX_FIT_WORK
+    // bounds): the estimate's calibration on this machine.
+    let mut ns_per_work = serde_json::Map::new();
     for learner in Learner::all() {
         let ms = median_ms(&mut || drop(Driver::new(&learner, &pairs, &task, 0)));
         fits.insert(learner.label().to_owned(), ms.into());
+        let work = if learner.is_classifier() {
+            learner.fit_work(&task.discretised(&pairs))
+        } else {
+            learner.fit_work(&pairs)
+        };
+        ns_per_work.insert(learner.label().to_owned(), (ms * 1e6 / work).into());
     }
     let mut dagger = serde_json::Map::new();
     for learner in [Learner::Gmr { k: 4 }, Learner::Lwr { bandwidth: 0.5 }] {
@@ -117,6 +126,7 @@ pub fn policy_json(runs: usize) -> String {
         "pairs": pairs.len(),
         "runs": runs,
         "bc_fit_ms": fits,
+        "bc_fit_ns_per_work": ns_per_work,
         "dagger_iter_ms": dagger,
     })
     .to_string()

@@ -41,8 +41,42 @@ pub const CHARACTER_STROKES: usize = 50;
 pub const WRITTEN: usize = 20;
 pub const CHARACTER_SPEED: RangeInclusive<f64> = 0.1..=10.0;
 pub const CHARACTER_SIZE: RangeInclusive<f64> = 0.2..=5.0;
-/// Canvas zoom (screen points per world unit; zooming clamps to 1e-4…1e4).
+/// Canvas zoom (screen points per world unit) a session may hold; what
+/// the UI sets is within [`UI_ZOOM`], inside it even after rounding to f32.
 pub const ZOOM: RangeInclusive<f64> = 1e-6..=1e6;
+pub const UI_ZOOM: RangeInclusive<f64> = 1e-4..=1e4;
+
+/// A zoom the UI computed, as the camera stores it: within [`UI_ZOOM`]
+/// (1 when not a number).
+pub fn clamp_zoom(zoom: f64) -> f32 {
+    if zoom.is_finite() {
+        zoom.clamp(*UI_ZOOM.start(), *UI_ZOOM.end()) as f32
+    } else {
+        1.0
+    }
+}
+
+/// A camera centre the UI computed: within ±[`COORDINATE`] (0 when not a
+/// number).
+pub fn clamp_coordinate(v: f32) -> f32 {
+    if v.is_finite() {
+        let far = COORDINATE as f32;
+        v.clamp(-far, far)
+    } else {
+        0.0
+    }
+}
+
+/// Policies: the road (core's bounds: at most 1 000 m long, 100 m wide,
+/// 10 000 drawn points) makes a lap at most 4 000 steps, so a drive, a
+/// roll-out, a DAgger iteration and a CBA lap are; the pairs (the
+/// teacher's and the labelled together) are at most 10 000 — 15 laps of
+/// the sample track — because every step of a lap asks the learner, and
+/// LWR weighs every pair (4 000 steps × 10 000 pairs ≈ 0.3 s natively,
+/// measured by `lfd-studio bench-policy`); one fit is bounded by core's
+/// work estimate (`lfd_core::policy::learn::MAX_FIT_WORK`, ~0.5 s).
+pub const ROAD_LENGTH: f64 = lfd_core::policy::road::MAX_ROAD_LENGTH;
+pub const POLICY_PAIRS: usize = 10_000;
 /// The most bytes a session from a shared link may inflate to.
 pub const SESSION_BYTES: usize = 64 * 1024 * 1024;
 /// The largest coordinate magnitude (world units, camera centres, handles):

@@ -219,6 +219,7 @@ mod native {
             lfd_studio::fuzz::SLOW_CASE_S,
             report.failures.len()
         );
+        println!("  case mix: {}", report.mix());
         for slow in report.slow.iter().take(50) {
             println!("  slow: {slow}");
         }

@@ -59,10 +59,10 @@ pub fn camera_to_fit(demos: &[Demonstration], size: Vec2) -> Camera {
     let zoom = (f64::from(size.x) / extent[0]).min(f64::from(size.y) / extent[1]) * 0.8;
     Camera {
         center: [
-            ((lo[0] + hi[0]) / 2.0) as f32,
-            ((lo[1] + hi[1]) / 2.0) as f32,
+            crate::limits::clamp_coordinate(((lo[0] + hi[0]) / 2.0) as f32),
+            crate::limits::clamp_coordinate(((lo[1] + hi[1]) / 2.0) as f32),
         ],
-        zoom: zoom.clamp(1e-6, 1e6) as f32,
+        zoom: crate::limits::clamp_zoom(zoom),
     }
 }
 

@@ -680,7 +680,17 @@ impl Session {
             ("policies.teacher", &pol.teacher),
             ("policies.aggregated", &pol.aggregated),
         ] {
-            if !data.is_empty() {
+            if data.is_empty() {
+                // No pairs: nothing else either (a pair pushed later would
+                // pair with a stray state or weight).
+                let weights = data.weights.as_ref().map_or(0, Vec::len);
+                if !data.states.is_empty() || weights > 0 {
+                    return Err(bad(format!(
+                        "{name}: {} states and {weights} weights but no actions",
+                        data.states.len()
+                    )));
+                }
+            } else {
                 data.check()
                     .map_err(|e| AppError::Session(format!("{name}: {e}")))?;
                 if data.dim() != lfd_core::policy::OBSERVATION_DIM {
@@ -692,11 +702,21 @@ impl Session {
                 }
             }
         }
+        let pairs = pol.teacher.len() + pol.aggregated.len();
+        if pairs > lim::POLICY_PAIRS {
+            return Err(bad(format!(
+                "policies: {pairs} state–action pairs, more than a session may hold ({})",
+                lim::POLICY_PAIRS
+            )));
+        }
+        if let lfd_core::policy::BetaSchedule::Decay { p } = pol.beta {
+            check_f64("policies.beta.p", p, &(0.0..=1.0))?;
+        }
         for (name, poses) in [
             ("policies.teacher_poses", &pol.teacher_poses),
             ("policies.aggregated_poses", &pol.aggregated_poses),
         ] {
-            if poses.len() > lfd_core::policy::learn::MAX_PAIRS {
+            if poses.len() > lim::POLICY_PAIRS {
                 return Err(bad(format!("{name}: too many")));
             }
             if poses

@@ -242,11 +242,13 @@ fn handle_pointer(
             if let Some(p) = hover {
                 let anchor = transform.to_world(p);
                 let cam = &mut studio.ui.view.camera;
-                cam.zoom = (cam.zoom * factor).clamp(1e-4, 1e4);
+                cam.zoom = crate::limits::clamp_zoom(f64::from(cam.zoom * factor));
                 // Keep the world point under the pointer in place.
                 let c = transform.rect.center();
-                cam.center[0] = anchor[0] as f32 - (p.x - c.x) / cam.zoom;
-                cam.center[1] = anchor[1] as f32 - (p.y - c.y) / cam.zoom;
+                cam.center[0] =
+                    crate::limits::clamp_coordinate(anchor[0] as f32 - (p.x - c.x) / cam.zoom);
+                cam.center[1] =
+                    crate::limits::clamp_coordinate(anchor[1] as f32 - (p.y - c.y) / cam.zoom);
             }
         }
     }
@@ -254,9 +256,8 @@ fn handle_pointer(
     if response.dragged_by(PointerButton::Secondary) || response.dragged_by(PointerButton::Middle) {
         let d = response.drag_delta();
         let cam = &mut studio.ui.view.camera;
-        let far = crate::limits::COORDINATE as f32;
-        cam.center[0] = (cam.center[0] - d.x / cam.zoom).clamp(-far, far);
-        cam.center[1] = (cam.center[1] - d.y / cam.zoom).clamp(-far, far);
+        cam.center[0] = crate::limits::clamp_coordinate(cam.center[0] - d.x / cam.zoom);
+        cam.center[1] = crate::limits::clamp_coordinate(cam.center[1] - d.y / cam.zoom);
     }
     if matches!(view, View::Model | View::Keyframes)
         && model_handles(ui, studio, response, transform, view)

@@ -201,6 +201,20 @@ pub fn fitted(studio: &mut Studio) -> Option<&Driver> {
         .and_then(|(_, f)| f.as_ref().ok())
 }
 
+/// The fitted learner, or a notice saying why there is none (no pairs
+/// yet: `no_pairs`; else the fit's error).
+fn fitted_or_notice(studio: &mut Studio, no_pairs: &str) -> Option<Driver> {
+    if let Some(driver) = fitted(studio) {
+        return Some(driver.clone());
+    }
+    let why = match &studio.ui.policies.fitted {
+        Some((_, Err(e))) => format!("the learner cannot be fitted: {e}"),
+        _ => no_pairs.to_owned(),
+    };
+    studio.ui.notice = Some(Notice::error(why));
+    None
+}
+
 /// The fitted learner to save with the session, when it is the fit of
 /// what the document holds.
 pub fn saved_policy(studio: &Studio) -> Option<SavedPolicy> {
@@ -225,11 +239,27 @@ pub fn restore_policy(studio: &mut Studio, saved: Option<SavedPolicy>) {
         .map(|s| (fit_key(policies), Ok(s.driver)));
 }
 
+/// Whether `adding` more pairs keep the session within
+/// [`crate::limits::POLICY_PAIRS`] (an action that may add a lap of them
+/// asks before it starts); else the notice says what to clear.
+fn room_for(studio: &mut Studio, adding: usize) -> bool {
+    let policies = &studio.doc.content().policies;
+    let pairs = policies.teacher.len() + policies.aggregated.len();
+    let limit = crate::limits::POLICY_PAIRS;
+    if pairs + adding <= limit {
+        return true;
+    }
+    studio.ui.notice = Some(Notice::error(format!(
+        "{pairs} state–action pairs: this adds up to {adding} more, beyond the {limit} a session holds — clear the labelled pairs first"
+    )));
+    false
+}
+
 /// Rolls the learner out alone for a lap and records the measures.
 pub fn roll_out(studio: &mut Studio, method: &'static str) {
     let task = studio.doc.content().policies.task();
-    let Some(driver) = fitted(studio).cloned() else {
-        studio.ui.notice = Some(Notice::error("demonstrate first: the learner has no pairs"));
+    let Some(driver) = fitted_or_notice(studio, "demonstrate first: the learner has no pairs")
+    else {
         return;
     };
     record_lap(studio, method, &|_, x| {
@@ -241,6 +271,9 @@ pub fn roll_out(studio: &mut Studio, method: &'static str) {
 /// The scripted expert drives a lap (its pairs become teacher data).
 pub fn expert_lap(studio: &mut Studio) {
     let task = studio.doc.content().policies.task();
+    if !room_for(studio, task.lap_steps()) {
+        return;
+    }
     let drive = task.drive(task.start(0.0), task.lap_steps(), |_, pose, _| {
         (task.expert_action(pose), Who::Expert, 1.0)
     });
@@ -260,10 +293,13 @@ pub fn expert_lap(studio: &mut Studio) {
 pub fn dagger_step(studio: &mut Studio) {
     let policies = studio.doc.content().policies.clone();
     let task = policies.task();
-    let Some(current) = fitted(studio).cloned() else {
-        studio.ui.notice = Some(Notice::error(
-            "demonstrate first: DAgger starts from the teacher's pairs",
-        ));
+    if !room_for(studio, task.lap_steps()) {
+        return;
+    }
+    let Some(current) = fitted_or_notice(
+        studio,
+        "demonstrate first: DAgger starts from the teacher's pairs",
+    ) else {
         return;
     };
     let iteration = studio
@@ -322,6 +358,9 @@ pub fn dagger_step(studio: &mut Studio) {
 pub fn cba_lap(studio: &mut Studio) {
     let policies = studio.doc.content().policies.clone();
     let task = policies.task();
+    if !room_for(studio, task.lap_steps()) {
+        return;
+    }
     let data = policies.training_data();
     if data.is_empty() {
         studio.ui.notice = Some(Notice::error(
@@ -351,6 +390,9 @@ pub fn cba_lap(studio: &mut Studio) {
                 }
                 c.policies.aggregated_poses.extend(&run.poses);
             });
+            // CBA's last refit is on all of the data: the cache's fit.
+            let key = fit_key(&studio.doc.content().policies);
+            studio.ui.policies.fitted = Some((key, Ok(run.driver)));
             studio.ui.notice = Some(Notice::info(format!(
                 "CBA: the learner asked {requests} times this lap"
             )));
@@ -546,10 +588,16 @@ pub fn action(studio: &mut Studio, name: &str) -> Result<(), String> {
 
 /// Starts a CBA lap with the user teaching.
 pub fn start_cba_with_user(studio: &mut Studio) {
-    if fitted(studio).is_none() {
-        studio.ui.notice = Some(Notice::error(
-            "demonstrate first: CBA starts from the teacher's pairs",
-        ));
+    let lap = studio.doc.content().policies.task().lap_steps();
+    if !room_for(studio, lap) {
+        return;
+    }
+    if fitted_or_notice(
+        studio,
+        "demonstrate first: CBA starts from the teacher's pairs",
+    )
+    .is_none()
+    {
         return;
     }
     let task = studio.doc.content().policies.task();
@@ -615,6 +663,13 @@ pub fn start_labelling(studio: &mut Studio) {
     };
     // Every third state, at most 150: a person labels them in seconds.
     let picked: Vec<usize> = (0..drive.poses.len()).step_by(3).take(150).collect();
+    let adding = picked.len();
+    if !room_for(studio, adding) {
+        return;
+    }
+    let Some((drive, _)) = &studio.ui.policies.rollout else {
+        return;
+    };
     studio.ui.policies.labelling = Some(Labelling {
         poses: picked.iter().map(|&i| drive.poses[i]).collect(),
         states: picked.iter().map(|&i| drive.states[i].clone()).collect(),
@@ -646,6 +701,9 @@ pub fn finish_labelling(studio: &mut Studio) {
 /// Starts the person driving from the road's start.
 pub fn start_driving(studio: &mut Studio) {
     let task = studio.doc.content().policies.task();
+    if !room_for(studio, task.lap_steps()) {
+        return;
+    }
     studio.ui.policies.driving = Some(Driving {
         pose: Some(task.start(0.0)),
         ..Driving::default()

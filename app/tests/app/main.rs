@@ -4,6 +4,7 @@
 //! `cargo test -p lfd-studio --test app -- snapshots::` runs one module.
 
 mod arm;
+mod bounds;
 mod canvas_layers;
 mod characters;
 mod ds_views;

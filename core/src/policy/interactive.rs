@@ -517,10 +517,10 @@ pub struct CbaRun {
 pub const CBA_REFIT_GROWTH: f64 = 0.05;
 
 /// The most fit work (see [`Learner::fit_work`]) one CBA lap's refits may
-/// take together: four of the largest fits. Past it the lap goes on with
+/// take together: two of the largest fits (a second natively). Past it the lap goes on with
 /// the last policy, still asking and recording demonstrations (the studio
 /// refits on all of them after the lap).
-pub const CBA_LAP_FIT_WORK: f64 = 4.0 * super::learn::MAX_FIT_WORK;
+pub const CBA_LAP_FIT_WORK: f64 = 2.0 * super::learn::MAX_FIT_WORK;
 
 /// Confidence-based autonomy: the learner drives while its confidence is
 /// at least `threshold`; below it, it stops and asks — the teacher's action
@@ -738,7 +738,7 @@ pub const FORWARD_MODEL_PAIRS: usize = 1000;
 
 /// The most starts [`ForwardModel::error_by_horizon`] averages over (every
 /// fifth state, or evenly spaced when there are more).
-pub const FORWARD_MODEL_STARTS: usize = 50;
+pub const FORWARD_MODEL_STARTS: usize = 100;
 
 impl ForwardModel {
     /// From a drive's consecutive states and actions (the first

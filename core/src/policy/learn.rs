@@ -325,12 +325,11 @@ fn augmented(x: &[f64]) -> DVector<f64> {
     DVector::from_iterator(x.len() + 1, std::iter::once(1.0).chain(x.iter().copied()))
 }
 
-/// The most work one fit may take, in the units of
-/// [`Learner::fit_work`] (about one floating-point operation each): ~0.3 s
-/// natively (`lfd-studio bench` prints the measured rate). A fit beyond it
-/// is refused with what to lower, so no learner's loop on user data runs
-/// for long (the studio fits on every DAgger and CBA step).
-pub const MAX_FIT_WORK: f64 = 3e8;
+/// The most work one fit may take, in the units of [`Learner::fit_work`]
+/// (about a nanosecond each natively): half a second at worst. A fit
+/// beyond it is refused with what to lower, so no learner's loop on user
+/// data runs for long (the studio fits on every DAgger and CBA step).
+pub const MAX_FIT_WORK: f64 = 5e8;
 
 /// Dual coordinate descent's most passes over the data (liblinear's
 /// default `max_iter`).
@@ -343,9 +342,12 @@ const GMR_ITERATIONS: f64 = 100.0;
 const LOGISTIC_ITERATIONS: usize = 100;
 
 impl Learner {
-    /// An upper estimate of the work (≈ floating-point operations) of
-    /// fitting on `data`: what [`MAX_FIT_WORK`] bounds. Each term is the
-    /// learner's loop count times the cost of its body.
+    /// An upper estimate of the work of fitting on `data`, what
+    /// [`MAX_FIT_WORK`] bounds: each learner's worst-case loop count times
+    /// the operations of its body, times the nanoseconds such an operation
+    /// took natively where that is not ~1 (measured on 5 000 pairs of the
+    /// sample road: `lfd-studio bench-policy` prints `bc_fit_ns_per_work`,
+    /// which is ≤ 1 for the loops that stop early).
     pub fn fit_work(&self, data: &PolicyData) -> f64 {
         let n = data.len() as f64;
         let d1 = (data.dim() + 1) as f64;
@@ -359,27 +361,32 @@ impl Learner {
                 .max(2.0)
         };
         match self {
-            Self::LeastSquares | Self::WeightedLeastSquares => n * d1 * d1,
-            Self::L1 => 51.0 * n * d1 * d1,
-            Self::Lwr { .. } => n * d1,
+            // The normal equations: an outer product a pair (allocated: 8 ns
+            // an operation).
+            Self::LeastSquares | Self::WeightedLeastSquares => 8.0 * n * d1 * d1,
+            Self::L1 => 12.5 * (IRLS_ITERATIONS + 1) as f64 * n * d1 * d1,
+            // A scaled copy of every state (allocated: 100 ns a number).
+            Self::Lwr { .. } => 100.0 * n * d1,
             Self::Gmr { k } => GMR_ITERATIONS * n * *k as f64 * d1 * d1,
+            // The kernel matrix's Cholesky factorisation (4 operations a ns).
             Self::Gpr { max_points, .. } => {
                 let m = n.min(*max_points as f64);
-                m * m * m / 3.0 + m * m * d1
+                0.25 * (m * m * m / 3.0 + m * m * d1)
             }
             Self::Mlp { hidden, epochs, .. } => {
                 let mut widths = vec![data.dim()];
                 widths.extend(hidden);
                 widths.push(1);
                 let weights: f64 = widths.windows(2).map(|w| (w[0] * w[1] + w[1]) as f64).sum();
-                // Forward, backward and the Adam update: ~3 passes a weight.
-                ENSEMBLE as f64 * *epochs as f64 * n * weights * 3.0
+                // Forward, backward and the Adam update: ~3 passes a weight
+                // (2 ns each).
+                2.0 * ENSEMBLE as f64 * *epochs as f64 * n * weights * 3.0
             }
             Self::Logistic { .. } => {
                 let p = classes() * d1;
                 LOGISTIC_ITERATIONS as f64 * n * p * p
             }
-            Self::LinearSvm { .. } => SVM_PASSES as f64 * classes() * n * d1,
+            Self::LinearSvm { .. } => 2.0 * SVM_PASSES as f64 * classes() * n * d1,
         }
     }
 

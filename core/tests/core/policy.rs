@@ -746,7 +746,8 @@ fn roads_are_bounded_so_laps_are() {
 }
 
 /// A fit whose work estimate is over `MAX_FIT_WORK` is refused with what to
-/// lower; the estimate is the learner's loop count (GPR: `m³/3 + m²(d+1)`).
+/// lower; the estimate is the learner's loop count times the nanoseconds
+/// an operation takes (GPR: `(m³/3 + m²(d+1)) / 4`).
 #[test]
 fn a_fit_beyond_the_work_bound_is_refused_with_what_to_lower() {
     use lfd_core::policy::learn::MAX_FIT_WORK;
@@ -757,7 +758,7 @@ fn a_fit_beyond_the_work_bound_is_refused_with_what_to_lower() {
         max_points: 3000,
     };
     let m = 3000.0f64;
-    assert_eq!(gpr.fit_work(&data), m * m * m / 3.0 + m * m * 4.0);
+    assert_eq!(gpr.fit_work(&data), 0.25 * (m * m * m / 3.0 + m * m * 4.0));
     let e = gpr.fit(&data, 0).unwrap_err().to_string();
     assert!(e.contains("lower max_points"), "{e}");
     let mlp = Learner::Mlp {

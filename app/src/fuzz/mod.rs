@@ -1,10 +1,14 @@
 //! A seeded mutation fuzzer over everything that enters the studio from
-//! outside: session JSON (structured mutations of the sample — extreme
-//! numbers, wrong types, missing and unknown keys, resized arrays — and raw
-//! byte damage), CSV imports, and the whole chain a loaded session drives
-//! (fit → every model → every view drawn on a CPU-only egui context → the
-//! arm). Each case must: not panic, not hang (the supervisor's timeout), and
-//! — when it loads — save and load back equal, with finite fit outputs. How
+//! outside: session JSON (structured mutations of a mode's content — the
+//! sample's demos, the policies' road and pairs and learner, the taught
+//! character, the DS and arm settings — extreme numbers, wrong types,
+//! missing and unknown keys, resized arrays — and raw byte damage), CSV
+//! imports, the whole chain a loaded session drives (fit → every model →
+//! every view drawn on a CPU-only egui context → the arm), and each mode's
+//! actions ([`modes`]: buttons by name, pointer gestures as input events).
+//! Each case must: not panic, not hang (the supervisor's timeout), and —
+//! when it loads, and after every action — save and load back equal, with
+//! finite fit outputs. How
 //! long a case takes is measured, not asserted: cases slower than
 //! [`SLOW_CASE_S`] are listed in the report (`lfd-studio fuzz` prints them,
 //! and fails on them only when given `--case-budget-s`), since a test on a
@@ -23,6 +27,9 @@ use crate::session::Session;
 use crate::studio::Studio;
 use crate::views::VIEWS;
 
+pub mod modes;
+pub use modes::{Mode, MODES};
+
 /// A case slower than this is listed as slow (the bound on user-driven
 /// work that the release long run measures against).
 pub const SLOW_CASE_S: f64 = 1.0;
@@ -36,12 +43,42 @@ pub struct Report {
     /// Of those, how many drove the whole chain (fit, models, views, arm).
     pub chained: usize,
     pub csv_imported: usize,
+    /// Per mode (in [`MODES`] order): cases, sessions loaded, actions run.
+    pub modes: [ModeTally; MODES.len()],
     pub slowest_s: f64,
     /// Cases slower than [`SLOW_CASE_S`], with their seeds and seconds: a
     /// measurement (a busy machine makes any case slow), not a failure.
     pub slow: Vec<String>,
     /// Every property that failed, with the case's seed.
     pub failures: Vec<String>,
+}
+
+/// One mode's share of a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ModeTally {
+    pub cases: usize,
+    pub loaded: usize,
+    pub actions: usize,
+}
+
+impl Report {
+    /// The case mix, one line per mode.
+    pub fn mix(&self) -> String {
+        MODES
+            .iter()
+            .zip(&self.modes)
+            .map(|(m, t)| {
+                format!(
+                    "{}: {} cases, {} loaded, {} actions",
+                    m.name(),
+                    t.cases,
+                    t.loaded,
+                    t.actions
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
 }
 
 const EXTREMES: [f64; 14] = [
@@ -94,12 +131,78 @@ fn mutate_value(v: &mut Value, rng: &mut impl Rng, depth: usize) {
     }
 }
 
+/// A mutation that keeps the file's shape (numbers stay numbers, arrays
+/// arrays): what a hand edit or a slider's extreme does to a mode's
+/// content, so that most such files load and the mode's actions run on
+/// them.
+fn mutate_gently(v: &mut Value, rng: &mut impl Rng) {
+    match v {
+        Value::Object(map) if !map.is_empty() => {
+            let keys: Vec<String> = map.keys().cloned().collect();
+            let key = &keys[rng.random_range(0..keys.len())];
+            if let Some(child) = map.get_mut(key) {
+                mutate_gently(child, rng);
+            }
+        }
+        Value::Array(items) if !items.is_empty() => match rng.random_range(0..6) {
+            0 => items.truncate(rng.random_range(0..items.len())),
+            1 => {
+                let i = rng.random_range(0..items.len());
+                let copy = items[i].clone();
+                items.insert(i, copy);
+            }
+            2 => {
+                let (i, j) = (
+                    rng.random_range(0..items.len()),
+                    rng.random_range(0..items.len()),
+                );
+                items.swap(i, j);
+            }
+            _ => {
+                let i = rng.random_range(0..items.len());
+                mutate_gently(&mut items[i], rng);
+            }
+        },
+        Value::Number(n) => {
+            let x = n.as_f64().unwrap_or(0.0);
+            let y = match rng.random_range(0..6) {
+                0 => x * rng.random_range(0.0..2.0),
+                1 => x + rng.random_range(-1.0..1.0),
+                2 => -x,
+                3 => f64::from(rng.random_range(0..=20u8)),
+                4 => EXTREMES[rng.random_range(0..EXTREMES.len())],
+                _ => x * 10f64.powi(rng.random_range(-6..=6)),
+            };
+            // Integers stay integers where the file had one.
+            *v = if n.is_f64() {
+                serde_json::json!(y)
+            } else {
+                serde_json::json!(y.round().abs() as u64)
+            };
+        }
+        Value::Bool(b) => *b = !*b,
+        _ => {}
+    }
+}
+
 /// A mutated session file from `seed`.
 pub fn session_case(base: &Value, seed: u64) -> String {
+    mode_session_case(base, Mode::Trajectories, seed)
+}
+
+/// A mutated session file of `mode`'s base from `seed` (the mutations
+/// mostly in the mode's own content).
+fn mode_session_case(base: &Value, mode: Mode, seed: u64) -> String {
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
     let mut v = base.clone();
     for _ in 0..rng.random_range(1..4) {
-        mutate_value(&mut v, &mut rng, 0);
+        if mode == Mode::Trajectories {
+            mutate_value(&mut v, &mut rng, 0);
+        } else if rng.random_range(0..3) == 0 {
+            mutate_value(modes::target(&mut v, mode, &mut rng), &mut rng, 1);
+        } else {
+            mutate_gently(modes::target(&mut v, mode, &mut rng), &mut rng);
+        }
     }
     let mut text = v.to_string();
     if rng.random_range(0..8) == 0 {
@@ -197,7 +300,7 @@ pub enum Event {
 /// A panic is caught and reported; an abort or a hang is not (that is what
 /// [`supervise`] is for).
 pub fn run_in_process(plan: Plan, faults: &[Fault], mut on_event: impl FnMut(Event)) {
-    let base: Value = serde_json::from_str(&Session::sample().to_json()).unwrap_or(Value::Null);
+    let bases = modes::Bases::new();
     let csv = Session::sample().content.export_csv().unwrap_or_default();
     for case in plan.from..plan.from.saturating_add(plan.cases) {
         on_event(Event::Started(case));
@@ -215,7 +318,7 @@ pub fn run_in_process(plan: Plan, faults: &[Fault], mut on_event: impl FnMut(Eve
         let case_seed = plan.case_seed(case);
         let chain = case_seed % plan.chain_every.max(1) == 0;
         let started = crate::platform::clock();
-        let outcome = std::panic::catch_unwind(|| one_case(&base, &csv, case_seed, chain))
+        let outcome = std::panic::catch_unwind(|| one_case(&bases, &csv, case_seed, chain))
             .unwrap_or_else(|_| Err("panicked".into()));
         on_event(Event::Finished {
             case,
@@ -243,6 +346,10 @@ impl Report {
                 self.loaded += usize::from(result.loaded);
                 self.chained += usize::from(result.chained);
                 self.csv_imported += usize::from(result.csv_imported);
+                let tally = &mut self.modes[result.mode.index()];
+                tally.cases += 1;
+                tally.loaded += usize::from(result.loaded);
+                tally.actions += result.actions;
             }
             Err(failure) => self
                 .failures
@@ -275,10 +382,12 @@ pub fn serve_child(plan: Plan, faults: &[Fault]) {
                 seconds,
                 outcome: Ok(r),
             } => format!(
-                "ok {case} {seconds} {} {} {}",
+                "ok {case} {seconds} {} {} {} {} {}",
                 u8::from(r.loaded),
                 u8::from(r.chained),
-                u8::from(r.csv_imported)
+                u8::from(r.csv_imported),
+                r.mode.index(),
+                r.actions
             ),
             Event::Finished {
                 case,
@@ -302,11 +411,15 @@ fn parse_child_line(line: &str) -> Option<Event> {
     let rest = words.next().unwrap_or_default();
     let outcome = match kind {
         "ok" => {
-            let flag = |i: usize| rest.split(' ').nth(i) == Some("1");
+            let word = |i: usize| rest.split(' ').nth(i);
+            let flag = |i: usize| word(i) == Some("1");
+            let number = |i: usize| word(i).and_then(|w| w.parse::<usize>().ok()).unwrap_or(0);
             Ok(CaseResult {
                 loaded: flag(0),
                 chained: flag(1),
                 csv_imported: flag(2),
+                mode: MODES[number(3).min(MODES.len() - 1)],
+                actions: number(4),
             })
         }
         _ => Err(rest.to_owned()),
@@ -455,31 +568,53 @@ pub struct CaseResult {
     pub loaded: bool,
     pub chained: bool,
     pub csv_imported: bool,
+    pub mode: Mode,
+    /// The mode's actions run after loading.
+    pub actions: usize,
 }
 
-fn one_case(base: &Value, csv: &str, seed: u64, chain: bool) -> Result<CaseResult, String> {
-    let text = session_case(base, seed);
-    let mut studio = Studio::new(Session::sample());
-    let csv_imported = studio.import_csv_text("fuzz.csv", &csv_case(csv, seed));
-    let Ok(session) = Session::from_json(&text) else {
-        return Ok(CaseResult {
-            loaded: false,
-            chained: false,
-            csv_imported,
-        });
+fn one_case(bases: &modes::Bases, csv: &str, seed: u64, chain: bool) -> Result<CaseResult, String> {
+    let mode = Mode::of_case(seed);
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed ^ 0x6d6f_6465);
+    let base = bases.base(mode, &mut rng);
+    let text = mode_session_case(&base, mode, seed);
+    let mut result = CaseResult {
+        loaded: false,
+        chained: false,
+        csv_imported: false,
+        mode,
+        actions: 0,
     };
+    if mode == Mode::Trajectories {
+        let mut studio = Studio::new(Session::sample());
+        result.csv_imported = studio.import_csv_text("fuzz.csv", &csv_case(csv, seed));
+    }
+    let Ok(session) = Session::from_json(&text) else {
+        return Ok(result);
+    };
+    result.loaded = true;
     // Save → load: the same session.
     let again = Session::from_json(&session.to_json())
         .map_err(|e| format!("a loaded session does not load back: {e}"))?;
     if again != session {
         return Err("save → load changed the session".into());
     }
+    if mode != Mode::Trajectories {
+        // The mode's actions, each followed by save → open.
+        let mut studio = Studio::new(session);
+        studio.ui.show_hud = false;
+        let ctx = egui::Context::default();
+        let mut done = Vec::new();
+        for _ in 0..rng.random_range(1..5) {
+            done.push(modes::act(&ctx, &mut studio, mode, &mut rng));
+            result.actions += 1;
+            modes::saves_and_opens_equal(&studio)
+                .map_err(|e| format!("{} after {}: {e}", mode.name(), done.join(", ")))?;
+        }
+        return Ok(result);
+    }
     if !chain {
-        return Ok(CaseResult {
-            loaded: true,
-            chained: false,
-            csv_imported,
-        });
+        return Ok(result);
     }
     // The whole chain: every view drawn (CPU only), the arm run.
     let mut studio = Studio::new(session);
@@ -499,9 +634,6 @@ fn one_case(base: &Value, csv: &str, seed: u64, chain: bool) -> Result<CaseResul
             return Err("the fit returned non-finite numbers as Ok".into());
         }
     }
-    Ok(CaseResult {
-        loaded: true,
-        chained: true,
-        csv_imported,
-    })
+    result.chained = true;
+    Ok(result)
 }
