@@ -31,12 +31,16 @@ impl Transform {
         )
     }
 
+    /// The world point under screen point `p`, within ±`COORDINATE` (a
+    /// pointer far off a zoomed-out canvas must not give a handle, an
+    /// attractor or a stroke a position no session may hold).
     pub fn to_world(&self, p: Pos2) -> [f64; 2] {
         let c = self.rect.center();
         [
-            f64::from((p.x - c.x) / self.camera.zoom + self.camera.center[0]),
-            f64::from((p.y - c.y) / self.camera.zoom + self.camera.center[1]),
+            crate::limits::clamp_coordinate((p.x - c.x) / self.camera.zoom + self.camera.center[0]),
+            crate::limits::clamp_coordinate((p.y - c.y) / self.camera.zoom + self.camera.center[1]),
         ]
+        .map(f64::from)
     }
 }
 

@@ -1462,6 +1462,12 @@ pub struct Rollout {
 /// The most steps a rollout may take.
 pub const MAX_ROLLOUT_STEPS: usize = 200_000;
 
+/// RK4 evaluations a rollout may spend per output step on average: the
+/// adaptive sub-steps (up to 4096 each) of a field stiff everywhere would
+/// otherwise cost `4096 × 3` evaluations a step; past this the rollout is
+/// an error ("too stiff"), not a frozen page.
+pub const RK4_PER_STEP: usize = 64;
+
 impl Rollout {
     /// Integrates from `start`; `perturb(step, x)` may move the state (a
     /// push mid-rollout).
@@ -1499,6 +1505,8 @@ impl Rollout {
         // h against two of h/2 agree to 1e-6 of the distance to the
         // attractor (a stiff field is integrated finely, not blown up).
         let mut substeps: usize = 1;
+        let budget = RK4_PER_STEP * self.max_steps.max(1);
+        let mut spent = 0usize;
         // The error is judged against the distance still to go, but never
         // finer than a millionth of where the rollout started.
         let floor = x
@@ -1509,6 +1517,13 @@ impl Rollout {
             * 1e-6;
         for step in 1..=self.max_steps {
             loop {
+                spent += 2 + substeps;
+                if spent > budget {
+                    return Err(Error::Numerical(format!(
+                        "the field is too stiff to integrate: {budget} RK4 steps were not enough for {step} of {} steps",
+                        self.max_steps
+                    )));
+                }
                 let h = self.dt / substeps as f64;
                 let whole = rk4(&x, h);
                 let halves = rk4(&rk4(&x, h / 2.0), h / 2.0);

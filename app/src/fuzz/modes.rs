@@ -456,7 +456,7 @@ fn ds_action(ctx: &egui::Context, studio: &mut Studio, rng: &mut impl Rng) -> St
             None => "attractor drag (no field)",
         },
     };
-    for _ in 0..rng.random_range(1..20) {
+    for _ in 0..rng.random_range(1..8) {
         frame(ctx, studio, view, Vec::new());
     }
     name.into()

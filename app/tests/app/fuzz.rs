@@ -1,12 +1,13 @@
 //! The mutation fuzzer (`lfd_studio::fuzz`) as CI runs it: a bounded pass of
-//! mutated session files, CSVs and the whole chain they drive, each case in a
-//! child process of the real binary (`lfd-studio fuzz-child`) under a memory
-//! limit and a hang timeout. The long run is `lfd-studio fuzz --cases
-//! 1000000` (release build).
+//! mutated session files, CSVs, the whole chain they drive and every mode's
+//! actions on its mutated content, each case in a child process of the real
+//! binary (`lfd-studio fuzz-child`) under a memory limit and a hang
+//! timeout. The long run is `lfd-studio fuzz --cases 1000000` (release
+//! build).
 
 use std::path::PathBuf;
 
-use lfd_studio::fuzz::{supervise, Fault, Isolation, Plan};
+use lfd_studio::fuzz::{supervise, Fault, Isolation, Plan, MODES};
 
 fn isolation(faults: Vec<Fault>, hang_after_s: f64) -> Isolation {
     Isolation {
@@ -19,23 +20,41 @@ fn isolation(faults: Vec<Fault>, hang_after_s: f64) -> Isolation {
 
 #[test]
 fn a_bounded_fuzz_pass_is_clean() {
-    // Debug build on 2 cores: ~4 000 cases in well under 60 s, a tenth of
-    // the loaded sessions through every view and the arm.
+    // Debug build (the core at opt-level 3): ~0.1 s a case — a mode's
+    // actions draw its view a few times — so 1 500 cases take ~2.5 min on
+    // an idle core; a third of the loaded trajectory sessions go through
+    // every view and the arm.
+    let cases = 1500;
     let plan = Plan {
         from: 0,
-        cases: 4000,
+        cases,
         seed: 2026,
-        chain_every: 10,
+        chain_every: 3,
     };
     let report = supervise(plan, &isolation(Vec::new(), 10.0));
     println!("{report:?}");
+    println!("case mix: {}", report.mix());
     assert!(report.failures.is_empty(), "{:#?}", report.failures);
-    assert_eq!(report.cases, 4000);
+    assert_eq!(report.cases, cases as usize);
+    // Every mode's content loaded and its actions ran.
+    for (mode, tally) in MODES.iter().zip(&report.modes) {
+        let actions = if *mode == lfd_studio::fuzz::Mode::Trajectories {
+            1
+        } else {
+            tally.actions
+        };
+        assert!(
+            tally.loaded > 10 && actions > 0,
+            "{}: {tally:?}",
+            mode.name()
+        );
+    }
     // The pass exercised both sides: refusals and sessions that load.
     assert!(
         report.loaded > 100 && report.loaded < report.cases,
         "{report:?}"
     );
+    assert!(report.csv_imported > 10, "{report:?}");
     assert!(report.chained > 10, "{report:?}");
 }
 
@@ -49,9 +68,11 @@ fn the_supervisor_survives_an_abort_and_a_hang() {
         seed: 7,
         chain_every: 1000,
     };
+    // Silent for 8 s is a hang: a mode's case takes up to ~2 s in a debug
+    // build on a busy machine, and must not be mistaken for one.
     let report = supervise(
         plan,
-        &isolation(vec![Fault::Abort(105), Fault::Hang(117)], 2.0),
+        &isolation(vec![Fault::Abort(105), Fault::Hang(117)], 8.0),
     );
     assert_eq!(report.cases, 30, "{report:?}");
     assert_eq!(report.failures.len(), 2, "{:#?}", report.failures);
