@@ -1,6 +1,6 @@
 //! Whether a fitted model holds only finite numbers: every fit ends with
 //! [`check_finite`], so a NaN or an infinity becomes an [`Error`] the user
-//! reads, never a model the studio draws or saves (serde_json writes a NaN
+//! reads, never a model the studio draws or saves (`serde_json` writes a NaN
 //! as `null`, which no reader accepts back).
 //!
 //! The check walks the model through its own `Serialize` impl (a

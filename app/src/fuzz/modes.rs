@@ -116,8 +116,7 @@ impl Bases {
             })
             .collect();
         let characters = Session::from_json(crate::characters::MU_SESSION)
-            .map(|s| value_of(&s))
-            .unwrap_or_else(|_| trajectories.clone());
+            .map_or_else(|_| trajectories.clone(), |s| value_of(&s));
         let mut ds = sample.clone();
         ds.view.view = View::Ds;
         let mut arm = sample;
@@ -289,12 +288,10 @@ fn policy_action(ctx: &egui::Context, studio: &mut Studio, rng: &mut impl Rng) -
     use crate::views::policies::action;
     let view = View::Policies;
     let canvas = |studio: &Studio| {
-        studio
-            .ui
-            .policies
-            .canvas_rect
-            .map(|[x0, y0, x1, y1]| Rect::from_min_max(Pos2::new(x0, y0), Pos2::new(x1, y1)))
-            .unwrap_or(Rect::from_min_size(Pos2::ZERO, SCREEN))
+        studio.ui.policies.canvas_rect.map_or(
+            Rect::from_min_size(Pos2::ZERO, SCREEN),
+            |[x0, y0, x1, y1]| Rect::from_min_max(Pos2::new(x0, y0), Pos2::new(x1, y1)),
+        )
     };
     let inside = |rect: Rect, rng: &mut dyn rand::RngCore| {
         Pos2::new(

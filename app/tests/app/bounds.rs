@@ -74,7 +74,7 @@ fn the_endless_road_is_refused_on_opening_and_its_pairs_clone_within_a_lap() {
     let fit_error = notice(&studio);
     match &studio.ui.policies.rollout {
         Some((drive, _)) => {
-            assert!(drive.poses.len() <= studio.content().policies.task().lap_steps())
+            assert!(drive.poses.len() <= studio.content().policies.task().lap_steps());
         }
         // GMR with K = 4 on 5 pairs: an error the user reads, or a lap.
         None => assert!(!fit_error.is_empty()),

@@ -385,3 +385,47 @@ fn lpv_ds_files_that_break_the_guarantee_are_refused() {
     indefinite["p"] = serde_json::json!([[1.0, 0.0, 0.0, -1.0], 2, 2]);
     assert!(serde_json::from_value::<LpvDs>(indefinite).is_err());
 }
+
+/// A pure rotation `ẋ = ω J (x − a)`: the distance to the attractor never
+/// shrinks, so a rollout runs all its steps.
+struct Spin {
+    omega: f64,
+}
+
+impl DynamicalSystem for Spin {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn attractor(&self) -> &[f64] {
+        &[0.0, 0.0]
+    }
+    fn velocity(&self, x: &[f64]) -> Vec<f64> {
+        vec![-self.omega * x[1], self.omega * x[0]]
+    }
+}
+
+/// A field stiff everywhere (ω·dt = 1000: RK4 needs thousands of sub-steps
+/// each step) is an error after `RK4_PER_STEP × max_steps` evaluations,
+/// not a rollout of 1 000 × 4 096 × 3 of them; a gentle one (ω·dt = 0.01)
+/// stays within the budget and keeps its radius to RK4's accuracy.
+#[test]
+fn a_stiff_field_is_an_error_within_the_rollouts_budget() {
+    let rollout = Rollout {
+        dt: 0.01,
+        max_steps: 1000,
+        stop_distance: 1e-3,
+        stop_speed: 0.0,
+    };
+    let e = rollout
+        .run(&Spin { omega: 1e5 }, &[1.0, 0.0], |_, _| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("too stiff"), "{e}");
+    let path = rollout
+        .run(&Spin { omega: 1.0 }, &[1.0, 0.0], |_, _| {})
+        .unwrap();
+    assert_eq!(path.len(), 1001);
+    let end = path.point(1000);
+    // The adaptive steps hold each step's error to 1e-6 of the radius.
+    assert!((end[0].hypot(end[1]) - 1.0).abs() < 1e-3, "{end:?}");
+}
