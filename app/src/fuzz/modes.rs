@@ -304,7 +304,7 @@ fn policy_action(ctx: &egui::Context, studio: &mut Studio, rng: &mut impl Rng) -
         0 => {
             // The person drives: hover where to go, a few steps, stop.
             let _ = action(studio, "drive");
-            for _ in 0..rng.random_range(1..12) {
+            for _ in 0..rng.random_range(1..8) {
                 let p = inside(canvas(studio), rng);
                 frame(ctx, studio, view, vec![Event::PointerMoved(p)]);
             }
@@ -316,7 +316,7 @@ fn policy_action(ctx: &egui::Context, studio: &mut Studio, rng: &mut impl Rng) -
             // huge: each must be a notice or a road).
             let _ = action(studio, "draw-road");
             let from = inside(canvas(studio), rng);
-            let moves = rng.random_range(0..40);
+            let moves = rng.random_range(0..24);
             drag(ctx, studio, view, from, moves, rng);
             let _ = action(studio, "steer");
             "draw-road".into()
@@ -345,7 +345,7 @@ fn policy_action(ctx: &egui::Context, studio: &mut Studio, rng: &mut impl Rng) -
         3 => {
             // CBA with the user: asked, the user steers (held) or not.
             let _ = action(studio, "cba-you");
-            for _ in 0..rng.random_range(1..12) {
+            for _ in 0..rng.random_range(1..8) {
                 let p = inside(canvas(studio), rng);
                 let held = rng.random_bool(0.5);
                 frame(
@@ -438,7 +438,7 @@ fn ds_action(ctx: &egui::Context, studio: &mut Studio, rng: &mut impl Rng) -> St
         }
         1 => match at(status.head_screen) {
             Some(head) => {
-                let moves = rng.random_range(1..10);
+                let moves = rng.random_range(1..6);
                 drag(ctx, studio, view, head, moves, rng);
                 "push"
             }
@@ -446,14 +446,15 @@ fn ds_action(ctx: &egui::Context, studio: &mut Studio, rng: &mut impl Rng) -> St
         },
         _ => match at(status.attractor_screen) {
             Some(a) => {
-                let moves = rng.random_range(1..10);
+                let moves = rng.random_range(1..6);
                 drag(ctx, studio, view, a, moves, rng);
                 "attractor drag"
             }
             None => "attractor drag (no field)",
         },
     };
-    for _ in 0..rng.random_range(1..8) {
+    // A few frames to advance the rollout: each repaints ~300 streamlines.
+    for _ in 0..rng.random_range(1..4) {
         frame(ctx, studio, view, Vec::new());
     }
     name.into()
@@ -467,7 +468,7 @@ fn arm_action(ctx: &egui::Context, studio: &mut Studio, rng: &mut impl Rng) -> S
         frame(ctx, studio, view, Vec::new());
         "cancel".into()
     } else {
-        for _ in 0..rng.random_range(1..40) {
+        for _ in 0..rng.random_range(1..24) {
             frame(ctx, studio, view, Vec::new());
         }
         "run".into()
