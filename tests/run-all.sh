@@ -95,6 +95,9 @@ export RUSTC_WORKSPACE_WRAPPER
 export CLIPPY_ARGS=""
 
 step "format" cargo fmt --all -- --check
+# ARCHITECTURE.md's "modules depend downward only", held: a circle of
+# `use crate::…` between top-level modules fails the run.
+step "module cycles" python3 "$ROOT/tests/module-cycles.py"
 # Built, then run: the step times tell compiling from testing.
 step "build (native tests)" cargo test --workspace --no-run
 step "tests (native)" cargo test --workspace --no-fail-fast

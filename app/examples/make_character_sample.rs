@@ -18,7 +18,7 @@ fn main() {
         .expect("the layout is valid");
     let mut session = Session {
         content: Content {
-            demos,
+            demos: lfd_studio::session::shared_demos(demos),
             characters: CharacterSettings {
                 taught: Some('木'),
                 written: vec!['不'],

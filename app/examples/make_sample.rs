@@ -50,7 +50,7 @@ fn main() {
     }
     let session = Session {
         content: Content {
-            demos,
+            demos: lfd_studio::session::shared_demos(demos),
             ..Content::default()
         },
         ..Session::default()

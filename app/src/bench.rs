@@ -131,3 +131,71 @@ pub fn policy_json(runs: usize) -> String {
     })
     .to_string()
 }
+
+/// The undo scenarios [`undo_scenario_json`] measures.
+pub const UNDO_SCENARIOS: [&str; 3] = ["parameter", "label", "stroke"];
+
+/// Resident memory of this process (bytes; Linux `/proc/self/statm`).
+fn resident_bytes() -> Option<u64> {
+    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
+    let pages: u64 = statm.split_whitespace().nth(1)?.parse().ok()?;
+    Some(pages * 4096)
+}
+
+/// What 200 undo steps of `scenario` keep (JSON): resident memory grown
+/// over the steps, on a session of 100 demos × 2 000 samples and a
+/// 5 000-pair policy. `parameter`: a slider's value changed 200 times;
+/// `label`: 200 labelled pairs added one at a time (a CBA lap taught by
+/// hand); `stroke`: 200 strokes of 2 000 samples added. Run each in a
+/// fresh process (`lfd-studio bench-undo` does), so freed memory of one
+/// scenario is not reused by the next.
+pub fn undo_scenario_json(scenario: &str) -> String {
+    use lfd_core::trajectory::{Demonstration, Stroke};
+    let samples = 2000;
+    let stroke = |k: usize| {
+        let times: Vec<f64> = (0..samples).map(|i| i as f64 * 0.01).collect();
+        let positions: Vec<f64> = (0..samples)
+            .flat_map(|i| {
+                let t = i as f64 / samples as f64;
+                [t * 100.0, (t * 6.0 + k as f64).sin() * 20.0]
+            })
+            .collect();
+        Stroke::new(2, times, positions).ok()
+    };
+    let mut content = Session::sample().content;
+    let demos = (0..100)
+        .filter_map(stroke)
+        .map(Demonstration::single)
+        .collect::<Vec<_>>();
+    content.demos = crate::session::shared_demos(demos);
+    let task = lfd_core::policy::Task::default();
+    let mut pairs = task.expert_demos(8, task.lap_steps(), 0.1, 1);
+    pairs.states.truncate(5000);
+    pairs.actions.truncate(5000);
+    let mut policies = content.policies.clone();
+    policies.teacher = pairs;
+    content.policies = policies;
+    let new_stroke = stroke(7).map(Demonstration::single);
+    let mut doc = Document::new(content);
+    let before = resident_bytes();
+    for i in 0..200 {
+        doc.edit(|c| match scenario {
+            "parameter" => c.params.band = 1 + i % 99,
+            "label" => c
+                .policies
+                .aggregated
+                .push(vec![0.0, i as f64 * 1e-3, 0.0], 0.1),
+            _ => c.demos.extend(new_stroke.clone().map(Into::into)),
+        });
+    }
+    let after = resident_bytes();
+    let grown = before.zip(after).map(|(b, a)| a.saturating_sub(b));
+    serde_json::json!({
+        "scenario": scenario,
+        "undo_steps": 200,
+        "demos": doc.content().demos.len(),
+        "policy_pairs": doc.content().policies.teacher.len() + doc.content().policies.aggregated.len(),
+        "resident_mb_grown": grown.map(|b| b as f64 / 1e6),
+    })
+    .to_string()
+}

@@ -7,15 +7,13 @@
 
 use std::sync::OnceLock;
 
-use lfd_core::character::{
-    layouts_from_json, Composition, Layout, LibraryParams, Placement, StrokeLibrary,
-};
+use lfd_core::character::{Composition, LibraryParams, Placement, StrokeLibrary};
 use lfd_core::trajectory::Stroke;
 
 use crate::error::AppError;
+pub use crate::layouts::{label, layout, layouts, no_layout, printable, shipped};
 use crate::session::{CharacterSettings, Content, Session};
 
-const LAYOUTS: &str = include_str!("../../assets/layouts/layouts.json");
 /// Five demonstrations of 木 (synthetic, documented in the example).
 pub const MU_SESSION: &str = include_str!("../../assets/sample-mu-session.json");
 /// `WenQuanYi Micro Hei` cut to the shipped characters and stroke names.
@@ -43,10 +41,6 @@ pub fn install_font(ctx: &egui::Context) {
     ));
 }
 
-/// The other characters in the font subset: stroke names, the Chinese
-/// command verbs, punctuation (`assets/fonts/ui-characters.txt`).
-const UI_CHARACTERS: &str = include_str!("../../assets/fonts/ui-characters.txt");
-
 /// The box the sample writes in (canvas units).
 pub const SAMPLE_BOX: Placement = Placement {
     origin: [-150.0, -150.0],
@@ -55,54 +49,6 @@ pub const SAMPLE_BOX: Placement = Placement {
 
 /// Samples per composed stroke.
 const COMPOSED_SAMPLES: usize = 60;
-
-pub fn layouts() -> &'static [Layout] {
-    static LAYOUTS_PARSED: OnceLock<Vec<Layout>> = OnceLock::new();
-    LAYOUTS_PARSED.get_or_init(|| layouts_from_json(LAYOUTS).unwrap_or_default())
-}
-
-pub fn layout(c: char) -> Option<&'static Layout> {
-    let mut buffer = [0u8; 4];
-    let key = c.encode_utf8(&mut buffer);
-    layouts().iter().find(|l| l.character == *key)
-}
-
-/// The shipped characters, for messages.
-pub fn shipped() -> String {
-    layouts().iter().map(|l| l.character.as_str()).collect()
-}
-
-/// A character as the UI can show it: itself when the font has it (every
-/// shipped layout does), else its code point — never an empty box.
-pub fn label(c: char) -> String {
-    if c.is_ascii() || layout(c).is_some() || UI_CHARACTERS.contains(c) {
-        c.to_string()
-    } else {
-        format!("U+{:04X}", c as u32)
-    }
-}
-
-/// Text as the UI can show it: every character through [`label`].
-pub fn printable(text: &str) -> String {
-    text.chars()
-        .map(|c| {
-            if c.is_ascii() || c.is_whitespace() {
-                c.to_string()
-            } else {
-                label(c)
-            }
-        })
-        .collect()
-}
-
-/// The error for a character without a shipped layout.
-pub fn no_layout(c: char) -> AppError {
-    AppError::Format(format!(
-        "{} has no layout (the studio ships {})",
-        label(c),
-        shipped()
-    ))
-}
 
 /// The built-in library: 木 from the embedded sample.
 pub fn builtin_library() -> &'static Result<StrokeLibrary, AppError> {
@@ -124,7 +70,7 @@ pub fn teach(content: &Content) -> Result<StrokeLibrary, AppError> {
             layout.strokes.len()
         )));
     }
-    Ok(LibraryParams::default().teach(layout, &content.demos, &content.characters.names)?)
+    Ok(LibraryParams::default().teach(layout, &content.demo_list(), &content.characters.names)?)
 }
 
 /// The characters of `settings.written`, each composed beside the taught

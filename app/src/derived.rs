@@ -21,7 +21,7 @@ use crate::error::AppError;
 use crate::fit::Fitter;
 use crate::models::{FitInput, ModelPanel, MODELS};
 use crate::platform::clock;
-use crate::session::{CharacterSettings, Content};
+use crate::session::{CharacterSettings, Content, PolicySettings, SavedPolicy};
 
 /// Which movement models a view shows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -145,6 +145,106 @@ pub struct Derived {
     /// long run never stalls a frame).
     pub arm_frame_budget: Option<f64>,
     teach: Option<EmTeach>,
+    /// The Policies mode's learner fitted on the document's pairs.
+    pub policy: PolicyFit,
+    /// The DS view's SEDS fit and streamlines.
+    pub ds: DsCache,
+    /// The Representations view's table.
+    pub representations: RepresentationCache,
+}
+
+/// The DS view's caches.
+#[derive(Default)]
+pub struct DsCache {
+    /// The SEDS fit for the DS view, keyed on the pipeline fit's serial.
+    pub seds: Option<(u64, Result<Arc<lfd_core::ds::Seds>, AppError>)>,
+    /// The streamlines drawn, keyed on what they were traced from and the
+    /// attractor they were traced to.
+    pub streamlines: Option<(String, [f64; 2], Vec<lfd_core::ds::Streamline>)>,
+}
+
+/// The table, measured once per fit and model settings.
+#[derive(Default)]
+pub struct RepresentationCache {
+    pub key: String,
+    pub rows: Vec<crate::view_state::RepresentationRow>,
+}
+
+/// The Policies mode's learner fitted on the document's pairs, keyed on
+/// what it was fitted from; saved with the session (`SavedPolicy`) so
+/// opening it needs no refit.
+#[derive(Default)]
+pub struct PolicyFit {
+    fitted: Option<(String, Result<lfd_core::policy::Driver, String>)>,
+}
+
+impl PolicyFit {
+    /// What the fit depends on — the learner, the pairs' counts (pairs are
+    /// only ever appended or cleared), the road — read without copying the
+    /// data or the road (the c₀ slider, say, must not refit).
+    fn key(policies: &PolicySettings) -> String {
+        format!(
+            "{:?} {} {} {:?}",
+            policies.learner,
+            policies.teacher.len(),
+            policies.aggregated.len(),
+            policies
+                .road
+                .as_ref()
+                .map(|r| (r.drawn().len(), r.length(), r.width)),
+        )
+    }
+
+    /// The learner fitted on `policies`' pairs (fitted now if stale; `None`
+    /// without pairs or when the fit failed — [`Self::error`] says why).
+    pub fn get(&mut self, policies: &PolicySettings) -> Option<&lfd_core::policy::Driver> {
+        let key = Self::key(policies);
+        if self.fitted.as_ref().is_none_or(|(k, _)| *k != key) {
+            let data = policies.training_data();
+            if data.is_empty() {
+                self.fitted = None;
+                return None;
+            }
+            let fit = lfd_core::policy::Driver::new(&policies.learner, &data, &policies.task(), 0)
+                .map_err(|e| e.to_string());
+            self.fitted = Some((key, fit));
+        }
+        self.fitted.as_ref().and_then(|(_, f)| f.as_ref().ok())
+    }
+
+    /// Why the last fit failed.
+    pub fn error(&self) -> Option<&str> {
+        self.fitted
+            .as_ref()
+            .and_then(|(_, f)| f.as_ref().err().map(String::as_str))
+    }
+
+    /// A fit made elsewhere on exactly `policies`' pairs (DAgger's refit,
+    /// CBA's last): the cache's, with no second fit.
+    pub fn set(&mut self, policies: &PolicySettings, driver: lfd_core::policy::Driver) {
+        self.fitted = Some((Self::key(policies), Ok(driver)));
+    }
+
+    /// The fit to save with the session, when it is the fit of `policies`.
+    pub fn saved(&self, policies: &PolicySettings) -> Option<SavedPolicy> {
+        match &self.fitted {
+            Some((key, Ok(driver))) if *key == Self::key(policies) => Some(SavedPolicy {
+                learner: policies.learner.clone(),
+                teacher_pairs: policies.teacher.len(),
+                aggregated_pairs: policies.aggregated.len(),
+                driver: driver.clone(),
+            }),
+            _ => None,
+        }
+    }
+
+    /// A loaded session's fit becomes the cache's when it was fitted on
+    /// what the session holds (else the next use refits).
+    pub fn restore(&mut self, policies: &PolicySettings, saved: Option<SavedPolicy>) {
+        self.fitted = saved
+            .filter(|s| s.fits(policies))
+            .map(|s| (Self::key(policies), Ok(s.driver)));
+    }
 }
 
 impl Derived {

@@ -36,6 +36,7 @@ pub mod fuzz;
 pub mod gpu;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod lasa;
+pub mod layouts;
 pub mod limits;
 pub mod models;
 pub mod paint;
@@ -45,11 +46,13 @@ pub mod render;
 pub mod scene3d;
 pub mod session;
 pub mod share;
+pub mod shared;
 pub mod state;
 pub mod status;
 pub mod studio;
 pub mod theme;
 pub mod tube_layer;
+pub mod view_state;
 pub mod views;
 pub mod warm_up;
 #[cfg(target_arch = "wasm32")]

@@ -56,6 +56,14 @@ mod native {
             #[arg(long, default_value_t = 5)]
             runs: usize,
         },
+        /// The memory 200 undo steps keep on a session of 100 demos × 2 000
+        /// samples and a 5 000-pair policy: a parameter, a labelled pair and
+        /// a stroke edited 200 times, each in a fresh process (JSON lines).
+        BenchUndo {
+            /// Run one scenario in this process (what the others call).
+            #[arg(long)]
+            scenario: Option<String>,
+        },
         /// Runs a file of commands (`teach 木`, `write 不 本`, `recognise`, …,
         /// one per line, as the paper's text-file bridge to the robot) on a
         /// session (default: the sample 木 written five times); prints what
@@ -357,6 +365,21 @@ mod native {
             }),
             Some(Command::BenchPolicy { runs }) => {
                 println!("{}", lfd_studio::bench::policy_json(runs));
+                Ok(())
+            }
+            Some(Command::BenchUndo { scenario }) => {
+                match scenario {
+                    Some(s) => println!("{}", lfd_studio::bench::undo_scenario_json(&s)),
+                    None => {
+                        for s in lfd_studio::bench::UNDO_SCENARIOS {
+                            let _ = std::env::current_exe().and_then(|exe| {
+                                std::process::Command::new(exe)
+                                    .args(["bench-undo", "--scenario", s])
+                                    .status()
+                            });
+                        }
+                    }
+                }
                 Ok(())
             }
             Some(Command::RunCommands {

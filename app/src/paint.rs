@@ -45,7 +45,7 @@ impl Transform {
 }
 
 /// A camera that shows every demo with a margin (or the default one).
-pub fn camera_to_fit(demos: &[Demonstration], size: Vec2) -> Camera {
+pub fn camera_to_fit<'a>(demos: impl IntoIterator<Item = &'a Demonstration>, size: Vec2) -> Camera {
     let mut lo = [f64::INFINITY; 2];
     let mut hi = [f64::NEG_INFINITY; 2];
     for demo in demos {

@@ -92,12 +92,11 @@ pub struct UiState {
     pub command_bar_at: Option<[f32; 2]>,
     pub speak_button_at: Option<[f32; 2]>,
     /// The DS view: method, rollout, drags, its SEDS fit and streamlines.
-    pub ds: crate::views::DsViewState,
+    pub ds: crate::view_state::DsViewState,
     /// The Representations view's measured table.
-    pub representations: crate::views::RepresentationCache,
     /// The Policies mode: tool, a person driving or labelling, the fitted
     /// learner, rollouts and the comparison, the lesson.
-    pub policies: crate::views::PolicyViewState,
+    pub policies: crate::view_state::PolicyViewState,
     /// A session from a shared link, waiting for the user to say whether
     /// it may replace the work in this browser.
     pub pending_share: Option<Session>,
@@ -146,9 +145,8 @@ impl UiState {
             speech_requested: false,
             command_bar_at: None,
             speak_button_at: None,
-            ds: crate::views::DsViewState::default(),
-            representations: crate::views::RepresentationCache::default(),
-            policies: crate::views::PolicyViewState::default(),
+            ds: crate::view_state::DsViewState::default(),
+            policies: crate::view_state::PolicyViewState::default(),
             pending_share: None,
             share_link: None,
             share_requested: false,
@@ -169,7 +167,8 @@ impl Studio {
             derived: Derived::default(),
             ui: UiState::new(session.view),
         };
-        crate::views::policies::restore_policy(&mut studio, session.policy);
+        let policies = &studio.doc.content().policies;
+        studio.derived.policy.restore(policies, session.policy);
         studio.update_derived_for(Needs::FIT);
         studio
     }
@@ -184,7 +183,7 @@ impl Studio {
         Session {
             content: self.doc.content().clone(),
             view: self.ui.view.clone(),
-            policy: crate::views::policies::saved_policy(self),
+            policy: self.derived.policy.saved(&self.doc.content().policies),
         }
     }
 
@@ -237,11 +236,11 @@ impl Studio {
                 strokes.push(stroke.clone());
                 // Same dimension by construction; else it becomes a new demo.
                 if let Ok(joined) = Demonstration::new(strokes) {
-                    *last = joined;
+                    *last = joined.into();
                     return;
                 }
             }
-            c.demos.push(Demonstration::single(stroke));
+            c.demos.push(Demonstration::single(stroke).into());
         });
         self.ui.demo_open = !self.ui.view.stroke_is_demo;
     }
@@ -282,7 +281,8 @@ impl Studio {
             Ok(session) => {
                 self.doc.replace(session.content);
                 self.ui.view = session.view;
-                crate::views::policies::restore_policy(self, session.policy);
+                let policies = &self.doc.content().policies;
+                self.derived.policy.restore(policies, session.policy);
                 self.ui.camera_fitted = false;
                 self.ui.notice = Some(Notice::info(format!("opened {name}")));
                 true
@@ -299,7 +299,7 @@ impl Studio {
         // The imported demos are held to the same limits as a session's.
         let checked = demos_from_csv(text).and_then(|demos| {
             let mut candidate = self.session();
-            candidate.content.demos = demos;
+            candidate.content.demos = crate::session::shared_demos(demos);
             candidate.check()?;
             Ok(candidate.content.demos)
         });
@@ -343,7 +343,7 @@ impl Studio {
             .map_err(AppError::from)
             .and_then(|demos| {
                 let mut candidate = self.session();
-                candidate.content.demos = demos;
+                candidate.content.demos = crate::session::shared_demos(demos);
                 candidate.check()?;
                 Ok(candidate.content.demos)
             });
@@ -623,7 +623,7 @@ impl Studio {
                         .content()
                         .demos
                         .last()
-                        .cloned()
+                        .map(|d| (**d).clone())
                         .ok_or("draw a character first")?,
                 };
                 let work = self.derived.characters().ok_or("no stroke library")?;

@@ -202,7 +202,7 @@ impl Status {
             speak_button_screen: studio.ui.speak_button_at,
             ds: (studio.ui.view.view == crate::session::View::Ds)
                 .then(|| crate::views::ds::status(studio)),
-            representations: studio.ui.representations.rows.clone(),
+            representations: studio.derived.representations.rows.clone(),
             policies: (studio.ui.view.view == crate::session::View::Policies)
                 .then(|| crate::views::policies::status(studio)),
         }

@@ -552,9 +552,7 @@ pub struct DmpConfig {
     pub samples_per_tau: Option<usize>,
 }
 
-/// Default rollout length in units of `τ`. At `t = τ` the spring still
-/// trails the goal by ~1% of the amplitude; at `3τ` it has settled.
-pub const DEFAULT_HORIZON: f64 = 3.0;
+pub use crate::movement::DEFAULT_HORIZON;
 
 impl DmpConfig {
     /// As demonstrated: same start, goal and duration.

@@ -1652,6 +1652,22 @@ mod tests {
     #[cfg(target_arch = "wasm32")]
     use wasm_bindgen_test::wasm_bindgen_test as test;
 
+    /// With `LFD_PRINT_FINGERPRINTS` set, prints `name`'s fingerprints as
+    /// the Rust array to paste (`core/scripts/gmm-fingerprints.sh` runs the
+    /// two tests so, on a version whose results are the reference).
+    fn print_fingerprints(name: &str, values: &[u64]) {
+        #[cfg(not(target_arch = "wasm32"))]
+        if std::env::var_os("LFD_PRINT_FINGERPRINTS").is_some() {
+            let lines: Vec<String> = values.iter().map(|v| format!("    {v},")).collect();
+            println!(
+                "const {name}: [u64; {}] = [\n{}\n];",
+                values.len(),
+                lines.join("\n")
+            );
+        }
+        let _ = (name, values);
+    }
+
     /// FNV-1a of 64-bit words: a fingerprint to hold results to.
     fn fingerprint(words: impl IntoIterator<Item = u64>) -> u64 {
         words.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, w| {
@@ -1711,6 +1727,7 @@ mod tests {
                 )
             })
             .collect();
+        print_fingerprints("RECORDED", &fingerprints);
         assert_eq!(fingerprints, RECORDED);
     }
 
@@ -1738,6 +1755,7 @@ mod tests {
                 fingerprint(bits)
             })
             .collect();
+        print_fingerprints("FITS", &fingerprints);
         assert_eq!(fingerprints, FITS);
     }
 

@@ -29,7 +29,23 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::gmm::{Gmm, GmmParams};
-use crate::promp::ViaPoint;
+/// A via-point: the trajectory passes through `position` (optionally with
+/// `velocity`, per second) at phase `phase ∈ [0, 1]`, with observation noise
+/// variance `noise` (a ProMP conditions on them; also `lfd_core::promp::ViaPoint`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ViaPoint {
+    pub phase: f64,
+    pub position: Vec<f64>,
+    pub velocity: Option<Vec<f64>>,
+    pub noise: f64,
+}
+
+/// The most trajectories a ProMP samples at once (`ProMp::sample`).
+pub const MAX_DRAWS: usize = 10_000;
+
+/// Default rollout length of a DMP in units of `τ`. At `t = τ` the spring
+/// still trails the goal by ~1% of the amplitude; at `3τ` it has settled.
+pub const DEFAULT_HORIZON: f64 = 3.0;
 use crate::trajectory::{time_position_rows, Stroke};
 
 /// How to reproduce a movement. Fields a model has no use for are ignored
@@ -56,14 +72,14 @@ pub struct Reproduce {
 
 impl Reproduce {
     /// As demonstrated, `samples` samples over the movement, DMPs run on to
-    /// [`crate::dmp::DEFAULT_HORIZON`] τ.
+    /// [`DEFAULT_HORIZON`] τ.
     pub fn new(samples: usize) -> Self {
         Self {
             samples,
             duration_scale: 1.0,
             start: None,
             goal: None,
-            horizon: crate::dmp::DEFAULT_HORIZON,
+            horizon: DEFAULT_HORIZON,
             via_points: Vec::new(),
             random_samples: 0,
             seed: 0,
@@ -103,10 +119,10 @@ impl Reproduce {
         if !(2..=crate::trajectory::MAX_RESAMPLE).contains(&self.samples) {
             return Err(Error::invalid("samples", "must be 2…10⁶"));
         }
-        if self.random_samples > crate::promp::MAX_DRAWS {
+        if self.random_samples > MAX_DRAWS {
             return Err(Error::invalid(
                 "random_samples",
-                format!("at most {}", crate::promp::MAX_DRAWS),
+                format!("at most {MAX_DRAWS}"),
             ));
         }
         if !(self.duration_scale.is_finite() && self.duration_scale > 0.0) {

@@ -194,19 +194,9 @@ impl Basis {
     }
 }
 
-/// A via-point: the trajectory passes through `position` (optionally with
-/// `velocity`, per second) at phase `phase ∈ [0, 1]`, with observation noise
-/// variance `noise`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ViaPoint {
-    pub phase: f64,
-    pub position: Vec<f64>,
-    pub velocity: Option<Vec<f64>>,
-    pub noise: f64,
-}
-
-/// The most trajectories [`ProMp::sample`] draws at once.
-pub const MAX_DRAWS: usize = 10_000;
+// Defined with the movement interface (whose `Reproduce` carries them),
+// so that `movement` depends on no model.
+pub use crate::movement::{ViaPoint, MAX_DRAWS};
 
 /// A learned (or conditioned) ProMP. Deserialising checks it
 /// ([`ProMp::validate`]).

@@ -6,6 +6,7 @@
 //! types and every model's settings through its panel; any failure is an
 //! [`AppError`] and the caller's current session stays untouched.
 
+use crate::shared::Shared;
 use lfd_core::dtw::Reference;
 use lfd_core::trajectory::{Demonstration, Stroke};
 use serde::{Deserialize, Serialize};
@@ -246,12 +247,16 @@ impl Default for ViewState {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Content {
-    pub demos: Vec<Demonstration>,
+    /// The two large sections are [`Shared`]: an undo step holds a copy of
+    /// a section only when its edit changed it.
+    /// Shared per demo too: adding a stroke copies the list of pointers,
+    /// not the other demos.
+    pub demos: Shared<Vec<Shared<Demonstration>>>,
     pub params: FitParams,
     pub models: ModelSettings,
     pub arm: ArmSettings,
     pub characters: CharacterSettings,
-    pub policies: PolicySettings,
+    pub policies: Shared<PolicySettings>,
 }
 
 /// The Policies mode: the road, the learner, the teacher's state–action
@@ -345,31 +350,45 @@ impl Default for CharacterSettings {
     }
 }
 
+/// Demos as the document holds them (each shared between undo steps).
+pub fn shared_demos(demos: Vec<Demonstration>) -> Shared<Vec<Shared<Demonstration>>> {
+    demos
+        .into_iter()
+        .map(Shared::new)
+        .collect::<Vec<_>>()
+        .into()
+}
+
 impl Content {
     /// Every demo as one stroke (multi-stroke demos joined in time).
     pub fn demo_strokes(&self) -> Vec<Stroke> {
-        self.demos.iter().map(Demonstration::concatenated).collect()
+        self.demos.iter().map(|d| d.concatenated()).collect()
+    }
+
+    /// The demos as the core takes them (a copy).
+    pub fn demo_list(&self) -> Vec<Demonstration> {
+        self.demos.iter().map(|d| (**d).clone()).collect()
     }
 
     /// The largest side of the demos' bounding box (1 without demos): the
     /// scale relative settings refer to.
     pub fn extent(&self) -> f64 {
-        demos_extent(&self.demos)
+        demos_extent(self.demos.iter().map(|d| &**d))
     }
 
     /// The demonstrations as the core's CSV.
     pub fn export_csv(&self) -> Result<String, AppError> {
         let mut bytes = Vec::new();
-        lfd_core::trajectory::write_csv(&self.demos, &mut bytes)?;
+        lfd_core::trajectory::write_csv(&self.demo_list(), &mut bytes)?;
         String::from_utf8(bytes).map_err(|e| AppError::Format(e.to_string()))
     }
 }
 
 /// The largest side of the bounding box of `demos` (1 when there are none).
-pub fn demos_extent(demos: &[Demonstration]) -> f64 {
+pub fn demos_extent<'a>(demos: impl IntoIterator<Item = &'a Demonstration>) -> f64 {
     let mut lo = [f64::INFINITY; 2];
     let mut hi = [f64::NEG_INFINITY; 2];
-    for s in demos.iter().flat_map(Demonstration::strokes) {
+    for s in demos.into_iter().flat_map(Demonstration::strokes) {
         for (k, (a, b)) in s.bounds().into_iter().enumerate().take(2) {
             lo[k] = lo[k].min(a);
             hi[k] = hi[k].max(b);
@@ -533,12 +552,12 @@ impl Session {
             let file: SessionFile = serde_path_to_error::deserialize(value).map_err(located)?;
             Session {
                 content: Content {
-                    demos: file.demos,
+                    demos: shared_demos(file.demos),
                     params: file.params,
                     models: file.models,
                     arm: file.arm,
                     characters: file.characters,
-                    policies: file.policies,
+                    policies: file.policies.into(),
                 },
                 view: file.view,
                 policy: file.policy,
@@ -647,10 +666,10 @@ impl Session {
         )?;
         let ch = &c.characters;
         if let Some(t) = ch.taught {
-            if crate::characters::layout(t).is_none() {
+            if crate::layouts::layout(t).is_none() {
                 return Err(bad(format!(
                     "characters.taught is {t}, which has no layout (the studio ships {})",
-                    crate::characters::shipped()
+                    crate::layouts::shipped()
                 )));
             }
         }

@@ -149,7 +149,7 @@ impl SessionV1 {
         let arm = self.arm;
         Session {
             content: Content {
-                demos: self.demos,
+                demos: super::shared_demos(self.demos),
                 params: self.params,
                 models: ModelSettings {
                     kind: kind.into(),

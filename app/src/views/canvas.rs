@@ -65,7 +65,7 @@ pub(super) fn canvas(ui: &mut egui::Ui, studio: &mut Studio, view: View) {
     let (response, painter) = ui.allocate_painter(size, Sense::click_and_drag());
     let rect = response.rect;
     if !studio.ui.camera_fitted {
-        let mut shown = studio.doc.content().demos.clone();
+        let mut shown = studio.doc.content().demo_list();
         if view == View::Characters {
             shown.extend(super::characters::framed(studio));
         }

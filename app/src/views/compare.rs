@@ -51,7 +51,10 @@ fn compare_view(ui: &mut egui::Ui, content: &Content, derived: &Derived) {
                 let (response, painter) = ui.allocate_painter(cell, egui::Sense::hover());
                 let t = Transform {
                     rect: response.rect,
-                    camera: crate::paint::camera_to_fit(&content.demos, response.rect.size()),
+                    camera: crate::paint::camera_to_fit(
+                        content.demos.iter().map(|d| &**d),
+                        response.rect.size(),
+                    ),
                 };
                 painter.rect_filled(response.rect, 0.0, BACKGROUND);
                 for (i, demo) in content.demos.iter().enumerate() {

@@ -18,69 +18,17 @@ use crate::error::AppError;
 use crate::models::{HandleId, LpvDsSettings};
 use crate::paint::{camera_to_fit, paint_handle, polyline, Transform, HANDLE_RADIUS};
 use crate::state::Studio;
+pub use crate::view_state::{
+    DsDrag, DsMethod, DsRollout, DsViewState, RolloutSpeed, ROLLOUT_SPEEDS,
+};
 use egui::Stroke as Pen;
-
-/// Which stable system the view shows.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
-pub enum DsMethod {
-    #[default]
-    LpvDs,
-    Seds,
-}
 
 /// RK4 steps the animated rollout advances per frame at speed ×1.
 pub const STEPS_PER_FRAME: usize = 4;
-/// The rollout's playback speeds (multiples of [`STEPS_PER_FRAME`]): ×1
-/// shows the motion at about the demos' pace; the faster ones show where a
-/// slow approach (SEDS near its attractor) ends without waiting for it.
-pub const ROLLOUT_SPEEDS: [usize; 3] = [1, 4, 16];
 /// Rollout steps per demo duration.
 pub const STEPS_PER_DURATION: f64 = 150.0;
 /// The most steps a rollout takes.
 pub const MAX_ROLLOUT_STEPS: usize = 20_000;
-
-/// The rollout's playback speed: RK4 steps a frame = `STEPS_PER_FRAME ×
-/// speed`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct RolloutSpeed(pub usize);
-
-impl Default for RolloutSpeed {
-    fn default() -> Self {
-        Self(ROLLOUT_SPEEDS[0])
-    }
-}
-
-/// A rollout in the view: its trail, how far it went, perturbations.
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct DsRollout {
-    pub trail: Vec<[f64; 2]>,
-    pub steps: usize,
-    pub perturbations: usize,
-    pub done: bool,
-}
-
-/// What is being dragged in the view.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-pub enum DsDrag {
-    Attractor,
-    Point,
-}
-
-/// The view's transient state (never saved).
-#[derive(Default)]
-pub struct DsViewState {
-    pub method: DsMethod,
-    /// The rollout's playback speed, one of [`ROLLOUT_SPEEDS`] (×1 by default).
-    pub speed: RolloutSpeed,
-    pub rollout: Option<DsRollout>,
-    pub dragging: Option<DsDrag>,
-    /// The SEDS fit for the DS view, keyed on the pipeline fit's serial.
-    pub seds: Option<(u64, Result<Arc<Seds>, AppError>)>,
-    /// The streamlines drawn, keyed on what they were traced from.
-    streamlines: Option<(String, [f64; 2], Vec<lfd_core::ds::Streamline>)>,
-    /// Where the attractor was drawn (screen points, for tests).
-    pub attractor_screen: Option<[f32; 2]>,
-}
 
 /// The field shown: either system, moved to the attractor set.
 pub enum ShownField {
@@ -223,7 +171,7 @@ fn set_attractor(studio: &mut Studio, to: Option<[f64; 2]>) {
 fn ensure_seds(studio: &mut Studio) {
     let serial = studio.derived.fitter.serial;
     if studio
-        .ui
+        .derived
         .ds
         .seds
         .as_ref()
@@ -242,7 +190,7 @@ fn ensure_seds(studio: &mut Studio) {
         })
         .map(|f| Arc::new(f.model))
         .map_err(AppError::from);
-    studio.ui.ds.seds = Some((serial, fit));
+    studio.derived.ds.seds = Some((serial, fit));
 }
 
 /// The field shown, moved to the document's attractor.
@@ -264,7 +212,7 @@ pub fn shown_field(studio: &Studio) -> Result<ShownField, AppError> {
             }))
         }
         DsMethod::Seds => {
-            let seds = match &studio.ui.ds.seds {
+            let seds = match &studio.derived.ds.seds {
                 Some((_, Ok(m))) => m.clone(),
                 Some((_, Err(e))) => return Err(e.clone()),
                 None => return Err(AppError::Unavailable("SEDS is being fitted")),
@@ -285,7 +233,8 @@ fn show(ui: &mut egui::Ui, studio: &mut Studio) {
     let (response, painter) = ui.allocate_painter(size, Sense::click_and_drag());
     let rect = response.rect;
     if !studio.ui.camera_fitted && !studio.doc.content().demos.is_empty() {
-        studio.ui.view.camera = camera_to_fit(&studio.doc.content().demos, rect.size());
+        studio.ui.view.camera =
+            camera_to_fit(studio.doc.content().demos.iter().map(|d| &**d), rect.size());
         studio.ui.camera_fitted = true;
     }
     let transform = Transform {
@@ -366,16 +315,16 @@ fn paint_field(painter: &egui::Painter, t: &Transform, studio: &mut Studio, fiel
     );
     let dragging = studio.ui.ds.dragging == Some(DsDrag::Attractor);
     let stale = studio
-        .ui
+        .derived
         .ds
         .streamlines
         .as_ref()
         .is_none_or(|(k, at, _)| *k != key || (!dragging && *at != attractor));
-    if stale && !(dragging && studio.ui.ds.streamlines.is_some()) {
+    if stale && !(dragging && studio.derived.ds.streamlines.is_some()) {
         let lines = lfd_core::ds::streamlines(field.system(), lo, hi, 18, 600).unwrap_or_default();
-        studio.ui.ds.streamlines = Some((key, attractor, lines));
+        studio.derived.ds.streamlines = Some((key, attractor, lines));
     }
-    let Some((_, traced_at, lines)) = &studio.ui.ds.streamlines else {
+    let Some((_, traced_at, lines)) = &studio.derived.ds.streamlines else {
         return;
     };
     let offset = [attractor[0] - traced_at[0], attractor[1] - traced_at[1]];
@@ -579,7 +528,7 @@ pub fn status(studio: &Studio) -> DsStatus {
             .map(|(h, a)| (h[0] - a[0]).hypot(h[1] - a[1])),
         rollout,
         streamlines: studio
-            .ui
+            .derived
             .ds
             .streamlines
             .as_ref()

@@ -19,11 +19,12 @@ pub mod representations;
 use crate::derived::Needs;
 use crate::state::Studio;
 
+pub use crate::derived::RepresentationCache;
 pub use crate::session::View;
 pub use arm::{arm_mesh, toggle_play};
 pub use ds::{DsDrag, DsMethod, DsRollout, DsStatus, DsViewState, RolloutSpeed, ROLLOUT_SPEEDS};
 pub use policies::{PolicyStatus, PolicyTool, PolicyViewState};
-pub use representations::{RepresentationCache, RepresentationRow};
+pub use representations::RepresentationRow;
 
 /// One view of the studio.
 pub trait ViewPanel: Sync {

@@ -8,105 +8,18 @@
 use egui::{Color32, PointerButton, Pos2, Sense, Stroke, Vec2};
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
 use lfd_core::policy::{
-    confidence_based_autonomy, product_of_experts, BetaSchedule, DaggerMix, Drive, DriveMetrics,
-    Driver, ForwardModel, Learner, MixtureOfExperts, PolicyData, Pose, Task, Who,
+    confidence_based_autonomy, product_of_experts, BetaSchedule, DaggerMix, Drive, Driver,
+    ForwardModel, Learner, MixtureOfExperts, PolicyData, Pose, Task, Who,
 };
 use serde::Serialize;
 
 use super::{View, ViewPanel};
 use crate::derived::Needs;
 use crate::platform::Notice;
-use crate::session::{PolicySettings, SavedPolicy};
 use crate::state::Studio;
-
-/// What the pointer does on the road canvas.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
-pub enum PolicyTool {
-    /// Drag to draw a new road's centre line.
-    DrawRoad,
-    /// Steer while driving (the pointer's direction from the vehicle).
-    #[default]
-    Steer,
-}
-
-/// A person driving (demonstrating, or labelling the learner's states).
-#[derive(Clone, Debug, Default)]
-pub struct Driving {
-    pub pose: Option<Pose>,
-    pub states: Vec<Vec<f64>>,
-    pub actions: Vec<f64>,
-    pub poses: Vec<Pose>,
-    pub steps: usize,
-    frames: usize,
-    pub last_turn_rate: f64,
-}
-
-/// The user labelling a rollout's visited states (DAgger with the user as
-/// the expert): one state per frame while the pointer is held down.
-#[derive(Clone, Debug, Default)]
-pub struct Labelling {
-    pub poses: Vec<Pose>,
-    pub states: Vec<Vec<f64>>,
-    pub labels: Vec<f64>,
-}
-
-/// A lap of confidence-based autonomy with the user as the teacher: the
-/// learner drives while confident; below `c₀` it stops and waits until the
-/// user steers (button held, pointing where to go); the pair joins the
-/// data and the learner is refitted at once.
-#[derive(Clone, Debug, Default)]
-pub struct CbaSession {
-    pub pose: Option<Pose>,
-    pub steps: usize,
-    pub requests: usize,
-    /// Stopped, asking for a demonstration.
-    pub waiting: bool,
-    pub poses: Vec<Pose>,
-    pub confidences: Vec<f64>,
-    frames: usize,
-}
-
-/// One point of the comparison: which method, expert labels used, and
-/// the learner's lap on its own.
-#[derive(Clone, Debug, Serialize)]
-pub struct Compared {
-    pub method: &'static str,
-    pub labels: usize,
-    pub metrics: DriveMetrics,
-}
-
-/// A forward model's mean prediction error (observation units) `h` steps
-/// ahead, `h = 1…FORWARD_HORIZON`: on the drive it was learned from, and
-/// on the learner's last lap.
-#[derive(Clone, Debug, Serialize)]
-pub struct ForwardErrors {
-    pub on_teacher: Vec<f64>,
-    pub on_learner: Option<Vec<f64>>,
-}
-
-/// The mode's transient state.
-#[derive(Default)]
-pub struct PolicyViewState {
-    pub tool: PolicyTool,
-    pub driving: Option<Driving>,
-    pub labelling: Option<Labelling>,
-    pub cba: Option<CbaSession>,
-    drawn_road: Vec<[f64; 2]>,
-    /// The learner fitted on the training data, keyed on what it was
-    /// fitted from.
-    fitted: Option<(String, Result<Driver, String>)>,
-    /// The last rollout of the learner alone and its measures.
-    pub rollout: Option<(Drive, DriveMetrics)>,
-    pub compared: Vec<Compared>,
-    /// The learned forward model's error by horizon.
-    pub forward: Option<ForwardErrors>,
-    pub lesson: usize,
-    pub presentation: bool,
-    /// World → screen of the road canvas: centre, scale (points per m).
-    frame: Option<(Pos2, [f64; 2], f32)>,
-    /// Where the road canvas was drawn (screen points, for browser tests).
-    pub canvas_rect: Option<[f32; 4]>,
-}
+pub use crate::view_state::{
+    CbaSession, Compared, Driving, ForwardErrors, Labelling, PolicyTool, PolicyViewState,
+};
 
 /// The steering a pointer gives: twice the angle from the vehicle's
 /// heading to the pointer, clamped to the vehicle's limit.
@@ -157,48 +70,9 @@ impl ViewPanel for PoliciesView {
     }
 }
 
-/// What the learner's fit depends on — the learner, the pairs' counts
-/// (pairs are only ever appended or cleared), the road — read without
-/// copying the data or the road (the c₀ slider, say, must not refit).
-fn fit_key(policies: &PolicySettings) -> String {
-    format!(
-        "{:?} {} {} {:?}",
-        policies.learner,
-        policies.teacher.len(),
-        policies.aggregated.len(),
-        policies
-            .road
-            .as_ref()
-            .map(|r| (r.drawn().len(), r.length(), r.width)),
-    )
-}
-
-/// The learner fitted on the document's data (cached on it).
+/// The learner fitted on the document's data (cached in `Derived`).
 pub fn fitted(studio: &mut Studio) -> Option<&Driver> {
-    let key = fit_key(&studio.doc.content().policies);
-    if studio
-        .ui
-        .policies
-        .fitted
-        .as_ref()
-        .is_none_or(|(k, _)| *k != key)
-    {
-        let policies = &studio.doc.content().policies;
-        let data = policies.training_data();
-        if data.is_empty() {
-            studio.ui.policies.fitted = None;
-            return None;
-        }
-        let task = policies.task();
-        let fit = Driver::new(&policies.learner, &data, &task, 0).map_err(|e| e.to_string());
-        studio.ui.policies.fitted = Some((key, fit));
-    }
-    studio
-        .ui
-        .policies
-        .fitted
-        .as_ref()
-        .and_then(|(_, f)| f.as_ref().ok())
+    studio.derived.policy.get(&studio.doc.content().policies)
 }
 
 /// The fitted learner, or a notice saying why there is none (no pairs
@@ -207,36 +81,12 @@ fn fitted_or_notice(studio: &mut Studio, no_pairs: &str) -> Option<Driver> {
     if let Some(driver) = fitted(studio) {
         return Some(driver.clone());
     }
-    let why = match &studio.ui.policies.fitted {
-        Some((_, Err(e))) => format!("the learner cannot be fitted: {e}"),
-        _ => no_pairs.to_owned(),
+    let why = match studio.derived.policy.error() {
+        Some(e) => format!("the learner cannot be fitted: {e}"),
+        None => no_pairs.to_owned(),
     };
     studio.ui.notice = Some(Notice::error(why));
     None
-}
-
-/// The fitted learner to save with the session, when it is the fit of
-/// what the document holds.
-pub fn saved_policy(studio: &Studio) -> Option<SavedPolicy> {
-    let policies = &studio.doc.content().policies;
-    match &studio.ui.policies.fitted {
-        Some((key, Ok(driver))) if *key == fit_key(policies) => Some(SavedPolicy {
-            learner: policies.learner.clone(),
-            teacher_pairs: policies.teacher.len(),
-            aggregated_pairs: policies.aggregated.len(),
-            driver: driver.clone(),
-        }),
-        _ => None,
-    }
-}
-
-/// A loaded session's fitted learner becomes the learner's fit when it was
-/// fitted on what the session holds (else the next use refits).
-pub fn restore_policy(studio: &mut Studio, saved: Option<SavedPolicy>) {
-    let policies = &studio.doc.content().policies;
-    studio.ui.policies.fitted = saved
-        .filter(|s| s.fits(policies))
-        .map(|s| (fit_key(policies), Ok(s.driver)));
 }
 
 /// Whether `adding` more pairs keep the session within
@@ -341,8 +191,10 @@ pub fn dagger_step(studio: &mut Studio) {
                 c.policies.aggregated_poses.extend(&step.labelled_poses);
             });
             // The refit is the cache's fit of the new data (no second fit).
-            let key = fit_key(&studio.doc.content().policies);
-            studio.ui.policies.fitted = Some((key, Ok(step.driver)));
+            studio
+                .derived
+                .policy
+                .set(&studio.doc.content().policies, step.driver);
             studio.ui.policies.compared.push(Compared {
                 method: "DAgger",
                 labels: data.len(),
@@ -391,8 +243,10 @@ pub fn cba_lap(studio: &mut Studio) {
                 c.policies.aggregated_poses.extend(&run.poses);
             });
             // CBA's last refit is on all of the data: the cache's fit.
-            let key = fit_key(&studio.doc.content().policies);
-            studio.ui.policies.fitted = Some((key, Ok(run.driver)));
+            studio
+                .derived
+                .policy
+                .set(&studio.doc.content().policies, run.driver);
             studio.ui.notice = Some(Notice::info(format!(
                 "CBA: the learner asked {requests} times this lap"
             )));
@@ -929,7 +783,7 @@ pub fn apply_lesson_step(studio: &mut Studio, step: usize) {
     match step {
         0 => {
             studio.doc.edit(|c| {
-                c.policies = crate::session::PolicySettings::default();
+                c.policies = crate::session::PolicySettings::default().into();
             });
             studio.ui.policies.compared.clear();
             studio.ui.policies.rollout = None;
@@ -1362,10 +1216,7 @@ pub fn status(studio: &Studio) -> PolicyStatus {
         compared: s.compared.clone(),
         forward: s.forward.clone(),
         lesson: s.lesson,
-        fit_error: s
-            .fitted
-            .as_ref()
-            .and_then(|(_, f)| f.as_ref().err().cloned()),
+        fit_error: studio.derived.policy.error().map(str::to_owned),
         canvas_rect: s.canvas_rect,
         road_closed: p.road().closed,
     }

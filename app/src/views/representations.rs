@@ -21,34 +21,13 @@
 use egui::{Color32, RichText};
 use lfd_core::movement::{MovementModel, Reproduce};
 use lfd_core::trajectory::Stroke;
-use serde::Serialize;
 
 use super::{View, ViewPanel};
+use crate::derived::RepresentationCache;
 use crate::derived::{ModelNeed, Needs};
 use crate::models::MODELS;
 use crate::state::Studio;
-
-/// One model's measured row.
-#[derive(Clone, Debug, Serialize)]
-pub struct RepresentationRow {
-    pub model: &'static str,
-    pub label: &'static str,
-    /// Restarted mid-way: its time to the goal over the nominal's
-    /// remaining time, and its path's mean distance from the nominal rest
-    /// (% of the extent).
-    pub restart_time_ratio: Option<f64>,
-    pub restart_deviation: Option<f64>,
-    pub time_dependent: bool,
-    pub attracted: usize,
-    pub pushed_starts: usize,
-    pub stable: bool,
-    pub sigma: Option<f64>,
-    pub stochastic: bool,
-    pub correlation: Option<f64>,
-    pub coupling: Option<f64>,
-    pub coordinated: bool,
-    pub error: Option<String>,
-}
+pub use crate::view_state::RepresentationRow;
 
 /// How far starts are pushed (share of the extent) and the tolerances.
 pub const PUSH: f64 = 0.3;
@@ -58,13 +37,6 @@ pub const START_TOLERANCE: f64 = 0.01;
 pub const COORDINATION_THRESHOLD: f64 = 0.1;
 const SAMPLES: usize = 100;
 const HORIZON: f64 = 3.0;
-
-/// The table, measured once per fit and model settings.
-#[derive(Default)]
-pub struct RepresentationCache {
-    key: String,
-    pub rows: Vec<RepresentationRow>,
-}
 
 fn nominal() -> Reproduce {
     Reproduce::new(SAMPLES).horizon(HORIZON)
@@ -206,7 +178,7 @@ pub fn rows(studio: &mut Studio) -> &[RepresentationRow] {
         studio.derived.fitter.serial,
         serde_json::to_string(&content.models).unwrap_or_default()
     );
-    if studio.ui.representations.key != key {
+    if studio.derived.representations.key != key {
         let extent = content.extent().max(1e-9);
         let rows = MODELS
             .iter()
@@ -237,9 +209,9 @@ pub fn rows(studio: &mut Studio) -> &[RepresentationRow] {
                 row
             })
             .collect();
-        studio.ui.representations = RepresentationCache { key, rows };
+        studio.derived.representations = RepresentationCache { key, rows };
     }
-    &studio.ui.representations.rows
+    &studio.derived.representations.rows
 }
 
 pub struct RepresentationsView;

@@ -10,18 +10,10 @@ use lfd_core::arm::{JointTrajectory, JOINT_COUNT};
 use lfd_studio::models::MODELS;
 use lfd_studio::{Session, Studio, View};
 
-fn harness(session: Session) -> Harness<'static, Studio> {
-    let mut studio = Studio::new(session);
-    studio.ui.show_hud = false;
-    let mut h = Harness::builder()
-        .with_size(Vec2::new(1000.0, 700.0))
-        .build_ui_state(|ui, studio: &mut Studio| studio.ui(ui), studio);
-    h.run_steps(2);
-    h
-}
+use crate::support::status;
 
-fn status(h: &Harness<'static, Studio>) -> serde_json::Value {
-    serde_json::from_str(&h.state().status().to_json()).unwrap()
+fn harness(session: Session) -> Harness<'static, Studio> {
+    crate::support::harness(session, Vec2::new(1000.0, 700.0), 2)
 }
 
 fn open_arm(h: &mut Harness<'static, Studio>) {

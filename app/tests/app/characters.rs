@@ -12,18 +12,10 @@ use lfd_core::character::{synthetic_demos, HandVariation};
 use lfd_studio::characters::{layout, MU_SESSION, SAMPLE_BOX};
 use lfd_studio::{Session, Studio};
 
-fn harness(session: Session) -> Harness<'static, Studio> {
-    let mut studio = Studio::new(session);
-    studio.ui.show_hud = false;
-    let mut h = Harness::builder()
-        .with_size(Vec2::new(1200.0, 760.0))
-        .build_ui_state(|ui, studio: &mut Studio| studio.ui(ui), studio);
-    h.run_steps(3);
-    h
-}
+use crate::support::status;
 
-fn status(h: &Harness<'static, Studio>) -> serde_json::Value {
-    serde_json::from_str(&h.state().status().to_json()).unwrap()
+fn harness(session: Session) -> Harness<'static, Studio> {
+    crate::support::harness(session, Vec2::new(1200.0, 760.0), 3)
 }
 
 /// Types `line` into the command bar and presses Enter.

@@ -15,15 +15,7 @@ use lfd_studio::views::{DsMethod, DsStatus, RolloutSpeed, ROLLOUT_SPEEDS};
 use lfd_studio::{Session, Studio, View};
 
 fn harness(view: View) -> Harness<'static, Studio> {
-    let mut studio = Studio::new(Session::sample());
-    studio.ui.show_hud = false;
-    let mut h = Harness::builder()
-        .with_size(Vec2::new(1000.0, 700.0))
-        .build_ui_state(|ui, studio: &mut Studio| studio.ui(ui), studio);
-    h.run_steps(2);
-    h.state_mut().show_view(view);
-    h.run_steps(3);
-    h
+    crate::support::harness_on(Session::sample(), Vec2::new(1000.0, 700.0), view, 3)
 }
 
 fn ds(h: &Harness<'static, Studio>) -> DsStatus {

@@ -13,13 +13,7 @@ use lfd_studio::{Session, Studio, View};
 const SIZE: Vec2 = Vec2::new(1000.0, 700.0);
 
 fn harness(session: Session) -> Harness<'static, Studio> {
-    let mut studio = Studio::new(session);
-    studio.ui.show_hud = false;
-    let mut h = Harness::builder()
-        .with_size(SIZE)
-        .build_ui_state(|ui, studio: &mut Studio| studio.ui(ui), studio);
-    h.run_steps(2);
-    h
+    crate::support::harness(session, SIZE, 2)
 }
 
 /// A wave across the canvas (the central panel is right of the 250-pt controls).
@@ -447,7 +441,7 @@ fn promp_via_points_by_clicking() {
 fn via_point_noise_is_relative_to_the_data_scale() {
     let miss_share = |scale: f64| {
         let mut session = Session::sample();
-        for demo in &mut session.content.demos {
+        for demo in session.content.demos.iter_mut() {
             let strokes: Vec<_> = demo
                 .strokes()
                 .iter()
@@ -456,7 +450,9 @@ fn via_point_noise_is_relative_to_the_data_scale() {
                     lfd_core::trajectory::Stroke::new(2, s.times().to_vec(), pos).unwrap()
                 })
                 .collect();
-            *demo = lfd_core::trajectory::Demonstration::new(strokes).unwrap();
+            *demo = lfd_core::trajectory::Demonstration::new(strokes)
+                .unwrap()
+                .into();
         }
         session.content.models.kind = "promp".into();
         let mut h = harness(session);
@@ -704,7 +700,8 @@ fn a_small_classic_amplitude_is_shown_as_a_warning() {
         .collect();
     let demo = lfd_core::trajectory::Stroke::new(2, times, pos).unwrap();
     let mut session = Session::default();
-    session.content.demos = vec![lfd_core::trajectory::Demonstration::single(demo)];
+    session.content.demos =
+        lfd_studio::session::shared_demos(vec![lfd_core::trajectory::Demonstration::single(demo)]);
     session.content.models.kind = "dmp".into();
     let mut h = harness(session);
     h.state_mut().show_view(View::Model);

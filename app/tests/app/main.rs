@@ -16,4 +16,5 @@ mod policies;
 mod robustness;
 mod share;
 mod snapshots;
+mod support;
 mod warm_up;

@@ -12,15 +12,12 @@ use lfd_studio::views::PolicyTool;
 use lfd_studio::{Session, Studio, View};
 
 fn harness() -> Harness<'static, Studio> {
-    let mut studio = Studio::new(Session::default());
-    studio.ui.show_hud = false;
-    let mut h = Harness::builder()
-        .with_size(Vec2::new(1200.0, 760.0))
-        .build_ui_state(|ui, studio: &mut Studio| studio.ui(ui), studio);
-    h.run_steps(2);
-    h.state_mut().show_view(View::Policies);
-    h.run_steps(2);
-    h
+    crate::support::harness_on(
+        Session::default(),
+        Vec2::new(1200.0, 760.0),
+        View::Policies,
+        2,
+    )
 }
 
 #[test]
@@ -138,7 +135,7 @@ fn a_person_drives_with_the_pointer_and_labels_two_dagger_iterations() {
     h.run_steps(1);
     let status = h.state().status().policies.unwrap();
     // 120 frames at 2 frames per step.
-    assert!(status.teacher_pairs >= 55, "{status:?}");
+    assert_eq!(status.teacher_pairs, 60, "{status:?}");
     policies::roll_out(h.state_mut(), "BC");
     for iteration in 0..2 {
         policies::start_labelling(h.state_mut());

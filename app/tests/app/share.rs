@@ -52,7 +52,7 @@ fn a_session_survives_the_link_and_bad_links_are_refused() {
         let stroke = lfd_core::trajectory::Stroke::new(2, t, pos).unwrap();
         big.content
             .demos
-            .push(lfd_core::trajectory::Demonstration::single(stroke));
+            .push(lfd_core::trajectory::Demonstration::single(stroke).into());
     }
     let e = fragment(&big).unwrap_err().to_string();
     assert!(e.contains("too large for a link"), "{e}");

@@ -138,7 +138,7 @@ fn the_warm_up_ends_at_once_without_demos_and_takes_a_one_point_demo() {
     studio.edit(|c| {
         let dot = lfd_core::trajectory::Stroke::new(2, vec![0.0], vec![1.0, 2.0]).unwrap();
         c.demos
-            .insert(0, lfd_core::trajectory::Demonstration::single(dot));
+            .insert(0, lfd_core::trajectory::Demonstration::single(dot).into());
     });
     let before = studio.content().clone();
     let (h, frames) = warm_up_frames(studio);

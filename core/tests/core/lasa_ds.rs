@@ -104,7 +104,6 @@ fn lpv_ds_keeps_its_lyapunov_condition_on_lasa() {
         assert!(model.stability_eigenvalues().iter().all(|l| *l < 0.0));
         assert!(model.objective <= model.initial_objective);
         let attractor = model.attractor.clone();
-        let mut checked = 0;
         for i in 0..30 {
             for j in 0..30 {
                 let x = [
@@ -112,10 +111,8 @@ fn lpv_ds_keeps_its_lyapunov_condition_on_lasa() {
                     attractor[1] + (j as f64 - 14.5) * data.extent / 10.0,
                 ];
                 assert!(model.lyapunov_rate(&x) < 0.0, "{shape} at {x:?}");
-                checked += 1;
             }
         }
-        assert_eq!(checked, 900);
     }
 }
 

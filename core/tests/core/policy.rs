@@ -255,24 +255,30 @@ fn every_fitted_policy_survives_a_file_and_malformed_ones_are_refused() {
             }
         }
         assert!(broken > 0, "{}", learner.label());
-        // Out-of-range scalars.
-        for key in [
-            "bandwidth",
-            "length_scale",
-            "noise",
-            "signal",
-            "reference_std",
-            "target_sd",
-            "noise_variance",
-        ] {
-            if value["policy"].get(key).is_some() {
-                let mut bad = value.clone();
-                bad["policy"][key] = (-1.0).into();
-                assert!(
-                    serde_json::from_value::<Driver>(bad).is_err(),
-                    "{key} < 0 loads"
-                );
-            }
+        // Out-of-range scalars: each kind's own (a renamed key fails here
+        // instead of being skipped).
+        let keys: &[&str] = match value["policy"]["kind"].as_str() {
+            Some("linear") => &["noise_variance"],
+            Some("lwr") => &["bandwidth"],
+            Some("gmr") => &["reference_std"],
+            Some("gpr") => &["length_scale", "noise", "signal"],
+            Some("mlp") => &["target_sd"],
+            Some("logistic" | "linear_svm") => &[],
+            other => panic!("{}: an unknown policy kind {other:?}", learner.label()),
+        };
+        for key in keys {
+            assert!(
+                value["policy"].get(key).is_some(),
+                "{}: no `{key}` in {}",
+                learner.label(),
+                value["policy"]
+            );
+            let mut bad = value.clone();
+            bad["policy"][key] = (-1.0).into();
+            assert!(
+                serde_json::from_value::<Driver>(bad).is_err(),
+                "{key} < 0 loads"
+            );
         }
         let mut unknown = value.clone();
         unknown["policy"]["kind"] = "forest".into();
@@ -660,11 +666,18 @@ fn the_projection_equals_a_brute_force_scan() {
         }
         best
     };
-    let mut checked = 0;
+    // The grid covers the road and both sides of it: count where each
+    // point fell, so a grid that missed the road would fail.
+    let (mut on_road, mut left, mut right) = (0, 0, 0);
     for i in 0..60 {
         for j in 0..40 {
             let p = [-45.0 + 1.5 * i as f64, -25.0 + 1.25 * j as f64];
             let ours = road.project(p);
+            match ours.lateral {
+                e if e.abs() <= 0.5 * road.width => on_road += 1,
+                e if e > 0.0 => left += 1,
+                _ => right += 1,
+            }
             let (d2, heading) = brute(p);
             assert!(
                 (ours.lateral.abs() - d2.sqrt()).abs() < 1e-9,
@@ -677,10 +690,12 @@ fn the_projection_equals_a_brute_force_scan() {
                 "at {p:?}: ours {ours:?}, brute d {} h {heading}",
                 d2.sqrt()
             );
-            checked += 1;
         }
     }
-    assert_eq!(checked, 2400);
+    assert!(
+        on_road > 50 && left > 50 && right > 50,
+        "{on_road} {left} {right}"
+    );
 }
 
 /// The first hang of issue 27: a CBA lap whose learner is never confident
