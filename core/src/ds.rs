@@ -1382,6 +1382,53 @@ pub struct Streamline {
 /// larger side (midpoint rule on the unit direction — the path, not the
 /// timing, is what is drawn) until it leaves the box, reaches the
 /// attractor (within one step) or takes `max_steps`.
+/// Level sets `V = c` of a quadratic Lyapunov function `V(x) = (x − a)ᵀ
+/// M (x − a)` in 2-D (`M` symmetric positive definite: LPV-DS's `P`,
+/// SEDS's identity), as closed polylines of `points + 1` vertices: `levels`
+/// values `cᵢ = top · (i/levels)²`, `top` the largest `V` on `reach`
+/// (none when that is not positive). Each vertex is `a + Σₖ √(c/λₖ) uₖ
+/// vₖ` over `M`'s eigenpairs `(λₖ, vₖ)`, `u` on the unit circle, so `V`
+/// equals `c` on it.
+pub fn quadratic_level_sets(
+    m: &DMatrix<f64>,
+    attractor: [f64; 2],
+    reach: &[[f64; 2]],
+    levels: usize,
+    points: usize,
+) -> Vec<Vec<[f64; 2]>> {
+    if m.shape() != (2, 2) || points == 0 {
+        return Vec::new();
+    }
+    let value = |p: &[f64; 2]| {
+        let d = DVector::from_vec(vec![p[0] - attractor[0], p[1] - attractor[1]]);
+        d.dot(&(m * &d))
+    };
+    let top = reach.iter().map(value).fold(0.0, f64::max);
+    if !(top.is_finite() && top > 0.0) {
+        return Vec::new();
+    }
+    let eigen = m.clone().symmetric_eigen();
+    (1..=levels)
+        .map(|i| {
+            let c = top * (i as f64 / levels as f64).powi(2);
+            (0..=points)
+                .map(|j| {
+                    let theta = std::f64::consts::TAU * j as f64 / points as f64;
+                    let u = [theta.cos(), theta.sin()];
+                    let mut p = attractor;
+                    for k in 0..2 {
+                        let radius = (c / eigen.eigenvalues[k].max(1e-300)).sqrt();
+                        for r in 0..2 {
+                            p[r] += eigen.eigenvectors[(r, k)] * radius * u[k];
+                        }
+                    }
+                    p
+                })
+                .collect()
+        })
+        .collect()
+}
+
 pub fn streamlines(
     ds: &dyn DynamicalSystem,
     lo: [f64; 2],

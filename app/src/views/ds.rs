@@ -48,41 +48,13 @@ impl ShownField {
     /// `x̃ᵀPx̃`, ellipses; SEDS: `‖x̃‖²`, circles), as closed polylines,
     /// five levels up to the largest value on `reach`.
     fn level_sets(&self, reach: &[[f64; 2]]) -> Vec<Vec<[f64; 2]>> {
-        let a = self.system().attractor();
-        let (a0, a1) = (a[0], a[1]);
         // The quadratic form in world units: V = (x − x*)ᵀ M (x − x*).
         let m = match self {
             Self::LpvDs(m) => &m.p / (m.position_scale * m.position_scale),
             Self::Seds(_) => lfd_core::nalgebra::DMatrix::identity(2, 2),
         };
-        let value = |p: &[f64; 2]| {
-            let d = lfd_core::nalgebra::DVector::from_vec(vec![p[0] - a0, p[1] - a1]);
-            d.dot(&(&m * &d))
-        };
-        let top = reach.iter().map(value).fold(0.0, f64::max);
-        if !(top.is_finite() && top > 0.0) {
-            return Vec::new();
-        }
-        let eigen = m.clone().symmetric_eigen();
-        (1..=5)
-            .map(|i| {
-                let c = top * (f64::from(i) / 5.0).powi(2);
-                (0..=64)
-                    .map(|j| {
-                        let theta = std::f64::consts::TAU * f64::from(j) / 64.0;
-                        let u = [theta.cos(), theta.sin()];
-                        let mut p = [a0, a1];
-                        for k in 0..2 {
-                            let radius = (c / eigen.eigenvalues[k].max(1e-300)).sqrt();
-                            for r in 0..2 {
-                                p[r] += eigen.eigenvectors[(r, k)] * radius * u[k];
-                            }
-                        }
-                        p
-                    })
-                    .collect()
-            })
-            .collect()
+        let a = self.system().attractor();
+        lfd_core::ds::quadratic_level_sets(&m, [a[0], a[1]], reach, 5, 64)
     }
 }
 

@@ -364,31 +364,18 @@ pub const FORWARD_HORIZON: usize = 40;
 pub fn forward_model(studio: &mut Studio) {
     let policies = &studio.doc.content().policies;
     let task = policies.task();
-    // The teacher's pairs are laps one after another: cut where the pose
-    // jumps (a new lap's start), keep the longest run.
     let step = task.vehicle.speed * task.vehicle.dt;
     let poses = &policies.teacher_poses;
-    let mut best = (0, 0);
-    let mut start = 0;
-    for i in 1..=poses.len() {
-        let jump = i == poses.len()
-            || (poses[i].x - poses[i - 1].x).hypot(poses[i].y - poses[i - 1].y) > 2.0 * step;
-        if jump {
-            if i - start > best.1 - best.0 {
-                best = (start, i);
-            }
-            start = i;
-        }
-    }
-    if poses.len() != policies.teacher.len() || best.1 - best.0 < 3 {
+    let best = lfd_core::policy::longest_continuous_run(poses, step);
+    if poses.len() != policies.teacher.len() || best.len() < 3 {
         studio.ui.notice = Some(Notice::error(
             "drive a lap first: the model learns from the teacher's drive",
         ));
         return;
     }
     let teacher_drive = Drive {
-        states: policies.teacher.states[best.0..best.1].to_vec(),
-        actions: policies.teacher.actions[best.0..best.1].to_vec(),
+        states: policies.teacher.states[best.clone()].to_vec(),
+        actions: policies.teacher.actions[best].to_vec(),
         ..Drive::default()
     };
     match ForwardModel::fit(&teacher_drive, 0.5) {

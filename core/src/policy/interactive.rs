@@ -725,6 +725,26 @@ pub fn product_of_experts(predictions: &[Prediction]) -> Option<(f64, f64)> {
     (precision > 0.0).then(|| (weighted / precision, 1.0 / precision))
 }
 
+/// The longest continuous drive in `poses` recorded one step apart: the
+/// teacher's pairs are laps one after another, so a new lap (or a new
+/// drive) starts where the pose jumps by more than `2 × step` (m).
+/// Returns the half-open index range (empty without poses).
+pub fn longest_continuous_run(poses: &[Pose], step: f64) -> std::ops::Range<usize> {
+    let mut best = 0..0;
+    let mut start = 0;
+    for i in 1..=poses.len() {
+        let jump = i == poses.len()
+            || (poses[i].x - poses[i - 1].x).hypot(poses[i].y - poses[i - 1].y) > 2.0 * step;
+        if jump {
+            if i - start > best.len() {
+                best = start..i;
+            }
+            start = i;
+        }
+    }
+    best
+}
+
 /// A learned forward model `x' = f(x, u)` (LWR per observation dimension
 /// on `(x, u)`), and how its error grows with the prediction horizon.
 pub struct ForwardModel {

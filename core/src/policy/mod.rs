@@ -9,9 +9,9 @@ pub mod road;
 pub mod vehicle;
 
 pub use interactive::{
-    confidence_based_autonomy, dagger, dagger_step, product_of_experts, BetaSchedule, CbaLap,
-    CbaRun, DaggerIteration, DaggerMix, DaggerParams, DaggerRun, DaggerStep, Drive, DriveMetrics,
-    Driver, ForwardModel, MixtureOfExperts, Task, Who,
+    confidence_based_autonomy, dagger, dagger_step, longest_continuous_run, product_of_experts,
+    BetaSchedule, CbaLap, CbaRun, DaggerIteration, DaggerMix, DaggerParams, DaggerRun, DaggerStep,
+    Drive, DriveMetrics, Driver, ForwardModel, MixtureOfExperts, Task, Who,
 };
 pub use learn::{losses, Learner, Policy, PolicyData, Prediction};
 pub use road::{Projection, Road};

@@ -429,3 +429,28 @@ fn a_stiff_field_is_an_error_within_the_rollouts_budget() {
     // The adaptive steps hold each step's error to 1e-6 of the radius.
     assert!((end[0].hypot(end[1]) - 1.0).abs() < 1e-3, "{end:?}");
 }
+
+/// The level sets of `V = (x − a)ᵀM(x − a)` lie on `V = cᵢ`, `cᵢ = top ·
+/// (i/5)²` with `top` the largest `V` on the reach points (to rounding).
+#[test]
+fn quadratic_level_sets_lie_on_their_levels() {
+    let m = DMatrix::from_row_slice(2, 2, &[2.0, 0.5, 0.5, 1.0]);
+    let a = [3.0, -1.0];
+    let reach = [[5.0, 0.0], [0.0, 2.0], [3.0, -1.0]];
+    let v = |p: &[f64; 2]| {
+        let d = [p[0] - a[0], p[1] - a[1]];
+        d[0] * (m[(0, 0)] * d[0] + m[(0, 1)] * d[1]) + d[1] * (m[(1, 0)] * d[0] + m[(1, 1)] * d[1])
+    };
+    let top = reach.iter().map(v).fold(0.0, f64::max);
+    let sets = lfd_core::ds::quadratic_level_sets(&m, a, &reach, 5, 64);
+    assert_eq!(sets.len(), 5);
+    for (i, set) in sets.iter().enumerate() {
+        assert_eq!(set.len(), 65);
+        let c = top * ((i + 1) as f64 / 5.0).powi(2);
+        for p in set {
+            assert!((v(p) - c).abs() <= 1e-9 * c, "level {i}: {} vs {c}", v(p));
+        }
+    }
+    // Nothing to draw when every reach point is the attractor.
+    assert!(lfd_core::ds::quadratic_level_sets(&m, a, &[a], 5, 64).is_empty());
+}

@@ -811,3 +811,35 @@ fn a_fit_with_non_finite_parameters_is_an_error() {
     let e = Learner::LeastSquares.fit(&data, 0).unwrap_err().to_string();
     assert!(e.contains("non-finite") || e.contains("singular"), "{e}");
 }
+
+/// The teacher's laps one after another: the longest run between pose
+/// jumps of more than two steps (a lap of 5, a jump, a lap of 7, a jump
+/// back, 2 more) is the 7.
+#[test]
+fn the_longest_continuous_run_is_cut_where_the_pose_jumps() {
+    let step = 0.25;
+    let along = |x0: f64, n: usize| -> Vec<Pose> {
+        (0..n)
+            .map(|i| Pose {
+                x: x0 + i as f64 * step,
+                y: 0.0,
+                heading: 0.0,
+            })
+            .collect()
+    };
+    let mut poses = along(0.0, 5);
+    poses.extend(along(100.0, 7));
+    poses.extend(along(0.0, 2));
+    assert_eq!(
+        lfd_core::policy::longest_continuous_run(&poses, step),
+        5..12
+    );
+    assert_eq!(lfd_core::policy::longest_continuous_run(&[], step), 0..0);
+    // A step of exactly two steps is not a jump.
+    let mut joined = along(0.0, 3);
+    joined.extend(along(0.5 + 2.0 * step, 3));
+    assert_eq!(
+        lfd_core::policy::longest_continuous_run(&joined, step),
+        0..6
+    );
+}
