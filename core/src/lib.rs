@@ -29,6 +29,9 @@
 //! - [`metrics`]: RMSE, DTW distance, final-point error, jerk.
 //! - [`movement`]: the one interface of every movement model (GMR, DMP,
 //!   DMP+GMR, ProMP): imitate aligned demos → reproduce with a configuration.
+//! - [`representation`]: the lecture's table of trajectory representations
+//!   (time dependence, stable attraction, stochasticity, coordination),
+//!   measured through a model's reproduction.
 //! - [`pipeline`]: the live refit (resample → align → GMM → GMR) the studio
 //!   and the benchmark run.
 //! - `lasa` (native only): the LASA handwriting data set.
@@ -77,6 +80,7 @@ pub mod movement;
 pub mod pipeline;
 pub mod policy;
 pub mod promp;
+pub mod representation;
 pub mod segment;
 pub mod trajectory;
 

@@ -454,3 +454,28 @@ fn quadratic_level_sets_lie_on_their_levels() {
     // Nothing to draw when every reach point is the attractor.
     assert!(lfd_core::ds::quadratic_level_sets(&m, a, &[a], 5, 64).is_empty());
 }
+
+/// The representations table's measures on the curved demos: LPV-DS is a
+/// field (restarted mid-way it finishes in the rest's time, every pushed
+/// start reaches the goal, no variance); a DMP runs on its clock (a restart
+/// takes its whole duration again) and has no variance either.
+#[test]
+fn representation_measures_tell_a_field_from_a_clock() {
+    use lfd_core::dmp::DmpParams;
+    use lfd_core::ds::LpvDsParams;
+    use lfd_core::movement::Imitate;
+    use lfd_core::representation::measure;
+    let demos = curved_demos();
+    let extent = 10.0;
+    let lpv = LpvDsParams::default().imitate(&demos, 0).unwrap();
+    let field = measure(&lpv, extent).unwrap();
+    assert!(
+        !field.time_dependent && field.stable && !field.stochastic,
+        "{field:?}"
+    );
+    assert_eq!((field.attracted, field.pushed_starts), (8, 8));
+    let dmp = DmpParams::new(30).imitate(&demos, 0).unwrap();
+    let clock = measure(&dmp, extent).unwrap();
+    assert!(clock.time_dependent && !clock.stochastic, "{clock:?}");
+    assert!(clock.restart_time_ratio.unwrap() > 1.5, "{clock:?}");
+}
