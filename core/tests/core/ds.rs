@@ -33,6 +33,20 @@ fn curved_demos() -> Vec<Stroke> {
         .collect()
 }
 
+/// A 20 × 20 grid over 3× the demos' extent around the attractor `a`.
+fn grid(a: &[f64], extent: f64) -> Vec<[f64; 2]> {
+    (0..20)
+        .flat_map(|i| {
+            (0..20).map(move |j| {
+                [
+                    a[0] + 1.5 * extent * (i as f64 / 19.0 * 2.0 - 1.0),
+                    a[1] + 1.5 * extent * (j as f64 / 19.0 * 2.0 - 1.0),
+                ]
+            })
+        })
+        .collect()
+}
+
 fn grid_converges(ds: &dyn DynamicalSystem, extent: f64, what: &str) {
     let a = ds.attractor().to_vec();
     let rollout = Rollout {
@@ -41,21 +55,14 @@ fn grid_converges(ds: &dyn DynamicalSystem, extent: f64, what: &str) {
         stop_distance: 1e-3 * extent,
         stop_speed: 0.0,
     };
-    for i in 0..20 {
-        for j in 0..20 {
-            // A 20 × 20 grid over 3× the demos' extent around the attractor.
-            let start = [
-                a[0] + 1.5 * extent * (i as f64 / 19.0 * 2.0 - 1.0),
-                a[1] + 1.5 * extent * (j as f64 / 19.0 * 2.0 - 1.0),
-            ];
-            let r = rollout.run(ds, &start, |_, _| {}).unwrap();
-            let end = r.point(r.len() - 1);
-            let miss = (end[0] - a[0]).hypot(end[1] - a[1]);
-            assert!(
-                miss <= 1e-3 * extent,
-                "{what}: from {start:?} ends {miss} away"
-            );
-        }
+    for start in grid(&a, extent) {
+        let r = rollout.run(ds, &start, |_, _| {}).unwrap();
+        let end = r.point(r.len() - 1);
+        let miss = (end[0] - a[0]).hypot(end[1] - a[1]);
+        assert!(
+            miss <= 1e-3 * extent,
+            "{what}: from {start:?} ends {miss} away"
+        );
     }
 }
 
@@ -84,20 +91,13 @@ fn clf_dm_keeps_its_lyapunov_decrease_and_recovers_from_a_push() {
     let demos = curved_demos();
     let data = DsData::new(&demos, 2).unwrap();
     let model = ClfDmParams::new(4).fit(&data).unwrap();
-    let a = model.attractor.clone();
-    for i in 0..20 {
-        for j in 0..20 {
-            let x = [
-                a[0] + 1.5 * data.extent * (i as f64 / 19.0 * 2.0 - 1.0),
-                a[1] + 1.5 * data.extent * (j as f64 / 19.0 * 2.0 - 1.0),
-            ];
-            // V̇ + γV ≤ 0 (up to rounding of the correction).
-            assert!(
-                model.decay_margin(&x) <= 1e-9,
-                "at {x:?}: {}",
-                model.decay_margin(&x)
-            );
-        }
+    for x in grid(&model.attractor, data.extent) {
+        // V̇ + γV ≤ 0 (up to rounding of the correction).
+        assert!(
+            model.decay_margin(&x) <= 1e-9,
+            "at {x:?}: {}",
+            model.decay_margin(&x)
+        );
     }
     grid_converges(&model, data.extent, "CLF-DM");
     grid_converges(
@@ -122,7 +122,7 @@ fn clf_dm_keeps_its_lyapunov_decrease_and_recovers_from_a_push() {
         })
         .unwrap();
     let end = pushed.point(pushed.len() - 1);
-    assert!((end[0] - a[0]).hypot(end[1] - a[1]) <= 1e-3 * data.extent);
+    assert!((end[0] - model.attractor[0]).hypot(end[1] - model.attractor[1]) <= 1e-3 * data.extent);
 }
 
 /// A linear system `ẋ = A(x − x*)` sampled exactly (`x(t) = x* +
@@ -256,16 +256,9 @@ fn lpv_ds_keeps_its_lyapunov_condition_and_converges_from_everywhere() {
     let model = LpvDsParams::new(6).fit(&data).unwrap();
     assert!(model.stability_eigenvalues().iter().all(|l| *l < 0.0));
     assert!(model.objective <= model.initial_objective);
-    let a = model.attractor.clone();
-    for i in 0..20 {
-        for j in 0..20 {
-            let x = [
-                a[0] + 1.5 * data.extent * (i as f64 / 19.0 * 2.0 - 1.0),
-                a[1] + 1.5 * data.extent * (j as f64 / 19.0 * 2.0 - 1.0),
-            ];
-            assert!(model.lyapunov_rate(&x) < 0.0, "at {x:?}");
-            assert!(model.lyapunov(&x) > 0.0);
-        }
+    for x in grid(&model.attractor, data.extent) {
+        assert!(model.lyapunov_rate(&x) < 0.0, "at {x:?}");
+        assert!(model.lyapunov(&x) > 0.0);
     }
     grid_converges(&model, data.extent, "LPV-DS");
     grid_converges(
@@ -288,7 +281,7 @@ fn lpv_ds_keeps_its_lyapunov_condition_and_converges_from_everywhere() {
         })
         .unwrap();
     let end = pushed.point(pushed.len() - 1);
-    assert!((end[0] - a[0]).hypot(end[1] - a[1]) <= 1e-3 * data.extent);
+    assert!((end[0] - model.attractor[0]).hypot(end[1] - model.attractor[1]) <= 1e-3 * data.extent);
     // Close to the demos: the field follows them (velocity error below
     // 10 % of their mean speed on these smooth spirals).
     let m = lfd_core::metrics::evaluate_ds(&model, &demos).unwrap();
