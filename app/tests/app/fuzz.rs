@@ -34,8 +34,8 @@ fn a_bounded_fuzz_pass_is_clean() {
     let report = supervise(plan, &isolation(Vec::new(), 10.0));
     println!("{report:?}");
     println!("case mix: {}", report.mix());
+    // A child that stopped early, died or hung is a failure too.
     assert!(report.failures.is_empty(), "{:#?}", report.failures);
-    assert_eq!(report.cases, cases as usize);
     // Every mode's content loaded and its actions ran.
     for (mode, tally) in MODES.iter().zip(&report.modes) {
         let actions = if *mode == lfd_studio::fuzz::Mode::Trajectories {
