@@ -150,19 +150,17 @@ pub struct PolicyViewState {
 pub struct RepresentationRow {
     pub model: &'static str,
     pub label: &'static str,
-    /// Restarted mid-way: its time to the goal over the nominal's
-    /// remaining time, and its path's mean distance from the nominal rest
-    /// (% of the extent).
-    pub restart_time_ratio: Option<f64>,
-    pub restart_deviation: Option<f64>,
-    pub time_dependent: bool,
-    pub attracted: usize,
-    pub pushed_starts: usize,
-    pub stable: bool,
-    pub sigma: Option<f64>,
-    pub stochastic: bool,
-    pub correlation: Option<f64>,
-    pub coupling: Option<f64>,
-    pub coordinated: bool,
+    /// The core's measures (zeros, 8 pushed starts, when `error` says why
+    /// there are none); the status shows their fields in the row itself.
+    #[serde(flatten)]
+    pub measures: lfd_core::representation::Measures,
     pub error: Option<String>,
+}
+
+/// A row reads as its measures (`row.stable`).
+impl std::ops::Deref for RepresentationRow {
+    type Target = lfd_core::representation::Measures;
+    fn deref(&self) -> &Self::Target {
+        &self.measures
+    }
 }

@@ -14,21 +14,10 @@ pub use crate::view_state::RepresentationRow;
 
 /// The core's measures of `model` as a row of the table.
 fn measure(model: &dyn MovementModel, extent: f64) -> lfd_core::Result<RepresentationRow> {
-    let m = lfd_core::representation::measure(model, extent)?;
     Ok(RepresentationRow {
         model: "",
         label: "",
-        restart_time_ratio: m.restart_time_ratio,
-        restart_deviation: m.restart_deviation,
-        time_dependent: m.time_dependent,
-        attracted: m.attracted,
-        pushed_starts: m.pushed_starts,
-        stable: m.stable,
-        sigma: m.sigma,
-        stochastic: m.stochastic,
-        correlation: m.correlation,
-        coupling: m.coupling,
-        coordinated: m.coordinated,
+        measures: lfd_core::representation::measure(model, extent)?,
         error: None,
     })
 }
@@ -54,17 +43,10 @@ pub fn rows(studio: &mut Studio) -> &[RepresentationRow] {
                 let mut row = measured.unwrap_or_else(|e| RepresentationRow {
                     model: "",
                     label: "",
-                    restart_time_ratio: None,
-                    restart_deviation: None,
-                    time_dependent: false,
-                    attracted: 0,
-                    pushed_starts: 8,
-                    stable: false,
-                    sigma: None,
-                    stochastic: false,
-                    correlation: None,
-                    coupling: None,
-                    coordinated: false,
+                    measures: lfd_core::representation::Measures {
+                        pushed_starts: 8,
+                        ..Default::default()
+                    },
                     error: Some(e),
                 });
                 row.model = panel.id();
