@@ -413,6 +413,11 @@ fn bench_points(
     // keyframes of the aligned demos.
     let ds_data = lfd_core::ds::DsData::new(&resampled, 1)?;
     let lpv_s = stage(&mut || lfd_core::ds::LpvDsParams::new(8).fit(&ds_data).map(drop))?;
+    // The DS view's picture: 18 × 18 streamlines of up to 600 steps over
+    // the demos' box, as the view traces them on every pan or zoom.
+    let lpv = lfd_core::ds::LpvDsParams::new(8).fit(&ds_data)?;
+    let (lo, hi) = streamline_box(&resampled);
+    let streamlines_s = stage(&mut || lfd_core::ds::streamlines(&lpv, lo, hi, 18, 600).map(drop))?;
     let seds_data = lfd_core::ds::DsData::new(&resampled, 2)?;
     let mut seds_params =
         lfd_core::ds::SedsParams::new(4).objective(lfd_core::ds::SedsObjective::Mse);
@@ -427,6 +432,12 @@ fn bench_points(
         StageResult {
             stage: "lpv_ds_fit",
             median_s: lpv_s,
+            iters: None,
+            work: None,
+        },
+        StageResult {
+            stage: "ds_streamlines",
+            median_s: streamlines_s,
             iters: None,
             work: None,
         },
@@ -706,4 +717,21 @@ fn init_table(dir: &Path) -> Result<(), lfd_core::Error> {
         sum_dll / count as f64
     );
     Ok(())
+}
+
+/// The demos' bounding box grown by a quarter on each side (the DS view's
+/// default framing).
+fn streamline_box(demos: &[Stroke]) -> ([f64; 2], [f64; 2]) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for demo in demos {
+        for (i, (min, max)) in demo.bounds().into_iter().take(2).enumerate() {
+            lo[i] = lo[i].min(min);
+            hi[i] = hi[i].max(max);
+        }
+    }
+    let margin = [(hi[0] - lo[0]) / 4.0, (hi[1] - lo[1]) / 4.0];
+    (
+        [lo[0] - margin[0], lo[1] - margin[1]],
+        [hi[0] + margin[0], hi[1] + margin[1]],
+    )
 }

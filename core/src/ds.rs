@@ -301,25 +301,55 @@ impl LinearMixture {
         Ok(())
     }
 
-    /// The activations `hₖ(x)` (summing to 1).
+    /// The activations `hₖ(x)` (summing to 1). Written as plain loops
+    /// over the stored matrices: the field is evaluated hundreds of
+    /// thousands of times per streamline picture, and nalgebra's operators
+    /// allocate a vector per term.
     fn activations(&self, x: &DVector<f64>) -> Vec<f64> {
-        let logs: Vec<f64> = self
+        let d = x.len();
+        let mut h: Vec<f64> = self
             .prepared
             .iter()
             .zip(&self.means)
-            .map(|((inv, norm), mu)| norm - 0.5 * (inv * (x - mu)).norm_squared())
+            .map(|((inv, norm), mu)| {
+                // ‖L⁻¹(x − μ)‖², L⁻¹ stored column-major.
+                let inv = inv.as_slice();
+                let mut squared = 0.0;
+                for row in 0..d {
+                    let mut z = 0.0;
+                    for col in 0..d {
+                        z += inv[col * d + row] * (x[col] - mu[col]);
+                    }
+                    squared += z * z;
+                }
+                norm - 0.5 * squared
+            })
             .collect();
-        let max = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let w: Vec<f64> = logs.iter().map(|l| (l - max).exp()).collect();
-        let total: f64 = w.iter().sum();
-        w.into_iter().map(|v| v / total).collect()
+        let max = h.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let mut total = 0.0;
+        for v in &mut h {
+            *v = (*v - max).exp();
+            total += *v;
+        }
+        for v in &mut h {
+            *v /= total;
+        }
+        h
     }
 
     fn velocity(&self, x: &DVector<f64>) -> DVector<f64> {
+        let d = x.len();
         let h = self.activations(x);
-        let mut f = DVector::zeros(x.len());
-        for (k, hk) in h.iter().enumerate() {
-            f += (&self.a[k] * x + &self.b[k]) * *hk;
+        let mut f = DVector::zeros(d);
+        for ((hk, a), b) in h.iter().zip(&self.a).zip(&self.b) {
+            let a = a.as_slice();
+            for row in 0..d {
+                let mut v = b[row];
+                for col in 0..d {
+                    v += a[col * d + row] * x[col];
+                }
+                f[row] += hk * v;
+            }
         }
         f
     }
@@ -1377,11 +1407,6 @@ pub struct Streamline {
     pub speeds: Vec<f64>,
 }
 
-/// Streamlines of a 2-D field from a `grid × grid` lattice of seeds over
-/// the box `lo…hi`: each followed downstream in steps of 1/300 of the box's
-/// larger side (midpoint rule on the unit direction — the path, not the
-/// timing, is what is drawn) until it leaves the box, reaches the
-/// attractor (within one step) or takes `max_steps`.
 /// Level sets `V = c` of a quadratic Lyapunov function `V(x) = (x − a)ᵀ
 /// M (x − a)` in 2-D (`M` symmetric positive definite: LPV-DS's `P`,
 /// SEDS's identity), as closed polylines of `points + 1` vertices: `levels`
@@ -1429,6 +1454,16 @@ pub fn quadratic_level_sets(
         .collect()
 }
 
+/// Streamlines of a 2-D field from a `grid × grid` lattice of seeds over
+/// the box `lo…hi`: each followed downstream in steps of 1/300 of the box's
+/// larger side (midpoint rule on the unit direction — the path, not the
+/// timing, is what is drawn) until it leaves the box, reaches the
+/// attractor (within one step), takes `max_steps`, or comes within half a
+/// seed spacing of a line traced before it. That last rule is Jobard &
+/// Lefer's (1997) for evenly spaced streamlines: in a field that converges
+/// to one point every line would otherwise retrace its neighbours' path
+/// to the attractor, and the picture would cost `grid²` full lines. A
+/// seed already that close to a line starts none.
 pub fn streamlines(
     ds: &dyn DynamicalSystem,
     lo: [f64; 2],
@@ -1457,6 +1492,7 @@ pub fn streamlines(
         (speed.is_finite() && speed > 0.0).then(|| ([v[0] / speed, v[1] / speed], speed))
     };
     let inside = |p: [f64; 2]| p[0] >= lo[0] && p[0] <= hi[0] && p[1] >= lo[1] && p[1] <= hi[1];
+    let mut taken = Occupancy::new(lo, hi, 0.5 * size / grid as f64);
     let mut lines = Vec::with_capacity(grid * grid);
     for i in 0..grid {
         for j in 0..grid {
@@ -1464,6 +1500,10 @@ pub fn streamlines(
                 lo[0] + (hi[0] - lo[0]) * (i as f64 + 0.5) / grid as f64,
                 lo[1] + (hi[1] - lo[1]) * (j as f64 + 0.5) / grid as f64,
             ];
+            let id = lines.len() + 1;
+            if taken.near_other(p, id) {
+                continue;
+            }
             let mut line = Streamline::default();
             for _ in 0..max_steps {
                 let Some((d, speed)) = direction(p) else {
@@ -1471,6 +1511,7 @@ pub fn streamlines(
                 };
                 line.points.push(p);
                 line.speeds.push(speed);
+                taken.mark(p, id);
                 let mid = [p[0] + 0.5 * step * d[0], p[1] + 0.5 * step * d[1]];
                 let Some((dm, _)) = direction(mid) else {
                     break;
@@ -1479,13 +1520,88 @@ pub fn streamlines(
                 if !inside(p) || (p[0] - attractor[0]).hypot(p[1] - attractor[1]) < step {
                     break;
                 }
+                if taken.near_other(p, id) {
+                    // Joined to the line it met, so the two read as one.
+                    line.points.push(p);
+                    line.speeds.push(speed);
+                    break;
+                }
             }
-            if line.points.len() >= 2 {
-                lines.push(line);
+            match line.points.as_slice() {
+                // A lone point is not drawn, so it keeps no one apart.
+                [only] => taken.unmark_last(*only),
+                [] => {}
+                _ => lines.push(line),
             }
         }
     }
     Ok(lines)
+}
+
+/// The points of the streamlines traced so far, bucketed in a grid of
+/// cells one separation wide, for [`streamlines`]' separation test.
+struct Occupancy {
+    lo: [f64; 2],
+    cell: f64,
+    /// Cells a side in x and y.
+    cols: usize,
+    rows: usize,
+    /// The separation: points closer than this to another line's point
+    /// count as near.
+    separation: f64,
+    /// Each cell's points (their line), to test the distance exactly.
+    points: Vec<Vec<([f64; 2], usize)>>,
+}
+
+impl Occupancy {
+    fn new(lo: [f64; 2], hi: [f64; 2], separation: f64) -> Self {
+        let cell = separation;
+        let cols = (((hi[0] - lo[0]) / cell).ceil() as usize).clamp(1, 4096);
+        let rows = (((hi[1] - lo[1]) / cell).ceil() as usize).clamp(1, 4096);
+        Self {
+            lo,
+            cell,
+            cols,
+            rows,
+            separation,
+            points: vec![Vec::new(); cols * rows],
+        }
+    }
+
+    fn cell_of(&self, p: [f64; 2]) -> (usize, usize) {
+        let c = ((p[0] - self.lo[0]) / self.cell).floor().max(0.0) as usize;
+        let r = ((p[1] - self.lo[1]) / self.cell).floor().max(0.0) as usize;
+        (c.min(self.cols - 1), r.min(self.rows - 1))
+    }
+
+    fn mark(&mut self, p: [f64; 2], line: usize) {
+        let (c, r) = self.cell_of(p);
+        self.points[r * self.cols + c].push((p, line));
+    }
+
+    /// Takes back the last point marked at `p`.
+    fn unmark_last(&mut self, p: [f64; 2]) {
+        let (c, r) = self.cell_of(p);
+        self.points[r * self.cols + c].pop();
+    }
+
+    /// Whether a point of another line than `line` lies within the
+    /// separation of `p` (the cells around `p`'s, as the cells are one
+    /// separation wide).
+    fn near_other(&self, p: [f64; 2], line: usize) -> bool {
+        let (c, r) = self.cell_of(p);
+        for rr in r.saturating_sub(1)..=(r + 1).min(self.rows - 1) {
+            for cc in c.saturating_sub(1)..=(c + 1).min(self.cols - 1) {
+                let close = self.points[rr * self.cols + cc].iter().any(|(q, other)| {
+                    *other != line && (q[0] - p[0]).hypot(q[1] - p[1]) < self.separation
+                });
+                if close {
+                    return true;
+                }
+            }
+        }
+        false
+    }
 }
 
 // ---------------------------------------------------------------------------

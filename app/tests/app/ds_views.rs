@@ -28,7 +28,7 @@ fn screen(p: [f32; 2]) -> Pos2 {
 
 /// Runs frames until the rollout is done (at most `frames`), at the
 /// fastest playback speed a user can pick (the same RK4 steps, 16 a frame
-/// instead of 4: a debug build paints every frame's ~300 streamlines).
+/// instead of 4, fewer frames to paint in a debug build).
 fn run_rollout(h: &mut Harness<'static, Studio>, frames: usize) -> DsStatus {
     h.state_mut().ui.ds.speed = RolloutSpeed(ROLLOUT_SPEEDS[ROLLOUT_SPEEDS.len() - 1]);
     for _ in 0..frames {
@@ -54,7 +54,9 @@ fn a_click_starts_a_rollout_that_reaches_the_attractor_and_a_push_is_recovered()
     let mut h = harness(View::Ds);
     let status = ds(&h);
     assert!(status.error.is_none(), "{status:?}");
-    assert!(status.streamlines > 100, "{}", status.streamlines);
+    // The field is drawn; that its lines cover the box is the core's test
+    // (`streamlines_cover_every_seed_and_keep_apart`).
+    assert!(status.streamlines > 0, "{}", status.streamlines);
     let extent = h.state().content().extent();
     let attractor = status.attractor.unwrap();
     // Far from every demo: left of the canvas' centre, low down.
@@ -139,7 +141,7 @@ fn seds_can_be_shown_instead_and_converges_too() {
     let status = ds(&h);
     assert!(status.error.is_none(), "{status:?}");
     assert_eq!(status.method, DsMethod::Seds);
-    assert!(status.streamlines > 100);
+    assert!(status.streamlines > 0);
     click(&mut h, Pos2::new(480.0, 580.0));
     let done = run_rollout(&mut h, 3000);
     let extent = h.state().content().extent();

@@ -8,7 +8,7 @@ use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
 
-use super::learn::{Learner, Policy, PolicyData, Prediction};
+use super::learn::{lwr_solve, Learner, Policy, PolicyData, Prediction, Scaler};
 use super::road::Road;
 use super::vehicle::{Pose, PurePursuit, Vehicle, DISCRETE_ACTIONS};
 use crate::error::{Error, Result};
@@ -745,15 +745,21 @@ pub fn longest_continuous_run(poses: &[Pose], step: f64) -> std::ops::Range<usiz
     best
 }
 
-/// A learned forward model `x' = f(x, u)` (LWR per observation dimension
-/// on `(x, u)`), and how its error grows with the prediction horizon.
+/// A learned forward model `x' = f(x, u)`: LWR of each observation
+/// dimension's change on `(x, u)`, the dimensions sharing one weighting of
+/// the pairs, and how its error grows with the prediction horizon.
 pub struct ForwardModel {
-    models: Vec<Policy>,
+    scaler: Scaler,
+    /// The inputs `(x, u)`, scaled.
+    inputs: Vec<Vec<f64>>,
+    /// Per observation dimension, its change over each transition.
+    changes: Vec<Vec<f64>>,
+    bandwidth: f64,
 }
 
 /// The most transitions a forward model learns from (the drive's first):
 /// each LWR prediction weighs all of them, and the error by horizon makes
-/// `starts × horizon × dimensions` predictions.
+/// `starts × horizon` predictions.
 pub const FORWARD_MODEL_PAIRS: usize = 1000;
 
 /// The most starts [`ForwardModel::error_by_horizon`] averages over (every
@@ -768,6 +774,9 @@ impl ForwardModel {
         if n < 3 {
             return Err(Error::TooFewSamples { needed: 3, got: n });
         }
+        if !(bandwidth.is_finite() && bandwidth > 0.0) {
+            return Err(Error::invalid("bandwidth", "must be > 0"));
+        }
         let n = n.min(FORWARD_MODEL_PAIRS + 1);
         let inputs: Vec<Vec<f64>> = (0..n - 1)
             .map(|i| {
@@ -777,24 +786,37 @@ impl ForwardModel {
             })
             .collect();
         let d = drive.states[0].len();
-        let models = (0..d)
+        let changes: Vec<Vec<f64>> = (0..d)
             .map(|k| {
-                let targets: Vec<f64> = (0..n - 1)
+                (0..n - 1)
                     .map(|i| drive.states[i + 1][k] - drive.states[i][k])
-                    .collect();
-                Learner::Lwr { bandwidth }.fit(&PolicyData::new(inputs.clone(), targets)?, 0)
+                    .collect()
             })
-            .collect::<Result<_>>()?;
-        Ok(Self { models })
+            .collect();
+        // The checks a policy's pairs get (lengths, finite values).
+        for targets in &changes {
+            PolicyData::new(inputs.clone(), targets.clone())?;
+        }
+        let scaler = Scaler::fit(&inputs);
+        Ok(Self {
+            inputs: inputs.iter().map(|s| scaler.apply(s)).collect(),
+            scaler,
+            changes,
+            bandwidth,
+        })
     }
 
     pub fn predict(&self, x: &[f64], u: f64) -> Vec<f64> {
         let mut input = x.to_vec();
         input.push(u);
-        x.iter()
-            .zip(&self.models)
-            .map(|(v, m)| v + m.predict(&input).action)
-            .collect()
+        let outputs: Vec<&[f64]> = self.changes.iter().map(Vec::as_slice).collect();
+        let (change, _) = lwr_solve(
+            &self.inputs,
+            &outputs,
+            &self.scaler.apply(&input),
+            self.bandwidth,
+        );
+        x.iter().zip(&change).map(|(v, c)| v + c).collect()
     }
 
     /// The mean error (Euclidean, observation units) of predictions `h`

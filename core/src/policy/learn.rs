@@ -224,6 +224,66 @@ pub struct Prediction {
     pub class: Option<usize>,
 }
 
+/// Locally weighted regression at the scaled query `q`: a line fitted to
+/// every pair weighted by `exp(−½‖s − q‖²/h²)`, for several outputs on
+/// the same states at once (the weights and the Gram matrix are shared;
+/// the forward model regresses each observation dimension this way).
+/// Returns the lines' values at `q` and the weights' total.
+pub(crate) fn lwr_solve(
+    states: &[Vec<f64>],
+    outputs: &[&[f64]],
+    q: &[f64],
+    bandwidth: f64,
+) -> (Vec<f64>, f64) {
+    let d = q.len() + 1;
+    let m = outputs.len();
+    // Flat accumulators, no allocation per pair: the kernel sum runs over
+    // every stored pair at every query.
+    let mut gram = vec![0.0; d * d];
+    let mut rhs = vec![0.0; d * m];
+    let mut phi = vec![0.0; d];
+    phi[0] = 1.0;
+    let mut mass = 0.0;
+    // w < 1e-12 ⇔ ½‖s − q‖²/h² > ln 1e12: skip the exp.
+    let cutoff = 2.0 * bandwidth * bandwidth * 1e12f64.ln();
+    for (i, s) in states.iter().enumerate() {
+        let mut d2 = 0.0;
+        for (j, (sv, qv)) in s.iter().zip(q).enumerate() {
+            let local = sv - qv;
+            phi[j + 1] = local;
+            d2 += local * local;
+        }
+        if d2 > cutoff {
+            continue;
+        }
+        let w = (-0.5 * d2 / (bandwidth * bandwidth)).exp();
+        mass += w;
+        for r in 0..d {
+            let wr = w * phi[r];
+            for (o, output) in outputs.iter().enumerate() {
+                rhs[o * d + r] += wr * output[i];
+            }
+            for c in r..d {
+                gram[r * d + c] += wr * phi[c];
+            }
+        }
+    }
+    let mut gram = DMatrix::from_fn(d, d, |r, c| gram[r.min(c) * d + r.max(c)]);
+    // Ridge on the slopes: far from data the local line falls back to the
+    // weighted mean.
+    for i in 1..d {
+        gram[(i, i)] += 1e-3;
+    }
+    gram[(0, 0)] += 1e-9;
+    let values = match gram.cholesky() {
+        Some(ch) => (0..m)
+            .map(|o| ch.solve(&DVector::from_column_slice(&rhs[o * d..(o + 1) * d]))[0])
+            .collect(),
+        None => vec![0.0; m],
+    };
+    (values, mass)
+}
+
 /// Input standardisation (mean, sd per dimension).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -233,7 +293,7 @@ pub struct Scaler {
 }
 
 impl Scaler {
-    fn fit(states: &[Vec<f64>]) -> Self {
+    pub(crate) fn fit(states: &[Vec<f64>]) -> Self {
         let d = states.first().map_or(0, Vec::len);
         let n = states.len().max(1) as f64;
         let mean: Vec<f64> = (0..d)
@@ -252,7 +312,7 @@ impl Scaler {
         Self { mean, sd }
     }
 
-    fn apply(&self, x: &[f64]) -> Vec<f64> {
+    pub(crate) fn apply(&self, x: &[f64]) -> Vec<f64> {
         x.iter()
             .zip(self.mean.iter().zip(&self.sd))
             .map(|(v, (m, s))| (v - m) / s)
@@ -1218,46 +1278,8 @@ impl Policy {
                 actions,
                 bandwidth,
             } => {
-                let q = scaler.apply(x);
-                let d = q.len() + 1;
-                // Flat accumulators, no allocation per pair: the kernel
-                // sum runs over every stored pair at every query.
-                let mut gram = vec![0.0; d * d];
-                let mut rhs = vec![0.0; d];
-                let mut phi = vec![0.0; d];
-                phi[0] = 1.0;
-                let mut mass = 0.0;
-                // w < 1e-12 ⇔ ½‖s − q‖²/h² > ln 1e12: skip the exp.
-                let cutoff = 2.0 * bandwidth * bandwidth * 1e12f64.ln();
-                for (s, a) in states.iter().zip(actions) {
-                    let mut d2 = 0.0;
-                    for (j, (sv, qv)) in s.iter().zip(&q).enumerate() {
-                        let local = sv - qv;
-                        phi[j + 1] = local;
-                        d2 += local * local;
-                    }
-                    if d2 > cutoff {
-                        continue;
-                    }
-                    let w = (-0.5 * d2 / (bandwidth * bandwidth)).exp();
-                    mass += w;
-                    for r in 0..d {
-                        let wr = w * phi[r];
-                        rhs[r] += wr * a;
-                        for c in r..d {
-                            gram[r * d + c] += wr * phi[c];
-                        }
-                    }
-                }
-                let mut gram = DMatrix::from_fn(d, d, |r, c| gram[r.min(c) * d + r.max(c)]);
-                let rhs = DVector::from_vec(rhs);
-                // Ridge on the slopes: far from data the local line falls
-                // back to the weighted mean.
-                for i in 1..d {
-                    gram[(i, i)] += 1e-3;
-                }
-                gram[(0, 0)] += 1e-9;
-                let action = gram.clone().cholesky().map_or(0.0, |ch| ch.solve(&rhs)[0]);
+                let (solved, mass) = lwr_solve(states, &[actions], &scaler.apply(x), *bandwidth);
+                let action = solved[0];
                 Prediction {
                     action,
                     std: None,

@@ -472,3 +472,69 @@ fn representation_measures_tell_a_field_from_a_clock() {
     assert!(clock.time_dependent && !clock.stochastic, "{clock:?}");
     assert!(clock.restart_time_ratio.unwrap() > 1.5, "{clock:?}");
 }
+
+/// A stable spiral `ẋ = A(x − a)` (eigenvalues −0.5 ± 2i).
+struct Spiral {
+    attractor: [f64; 2],
+}
+
+impl DynamicalSystem for Spiral {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn attractor(&self) -> &[f64] {
+        &self.attractor
+    }
+    fn velocity(&self, x: &[f64]) -> Vec<f64> {
+        let d = [x[0] - self.attractor[0], x[1] - self.attractor[1]];
+        vec![-0.5 * d[0] - 2.0 * d[1], 2.0 * d[0] - 0.5 * d[1]]
+    }
+}
+
+/// The evenly spaced streamlines (Jobard & Lefer): every seed of the
+/// 18 × 18 lattice lies within the separation (half the seed spacing) of
+/// a traced line, and no line comes within the separation of a line traced
+/// before it but at its last point, where it joins it.
+#[test]
+fn streamlines_cover_every_seed_and_keep_apart() {
+    let field = Spiral {
+        attractor: [1.0, -2.0],
+    };
+    let (lo, hi) = ([-4.0, -6.0], [5.0, 3.0]);
+    let grid = 18;
+    let lines = lfd_core::ds::streamlines(&field, lo, hi, grid, 600).unwrap();
+    let separation = 0.5 * 9.0 / grid as f64;
+    let distance = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]);
+    for i in 0..grid {
+        for j in 0..grid {
+            let seed = [
+                lo[0] + 9.0 * (i as f64 + 0.5) / grid as f64,
+                lo[1] + 9.0 * (j as f64 + 0.5) / grid as f64,
+            ];
+            let nearest = lines
+                .iter()
+                .flat_map(|l| l.points.iter())
+                .map(|p| distance(*p, seed))
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                nearest < separation,
+                "seed {seed:?}: nearest line {nearest}"
+            );
+        }
+    }
+    for (m, line) in lines.iter().enumerate() {
+        let own = &line.points[..line.points.len() - 1];
+        for earlier in &lines[..m] {
+            for p in own {
+                for q in &earlier.points {
+                    assert!(
+                        distance(*p, *q) >= separation,
+                        "line {m} at {p:?} meets {q:?}"
+                    );
+                }
+            }
+        }
+    }
+    // Fewer lines than seeds: the spiral's lines meet their neighbours'.
+    assert!(lines.len() < grid * grid, "{}", lines.len());
+}
