@@ -77,6 +77,7 @@ pub mod keyframes;
 pub mod lasa;
 pub mod metrics;
 pub mod movement;
+pub mod optim;
 pub mod pipeline;
 pub mod policy;
 pub mod promp;

@@ -9,7 +9,9 @@
 use std::sync::Arc;
 
 use egui::{Color32, PointerButton, Pos2, Sense, Vec2};
-use lfd_core::ds::{DsData, DynamicalSystem, LpvDs, Rollout, Seds, SedsObjective, SedsParams};
+use lfd_core::ds::{
+    DsData, DynamicalSystem, FramedField, LpvDs, Rollout, Seds, SedsObjective, SedsParams,
+};
 use serde::Serialize;
 
 use super::{View, ViewPanel};
@@ -50,7 +52,7 @@ impl ShownField {
     fn level_sets(&self, reach: &[[f64; 2]]) -> Vec<Vec<[f64; 2]>> {
         // The quadratic form in world units: V = (x − x*)ᵀ M (x − x*).
         let m = match self {
-            Self::LpvDs(m) => &m.p / (m.position_scale * m.position_scale),
+            Self::LpvDs(m) => &m.p / (m.frame.position_scale * m.frame.position_scale),
             Self::Seds(_) => lfd_core::nalgebra::DMatrix::identity(2, 2),
         };
         let a = self.system().attractor();

@@ -6,7 +6,9 @@
 //! typed errors naming the problem.
 #![allow(clippy::unwrap_used)] // helpers fail the test loudly, by design
 
-use lfd_core::ds::{ClfDmParams, DsData, DynamicalSystem, Rollout, SedsObjective, SedsParams};
+use lfd_core::ds::{
+    ClfDmParams, DsData, DynamicalSystem, FramedField, Rollout, SedsObjective, SedsParams,
+};
 use lfd_core::nalgebra::{DMatrix, Matrix2, Vector2};
 use lfd_core::trajectory::Stroke;
 
@@ -91,7 +93,7 @@ fn clf_dm_keeps_its_lyapunov_decrease_and_recovers_from_a_push() {
     let demos = curved_demos();
     let data = DsData::new(&demos, 2).unwrap();
     let model = ClfDmParams::new(4).fit(&data).unwrap();
-    for x in grid(&model.attractor, data.extent) {
+    for x in grid(&model.frame.attractor, data.extent) {
         // V̇ + γV ≤ 0 (up to rounding of the correction).
         assert!(
             model.decay_margin(&x) <= 1e-9,
@@ -122,7 +124,10 @@ fn clf_dm_keeps_its_lyapunov_decrease_and_recovers_from_a_push() {
         })
         .unwrap();
     let end = pushed.point(pushed.len() - 1);
-    assert!((end[0] - model.attractor[0]).hypot(end[1] - model.attractor[1]) <= 1e-3 * data.extent);
+    assert!(
+        (end[0] - model.frame.attractor[0]).hypot(end[1] - model.frame.attractor[1])
+            <= 1e-3 * data.extent
+    );
 }
 
 /// A linear system `ẋ = A(x − x*)` sampled exactly (`x(t) = x* +
@@ -235,7 +240,7 @@ fn ds_models_reproduce_towards_their_goal() {
         config.goal = goal.clone();
         let r = model.reproduce(&config).unwrap();
         let end = r.trajectory.point(r.trajectory.len() - 1);
-        let want = goal.unwrap_or_else(|| model.attractor.clone());
+        let want = goal.unwrap_or_else(|| model.frame.attractor.clone());
         assert!(
             (end[0] - want[0]).hypot(end[1] - want[1]) < 0.01 * extent,
             "{end:?} vs {want:?}"
@@ -256,7 +261,7 @@ fn lpv_ds_keeps_its_lyapunov_condition_and_converges_from_everywhere() {
     let model = LpvDsParams::new(6).fit(&data).unwrap();
     assert!(model.stability_eigenvalues().iter().all(|l| *l < 0.0));
     assert!(model.objective <= model.initial_objective);
-    for x in grid(&model.attractor, data.extent) {
+    for x in grid(&model.frame.attractor, data.extent) {
         assert!(model.lyapunov_rate(&x) < 0.0, "at {x:?}");
         assert!(model.lyapunov(&x) > 0.0);
     }
@@ -281,7 +286,10 @@ fn lpv_ds_keeps_its_lyapunov_condition_and_converges_from_everywhere() {
         })
         .unwrap();
     let end = pushed.point(pushed.len() - 1);
-    assert!((end[0] - model.attractor[0]).hypot(end[1] - model.attractor[1]) <= 1e-3 * data.extent);
+    assert!(
+        (end[0] - model.frame.attractor[0]).hypot(end[1] - model.frame.attractor[1])
+            <= 1e-3 * data.extent
+    );
     // Close to the demos: the field follows them (velocity error below
     // 10 % of their mean speed on these smooth spirals).
     let m = lfd_core::metrics::evaluate_ds(&model, &demos).unwrap();
@@ -367,6 +375,18 @@ fn lpv_ds_files_that_break_the_guarantee_are_refused() {
     let json = serde_json::to_value(&model).unwrap();
     let back: LpvDs = serde_json::from_value(json.clone()).unwrap();
     assert_eq!(back, model);
+    // The frame is written flat, as before it was a type of its own.
+    for key in [
+        "dim",
+        "attractor",
+        "start",
+        "duration",
+        "position_scale",
+        "velocity_scale",
+    ] {
+        assert!(json.get(key).is_some(), "{key} missing in {json}");
+    }
+    assert!(json.get("frame").is_none());
     // An unstable Aₖ (positive diagonal) in the file: refused, with why.
     let mut unstable = json.clone();
     unstable["mixture"]["a"][0] = serde_json::json!([[5.0, 0.0, 0.0, 5.0], 2, 2]);

@@ -103,7 +103,7 @@ fn lpv_ds_keeps_its_lyapunov_condition_on_lasa() {
         let model = LpvDsParams::default().fit(&data).unwrap();
         assert!(model.stability_eigenvalues().iter().all(|l| *l < 0.0));
         assert!(model.objective <= model.initial_objective);
-        let attractor = model.attractor.clone();
+        let attractor = model.frame.attractor.clone();
         for i in 0..30 {
             for j in 0..30 {
                 let x = [
