@@ -1,7 +1,7 @@
 #!/bin/sh
 # Prints the GMM tests' fingerprints (k-means labels, EM fits) of the
 # checked-out version as the Rust arrays `RECORDED` and `FITS` in
-# core/src/gmm.rs: run it on the version whose results are the reference
+# core/src/gmm/mod.rs: run it on the version whose results are the reference
 # (the tests then hold every later version to them, bit for bit). The
 # wasm32 arrays (libm's ln may differ in the last bit) are the left side of
 # the same asserts when `cargo test -p lfd-core --lib --target

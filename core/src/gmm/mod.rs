@@ -1,0 +1,433 @@
+//! Gaussian mixture models fitted by expectation–maximisation: full
+//! covariances, k-means++ initialisation from a seeded RNG, covariance
+//! regularisation, log-sum-exp numerics, re-seeding of empty components,
+//! warm starts, per-iteration snapshots and BIC model selection.
+//!
+//! Data are flat row-major `(N × dim)` buffers (e.g. `(t, x, y)` rows from
+//! [`crate::trajectory::time_position_rows`]). The E- and M-steps walk them
+//! without allocating per sample; nalgebra is used per component (K small).
+//!
+//! ```
+//! use lfd_core::gmm::GmmParams;
+//! let data = [0.0, 0.1, 0.2, 10.0, 10.1, 10.2];
+//! let fit = GmmParams::new(2).fit(&data, 1).unwrap(); // flat data, dimension 1
+//! assert_eq!(fit.model.k(), 2);
+//! let rows = lfd_core::trajectory::Rows::new(data.to_vec(), 1).unwrap();
+//! let fit = GmmParams::new(2).fit_rows(&rows).unwrap(); // the rows know theirs
+//! assert_eq!(fit.model.k(), 2);
+//! ```
+
+mod em;
+mod init;
+mod kernels;
+mod model;
+
+use em::{Em, Scratch};
+pub(crate) use init::kmeans;
+use init::time_slices;
+use kernels::{e_step_kernel, m_step_kernel};
+pub use model::*;
+
+use rand::SeedableRng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ensure_finite, Error, Result};
+
+pub(crate) const LN_2PI: f64 = 1.837_877_066_409_345_5;
+
+/// Hyper-parameters of an EM fit; checked by [`GmmParams::check`] before any
+/// work is done.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
+pub struct GmmParams {
+    /// Number of components K ≥ 1.
+    pub k: usize,
+    /// Convergence threshold on the change of the mean log-likelihood per
+    /// sample between iterations (scikit-learn's `tol`).
+    pub tolerance: f64,
+    /// Upper bound on EM iterations.
+    pub max_iterations: usize,
+    /// Added to every covariance diagonal (scikit-learn's `reg_covar`).
+    pub regularization: f64,
+    /// Seed of the k-means++ RNG: same seed, same model, on every platform.
+    pub seed: u64,
+    /// Upper bound on Lloyd iterations of the k-means initialisation.
+    pub kmeans_iterations: usize,
+    /// Keep the model after every iteration (for stepping through EM).
+    pub record_snapshots: bool,
+    /// How EM starts (files from before this option start by k-means).
+    #[serde(default)]
+    pub init: GmmInit,
+}
+
+/// The start of EM.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GmmInit {
+    /// k-means++ seeding, then Lloyd's k-means (scikit-learn's default).
+    #[default]
+    KMeans,
+    /// K equal slices of the first dimension (time, for trajectories), each
+    /// slice's points one component's (pbdlib's `init_GMM_timeBased`).
+    TimeSlices,
+}
+
+impl Default for GmmParams {
+    fn default() -> Self {
+        Self::new(3)
+    }
+}
+
+impl GmmParams {
+    /// Defaults as scikit-learn's `GaussianMixture`: tolerance 1e-3, 100
+    /// iterations, regularisation 1e-6, seed 0.
+    pub fn new(k: usize) -> Self {
+        Self {
+            k,
+            tolerance: 1e-3,
+            max_iterations: 100,
+            regularization: 1e-6,
+            seed: 0,
+            kmeans_iterations: 300,
+            record_snapshots: false,
+            init: GmmInit::KMeans,
+        }
+    }
+
+    pub fn init(mut self, init: GmmInit) -> Self {
+        self.init = init;
+        self
+    }
+
+    pub fn tolerance(mut self, tolerance: f64) -> Self {
+        self.tolerance = tolerance;
+        self
+    }
+
+    pub fn max_iterations(mut self, max_iterations: usize) -> Self {
+        self.max_iterations = max_iterations;
+        self
+    }
+
+    pub fn regularization(mut self, regularization: f64) -> Self {
+        self.regularization = regularization;
+        self
+    }
+
+    pub fn seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    pub fn record_snapshots(mut self, record: bool) -> Self {
+        self.record_snapshots = record;
+        self
+    }
+
+    fn validate(&self) -> Result<()> {
+        self.check()
+    }
+
+    /// Rejects parameters no fit could use.
+    pub fn check(&self) -> Result<()> {
+        if self.k == 0 {
+            return Err(Error::invalid("k", "must be ≥ 1"));
+        }
+        if !(self.tolerance.is_finite() && self.tolerance >= 0.0) {
+            return Err(Error::invalid(
+                "tolerance",
+                format!("must be finite and ≥ 0, got {}", self.tolerance),
+            ));
+        }
+        if self.max_iterations == 0 {
+            return Err(Error::invalid("max_iterations", "must be ≥ 1"));
+        }
+        if !(self.regularization.is_finite() && self.regularization >= 0.0) {
+            return Err(Error::invalid(
+                "regularization",
+                format!("must be finite and ≥ 0, got {}", self.regularization),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Fits a GMM to a data set (e.g. [`crate::trajectory::time_position_rows`])
+    /// from a k-means++ / k-means start.
+    pub fn fit_rows(&self, rows: &crate::trajectory::Rows) -> Result<GmmFit> {
+        self.fit(rows, rows.dim())
+    }
+
+    /// [`Self::fit_warm`] on a data set.
+    pub fn fit_warm_rows(&self, rows: &crate::trajectory::Rows, initial: &Gmm) -> Result<GmmFit> {
+        self.fit_warm(rows, rows.dim(), initial)
+    }
+
+    /// Fits a GMM to flat `(N × dim)` data from the start [`Self::init`]
+    /// names.
+    pub fn fit(&self, data: &[f64], dim: usize) -> Result<GmmFit> {
+        self.check()?;
+        let n = check_data(data, dim, self.k)?;
+        let labels = match self.init {
+            GmmInit::KMeans => {
+                let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(self.seed);
+                kmeans(data, dim, self.k, self.kmeans_iterations, &mut rng)
+            }
+            GmmInit::TimeSlices => time_slices(data, dim, self.k),
+        };
+        // Responsibilities are component-major (`K × N`).
+        let mut resp = vec![0.0; n * self.k];
+        for (i, &label) in labels.iter().enumerate() {
+            resp[label * n + i] = 1.0;
+        }
+        let mut em = Em::new(data, dim);
+        let initial = em.m_step(&resp, self.regularization);
+        self.run(em, initial, resp)
+    }
+
+    /// Fits starting from `initial` instead of k-means (the live refit: the
+    /// previous model is usually a few EM steps from the new optimum). Falls
+    /// back to [`Self::fit`] when `initial` has another K or dimension.
+    pub fn fit_warm(&self, data: &[f64], dim: usize, initial: &Gmm) -> Result<GmmFit> {
+        if initial.k() != self.k || initial.dim() != dim {
+            return self.fit(data, dim);
+        }
+        self.check()?;
+        let n = check_data(data, dim, self.k)?;
+        let em = Em::new(data, dim);
+        self.run(em, initial.components.clone(), vec![0.0; n * self.k])
+    }
+
+    fn run(&self, mut em: Em<'_>, initial: Vec<Component>, mut resp: Vec<f64>) -> Result<GmmFit> {
+        let mut components = initial;
+        let mut snapshots = Vec::new();
+        if self.record_snapshots {
+            snapshots.push(Gmm::unchecked(em.dim, components.clone()));
+        }
+        let mut history = Vec::new();
+        let mut converged = false;
+        let mut reseeded = 0;
+        let mut previous = f64::NEG_INFINITY;
+        for _ in 0..self.max_iterations {
+            let precomputed = Precomputed::new(&components, self.regularization)?;
+            let ll = em.e_step(&precomputed, &mut resp);
+            let mut next = em.m_step(&resp, self.regularization);
+            reseeded += em.reseed_empty(&mut next, self.regularization);
+            components = next;
+            history.push(ll);
+            if self.record_snapshots {
+                snapshots.push(Gmm::unchecked(em.dim, components.clone()));
+            }
+            if (ll - previous).abs() < self.tolerance {
+                converged = true;
+                break;
+            }
+            previous = ll;
+        }
+        let precomputed = Precomputed::new(&components, self.regularization)?;
+        let log_likelihood = em.e_step(&precomputed, &mut resp);
+        if !log_likelihood.is_finite() {
+            return Err(Error::Numerical(
+                "the log-likelihood is not finite; the data may be too large in magnitude".into(),
+            ));
+        }
+        Ok(GmmFit {
+            iterations: history.len(),
+            model: Gmm::unchecked(em.dim, components),
+            log_likelihood,
+            converged,
+            history,
+            reseeded,
+            snapshots,
+        })
+    }
+}
+
+fn check_data(data: &[f64], dim: usize, k: usize) -> Result<usize> {
+    if dim == 0 {
+        return Err(Error::ZeroDimension);
+    }
+    if data.len() % dim != 0 {
+        return Err(Error::ShapeMismatch {
+            what: "GMM data",
+            len: data.len(),
+            count: data.len() / dim,
+            dim,
+        });
+    }
+    let n = data.len() / dim;
+    if n == 0 {
+        return Err(Error::TooFewSamples { needed: 1, got: 0 });
+    }
+    if k > n {
+        return Err(Error::TooManyComponents { k, n });
+    }
+    ensure_finite("GMM data", data, dim)?;
+    Ok(n)
+}
+
+validated_serde!(GmmParams);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::Rng;
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    /// With `LFD_PRINT_FINGERPRINTS` set, prints `name`'s fingerprints as
+    /// the Rust array to paste (`core/scripts/gmm-fingerprints.sh` runs the
+    /// two tests so, on a version whose results are the reference).
+    fn print_fingerprints(name: &str, values: &[u64]) {
+        #[cfg(not(target_arch = "wasm32"))]
+        if std::env::var_os("LFD_PRINT_FINGERPRINTS").is_some() {
+            let lines: Vec<String> = values.iter().map(|v| format!("    {v},")).collect();
+            println!(
+                "const {name}: [u64; {}] = [\n{}\n];",
+                values.len(),
+                lines.join("\n")
+            );
+        }
+        let _ = (name, values);
+    }
+
+    /// FNV-1a of 64-bit words: a fingerprint to hold results to.
+    fn fingerprint(words: impl IntoIterator<Item = u64>) -> u64 {
+        words.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, w| {
+            (h ^ w).wrapping_mul(0x0100_0000_01b3)
+        })
+    }
+
+    /// Data sets of every kernel's dimension: time-indexed noisy curves (as
+    /// the studio's rows), uniform clouds, and one with duplicated points.
+    fn data_sets() -> Vec<(Vec<f64>, usize, usize)> {
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(2018);
+        let mut sets = Vec::new();
+        for (dim, k, n) in [
+            (1, 3, 500),
+            (2, 4, 700),
+            (3, 6, 1400),
+            (3, 10, 333),
+            (4, 5, 900),
+            (5, 3, 400),
+        ] {
+            let curve: Vec<f64> = (0..n)
+                .flat_map(|i| {
+                    let t = i as f64 / n as f64;
+                    (0..dim)
+                        .map(|j| match j {
+                            0 => t,
+                            _ => (3.0 * t * j as f64).sin() * 50.0 + rng.random::<f64>(),
+                        })
+                        .collect::<Vec<_>>()
+                })
+                .collect();
+            sets.push((curve, dim, k));
+            let cloud: Vec<f64> = (0..n * dim)
+                .map(|_| rng.random::<f64>() * 1e3 - 5e2)
+                .collect();
+            sets.push((cloud, dim, k));
+        }
+        let mut duplicated: Vec<f64> = (0..300).map(|i| f64::from(i / 30)).collect();
+        duplicated.extend(std::iter::repeat_n(7.5, 60));
+        sets.push((duplicated, 3, 4));
+        sets
+    }
+
+    /// k-means++ and Lloyd's give, bit for bit, the labels they gave before
+    /// their kernels were fused (fingerprints recorded from that version):
+    /// the kernels must sum in the same order.
+    #[test]
+    fn kmeans_labels_are_those_of_the_unfused_kernels() {
+        let fingerprints: Vec<u64> = data_sets()
+            .iter()
+            .map(|(data, dim, k)| {
+                let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0);
+                fingerprint(
+                    kmeans(data, *dim, *k, 300, &mut rng)
+                        .into_iter()
+                        .map(|l| l as u64),
+                )
+            })
+            .collect();
+        print_fingerprints("RECORDED", &fingerprints);
+        assert_eq!(fingerprints, RECORDED);
+    }
+
+    /// The EM's fits (log-likelihood, weights, means, covariances), bit for
+    /// bit those before the kernels were fused. Recorded per platform: wasm's
+    /// `f64::ln` (Rust's libm, in the normalising constants) and glibc's can
+    /// differ in the last bit.
+    #[test]
+    fn em_fits_are_those_of_the_unfused_kernels() {
+        let fingerprints: Vec<u64> = data_sets()
+            .iter()
+            .map(|(data, dim, k)| {
+                let fit = GmmParams::new(*k).fit(data, *dim);
+                let bits: Vec<u64> = match fit {
+                    Ok(fit) => std::iter::once(fit.log_likelihood)
+                        .chain(fit.model.components().iter().flat_map(|c| {
+                            std::iter::once(c.weight)
+                                .chain(c.mean.iter().copied())
+                                .chain(c.covariance.iter().copied())
+                        }))
+                        .map(f64::to_bits)
+                        .collect(),
+                    Err(_) => vec![u64::MAX],
+                };
+                fingerprint(bits)
+            })
+            .collect();
+        print_fingerprints("FITS", &fingerprints);
+        assert_eq!(fingerprints, FITS);
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    const FITS: [u64; 13] = [
+        18271168855144297203,
+        6695171915584062250,
+        17688233765779249868,
+        6199953431973880218,
+        1475368583783478613,
+        13911946382161007988,
+        5683679631890666458,
+        14936712250276870372,
+        12529836571939501782,
+        12206399675626117448,
+        15624179871471620277,
+        10929049708524450540,
+        17950472886100458521,
+    ];
+
+    #[cfg(target_arch = "wasm32")]
+    const FITS: [u64; 13] = [
+        17203446513676102497,
+        6695171915584062250,
+        2752036182724058001,
+        2301790520557590553,
+        8304333334360535353,
+        13911946382161007988,
+        8765030772452801113,
+        1582398043083263455,
+        10224816716819837064,
+        5405255195401352654,
+        5877219648396883235,
+        10929049708524450540,
+        17950472886100458521,
+    ];
+
+    const RECORDED: [u64; 13] = [
+        5223381048493024706,
+        6093327092653811709,
+        18107759482867637137,
+        6074559475857714333,
+        6813916069252418949,
+        12947325843129981910,
+        12128098602706996769,
+        139923731290885186,
+        14325383669118371872,
+        2754857420723161711,
+        15270018084558757723,
+        16900485128351845532,
+        13253218580543275747,
+    ];
+}
