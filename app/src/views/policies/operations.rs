@@ -1,0 +1,511 @@
+//! What the Policies mode's buttons and the JS API do to the document
+//! (no egui): laps, DAgger, CBA, experts, the forward model, driving and
+//! labelling.
+
+use lfd_core::policy::{
+    confidence_based_autonomy, product_of_experts, DaggerMix, Drive, Driver, ForwardModel, Learner,
+    MixtureOfExperts, Pose, Task, Who,
+};
+
+use crate::platform::Notice;
+use crate::state::Studio;
+use crate::view_state::{CbaSession, Compared, Driving, ForwardErrors, Labelling, PolicyTool};
+
+use super::*;
+
+/// The learner fitted on the document's data (cached in `Derived`).
+pub fn fitted(studio: &mut Studio) -> Option<&Driver> {
+    studio.derived.policy.get(&studio.doc.content().policies)
+}
+
+/// The fitted learner, or a notice saying why there is none (no pairs
+/// yet: `no_pairs`; else the fit's error).
+pub(super) fn fitted_or_notice(studio: &mut Studio, no_pairs: &str) -> Option<Driver> {
+    if let Some(driver) = fitted(studio) {
+        return Some(driver.clone());
+    }
+    let why = match studio.derived.policy.error() {
+        Some(e) => format!("the learner cannot be fitted: {e}"),
+        None => no_pairs.to_owned(),
+    };
+    studio.ui.notice = Some(Notice::error(why));
+    None
+}
+
+/// Whether `adding` more pairs keep the session within
+/// [`crate::limits::POLICY_PAIRS`] (an action that may add a lap of them
+/// asks before it starts); else the notice says what to clear.
+pub(super) fn room_for(studio: &mut Studio, adding: usize) -> bool {
+    let policies = &studio.doc.content().policies;
+    let pairs = policies.teacher.len() + policies.aggregated.len();
+    let limit = crate::limits::POLICY_PAIRS;
+    if pairs + adding <= limit {
+        return true;
+    }
+    studio.ui.notice = Some(Notice::error(format!(
+        "{pairs} state–action pairs: this adds up to {adding} more, beyond the {limit} a session holds — clear the labelled pairs first"
+    )));
+    false
+}
+
+/// Rolls the learner out alone for a lap and records the measures.
+pub fn roll_out(studio: &mut Studio, method: &'static str) {
+    let task = studio.doc.content().policies.task();
+    let Some(driver) = fitted_or_notice(studio, "demonstrate first: the learner has no pairs")
+    else {
+        return;
+    };
+    record_lap(studio, method, &|_, x| {
+        let (u, p) = driver.act(&task, x);
+        (u, p.confidence)
+    });
+}
+
+/// The scripted expert drives a lap (its pairs become teacher data).
+pub fn expert_lap(studio: &mut Studio) {
+    let task = studio.doc.content().policies.task();
+    if !room_for(studio, task.lap_steps()) {
+        return;
+    }
+    let drive = task.drive(task.start(0.0), task.lap_steps(), |_, pose, _| {
+        (task.expert_action(pose), Who::Expert, 1.0)
+    });
+    studio.doc.edit(|c| {
+        for (pose, state) in drive.poses.iter().zip(&drive.states) {
+            c.policies
+                .teacher
+                .push(state.clone(), task.expert_action(*pose));
+            c.policies.teacher_poses.push(*pose);
+        }
+    });
+}
+
+/// One DAgger iteration with the scripted expert labelling: the fitted
+/// learner π̂ᵢ (cached) and the expert drive the β-mixture, the expert
+/// labels the states, the learner is refitted once and driven alone.
+pub fn dagger_step(studio: &mut Studio) {
+    let policies = studio.doc.content().policies.clone();
+    let task = policies.task();
+    if !room_for(studio, task.lap_steps()) {
+        return;
+    }
+    let Some(current) = fitted_or_notice(
+        studio,
+        "demonstrate first: DAgger starts from the teacher's pairs",
+    ) else {
+        return;
+    };
+    let iteration = studio
+        .ui
+        .policies
+        .compared
+        .iter()
+        .filter(|c| c.method == "DAgger")
+        .count();
+    let mut data = policies.training_data();
+    let before = data.len();
+    let teacher = if policies.teacher.is_empty() {
+        data.clone()
+    } else {
+        policies.teacher.clone()
+    };
+    // β of DAgger's iteration i + 2: iteration 1 is the teacher's data.
+    let mix = DaggerMix {
+        beta: policies.beta.beta(iteration + 2),
+        steps: task.lap_steps(),
+        seed: 0,
+    };
+    let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(iteration as u64);
+    match lfd_core::policy::dagger_step(
+        &task,
+        &policies.learner,
+        &current,
+        &mut data,
+        &teacher,
+        mix,
+        &mut rng,
+        |pose| task.expert_action(pose),
+    ) {
+        Ok(step) => {
+            studio.doc.edit(|c| {
+                for (s, a) in data.states[before..].iter().zip(&data.actions[before..]) {
+                    c.policies.aggregated.push(s.clone(), *a);
+                }
+                c.policies.aggregated_poses.extend(&step.labelled_poses);
+            });
+            // The refit is the cache's fit of the new data (no second fit).
+            studio
+                .derived
+                .policy
+                .set(&studio.doc.content().policies, step.driver);
+            studio.ui.policies.compared.push(Compared {
+                method: "DAgger",
+                labels: data.len(),
+                metrics: step.validation,
+            });
+            studio.ui.policies.rollout = Some((step.lap, step.validation));
+        }
+        Err(e) => studio.ui.notice = Some(Notice::error(format!("DAgger: {e}"))),
+    }
+}
+
+/// One lap of confidence-based autonomy with the scripted expert teaching.
+pub fn cba_lap(studio: &mut Studio) {
+    let policies = studio.doc.content().policies.clone();
+    let task = policies.task();
+    if !room_for(studio, task.lap_steps()) {
+        return;
+    }
+    let data = policies.training_data();
+    if data.is_empty() {
+        studio.ui.notice = Some(Notice::error(
+            "demonstrate first: CBA starts from the teacher's pairs",
+        ));
+        return;
+    }
+    match confidence_based_autonomy(
+        &task,
+        &policies.learner,
+        &data,
+        policies.cba_threshold,
+        1,
+        0,
+        |pose| task.expert_action(pose),
+    ) {
+        Ok(run) => {
+            let new: Vec<(Vec<f64>, f64)> = run.data.states[data.len()..]
+                .iter()
+                .cloned()
+                .zip(run.data.actions[data.len()..].iter().copied())
+                .collect();
+            let requests = new.len();
+            studio.doc.edit(|c| {
+                for (s, a) in new {
+                    c.policies.aggregated.push(s, a);
+                }
+                c.policies.aggregated_poses.extend(&run.poses);
+            });
+            // CBA's last refit is on all of the data: the cache's fit.
+            studio
+                .derived
+                .policy
+                .set(&studio.doc.content().policies, run.driver);
+            studio.ui.notice = Some(Notice::info(format!(
+                "CBA: the learner asked {requests} times this lap"
+            )));
+            roll_out(studio, "CBA");
+        }
+        Err(e) => studio.ui.notice = Some(Notice::error(format!("CBA: {e}"))),
+    }
+}
+
+/// Parts of the road the mixture's experts are trained on.
+pub const MIXTURE_PARTS: usize = 3;
+
+/// A policy for one lap: `(pose if known, observation) → (turn rate,
+/// confidence)`.
+type LapPolicy<'a> = dyn Fn(Option<Pose>, &[f64]) -> (f64, f64) + 'a;
+
+/// Records a lap of a policy `act(pose, x) → (turn rate, confidence)`
+/// driving alone, as `method` in the comparison.
+pub(super) fn record_lap(studio: &mut Studio, method: &'static str, act: &LapPolicy<'_>) {
+    let policies = &studio.doc.content().policies;
+    let task = policies.task();
+    let labels = policies.training_data().len();
+    // The error on the teacher's states: on all pairs when only labelled
+    // ones exist.
+    let (teacher, teacher_poses) = if policies.teacher.is_empty() {
+        (policies.training_data(), Vec::new())
+    } else {
+        (policies.teacher.clone(), policies.teacher_poses.clone())
+    };
+    let drive = task.drive(task.start(0.0), task.lap_steps(), |_, pose, x| {
+        let (u, c) = act(Some(pose), x);
+        (u, Who::Learner, c)
+    });
+    let metrics = task.metrics_of(
+        &drive,
+        &|pose, x: &[f64]| act(pose, x).0,
+        &teacher,
+        Some(&teacher_poses),
+    );
+    studio.ui.policies.compared.push(Compared {
+        method,
+        labels,
+        metrics,
+    });
+    studio.ui.policies.rollout = Some((drive, metrics));
+}
+
+/// A mixture of experts drives a lap, twice: one learner per third of the
+/// road, each fitted on the pairs (the teacher's and the labelled) of
+/// states visited there, `π(x) = Σ oᵢ(x)πᵢ(x) / Σ oᵢ(x)` — first gated by
+/// the experts' own confidences (row `MoE`), then by where the vehicle is
+/// (row `MoE (part)`: the gate knows what the observation does not say).
+pub fn mixture_lap(studio: &mut Studio) {
+    let policies = studio.doc.content().policies.clone();
+    let task = policies.task();
+    // Every pair whose pose is known: the teacher's, and the labelled ones
+    // (sessions from before labelled poses were kept have only the former).
+    let mut data = policies.teacher.clone();
+    let mut poses = policies.teacher_poses.clone();
+    if policies.aggregated_poses.len() == policies.aggregated.len() {
+        data.extend(&policies.aggregated);
+        poses.extend(&policies.aggregated_poses);
+    }
+    if data.len() != poses.len() || data.is_empty() {
+        studio.ui.notice = Some(Notice::error(
+            "drive a lap first: the experts are trained on where the teacher drove",
+        ));
+        return;
+    }
+    match MixtureOfExperts::fit(&task, &policies.learner, &data, &poses, MIXTURE_PARTS, 0) {
+        Ok(moe) => {
+            record_lap(studio, "MoE", &|_, x| moe.act(&task, x));
+            record_lap(studio, "MoE (part)", &|pose, x| match pose {
+                Some(pose) => moe.act_by_part(&task, pose, x),
+                None => moe.act(&task, x),
+            });
+        }
+        Err(e) => studio.ui.notice = Some(Notice::error(format!("mixture of experts: {e}"))),
+    }
+}
+
+/// A product of two Gaussian experts drives a lap: GMR and GPR fitted on
+/// all pairs, combined in closed form (precision-weighted mean); the
+/// confidence is the product's σ against the sharper expert's.
+pub fn product_lap(studio: &mut Studio) {
+    let policies = studio.doc.content().policies.clone();
+    let task = policies.task();
+    let data = policies.training_data();
+    let experts: Result<Vec<Driver>, _> = Learner::all()
+        .into_iter()
+        .filter(|l| matches!(l, Learner::Gmr { .. } | Learner::Gpr { .. }))
+        .map(|l| Driver::new(&l, &data, &task, 0))
+        .collect();
+    match experts {
+        Ok(experts) => record_lap(studio, "PoE", &|_, x| {
+            let predictions: Vec<_> = experts.iter().map(|e| e.policy.predict(x)).collect();
+            match product_of_experts(&predictions) {
+                Some((mean, _)) => {
+                    let confidence = predictions.iter().map(|p| p.confidence).fold(0.0, f64::max);
+                    (mean, confidence)
+                }
+                None => (0.0, 0.0),
+            }
+        }),
+        Err(e) => studio.ui.notice = Some(Notice::error(format!("product of experts: {e}"))),
+    }
+}
+
+/// How far ahead the forward model predicts (steps).
+pub const FORWARD_HORIZON: usize = 40;
+
+/// A forward model `x' = f(x, u)` learned (LWR) from the teacher's longest
+/// continuous drive; its error by horizon on that drive and on the
+/// learner's last lap (states the teacher may never have shown).
+pub fn forward_model(studio: &mut Studio) {
+    let policies = &studio.doc.content().policies;
+    let task = policies.task();
+    let step = task.vehicle.speed * task.vehicle.dt;
+    let poses = &policies.teacher_poses;
+    let best = lfd_core::policy::longest_continuous_run(poses, step);
+    if poses.len() != policies.teacher.len() || best.len() < 3 {
+        studio.ui.notice = Some(Notice::error(
+            "drive a lap first: the model learns from the teacher's drive",
+        ));
+        return;
+    }
+    let teacher_drive = Drive {
+        states: policies.teacher.states[best.clone()].to_vec(),
+        actions: policies.teacher.actions[best].to_vec(),
+        ..Drive::default()
+    };
+    match ForwardModel::fit(&teacher_drive, 0.5) {
+        Ok(model) => {
+            let on_teacher = model.error_by_horizon(&teacher_drive, FORWARD_HORIZON);
+            let on_learner = studio
+                .ui
+                .policies
+                .rollout
+                .as_ref()
+                .map(|(d, _)| model.error_by_horizon(d, FORWARD_HORIZON));
+            studio.ui.policies.forward = Some(ForwardErrors {
+                on_teacher,
+                on_learner,
+            });
+        }
+        Err(e) => studio.ui.notice = Some(Notice::error(format!("forward model: {e}"))),
+    }
+}
+
+/// The mode's buttons by name (the page's `lfd_policy` hook): `show`,
+/// `draw-road`, `steer`, `drive`, `stop`, `expert-lap`, `clone`,
+/// `dagger`, `label`, `label-done`, `cba`, `cba-you`, `moe`, `poe`,
+/// `forward-model`, `lesson-next`.
+pub fn action(studio: &mut Studio, name: &str) -> Result<(), String> {
+    match name {
+        "show" => studio.show_view(View::Policies),
+        "draw-road" => studio.ui.policies.tool = PolicyTool::DrawRoad,
+        "steer" => studio.ui.policies.tool = PolicyTool::Steer,
+        "drive" => start_driving(studio),
+        "stop" => stop_driving(studio),
+        "expert-lap" => expert_lap(studio),
+        "clone" => roll_out(studio, "BC"),
+        "dagger" => dagger_step(studio),
+        "label" => start_labelling(studio),
+        "label-done" => finish_labelling(studio),
+        "cba" => cba_lap(studio),
+        "cba-you" => start_cba_with_user(studio),
+        "moe" => mixture_lap(studio),
+        "poe" => product_lap(studio),
+        "forward-model" => forward_model(studio),
+        "lesson-next" => {
+            let next = (studio.ui.policies.lesson + 1).min(LESSON.len() - 1);
+            studio.ui.policies.lesson = next;
+            apply_lesson_step(studio, next);
+        }
+        other => return Err(format!("unknown Policies action \"{other}\"")),
+    }
+    Ok(())
+}
+
+/// Starts a CBA lap with the user teaching.
+pub fn start_cba_with_user(studio: &mut Studio) {
+    let lap = studio.doc.content().policies.task().lap_steps();
+    if !room_for(studio, lap) {
+        return;
+    }
+    if fitted_or_notice(
+        studio,
+        "demonstrate first: CBA starts from the teacher's pairs",
+    )
+    .is_none()
+    {
+        return;
+    }
+    let task = studio.doc.content().policies.task();
+    studio.ui.policies.cba = Some(CbaSession {
+        pose: Some(task.start(0.0)),
+        ..CbaSession::default()
+    });
+}
+
+/// One frame of the user-taught CBA lap; `pointer`: where the user points
+/// while holding the button.
+pub(super) fn cba_frame(studio: &mut Studio, task: &Task, pointer: Option<[f64; 2]>) {
+    let frames_per_step = studio.doc.content().policies.frames_per_step.max(1);
+    let threshold = studio.doc.content().policies.cba_threshold;
+    let Some(mut session) = studio.ui.policies.cba.take() else {
+        return;
+    };
+    session.frames += 1;
+    if session.frames >= frames_per_step {
+        session.frames = 0;
+        if let (Some(pose), Some(driver)) = (session.pose, fitted(studio).cloned()) {
+            let x = task.vehicle.observe(&task.road, pose);
+            let (u, p) = driver.act(task, &x);
+            let action = if p.confidence >= threshold && !session.waiting {
+                Some(u)
+            } else {
+                session.waiting = true;
+                pointer.map(|target| {
+                    let taught = steering(task, pose, target);
+                    studio.doc.edit(|c| {
+                        c.policies.aggregated.push(x.to_vec(), taught);
+                        c.policies.aggregated_poses.push(pose);
+                    });
+                    session.requests += 1;
+                    session.waiting = false;
+                    taught
+                })
+            };
+            if let Some(a) = action {
+                session.poses.push(pose);
+                session.confidences.push(p.confidence);
+                session.pose = Some(task.vehicle.step(pose, a));
+                session.steps += 1;
+            }
+        }
+    }
+    if session.steps >= task.lap_steps() {
+        let requests = session.requests;
+        studio.ui.notice = Some(Notice::info(format!(
+            "CBA with you: the learner asked {requests} times this lap"
+        )));
+        roll_out(studio, "CBA (you)");
+    } else {
+        studio.ui.policies.cba = Some(session);
+    }
+}
+
+/// Starts the user labelling the last rollout's states.
+pub fn start_labelling(studio: &mut Studio) {
+    let Some((drive, _)) = &studio.ui.policies.rollout else {
+        studio.ui.notice = Some(Notice::error("roll the learner out first"));
+        return;
+    };
+    // Every third state, at most 150: a person labels them in seconds.
+    let picked: Vec<usize> = (0..drive.poses.len()).step_by(3).take(150).collect();
+    let adding = picked.len();
+    if !room_for(studio, adding) {
+        return;
+    }
+    let Some((drive, _)) = &studio.ui.policies.rollout else {
+        return;
+    };
+    studio.ui.policies.labelling = Some(Labelling {
+        poses: picked.iter().map(|&i| drive.poses[i]).collect(),
+        states: picked.iter().map(|&i| drive.states[i].clone()).collect(),
+        labels: Vec::new(),
+    });
+}
+
+/// The user's labels join the data; the learner is refitted and rolled out.
+pub fn finish_labelling(studio: &mut Studio) {
+    let Some(l) = studio.ui.policies.labelling.take() else {
+        return;
+    };
+    let n = l.labels.len();
+    if n == 0 {
+        return;
+    }
+    studio.doc.edit(|c| {
+        for ((s, a), pose) in l.states.iter().zip(&l.labels).zip(&l.poses) {
+            c.policies.aggregated.push(s.clone(), *a);
+            c.policies.aggregated_poses.push(*pose);
+        }
+    });
+    studio.ui.notice = Some(Notice::info(format!(
+        "{n} states labelled; the learner is retrained"
+    )));
+    roll_out(studio, "DAgger (you)");
+}
+
+/// Starts the person driving from the road's start.
+pub fn start_driving(studio: &mut Studio) {
+    let task = studio.doc.content().policies.task();
+    if !room_for(studio, task.lap_steps()) {
+        return;
+    }
+    studio.ui.policies.driving = Some(Driving {
+        pose: Some(task.start(0.0)),
+        ..Driving::default()
+    });
+}
+
+/// Stops driving: the pairs become the teacher's.
+pub fn stop_driving(studio: &mut Studio) {
+    let Some(d) = studio.ui.policies.driving.take() else {
+        return;
+    };
+    if d.actions.is_empty() {
+        return;
+    }
+    studio.doc.edit(|c| {
+        for ((s, a), p) in d.states.iter().zip(&d.actions).zip(&d.poses) {
+            c.policies.teacher.push(s.clone(), *a);
+            c.policies.teacher_poses.push(*p);
+        }
+    });
+}
