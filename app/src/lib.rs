@@ -25,6 +25,7 @@
 pub mod app;
 pub mod bench;
 pub mod characters;
+pub mod commands;
 pub mod controls;
 pub mod derived;
 pub mod document;
