@@ -1,0 +1,248 @@
+//! The forcing term's features (Gaussian bases over the phase) and the regression of their weights.
+
+#[cfg(not(feature = "portable-kernels"))]
+use multiversion::multiversion;
+
+use crate::error::{Error, Result};
+use crate::fastmath;
+
+use super::*;
+
+/// Exponents beyond this give basis values below e^-40 ≈ 4e-18: treated as 0.
+pub(super) const NEGLIGIBLE_EXPONENT: f64 = 40.0;
+
+/// The features the weights multiply, `ψᵢ(sⱼ) sⱼ / Σᵢ ψᵢ(sⱼ)`, of many
+/// phases at once, stored basis-major (one contiguous column of phases per
+/// basis function), so every pass runs along the phases in the vector lanes
+/// (natively compiled for AVX2 + FMA too, picked at run time): a rollout's
+/// phases do not depend on its state, so they are all known before it
+/// starts. The basis is local (`α_s = ln 100`, 30 basis: 16 of 30 live at a
+/// phase), so each column keeps the range of phases where it is not
+/// negligible, and a lane group of phases whose exponents are all
+/// negligible is zeroed without its exps — the same zeros the mask gives.
+pub(super) struct Features {
+    phases: usize,
+    /// `values[i * phases + j]`: feature `i` at phase `j`.
+    values: Vec<f64>,
+    /// Per basis function, the phases outside which its feature is 0.
+    ranges: Vec<std::ops::Range<usize>>,
+}
+
+impl Features {
+    fn column(&self, i: usize) -> &[f64] {
+        &self.values[i * self.phases..(i + 1) * self.phases]
+    }
+
+    /// `Σᵢ wᵢ · featureᵢ` at every phase.
+    pub(super) fn combine(&self, weights: &[f64]) -> Vec<f64> {
+        combine(self, weights)
+    }
+}
+
+#[cfg_attr(
+    not(feature = "portable-kernels"),
+    multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
+)]
+pub(super) fn combine(features: &Features, weights: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; features.phases];
+    for (i, (range, w)) in features.ranges.iter().zip(weights).enumerate() {
+        let column = &features.column(i)[range.clone()];
+        for (o, v) in out[range.clone()].iter_mut().zip(column) {
+            *o += w * v;
+        }
+    }
+    out
+}
+
+#[cfg_attr(
+    not(feature = "portable-kernels"),
+    multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
+)]
+pub(super) fn features(centers: &[f64], widths: &[f64], phases: &[f64]) -> Features {
+    const LANES: usize = 8;
+    // Where the code is compiled for FMA, the exps fuse their
+    // multiply-adds (a third fewer instructions, within the same bound).
+    #[cfg(not(feature = "portable-kernels"))]
+    let fused = multiversion::target::target_cfg_f!(target_feature = "fma");
+    #[cfg(feature = "portable-kernels")]
+    let fused = cfg!(target_feature = "fma");
+    let value = |exponent| {
+        if fused {
+            basis_value::<true>(exponent)
+        } else {
+            basis_value::<false>(exponent)
+        }
+    };
+    let m = phases.len();
+    // The exponents (every element is written, so no zero fill first).
+    let mut values: Vec<f64> = Vec::with_capacity(centers.len() * m);
+    for (c, h) in centers.iter().zip(widths) {
+        values.extend(phases.iter().map(|s| h * (s - c) * (s - c)));
+    }
+    let mut ranges = Vec::with_capacity(centers.len());
+    for column in values.chunks_exact_mut(m.max(1)) {
+        let mut live_groups = None;
+        let mut groups = column.chunks_exact_mut(LANES);
+        for (g, group) in (&mut groups).enumerate() {
+            if group.iter().all(|&e| e >= NEGLIGIBLE_EXPONENT) {
+                group.fill(0.0);
+                continue;
+            }
+            for o in group.iter_mut() {
+                *o = value(*o);
+            }
+            let (first, _) = live_groups.unwrap_or((g, g));
+            live_groups = Some((first, g));
+        }
+        let tail = groups.into_remainder();
+        for o in tail.iter_mut() {
+            *o = value(*o);
+        }
+        // The exact range: scan within the first and last live groups.
+        let tail_start = m - m % LANES;
+        let from = live_groups.map_or(tail_start, |(first, _)| first * LANES);
+        let to = if column[tail_start..].iter().any(|&v| v != 0.0) {
+            m
+        } else {
+            live_groups.map_or(0, |(_, last)| (last + 1) * LANES)
+        };
+        let lo = (from..to).find(|&j| column[j] != 0.0).unwrap_or(to);
+        let hi = (lo..to)
+            .rev()
+            .find(|&j| column[j] != 0.0)
+            .map_or(lo, |j| j + 1);
+        ranges.push(lo..hi);
+    }
+    // No phases: no columns above, but every basis function has its range.
+    ranges.resize(centers.len(), 0..0);
+    // Normalise by the sum over the basis at each phase (summed in basis
+    // order), times the phase.
+    let mut sums = vec![0.0; m];
+    for (column, range) in values.chunks_exact(m.max(1)).zip(&ranges) {
+        for (sum, v) in sums[range.clone()].iter_mut().zip(&column[range.clone()]) {
+            *sum += v;
+        }
+    }
+    let scales: Vec<f64> = sums
+        .iter()
+        .zip(phases)
+        .map(|(&sum, &s)| if sum > 1e-300 { s / sum } else { 0.0 })
+        .collect();
+    for (column, range) in values.chunks_exact_mut(m.max(1)).zip(&ranges) {
+        for (v, scale) in column[range.clone()].iter_mut().zip(&scales[range.clone()]) {
+            *v *= scale;
+        }
+    }
+    Features {
+        phases: m,
+        values,
+        ranges,
+    }
+}
+
+/// `exp(−exponent)`, 0 where it is negligible (or NaN).
+#[inline(always)]
+pub(super) fn basis_value<const FUSED: bool>(exponent: f64) -> f64 {
+    let psi = fastmath::exp_with::<FUSED>(-exponent);
+    if exponent < NEGLIGIBLE_EXPONENT {
+        psi
+    } else {
+        0.0
+    }
+}
+
+/// The normal equations of least squares on `features`: `ΦᵀΦ` (upper
+/// triangle, row-major) and `Φᵀf` per target, as dot products of basis
+/// columns over the phases where both are live (the same sums in the same
+/// order in every compiled version).
+#[cfg_attr(
+    not(feature = "portable-kernels"),
+    multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
+)]
+pub(super) fn normal_equations(
+    features: &Features,
+    targets: &[Vec<f64>],
+) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let n = features.ranges.len();
+    let mut gram = vec![0.0; n * n];
+    for (a, ra) in features.ranges.iter().enumerate() {
+        let ca = features.column(a);
+        for (b, rb) in features.ranges.iter().enumerate().skip(a) {
+            let both = ra.start.max(rb.start)..ra.end.min(rb.end);
+            if both.start < both.end {
+                let cb = features.column(b);
+                gram[a * n + b] = fastmath::dot(&ca[both.clone()], &cb[both]);
+            }
+        }
+    }
+    let rhs = targets
+        .iter()
+        .map(|target| {
+            features
+                .ranges
+                .iter()
+                .enumerate()
+                .map(|(a, range)| {
+                    fastmath::dot(&features.column(a)[range.clone()], &target[range.clone()])
+                })
+                .collect()
+        })
+        .collect();
+    (gram, rhs)
+}
+
+/// The forcing weights of every dimension (`targets[k]` the forcing term's
+/// samples of dimension `k`). Least squares builds the features and their
+/// Gram matrix once for all dimensions (it does not depend on them).
+pub(super) fn regress(
+    params: &DmpParams,
+    centers: &[f64],
+    widths: &[f64],
+    phase: &[f64],
+    targets: &[Vec<f64>],
+) -> Result<Vec<Vec<f64>>> {
+    let n = centers.len();
+    match params.regression {
+        Regression::Lwr => Ok(targets
+            .iter()
+            .map(|target| {
+                (0..n)
+                    .map(|i| {
+                        let (mut num, mut den) = (0.0, 0.0);
+                        for (s, f) in phase.iter().zip(target) {
+                            let psi = (-widths[i] * (s - centers[i]).powi(2)).exp();
+                            num += s * psi * f;
+                            den += s * s * psi;
+                        }
+                        if den > 1e-300 {
+                            num / den
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect()
+            })
+            .collect()),
+        Regression::LeastSquares => {
+            let features = features(centers, widths, phase);
+            let (gram, rhs) = normal_equations(&features, targets);
+            let mut ata = nalgebra::DMatrix::from_fn(n, n, |a, b| gram[a.min(b) * n + a.max(b)]);
+            let ridge = 1e-10 * ata.trace().max(1e-300) / n as f64;
+            for a in 0..n {
+                ata[(a, a)] += ridge;
+            }
+            let cholesky = ata
+                .cholesky()
+                .ok_or_else(|| Error::Numerical("DMP least squares is singular".into()))?;
+            Ok(rhs
+                .into_iter()
+                .map(|r| {
+                    cholesky
+                        .solve(&nalgebra::DVector::from_vec(r))
+                        .as_slice()
+                        .to_vec()
+                })
+                .collect())
+        }
+    }
+}

@@ -1,0 +1,381 @@
+//! A fitted DMP, its rollout configuration and the integration (the three scalings).
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ensure_finite, Error, Result};
+use crate::trajectory::Stroke;
+
+use super::*;
+
+/// A new start, goal and duration for a rollout (`None`: as demonstrated).
+///
+/// ```
+/// use lfd_core::dmp::DmpConfig;
+/// let config = DmpConfig::new().goal(vec![1.0, 2.0]).tau(2.0).samples(100);
+/// assert_eq!(config.horizon, None); // DEFAULT_HORIZON τ
+/// ```
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DmpConfig {
+    pub start: Option<Vec<f64>>,
+    pub goal: Option<Vec<f64>>,
+    /// Duration `τ` in seconds.
+    pub tau: Option<f64>,
+    /// Output sample step in seconds (default: the demonstration's sample
+    /// count over `τ`, so a 200-sample demo rolls out 200 samples per `τ`).
+    pub dt: Option<f64>,
+    /// Roll out for this many `τ` (default [`DEFAULT_HORIZON`]: the phase has
+    /// faded to 10⁻⁶ and the spring has settled on the goal).
+    pub horizon: Option<f64>,
+    /// Output samples per `τ` when `dt` is not given.
+    #[serde(default)]
+    pub samples_per_tau: Option<usize>,
+}
+
+pub use crate::movement::DEFAULT_HORIZON;
+
+impl DmpConfig {
+    /// As demonstrated: same start, goal and duration.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    pub fn start(mut self, start: Vec<f64>) -> Self {
+        self.start = Some(start);
+        self
+    }
+
+    pub fn goal(mut self, goal: Vec<f64>) -> Self {
+        self.goal = Some(goal);
+        self
+    }
+
+    pub fn tau(mut self, tau: f64) -> Self {
+        self.tau = Some(tau);
+        self
+    }
+
+    pub fn dt(mut self, dt: f64) -> Self {
+        self.dt = Some(dt);
+        self
+    }
+
+    /// `samples` output samples per `τ` (first and last included).
+    pub fn samples(mut self, samples: usize) -> Self {
+        self.dt = None;
+        self.samples_per_tau = Some(samples);
+        self
+    }
+
+    pub fn horizon(mut self, horizon: f64) -> Self {
+        self.horizon = Some(horizon);
+        self
+    }
+}
+
+/// A learned DMP. Deserialising checks every shape and value
+/// ([`Dmp::validate`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(remote = "Self", deny_unknown_fields)]
+pub struct Dmp {
+    pub params: DmpParams,
+    pub dim: usize,
+    pub centers: Vec<f64>,
+    pub widths: Vec<f64>,
+    /// Row-major `(dim × n_basis)`.
+    pub weights: Vec<f64>,
+    /// Demonstrated duration, start and goal.
+    pub tau: f64,
+    pub start: Vec<f64>,
+    pub goal: Vec<f64>,
+    /// Samples of the demonstration (the default rollout resolution).
+    #[serde(default = "default_samples")]
+    pub samples: usize,
+    /// What the user should know about this fit (e.g. a small amplitude
+    /// under the classic scaling).
+    #[serde(default)]
+    pub warnings: Vec<DmpWarning>,
+}
+
+pub(super) fn default_samples() -> usize {
+    200
+}
+
+impl Dmp {
+    /// The forcing term of DOF `k` at phase `s`.
+    pub fn forcing(&self, k: usize, s: f64) -> f64 {
+        let n = self.params.n_basis;
+        features(&self.centers, &self.widths, &[s]).combine(&self.weights[k * n..(k + 1) * n])[0]
+    }
+
+    /// Basis activations `ψᵢ(s)` (for plots).
+    pub fn activations(&self, s: f64) -> Vec<f64> {
+        self.centers
+            .iter()
+            .zip(&self.widths)
+            .map(|(c, h)| (-h * (s - c) * (s - c)).exp())
+            .collect()
+    }
+
+    /// The model is usable: parameters in range, the basis and weights fit
+    /// `n_basis` and `dim`, start and goal have `dim` values, everything is
+    /// finite, `τ > 0`. Run on deserialisation and before every rollout
+    /// (the fields are public).
+    pub fn validate(&self) -> Result<()> {
+        self.params.check()?;
+        let n = self.params.n_basis;
+        if self.weights.len() != self.dim * n || self.centers.len() != n || self.widths.len() != n {
+            return Err(Error::ShapeMismatch {
+                what: "DMP weights",
+                len: self.weights.len(),
+                count: n,
+                dim: self.dim,
+            });
+        }
+        ensure_finite("DMP basis centres", &self.centers, 1)?;
+        ensure_finite("DMP basis widths", &self.widths, 1)?;
+        ensure_finite("DMP weights", &self.weights, n)?;
+        if self.widths.iter().any(|&h| h <= 0.0) {
+            return Err(Error::invalid("widths", "basis widths must be > 0"));
+        }
+        self.demonstrated().validate()
+    }
+
+    /// Integrates the DMP from `config` (defaults: as demonstrated).
+    pub fn rollout(&self, config: &DmpConfig) -> Result<Stroke> {
+        self.validate()?;
+        let n = self.params.n_basis;
+        let dim = self.dim;
+        let forcing = |phases: &[f64]| {
+            let features = features(&self.centers, &self.widths, phases);
+            let per_dim: Vec<Vec<f64>> = self
+                .weights
+                .chunks_exact(n)
+                .map(|weights| features.combine(weights))
+                .collect();
+            let mut f = Vec::with_capacity(phases.len() * dim);
+            for j in 0..phases.len() {
+                f.extend(per_dim.iter().map(|column| column[j]));
+            }
+            Ok(f)
+        };
+        integrate(&self.params, &self.demonstrated(), config, forcing)
+    }
+}
+
+/// What a DMP was learned from: the defaults of a rollout.
+pub(super) struct Demonstrated<'a> {
+    pub(super) dim: usize,
+    pub(super) start: &'a [f64],
+    pub(super) goal: &'a [f64],
+    pub(super) tau: f64,
+    pub(super) samples: usize,
+}
+
+impl Demonstrated<'_> {
+    /// Start and goal of `dim` finite values, a finite `τ > 0`, a sample
+    /// count a resampling could produce.
+    pub(super) fn validate(&self) -> Result<()> {
+        if self.dim == 0 {
+            return Err(Error::ZeroDimension);
+        }
+        for (name, v) in [("start", self.start), ("goal", self.goal)] {
+            if v.len() != self.dim {
+                return Err(Error::DimensionMismatch {
+                    expected: self.dim,
+                    got: v.len(),
+                });
+            }
+            ensure_finite(name, v, self.dim)?;
+        }
+        if !(self.tau.is_finite() && self.tau > 0.0) {
+            return Err(Error::invalid(
+                "tau",
+                format!("the duration must be > 0, got {}", self.tau),
+            ));
+        }
+        if !(2..=crate::trajectory::MAX_RESAMPLE).contains(&self.samples) {
+            return Err(Error::invalid(
+                "samples",
+                format!(
+                    "needs 2…{} samples, got {}",
+                    crate::trajectory::MAX_RESAMPLE,
+                    self.samples
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The spatial scaling matrix `S` (row-major `dim × dim`): the similarity
+/// that turns `from` (the demonstrated start→goal vector) onto `to` — the
+/// rotation in the plane of the two vectors times the ratio of their
+/// lengths. The identity when `from` is (nearly) zero: no direction to turn.
+pub fn spatial_scaling(from: &[f64], to: &[f64]) -> Vec<f64> {
+    let d = from.len();
+    let mut s = vec![0.0; d * d];
+    for k in 0..d {
+        s[k * d + k] = 1.0;
+    }
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let (nf, nt) = (norm(from), norm(to));
+    let turnable = nf.is_finite() && nt.is_finite() && nf > 1e-12 * (1.0 + nt);
+    if !turnable {
+        return s;
+    }
+    let scale = nt / nf;
+    if nt == 0.0 {
+        return vec![0.0; d * d];
+    }
+    let a: Vec<f64> = from.iter().map(|x| x / nf).collect();
+    let b: Vec<f64> = to.iter().map(|x| x / nt).collect();
+    let cos: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+    if cos < -1.0 + 1e-12 {
+        // Opposite: a half turn (−I turns every vector of the plane round).
+        return s.iter().map(|v| -v * scale).collect();
+    }
+    // R = I + W + W² / (1 + cos), W = b aᵀ − a bᵀ (rotation in span{a, b}).
+    let w = |r: usize, c: usize| b[r] * a[c] - a[r] * b[c];
+    for r in 0..d {
+        for c in 0..d {
+            let w2: f64 = (0..d).map(|m| w(r, m) * w(m, c)).sum();
+            s[r * d + c] = (s[r * d + c] + w(r, c) + w2 / (1.0 + cos)) * scale;
+        }
+    }
+    s
+}
+
+/// Checks a rollout configuration and integrates the transformation system
+/// with `forcing(s, f)` filling the forcing term of every DOF (semi-implicit
+/// Euler with sub-steps).
+pub(super) fn integrate(
+    params: &DmpParams,
+    demonstrated: &Demonstrated<'_>,
+    config: &DmpConfig,
+    forcing: impl FnOnce(&[f64]) -> Result<Vec<f64>>,
+) -> Result<Stroke> {
+    let dim = demonstrated.dim;
+    if demonstrated.start.len() != dim || demonstrated.goal.len() != dim {
+        return Err(Error::DimensionMismatch {
+            expected: dim,
+            got: demonstrated.start.len().min(demonstrated.goal.len()),
+        });
+    }
+    let start = config
+        .start
+        .clone()
+        .unwrap_or_else(|| demonstrated.start.to_vec());
+    let goal = config
+        .goal
+        .clone()
+        .unwrap_or_else(|| demonstrated.goal.to_vec());
+    for (name, v) in [("start", &start), ("goal", &goal)] {
+        if v.len() != dim {
+            return Err(Error::DimensionMismatch {
+                expected: dim,
+                got: v.len(),
+            });
+        }
+        ensure_finite(name, v, dim)?;
+    }
+    let tau = config.tau.unwrap_or(demonstrated.tau);
+    if !(tau.is_finite() && tau > 0.0) {
+        return Err(Error::invalid(
+            "tau",
+            format!("the duration must be > 0, got {tau}"),
+        ));
+    }
+    let per_tau = config
+        .samples_per_tau
+        .unwrap_or(demonstrated.samples)
+        .max(2);
+    let dt = config.dt.unwrap_or(tau / (per_tau - 1) as f64);
+    let horizon = config.horizon.unwrap_or(DEFAULT_HORIZON);
+    if !(dt.is_finite() && dt > 0.0 && horizon.is_finite() && horizon > 0.0) {
+        return Err(Error::invalid("dt", "dt and horizon must be > 0"));
+    }
+    let steps = horizon * tau / dt;
+    if steps > 1e6 {
+        return Err(Error::invalid(
+            "horizon",
+            format!("{steps:.0} samples is more than a rollout may have (10⁶)"),
+        ));
+    }
+    let steps = (steps.round() as usize).max(1);
+    let (k_gain, d_gain) = (params.stiffness(), params.alpha_z);
+    // Sub-steps keep h·ω ≤ 0.05 for the spring's natural frequency
+    // ω = √K / τ (semi-implicit Euler is then accurate to well under 1%).
+    let omega = k_gain.sqrt() / tau;
+    let substeps = ((dt * omega / 0.05).ceil() as usize).clamp(1, 1000);
+    let h = dt / substeps as f64;
+    let spatial = (params.scaling == Scaling::Spatial).then(|| {
+        let from: Vec<f64> = (0..dim)
+            .map(|k| demonstrated.goal[k] - demonstrated.start[k])
+            .collect();
+        let to: Vec<f64> = (0..dim).map(|k| goal[k] - start[k]).collect();
+        spatial_scaling(&from, &to)
+    });
+    // The canonical system does not depend on the state: every sub-step's
+    // phase first, then the forcing term of all of them in one batch.
+    let mut phases = Vec::with_capacity(steps * substeps);
+    let mut s = 1.0f64;
+    let rate = params.alpha_s / tau * h;
+    for _ in 0..steps * substeps {
+        phases.push(s);
+        s -= rate * s;
+    }
+    let forcing_rows = forcing(&phases)?;
+    if forcing_rows.len() != phases.len() * dim {
+        return Err(Error::Numerical(format!(
+            "the forcing term gave {} values for {} phases of dimension {dim}",
+            forcing_rows.len(),
+            phases.len()
+        )));
+    }
+    let mut f = vec![0.0; dim];
+    let mut scaled = vec![0.0; dim];
+    let mut x = start.clone();
+    let mut v = vec![0.0; dim];
+    let mut times = Vec::with_capacity(steps + 1);
+    let mut positions = Vec::with_capacity((steps + 1) * dim);
+    times.push(0.0);
+    positions.extend_from_slice(&x);
+    let mut rows = forcing_rows.chunks_exact(dim.max(1)).zip(&phases);
+    // v' = v + a·accel(x, v), x' = x + a·v' with a = h / τ.
+    let a = h / tau;
+    let v_from_v = 1.0 - a * d_gain;
+    let (x_from_x, x_from_v) = (1.0 - a * a * k_gain, a * v_from_v);
+    for step in 0..steps {
+        for _ in 0..substeps {
+            let Some((row, &s)) = rows.next() else {
+                break;
+            };
+            f.copy_from_slice(row);
+            if let Some(m) = &spatial {
+                for r in 0..dim {
+                    scaled[r] = (0..dim).map(|c| m[r * dim + c] * f[c]).sum();
+                }
+                f.copy_from_slice(&scaled);
+            }
+            for k in 0..dim {
+                // accel = K (g − x) − D v + forcing = −K x − D v + u.
+                let forcing = match params.scaling {
+                    Scaling::Classic => (goal[k] - start[k]) * f[k],
+                    Scaling::Hoffmann => k_gain * (f[k] - (goal[k] - start[k]) * s),
+                    Scaling::Spatial => k_gain * f[k],
+                };
+                let u = k_gain * goal[k] + forcing;
+                // Semi-implicit Euler (velocity first, then the position
+                // with the new velocity), with both updates written in terms
+                // of the old state so they do not wait on each other.
+                let (xk, vk) = (x[k], v[k]);
+                x[k] = x_from_x * xk + x_from_v * vk + a * a * u;
+                v[k] = v_from_v * vk - a * k_gain * xk + a * u;
+            }
+        }
+        times.push((step + 1) as f64 * dt);
+        positions.extend_from_slice(&x);
+    }
+    ensure_finite("DMP rollout", &positions, dim)?;
+    Stroke::new(dim, times, positions)
+}
