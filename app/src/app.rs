@@ -245,7 +245,7 @@ impl StudioApp {
                 PlatformEvent::Notice(notice) => self.studio.ui.notice = Some(notice),
                 PlatformEvent::Policy(action) => {
                     if let Err(e) = crate::views::policies::action(&mut self.studio, &action) {
-                        self.studio.ui.notice = Some(Notice::error(e));
+                        self.studio.ui.notice = Some(Notice::error(e.to_string()));
                     }
                 }
                 PlatformEvent::Command(text) => {
@@ -309,7 +309,7 @@ impl eframe::App for StudioApp {
         if std::mem::take(&mut self.studio.ui.speech_requested) {
             self.studio.ui.notice = Some(match self.platform.start_speech() {
                 Ok(()) => Notice::info("listening: say a command (e.g. “write 不”)"),
-                Err(e) => Notice::error(e),
+                Err(e) => Notice::error(e.to_string()),
             });
         }
         if std::mem::take(&mut self.studio.ui.share_requested) {

@@ -4,6 +4,7 @@
 
 use lfd_core::trajectory::Demonstration;
 
+use crate::error::AppError;
 use crate::platform::{clock, Notice};
 use crate::state::{Recognition, Studio};
 use crate::views::View;
@@ -14,7 +15,7 @@ impl Studio {
         let notice = match lfd_core::command::parse(line) {
             Ok(Some(command)) => match self.run_command(&command) {
                 Ok(text) => Notice::info(text),
-                Err(text) => Notice::error(text),
+                Err(e) => Notice::error(e.to_string()),
             },
             Ok(None) => return,
             Err(e) => Notice::error(format!(
@@ -27,11 +28,14 @@ impl Studio {
     }
 
     /// Runs a command: `Ok` says what happened, `Err` why nothing did.
-    pub fn run_command(&mut self, command: &lfd_core::command::Command) -> Result<String, String> {
+    pub fn run_command(
+        &mut self,
+        command: &lfd_core::command::Command,
+    ) -> Result<String, AppError> {
         use crate::characters::{label, layout};
         use crate::limits as lim;
         use lfd_core::command::Command;
-        let no_layout = |c: char| crate::characters::no_layout(c).to_string();
+        let no_layout = |c: char| AppError::Refused(crate::characters::no_layout(c).to_string());
         match command {
             Command::Teach(c) => {
                 let layout = layout(*c).ok_or_else(|| no_layout(*c))?;
@@ -71,7 +75,10 @@ impl Studio {
             }
             Command::Write(chars) => {
                 if chars.len() > lim::WRITTEN {
-                    return Err(format!("at most {} characters at once", lim::WRITTEN));
+                    return Err(AppError::Refused(format!(
+                        "at most {} characters at once",
+                        lim::WRITTEN
+                    )));
                 }
                 if let Some(c) = chars.iter().find(|c| layout(**c).is_none()) {
                     return Err(no_layout(*c));
@@ -83,11 +90,14 @@ impl Studio {
                 self.ui.writing_started = Some(clock());
                 self.ui.camera_fitted = false;
                 self.update_derived();
-                let work = self.derived.characters().ok_or("nothing was composed")?;
+                let work = self
+                    .derived
+                    .characters()
+                    .ok_or(AppError::Unavailable("nothing was composed"))?;
                 let library = work
                     .library
                     .as_ref()
-                    .map_err(|e| format!("no stroke library: {e}"))?;
+                    .map_err(|e| AppError::Refused(format!("no stroke library: {e}")))?;
                 let mut said = Vec::new();
                 for (c, composition) in chars.iter().zip(&work.compositions) {
                     match composition {
@@ -120,7 +130,7 @@ impl Studio {
             }
             Command::Play => {
                 if self.content().characters.written.is_empty() {
-                    return Err("nothing written yet: `write 不`".into());
+                    return Err(AppError::Refused("nothing written yet: `write 不`".into()));
                 }
                 self.ui.view.view = View::Characters;
                 self.ui.writing_started = Some(clock());
@@ -143,11 +153,11 @@ impl Studio {
                     _ => (&lim::CHARACTER_SIZE, "size"),
                 };
                 if !range.contains(f) {
-                    return Err(format!(
+                    return Err(AppError::Refused(format!(
                         "{name} {f} is outside {}…{}",
                         range.start(),
                         range.end()
-                    ));
+                    )));
                 }
                 let f = *f;
                 self.doc.edit(|content| match name {
@@ -164,30 +174,28 @@ impl Studio {
                 });
                 // What was drawn after `stop`, else the last demonstration.
                 let drawn = match self.ui.query.is_empty() {
-                    false => {
-                        Demonstration::new(self.ui.query.clone()).map_err(|e| e.to_string())?
-                    }
+                    false => Demonstration::new(self.ui.query.clone())?,
                     true => self
                         .content()
                         .demos
                         .last()
                         .map(|d| (**d).clone())
-                        .ok_or("draw a character first")?,
+                        .ok_or(AppError::Unavailable("draw a character first"))?,
                 };
-                let work = self.derived.characters().ok_or("no stroke library")?;
+                let work = self
+                    .derived
+                    .characters()
+                    .ok_or(AppError::Unavailable("no stroke library"))?;
                 let library = work
                     .library
                     .as_ref()
-                    .map_err(|e| format!("no stroke library: {e}"))?;
-                let characters = library
-                    .recognise(&drawn, crate::characters::layouts())
-                    .map_err(|e| e.to_string())?;
+                    .map_err(|e| AppError::Refused(format!("no stroke library: {e}")))?;
+                let characters = library.recognise(&drawn, crate::characters::layouts())?;
                 let strokes = drawn
                     .strokes()
                     .iter()
                     .map(|s| library.classify(s))
-                    .collect::<Result<Vec<_>, _>>()
-                    .map_err(|e| e.to_string())?;
+                    .collect::<Result<Vec<_>, _>>()?;
                 let text = match characters.first() {
                     Some(best) => format!(
                         "that is {} (distance {:.3}; strokes {})",
@@ -208,22 +216,25 @@ impl Studio {
             }
             Command::Rename { from, to } => {
                 if to.chars().count() > 16 {
-                    return Err("a name has at most 16 characters".into());
+                    return Err(AppError::Refused("a name has at most 16 characters".into()));
                 }
                 self.update_derived_for(crate::derived::Needs {
                     characters: true,
                     ..crate::derived::Needs::FIT
                 });
-                let work = self.derived.characters().ok_or("no stroke library")?;
+                let work = self
+                    .derived
+                    .characters()
+                    .ok_or(AppError::Unavailable("no stroke library"))?;
                 let mut library = work
                     .library
                     .clone()
-                    .map_err(|e| format!("no stroke library: {e}"))?;
-                library.rename(from, to).map_err(|e| e.to_string())?;
+                    .map_err(|e| AppError::Refused(format!("no stroke library: {e}")))?;
+                library.rename(from, to)?;
                 if self.content().characters.taught.is_none() {
-                    return Err(
+                    return Err(AppError::Refused(
                         "teach a character first: the built-in library cannot be renamed".into(),
-                    );
+                    ));
                 }
                 let names: Vec<String> =
                     library.primitives.iter().map(|p| p.name.clone()).collect();

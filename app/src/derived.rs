@@ -175,7 +175,7 @@ pub struct RepresentationCache {
 /// opening it needs no refit.
 #[derive(Default)]
 pub struct PolicyFit {
-    fitted: Option<(String, Result<lfd_core::policy::Driver, String>)>,
+    fitted: Option<(String, Result<lfd_core::policy::Driver, AppError>)>,
 }
 
 impl PolicyFit {
@@ -206,17 +206,15 @@ impl PolicyFit {
                 return None;
             }
             let fit = lfd_core::policy::Driver::new(&policies.learner, &data, &policies.task(), 0)
-                .map_err(|e| e.to_string());
+                .map_err(AppError::from);
             self.fitted = Some((key, fit));
         }
         self.fitted.as_ref().and_then(|(_, f)| f.as_ref().ok())
     }
 
     /// Why the last fit failed.
-    pub fn error(&self) -> Option<&str> {
-        self.fitted
-            .as_ref()
-            .and_then(|(_, f)| f.as_ref().err().map(String::as_str))
+    pub fn error(&self) -> Option<&AppError> {
+        self.fitted.as_ref().and_then(|(_, f)| f.as_ref().err())
     }
 
     /// A fit made elsewhere on exactly `policies`' pairs (DAgger's refit,

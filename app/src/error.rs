@@ -16,6 +16,12 @@ pub enum AppError {
     /// The autosave could not be stored (full, disabled or private storage).
     #[error("the browser's storage refused the autosave ({0}): your work stays in this tab's memory — save the session to a file")]
     Storage(String),
+    /// A command or an action that did nothing, and why.
+    #[error("{0}")]
+    Refused(String),
+    /// The browser refused something (speech, a download).
+    #[error("{0}")]
+    Browser(String),
     /// Something needs a result that does not exist yet.
     #[error("{0}")]
     Unavailable(&'static str),

@@ -111,11 +111,10 @@ pub trait Platform {
     }
     /// Listens for one spoken command; what is heard arrives as
     /// [`PlatformEvent::Command`]. `Err`: this platform cannot listen.
-    fn start_speech(&mut self) -> Result<(), String> {
-        Err(
-            "spoken commands need a browser with the Web Speech API; type the command instead"
-                .into(),
-        )
+    fn start_speech(&mut self) -> Result<(), AppError> {
+        Err(AppError::Unavailable(
+            "spoken commands need a browser with the Web Speech API; type the command instead",
+        ))
     }
     /// The page's URL fragment (`#…`) at start, where there is a page.
     fn location_fragment(&self) -> Option<String> {

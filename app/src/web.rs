@@ -203,18 +203,17 @@ impl Platform for WebPlatform {
     /// The page's `window.lfdStartSpeech()` starts the browser's speech
     /// recogniser (the result comes back through [`lfd_command`]); it
     /// returns false where the browser has no Web Speech API.
-    fn start_speech(&mut self) -> Result<(), String> {
-        let window = web_sys::window().ok_or("no window")?;
+    fn start_speech(&mut self) -> Result<(), AppError> {
+        let window = web_sys::window().ok_or(AppError::Unavailable("no window"))?;
         let start = js_sys::Reflect::get(&window, &JsValue::from_str("lfdStartSpeech"))
             .ok()
             .and_then(|f| f.dyn_into::<js_sys::Function>().ok())
-            .ok_or("the page has no speech hook")?;
+            .ok_or(AppError::Unavailable("the page has no speech hook"))?;
         match start.call0(&window) {
             Ok(v) if v.as_bool() == Some(true) => Ok(()),
-            _ => Err(
-                "this browser has no speech recognition (Web Speech API): type the command instead"
-                    .into(),
-            ),
+            _ => Err(AppError::Unavailable(
+                "this browser has no speech recognition (Web Speech API): type the command instead",
+            )),
         }
     }
 
@@ -240,8 +239,8 @@ fn pick_file(accept: &str) {
 }
 
 /// Offers `bytes` as a download named `name`.
-fn download(name: &str, mime: &str, bytes: &[u8]) -> Result<(), String> {
-    let err = |e: JsValue| format!("{e:?}");
+fn download(name: &str, mime: &str, bytes: &[u8]) -> Result<(), AppError> {
+    let err = |e: JsValue| AppError::Browser(format!("{e:?}"));
     let array = js_sys::Uint8Array::from(bytes);
     let parts = js_sys::Array::of1(&array);
     let options = web_sys::BlobPropertyBag::new();
@@ -249,12 +248,12 @@ fn download(name: &str, mime: &str, bytes: &[u8]) -> Result<(), String> {
     let blob =
         web_sys::Blob::new_with_u8_array_sequence_and_options(&parts, &options).map_err(err)?;
     let url = web_sys::Url::create_object_url_with_blob(&blob).map_err(err)?;
-    let document = document().ok_or("no document")?;
+    let document = document().ok_or(AppError::Unavailable("no document"))?;
     let anchor: web_sys::HtmlAnchorElement = document
         .create_element("a")
         .map_err(err)?
         .dyn_into()
-        .map_err(|_| "not an anchor")?;
+        .map_err(|_| AppError::Unavailable("not an anchor"))?;
     anchor.set_href(&url);
     anchor.set_download(name);
     anchor.click();

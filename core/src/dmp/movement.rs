@@ -1,4 +1,4 @@
-//! The DMPs as movement models (crate::movement).
+//! The DMPs as movement models (`crate::movement`).
 
 use serde::{Deserialize, Serialize};
 

@@ -1,4 +1,4 @@
-//! The DS models as movement models (crate::movement).
+//! The DS models as movement models (`crate::movement`).
 
 use super::*;
 use crate::error::Result;

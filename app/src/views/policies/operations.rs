@@ -7,6 +7,7 @@ use lfd_core::policy::{
     MixtureOfExperts, Pose, Task, Who,
 };
 
+use crate::error::AppError;
 use crate::platform::Notice;
 use crate::state::Studio;
 use crate::view_state::{CbaSession, Compared, Driving, ForwardErrors, Labelling, PolicyTool};
@@ -339,34 +340,110 @@ pub fn forward_model(studio: &mut Studio) {
     }
 }
 
-/// The mode's buttons by name (the page's `lfd_policy` hook): `show`,
-/// `draw-road`, `steer`, `drive`, `stop`, `expert-lap`, `clone`,
-/// `dagger`, `label`, `label-done`, `cba`, `cba-you`, `moe`, `poe`,
-/// `forward-model`, `lesson-next`.
-pub fn action(studio: &mut Studio, name: &str) -> Result<(), String> {
-    match name {
-        "show" => studio.show_view(View::Policies),
-        "draw-road" => studio.ui.policies.tool = PolicyTool::DrawRoad,
-        "steer" => studio.ui.policies.tool = PolicyTool::Steer,
-        "drive" => start_driving(studio),
-        "stop" => stop_driving(studio),
-        "expert-lap" => expert_lap(studio),
-        "clone" => roll_out(studio, "BC"),
-        "dagger" => dagger_step(studio),
-        "label" => start_labelling(studio),
-        "label-done" => finish_labelling(studio),
-        "cba" => cba_lap(studio),
-        "cba-you" => start_cba_with_user(studio),
-        "moe" => mixture_lap(studio),
-        "poe" => product_lap(studio),
-        "forward-model" => forward_model(studio),
-        "lesson-next" => {
+/// The mode's buttons (the page's `lfd_policy` hook names them).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PolicyAction {
+    Show,
+    DrawRoad,
+    Steer,
+    Drive,
+    Stop,
+    ExpertLap,
+    Clone,
+    Dagger,
+    Label,
+    LabelDone,
+    Cba,
+    CbaYou,
+    Moe,
+    Poe,
+    ForwardModel,
+    LessonNext,
+}
+
+impl PolicyAction {
+    pub const ALL: [Self; 16] = [
+        Self::Show,
+        Self::DrawRoad,
+        Self::Steer,
+        Self::Drive,
+        Self::Stop,
+        Self::ExpertLap,
+        Self::Clone,
+        Self::Dagger,
+        Self::Label,
+        Self::LabelDone,
+        Self::Cba,
+        Self::CbaYou,
+        Self::Moe,
+        Self::Poe,
+        Self::ForwardModel,
+        Self::LessonNext,
+    ];
+
+    /// The name the page and the tests use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Show => "show",
+            Self::DrawRoad => "draw-road",
+            Self::Steer => "steer",
+            Self::Drive => "drive",
+            Self::Stop => "stop",
+            Self::ExpertLap => "expert-lap",
+            Self::Clone => "clone",
+            Self::Dagger => "dagger",
+            Self::Label => "label",
+            Self::LabelDone => "label-done",
+            Self::Cba => "cba",
+            Self::CbaYou => "cba-you",
+            Self::Moe => "moe",
+            Self::Poe => "poe",
+            Self::ForwardModel => "forward-model",
+            Self::LessonNext => "lesson-next",
+        }
+    }
+}
+
+impl std::str::FromStr for PolicyAction {
+    type Err = AppError;
+    fn from_str(name: &str) -> Result<Self, AppError> {
+        Self::ALL
+            .into_iter()
+            .find(|a| a.name() == name)
+            .ok_or_else(|| AppError::Refused(format!("unknown Policies action \"{name}\"")))
+    }
+}
+
+/// Does what the button `action` does.
+pub fn perform(studio: &mut Studio, action: PolicyAction) {
+    match action {
+        PolicyAction::Show => studio.show_view(View::Policies),
+        PolicyAction::DrawRoad => studio.ui.policies.tool = PolicyTool::DrawRoad,
+        PolicyAction::Steer => studio.ui.policies.tool = PolicyTool::Steer,
+        PolicyAction::Drive => start_driving(studio),
+        PolicyAction::Stop => stop_driving(studio),
+        PolicyAction::ExpertLap => expert_lap(studio),
+        PolicyAction::Clone => roll_out(studio, "BC"),
+        PolicyAction::Dagger => dagger_step(studio),
+        PolicyAction::Label => start_labelling(studio),
+        PolicyAction::LabelDone => finish_labelling(studio),
+        PolicyAction::Cba => cba_lap(studio),
+        PolicyAction::CbaYou => start_cba_with_user(studio),
+        PolicyAction::Moe => mixture_lap(studio),
+        PolicyAction::Poe => product_lap(studio),
+        PolicyAction::ForwardModel => forward_model(studio),
+        PolicyAction::LessonNext => {
             let next = (studio.ui.policies.lesson + 1).min(LESSON.len() - 1);
             studio.ui.policies.lesson = next;
             apply_lesson_step(studio, next);
         }
-        other => return Err(format!("unknown Policies action \"{other}\"")),
     }
+}
+
+/// The button named `name` (see [`PolicyAction::name`]), from the page's
+/// hook or a test.
+pub fn action(studio: &mut Studio, name: &str) -> Result<(), AppError> {
+    perform(studio, name.parse()?);
     Ok(())
 }
 

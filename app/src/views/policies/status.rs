@@ -42,7 +42,7 @@ pub fn status(studio: &Studio) -> PolicyStatus {
         compared: s.compared.clone(),
         forward: s.forward.clone(),
         lesson: s.lesson,
-        fit_error: studio.derived.policy.error().map(str::to_owned),
+        fit_error: studio.derived.policy.error().map(ToString::to_string),
         canvas_rect: s.canvas_rect,
         road_closed: p.road().closed,
     }
