@@ -13,13 +13,13 @@ use lfd_core::character::{Composition, StrokeLibrary};
 use lfd_core::dtw::{dtw_strokes, DtwParams, DtwResult};
 use lfd_core::gmm::{GmmFit, GmmParams};
 use lfd_core::metrics::{evaluate, mean_stroke, Metrics};
-use lfd_core::movement::{MovementModel, Reproduce, Reproduction};
+use lfd_core::movement::{MovementModel, ReproduceConfig, Reproduction};
 use lfd_core::trajectory::{time_position_rows, Stroke};
 
 use crate::document::Document;
 use crate::error::AppError;
 use crate::fit::Fitter;
-use crate::models::{FitInput, ModelPanel, MODELS};
+use crate::models::{FitInput, StudioModel, MODELS};
 use crate::platform::clock;
 use crate::session::{CharacterSettings, Content, PolicySettings, SavedPolicy};
 
@@ -65,7 +65,7 @@ pub struct FittedModel {
 struct ModelEntry {
     fit_serial: u64,
     fit_key: String,
-    config: Reproduce,
+    config: ReproduceConfig,
     fitted: FittedModel,
 }
 
@@ -302,7 +302,7 @@ impl Derived {
         self.mean_demo.as_ref().map(|(_, m)| m)
     }
 
-    fn ensure_model(&mut self, content: &Content, extent: f64, panel: &'static dyn ModelPanel) {
+    fn ensure_model(&mut self, content: &Content, extent: f64, panel: &'static dyn StudioModel) {
         if self.fitter.output.is_none() {
             self.models.remove(panel.id());
             return;

@@ -9,7 +9,7 @@ use lfd_core::trajectory::{Demonstration, Stroke};
 
 use crate::derived::Derived;
 use crate::ellipse_layer::{Ellipse, OutlinedEllipse};
-use crate::models::{HandleId, ModelPanel};
+use crate::models::{HandleId, StudioModel};
 use crate::session::{Camera, Content, View, ViewState};
 use crate::tube_layer::EllipseFill;
 
@@ -418,7 +418,7 @@ pub fn paint_model(
     t: &Transform,
     content: &Content,
     derived: &Derived,
-    panel: &dyn ModelPanel,
+    panel: &dyn StudioModel,
 ) {
     let Some(fitted) = derived.model(panel.id()) else {
         return;
@@ -435,7 +435,7 @@ pub fn paint_model(
 
 /// The model a canvas view shows and edits: the selected one in the Model
 /// view, the keyframes in the Keyframes view.
-pub fn canvas_model(content: &Content, view: View) -> Option<&'static dyn ModelPanel> {
+pub fn canvas_model(content: &Content, view: View) -> Option<&'static dyn StudioModel> {
     match view {
         View::Model => Some(crate::models::selected(&content.models)),
         View::Keyframes => crate::models::model("keyframes"),
@@ -448,7 +448,7 @@ fn paint_keyframe_spread(
     painter: &Painter,
     t: &Transform,
     derived: &Derived,
-    panel: &dyn ModelPanel,
+    panel: &dyn StudioModel,
 ) {
     let Some(Ok(model)) = derived.model(panel.id()).map(|f| &f.model) else {
         return;

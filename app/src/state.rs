@@ -431,7 +431,7 @@ impl Studio {
     /// A click at `at` on the canvas of `panel`'s model.
     pub fn click_model_in(
         &mut self,
-        panel: &'static dyn crate::models::ModelPanel,
+        panel: &'static dyn crate::models::StudioModel,
         at: [f64; 2],
     ) -> bool {
         let Some(Ok(shown)) = self

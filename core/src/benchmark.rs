@@ -18,7 +18,7 @@ use crate::dtw::{align, DtwParams, Reference};
 use crate::error::{Error, Result};
 use crate::lasa::LasaShape;
 use crate::metrics::{evaluate_ds_with, mean_stroke, DsProtocol};
-use crate::movement::{Imitate, MovementModel, Reproduce};
+use crate::movement::{Imitate, MovementModel, ReproduceConfig};
 use crate::trajectory::Stroke;
 
 /// The models the benchmark knows, in the order its tables list them.
@@ -389,7 +389,7 @@ fn fit_time_indexed(
 /// A reproduction from `demo`'s first sample to `goal`, at `demo`'s sample
 /// count over the demos' duration.
 fn reproduce_from(model: &dyn MovementModel, demo: &Stroke, goal: &[f64]) -> Result<Stroke> {
-    let config = Reproduce::new(demo.len())
+    let config = ReproduceConfig::new(demo.len())
         .start_goal(Some(demo.point(0).to_vec()), Some(goal.to_vec()))
         .horizon(1.0);
     model.reproduce(&config)?.movement()
@@ -423,7 +423,7 @@ fn time_indexed_metrics(
     let aligned = align(&resampled, Reference::First, &DtwParams::new().band(20))?;
     let mean = mean_stroke(&aligned.aligned)?;
     let plain = model
-        .reproduce(&Reproduce::new(RESAMPLE).horizon(1.0))?
+        .reproduce(&ReproduceConfig::new(RESAMPLE).horizon(1.0))?
         .movement()?;
     let position_rmse = crate::metrics::evaluate(&plain, &mean, RESAMPLE)?.rmse;
     Ok(LasaMetrics {

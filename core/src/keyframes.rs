@@ -16,7 +16,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ensure_finite, Error, Result};
-use crate::movement::{Imitate, MovementModel, Reproduce, Reproduction};
+use crate::movement::{Imitate, MovementModel, ReproduceConfig, Reproduction};
 use crate::trajectory::Stroke;
 
 /// Extraction parameters.
@@ -417,7 +417,7 @@ impl MovementModel for Keyframes {
         ))
     }
 
-    fn reproduce(&self, config: &Reproduce) -> Result<Reproduction> {
+    fn reproduce(&self, config: &ReproduceConfig) -> Result<Reproduction> {
         config.check()?;
         let model = self.with_ends(config.start.as_deref(), config.goal.as_deref())?;
         let duration = model.duration();

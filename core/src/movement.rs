@@ -5,7 +5,7 @@
 //! - [`Imitate`]: hyper-parameters that learn a model from DTW-aligned
 //!   demonstrations (`imitate(&demos, reference)`);
 //! - [`MovementModel`]: the learned model reproduces the movement for a
-//!   [`Reproduce`] configuration (new start/goal, duration, via-points,
+//!   [`ReproduceConfig`] configuration (new start/goal, duration, via-points,
 //!   samples) as a [`Reproduction`]: the mean trajectory, where the movement
 //!   part ends, per-sample covariances when the model has them, and random
 //!   samples when it is generative.
@@ -15,13 +15,13 @@
 //! own module.
 //!
 //! ```
-//! use lfd_core::movement::{Imitate, MovementModel, Reproduce};
+//! use lfd_core::movement::{Imitate, MovementModel, ReproduceConfig};
 //! use lfd_core::dmp::DmpParams;
 //! use lfd_core::trajectory::Stroke;
 //! let t: Vec<f64> = (0..50).map(|i| i as f64 / 49.0).collect();
 //! let demo = Stroke::new(1, t.clone(), t.iter().map(|u| u * u).collect()).unwrap();
 //! let model = DmpParams::new(20).imitate(&[demo], 0).unwrap();
-//! let out = model.reproduce(&Reproduce::new(50).start_goal(None, Some(vec![2.0]))).unwrap();
+//! let out = model.reproduce(&ReproduceConfig::new(50).start_goal(None, Some(vec![2.0]))).unwrap();
 //! assert!((out.trajectory.point(out.trajectory.len() - 1)[0] - 2.0).abs() < 1e-3);
 //! ```
 
@@ -51,7 +51,7 @@ use crate::trajectory::{time_position_rows, Stroke};
 /// How to reproduce a movement. Fields a model has no use for are ignored
 /// (GMR has no start or goal; only a ProMP takes via-points and samples).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Reproduce {
+pub struct ReproduceConfig {
     /// Samples over the movement itself (`t ∈ [0, duration]`), ≥ 2.
     pub samples: usize,
     /// Duration relative to the demonstrations (DMP τ, ProMP phase speed,
@@ -70,7 +70,7 @@ pub struct Reproduce {
     pub seed: u64,
 }
 
-impl Reproduce {
+impl ReproduceConfig {
     /// As demonstrated, `samples` samples over the movement, DMPs run on to
     /// [`DEFAULT_HORIZON`] τ.
     pub fn new(samples: usize) -> Self {
@@ -178,7 +178,7 @@ pub trait MovementModel: Send + Sync + std::fmt::Debug {
     /// (`None`: it cannot; GMR and ProMP are changed through via-points).
     fn start_goal(&self) -> Option<(Vec<f64>, Vec<f64>)>;
     /// Reproduces the movement for `config`.
-    fn reproduce(&self, config: &Reproduce) -> Result<Reproduction>;
+    fn reproduce(&self, config: &ReproduceConfig) -> Result<Reproduction>;
     /// What the user should know about the fit (empty: nothing).
     fn warnings(&self) -> Vec<String> {
         Vec::new()
@@ -271,7 +271,7 @@ impl MovementModel for TimeGmr {
         None
     }
 
-    fn reproduce(&self, config: &Reproduce) -> Result<Reproduction> {
+    fn reproduce(&self, config: &ReproduceConfig) -> Result<Reproduction> {
         config.check()?;
         let n = config.samples;
         let span = self.end_time - self.start_time;

@@ -12,7 +12,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_basis_count, ensure_finite, Error, Result};
-use crate::movement::{Imitate, MovementModel, Reproduce, Reproduction};
+use crate::movement::{Imitate, MovementModel, ReproduceConfig, Reproduction};
 use crate::trajectory::Stroke;
 
 /// ProMP hyper-parameters (checked on deserialisation).
@@ -194,7 +194,7 @@ impl Basis {
     }
 }
 
-// Defined with the movement interface (whose `Reproduce` carries them),
+// Defined with the movement interface (whose `ReproduceConfig` carries them),
 // so that `movement` depends on no model.
 pub use crate::movement::{ViaPoint, MAX_DRAWS};
 
@@ -502,7 +502,7 @@ impl MovementModel for ProMp {
         None
     }
 
-    fn reproduce(&self, config: &Reproduce) -> Result<Reproduction> {
+    fn reproduce(&self, config: &ReproduceConfig) -> Result<Reproduction> {
         config.check()?;
         let conditioned = self.condition(&config.via_points)?;
         let duration = Some(self.duration * config.duration_scale);

@@ -21,7 +21,7 @@
 use serde::Serialize;
 
 use crate::error::Result;
-use crate::movement::{MovementModel, Reproduce};
+use crate::movement::{MovementModel, ReproduceConfig};
 use crate::trajectory::Stroke;
 
 /// One model's measured properties.
@@ -52,8 +52,8 @@ pub const COORDINATION_THRESHOLD: f64 = 0.1;
 const SAMPLES: usize = 100;
 const HORIZON: f64 = 3.0;
 
-fn nominal() -> Reproduce {
-    Reproduce::new(SAMPLES).horizon(HORIZON)
+fn nominal() -> ReproduceConfig {
+    ReproduceConfig::new(SAMPLES).horizon(HORIZON)
 }
 
 /// The mean distance of `path`'s points from the polyline `to`.

@@ -12,7 +12,7 @@ use egui::Color32;
 use lfd_core::dmp::DmpGmrParams;
 use lfd_core::dmp::{DmpParams, Scaling};
 use lfd_core::gmm::GmmParams;
-use lfd_core::movement::{Imitate, MovementModel, Reproduce};
+use lfd_core::movement::{Imitate, MovementModel, ReproduceConfig};
 use serde::{Deserialize, Serialize};
 
 use super::{FitInput, Handle, HandleId, TypedModel};
@@ -111,8 +111,8 @@ impl TypedModel for DmpModel {
         serde_json::json!([s.basis, s.scaling])
     }
 
-    fn configure(&self, s: &DmpSettings, base: Reproduce, _extent: f64) -> Reproduce {
-        Reproduce {
+    fn configure(&self, s: &DmpSettings, base: ReproduceConfig, _extent: f64) -> ReproduceConfig {
+        ReproduceConfig {
             start: s.start.map(|p| p.to_vec()),
             goal: s.goal.map(|p| p.to_vec()),
             ..base

@@ -6,7 +6,7 @@
 
 use egui::Color32;
 use lfd_core::ds::{DsData, LpvDsParams};
-use lfd_core::movement::{MovementModel, Reproduce};
+use lfd_core::movement::{MovementModel, ReproduceConfig};
 use serde::{Deserialize, Serialize};
 
 use super::{FitInput, Handle, HandleId, TypedModel};
@@ -86,8 +86,8 @@ impl TypedModel for LpvDsModel {
         serde_json::json!(s.max_k)
     }
 
-    fn configure(&self, s: &LpvDsSettings, base: Reproduce, _extent: f64) -> Reproduce {
-        Reproduce {
+    fn configure(&self, s: &LpvDsSettings, base: ReproduceConfig, _extent: f64) -> ReproduceConfig {
+        ReproduceConfig {
             start: s.start.map(|p| p.to_vec()),
             goal: s.goal.map(|p| p.to_vec()),
             ..base

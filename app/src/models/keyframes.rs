@@ -5,7 +5,7 @@
 
 use egui::Color32;
 use lfd_core::keyframes::{KeyframeParams, Keyframes};
-use lfd_core::movement::{MovementModel, Reproduce, Reproduction};
+use lfd_core::movement::{MovementModel, ReproduceConfig, Reproduction};
 use serde::{Deserialize, Serialize};
 
 use super::{FitInput, Handle, HandleId, TypedModel};
@@ -73,7 +73,7 @@ impl MovementModel for StudioKeyframes {
         self.keyframes.start_goal()
     }
 
-    fn reproduce(&self, config: &Reproduce) -> lfd_core::Result<Reproduction> {
+    fn reproduce(&self, config: &ReproduceConfig) -> lfd_core::Result<Reproduction> {
         self.keyframes.reproduce(config)
     }
 }

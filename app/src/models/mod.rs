@@ -18,7 +18,7 @@ use std::collections::BTreeMap;
 
 use egui::Color32;
 use lfd_core::gmm::Gmm;
-use lfd_core::movement::{MovementModel, Reproduce, Reproduction};
+use lfd_core::movement::{MovementModel, ReproduceConfig, Reproduction};
 use lfd_core::trajectory::Stroke;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -55,22 +55,22 @@ impl Default for ModelSettings {
 }
 
 /// Every model, in the order of the selector and the keys 1, 2, 3, …
-pub static MODELS: &[&dyn ModelPanel] = &[
-    &Panel(gmr::GmrModel),
-    &Panel(dmp::DmpModel { combined: false }),
-    &Panel(dmp::DmpModel { combined: true }),
-    &Panel(promp::ProMpModel),
-    &Panel(keyframes::KeyframesModel),
-    &Panel(ds::LpvDsModel),
+pub static MODELS: &[&dyn StudioModel] = &[
+    &Adapter(gmr::GmrModel),
+    &Adapter(dmp::DmpModel { combined: false }),
+    &Adapter(dmp::DmpModel { combined: true }),
+    &Adapter(promp::ProMpModel),
+    &Adapter(keyframes::KeyframesModel),
+    &Adapter(ds::LpvDsModel),
 ];
 
 /// The panel of the model with `id`.
-pub fn model(id: &str) -> Option<&'static dyn ModelPanel> {
+pub fn model(id: &str) -> Option<&'static dyn StudioModel> {
     MODELS.iter().copied().find(|m| m.id() == id)
 }
 
 /// The selected model's panel (the first one when the id is unknown).
-pub fn selected(settings: &ModelSettings) -> &'static dyn ModelPanel {
+pub fn selected(settings: &ModelSettings) -> &'static dyn StudioModel {
     model(&settings.kind).unwrap_or(MODELS[0])
 }
 
@@ -159,8 +159,8 @@ pub fn move_start_goal(
 }
 
 /// The interface the studio uses; implemented for every [`TypedModel`] by
-/// [`Panel`], which keeps the settings typed inside.
-pub trait ModelPanel: Sync {
+/// [`Adapter`], which keeps the settings typed inside.
+pub trait StudioModel: Sync {
     fn id(&self) -> &'static str;
     fn label(&self) -> &'static str;
     /// One line under the selector: what to do with this model.
@@ -176,7 +176,7 @@ pub trait ModelPanel: Sync {
     /// changes the reproduction).
     fn fit_key(&self, settings: &ModelSettings) -> String;
     /// The reproduction for the settings, `samples` over the movement.
-    fn configure(&self, settings: &ModelSettings, samples: usize, extent: f64) -> Reproduce;
+    fn configure(&self, settings: &ModelSettings, samples: usize, extent: f64) -> ReproduceConfig;
     /// The side-panel settings; returns whether they changed.
     fn settings_ui(&self, ui: &mut egui::Ui, settings: &mut ModelSettings) -> bool;
     fn handles(&self, settings: &ModelSettings, model: &dyn MovementModel) -> Vec<Handle>;
@@ -206,7 +206,12 @@ pub trait TypedModel: Sync {
     fn fit_part(&self, _settings: &Self::Settings) -> serde_json::Value {
         serde_json::Value::Null
     }
-    fn configure(&self, _settings: &Self::Settings, base: Reproduce, _extent: f64) -> Reproduce {
+    fn configure(
+        &self,
+        _settings: &Self::Settings,
+        base: ReproduceConfig,
+        _extent: f64,
+    ) -> ReproduceConfig {
         base
     }
     fn settings_ui(&self, _ui: &mut egui::Ui, _settings: &mut Self::Settings) {}
@@ -222,8 +227,8 @@ pub trait TypedModel: Sync {
     }
 }
 
-/// Adapts a [`TypedModel`] to the registry's [`ModelPanel`].
-pub struct Panel<T>(pub T);
+/// Adapts a [`TypedModel`] to the registry's [`StudioModel`].
+pub struct Adapter<T>(pub T);
 
 /// The typed settings of model `id` (its defaults when absent or unreadable;
 /// loading a session checks they are readable).
@@ -242,7 +247,7 @@ pub fn store_settings<S: Serialize>(settings: &mut ModelSettings, id: &str, type
     }
 }
 
-impl<T: TypedModel> Panel<T> {
+impl<T: TypedModel> Adapter<T> {
     fn get(&self, settings: &ModelSettings) -> T::Settings {
         typed_settings(settings, self.0.id())
     }
@@ -264,7 +269,7 @@ impl<T: TypedModel> Panel<T> {
     }
 }
 
-impl<T: TypedModel> ModelPanel for Panel<T> {
+impl<T: TypedModel> StudioModel for Adapter<T> {
     fn id(&self) -> &'static str {
         self.0.id()
     }
@@ -305,8 +310,8 @@ impl<T: TypedModel> ModelPanel for Panel<T> {
         self.0.fit_part(&self.get(settings)).to_string()
     }
 
-    fn configure(&self, settings: &ModelSettings, samples: usize, extent: f64) -> Reproduce {
-        let base = Reproduce::new(samples).duration_scale(settings.duration_scale);
+    fn configure(&self, settings: &ModelSettings, samples: usize, extent: f64) -> ReproduceConfig {
+        let base = ReproduceConfig::new(samples).duration_scale(settings.duration_scale);
         self.0.configure(&self.get(settings), base, extent)
     }
 

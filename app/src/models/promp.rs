@@ -8,7 +8,7 @@
 //! pixels or metres.
 
 use egui::Color32;
-use lfd_core::movement::{Imitate, MovementModel, Reproduce, Reproduction};
+use lfd_core::movement::{Imitate, MovementModel, ReproduceConfig, Reproduction};
 use lfd_core::promp::{ProMpParams, ViaPoint};
 use serde::{Deserialize, Serialize};
 
@@ -98,7 +98,7 @@ impl TypedModel for ProMpModel {
         serde_json::json!(s.basis)
     }
 
-    fn configure(&self, s: &ProMpSettings, base: Reproduce, extent: f64) -> Reproduce {
+    fn configure(&self, s: &ProMpSettings, base: ReproduceConfig, extent: f64) -> ReproduceConfig {
         let noise = (s.via_spread * extent).powi(2);
         let vias = s
             .via_points

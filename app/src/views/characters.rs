@@ -301,14 +301,14 @@ fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
 /// One primitive: its aligned demos, the GMR mean and the DMP+GMR rollout
 /// in a small box, with its name and models.
 fn primitive_card(ui: &mut egui::Ui, p: &lfd_core::character::Primitive) {
-    use lfd_core::movement::{MovementModel, Reproduce};
+    use lfd_core::movement::{MovementModel, ReproduceConfig};
     ui.vertical(|ui| {
         let (rect, _) = ui.allocate_exact_size(egui::vec2(64.0, 64.0), egui::Sense::hover());
         let painter = ui.painter_at(rect);
         painter.rect_filled(rect, 3.0, Color32::WHITE);
         let gmr = p
             .gmr
-            .reproduce(&Reproduce::new(60))
+            .reproduce(&ReproduceConfig::new(60))
             .map(|r| r.trajectory)
             .ok();
         let dmp = p

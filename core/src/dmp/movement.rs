@@ -4,13 +4,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::gmm::GmmParams;
-use crate::movement::{Imitate, MovementModel, Reproduce, Reproduction};
+use crate::movement::{Imitate, MovementModel, ReproduceConfig, Reproduction};
 use crate::trajectory::Stroke;
 
 use super::*;
 
 /// The movement part of every DMP rollout: `samples` per τ.
-pub(super) fn reproduce_config(config: &Reproduce, tau: f64) -> DmpConfig {
+pub(super) fn reproduce_config(config: &ReproduceConfig, tau: f64) -> DmpConfig {
     let tau = tau * config.duration_scale;
     DmpConfig {
         start: config.start.clone(),
@@ -66,7 +66,7 @@ macro_rules! dmp_movement_model {
                 Some((self.start.clone(), self.goal.clone()))
             }
 
-            fn reproduce(&self, config: &Reproduce) -> Result<Reproduction> {
+            fn reproduce(&self, config: &ReproduceConfig) -> Result<Reproduction> {
                 config.check()?;
                 Ok(Reproduction {
                     trajectory: self.rollout(&reproduce_config(config, self.tau))?,

@@ -12,7 +12,7 @@ fn reproduce_ds(
     ds: &dyn DynamicalSystem,
     start: &[f64],
     duration: f64,
-    config: &crate::movement::Reproduce,
+    config: &crate::movement::ReproduceConfig,
 ) -> Result<crate::movement::Reproduction> {
     config.check()?;
     let start = config.start.clone().unwrap_or_else(|| start.to_vec());
@@ -68,7 +68,7 @@ macro_rules! ds_movement_model {
 
             fn reproduce(
                 &self,
-                config: &crate::movement::Reproduce,
+                config: &crate::movement::ReproduceConfig,
             ) -> Result<crate::movement::Reproduction> {
                 let moved;
                 let ds: &$model = match &config.goal {

@@ -230,11 +230,11 @@ fn bad_demos_are_typed_errors() {
 /// mean start it settles on the attractor, and on a moved goal.
 #[test]
 fn ds_models_reproduce_towards_their_goal() {
-    use lfd_core::movement::{Imitate, MovementModel, Reproduce};
+    use lfd_core::movement::{Imitate, MovementModel, ReproduceConfig};
     let demos = curved_demos();
     let extent = DsData::new(&demos, 1).unwrap().extent;
     let model = ClfDmParams::new(3).imitate(&demos, 0).unwrap();
-    let mut config = Reproduce::new(100);
+    let mut config = ReproduceConfig::new(100);
     config.horizon = 20.0;
     for goal in [None, Some(vec![-4.0, 6.0])] {
         config.goal = goal.clone();

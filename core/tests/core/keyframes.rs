@@ -6,7 +6,7 @@
 #![allow(clippy::unwrap_used)] // helpers fail the test loudly, by design
 
 use lfd_core::keyframes::{douglas_peucker, KeyframeParams, Keyframes};
-use lfd_core::movement::{MovementModel, Reproduce};
+use lfd_core::movement::{MovementModel, ReproduceConfig};
 use lfd_core::trajectory::Stroke;
 
 #[test]
@@ -71,13 +71,13 @@ fn the_reproduction_passes_through_the_keyframes_and_follows_the_mean() {
     // The keyframes' polyline is within the Douglas–Peucker tolerance
     // (2 % of the 200-unit extent) of the mean everywhere; on a path this
     // smooth the spline through the same points is too (measured 0.7 %).
-    let r = model.reproduce(&Reproduce::new(200)).unwrap();
+    let r = model.reproduce(&ReproduceConfig::new(200)).unwrap();
     let mean = lfd_core::metrics::mean_stroke(&demos).unwrap();
     let rmse = lfd_core::metrics::rmse(&r.trajectory, &mean).unwrap();
     assert!(rmse < params.tolerance * 200.0, "RMSE {rmse}");
     assert!(r.covariances.as_ref().unwrap().len() == 200 * 4);
     // New ends move the reproduction's ends.
-    let mut moved = Reproduce::new(50);
+    let mut moved = ReproduceConfig::new(50);
     moved.start = Some(vec![-10.0, 5.0]);
     moved.goal = Some(vec![250.0, 20.0]);
     let r = model.reproduce(&moved).unwrap();

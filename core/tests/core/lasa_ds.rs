@@ -124,7 +124,7 @@ fn lpv_ds_keeps_its_lyapunov_condition_on_lasa() {
 fn keyframes_stay_within_their_tolerance_of_the_mean_on_lasa() {
     use lfd_core::dtw::{align, DtwParams, Reference};
     use lfd_core::keyframes::KeyframeParams;
-    use lfd_core::movement::{MovementModel, Reproduce};
+    use lfd_core::movement::{MovementModel, ReproduceConfig};
     for shape in ["Zshape", "Sharpc", "WShape"] {
         let demos: Vec<_> = load_shape(&default_dir(), shape)
             .unwrap()
@@ -145,7 +145,10 @@ fn keyframes_stay_within_their_tolerance_of_the_mean_on_lasa() {
             .fold(0.0, f64::max);
         let params = KeyframeParams::default();
         let model = params.extract(&aligned).unwrap();
-        let r = model.reproduce(&Reproduce::new(200)).unwrap().trajectory;
+        let r = model
+            .reproduce(&ReproduceConfig::new(200))
+            .unwrap()
+            .trajectory;
         let worst = (0..200)
             .map(|i| {
                 let (a, b) = (r.point(i), mean.point(i));

@@ -10,7 +10,7 @@ use lfd_core::dmp::{Dmp, DmpGmrParams, DmpParams};
 use lfd_core::dtw::{DtwParams, Reference};
 use lfd_core::gmm::GmmParams;
 use lfd_core::metrics::{evaluate, mean_stroke};
-use lfd_core::movement::{Imitate, MovementModel, Reproduce, TimeGmrParams};
+use lfd_core::movement::{Imitate, MovementModel, ReproduceConfig, TimeGmrParams};
 use lfd_core::pipeline::{refit, PipelineParams};
 use lfd_core::promp::{ProMpParams, ViaPoint};
 use lfd_core::trajectory::Stroke;
@@ -76,7 +76,7 @@ fn every_model_reproduces_through_the_same_interface() {
     let extent = 100.0;
     for (name, model) in models(&demos) {
         assert_eq!(model.dim(), 2, "{name}");
-        let r = model.reproduce(&Reproduce::new(150)).unwrap();
+        let r = model.reproduce(&ReproduceConfig::new(150)).unwrap();
         assert_eq!(r.movement_samples, 150, "{name}");
         let movement = r.movement().unwrap();
         assert_eq!(movement.len(), 150, "{name}");
@@ -113,7 +113,7 @@ fn every_model_reproduces_through_the_same_interface() {
         );
         // A twice slower reproduction traces the same path.
         let slow = model
-            .reproduce(&Reproduce::new(150).duration_scale(2.0))
+            .reproduce(&ReproduceConfig::new(150).duration_scale(2.0))
             .unwrap()
             .movement()
             .unwrap();
@@ -144,7 +144,7 @@ fn gmr_through_the_interface_is_the_pipelines_regression() {
         reference.end_time(),
     )
     .unwrap();
-    let r = gmr.reproduce(&Reproduce::new(150)).unwrap();
+    let r = gmr.reproduce(&ReproduceConfig::new(150)).unwrap();
     assert_eq!(r.trajectory.positions(), out.regression.means.as_slice());
     assert_eq!(r.covariances.unwrap(), out.regression.covariances);
 }
@@ -157,7 +157,7 @@ fn configurations_reach_the_models_that_take_them() {
     let goal = vec![80.0, 40.0];
     for (name, model) in &all {
         let r = model
-            .reproduce(&Reproduce::new(100).start_goal(None, Some(goal.clone())))
+            .reproduce(&ReproduceConfig::new(100).start_goal(None, Some(goal.clone())))
             .unwrap();
         let end = r.trajectory.point(r.trajectory.len() - 1);
         let miss = ((end[0] - goal[0]).powi(2) + (end[1] - goal[1]).powi(2)).sqrt();
@@ -176,7 +176,7 @@ fn configurations_reach_the_models_that_take_them() {
     // At phase 0.25 the demos' y spreads over their amplitudes (30…42): a
     // point 3 above the mean there is within reach.
     let promp = &all[3].1;
-    let prior = promp.reproduce(&Reproduce::new(101)).unwrap();
+    let prior = promp.reproduce(&ReproduceConfig::new(101)).unwrap();
     let at = prior.trajectory.point(25).to_vec();
     let via = ViaPoint {
         phase: 0.25,
@@ -186,7 +186,7 @@ fn configurations_reach_the_models_that_take_them() {
     };
     let r = promp
         .reproduce(
-            &Reproduce::new(101)
+            &ReproduceConfig::new(101)
                 .via_points(vec![via])
                 .random_samples(4, 7),
         )
@@ -199,10 +199,10 @@ fn configurations_reach_the_models_that_take_them() {
     assert_eq!(r.random.len(), 4);
     // Configurations no model can use are typed errors.
     for bad in [
-        Reproduce::new(1),
-        Reproduce::new(100).duration_scale(0.0),
-        Reproduce::new(100).duration_scale(f64::NAN),
-        Reproduce::new(100).horizon(0.5),
+        ReproduceConfig::new(1),
+        ReproduceConfig::new(100).duration_scale(0.0),
+        ReproduceConfig::new(100).duration_scale(f64::NAN),
+        ReproduceConfig::new(100).horizon(0.5),
     ] {
         for (name, model) in &all {
             assert!(
