@@ -121,8 +121,10 @@ impl Studio {
             .unwrap_or_default();
         for w in warnings {
             ui.add(
-                egui::Label::new(egui::RichText::new(w).color(Color32::from_rgb(170, 90, 0)))
-                    .wrap(),
+                egui::Label::new(
+                    egui::RichText::new(w.to_string()).color(Color32::from_rgb(170, 90, 0)),
+                )
+                .wrap(),
             );
         }
     }

@@ -180,7 +180,7 @@ pub trait MovementModel: Send + Sync + std::fmt::Debug {
     /// Reproduces the movement for `config`.
     fn reproduce(&self, config: &ReproduceConfig) -> Result<Reproduction>;
     /// What the user should know about the fit (empty: nothing).
-    fn warnings(&self) -> Vec<String> {
+    fn warnings(&self) -> Vec<ModelWarning> {
         Vec::new()
     }
     /// The concrete model, for views that show its internals (a DMP's
@@ -294,3 +294,18 @@ impl MovementModel for TimeGmr {
 }
 
 validated_serde!(TimeGmr);
+
+/// Something about a fitted model the user should know (today: the
+/// DMPs' one warning).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, thiserror::Error)]
+pub enum ModelWarning {
+    /// Classic scaling on a coordinate whose start and goal nearly coincide:
+    /// the forcing term is divided by `g − x₀`, so moving the goal rescales
+    /// it by `(g' − x₀')/(g − x₀)` and the rollout overshoots.
+    #[error(
+        "coordinate {dof} starts and ends {share:.1}% of its extent apart: with the classic \
+         (g − x₀) scaling a moved goal magnifies its forcing term; the Hoffmann or spatial \
+         scaling keeps it bounded"
+    )]
+    SmallAmplitude { dof: usize, share: f64 },
+}

@@ -70,19 +70,8 @@ impl Scaling {
 /// then changes the forcing term by more than 100%.
 pub const SMALL_AMPLITUDE_SHARE: f64 = 0.1;
 
-/// Something about a fitted DMP the user should know.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, thiserror::Error)]
-pub enum DmpWarning {
-    /// Classic scaling on a coordinate whose start and goal nearly coincide:
-    /// the forcing term is divided by `g − x₀`, so moving the goal rescales
-    /// it by `(g' − x₀')/(g − x₀)` and the rollout overshoots.
-    #[error(
-        "coordinate {dof} starts and ends {share:.1}% of its extent apart: with the classic \
-         (g − x₀) scaling a moved goal magnifies its forcing term; the Hoffmann or spatial \
-         scaling keeps it bounded"
-    )]
-    SmallAmplitude { dof: usize, share: f64 },
-}
+/// What a fitted DMP warns of (the movement models' one warning type).
+pub type DmpWarning = crate::movement::ModelWarning;
 
 /// How the weights are learned from the forcing-term target.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

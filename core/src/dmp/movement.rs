@@ -22,10 +22,6 @@ pub(super) fn reproduce_config(config: &ReproduceConfig, tau: f64) -> DmpConfig 
     }
 }
 
-pub(super) fn warning_texts(warnings: &[DmpWarning]) -> Vec<String> {
-    warnings.iter().map(ToString::to_string).collect()
-}
-
 impl Imitate for DmpParams {
     type Model = Dmp;
 
@@ -76,8 +72,8 @@ macro_rules! dmp_movement_model {
                 })
             }
 
-            fn warnings(&self) -> Vec<String> {
-                warning_texts(&self.warnings)
+            fn warnings(&self) -> Vec<crate::movement::ModelWarning> {
+                self.warnings.clone()
             }
         }
     };

@@ -216,6 +216,9 @@ fn classic_scaling_warns_when_start_and_goal_nearly_coincide() {
     let DmpWarning::SmallAmplitude { dof, share } = classic.warnings[0];
     assert_eq!(dof, 1);
     assert!((share - 1.0).abs() < 0.01, "{share}% of the extent");
+    // The studio reads it through the movement interface, typed.
+    let as_movement: &dyn lfd_core::movement::MovementModel = &classic;
+    assert_eq!(as_movement.warnings(), classic.warnings);
     // What the warning is about: a goal moved by 10% of the extent.
     let moved = |dmp: &lfd_core::dmp::Dmp| {
         let goal = vec![100.0, 11.0];
