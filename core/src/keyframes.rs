@@ -417,6 +417,10 @@ impl MovementModel for Keyframes {
         ))
     }
 
+    fn reproduce_fields(&self) -> crate::movement::ReproduceFields {
+        crate::movement::ReproduceFields::ENDS
+    }
+
     fn reproduce(&self, config: &ReproduceConfig) -> Result<Reproduction> {
         config.check()?;
         let model = self.with_ends(config.start.as_deref(), config.goal.as_deref())?;

@@ -70,6 +70,48 @@ pub struct ReproduceConfig {
     pub seed: u64,
 }
 
+/// Which of a [`ReproduceConfig`]'s fields a model reads. `samples` is read
+/// by every model and is not listed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ReproduceFields {
+    pub duration_scale: bool,
+    /// `start` and `goal`.
+    pub start_goal: bool,
+    pub horizon: bool,
+    pub via_points: bool,
+    /// `random_samples` and their `seed`.
+    pub random_samples: bool,
+}
+
+impl ReproduceFields {
+    /// A movement on the time axis (GMR): only its speed.
+    pub const TIMED: Self = Self {
+        duration_scale: true,
+        start_goal: false,
+        horizon: false,
+        via_points: false,
+        random_samples: false,
+    };
+    /// A movement to a goal that settles there (DMPs, stable DSs).
+    pub const GOAL_DIRECTED: Self = Self {
+        start_goal: true,
+        horizon: true,
+        ..Self::TIMED
+    };
+    /// A movement whose ends move but which stops at its duration
+    /// (keyframes).
+    pub const ENDS: Self = Self {
+        start_goal: true,
+        ..Self::TIMED
+    };
+    /// A distribution conditioned on via-points, sampled (ProMP).
+    pub const DISTRIBUTION: Self = Self {
+        via_points: true,
+        random_samples: true,
+        ..Self::TIMED
+    };
+}
+
 impl ReproduceConfig {
     /// As demonstrated, `samples` samples over the movement, DMPs run on to
     /// [`DEFAULT_HORIZON`] τ.
@@ -179,6 +221,9 @@ pub trait MovementModel: Send + Sync + std::fmt::Debug {
     fn start_goal(&self) -> Option<(Vec<f64>, Vec<f64>)>;
     /// Reproduces the movement for `config`.
     fn reproduce(&self, config: &ReproduceConfig) -> Result<Reproduction>;
+    /// Which of [`ReproduceConfig`]'s fields this model reads (it ignores
+    /// the others; the studio offers only these).
+    fn reproduce_fields(&self) -> ReproduceFields;
     /// What the user should know about the fit (empty: nothing).
     fn warnings(&self) -> Vec<ModelWarning> {
         Vec::new()
@@ -269,6 +314,10 @@ impl MovementModel for TimeGmr {
 
     fn start_goal(&self) -> Option<(Vec<f64>, Vec<f64>)> {
         None
+    }
+
+    fn reproduce_fields(&self) -> ReproduceFields {
+        ReproduceFields::TIMED
     }
 
     fn reproduce(&self, config: &ReproduceConfig) -> Result<Reproduction> {

@@ -502,6 +502,10 @@ impl MovementModel for ProMp {
         None
     }
 
+    fn reproduce_fields(&self) -> crate::movement::ReproduceFields {
+        crate::movement::ReproduceFields::DISTRIBUTION
+    }
+
     fn reproduce(&self, config: &ReproduceConfig) -> Result<Reproduction> {
         config.check()?;
         let conditioned = self.condition(&config.via_points)?;

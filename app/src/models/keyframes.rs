@@ -76,6 +76,10 @@ impl MovementModel for StudioKeyframes {
     fn reproduce(&self, config: &ReproduceConfig) -> lfd_core::Result<Reproduction> {
         self.keyframes.reproduce(config)
     }
+
+    fn reproduce_fields(&self) -> lfd_core::movement::ReproduceFields {
+        self.keyframes.reproduce_fields()
+    }
 }
 
 pub struct KeyframesModel;

@@ -62,6 +62,10 @@ macro_rules! dmp_movement_model {
                 Some((self.start.clone(), self.goal.clone()))
             }
 
+            fn reproduce_fields(&self) -> crate::movement::ReproduceFields {
+                crate::movement::ReproduceFields::GOAL_DIRECTED
+            }
+
             fn reproduce(&self, config: &ReproduceConfig) -> Result<Reproduction> {
                 config.check()?;
                 Ok(Reproduction {

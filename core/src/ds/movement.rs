@@ -66,6 +66,10 @@ macro_rules! ds_movement_model {
                 Some((self.frame.start.clone(), self.frame.attractor.clone()))
             }
 
+            fn reproduce_fields(&self) -> crate::movement::ReproduceFields {
+                crate::movement::ReproduceFields::GOAL_DIRECTED
+            }
+
             fn reproduce(
                 &self,
                 config: &crate::movement::ReproduceConfig,

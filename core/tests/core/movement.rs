@@ -212,3 +212,75 @@ fn configurations_reach_the_models_that_take_them() {
         }
     }
 }
+
+/// Each model says which configuration fields it reads
+/// (`reproduce_fields`): changing a field it reads changes its
+/// reproduction, changing one it ignores leaves it bit for bit the same.
+#[test]
+fn each_model_reads_exactly_the_fields_it_says() {
+    use lfd_core::ds::LpvDsParams;
+    use lfd_core::keyframes::KeyframeParams;
+    use lfd_core::movement::ReproduceFields;
+    let demos = demos();
+    let mut all = models(&demos);
+    all.push((
+        "keyframes",
+        Box::new(KeyframeParams::default().imitate(&demos, 0).unwrap()),
+    ));
+    // The demos all end at (100, 10): one attractor.
+    all.push((
+        "LPV-DS",
+        Box::new(LpvDsParams::new(3).imitate(&demos, 0).unwrap()),
+    ));
+    let base = ReproduceConfig::new(60);
+    let via = ViaPoint {
+        phase: 0.5,
+        position: vec![50.0, 13.0],
+        velocity: None,
+        noise: 1e-3,
+    };
+    type Changed = (&'static str, fn(&ReproduceFields) -> bool, ReproduceConfig);
+    let changes: Vec<Changed> = vec![
+        (
+            "duration_scale",
+            |f| f.duration_scale,
+            base.clone().duration_scale(1.5),
+        ),
+        (
+            "start_goal",
+            |f| f.start_goal,
+            base.clone()
+                .start_goal(Some(vec![5.0, -5.0]), Some(vec![90.0, 30.0])),
+        ),
+        ("horizon", |f| f.horizon, base.clone().horizon(5.0)),
+        (
+            "via_points",
+            |f| f.via_points,
+            base.clone().via_points(vec![via]),
+        ),
+        (
+            "random_samples",
+            |f| f.random_samples,
+            base.clone().random_samples(3, 11),
+        ),
+    ];
+    for (name, model) in &all {
+        let fields = model.reproduce_fields();
+        let plain = model.reproduce(&base).unwrap();
+        for (field, reads, config) in &changes {
+            let changed = model.reproduce(config).unwrap();
+            let same = changed.trajectory == plain.trajectory && changed.random == plain.random;
+            assert_eq!(
+                !same,
+                reads(&fields),
+                "{name}: `{field}` {} the reproduction but the model says it {}",
+                if same { "leaves" } else { "changes" },
+                if reads(&fields) {
+                    "reads it"
+                } else {
+                    "ignores it"
+                }
+            );
+        }
+    }
+}
