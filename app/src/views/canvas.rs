@@ -64,8 +64,16 @@ pub(super) fn canvas(ui: &mut egui::Ui, studio: &mut Studio, view: View) {
     let size = ui.available_size().max(Vec2::splat(50.0));
     let (response, painter) = ui.allocate_painter(size, Sense::click_and_drag());
     let rect = response.rect;
+    // The session's demos are the characters mode's only while a character
+    // is taught (they are its demonstrations); otherwise they are the
+    // trajectories mode's and stay out of its picture.
+    let own_demos = view != View::Characters || studio.doc.content().characters.taught.is_some();
     if !studio.ui.camera_fitted {
-        let mut shown = studio.doc.content().demo_list();
+        let mut shown = if own_demos {
+            studio.doc.content().demo_list()
+        } else {
+            Vec::new()
+        };
         if view == View::Characters {
             shown.extend(super::characters::framed(studio));
         }
@@ -88,11 +96,21 @@ pub(super) fn canvas(ui: &mut egui::Ui, studio: &mut Studio, view: View) {
         .derived
         .teach()
         .and_then(|t| t.fit.snapshots.get(t.shown));
+    let without_demos;
+    let content = if own_demos {
+        studio.doc.content()
+    } else {
+        without_demos = crate::session::Content {
+            demos: crate::session::shared_demos(Vec::new()),
+            ..studio.doc.content().clone()
+        };
+        &without_demos
+    };
     paint_canvas(
         &painter,
         &transform,
         &Canvas {
-            content: studio.doc.content(),
+            content,
             view_state: &studio.ui.view,
             derived: &studio.derived,
             // The character mode draws the raw demos; its own layer follows.

@@ -263,3 +263,46 @@ fn the_cli_runs_a_command_file_and_renders_it() {
         "{stderr}"
     );
 }
+
+/// The trajectories mode's demos stay out of the characters mode: with no
+/// character taught (the built-in 木 library), the Characters canvas of
+/// the sample session (five wave demos) is the canvas of the same session
+/// without them, pixel for pixel — after `write 不 本`, as a new user
+/// tried it.
+#[test]
+fn the_trajectory_demos_stay_out_of_the_characters_view() {
+    let canvas = |session: Session| {
+        let mut h = harness(session);
+        h.state_mut().show_view(lfd_studio::View::Characters);
+        h.run_steps(2);
+        command(&mut h, "write 不 本");
+        // Written out whole (no animation: both pictures at the same time).
+        h.state_mut().ui.writing_started = None;
+        h.run_steps(3);
+        let rect = h.state().ui.last_transform.unwrap().rect;
+        let image = h.render().unwrap();
+        let (x0, y0) = (rect.min.x.ceil() as u32, rect.min.y.ceil() as u32);
+        let (w, h) = (
+            rect.width().floor() as u32 - 1,
+            rect.height().floor() as u32 - 1,
+        );
+        image::imageops::crop_imm(&image, x0, y0, w, h).to_image()
+    };
+    let sample = Session::from_json(lfd_studio::session::SAMPLE_SESSION).unwrap();
+    assert!(!sample.content.demos.is_empty());
+    assert!(sample.content.characters.taught.is_none());
+    let mut without = sample.clone();
+    without.content.demos = lfd_studio::session::shared_demos(Vec::new());
+    let (with, without) = (canvas(sample), canvas(without));
+    if with != without {
+        let dir = std::env::temp_dir();
+        with.save(dir.join("characters-with-demos.png")).unwrap();
+        without
+            .save(dir.join("characters-without-demos.png"))
+            .unwrap();
+    }
+    assert!(
+        with == without,
+        "the wave demos are drawn in the Characters view (see the temp dir)"
+    );
+}
