@@ -843,3 +843,36 @@ fn the_longest_continuous_run_is_cut_where_the_pose_jumps() {
         0..6
     );
 }
+
+/// A lap's predictions are bounded like a fit (`MAX_LAP_WORK`): GPR's
+/// predictive variance costs n²/2 a step, so 1 000 points on the longest
+/// road (4 000 steps: ~2·10⁹) are refused with what to lower, while the
+/// studio's default (500 points) on the sample road (~660 steps: ~10⁸)
+/// drives.
+#[test]
+fn a_lap_of_predictions_is_bounded_like_a_fit() {
+    use lfd_core::policy::learn::MAX_LAP_WORK;
+    let data = linear_data(1000, 0.1);
+    let gpr = |max_points| Learner::Gpr {
+        length_scale: 1.0,
+        noise: 0.01,
+        max_points,
+    };
+    let long = Task {
+        road: Road::new(&[[0.0, 0.0], [1000.0, 0.0]], 4.0, false).unwrap(),
+        ..Task::default()
+    };
+    assert_eq!(long.lap_steps(), 4000);
+    let refused = Driver::new(&gpr(1000), &data, &long, 0)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(refused.contains("lower max_points"), "{refused}");
+    let sample = Task::default();
+    let driver = Driver::new(&gpr(500), &data, &sample, 0).unwrap();
+    let work = sample.lap_steps() as f64 * driver.policy.predict_work();
+    assert!(work <= MAX_LAP_WORK, "{work:e}");
+    // The bound's arithmetic: 1 000 points, d = 3 (the test's states).
+    let fitted = gpr(1000).fit(&data, 0).unwrap();
+    assert_eq!(fitted.predict_work(), 0.5 * 1e6 + 10.0 * 1000.0 * 3.0);
+}

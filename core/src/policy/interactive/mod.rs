@@ -18,7 +18,7 @@ use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
 
-use super::learn::{Learner, Policy, PolicyData, Prediction};
+use super::learn::{Learner, Policy, PolicyData, Prediction, MAX_LAP_WORK};
 use super::road::Road;
 use super::vehicle::{Pose, PurePursuit, Vehicle, DISCRETE_ACTIONS};
 use crate::error::{Error, Result};
@@ -97,6 +97,19 @@ impl Driver {
         } else {
             learner.fit(data, seed)?
         };
+        let steps = task.lap_steps();
+        let work = steps as f64 * policy.predict_work();
+        if work > MAX_LAP_WORK {
+            return Err(Error::invalid(
+                "learner",
+                format!(
+                    "a lap of {steps} steps with {} on {} pairs predicts ~{work:.1e} operations, more than a lap may take ({MAX_LAP_WORK:.0e}): {}",
+                    learner.label(),
+                    data.len(),
+                    learner.what_to_lower()
+                ),
+            ));
+        }
         Ok(Self { policy, discrete })
     }
 

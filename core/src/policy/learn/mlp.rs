@@ -14,6 +14,12 @@ pub struct Mlp {
 }
 
 impl Mlp {
+    /// Its weights and biases, counted.
+    pub fn weight_count(&self) -> usize {
+        self.weights.iter().map(DMatrix::len).sum::<usize>()
+            + self.biases.iter().map(DVector::len).sum::<usize>()
+    }
+
     /// Glorot-uniform weights, zero biases, for `layers` widths.
     pub fn new(layers: &[usize], seed: u64) -> Self {
         let mut rng = Pcg64::seed_from_u64(seed);

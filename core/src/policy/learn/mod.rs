@@ -423,7 +423,7 @@ impl Learner {
     }
 
     /// What makes this learner's fit cheaper.
-    fn what_to_lower(&self) -> &'static str {
+    pub(crate) fn what_to_lower(&self) -> &'static str {
         match self {
             Self::Gmr { .. } => "lower K or clear labelled pairs",
             Self::Gpr { .. } => "lower max_points",
@@ -559,6 +559,11 @@ impl Learner {
         }
     }
 }
+
+/// The most work a lap's predictions may take (½ s: a lap is one press of
+/// a button): `lap steps × Policy::predict_work`, checked when a driver
+/// is fitted for a task ([`crate::policy::Driver::new`]).
+pub const MAX_LAP_WORK: f64 = 5e8;
 
 /// Members of the MLP ensemble.
 pub const ENSEMBLE: usize = 5;

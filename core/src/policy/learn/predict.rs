@@ -6,6 +6,36 @@ use nalgebra::{DMatrix, DVector};
 use super::*;
 
 impl Policy {
+    /// An upper estimate of one prediction's work, in the units of
+    /// [`Learner::fit_work`] (≈ ns natively): what a lap of predictions
+    /// costs is bounded by [`MAX_LAP_WORK`]. GPR's predictive variance is a
+    /// triangular solve over its stored points (n²/2 multiply-adds), LWR
+    /// weighs every pair, the others are a few small products. Calibrated
+    /// natively (1–2 ns a unit on this 2-core machine, loaded).
+    pub fn predict_work(&self) -> f64 {
+        match self {
+            Self::Linear { w, .. } => 4.0 * (w.len() * w.len()) as f64,
+            // Per pair: its distance, an exp (~20) and the weighted Gram
+            // update ((d + 1)² multiply-adds), ~2 ns each.
+            Self::Lwr { states, .. } => {
+                let d1 = states.first().map_or(1, |s| s.len() + 1) as f64;
+                2.0 * states.len() as f64 * (d1 * d1 + 20.0) + 200.0
+            }
+            Self::Gmr { gmm, .. } => 20.0 * (gmm.k() * gmm.dim() * gmm.dim()) as f64,
+            Self::Gpr { states, .. } => {
+                let n = states.len() as f64;
+                let d = states.first().map_or(1, Vec::len) as f64;
+                0.5 * n * n + 10.0 * n * d
+            }
+            Self::Mlp { nets, .. } => {
+                // A forward pass of each net, allocating its layers.
+                let weights: usize = nets.iter().map(Mlp::weight_count).sum();
+                10.0 * weights as f64
+            }
+            Self::Logistic { w } | Self::LinearSvm { w } => 10.0 * w.len() as f64,
+        }
+    }
+
     /// The state dimension the policy reads.
     pub fn input_dim(&self) -> usize {
         match self {
