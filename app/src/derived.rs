@@ -62,6 +62,16 @@ pub struct FittedModel {
     pub metrics: Result<Metrics, AppError>,
 }
 
+impl FittedModel {
+    /// The fitted model as its concrete type `T`, for the views that show
+    /// a model's internals (the DMP's forcing term, the LPV-DS field, the
+    /// keyframes' handles): the one place a model is downcast. `Ok(None)`:
+    /// fitted, but not a `T`.
+    pub fn concrete<T: 'static>(&self) -> Result<Option<&T>, &AppError> {
+        self.model.as_ref().map(|m| m.as_any().downcast_ref::<T>())
+    }
+}
+
 struct ModelEntry {
     fit_serial: u64,
     fit_key: String,

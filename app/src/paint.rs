@@ -450,12 +450,9 @@ fn paint_keyframe_spread(
     derived: &Derived,
     panel: &dyn StudioModel,
 ) {
-    let Some(Ok(model)) = derived.model(panel.id()).map(|f| &f.model) else {
-        return;
-    };
-    let Some(k) = model
-        .as_any()
-        .downcast_ref::<crate::models::StudioKeyframes>()
+    let Some(Ok(Some(k))) = derived
+        .model(panel.id())
+        .map(|f| f.concrete::<crate::models::StudioKeyframes>())
     else {
         return;
     };

@@ -175,10 +175,9 @@ pub fn shown_field(studio: &Studio) -> Result<ShownField, AppError> {
             let fitted = studio.derived.model("lpv_ds").ok_or(AppError::Unavailable(
                 "draw demonstrations that end at one point",
             ))?;
-            let model = fitted.model.as_ref().map_err(Clone::clone)?;
-            let lpv = model
-                .as_any()
-                .downcast_ref::<LpvDs>()
+            let lpv = fitted
+                .concrete::<LpvDs>()
+                .map_err(Clone::clone)?
                 .ok_or(AppError::Unavailable("no LPV-DS"))?;
             Ok(ShownField::LpvDs(match goal {
                 Some(g) => lpv.moved_to(&g)?,

@@ -145,11 +145,9 @@ fn dmp_plots(ui: &mut egui::Ui, derived: &Derived) {
         ui.label("Draw a demonstration to see the DMP's forcing term.");
         return;
     };
-    let dmp = match &fitted.model {
-        Ok(m) => match m.as_any().downcast_ref::<Dmp>() {
-            Some(d) => d,
-            None => return,
-        },
+    let dmp = match fitted.concrete::<Dmp>() {
+        Ok(Some(d)) => d,
+        Ok(None) => return,
         Err(e) => {
             ui.colored_label(Color32::from_rgb(200, 30, 30), format!("DMP: {e}"));
             return;
