@@ -7,6 +7,7 @@
 use std::sync::{Arc, Mutex};
 
 use crate::error::AppError;
+use crate::modes::Preferences;
 use crate::platform::{FileRequest, Notice, Platform, PlatformEvent};
 use crate::session::{Session, ViewState};
 use crate::studio::Studio;
@@ -32,6 +33,8 @@ pub struct StudioApp {
     /// The page's first frames: the optimising compiler's warm-up
     /// (`warm_up`), until the user presses anything.
     pub warm_up: Option<crate::warm_up::WarmUp>,
+    /// The preferences as last stored.
+    stored_preferences: Preferences,
 }
 
 /// Seconds of arm computation per frame in the window and the page.
@@ -70,7 +73,14 @@ impl StudioApp {
             studio.ui.ellipse_layer = crate::ellipse_layer::install(render_state);
         }
         let had_autosave = stored_ok(&unreadable, cc);
+        let preferences = cc
+            .storage
+            .and_then(|s| s.get_string(Preferences::STORAGE_KEY))
+            .map(|text| Preferences::from_json(&text))
+            .unwrap_or_default();
+        studio.ui.nav.preferences = preferences.clone();
         let mut app = Self::with_studio(studio, platform);
+        app.stored_preferences = preferences;
         if let Some((e, text)) = unreadable {
             app.keep_unreadable(&e, text);
         }
@@ -133,6 +143,7 @@ impl StudioApp {
             storage_failed: false,
             unreadable_autosave: None,
             warm_up,
+            stored_preferences: Preferences::default(),
         }
     }
 
@@ -151,6 +162,22 @@ impl StudioApp {
                 storage.flush();
             }
         });
+    }
+
+    /// Stores the preferences when they changed (a dismissed first-start
+    /// line), beside the autosave.
+    pub fn store_preferences_with(&mut self, fallback: impl FnOnce(&str)) {
+        let now = &self.studio.ui.nav.preferences;
+        if *now == self.stored_preferences {
+            return;
+        }
+        self.stored_preferences = now.clone();
+        let text = now.to_json();
+        match self.platform.autosave(Preferences::STORAGE_KEY, &text) {
+            Some(Err(e)) => log::warn!("could not store the preferences: {e}"),
+            Some(Ok(())) => {}
+            None => fallback(&text),
+        }
     }
 
     /// The autosave, with `fallback` storing the text where the platform has
@@ -332,11 +359,21 @@ impl eframe::App for StudioApp {
         if !ctx.input(|i| i.pointer.any_down()) {
             self.autosave(frame);
         }
+        self.store_preferences_with(|text| {
+            if let Some(storage) = frame.storage_mut() {
+                storage.set_string(Preferences::STORAGE_KEY, text.to_owned());
+                storage.flush();
+            }
+        });
         self.platform.publish_status(self.studio.status().to_json());
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         storage.set_string(STORAGE_KEY, self.studio.session().to_json());
+        storage.set_string(
+            Preferences::STORAGE_KEY,
+            self.studio.ui.nav.preferences.to_json(),
+        );
     }
 
     fn persist_egui_memory(&self) -> bool {

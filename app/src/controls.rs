@@ -14,18 +14,30 @@ use crate::studio::{Notice, Studio};
 use crate::views::{em_plot, panel};
 
 impl Studio {
+    /// The shown mode's sections (a policy learner has no use for the
+    /// GMM's K), its view's own among them.
     pub(crate) fn controls(&mut self, ui: &mut egui::Ui) {
-        self.fit_controls(ui);
-        ui.separator();
-        self.model_controls(ui);
-        let view = panel(self.ui.view.view);
-        ui.separator();
-        view.controls(ui, self);
-        self.layer_controls(ui);
-        ui.separator();
-        self.demo_list(ui);
-        ui.separator();
-        self.teach_controls(ui);
+        let sections = self.mode().entry().sections;
+        if sections.fit {
+            self.fit_controls(ui);
+            ui.separator();
+        }
+        if sections.model {
+            self.model_controls(ui);
+            ui.separator();
+        }
+        panel(self.ui.view.view).controls(ui, self);
+        if sections.layers {
+            self.layer_controls(ui);
+            ui.separator();
+        }
+        if sections.demos {
+            self.demo_list(ui);
+            ui.separator();
+        }
+        if sections.em {
+            self.teach_controls(ui);
+        }
     }
 
     fn fit_controls(&mut self, ui: &mut egui::Ui) {

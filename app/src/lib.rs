@@ -14,7 +14,8 @@
 //! - [`derived`]: everything computed from the document, memoised.
 //! - [`paint`]: painting a session on the drawing plane — shared by the
 //!   window, the web page and the headless renderer.
-//! - [`views`]: the view registry (canvas, plots, DTW, compare, arm).
+//! - [`views`]: the view registry (canvas, plots, DTW, compare, arm);
+//!   [`modes`]: the mode registry (each mode's views, its first-start line).
 //! - [`state`], [`studio`], [`controls`]: the studio's state, operations,
 //!   toolbar, keys and side panel.
 //! - [`platform`]: files, status and clock behind one interface;
@@ -40,6 +41,7 @@ pub mod lasa;
 pub mod layouts;
 pub mod limits;
 pub mod models;
+pub mod modes;
 pub mod paint;
 pub mod platform;
 #[cfg(not(target_arch = "wasm32"))]

@@ -18,9 +18,25 @@ pub fn headless_studio(session: Session) -> Studio {
 /// (the predictable renderer options of kittest's default, with the 3D
 /// view's pipelines installed).
 pub fn view_harness<'a>(
-    mut studio: Studio,
+    studio: Studio,
     view: View,
     size: [f32; 2],
+) -> egui_kittest::Harness<'a, Studio> {
+    gpu_harness(studio, size, move |ui, studio| {
+        egui::CentralPanel::default_margins().show(ui, |ui| studio.view_ui(ui, view));
+    })
+}
+
+/// A harness drawing the whole studio (toolbar, side panel, the view
+/// shown), as [`view_harness`] draws one view.
+pub fn studio_harness<'a>(studio: Studio, size: [f32; 2]) -> egui_kittest::Harness<'a, Studio> {
+    gpu_harness(studio, size, |ui, studio| studio.ui(ui))
+}
+
+fn gpu_harness<'a>(
+    mut studio: Studio,
+    size: [f32; 2],
+    draw: impl FnMut(&mut egui::Ui, &mut Studio) + 'a,
 ) -> egui_kittest::Harness<'a, Studio> {
     let render_state = egui_kittest::wgpu::create_render_state(
         egui_kittest::wgpu::default_wgpu_setup(),
@@ -34,12 +50,7 @@ pub fn view_harness<'a>(
         .renderer(egui_kittest::wgpu::WgpuTestRenderer::from_render_state(
             render_state,
         ))
-        .build_ui_state(
-            move |ui, studio: &mut Studio| {
-                egui::CentralPanel::default_margins().show(ui, |ui| studio.view_ui(ui, view));
-            },
-            studio,
-        )
+        .build_ui_state(draw, studio)
 }
 
 /// Renders `view` of `session` at `size` pixels.

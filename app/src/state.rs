@@ -103,6 +103,9 @@ pub struct UiState {
     /// The last share link made (shown for copying), and a request for one.
     pub share_link: Option<String>,
     pub share_requested: bool,
+    /// The mode switcher and views strip: preferences, each mode's last
+    /// view, their layout on the last frame.
+    pub nav: crate::modes::Navigation,
 }
 
 /// What `recognise` found for the last demonstration.
@@ -150,6 +153,7 @@ impl UiState {
             pending_share: None,
             share_link: None,
             share_requested: false,
+            nav: crate::modes::Navigation::default(),
         }
     }
 }
@@ -420,6 +424,37 @@ impl Studio {
 
     pub fn show_view(&mut self, view: View) {
         self.ui.view.view = view;
+        self.ui
+            .nav
+            .last_view
+            .insert(crate::modes::Mode::of(view), view);
+    }
+
+    /// The mode shown.
+    pub fn mode(&self) -> crate::modes::Mode {
+        crate::modes::Mode::of(self.ui.view.view)
+    }
+
+    /// Switches to `mode`, at the view it showed last (its first view on
+    /// a first visit).
+    pub fn show_mode(&mut self, mode: crate::modes::Mode) {
+        if self.mode() == mode {
+            return;
+        }
+        let view = self
+            .ui
+            .nav
+            .last_view
+            .get(&mode)
+            .copied()
+            .unwrap_or(mode.entry().views[0]);
+        self.show_view(view);
+    }
+
+    /// Hides `mode`'s first-start line for good (a preference the app
+    /// keeps beside the autosave).
+    pub fn dismiss_intro(&mut self, mode: crate::modes::Mode) {
+        self.ui.nav.preferences.dismissed_intros.insert(mode);
     }
 
     /// A click on the model view's canvas (not on a handle): the selected

@@ -23,8 +23,22 @@ pub struct Status {
     pub fit_error: Option<String>,
     pub notice: Option<String>,
     pub notice_is_error: bool,
-    /// The view shown (its saved name).
+    /// The view shown (its saved name) and its mode's.
     pub view: &'static str,
+    pub mode: &'static str,
+    /// The navigation on the last frame: the mode switcher's buttons on
+    /// screen (in the switcher's order), the rows the toolbar and the
+    /// views strip took, whether a widget reached past the window's edge,
+    /// and the first-start line shown.
+    pub mode_tabs_screen: Vec<[f32; 2]>,
+    /// The views strip's tabs: each view's saved name and its place.
+    pub view_tabs_screen: Vec<(&'static str, [f32; 2])>,
+    pub toolbar_rows: usize,
+    pub views_rows: usize,
+    pub navigation_clipped: bool,
+    pub intro: Option<&'static str>,
+    /// What the view shown says to do when it has nothing to show yet.
+    pub empty_state: Option<&'static str>,
     /// Tubes are drawn through the half-resolution layer (`tube_layer`).
     pub tube_layer: bool,
     /// GMM ellipses are drawn a quad each (`ellipse_layer`).
@@ -166,6 +180,20 @@ impl Status {
             notice: notice.map(|n| n.text.clone()),
             notice_is_error: notice.is_some_and(|n| n.is_error),
             view: studio.ui.view.view.name(),
+            mode: studio.mode().name(),
+            mode_tabs_screen: studio.ui.nav.mode_tabs_at.clone(),
+            view_tabs_screen: studio
+                .ui
+                .nav
+                .view_tabs_at
+                .iter()
+                .map(|(v, at)| (v.name(), *at))
+                .collect(),
+            toolbar_rows: studio.ui.nav.toolbar_rows,
+            views_rows: studio.ui.nav.views_rows,
+            navigation_clipped: studio.ui.nav.clipped,
+            intro: studio.ui.nav.intro(studio.mode()),
+            empty_state: crate::views::panel(studio.ui.view.view).empty_state(studio),
             tube_layer: studio.ui.tube_layer,
             ellipse_layer: studio.ui.ellipse_layer,
             warming_up: studio.ui.warming_up,

@@ -1,5 +1,5 @@
-//! The studio's UI, independent of the platform: the toolbar with the view
-//! tabs (from the view registry), the keys (views', models' 1…n, undo),
+//! The studio's UI, independent of the platform: the toolbar with the mode
+//! switcher (from the mode registry), the mode's views beneath, the keys (views', models' 1…n, undo),
 //! the side panel (`controls.rs`), the notices and the view shown. The
 //! platform layer (`app.rs`, the headless renderer) owns a [`Studio`],
 //! calls [`Studio::ui`] or [`Studio::view_ui`] and serves its requests.
@@ -7,6 +7,7 @@
 use egui::{Color32, Key, Modifiers};
 
 use crate::models::MODELS;
+use crate::modes::MODES;
 use crate::session::View;
 use crate::views::{panel, VIEWS};
 
@@ -51,6 +52,9 @@ impl Studio {
         egui::Panel::top("toolbar")
             .frame(panel_fill(egui::Frame::side_top_panel(ui.style())))
             .show(ui, |ui| self.toolbar(ui));
+        egui::Panel::top("views")
+            .frame(panel_fill(egui::Frame::side_top_panel(ui.style())))
+            .show(ui, |ui| self.views_strip(ui));
         egui::Panel::left("controls")
             .frame(panel_fill(egui::Frame::side_top_panel(ui.style())))
             .resizable(true)
@@ -61,6 +65,7 @@ impl Studio {
         egui::CentralPanel::default_margins()
             .frame(panel_fill(egui::Frame::central_panel(ui.style())))
             .show(ui, |ui| {
+                self.intro(ui);
                 self.notices(ui);
                 let view = self.ui.view.view;
                 self.view_ui(ui, view);
@@ -87,6 +92,16 @@ impl Studio {
         use_light_theme(ui.ctx());
         let view_panel = panel(view);
         self.update_derived_for(view_panel.needs());
+        if let Some(hint) = view_panel.empty_state(self) {
+            ui.add(
+                egui::Label::new(
+                    egui::RichText::new(hint)
+                        .size(16.0)
+                        .color(crate::theme::MUTED_TEXT),
+                )
+                .wrap(),
+            );
+        }
         view_panel.show(ui, self);
     }
 
@@ -204,46 +219,97 @@ impl Studio {
         }
     }
 
+    /// One row at 1280 points, two at 720: the file menu, undo, the mode
+    /// switcher and the command bar (every mode answers commands).
     fn toolbar(&mut self, ui: &mut egui::Ui) {
+        let edge = ui.max_rect().max.x;
+        let mut rects = Vec::new();
         ui.horizontal_wrapped(|ui| {
-            ui.strong("lfd-studio");
+            rects.push(ui.strong("lfd-studio").rect);
+            rects.push(self.file_menu(ui).rect);
+            let undo = ui.add_enabled(self.doc.can_undo(), egui::Button::new("Undo"));
+            if undo.clicked() {
+                self.undo();
+            }
+            let redo = ui.add_enabled(self.doc.can_redo(), egui::Button::new("Redo"));
+            if redo.clicked() {
+                self.redo();
+            }
+            let clear = ui.button("Clear");
+            if clear.clicked() {
+                self.clear();
+            }
+            let fit = ui.button("Fit view").on_hover_text("frame the drawing");
+            if fit.clicked() {
+                self.ui.camera_fitted = false;
+            }
+            rects.extend([undo.rect, redo.rect, clear.rect, fit.rect]);
             ui.separator();
-            for request in [
-                FileRequest::OpenSession,
-                FileRequest::SaveSession,
-                FileRequest::ImportCsv,
-                FileRequest::ExportCsv,
-                FileRequest::ExportPng,
+            let shown = self.mode();
+            self.ui.nav.mode_tabs_at.clear();
+            for entry in &MODES {
+                let keys: Vec<&str> = entry
+                    .views
+                    .iter()
+                    .filter_map(|v| panel(*v).key())
+                    .map(|k| k.name())
+                    .collect();
+                let mut tab = ui.selectable_label(shown == entry.mode, entry.label);
+                if !keys.is_empty() {
+                    tab = tab.on_hover_text(format!("key {}", keys.join(", ")));
+                }
+                if tab.clicked() {
+                    self.show_mode(entry.mode);
+                }
+                self.ui.nav.mode_tabs_at.push(tab.rect.center().into());
+                rects.push(tab.rect);
+            }
+            ui.separator();
+            rects.extend(self.command_bar(ui));
+        });
+        self.ui.nav.toolbar_rows = crate::modes::rows_of(&rects);
+        self.ui.nav.clipped = rects.iter().any(|r| r.max.x > edge + 0.5);
+    }
+
+    /// The views of the mode shown, beneath the switcher.
+    fn views_strip(&mut self, ui: &mut egui::Ui) {
+        let edge = ui.max_rect().max.x;
+        let mut rects = Vec::new();
+        self.ui.nav.view_tabs_at.clear();
+        ui.horizontal_wrapped(|ui| {
+            for view in self.mode().entry().views {
+                let v = panel(*view);
+                let mut tab = ui.selectable_label(self.ui.view.view == *view, v.label());
+                if let Some(key) = v.key() {
+                    tab = tab.on_hover_text(format!("key {}", key.name()));
+                }
+                if tab.clicked() {
+                    self.show_view(*view);
+                }
+                self.ui
+                    .nav
+                    .view_tabs_at
+                    .push((*view, tab.rect.center().into()));
+                rects.push(tab.rect);
+            }
+        });
+        self.ui.nav.views_rows = crate::modes::rows_of(&rects);
+        self.ui.nav.clipped |= rects.iter().any(|r| r.max.x > edge + 0.5);
+    }
+
+    /// Open, save, import, export and share, in one menu.
+    fn file_menu(&mut self, ui: &mut egui::Ui) -> egui::Response {
+        ui.menu_button("File", |ui| {
+            for (request, label) in [
+                (FileRequest::OpenSession, "Open…"),
+                (FileRequest::SaveSession, "Save"),
+                (FileRequest::ImportCsv, "Import CSV…"),
+                (FileRequest::ExportCsv, "Export CSV"),
+                (FileRequest::ExportPng, "Export PNG"),
             ] {
-                let label = match request {
-                    FileRequest::OpenSession => "Open…",
-                    FileRequest::SaveSession => "Save",
-                    FileRequest::ImportCsv => "Import CSV…",
-                    FileRequest::ExportCsv => "Export CSV",
-                    _ => "Export PNG",
-                };
                 if ui.button(label).clicked() {
                     self.ui.requests.push(request);
                 }
-            }
-            ui.separator();
-            if ui
-                .add_enabled(self.doc.can_undo(), egui::Button::new("Undo"))
-                .clicked()
-            {
-                self.undo();
-            }
-            if ui
-                .add_enabled(self.doc.can_redo(), egui::Button::new("Redo"))
-                .clicked()
-            {
-                self.redo();
-            }
-            if ui.button("Clear").clicked() {
-                self.clear();
-            }
-            if ui.button("Fit view").clicked() {
-                self.ui.camera_fitted = false;
             }
             if ui
                 .button("Share link")
@@ -252,24 +318,30 @@ impl Studio {
             {
                 self.ui.share_requested = true;
             }
-            ui.separator();
-            for v in VIEWS {
-                let selected = self.ui.view.view == v.view();
-                let mut tab = ui.selectable_label(selected, v.label());
-                if let Some(key) = v.key() {
-                    tab = tab.on_hover_text(format!("key {}", key.name()));
-                }
-                if tab.clicked() {
-                    self.show_view(v.view());
-                }
+        })
+        .response
+    }
+
+    /// The mode's first-start line (until dismissed).
+    fn intro(&mut self, ui: &mut egui::Ui) {
+        let mode = self.mode();
+        let Some(line) = self.ui.nav.intro(mode) else {
+            return;
+        };
+        ui.horizontal_wrapped(|ui| {
+            ui.label(egui::RichText::new(line).color(crate::theme::MUTED_TEXT));
+            if ui
+                .small_button("Got it")
+                .on_hover_text("hide this line (remembered)")
+                .clicked()
+            {
+                self.dismiss_intro(mode);
             }
-            ui.separator();
-            self.command_bar(ui);
         });
     }
 
     /// The command language (`write 不`, `teach 木`, …), typed or spoken.
-    fn command_bar(&mut self, ui: &mut egui::Ui) {
+    fn command_bar(&mut self, ui: &mut egui::Ui) -> [egui::Rect; 3] {
         let response = ui.add(
             egui::TextEdit::singleline(&mut self.ui.command_line)
                 .hint_text("command: write 不")
@@ -277,7 +349,8 @@ impl Studio {
         );
         self.ui.command_bar_at = Some(response.rect.center().into());
         let enter = response.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
-        if ui.button("Run").clicked() || enter {
+        let run = ui.button("Run");
+        if run.clicked() || enter {
             let line = std::mem::take(&mut self.ui.command_line);
             self.run_command_line(&line);
         }
@@ -288,5 +361,6 @@ impl Studio {
         if speak.clicked() {
             self.ui.speech_requested = true;
         }
+        [response.rect, run.rect, speak.rect]
     }
 }

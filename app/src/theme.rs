@@ -23,6 +23,8 @@ pub fn demo_color(i: usize) -> Color32 {
     PALETTE[i % PALETTE.len()]
 }
 
+/// Hints and first-start lines: readable, quieter than the content.
+pub const MUTED_TEXT: Color32 = Color32::from_rgb(70, 80, 95);
 pub const TUBE: Color32 = Color32::from_rgb(60, 100, 220);
 pub const START: Color32 = Color32::from_rgb(30, 150, 60);
 pub const GOAL: Color32 = Color32::from_rgb(200, 40, 40);

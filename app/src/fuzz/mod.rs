@@ -574,7 +574,7 @@ pub struct CaseResult {
 }
 
 fn one_case(bases: &modes::Bases, csv: &str, seed: u64, chain: bool) -> Result<CaseResult, String> {
-    let mode = Mode::of_case(seed);
+    let mode = modes::mode_of_case(seed);
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed ^ 0x6d6f_6465);
     let base = bases.base(mode, &mut rng);
     let text = mode_session_case(&base, mode, seed);

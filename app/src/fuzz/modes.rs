@@ -13,69 +13,38 @@ use crate::session::Session;
 use crate::studio::Studio;
 use crate::views::View;
 
-/// The modes the fuzzer drives, and which of them a case is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Mode {
-    /// The trajectory models: the sample's demos, a CSV import, the whole
-    /// chain (every view, the arm).
-    Trajectories,
-    Policies,
-    Characters,
-    Ds,
-    Arm,
+pub use crate::modes::Mode;
+
+/// The modes the fuzzer drives (the studio's, in the switcher's order).
+pub const MODES: [Mode; 5] = Mode::ALL;
+
+/// A case's mode, from its seed: trajectories and policies (the modes
+/// with the most content and actions) two sixths each, the others one.
+pub fn mode_of_case(seed: u64) -> Mode {
+    const SLOTS: [Mode; 6] = [
+        Mode::Trajectories,
+        Mode::Policies,
+        Mode::Trajectories,
+        Mode::Policies,
+        Mode::Characters,
+        Mode::Ds,
+    ];
+    // Every seventh case is the arm's (its run is the costliest).
+    if seed % 7 == 3 {
+        return Mode::Arm;
+    }
+    SLOTS[(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 58) as usize % SLOTS.len()]
 }
 
-pub const MODES: [Mode; 5] = [
-    Mode::Trajectories,
-    Mode::Policies,
-    Mode::Characters,
-    Mode::Ds,
-    Mode::Arm,
-];
-
-impl Mode {
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Trajectories => "trajectories",
-            Self::Policies => "policies",
-            Self::Characters => "characters",
-            Self::Ds => "ds",
-            Self::Arm => "arm",
-        }
-    }
-
-    pub fn index(self) -> usize {
-        MODES.iter().position(|m| *m == self).unwrap_or(0)
-    }
-
-    /// A case's mode, from its seed: trajectories and policies (the modes
-    /// with the most content and actions) two sixths each, the others one.
-    pub fn of_case(seed: u64) -> Self {
-        const SLOTS: [Mode; 6] = [
-            Mode::Trajectories,
-            Mode::Policies,
-            Mode::Trajectories,
-            Mode::Policies,
-            Mode::Characters,
-            Mode::Ds,
-        ];
-        // Every seventh case is the arm's (its run is the costliest).
-        if seed % 7 == 3 {
-            return Self::Arm;
-        }
-        SLOTS[(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 58) as usize % SLOTS.len()]
-    }
-
-    /// The keys of the session file holding the mode's content (mutations
-    /// land there three times in four).
-    fn keys(self) -> &'static [&'static str] {
-        match self {
-            Self::Trajectories => &[],
-            Self::Policies => &["policies", "policy"],
-            Self::Characters => &["characters", "demos"],
-            Self::Ds => &["models", "view"],
-            Self::Arm => &["arm", "view"],
-        }
+/// The keys of the session file holding `mode`'s content (mutations land
+/// there three times in four).
+fn content_keys(mode: Mode) -> &'static [&'static str] {
+    match mode {
+        Mode::Trajectories => &[],
+        Mode::Policies => &["policies", "policy"],
+        Mode::Characters => &["characters", "demos"],
+        Mode::Ds => &["models", "view"],
+        Mode::Arm => &["arm", "view"],
     }
 }
 
@@ -171,7 +140,7 @@ impl Default for Bases {
 /// Where a mutation of `mode`'s case lands: one of its keys three times in
 /// four, else the whole file.
 pub fn target<'a>(v: &'a mut Value, mode: Mode, rng: &mut impl Rng) -> &'a mut Value {
-    let keys = mode.keys();
+    let keys = content_keys(mode);
     if keys.is_empty() || rng.random_range(0..4) == 0 {
         return v;
     }

@@ -55,6 +55,15 @@ fn job_bar(ui: &mut egui::Ui, derived: &mut crate::derived::Derived) {
     }
 }
 
+/// What to do before the arm has anything to write.
+fn arm_empty_state(studio: &Studio) -> Option<&'static str> {
+    let written = &studio.doc.content().characters.written;
+    (super::no_demos(studio) && written.is_empty()).then_some(
+        "Draw demonstrations in the Trajectories mode, or type `write 不` in the command bar: \
+         the arm writes the selected model.",
+    )
+}
+
 /// Shows the run, or why there is none.
 fn with_run(
     ui: &mut egui::Ui,
@@ -62,9 +71,8 @@ fn with_run(
     show: impl FnOnce(&mut egui::Ui, &WritingRun),
 ) {
     match derived.arm().map(|a| &a.run) {
-        None => {
-            ui.label("Draw demonstrations: the arm writes the selected model.");
-        }
+        // Nothing to write: the view's empty state says what to do.
+        None => {}
         Some(Err(e)) => {
             ui.colored_label(
                 Color32::from_rgb(200, 30, 30),
@@ -93,6 +101,10 @@ impl ViewPanel for ArmView {
 
     fn needs(&self) -> Needs {
         ARM_NEEDS
+    }
+
+    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
+        arm_empty_state(studio)
     }
 
     fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
@@ -140,6 +152,10 @@ impl ViewPanel for JointsView {
 
     fn needs(&self) -> Needs {
         ARM_NEEDS
+    }
+
+    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
+        arm_empty_state(studio)
     }
 
     fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
@@ -301,6 +317,12 @@ fn arm_scene(
         }
         let shown_time = playback.time.min(duration);
         let mut t = shown_time;
+        // A slider is a row of its own parts, placed before it knows its
+        // width: wrap by hand where one would reach past the edge.
+        let slider_room = ui.spacing().slider_width + 90.0;
+        if ui.available_size_before_wrap().x < slider_room {
+            ui.end_row();
+        }
         let scrub = ui.add(egui::Slider::new(&mut t, 0.0..=duration).text("s"));
         // Only the user moving the scrubber seeks: the slider also reports a
         // change when it rounds the playing time to its display precision.
@@ -308,6 +330,9 @@ fn arm_scene(
         if scrub.changed() && by_user && (t - shown_time).abs() > 1e-9 {
             playback.time = t;
             playback.playing = false;
+        }
+        if ui.available_size_before_wrap().x < slider_room {
+            ui.end_row();
         }
         ui.add(
             egui::Slider::new(&mut view.arm_speed, 0.1..=4.0)

@@ -39,6 +39,13 @@ impl ViewPanel for CanvasView {
         (self.0 == View::Keyframes).then_some(egui::Key::K)
     }
 
+    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
+        super::no_demos(studio).then_some(
+            "Draw a stroke on the canvas, then the same motion a few more times: each stroke \
+             is a demonstration.",
+        )
+    }
+
     fn needs(&self) -> Needs {
         match self.0 {
             View::Model => Needs {
@@ -128,16 +135,6 @@ pub(super) fn canvas(ui: &mut egui::Ui, studio: &mut Studio, view: View) {
     }
     if studio.ui.show_hud {
         hud(&painter, rect, studio);
-    }
-    if studio.doc.content().demos.is_empty() && studio.ui.live.is_none() && view != View::Characters
-    {
-        painter.text(
-            rect.center(),
-            egui::Align2::CENTER_CENTER,
-            "Draw a demonstration here",
-            egui::FontId::proportional(18.0),
-            Color32::GRAY,
-        );
     }
 }
 

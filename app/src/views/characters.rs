@@ -42,6 +42,14 @@ impl ViewPanel for CharactersView {
         }
     }
 
+    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
+        let c = &studio.doc.content().characters;
+        (c.taught.is_none() && c.written.is_empty()).then_some(
+            "Type `write 不 本` in the command bar to write with 木's strokes, or `teach 木` and \
+             draw it a few times to teach your own.",
+        )
+    }
+
     fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
         super::canvas::canvas(ui, studio, View::Characters);
     }
@@ -219,8 +227,15 @@ fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
     };
     match &work.library {
         Ok(library) => {
+            // The time is the HUD's kind of number: off where pictures
+            // must not change from run to run.
+            let took = if studio.ui.show_hud {
+                format!(", learned in {:.1} ms", work.seconds * 1e3)
+            } else {
+                String::new()
+            };
             ui.label(format!(
-                "Library of {}{} — {} strokes, learned in {:.1} ms:",
+                "Library of {}{} — {} strokes{took}:",
                 library.taught,
                 if taught.is_none() {
                     " (built-in sample)"
@@ -228,7 +243,6 @@ fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
                     ""
                 },
                 library.primitives.len(),
-                work.seconds * 1e3
             ));
             ui.horizontal_wrapped(|ui| {
                 for p in &library.primitives {

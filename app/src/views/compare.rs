@@ -21,6 +21,12 @@ impl ViewPanel for CompareView {
         "Compare"
     }
 
+    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
+        super::no_demos(studio).then_some(
+            "Draw demonstrations (in the Demos or GMR view) to compare every model on them.",
+        )
+    }
+
     fn needs(&self) -> Needs {
         Needs {
             models: ModelNeed::All,
@@ -37,7 +43,6 @@ impl ViewPanel for CompareView {
 /// Every model on the same demos, side by side, with the metrics table.
 fn compare_view(ui: &mut egui::Ui, content: &Content, derived: &Derived) {
     if derived.fitter.output.is_none() {
-        ui.label("Draw demonstrations to compare the models.");
         return;
     }
     let avail = ui.available_size();

@@ -75,6 +75,13 @@ impl ViewPanel for DsView {
         Some(egui::Key::V)
     }
 
+    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
+        super::no_demos(studio).then_some(
+            "Draw demonstrations that end at one point (or load a LASA shape in the side panel): \
+             the field is learned from them.",
+        )
+    }
+
     fn needs(&self) -> Needs {
         Needs {
             models: ModelNeed::One("lpv_ds"),

@@ -20,10 +20,15 @@ impl ViewPanel for DtwView {
         "DTW"
     }
 
+    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
+        (studio.doc.content().demos.len() < 2).then_some(
+            "Draw two demonstrations (in the Demos or GMR view) to compare them with DTW.",
+        )
+    }
+
     fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
         let n = studio.doc.content().demos.len();
         if n < 2 {
-            ui.label("Draw two demonstrations to compare them with DTW.");
             return;
         }
         let (mut a, mut b) = studio.ui.view.dtw_pair;

@@ -43,6 +43,18 @@ pub trait ViewPanel: Sync {
     fn show(&self, ui: &mut egui::Ui, studio: &mut Studio);
     /// Its section of the side panel, if it has one.
     fn controls(&self, _ui: &mut egui::Ui, _studio: &mut Studio) {}
+    /// What to do, when the view has nothing to show yet (drawn above it:
+    /// "draw a stroke", "teach 木", "drive a lap").
+    fn empty_state(&self, _studio: &Studio) -> Option<&'static str> {
+        None
+    }
+}
+
+/// Whether the session has no demonstrations. A stroke being drawn does
+/// not count: the hint stays until the pen is lifted, so the canvas does
+/// not move (and lose the drag) under the pen.
+fn no_demos(studio: &Studio) -> bool {
+    studio.doc.content().demos.is_empty()
 }
 
 /// Every view, in the order of the tab bar.

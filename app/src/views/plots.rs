@@ -23,6 +23,12 @@ impl ViewPanel for TimeView {
         "Time plots"
     }
 
+    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
+        super::no_demos(studio).then_some(
+            "Draw a demonstration (in the Demos or GMR view) to see x(t), y(t) and the GMM in time.",
+        )
+    }
+
     fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
         time_plots(ui, &studio.derived.fitter);
     }
@@ -38,6 +44,12 @@ impl ViewPanel for DmpView {
 
     fn label(&self) -> &'static str {
         "DMP plots"
+    }
+
+    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
+        super::no_demos(studio).then_some(
+            "Draw a demonstration (in the Demos or GMR view) to see the DMP's forcing term.",
+        )
     }
 
     fn needs(&self) -> Needs {
@@ -57,7 +69,8 @@ impl ViewPanel for DmpView {
 /// and the GMR mean ± 2σ.
 fn time_plots(ui: &mut egui::Ui, fitter: &Fitter) {
     let Some(out) = fitter.output.as_ref() else {
-        ui.label("Draw at least one demonstration to see the time plots.");
+        // No demos: the view's empty state says what to do; a failed fit
+        // is said above the view.
         return;
     };
     let height = (ui.available_height() / 2.0 - 8.0).max(80.0);
@@ -142,7 +155,9 @@ pub(crate) fn em_plot(ui: &mut egui::Ui, history: &[f64], current: usize) {
 /// canonical phase, all over normalised time.
 fn dmp_plots(ui: &mut egui::Ui, derived: &Derived) {
     let (Some(out), Some(fitted)) = (derived.fitter.output.as_ref(), derived.model("dmp")) else {
-        ui.label("Draw a demonstration to see the DMP's forcing term.");
+        if derived.fitter.output.is_some() {
+            ui.label("The DMP is not fitted to these demos.");
+        }
         return;
     };
     let dmp = match fitted.concrete::<Dmp>() {

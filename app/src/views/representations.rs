@@ -74,6 +74,12 @@ impl ViewPanel for RepresentationsView {
         Some(egui::Key::R)
     }
 
+    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
+        super::no_demos(studio).then_some(
+            "Draw demonstrations (in the Demos or GMR view) to measure each model's representation.",
+        )
+    }
+
     fn needs(&self) -> Needs {
         Needs {
             models: ModelNeed::All,

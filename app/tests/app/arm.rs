@@ -182,7 +182,7 @@ fn an_empty_session_explains_instead_of_failing() {
     open_arm(&mut h);
     assert!(status(&h)["arm"].is_null());
     assert!(h.state().joints_csv().is_err());
-    h.get_by_label("Draw demonstrations: the arm writes the selected model.");
+    h.get_by_label_contains("the arm writes the selected model");
     let _ = View::Arm;
 }
 

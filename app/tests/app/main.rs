@@ -12,6 +12,7 @@ mod file_dialog;
 mod fuzz;
 mod interaction;
 mod lasa;
+mod navigation;
 mod policies;
 mod robustness;
 mod share;

@@ -38,6 +38,9 @@ pub fn steering(task: &Task, pose: Pose, target: [f64; 2]) -> f64 {
 
 pub struct PoliciesView;
 
+/// Below this width (points) the road and the plots are stacked.
+const NARROW_BELOW: f32 = 640.0;
+
 impl ViewPanel for PoliciesView {
     fn view(&self) -> View {
         View::Policies
@@ -51,6 +54,13 @@ impl ViewPanel for PoliciesView {
         Some(egui::Key::P)
     }
 
+    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
+        studio.doc.content().policies.teacher.is_empty().then_some(
+            "Drive a lap: press “Drive a lap yourself” and steer with the pointer, or press \
+             “The expert drives a lap”.",
+        )
+    }
+
     fn needs(&self) -> Needs {
         Needs::FIT
     }
@@ -58,8 +68,17 @@ impl ViewPanel for PoliciesView {
     fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
         let task = studio.doc.content().policies.task();
         let height = ui.available_height();
+        let width = ui.available_width();
+        if width < NARROW_BELOW {
+            // Narrow (a small window beside the side panel): the road on
+            // top, the plots beneath it, scrolling, their text wrapped.
+            road_canvas(ui, studio, &task, height * 0.5);
+            egui::ScrollArea::vertical()
+                .id_salt("policy panels")
+                .show(ui, |ui| panels(ui, studio, &task, height * 0.5));
+            return;
+        }
         ui.horizontal_top(|ui| {
-            let width = ui.available_width();
             ui.vertical(|ui| {
                 ui.set_width(width * 0.55);
                 road_canvas(ui, studio, &task, height);

@@ -34,7 +34,8 @@ pub(super) fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
     }
     let mut threshold = studio.doc.content().policies.cba_threshold;
     if ui
-        .add(egui::Slider::new(&mut threshold, 0.0..=1.0).text("CBA confidence c₀"))
+        .add(egui::Slider::new(&mut threshold, 0.0..=1.0).text("CBA c₀"))
+        .on_hover_text("CBA: below this confidence the learner asks the teacher")
         .changed()
     {
         studio

@@ -1,0 +1,229 @@
+//! The navigation a newcomer meets: the mode switcher, each mode's views
+//! beneath it, the first-start lines, the toolbar's rows at a wide and a
+//! narrow window.
+#![allow(clippy::unwrap_used)]
+
+use egui::Vec2;
+use egui_kittest::kittest::Queryable as _;
+use lfd_studio::modes::{Mode, Preferences, MODES};
+use lfd_studio::views::{panel, VIEWS};
+use lfd_studio::{Session, View};
+
+use crate::support::{harness, status};
+
+const WIDE: Vec2 = Vec2::new(1280.0, 720.0);
+const NARROW: Vec2 = Vec2::new(720.0, 480.0);
+
+#[test]
+fn every_view_belongs_to_exactly_one_mode() {
+    for v in VIEWS {
+        let owners = MODES.iter().filter(|m| m.views.contains(&v.view())).count();
+        assert_eq!(owners, 1, "{:?} is in {owners} modes", v.view());
+    }
+    let listed: usize = MODES.iter().map(|m| m.views.len()).sum();
+    assert_eq!(
+        listed,
+        VIEWS.len(),
+        "a mode lists a view the registry lacks"
+    );
+    for (m, mode) in MODES.iter().zip(Mode::ALL) {
+        assert_eq!(m.mode, mode, "the registry's order is the switcher's");
+        assert!(!m.views.is_empty() && !m.intro.is_empty(), "{}", m.label);
+    }
+}
+
+/// At 1280 points the toolbar (file menu, undo, the switcher, the command
+/// bar) is one row and every mode's views one more; at 720 at most two
+/// rows each; nothing reaches past the window's edge in any mode.
+#[test]
+fn the_toolbar_fits_one_row_wide_and_two_narrow_in_every_mode() {
+    for (size, toolbar_rows) in [(WIDE, 1), (NARROW, 2)] {
+        let mut h = harness(Session::sample(), size, 2);
+        for mode in Mode::ALL {
+            h.state_mut().show_mode(mode);
+            h.run_steps(2);
+            let s = status(&h);
+            assert_eq!(s["mode"], mode.name());
+            let rows = s["toolbar_rows"].as_u64().unwrap();
+            assert!(
+                (1..=toolbar_rows).contains(&rows),
+                "{} at {size:?}: the toolbar took {rows} rows",
+                mode.name()
+            );
+            let views_rows = s["views_rows"].as_u64().unwrap();
+            assert!(
+                (1..=toolbar_rows).contains(&views_rows),
+                "{} at {size:?}: its views took {views_rows} rows",
+                mode.name()
+            );
+            assert_eq!(
+                s["navigation_clipped"],
+                false,
+                "{} at {size:?}",
+                mode.name()
+            );
+        }
+    }
+}
+
+#[test]
+fn each_mode_is_reachable_by_click_and_by_key() {
+    let mut h = harness(Session::sample(), WIDE, 2);
+    for entry in &MODES {
+        h.get_by_label(entry.label).click();
+        h.run_steps(2);
+        assert_eq!(
+            status(&h)["mode"],
+            entry.mode.name(),
+            "clicked {}",
+            entry.label
+        );
+        assert!(entry.views.contains(&h.state().ui.view.view));
+        // The views strip holds this mode's views, in order, and a click
+        // on each tab shows that view.
+        let tabs = h.state().ui.nav.view_tabs_at.clone();
+        let strip: Vec<View> = tabs.iter().map(|(v, _)| *v).collect();
+        assert_eq!(strip, entry.views, "the strip of {}", entry.label);
+        for (view, [x, y]) in tabs.into_iter().rev() {
+            click_at(&mut h, egui::pos2(x, y));
+            assert_eq!(h.state().ui.view.view, view, "the tab of {view:?}");
+        }
+    }
+    // Keys stay as they were: each view's key shows it, and so its mode.
+    for v in VIEWS {
+        let Some(key) = v.key() else { continue };
+        h.state_mut().show_view(View::Gmr);
+        h.run_steps(1);
+        h.key_press(key);
+        h.run_steps(2);
+        assert_eq!(h.state().ui.view.view, v.view(), "key {}", key.name());
+        assert_eq!(status(&h)["mode"], Mode::of(v.view()).name());
+    }
+    // Every mode has a key through one of its views.
+    for entry in &MODES {
+        assert!(
+            entry.views.iter().any(|v| panel(*v).key().is_some()),
+            "{} has no key",
+            entry.label
+        );
+    }
+}
+
+fn click_at(h: &mut egui_kittest::Harness<'static, lfd_studio::Studio>, at: egui::Pos2) {
+    h.hover_at(at);
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos: at,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: egui::Modifiers::NONE,
+        });
+        h.run_steps(1);
+    }
+    h.run_steps(1);
+}
+
+#[test]
+fn a_mode_returns_to_the_view_it_showed_last() {
+    let mut h = harness(Session::sample(), WIDE, 2);
+    h.get_by_label("DTW").click();
+    h.run_steps(1);
+    h.get_by_label("Arm").click();
+    h.run_steps(1);
+    h.get_by_label("Joint plots").click();
+    h.run_steps(1);
+    h.get_by_label("Trajectories").click();
+    h.run_steps(1);
+    assert_eq!(h.state().ui.view.view, View::Dtw);
+    h.get_by_label("Arm").click();
+    h.run_steps(1);
+    assert_eq!(h.state().ui.view.view, View::Joints);
+}
+
+/// A first start shows each mode's line; "Got it" hides that mode's line
+/// only, and the preference (what the app stores beside the autosave)
+/// reads back the same.
+#[test]
+fn first_start_lines_are_dismissed_per_mode_and_remembered() {
+    let mut h = harness(Session::sample(), WIDE, 2);
+    for entry in &MODES {
+        h.state_mut().show_mode(entry.mode);
+        h.run_steps(2);
+        assert_eq!(status(&h)["intro"], entry.intro, "{}", entry.label);
+        h.get_by_label(entry.intro);
+    }
+    h.state_mut().show_mode(Mode::Policies);
+    h.run_steps(2);
+    h.get_by_label("Got it").click();
+    h.run_steps(2);
+    assert!(status(&h)["intro"].is_null());
+    assert!(h.query_by_label(Mode::Policies.entry().intro).is_none());
+    h.state_mut().show_mode(Mode::Ds);
+    h.run_steps(2);
+    assert_eq!(
+        status(&h)["intro"],
+        Mode::Ds.entry().intro,
+        "only one dismissed"
+    );
+
+    let preferences = h.state().ui.nav.preferences.clone();
+    assert_eq!(
+        preferences
+            .dismissed_intros
+            .iter()
+            .copied()
+            .collect::<Vec<_>>(),
+        [Mode::Policies]
+    );
+    let text = preferences.to_json();
+    assert_eq!(text, r#"{"dismissed_intros":["policies"]}"#);
+    assert_eq!(Preferences::from_json(&text), preferences);
+    // Unreadable preferences are the defaults: every line shown again, no
+    // error (they hold nothing of the user's work).
+    for broken in ["", "{", r#"{"dismissed_intros":["nonsense"]}"#, "[1]"] {
+        assert_eq!(Preferences::from_json(broken), Preferences::default());
+    }
+}
+
+/// An empty session: every view says what to do, in words shown above it;
+/// on the sample (demos drawn) the views of demos and models say nothing.
+#[test]
+fn every_view_says_what_to_do_when_it_is_empty() {
+    let mut h = harness(Session::default(), WIDE, 2);
+    for v in VIEWS {
+        h.state_mut().show_view(v.view());
+        h.run_steps(2);
+        let s = status(&h);
+        let hint = s["empty_state"].as_str();
+        let hint = hint.unwrap_or_else(|| panic!("{:?} says nothing when empty", v.view()));
+        h.get_by_label(hint);
+    }
+    let mut h = harness(Session::sample(), WIDE, 2);
+    for v in VIEWS {
+        h.state_mut().show_view(v.view());
+        h.run_steps(2);
+        let expected = matches!(v.view(), View::Characters | View::Policies);
+        assert_eq!(
+            !status(&h)["empty_state"].is_null(),
+            expected,
+            "{:?} on the sample (no character written, no lap driven)",
+            v.view()
+        );
+    }
+}
+
+/// The whole studio on a first start: wide in the trajectories mode (the
+/// widest views strip) and the policies mode, narrow in every mode.
+#[test]
+fn navigation_snapshots() {
+    let mut results = egui_kittest::SnapshotResults::new();
+    let wide = [Mode::Trajectories, Mode::Policies].map(|m| (WIDE, "wide", m));
+    let narrow = Mode::ALL.map(|m| (NARROW, "narrow", m));
+    for (size, name, mode) in wide.into_iter().chain(narrow) {
+        let studio = lfd_studio::render::headless_studio(Session::sample());
+        let mut h = lfd_studio::render::studio_harness(studio, [size.x, size.y]);
+        h.state_mut().show_mode(mode);
+        h.run_steps(4);
+        results.add(h.try_snapshot(format!("nav_{name}_{}", mode.name())));
+    }
+}
