@@ -193,7 +193,9 @@ impl Status {
             views_rows: studio.ui.nav.views_rows,
             navigation_clipped: studio.ui.nav.clipped,
             intro: studio.ui.nav.intro(studio.mode()),
-            empty_state: crate::views::panel(studio.ui.view.view).empty_state(studio),
+            empty_state: crate::views::panel(studio.ui.view.view)
+                .empty_state(studio)
+                .map(|e| e.text),
             tube_layer: studio.ui.tube_layer,
             ellipse_layer: studio.ui.ellipse_layer,
             warming_up: studio.ui.warming_up,

@@ -92,17 +92,27 @@ impl Studio {
         use_light_theme(ui.ctx());
         let view_panel = panel(view);
         self.update_derived_for(view_panel.needs());
-        if let Some(hint) = view_panel.empty_state(self) {
-            ui.add(
-                egui::Label::new(
-                    egui::RichText::new(hint)
-                        .size(16.0)
-                        .color(crate::theme::MUTED_TEXT),
-                )
-                .wrap(),
-            );
+        let empty = view_panel.empty_state(self);
+        let words = |text: &str| {
+            egui::Label::new(
+                egui::RichText::new(text)
+                    .size(16.0)
+                    .color(crate::theme::MUTED_TEXT),
+            )
+            .selectable(false)
+            .wrap()
+        };
+        if let Some(e) = empty.filter(|e| !e.over_content) {
+            ui.add(words(e.text));
         }
+        let area = ui.available_rect_before_wrap();
         view_panel.show(ui, self);
+        // Over the canvas, out of the pen's way while a stroke is drawn.
+        if let Some(e) = empty.filter(|e| e.over_content && self.ui.live.is_none()) {
+            let width = (area.width() - 40.0).clamp(100.0, 520.0);
+            let rect = egui::Rect::from_center_size(area.center(), egui::vec2(width, 80.0));
+            ui.put(rect, words(e.text));
+        }
     }
 
     /// Brings the derived results up to date for the view shown (what a

@@ -56,12 +56,12 @@ fn job_bar(ui: &mut egui::Ui, derived: &mut crate::derived::Derived) {
 }
 
 /// What to do before the arm has anything to write.
-fn arm_empty_state(studio: &Studio) -> Option<&'static str> {
+fn arm_empty_state(studio: &Studio) -> Option<super::EmptyState> {
     let written = &studio.doc.content().characters.written;
-    (super::no_demos(studio) && written.is_empty()).then_some(
+    (super::no_demos(studio) && written.is_empty()).then_some(super::EmptyState::above(
         "Draw demonstrations in the Trajectories mode, or type `write 不` in the command bar: \
          the arm writes the selected model.",
-    )
+    ))
 }
 
 /// Shows the run, or why there is none.
@@ -103,7 +103,7 @@ impl ViewPanel for ArmView {
         ARM_NEEDS
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
+    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
         arm_empty_state(studio)
     }
 
@@ -154,7 +154,7 @@ impl ViewPanel for JointsView {
         ARM_NEEDS
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
+    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
         arm_empty_state(studio)
     }
 

@@ -39,11 +39,11 @@ impl ViewPanel for CanvasView {
         (self.0 == View::Keyframes).then_some(egui::Key::K)
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
-        super::no_demos(studio).then_some(
+    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
+        super::no_demos(studio).then_some(super::EmptyState::over(
             "Draw a stroke on the canvas, then the same motion a few more times: each stroke \
              is a demonstration.",
-        )
+        ))
     }
 
     fn needs(&self) -> Needs {

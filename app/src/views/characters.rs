@@ -42,12 +42,12 @@ impl ViewPanel for CharactersView {
         }
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
+    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
         let c = &studio.doc.content().characters;
-        (c.taught.is_none() && c.written.is_empty()).then_some(
+        (c.taught.is_none() && c.written.is_empty()).then_some(super::EmptyState::above(
             "Type `write 不 本` in the command bar to write with 木's strokes, or `teach 木` and \
              draw it a few times to teach your own.",
-        )
+        ))
     }
 
     fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {

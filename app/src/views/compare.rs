@@ -21,10 +21,10 @@ impl ViewPanel for CompareView {
         "Compare"
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
-        super::no_demos(studio).then_some(
+    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
+        super::no_demos(studio).then_some(super::EmptyState::above(
             "Draw demonstrations (in the Demos or GMR view) to compare every model on them.",
-        )
+        ))
     }
 
     fn needs(&self) -> Needs {

@@ -75,11 +75,11 @@ impl ViewPanel for DsView {
         Some(egui::Key::V)
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
-        super::no_demos(studio).then_some(
+    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
+        super::no_demos(studio).then_some(super::EmptyState::over(
             "Draw demonstrations that end at one point (or load a LASA shape in the side panel): \
              the field is learned from them.",
-        )
+        ))
     }
 
     fn needs(&self) -> Needs {
@@ -226,13 +226,16 @@ fn show(ui: &mut egui::Ui, studio: &mut Studio) {
     let field = match shown_field(studio) {
         Ok(f) => f,
         Err(e) => {
-            painter.text(
-                rect.center(),
-                egui::Align2::CENTER_CENTER,
-                format!("No field: {e}"),
-                egui::FontId::proportional(16.0),
-                Color32::DARK_RED,
-            );
+            // Without demos the view's empty state says what to do.
+            if !studio.doc.content().demos.is_empty() {
+                painter.text(
+                    rect.center(),
+                    egui::Align2::CENTER_CENTER,
+                    format!("No field: {e}"),
+                    egui::FontId::proportional(16.0),
+                    Color32::DARK_RED,
+                );
+            }
             studio.ui.ds.attractor_screen = None;
             return;
         }

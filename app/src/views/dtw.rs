@@ -20,10 +20,10 @@ impl ViewPanel for DtwView {
         "DTW"
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
-        (studio.doc.content().demos.len() < 2).then_some(
+    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
+        (studio.doc.content().demos.len() < 2).then_some(super::EmptyState::above(
             "Draw two demonstrations (in the Demos or GMR view) to compare them with DTW.",
-        )
+        ))
     }
 
     fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {

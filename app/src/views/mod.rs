@@ -43,16 +43,42 @@ pub trait ViewPanel: Sync {
     fn show(&self, ui: &mut egui::Ui, studio: &mut Studio);
     /// Its section of the side panel, if it has one.
     fn controls(&self, _ui: &mut egui::Ui, _studio: &mut Studio) {}
-    /// What to do, when the view has nothing to show yet (drawn above it:
-    /// "draw a stroke", "teach 木", "drive a lap").
-    fn empty_state(&self, _studio: &Studio) -> Option<&'static str> {
+    /// What to do, when the view has nothing to show yet ("draw a
+    /// stroke", "teach 木", "drive a lap").
+    fn empty_state(&self, _studio: &Studio) -> Option<EmptyState> {
         None
     }
 }
 
+/// A view's words for when it has nothing to show.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EmptyState {
+    pub text: &'static str,
+    /// Over the middle of the view (a canvas waiting for strokes: the
+    /// words take no room, so the canvas does not move when they go)
+    /// rather than in a line above it.
+    pub over_content: bool,
+}
+
+impl EmptyState {
+    pub const fn above(text: &'static str) -> Self {
+        Self {
+            text,
+            over_content: false,
+        }
+    }
+
+    pub const fn over(text: &'static str) -> Self {
+        Self {
+            text,
+            over_content: true,
+        }
+    }
+}
+
 /// Whether the session has no demonstrations. A stroke being drawn does
-/// not count: the hint stays until the pen is lifted, so the canvas does
-/// not move (and lose the drag) under the pen.
+/// not count: a hint above a view stays until the pen is lifted, so the
+/// view does not move (and lose the drag) under the pen.
 fn no_demos(studio: &Studio) -> bool {
     studio.doc.content().demos.is_empty()
 }

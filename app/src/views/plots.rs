@@ -23,10 +23,8 @@ impl ViewPanel for TimeView {
         "Time plots"
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
-        super::no_demos(studio).then_some(
-            "Draw a demonstration (in the Demos or GMR view) to see x(t), y(t) and the GMM in time.",
-        )
+    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
+        super::no_demos(studio).then_some(super::EmptyState::above("Draw a demonstration (in the Demos or GMR view) to see x(t), y(t) and the GMM in time."))
     }
 
     fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
@@ -46,10 +44,10 @@ impl ViewPanel for DmpView {
         "DMP plots"
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
-        super::no_demos(studio).then_some(
+    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
+        super::no_demos(studio).then_some(super::EmptyState::above(
             "Draw a demonstration (in the Demos or GMR view) to see the DMP's forcing term.",
-        )
+        ))
     }
 
     fn needs(&self) -> Needs {

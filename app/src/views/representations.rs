@@ -74,10 +74,8 @@ impl ViewPanel for RepresentationsView {
         Some(egui::Key::R)
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
-        super::no_demos(studio).then_some(
-            "Draw demonstrations (in the Demos or GMR view) to measure each model's representation.",
-        )
+    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
+        super::no_demos(studio).then_some(super::EmptyState::above("Draw demonstrations (in the Demos or GMR view) to measure each model's representation."))
     }
 
     fn needs(&self) -> Needs {

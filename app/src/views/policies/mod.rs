@@ -54,11 +54,17 @@ impl ViewPanel for PoliciesView {
         Some(egui::Key::P)
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<&'static str> {
-        studio.doc.content().policies.teacher.is_empty().then_some(
-            "Drive a lap: press “Drive a lap yourself” and steer with the pointer, or press \
+    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
+        studio
+            .doc
+            .content()
+            .policies
+            .teacher
+            .is_empty()
+            .then_some(super::EmptyState::above(
+                "Drive a lap: press “Drive a lap yourself” and steer with the pointer, or press \
              “The expert drives a lap”.",
-        )
+            ))
     }
 
     fn needs(&self) -> Needs {
