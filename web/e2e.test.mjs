@@ -442,6 +442,36 @@ test('a panic is shown in the page, not a blank canvas', async () => {
   assert.ok(await page.isVisible('#lfd-message'));
 });
 
+test('navigation at 1280×720 and 720×480: each mode by click and by key, the toolbar in one or two rows, nothing clipped', async () => {
+  const modes = ['trajectories', 'characters', 'ds', 'policies', 'arm'];
+  // One key of each mode (its views' keys, as they always were).
+  const keys = [['KeyK', 'trajectories'], ['KeyC', 'characters'], ['KeyV', 'ds'], ['KeyP', 'policies'], ['KeyA', 'arm'], ['KeyR', 'trajectories']];
+  for (const [viewport, rows] of [[{ width: 1280, height: 720 }, 1], [VIEWPORT, 2]]) {
+    await freshPage('', { viewport });
+    let s = await status((s) => s.fitted && s.mode_tabs_screen && s.mode_tabs_screen.length === 5);
+    for (const [i, mode] of modes.entries()) {
+      const [x, y] = s.mode_tabs_screen[i];
+      await page.mouse.click(x, y);
+      s = await until((s) => s.mode === mode);
+      assert.ok(s.toolbar_rows >= 1 && s.toolbar_rows <= rows, `${mode} at ${viewport.width}: toolbar in ${s.toolbar_rows} rows`);
+      assert.ok(s.views_rows >= 1 && s.views_rows <= rows, `${mode} at ${viewport.width}: views in ${s.views_rows} rows`);
+      assert.equal(s.navigation_clipped, false, `${mode} at ${viewport.width}: a widget past the edge`);
+      assert.ok(s.intro, `${mode}: its first-start line`);
+      // Each tab of the mode's views shows that view.
+      for (const [view, [vx, vy]] of s.view_tabs_screen.slice().reverse()) {
+        await page.mouse.click(vx, vy);
+        await until((s) => s.view === view);
+      }
+      if (process.env.LFD_E2E_SHOTS) writeFileSync(join(process.env.LFD_E2E_SHOTS, `nav-${viewport.width}-${mode}.png`), await page.screenshot());
+    }
+    for (const [key, mode] of keys) {
+      await page.keyboard.press(key);
+      s = await until((s) => s.mode === mode);
+    }
+    console.log(`navigation at ${viewport.width}×${viewport.height}: toolbar ${s.toolbar_rows} row(s), views ${s.views_rows} row(s)`);
+  }
+});
+
 test('the Policies mode: draw a road, drive it with the pointer, clone, roll out, the metrics appear', async () => {
   await freshPage('?blank');
   await status((s) => s.view);
