@@ -30,7 +30,7 @@ pub enum ModelNeed {
     /// The model selected in the side panel.
     Selected,
     /// One model, whichever is selected (the DMP plots show the DMP).
-    One(&'static str),
+    One(crate::models::ModelId),
     /// Every model (the comparison).
     All,
 }
@@ -140,7 +140,7 @@ pub struct EmTeach {
 #[derive(Default)]
 pub struct Derived {
     pub fitter: Fitter,
-    models: BTreeMap<&'static str, ModelEntry>,
+    models: BTreeMap<crate::models::ModelId, ModelEntry>,
     mean_demo: Option<(u64, Result<Stroke, AppError>)>,
     /// The demos' extent and the demos' revision it was measured at.
     extent: Option<(u64, f64)>,
@@ -274,9 +274,7 @@ impl Derived {
                 self.ensure_model(content, extent, crate::models::selected(&content.models));
             }
             ModelNeed::One(id) => {
-                if let Some(panel) = crate::models::model(id) {
-                    self.ensure_model(content, extent, panel);
-                }
+                self.ensure_model(content, extent, crate::models::model(id));
             }
             ModelNeed::All => {
                 for m in MODELS {
@@ -314,14 +312,14 @@ impl Derived {
 
     fn ensure_model(&mut self, content: &Content, extent: f64, panel: &'static dyn StudioModel) {
         if self.fitter.output.is_none() {
-            self.models.remove(panel.id());
+            self.models.remove(&panel.id());
             return;
         }
         let samples = content.params.resample.max(2);
         let config = panel.configure(&content.models, samples, extent);
         let fit_key = panel.fit_key(&content.models);
         let serial = self.fitter.serial;
-        let entry = self.models.get(panel.id());
+        let entry = self.models.get(&panel.id());
         let refit = entry.is_none_or(|e| e.fit_serial != serial || e.fit_key != fit_key);
         if !refit && entry.is_some_and(|e| e.config == config) {
             return;
@@ -331,7 +329,7 @@ impl Derived {
         let Some(out) = self.fitter.output.as_ref() else {
             return;
         };
-        let model = match (refit, self.models.get(panel.id())) {
+        let model = match (refit, self.models.get(&panel.id())) {
             (false, Some(e)) => e.fitted.model.clone(),
             _ => {
                 let input = FitInput {
@@ -374,9 +372,9 @@ impl Derived {
 
     /// The model `id` as last fitted (`None`: never fitted for a view, or no
     /// fit to build it on).
-    pub fn model(&self, id: &str) -> Option<&FittedModel> {
+    pub fn model(&self, id: crate::models::ModelId) -> Option<&FittedModel> {
         self.fitter.output.as_ref()?;
-        self.models.get(id).map(|e| &e.fitted)
+        self.models.get(&id).map(|e| &e.fitted)
     }
 
     /// The selected model's reproduction.

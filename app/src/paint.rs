@@ -438,7 +438,7 @@ pub fn paint_model(
 pub fn canvas_model(content: &Content, view: View) -> Option<&'static dyn StudioModel> {
     match view {
         View::Model => Some(crate::models::selected(&content.models)),
-        View::Keyframes => crate::models::model("keyframes"),
+        View::Keyframes => Some(crate::models::model(crate::models::ModelId::Keyframes)),
         _ => None,
     }
 }

@@ -415,11 +415,9 @@ impl Studio {
     }
 
     /// Selects the movement model `id` (from the registry) and shows it.
-    pub fn select_model(&mut self, id: &str) {
-        if crate::models::model(id).is_some() {
-            self.doc.edit(|c| c.models.kind = id.to_owned());
-            self.show_view(View::Model);
-        }
+    pub fn select_model(&mut self, id: crate::models::ModelId) {
+        self.doc.edit(|c| c.models.kind = id);
+        self.show_view(View::Model);
     }
 
     pub fn show_view(&mut self, view: View) {

@@ -205,7 +205,7 @@ impl Status {
             can_undo: studio.doc.can_undo(),
             can_redo: studio.doc.can_redo(),
             model: panel.label(),
-            model_id: panel.id(),
+            model_id: panel.id().name(),
             goal: find(HandleId::Goal),
             goal_screen: screen(find(HandleId::Goal)),
             start_screen: screen(find(HandleId::Start)),

@@ -148,7 +148,7 @@ pub struct PolicyViewState {
 /// One model's measured row.
 #[derive(Clone, Debug, Serialize)]
 pub struct RepresentationRow {
-    pub model: &'static str,
+    pub model: crate::models::ModelId,
     pub label: &'static str,
     /// The core's measures (zeros, 8 pushed starts, when `error` says why
     /// there are none); the status shows their fields in the row itself.

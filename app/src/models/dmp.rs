@@ -52,11 +52,27 @@ pub struct DmpModel {
 impl TypedModel for DmpModel {
     type Settings = DmpSettings;
 
-    fn id(&self) -> &'static str {
+    fn id(&self) -> super::ModelId {
         if self.combined {
-            "dmp_gmr"
+            super::ModelId::DmpGmr
         } else {
-            "dmp"
+            super::ModelId::Dmp
+        }
+    }
+
+    fn settings<'a>(&self, all: &'a super::PerModel) -> &'a Self::Settings {
+        if self.combined {
+            &all.dmp_gmr
+        } else {
+            &all.dmp
+        }
+    }
+
+    fn settings_mut<'a>(&self, all: &'a mut super::PerModel) -> &'a mut Self::Settings {
+        if self.combined {
+            &mut all.dmp_gmr
+        } else {
+            &mut all.dmp
         }
     }
 

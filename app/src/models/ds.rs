@@ -45,8 +45,16 @@ pub const DS_HORIZON: f64 = 3.0;
 impl TypedModel for LpvDsModel {
     type Settings = LpvDsSettings;
 
-    fn id(&self) -> &'static str {
-        "lpv_ds"
+    fn id(&self) -> super::ModelId {
+        super::ModelId::LpvDs
+    }
+
+    fn settings<'a>(&self, all: &'a super::PerModel) -> &'a Self::Settings {
+        &all.lpv_ds
+    }
+
+    fn settings_mut<'a>(&self, all: &'a mut super::PerModel) -> &'a mut Self::Settings {
+        &mut all.lpv_ds
     }
 
     fn label(&self) -> &'static str {

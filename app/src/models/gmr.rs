@@ -12,8 +12,16 @@ pub struct GmrModel;
 impl TypedModel for GmrModel {
     type Settings = ();
 
-    fn id(&self) -> &'static str {
-        "gmr"
+    fn id(&self) -> super::ModelId {
+        super::ModelId::Gmr
+    }
+
+    fn settings<'a>(&self, all: &'a super::PerModel) -> &'a Self::Settings {
+        &all.gmr
+    }
+
+    fn settings_mut<'a>(&self, all: &'a mut super::PerModel) -> &'a mut Self::Settings {
+        &mut all.gmr
     }
 
     fn label(&self) -> &'static str {

@@ -87,8 +87,16 @@ pub struct KeyframesModel;
 impl TypedModel for KeyframesModel {
     type Settings = KeyframeSettings;
 
-    fn id(&self) -> &'static str {
-        "keyframes"
+    fn id(&self) -> super::ModelId {
+        super::ModelId::Keyframes
+    }
+
+    fn settings<'a>(&self, all: &'a super::PerModel) -> &'a Self::Settings {
+        &all.keyframes
+    }
+
+    fn settings_mut<'a>(&self, all: &'a mut super::PerModel) -> &'a mut Self::Settings {
+        &mut all.keyframes
     }
 
     fn label(&self) -> &'static str {

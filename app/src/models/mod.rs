@@ -14,13 +14,10 @@ mod gmr;
 mod keyframes;
 mod promp;
 
-use std::collections::BTreeMap;
-
 use egui::Color32;
 use lfd_core::gmm::Gmm;
 use lfd_core::movement::{MovementModel, ReproduceConfig, Reproduction};
 use lfd_core::trajectory::Stroke;
-use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use crate::error::AppError;
@@ -30,26 +27,91 @@ pub use ds::LpvDsSettings;
 pub use keyframes::{KeyframeSettings, PlacedKeyframe, StudioKeyframes};
 pub use promp::{ProMpSettings, ViaPointSetting};
 
-/// The selected movement model and every model's own settings, keyed by the
-/// model's id in the registry ([`MODELS`]). Each panel reads
-/// and writes its own typed settings; a model without an entry uses its
-/// defaults.
+/// A model of the registry, by name (saved as its lowercase id).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub enum ModelId {
+    #[serde(rename = "gmr")]
+    Gmr,
+    #[serde(rename = "dmp")]
+    Dmp,
+    #[serde(rename = "dmp_gmr")]
+    DmpGmr,
+    #[serde(rename = "promp")]
+    ProMp,
+    #[serde(rename = "keyframes")]
+    Keyframes,
+    #[serde(rename = "lpv_ds")]
+    LpvDs,
+}
+
+impl ModelId {
+    /// Every id, in the registry's order.
+    pub const ALL: [ModelId; 6] = [
+        Self::Gmr,
+        Self::Dmp,
+        Self::DmpGmr,
+        Self::ProMp,
+        Self::Keyframes,
+        Self::LpvDs,
+    ];
+
+    /// The saved name (the session's `models.kind`, the status's
+    /// `model_id`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Gmr => "gmr",
+            Self::Dmp => "dmp",
+            Self::DmpGmr => "dmp_gmr",
+            Self::ProMp => "promp",
+            Self::Keyframes => "keyframes",
+            Self::LpvDs => "lpv_ds",
+        }
+    }
+
+    /// The id saved as `name`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|id| id.name() == name)
+    }
+}
+
+impl std::fmt::Display for ModelId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The selected movement model and every model's own settings, typed (a
+/// model without an entry in a file uses its defaults).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ModelSettings {
-    /// The id of the selected model (`gmr`, `dmp`, `dmp_gmr`, `promp`, …).
-    pub kind: String,
+    /// The selected model.
+    pub kind: ModelId,
     /// Duration relative to the demonstrations (DMP τ, ProMP phase speed).
     pub duration_scale: f64,
-    pub settings: BTreeMap<String, serde_json::Value>,
+    pub settings: PerModel,
+}
+
+/// Each model's settings, under its id.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PerModel {
+    /// GMR has no settings (older files hold `null` here).
+    #[serde(skip_serializing)]
+    pub gmr: (),
+    pub dmp: DmpSettings,
+    pub dmp_gmr: DmpSettings,
+    pub promp: ProMpSettings,
+    pub keyframes: KeyframeSettings,
+    pub lpv_ds: LpvDsSettings,
 }
 
 impl Default for ModelSettings {
     fn default() -> Self {
         Self {
-            kind: "gmr".into(),
+            kind: ModelId::Gmr,
             duration_scale: 1.0,
-            settings: BTreeMap::new(),
+            settings: PerModel::default(),
         }
     }
 }
@@ -64,27 +126,23 @@ pub static MODELS: &[&dyn StudioModel] = &[
     &Adapter(ds::LpvDsModel),
 ];
 
-/// The panel of the model with `id`.
-pub fn model(id: &str) -> Option<&'static dyn StudioModel> {
-    MODELS.iter().copied().find(|m| m.id() == id)
+/// The panel of the model `id` (every id has one: tested).
+pub fn model(id: ModelId) -> &'static dyn StudioModel {
+    MODELS
+        .iter()
+        .copied()
+        .find(|m| m.id() == id)
+        .unwrap_or(MODELS[0])
 }
 
-/// The selected model's panel (the first one when the id is unknown).
+/// The selected model's panel.
 pub fn selected(settings: &ModelSettings) -> &'static dyn StudioModel {
-    model(&settings.kind).unwrap_or(MODELS[0])
+    model(settings.kind)
 }
 
-/// Checks a loaded session's model settings: a known selected model and
-/// settings every panel can read.
+/// Checks a loaded session's model settings: what each model requires of
+/// its own.
 pub fn check_settings(settings: &ModelSettings) -> Result<(), AppError> {
-    if model(&settings.kind).is_none() {
-        let known: Vec<&str> = MODELS.iter().map(|m| m.id()).collect();
-        return Err(AppError::Session(format!(
-            "unknown model \"{}\" (known: {})",
-            settings.kind,
-            known.join(", ")
-        )));
-    }
     for m in MODELS {
         m.check(settings)?;
     }
@@ -161,7 +219,7 @@ pub fn move_start_goal(
 /// The interface the studio uses; implemented for every [`TypedModel`] by
 /// [`Adapter`], which keeps the settings typed inside.
 pub trait StudioModel: Sync {
-    fn id(&self) -> &'static str;
+    fn id(&self) -> ModelId;
     fn label(&self) -> &'static str;
     /// One line under the selector: what to do with this model.
     fn hint(&self) -> &'static str;
@@ -188,8 +246,11 @@ pub trait StudioModel: Sync {
 
 /// A model's behaviour in the studio, with its own settings type.
 pub trait TypedModel: Sync {
-    type Settings: Serialize + DeserializeOwned + Default + Clone + PartialEq;
-    fn id(&self) -> &'static str;
+    type Settings: Serialize + Default + Clone + PartialEq;
+    fn id(&self) -> ModelId;
+    /// Its settings among every model's.
+    fn settings<'a>(&self, all: &'a PerModel) -> &'a Self::Settings;
+    fn settings_mut<'a>(&self, all: &'a mut PerModel) -> &'a mut Self::Settings;
     fn label(&self) -> &'static str;
     fn hint(&self) -> &'static str;
     fn color(&self) -> Color32;
@@ -230,47 +291,27 @@ pub trait TypedModel: Sync {
 /// Adapts a [`TypedModel`] to the registry's [`StudioModel`].
 pub struct Adapter<T>(pub T);
 
-/// The typed settings of model `id` (its defaults when absent or unreadable;
-/// loading a session checks they are readable).
-pub fn typed_settings<S: DeserializeOwned + Default>(settings: &ModelSettings, id: &str) -> S {
-    settings
-        .settings
-        .get(id)
-        .and_then(|v| serde_json::from_value(v.clone()).ok())
-        .unwrap_or_default()
-}
-
-/// Stores the typed settings of model `id`.
-pub fn store_settings<S: Serialize>(settings: &mut ModelSettings, id: &str, typed: &S) {
-    if let Ok(value) = serde_json::to_value(typed) {
-        settings.settings.insert(id.to_owned(), value);
-    }
-}
-
 impl<T: TypedModel> Adapter<T> {
-    fn get(&self, settings: &ModelSettings) -> T::Settings {
-        typed_settings(settings, self.0.id())
+    fn get<'a>(&self, settings: &'a ModelSettings) -> &'a T::Settings {
+        self.0.settings(&settings.settings)
     }
 
-    /// Applies `change` to the typed settings; stores them only if changed.
+    /// Applies `change` to the typed settings; says whether they changed.
     fn update<R>(
         &self,
         settings: &mut ModelSettings,
         change: impl FnOnce(&mut T::Settings) -> R,
     ) -> (R, bool) {
-        let before = self.get(settings);
-        let mut typed = before.clone();
-        let result = change(&mut typed);
-        let changed = typed != before;
-        if changed {
-            store_settings(settings, self.0.id(), &typed);
-        }
+        let typed = self.0.settings_mut(&mut settings.settings);
+        let before = typed.clone();
+        let result = change(typed);
+        let changed = *typed != before;
         (result, changed)
     }
 }
 
 impl<T: TypedModel> StudioModel for Adapter<T> {
-    fn id(&self) -> &'static str {
+    fn id(&self) -> ModelId {
         self.0.id()
     }
 
@@ -287,15 +328,9 @@ impl<T: TypedModel> StudioModel for Adapter<T> {
     }
 
     fn check(&self, settings: &ModelSettings) -> Result<(), AppError> {
-        let id = self.0.id();
-        let typed = match settings.settings.get(id) {
-            None => T::Settings::default(),
-            Some(value) => serde_json::from_value(value.clone())
-                .map_err(|e| AppError::Session(format!("models.settings.{id}: {e}")))?,
-        };
         self.0
-            .check(&typed)
-            .map_err(|e| AppError::Session(format!("models.settings.{id}: {e}")))
+            .check(self.get(settings))
+            .map_err(|e| AppError::Session(format!("models.settings.{}: {e}", self.0.id().name())))
     }
 
     fn fit(
@@ -303,16 +338,16 @@ impl<T: TypedModel> StudioModel for Adapter<T> {
         input: &FitInput<'_>,
         settings: &ModelSettings,
     ) -> Result<Box<dyn MovementModel>, AppError> {
-        self.0.fit(input, &self.get(settings))
+        self.0.fit(input, self.get(settings))
     }
 
     fn fit_key(&self, settings: &ModelSettings) -> String {
-        self.0.fit_part(&self.get(settings)).to_string()
+        self.0.fit_part(self.get(settings)).to_string()
     }
 
     fn configure(&self, settings: &ModelSettings, samples: usize, extent: f64) -> ReproduceConfig {
         let base = ReproduceConfig::new(samples).duration_scale(settings.duration_scale);
-        self.0.configure(&self.get(settings), base, extent)
+        self.0.configure(self.get(settings), base, extent)
     }
 
     fn settings_ui(&self, ui: &mut egui::Ui, settings: &mut ModelSettings) -> bool {
@@ -320,7 +355,7 @@ impl<T: TypedModel> StudioModel for Adapter<T> {
     }
 
     fn handles(&self, settings: &ModelSettings, model: &dyn MovementModel) -> Vec<Handle> {
-        self.0.handles(&self.get(settings), model)
+        self.0.handles(self.get(settings), model)
     }
 
     fn move_handle(&self, settings: &mut ModelSettings, handle: HandleId, to: [f64; 2]) {

@@ -51,8 +51,16 @@ pub struct ProMpModel;
 impl TypedModel for ProMpModel {
     type Settings = ProMpSettings;
 
-    fn id(&self) -> &'static str {
-        "promp"
+    fn id(&self) -> super::ModelId {
+        super::ModelId::ProMp
+    }
+
+    fn settings<'a>(&self, all: &'a super::PerModel) -> &'a Self::Settings {
+        &all.promp
+    }
+
+    fn settings_mut<'a>(&self, all: &'a mut super::PerModel) -> &'a mut Self::Settings {
+        &mut all.promp
     }
 
     fn label(&self) -> &'static str {

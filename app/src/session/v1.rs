@@ -6,6 +6,7 @@ use serde::Deserialize;
 
 use super::View;
 use super::{Camera, Content, FitParams, Layers, ModelSettings, Session, ViewState};
+use crate::models::{DmpSettings, ModelId, PerModel};
 use crate::scene3d::OrbitCamera;
 use lfd_core::trajectory::Demonstration;
 
@@ -113,10 +114,10 @@ impl SessionV1 {
     pub fn migrate(self) -> Session {
         let m = self.models;
         let kind = match m.kind.as_str() {
-            "Dmp" => "dmp",
-            "DmpGmr" => "dmp_gmr",
-            "ProMp" => "promp",
-            _ => "gmr",
+            "Dmp" => ModelId::Dmp,
+            "DmpGmr" => ModelId::DmpGmr,
+            "ProMp" => ModelId::ProMp,
+            _ => ModelId::Gmr,
         };
         let dmp = serde_json::json!({
             "basis": m.dmp_basis,
@@ -139,20 +140,22 @@ impl SessionV1 {
             "samples": m.samples,
             "sample_seed": m.sample_seed,
         });
-        let settings = [
-            ("dmp".to_owned(), dmp.clone()),
-            ("dmp_gmr".to_owned(), dmp),
-            ("promp".to_owned(), promp),
-        ]
-        .into_iter()
-        .collect();
+        // Version 1's fields are version 3's, under the new names (what
+        // does not read keeps the defaults, as a missing field does).
+        let dmp: DmpSettings = serde_json::from_value(dmp).unwrap_or_default();
+        let settings = PerModel {
+            dmp: dmp.clone(),
+            dmp_gmr: dmp,
+            promp: serde_json::from_value(promp).unwrap_or_default(),
+            ..PerModel::default()
+        };
         let arm = self.arm;
         Session {
             content: Content {
                 demos: super::shared_demos(self.demos),
                 params: self.params,
                 models: ModelSettings {
-                    kind: kind.into(),
+                    kind,
                     duration_scale: m.duration_scale,
                     settings,
                 },

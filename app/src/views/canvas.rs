@@ -54,7 +54,7 @@ impl ViewPanel for CanvasView {
                 characters: false,
             },
             View::Keyframes => Needs {
-                models: ModelNeed::One("keyframes"),
+                models: ModelNeed::One(crate::models::ModelId::Keyframes),
                 arm: false,
                 characters: false,
             },

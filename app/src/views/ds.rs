@@ -84,7 +84,7 @@ impl ViewPanel for DsView {
 
     fn needs(&self) -> Needs {
         Needs {
-            models: ModelNeed::One("lpv_ds"),
+            models: ModelNeed::One(crate::models::ModelId::LpvDs),
             arm: false,
             characters: false,
         }
@@ -136,15 +136,13 @@ impl ViewPanel for DsView {
 
 /// The LPV-DS settings in the document.
 fn lpv_settings(studio: &Studio) -> LpvDsSettings {
-    crate::models::typed_settings(&studio.doc.content().models, "lpv_ds")
+    studio.doc.content().models.settings.lpv_ds.clone()
 }
 
 fn set_attractor(studio: &mut Studio, to: Option<[f64; 2]>) {
-    studio.doc.edit_gesture("drag attractor", |c| {
-        let mut s: LpvDsSettings = crate::models::typed_settings(&c.models, "lpv_ds");
-        s.goal = to;
-        crate::models::store_settings(&mut c.models, "lpv_ds", &s);
-    });
+    studio
+        .doc
+        .edit_gesture("drag attractor", |c| c.models.settings.lpv_ds.goal = to);
 }
 
 /// SEDS on the demos (K = 4, the velocity-MSE objective, every second
@@ -179,9 +177,9 @@ pub fn shown_field(studio: &Studio) -> Result<ShownField, AppError> {
     let goal = lpv_settings(studio).goal;
     match studio.ui.ds.method {
         DsMethod::LpvDs => {
-            let fitted = studio.derived.model("lpv_ds").ok_or(AppError::Unavailable(
-                "draw demonstrations that end at one point",
-            ))?;
+            let fitted = studio.derived.model(crate::models::ModelId::LpvDs).ok_or(
+                AppError::Unavailable("draw demonstrations that end at one point"),
+            )?;
             let lpv = fitted
                 .concrete::<LpvDs>()
                 .map_err(Clone::clone)?

@@ -52,7 +52,7 @@ impl ViewPanel for DmpView {
 
     fn needs(&self) -> Needs {
         Needs {
-            models: ModelNeed::One("dmp"),
+            models: ModelNeed::One(crate::models::ModelId::Dmp),
             arm: false,
             characters: false,
         }
@@ -152,7 +152,10 @@ pub(crate) fn em_plot(ui: &mut egui::Ui, history: &[f64], current: usize) {
 /// learned one (per degree of freedom), the basis activations and the
 /// canonical phase, all over normalised time.
 fn dmp_plots(ui: &mut egui::Ui, derived: &Derived) {
-    let (Some(out), Some(fitted)) = (derived.fitter.output.as_ref(), derived.model("dmp")) else {
+    let (Some(out), Some(fitted)) = (
+        derived.fitter.output.as_ref(),
+        derived.model(crate::models::ModelId::Dmp),
+    ) else {
         if derived.fitter.output.is_some() {
             ui.label("The DMP is not fitted to these demos.");
         }

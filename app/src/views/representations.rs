@@ -12,14 +12,12 @@ use crate::models::MODELS;
 use crate::state::Studio;
 pub use crate::view_state::RepresentationRow;
 
-/// The core's measures of `model` as a row of the table.
-fn measure(model: &dyn MovementModel, extent: f64) -> lfd_core::Result<RepresentationRow> {
-    Ok(RepresentationRow {
-        model: "",
-        label: "",
-        measures: lfd_core::representation::measure(model, extent)?,
-        error: None,
-    })
+/// The core's measures of `model`.
+fn measure(
+    model: &dyn MovementModel,
+    extent: f64,
+) -> lfd_core::Result<lfd_core::representation::Measures> {
+    lfd_core::representation::measure(model, extent)
 }
 
 /// Measures every fitted model (cached on the fit and the settings).
@@ -40,18 +38,22 @@ pub fn rows(studio: &mut Studio) -> &[RepresentationRow] {
                     Some(Err(e)) => Err(e.to_string()),
                     None => Err("not fitted".to_owned()),
                 };
-                let mut row = measured.unwrap_or_else(|e| RepresentationRow {
-                    model: "",
-                    label: "",
-                    measures: lfd_core::representation::Measures {
-                        pushed_starts: 8,
-                        ..Default::default()
-                    },
-                    error: Some(e),
-                });
-                row.model = panel.id();
-                row.label = panel.label();
-                row
+                let (measures, error) = match measured {
+                    Ok(m) => (m, None),
+                    Err(e) => {
+                        let none = lfd_core::representation::Measures {
+                            pushed_starts: 8,
+                            ..Default::default()
+                        };
+                        (none, Some(e))
+                    }
+                };
+                RepresentationRow {
+                    model: panel.id(),
+                    label: panel.label(),
+                    measures,
+                    error,
+                }
             })
             .collect();
         studio.derived.representations = RepresentationCache { key, rows };

@@ -142,7 +142,7 @@ fn every_model_can_be_written() {
         let kind = model.id();
         h.key_press(key);
         h.run_steps(2);
-        assert_eq!(status(&h)["model_id"], kind);
+        assert_eq!(status(&h)["model_id"], kind.name());
         open_arm(&mut h);
         let arm = status(&h)["arm"].clone();
         assert!(arm["error"].is_null(), "{kind:?}: {arm}");

@@ -10,7 +10,7 @@
 
 use egui::{Pos2, Vec2};
 use egui_kittest::Harness;
-use lfd_studio::models::{typed_settings, KeyframeSettings, LpvDsSettings};
+use lfd_studio::models::{KeyframeSettings, LpvDsSettings, ModelId};
 use lfd_studio::views::{DsMethod, DsStatus, RolloutSpeed, ROLLOUT_SPEEDS};
 use lfd_studio::{Session, Studio, View};
 
@@ -119,7 +119,7 @@ fn dragging_the_attractor_moves_the_field_in_one_undo_step() {
     let moved = (a[0] - b[0]).hypot(a[1] - b[1]);
     assert!(moved > 10.0, "the attractor moved {moved}");
     // Stored as the LPV-DS goal: the Model view and the arm use it too.
-    let settings: LpvDsSettings = typed_settings(&h.state().content().models, "lpv_ds");
+    let settings: LpvDsSettings = h.state().content().models.settings.lpv_ds.clone();
     assert_eq!(settings.goal, Some(b));
     // A rollout now ends at the moved attractor.
     click(&mut h, Pos2::new(500.0, 200.0));
@@ -164,9 +164,9 @@ fn seds_can_be_shown_instead_and_converges_too() {
 fn keyframes_are_moved_and_added_with_the_pointer() {
     let mut h = harness(View::Keyframes);
     let kf = |h: &Harness<'static, Studio>| -> KeyframeSettings {
-        typed_settings(&h.state().content().models, "keyframes")
+        h.state().content().models.settings.keyframes.clone()
     };
-    let shown = h.state().derived.model("keyframes").unwrap();
+    let shown = h.state().derived.model(ModelId::Keyframes).unwrap();
     let model = shown.model.as_ref().unwrap().clone();
     let k = model
         .as_any()
@@ -193,7 +193,7 @@ fn keyframes_are_moved_and_added_with_the_pointer() {
     let world_to = h.state().ui.last_transform.unwrap().to_world(to);
     assert!((moved[1] - world_to[1]).abs() < 1e-6);
     // The reproduction passes through the moved keyframe.
-    let r = h.state().derived.model("keyframes").unwrap();
+    let r = h.state().derived.model(ModelId::Keyframes).unwrap();
     let curve = r.reproduction.as_ref().unwrap().trajectory.clone();
     let nearest = curve
         .points()
@@ -202,7 +202,7 @@ fn keyframes_are_moved_and_added_with_the_pointer() {
     let extent = h.state().content().extent();
     assert!(nearest < 0.01 * extent, "{nearest}");
     // A click off the curve, between keyframes 2 and 3, adds one there.
-    let shown = h.state().derived.model("keyframes").unwrap();
+    let shown = h.state().derived.model(ModelId::Keyframes).unwrap();
     let k = shown
         .model
         .as_ref()
@@ -216,7 +216,7 @@ fn keyframes_are_moved_and_added_with_the_pointer() {
     click(&mut h, click_at);
     h.run_steps(2);
     assert_eq!(kf(&h).placed.len(), 1);
-    let shown = h.state().derived.model("keyframes").unwrap();
+    let shown = h.state().derived.model(ModelId::Keyframes).unwrap();
     let k = shown
         .model
         .as_ref()
@@ -239,27 +239,32 @@ fn the_representations_table_is_measured_and_separates_clock_from_field() {
     h.run_steps(2);
     let rows = h.state().status().representations;
     assert_eq!(rows.len(), lfd_studio::models::MODELS.len());
-    let row = |id: &str| rows.iter().find(|r| r.model == id).unwrap().clone();
+    let row = |id: ModelId| rows.iter().find(|r| r.model == id).unwrap().clone();
     for r in &rows {
         assert!(r.error.is_none(), "{r:?}");
     }
     // The field has no clock: restarted mid-way it takes the time left.
-    let lpv = row("lpv_ds");
+    let lpv = row(ModelId::LpvDs);
     let ratio = lpv.restart_time_ratio.unwrap();
     assert!((ratio - 1.0).abs() < 0.2, "LPV-DS ratio {ratio}");
     assert!(!lpv.time_dependent && lpv.stable && !lpv.stochastic && lpv.coordinated);
     // The time-indexed models replay their whole duration.
-    for id in ["gmr", "promp", "dmp", "keyframes"] {
+    for id in [
+        ModelId::Gmr,
+        ModelId::ProMp,
+        ModelId::Dmp,
+        ModelId::Keyframes,
+    ] {
         let r = row(id);
         assert!(r.time_dependent, "{id}: {r:?}");
     }
     // GMR and the ProMP give a variance with the x–y correlation; the DMP
     // neither (its coordinates are separate systems).
-    for id in ["gmr", "promp"] {
+    for id in [ModelId::Gmr, ModelId::ProMp] {
         let r = row(id);
         assert!(r.stochastic && r.coordinated, "{id}: {r:?}");
     }
-    let dmp = row("dmp");
+    let dmp = row(ModelId::Dmp);
     assert!(!dmp.stochastic && !dmp.coordinated && dmp.stable, "{dmp:?}");
 }
 

@@ -5,9 +5,7 @@
 use egui::{Pos2, Vec2};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
-use lfd_studio::models::{
-    store_settings, typed_settings, DmpSettings, ProMpSettings, ViaPointSetting, MODELS,
-};
+use lfd_studio::models::{DmpSettings, ModelId, ProMpSettings, ViaPointSetting, MODELS};
 use lfd_studio::{Session, Studio, View};
 
 const SIZE: Vec2 = Vec2::new(1000.0, 700.0);
@@ -161,7 +159,7 @@ fn undo_after_open_clear_and_import_restores_the_previous_session_exactly() {
     h.state_mut().edit(|c| {
         c.params.k = 4;
         c.params.band = 7;
-        c.models.kind = "promp".into();
+        c.models.kind = ModelId::ProMp;
     });
     h.run_steps(2);
     let before = h.state().content().clone();
@@ -252,11 +250,11 @@ fn version_one_sessions_are_migrated() {
     v1["arm"] = serde_json::json!({"ilc_trials": 7, "speed": 2.0, "camera": {"target": [0.1, 0.2, 0.3], "yaw": 1.0, "pitch": 0.5, "distance": 2.0}});
     let session = Session::from_json(&v1.to_string()).unwrap();
     let m = &session.content.models;
-    assert_eq!(m.kind, "dmp_gmr");
+    assert_eq!(m.kind, ModelId::DmpGmr);
     assert_eq!(m.duration_scale, 1.5);
-    let dmp: DmpSettings = typed_settings(m, "dmp_gmr");
+    let dmp: DmpSettings = m.settings.dmp_gmr.clone();
     assert_eq!((dmp.goal, dmp.basis), (Some([140.0, 60.0]), 25));
-    let promp: ProMpSettings = typed_settings(m, "promp");
+    let promp: ProMpSettings = m.settings.promp.clone();
     assert_eq!(promp.basis, 15);
     assert_eq!(promp.via_points.len(), 1);
     // σ = √4 = 2 world units, relative to the sample's extent.
@@ -316,11 +314,11 @@ fn dmp_gmr_uses_the_k_bic_chose() {
         c.params.choose_k_by_bic = true;
         c.params.max_k = 4;
     });
-    h.state_mut().select_model("dmp_gmr");
+    h.state_mut().select_model(ModelId::DmpGmr);
     h.run_steps(2);
     let s = h.state();
     let chosen = s.derived.fitter.model().unwrap().k();
-    let fitted = s.derived.model("dmp_gmr").unwrap();
+    let fitted = s.derived.model(ModelId::DmpGmr).unwrap();
     let model = fitted.model.as_ref().unwrap();
     let dmp_gmr = model
         .as_any()
@@ -349,7 +347,7 @@ fn dragging_the_dmp_goal_moves_the_rollout_end_in_one_undo_step() {
     h.key_press(egui::Key::Num2);
     h.step();
     h.step();
-    assert_eq!(h.state().content().models.kind, "dmp");
+    assert_eq!(h.state().content().models.kind, ModelId::Dmp);
     assert_eq!(h.state().ui.view.view, View::Model);
     let from = goal_screen(&h);
     let to = from + Vec2::new(-80.0, 60.0);
@@ -363,7 +361,7 @@ fn dragging_the_dmp_goal_moves_the_rollout_end_in_one_undo_step() {
         demos_before,
         "dragging a handle draws no demo"
     );
-    let dmp: DmpSettings = typed_settings(&s.content().models, "dmp");
+    let dmp: DmpSettings = s.content().models.settings.dmp.clone();
     let goal = dmp.goal.expect("the goal moved");
     let status = s.status();
     let end = status.rollout_end.unwrap();
@@ -381,26 +379,26 @@ fn dragging_the_dmp_goal_moves_the_rollout_end_in_one_undo_step() {
     assert!((back - from).length() < 2.0, "{back:?} vs {from:?}");
     // One redo brings the whole drag back.
     h.state_mut().redo();
-    let redone: DmpSettings = typed_settings(&h.state().content().models, "dmp");
+    let redone: DmpSettings = h.state().content().models.settings.dmp.clone();
     assert_eq!(redone.goal, Some(goal));
 }
 
 /// The sample session with the ProMP selected and shown.
 fn promp_harness() -> Harness<'static, Studio> {
     let mut h = harness(Session::sample());
-    h.state_mut().select_model("promp");
+    h.state_mut().select_model(ModelId::ProMp);
     h.run_steps(2);
     h
 }
 
 /// The ProMP's current (conditioned) mean trajectory.
 fn promp_mean(h: &Harness<'static, Studio>) -> lfd_core::trajectory::Stroke {
-    let fitted = h.state().derived.model("promp").unwrap();
+    let fitted = h.state().derived.model(ModelId::ProMp).unwrap();
     fitted.reproduction.as_ref().unwrap().trajectory.clone()
 }
 
 fn via_points(h: &Harness<'static, Studio>) -> Vec<ViaPointSetting> {
-    typed_settings::<ProMpSettings>(&h.state().content().models, "promp").via_points
+    h.state().content().models.settings.promp.via_points.clone()
 }
 
 #[test]
@@ -454,7 +452,7 @@ fn via_point_noise_is_relative_to_the_data_scale() {
                 .unwrap()
                 .into();
         }
-        session.content.models.kind = "promp".into();
+        session.content.models.kind = ModelId::ProMp;
         let mut h = harness(session);
         h.state_mut().show_view(View::Model);
         h.state_mut().update_derived();
@@ -466,12 +464,10 @@ fn via_point_noise_is_relative_to_the_data_scale() {
         let target = [p[0], p[1] + 0.03 * extent];
         let phase = middle as f64 / (mean.len() - 1) as f64;
         h.state_mut().edit(|c| {
-            let mut promp: ProMpSettings = typed_settings(&c.models, "promp");
-            promp.via_points.push(ViaPointSetting {
+            c.models.settings.promp.via_points.push(ViaPointSetting {
                 phase,
                 position: target,
             });
-            store_settings(&mut c.models, "promp", &promp);
         });
         h.state_mut().update_derived();
         let mean = promp_mean(&h);
@@ -501,7 +497,7 @@ fn via_point_noise_is_relative_to_the_data_scale() {
 fn comparison_has_metrics_for_every_model() {
     let mut h = harness(Session::sample());
     assert!(
-        h.state().derived.model("dmp").is_none(),
+        h.state().derived.model(ModelId::Dmp).is_none(),
         "models are fitted only for the views that show them"
     );
     h.state_mut().show_view(View::Compare);
@@ -524,7 +520,7 @@ fn comparison_has_metrics_for_every_model() {
                 && m.final_error.is_finite()
                 && m.jerk.is_finite()
         );
-        if model.id() == "lpv_ds" {
+        if model.id() == ModelId::LpvDs {
             // A field has no clock: its timing is its own, so its *path* is
             // held to the demos' own spread — by arc length, no further
             // from the mean path than the furthest demo.
@@ -545,7 +541,7 @@ fn comparison_has_metrics_for_every_model() {
             );
             continue;
         }
-        let bound = if model.id() == "dmp" {
+        let bound = if model.id() == ModelId::Dmp {
             reference_to_mean + 0.01 * extent
         } else {
             0.02 * extent
@@ -619,17 +615,21 @@ fn promp_via_point_drag_and_remove() {
 fn every_dmp_variant_ends_on_its_goal_on_the_sample() {
     let mut h = harness(Session::sample());
     let extent = h.state().content().extent();
-    for id in ["dmp", "dmp_gmr"] {
+    for id in [ModelId::Dmp, ModelId::DmpGmr] {
         for scaling in lfd_core::dmp::Scaling::ALL {
             for goal in [None, Some([140.0, 60.0])] {
                 h.state_mut().edit(|c| {
-                    c.models.kind = id.into();
+                    c.models.kind = id;
                     let settings = DmpSettings {
                         scaling,
                         goal,
                         ..DmpSettings::default()
                     };
-                    store_settings(&mut c.models, id, &settings);
+                    if id == ModelId::Dmp {
+                        c.models.settings.dmp = settings;
+                    } else {
+                        c.models.settings.dmp_gmr = settings;
+                    }
                 });
                 h.state_mut().show_view(View::Model);
                 h.state_mut().update_derived();
@@ -650,7 +650,7 @@ fn every_dmp_variant_ends_on_its_goal_on_the_sample() {
 #[test]
 fn the_preview_fits_only_what_the_view_shows() {
     let mut h = harness(Session::sample());
-    h.state_mut().select_model("dmp");
+    h.state_mut().select_model(ModelId::Dmp);
     h.run_steps(2);
     let fits_before = h.state().derived.fitter.fits;
     let points: Vec<Pos2> = wave(40.0)
@@ -670,10 +670,10 @@ fn the_preview_fits_only_what_the_view_shows() {
     );
     assert!(s.derived.fitter.fits > fits_before, "a preview refit ran");
     assert!(
-        s.derived.model("dmp").is_some(),
+        s.derived.model(ModelId::Dmp).is_some(),
         "the selected model follows the pen"
     );
-    for other in ["gmr", "dmp_gmr", "promp"] {
+    for other in [ModelId::Gmr, ModelId::DmpGmr, ModelId::ProMp] {
         assert!(
             s.derived.model(other).is_none(),
             "{other} was fitted during the preview"
@@ -702,7 +702,7 @@ fn a_small_classic_amplitude_is_shown_as_a_warning() {
     let mut session = Session::default();
     session.content.demos =
         lfd_studio::session::shared_demos(vec![lfd_core::trajectory::Demonstration::single(demo)]);
-    session.content.models.kind = "dmp".into();
+    session.content.models.kind = ModelId::Dmp;
     let mut h = harness(session);
     h.state_mut().show_view(View::Model);
     h.run_steps(2);
@@ -714,7 +714,7 @@ fn a_small_classic_amplitude_is_shown_as_a_warning() {
             scaling: lfd_core::dmp::Scaling::Classic,
             ..DmpSettings::default()
         };
-        store_settings(&mut c.models, "dmp", &settings);
+        c.models.settings.dmp = settings;
     });
     h.run_steps(3);
     h.get_by_label_contains("coordinate 1 starts and ends 1.0% of its extent apart");

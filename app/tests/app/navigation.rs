@@ -14,6 +14,21 @@ use crate::support::{harness, status};
 const WIDE: Vec2 = Vec2::new(1280.0, 720.0);
 const NARROW: Vec2 = Vec2::new(720.0, 480.0);
 
+/// Every model id has its registry entry, in order, and reads back from
+/// its saved name as serde writes it.
+#[test]
+fn every_model_id_is_one_registry_entry() {
+    use lfd_studio::models::{model, ModelId, MODELS};
+    let ids: Vec<ModelId> = MODELS.iter().map(|m| m.id()).collect();
+    assert_eq!(ids, ModelId::ALL);
+    for id in ModelId::ALL {
+        assert_eq!(model(id).id(), id);
+        let saved = serde_json::to_string(&id).unwrap();
+        assert_eq!(saved, format!("\"{}\"", id.name()));
+        assert_eq!(ModelId::from_name(id.name()), Some(id));
+    }
+}
+
 #[test]
 fn every_view_belongs_to_exactly_one_mode() {
     for v in VIEWS {

@@ -68,7 +68,15 @@ fn bad_sessions_fail_with_a_located_error_and_change_nothing() {
         (sample_with(|v| v["params"]["kk"] = 3.into()), "params.kk: unknown field `kk`"),
         (
             sample_with(|v| v["models"]["settings"]["promp"] = serde_json::json!({"basiss": 3})),
-            "models.settings.promp: unknown field `basiss`",
+            "models.settings.promp.basiss: unknown field `basiss`",
+        ),
+        (
+            sample_with(|v| v["models"]["kind"] = "gpr".into()),
+            "models.kind: unknown variant `gpr`",
+        ),
+        (
+            sample_with(|v| v["models"]["settings"]["seds"] = serde_json::json!({})),
+            "models.settings.seds: unknown field `seds`",
         ),
         (sample_with(|v| v["version"] = 1.0.into()), "`version` must be a whole number like 2, got 1.0"),
         (

@@ -3,45 +3,37 @@
 //! `UPDATE_SNAPSHOTS=1 cargo test -p lfd-studio --test app -- snapshots::` rewrites them.
 #![allow(clippy::unwrap_used)]
 
-use lfd_studio::models::{store_settings, DmpSettings, ProMpSettings, ViaPointSetting, MODELS};
+use lfd_studio::models::{DmpSettings, ModelId, ProMpSettings, ViaPointSetting, MODELS};
 use lfd_studio::render::{headless_studio, render_view, view_harness};
 use lfd_studio::views::VIEWS;
 use lfd_studio::{Session, View};
 
 /// The sample with the handles of every model moved (a DMP goal, two ProMP
 /// via-points and samples), for the model views.
-fn model_session(id: &str) -> Session {
+fn model_session(id: ModelId) -> Session {
     let mut session = Session::sample();
     let models = &mut session.content.models;
-    models.kind = id.to_owned();
-    for dmp in ["dmp", "dmp_gmr"] {
-        store_settings(
-            models,
-            dmp,
-            &DmpSettings {
-                goal: Some([140.0, 60.0]),
-                ..DmpSettings::default()
+    models.kind = id;
+    let dmp = DmpSettings {
+        goal: Some([140.0, 60.0]),
+        ..DmpSettings::default()
+    };
+    models.settings.dmp = dmp.clone();
+    models.settings.dmp_gmr = dmp;
+    models.settings.promp = ProMpSettings {
+        via_points: vec![
+            ViaPointSetting {
+                phase: 0.3,
+                position: [-108.0, -50.0],
             },
-        );
-    }
-    store_settings(
-        models,
-        "promp",
-        &ProMpSettings {
-            via_points: vec![
-                ViaPointSetting {
-                    phase: 0.3,
-                    position: [-108.0, -50.0],
-                },
-                ViaPointSetting {
-                    phase: 0.7,
-                    position: [108.0, 95.0],
-                },
-            ],
-            samples: 5,
-            ..ProMpSettings::default()
-        },
-    );
+            ViaPointSetting {
+                phase: 0.7,
+                position: [108.0, 95.0],
+            },
+        ],
+        samples: 5,
+        ..ProMpSettings::default()
+    };
     session
 }
 
@@ -83,7 +75,7 @@ fn every_view_and_model() {
         results.add(view_snapshot(model_session(model.id()), View::Model, &name));
     }
     results.add(view_snapshot(
-        model_session("dmp"),
+        model_session(ModelId::Dmp),
         View::Arm,
         "view_arm_dmp",
     ));
