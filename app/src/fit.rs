@@ -129,16 +129,16 @@ impl Fitter {
         };
         let work = demos.len() * params.resample * components;
         if work > crate::limits::FIT_WORK {
-            return Err(lfd_core::Error::InvalidParameter {
-                name: "resample",
-                reason: format!(
+            return Err(lfd_core::Error::invalid(
+                "resample",
+                format!(
                     "{} demos × {} samples × {components} components is {work} units of EM work, \
                      more than a live fit does ({}): lower the resample count or K",
                     demos.len(),
                     params.resample,
                     crate::limits::FIT_WORK
                 ),
-            });
+            ));
         }
         let mut k = params.k;
         if params.choose_k_by_bic && kind == FitKind::Full {

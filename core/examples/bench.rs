@@ -355,7 +355,9 @@ fn bench_points(
         let solutions = arm.follow(&targets, &seed, &ik_options);
         match solutions.iter().all(|s| s.converged) {
             true => Ok(()),
-            false => Err(lfd_core::Error::Numerical("IK did not converge".into())),
+            false => Err(lfd_core::Error::numerical(
+                lfd_core::NumericalFailure::Diverged("IK"),
+            )),
         }
     })?;
     let ik_iterations: usize = arm

@@ -21,9 +21,10 @@ pub fn check_finite<T: Serialize + ?Sized>(what: &str, model: &T) -> Result<()> 
     // The walker's only error is `Stop` (found, or a type it cannot walk).
     let _ = model.serialize(&mut walker);
     match walker.found {
-        Some(path) => Err(Error::Numerical(format!(
-            "the fit of {what} produced a non-finite number at {what}{path}"
-        ))),
+        Some(path) => Err(Error::numerical_at(
+            crate::error::NumericalFailure::NonFinite,
+            format!("the fit of {what} produced it at {what}{path}"),
+        )),
         None => Ok(()),
     }
 }
@@ -322,8 +323,9 @@ mod tests {
         };
         assert_eq!(
             check_finite("model", &nan),
-            Err(Error::Numerical(
-                "the fit of model produced a non-finite number at model.weights[1]".into()
+            Err(Error::numerical_at(
+                crate::error::NumericalFailure::NonFinite,
+                "the fit of model produced it at model.weights[1]"
             ))
         );
         let inf = Model {
@@ -334,7 +336,7 @@ mod tests {
         };
         assert!(matches!(
             check_finite("m", &inf),
-            Err(Error::Numerical(s)) if s.ends_with("m.inner.scale")
+            Err(Error::Numerical { detail: Some(s), .. }) if s.ends_with("m.inner.scale")
         ));
         // nalgebra's serde: matrices are sequences of numbers too.
         let m = nalgebra::DMatrix::from_row_slice(2, 2, &[1.0, 2.0, f64::NEG_INFINITY, 4.0]);

@@ -226,10 +226,10 @@ impl Gmr {
         if let Err(e) = ensure_finite("GMR mean", &out.means, q)
             .and_then(|()| ensure_finite("GMR covariance", &out.covariances, q * q))
         {
-            return Err(Error::Numerical(format!(
-                "GMR produced a non-finite result ({e}); the query or the mixture is out of \
-                 range"
-            )));
+            return Err(Error::numerical_at(
+                crate::error::NumericalFailure::NonFinite,
+                format!("GMR ({e}); the query or the mixture is out of range"),
+            ));
         }
         Ok(out)
     }

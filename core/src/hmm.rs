@@ -102,10 +102,7 @@ impl HmmParams {
 
     pub fn check(&self) -> Result<()> {
         if !(1..=MAX_STATES).contains(&self.states) {
-            return Err(Error::invalid(
-                "states",
-                format!("needs 1…{MAX_STATES} states, got {}", self.states),
-            ));
+            return Err(Error::out_of_range("states", self.states, 1, MAX_STATES));
         }
         if !(1..=10_000).contains(&self.max_iterations) {
             return Err(Error::invalid("max_iterations", "must be 1…10 000"));
@@ -115,10 +112,7 @@ impl HmmParams {
             ("regularization", self.regularization),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::invalid(
-                    name,
-                    format!("must be finite and ≥ 0, got {v}"),
-                ));
+                return Err(Error::below(name, v, 0.0));
             }
         }
         Ok(())
@@ -412,10 +406,7 @@ impl Hmm {
     pub fn validate(&self) -> Result<()> {
         let n = self.start.len();
         if !(1..=MAX_STATES).contains(&n) {
-            return Err(Error::invalid(
-                "start",
-                format!("needs 1…{MAX_STATES} states, got {n}"),
-            ));
+            return Err(Error::out_of_range("start", n, 1, MAX_STATES));
         }
         if self.transitions.shape() != (n, n)
             || self.means.len() != n
@@ -565,9 +556,7 @@ impl Hmm {
         let log_b = self.log_emissions(seq)?;
         let (alpha, beta, ll) = self.forward_backward(&log_b, seq.len());
         if !ll.is_finite() {
-            return Err(Error::Numerical(
-                "the sequence is impossible under this model".into(),
-            ));
+            return Err(Error::numerical(crate::error::NumericalFailure::Impossible));
         }
         Ok(DMatrix::from_fn(seq.len(), n, |t, j| {
             (alpha[t * n + j] + beta[t * n + j] - ll).exp()
@@ -608,9 +597,7 @@ impl Hmm {
                     |acc, c| if c.1 > acc.1 { c } else { acc },
                 );
         if !score.is_finite() {
-            return Err(Error::Numerical(
-                "the sequence is impossible under this model".into(),
-            ));
+            return Err(Error::numerical(crate::error::NumericalFailure::Impossible));
         }
         let mut path = vec![0; len];
         for t in (0..len).rev() {
@@ -637,10 +624,7 @@ impl Hmm {
             let log_b = self.log_emissions(seq)?;
             let (alpha, beta, ll) = self.forward_backward(&log_b, len);
             if !ll.is_finite() {
-                return Err(Error::Numerical(
-                    "a sequence is impossible under the model (all its paths have probability 0)"
-                        .into(),
-                ));
+                return Err(Error::numerical(crate::error::NumericalFailure::Impossible));
             }
             total += ll;
             for t in 0..len {

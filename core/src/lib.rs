@@ -85,7 +85,7 @@ pub mod representation;
 pub mod segment;
 pub mod trajectory;
 
-pub use error::{Error, Result};
+pub use error::{Error, Expected, NumericalFailure, Result};
 /// The linear algebra the public types use (`Gmm::new` takes nalgebra
 /// vectors and matrices): re-exported so callers need not pin it themselves.
 pub use nalgebra;

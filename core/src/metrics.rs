@@ -42,9 +42,9 @@ pub fn evaluate(trajectory: &Stroke, reference: &Stroke, samples: usize) -> Resu
     if values.iter().all(|v| v.is_finite()) {
         Ok(metrics)
     } else {
-        Err(Error::Numerical(
-            "the metrics overflow: the coordinates are too large to compare".into(),
-        ))
+        Err(Error::numerical(crate::error::NumericalFailure::Overflow(
+            "the metrics",
+        )))
     }
 }
 

@@ -168,16 +168,10 @@ impl ReproduceConfig {
             ));
         }
         if !(self.duration_scale.is_finite() && self.duration_scale > 0.0) {
-            return Err(Error::invalid(
-                "duration_scale",
-                format!("must be > 0, got {}", self.duration_scale),
-            ));
+            return Err(Error::not_positive("duration_scale", self.duration_scale));
         }
         if !(self.horizon.is_finite() && self.horizon >= 1.0) {
-            return Err(Error::invalid(
-                "horizon",
-                format!("must be ≥ 1, got {}", self.horizon),
-            ));
+            return Err(Error::below("horizon", self.horizon, 1.0));
         }
         Ok(())
     }

@@ -53,10 +53,7 @@ impl ProMpParams {
             ("regularization", self.regularization),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::invalid(
-                    name,
-                    format!("must be finite and ≥ 0, got {v}"),
-                ));
+                return Err(Error::below(name, v, 0.0));
             }
         }
         if self.width <= 0.0 {
@@ -113,9 +110,11 @@ impl ProMpParams {
                 }
                 normal[(a, a)] += self.ridge.max(1e-12);
             }
-            let chol = normal
-                .cholesky()
-                .ok_or_else(|| Error::Numerical("ProMP regression is singular".into()))?;
+            let chol = normal.cholesky().ok_or_else(|| {
+                Error::numerical(crate::error::NumericalFailure::Singular(
+                    "the ProMP regression",
+                ))
+            })?;
             let solution = chol.solve(&rhs);
             let mut w = DVector::zeros(d * n);
             for k in 0..d {
@@ -349,10 +348,7 @@ impl ProMp {
     fn check_duration(&self, duration: Option<f64>) -> Result<f64> {
         let duration = duration.unwrap_or(self.duration);
         if !(duration.is_finite() && duration > 0.0) {
-            return Err(Error::invalid(
-                "duration",
-                format!("must be > 0, got {duration}"),
-            ));
+            return Err(Error::not_positive("duration", duration));
         }
         Ok(duration)
     }
@@ -366,16 +362,10 @@ impl ProMp {
         let d = self.dim;
         for via in via_points {
             if !(via.phase.is_finite() && (0.0..=1.0).contains(&via.phase)) {
-                return Err(Error::invalid(
-                    "phase",
-                    format!("must be in [0, 1], got {}", via.phase),
-                ));
+                return Err(Error::out_of_range("phase", via.phase, 0.0, 1.0));
             }
             if !(via.noise.is_finite() && via.noise >= 0.0) {
-                return Err(Error::invalid(
-                    "noise",
-                    format!("must be ≥ 0, got {}", via.noise),
-                ));
+                return Err(Error::below("noise", via.noise, 0.0));
             }
             if via.position.len() != d {
                 return Err(Error::DimensionMismatch {
@@ -406,7 +396,11 @@ impl ProMp {
                 let innovation = psi.transpose() * &s + DMatrix::identity(d, d) * noise;
                 let inv = innovation
                     .cholesky()
-                    .ok_or_else(|| Error::Numerical("via-point covariance is singular".into()))?
+                    .ok_or_else(|| {
+                        Error::numerical(crate::error::NumericalFailure::Singular(
+                            "the via-point covariance",
+                        ))
+                    })?
                     .inverse();
                 let gain = &s * inv;
                 out.mean = &out.mean + &gain * (target - psi.transpose() * &out.mean);

@@ -139,7 +139,9 @@ impl JointDynamics {
             executed.push(q);
         }
         if executed.iter().any(|q| q.iter().any(|v| !v.is_finite())) {
-            return Err(Error::Numerical("the simulated arm diverged".into()));
+            return Err(Error::numerical(crate::error::NumericalFailure::Diverged(
+                "the simulated arm",
+            )));
         }
         Ok(JointTrajectory {
             dt: command.dt,

@@ -37,10 +37,7 @@ pub fn iterative_learning_control(
 /// ILC's settings: 1…[`MAX_ILC_TRIALS`] trials, a learning rate in (0, 2].
 pub(super) fn check_ilc(trials: usize, learning_rate: f64) -> Result<()> {
     if !(1..=MAX_ILC_TRIALS).contains(&trials) {
-        return Err(Error::invalid(
-            "trials",
-            format!("must be 1…{MAX_ILC_TRIALS}, got {trials}"),
-        ));
+        return Err(Error::out_of_range("trials", trials, 1, MAX_ILC_TRIALS));
     }
     if !(learning_rate.is_finite() && learning_rate > 0.0 && learning_rate <= 2.0) {
         return Err(Error::invalid("learning_rate", "must be in (0, 2]"));

@@ -404,10 +404,7 @@ impl JointTrajectory {
     /// angles (run on deserialisation).
     pub fn validate(&self) -> Result<()> {
         if !(self.dt.is_finite() && self.dt > 0.0) {
-            return Err(Error::invalid(
-                "dt",
-                format!("must be > 0, got {}", self.dt),
-            ));
+            return Err(Error::not_positive("dt", self.dt));
         }
         if self.joints.len() > MAX_PLAN_SAMPLES {
             return Err(Error::invalid(

@@ -332,8 +332,10 @@ pub(super) fn fit_placement(layout: &Layout, primitives: &[Primitive]) -> Result
         .sum();
     let scale = cov / var;
     if !(scale.is_finite() && scale > 0.0) {
-        return Err(Error::Numerical(
-            "the demos do not resemble the character's layout (no positive scale fits)".into(),
+        return Err(Error::numerical(
+            crate::error::NumericalFailure::Degenerate(
+                "the demos do not resemble the character's layout (no positive scale fits)",
+            ),
         ));
     }
     Ok(Placement {

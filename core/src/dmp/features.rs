@@ -231,9 +231,11 @@ pub(super) fn regress(
             for a in 0..n {
                 ata[(a, a)] += ridge;
             }
-            let cholesky = ata
-                .cholesky()
-                .ok_or_else(|| Error::Numerical("DMP least squares is singular".into()))?;
+            let cholesky = ata.cholesky().ok_or_else(|| {
+                Error::numerical(crate::error::NumericalFailure::Singular(
+                    "the DMP least squares",
+                ))
+            })?;
             Ok(rhs
                 .into_iter()
                 .map(|r| {

@@ -137,10 +137,7 @@ impl DmpParams {
             ("alpha_s", self.alpha_s),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(Error::invalid(
-                    name,
-                    format!("must be finite and > 0, got {v}"),
-                ));
+                return Err(Error::not_positive(name, v));
             }
         }
         Ok(())

@@ -188,19 +188,14 @@ impl Demonstrated<'_> {
             ensure_finite(name, v, self.dim)?;
         }
         if !(self.tau.is_finite() && self.tau > 0.0) {
-            return Err(Error::invalid(
-                "tau",
-                format!("the duration must be > 0, got {}", self.tau),
-            ));
+            return Err(Error::not_positive("tau", self.tau));
         }
         if !(2..=crate::trajectory::MAX_RESAMPLE).contains(&self.samples) {
-            return Err(Error::invalid(
+            return Err(Error::out_of_range(
                 "samples",
-                format!(
-                    "needs 2…{} samples, got {}",
-                    crate::trajectory::MAX_RESAMPLE,
-                    self.samples
-                ),
+                self.samples,
+                2,
+                crate::trajectory::MAX_RESAMPLE,
             ));
         }
         Ok(())
@@ -280,10 +275,7 @@ pub(super) fn integrate(
     }
     let tau = config.tau.unwrap_or(demonstrated.tau);
     if !(tau.is_finite() && tau > 0.0) {
-        return Err(Error::invalid(
-            "tau",
-            format!("the duration must be > 0, got {tau}"),
-        ));
+        return Err(Error::not_positive("tau", tau));
     }
     let per_tau = config
         .samples_per_tau
@@ -326,11 +318,14 @@ pub(super) fn integrate(
     }
     let forcing_rows = forcing(&phases)?;
     if forcing_rows.len() != phases.len() * dim {
-        return Err(Error::Numerical(format!(
-            "the forcing term gave {} values for {} phases of dimension {dim}",
-            forcing_rows.len(),
-            phases.len()
-        )));
+        return Err(Error::numerical_at(
+            crate::error::NumericalFailure::Degenerate("the forcing term has the wrong shape"),
+            format!(
+                "{} values for {} phases of dimension {dim}",
+                forcing_rows.len(),
+                phases.len()
+            ),
+        ));
     }
     let mut f = vec![0.0; dim];
     let mut scaled = vec![0.0; dim];

@@ -30,10 +30,7 @@ impl ClfDmParams {
 
     pub fn fit(&self, data: &DsData) -> Result<ClfDm> {
         if !(1..=50).contains(&self.k) {
-            return Err(Error::invalid(
-                "k",
-                format!("needs 1…50 components, got {}", self.k),
-            ));
+            return Err(Error::out_of_range("k", self.k, 1, 50));
         }
         if !(self.decay_fraction.is_finite() && self.decay_fraction > 0.0) {
             return Err(Error::invalid("decay_fraction", "must be > 0"));
@@ -49,7 +46,9 @@ impl ClfDmParams {
             let mx = c.mean.rows(0, d).into_owned();
             let mv = c.mean.rows(d, d).into_owned();
             let inverse = sx.clone().try_inverse().ok_or_else(|| {
-                Error::Numerical("a component's position covariance is singular".into())
+                Error::numerical(crate::error::NumericalFailure::Singular(
+                    "a component's position covariance",
+                ))
             })?;
             let ak = &svx * inverse;
             b.push(&mv - &ak * &mx);

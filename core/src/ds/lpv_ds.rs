@@ -55,10 +55,7 @@ impl LpvDsParams {
 
     pub fn check(&self) -> Result<()> {
         if !(1..=50).contains(&self.max_k) {
-            return Err(Error::invalid(
-                "max_k",
-                format!("needs 1…50 components, got {}", self.max_k),
-            ));
+            return Err(Error::out_of_range("max_k", self.max_k, 1, 50));
         }
         if !(self.margin.is_finite() && self.margin > 0.0 && self.margin < 1.0) {
             return Err(Error::invalid("margin", "must lie in (0, 1)"));
@@ -98,10 +95,11 @@ impl LpvDsParams {
             .marginal(&(0..d).collect::<Vec<_>>())?;
         let k = gmm.k();
         let p = learn_quadratic_lyapunov(&x, &v);
-        let p_inverse = p
-            .clone()
-            .try_inverse()
-            .ok_or_else(|| Error::Numerical("the Lyapunov matrix is singular".into()))?;
+        let p_inverse = p.clone().try_inverse().ok_or_else(|| {
+            Error::numerical(crate::error::NumericalFailure::Singular(
+                "the Lyapunov matrix",
+            ))
+        })?;
         let zeros = vec![DMatrix::zeros(d, d); k];
         let mixing = LinearMixture::new(
             gmm.components().iter().map(|c| c.weight).collect(),
@@ -149,8 +147,10 @@ impl LpvDsParams {
         // step is 1/L with L = 2λmax(H), the gradient's Lipschitz constant.
         let lipschitz = 2.0 * h.clone().symmetric_eigen().eigenvalues.max();
         if !(lipschitz.is_finite() && lipschitz > 0.0) {
-            return Err(Error::Numerical(
-                "the demos' velocities give no least-squares problem".into(),
+            return Err(Error::numerical(
+                crate::error::NumericalFailure::Degenerate(
+                    "the demos' velocities give no least-squares problem",
+                ),
             ));
         }
         let project = |m: &DVector<f64>| -> DVector<f64> {

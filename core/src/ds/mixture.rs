@@ -95,7 +95,11 @@ impl LinearMixture {
                 let dim = c.nrows();
                 let inv = l
                     .solve_lower_triangular(&DMatrix::identity(dim, dim))
-                    .ok_or_else(|| Error::Numerical("singular covariance".into()))?;
+                    .ok_or_else(|| {
+                        Error::numerical(crate::error::NumericalFailure::Singular(
+                            "a component's covariance",
+                        ))
+                    })?;
                 let log_det: f64 = 2.0 * (0..dim).map(|i| l[(i, i)].ln()).sum::<f64>();
                 Ok((
                     inv,

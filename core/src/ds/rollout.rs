@@ -79,10 +79,13 @@ impl Rollout {
             loop {
                 spent += 2 + substeps;
                 if spent > budget {
-                    return Err(Error::Numerical(format!(
-                        "the field is too stiff to integrate: {budget} RK4 steps were not enough for {step} of {} steps",
-                        self.max_steps
-                    )));
+                    return Err(Error::numerical_at(
+                        crate::error::NumericalFailure::Diverged("the RK4 integration"),
+                        format!(
+                            "the field is too stiff: {budget} RK4 steps were not enough for {step} of {} steps",
+                            self.max_steps
+                        ),
+                    ));
                 }
                 let h = self.dt / substeps as f64;
                 let whole = rk4(&x, h);
@@ -111,7 +114,9 @@ impl Rollout {
             }
             perturb(step, &mut x);
             if x.iter().any(|v| !v.is_finite()) {
-                return Err(Error::Numerical("the rollout diverged".into()));
+                return Err(Error::numerical(crate::error::NumericalFailure::Diverged(
+                    "the rollout",
+                )));
             }
             times.push(step as f64 * self.dt);
             positions.extend_from_slice(&x);

@@ -49,10 +49,7 @@ impl SedsParams {
 
     pub fn check(&self) -> Result<()> {
         if !(1..=50).contains(&self.k) {
-            return Err(Error::invalid(
-                "k",
-                format!("needs 1…50 components, got {}", self.k),
-            ));
+            return Err(Error::out_of_range("k", self.k, 1, 50));
         }
         if !(1..=10_000).contains(&self.max_iterations) {
             return Err(Error::invalid("max_iterations", "must be 1…10 000"));
@@ -180,7 +177,9 @@ impl Layout {
             let sv = c.covariance.view((d, d), (d, d)).into_owned();
             let sx = positive_part(&sx, 1e-9 * sx.trace().abs().max(1e-12));
             let inverse = sx.clone().try_inverse().ok_or_else(|| {
-                Error::Numerical("a component's position covariance is singular".into())
+                Error::numerical(crate::error::NumericalFailure::Singular(
+                    "a component's position covariance",
+                ))
             })?;
             let a0 = &svx * inverse;
             // Project: the symmetric part's eigenvalues ≤ −2·margin.
@@ -209,7 +208,11 @@ impl Layout {
     fn decode(&self, theta: &DVector<f64>) -> Result<SedsParts> {
         let (d, n) = (self.d, self.per_component());
         if theta.len() != self.k * n || theta.iter().any(|v| !v.is_finite()) {
-            return Err(Error::Numerical("bad SEDS parameters".into()));
+            return Err(Error::numerical(
+                crate::error::NumericalFailure::Degenerate(
+                    "the SEDS parameters do not fit the data's dimension",
+                ),
+            ));
         }
         let lc = lower_count(d);
         let mut parts = SedsParts {

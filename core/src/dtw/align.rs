@@ -157,10 +157,7 @@ pub fn barycenter(
 ) -> Result<Stroke> {
     let dim = check_demos(demos)?;
     if !(tolerance.is_finite() && tolerance >= 0.0) {
-        return Err(Error::invalid(
-            "tolerance",
-            format!("must be ≥ 0, got {tolerance}"),
-        ));
+        return Err(Error::below("tolerance", tolerance, 0.0));
     }
     let params = DtwParams {
         keep_matrix: false,

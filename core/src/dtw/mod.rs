@@ -403,9 +403,10 @@ fn distance_of(total: f64, cost: DtwCost) -> Result<f64> {
         DtwCost::SqrtOfSquares => total.sqrt(),
     };
     if !distance.is_finite() {
-        return Err(Error::Numerical(format!(
-            "DTW distance overflowed ({distance}); coordinates are too large"
-        )));
+        return Err(Error::numerical_at(
+            crate::error::NumericalFailure::Overflow("the DTW distance"),
+            format!("{distance}"),
+        ));
     }
     Ok(distance)
 }

@@ -134,19 +134,13 @@ impl GmmParams {
             return Err(Error::invalid("k", "must be ≥ 1"));
         }
         if !(self.tolerance.is_finite() && self.tolerance >= 0.0) {
-            return Err(Error::invalid(
-                "tolerance",
-                format!("must be finite and ≥ 0, got {}", self.tolerance),
-            ));
+            return Err(Error::below("tolerance", self.tolerance, 0.0));
         }
         if self.max_iterations == 0 {
             return Err(Error::invalid("max_iterations", "must be ≥ 1"));
         }
         if !(self.regularization.is_finite() && self.regularization >= 0.0) {
-            return Err(Error::invalid(
-                "regularization",
-                format!("must be finite and ≥ 0, got {}", self.regularization),
-            ));
+            return Err(Error::below("regularization", self.regularization, 0.0));
         }
         Ok(())
     }
@@ -226,9 +220,9 @@ impl GmmParams {
         let precomputed = Precomputed::new(&components, self.regularization)?;
         let log_likelihood = em.e_step(&precomputed, &mut resp);
         if !log_likelihood.is_finite() {
-            return Err(Error::Numerical(
-                "the log-likelihood is not finite; the data may be too large in magnitude".into(),
-            ));
+            return Err(Error::numerical(crate::error::NumericalFailure::Overflow(
+                "the log-likelihood",
+            )));
         }
         Ok(GmmFit {
             iterations: history.len(),

@@ -282,9 +282,9 @@ pub(crate) fn robust_cholesky(
         }
         jitter *= 10.0;
     }
-    Err(Error::Numerical(
-        "a covariance matrix stays singular after regularisation".into(),
-    ))
+    Err(Error::numerical(crate::error::NumericalFailure::Singular(
+        "a covariance matrix (after regularisation)",
+    )))
 }
 
 /// `L⁻¹` of a lower Cholesky factor, flat row-major.
@@ -292,7 +292,11 @@ pub(crate) fn whitening_matrix(l: &DMatrix<f64>) -> Result<Vec<f64>> {
     let dim = l.nrows();
     let inverse = l
         .solve_lower_triangular(&DMatrix::identity(dim, dim))
-        .ok_or_else(|| Error::Numerical("a Cholesky factor is singular".into()))?;
+        .ok_or_else(|| {
+            Error::numerical(crate::error::NumericalFailure::Singular(
+                "a Cholesky factor",
+            ))
+        })?;
     let mut out = Vec::with_capacity(dim * dim);
     for r in 0..dim {
         for c in 0..dim {
@@ -300,9 +304,9 @@ pub(crate) fn whitening_matrix(l: &DMatrix<f64>) -> Result<Vec<f64>> {
         }
     }
     if out.iter().any(|v| !v.is_finite()) {
-        return Err(Error::Numerical(
-            "a covariance matrix is too ill-conditioned".into(),
-        ));
+        return Err(Error::numerical(crate::error::NumericalFailure::Singular(
+            "a too ill-conditioned covariance matrix",
+        )));
     }
     Ok(out)
 }

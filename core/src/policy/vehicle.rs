@@ -68,7 +68,7 @@ impl Vehicle {
             ("look_ahead", self.look_ahead),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(Error::invalid(name, format!("must be > 0, got {v}")));
+                return Err(Error::not_positive(name, v));
             }
         }
         Ok(())

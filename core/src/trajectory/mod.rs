@@ -104,7 +104,7 @@ impl Stroke {
     /// A stroke sampled at `dt` seconds from flat positions, starting at t = 0.
     pub fn uniform(dim: usize, dt: f64, positions: Vec<f64>) -> Result<Self> {
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(Error::invalid("dt", format!("must be > 0, got {dt}")));
+            return Err(Error::not_positive("dt", dt));
         }
         if dim == 0 {
             return Err(Error::ZeroDimension);
@@ -372,10 +372,7 @@ pub const MAX_RESAMPLE: usize = 1_000_000;
 
 fn check_resample(stroke: &Stroke, n: usize) -> Result<()> {
     if !(2..=MAX_RESAMPLE).contains(&n) {
-        return Err(Error::invalid(
-            "resample count",
-            format!("must be 2…{MAX_RESAMPLE}, got {n}"),
-        ));
+        return Err(Error::out_of_range("resample count", n, 2, MAX_RESAMPLE));
     }
     if stroke.len() < 2 {
         return Err(Error::TooFewSamples {
@@ -498,7 +495,11 @@ fn savitzky_golay_projection(window: usize, order: usize) -> Result<nalgebra::DM
     let normal = vandermonde.transpose() * &vandermonde;
     let inverse = normal
         .cholesky()
-        .ok_or_else(|| Error::Numerical("Savitzky–Golay normal matrix is singular".into()))?
+        .ok_or_else(|| {
+            Error::numerical(crate::error::NumericalFailure::Singular(
+                "the Savitzky–Golay normal matrix",
+            ))
+        })?
         .inverse();
     Ok(&vandermonde * inverse * vandermonde.transpose())
 }

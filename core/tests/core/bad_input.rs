@@ -174,7 +174,10 @@ fn huge_coordinates_stay_finite() {
     let huge = [1e200, 0.0, -1e200, 0.0];
     assert!(matches!(
         dtw(&huge[..2], &huge[2..], 2, &DtwParams::new()),
-        Err(Error::Numerical(_))
+        Err(Error::Numerical {
+            what: lfd_core::NumericalFailure::Overflow(_),
+            ..
+        })
     ));
 }
 
@@ -314,13 +317,25 @@ fn unbounded_work_and_overflow_are_typed_errors() {
     ));
     let big = line(1e160, 1.0);
     let overflow = evaluate(&big, &line(-1e160, 1.0), 50);
-    assert!(matches!(overflow, Err(Error::Numerical(_))), "{overflow:?}");
+    assert!(
+        matches!(
+            overflow,
+            Err(Error::Numerical {
+                what: lfd_core::NumericalFailure::Overflow(_),
+                ..
+            })
+        ),
+        "{overflow:?}"
+    );
     let rows = lfd_core::trajectory::time_position_rows(&[line(1.0, 1.0)]).unwrap();
     let gmm = GmmParams::new(2).fit_rows(&rows).unwrap().model;
     let gmr = gmm.condition(&[0], &[1, 2]).unwrap();
     assert!(matches!(
         gmr.predict_many(&[1e300]),
-        Err(Error::Numerical(_))
+        Err(Error::Numerical {
+            what: lfd_core::NumericalFailure::NonFinite,
+            ..
+        })
     ));
     let loose = GmmParams::new(2).regularization(1e308).fit_rows(&rows);
     if let Ok(fit) = loose {
@@ -480,4 +495,41 @@ fn malformed_model_files_are_errors_at_load_time() {
         .contains("unknown field `presure`"));
     let demo = json!({ "strokes": [stroke], "colour": "red" });
     assert!(serde_json::from_value::<lfd_core::trajectory::Demonstration>(demo).is_err());
+}
+
+/// A parameter out of its range says which, its value and the range as
+/// numbers (not only in words): what a UI needs to clamp or to point at it.
+#[test]
+fn an_invalid_parameter_carries_its_name_value_and_range() {
+    let err = lfd_core::ds::SedsParams::new(60).check().unwrap_err();
+    assert_eq!(
+        err,
+        Error::InvalidParameter {
+            name: "k",
+            value: Some(60.0),
+            expected: lfd_core::Expected::Range {
+                min: 1.0,
+                max: 50.0
+            },
+        }
+    );
+    assert_eq!(
+        err.to_string(),
+        "invalid parameter `k`: must be 1…50, got 60"
+    );
+    let err = lfd_core::hmm::HmmParams::new(4)
+        .regularization(-1.0)
+        .check()
+        .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            Error::InvalidParameter {
+                name: "regularization",
+                value: Some(v),
+                expected: lfd_core::Expected::AtLeast(min),
+            } if v == -1.0 && min == 0.0
+        ),
+        "{err:?}"
+    );
 }

@@ -96,9 +96,9 @@ pub(super) fn logistic(data: &PolicyData, c: f64) -> Result<Policy> {
             hess[(i, i)] += 1e-9;
         }
         let Some(step) = hess.clone().cholesky().map(|ch| ch.solve(&grad)) else {
-            return Err(Error::Numerical(
-                "logistic regression's Hessian is singular".into(),
-            ));
+            return Err(Error::numerical(crate::error::NumericalFailure::Singular(
+                "logistic regression's Hessian",
+            )));
         };
         // Backtracking on the objective (Newton can overshoot far away).
         let f0 = objective(&w);

@@ -80,10 +80,11 @@ pub(super) fn linear(data: &PolicyData, weights: &[f64]) -> Result<Policy> {
     for i in 0..d {
         gram[(i, i)] += 1e-10 * scale;
     }
-    let inverse_gram = gram
-        .clone()
-        .try_inverse()
-        .ok_or_else(|| Error::Numerical("the normal equations are singular".into()))?;
+    let inverse_gram = gram.clone().try_inverse().ok_or_else(|| {
+        Error::numerical(crate::error::NumericalFailure::Singular(
+            "the normal equations",
+        ))
+    })?;
     let w = &inverse_gram * rhs;
     let total: f64 = weights.iter().sum::<f64>().max(1e-300);
     let noise_variance = data
@@ -156,8 +157,11 @@ pub(super) fn gpr_kernel_cholesky(
         signal * rbf(&states[i], &states[j], length_scale)
             + if i == j { noise * signal } else { 0.0 }
     });
-    k.cholesky()
-        .ok_or_else(|| Error::Numerical("the GPR kernel matrix is not positive definite".into()))
+    k.cholesky().ok_or_else(|| {
+        Error::numerical(crate::error::NumericalFailure::Singular(
+            "the GPR kernel matrix",
+        ))
+    })
 }
 
 pub(super) fn empty_matrix() -> DMatrix<f64> {
