@@ -105,7 +105,12 @@ impl HmmParams {
             return Err(Error::out_of_range("states", self.states, 1, MAX_STATES));
         }
         if !(1..=10_000).contains(&self.max_iterations) {
-            return Err(Error::invalid("max_iterations", "must be 1…10 000"));
+            return Err(Error::out_of_range(
+                "max_iterations",
+                self.max_iterations,
+                1,
+                10_000,
+            ));
         }
         for (name, v) in [
             ("tolerance", self.tolerance),

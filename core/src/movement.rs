@@ -159,7 +159,12 @@ impl ReproduceConfig {
     /// `reproduce` calls this first).
     pub fn check(&self) -> Result<()> {
         if !(2..=crate::trajectory::MAX_RESAMPLE).contains(&self.samples) {
-            return Err(Error::invalid("samples", "must be 2…10⁶"));
+            return Err(Error::out_of_range(
+                "samples",
+                self.samples,
+                2,
+                crate::trajectory::MAX_RESAMPLE,
+            ));
         }
         if self.random_samples > MAX_DRAWS {
             return Err(Error::invalid(

@@ -82,7 +82,11 @@ pub fn refit(
         return Err(Error::NoDemonstrations);
     }
     if params.regression_points < 2 {
-        return Err(Error::invalid("regression_points", "must be ≥ 2"));
+        return Err(Error::below(
+            "regression_points",
+            params.regression_points,
+            2,
+        ));
     }
     let mut timings = StageTimings::default();
     let t0 = clock();

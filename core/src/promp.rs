@@ -57,7 +57,7 @@ impl ProMpParams {
             }
         }
         if self.width <= 0.0 {
-            return Err(Error::invalid("width", "must be > 0"));
+            return Err(Error::not_positive("width", self.width));
         }
         Ok(())
     }
@@ -283,7 +283,12 @@ impl ProMp {
     /// times for a movement of `duration` seconds (`None`: the demos').
     pub fn trajectory(&self, samples: usize, duration: Option<f64>) -> Result<ProMpTrajectory> {
         if !(2..=crate::trajectory::MAX_RESAMPLE).contains(&samples) {
-            return Err(Error::invalid("samples", "must be 2…10⁶"));
+            return Err(Error::out_of_range(
+                "samples",
+                samples,
+                2,
+                crate::trajectory::MAX_RESAMPLE,
+            ));
         }
         let phases: Vec<f64> = (0..samples)
             .map(|i| i as f64 / (samples - 1) as f64)
@@ -423,7 +428,12 @@ impl ProMp {
         let duration = self.check_duration(duration)?;
         self.check_shape()?;
         if !(2..=crate::trajectory::MAX_RESAMPLE).contains(&samples) {
-            return Err(Error::invalid("samples", "must be 2…10⁶"));
+            return Err(Error::out_of_range(
+                "samples",
+                samples,
+                2,
+                crate::trajectory::MAX_RESAMPLE,
+            ));
         }
         if count > MAX_DRAWS {
             return Err(Error::invalid(

@@ -88,7 +88,7 @@ impl SpeedSegmentation {
             return Err(Error::invalid("stop_fraction", "must be in [0, 1)"));
         }
         if !(self.corner_angle.is_finite() && self.corner_angle > 0.0) {
-            return Err(Error::invalid("corner_angle", "must be > 0"));
+            return Err(Error::not_positive("corner_angle", self.corner_angle));
         }
         if self.smoothing_window > 1001 || self.corner_span > 1000 || self.min_samples > 100_000 {
             return Err(Error::invalid(

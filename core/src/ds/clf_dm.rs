@@ -33,7 +33,7 @@ impl ClfDmParams {
             return Err(Error::out_of_range("k", self.k, 1, 50));
         }
         if !(self.decay_fraction.is_finite() && self.decay_fraction > 0.0) {
-            return Err(Error::invalid("decay_fraction", "must be > 0"));
+            return Err(Error::not_positive("decay_fraction", self.decay_fraction));
         }
         let (x, v, gmm) = data.joint_gmm(self.k, self.seed)?;
         let d = data.dim;

@@ -61,7 +61,12 @@ impl LpvDsParams {
             return Err(Error::invalid("margin", "must lie in (0, 1)"));
         }
         if !(1..=100_000).contains(&self.iterations) {
-            return Err(Error::invalid("iterations", "must be 1…100000"));
+            return Err(Error::out_of_range(
+                "iterations",
+                self.iterations,
+                1,
+                100_000,
+            ));
         }
         Ok(())
     }

@@ -52,7 +52,12 @@ impl SedsParams {
             return Err(Error::out_of_range("k", self.k, 1, 50));
         }
         if !(1..=10_000).contains(&self.max_iterations) {
-            return Err(Error::invalid("max_iterations", "must be 1…10 000"));
+            return Err(Error::out_of_range(
+                "max_iterations",
+                self.max_iterations,
+                1,
+                10_000,
+            ));
         }
         if !(self.tolerance.is_finite() && self.tolerance >= 0.0) {
             return Err(Error::invalid("tolerance", "must be finite and ≥ 0"));

@@ -131,13 +131,13 @@ impl GmmParams {
     /// Rejects parameters no fit could use.
     pub fn check(&self) -> Result<()> {
         if self.k == 0 {
-            return Err(Error::invalid("k", "must be ≥ 1"));
+            return Err(Error::below("k", self.k, 1));
         }
         if !(self.tolerance.is_finite() && self.tolerance >= 0.0) {
             return Err(Error::below("tolerance", self.tolerance, 0.0));
         }
         if self.max_iterations == 0 {
-            return Err(Error::invalid("max_iterations", "must be ≥ 1"));
+            return Err(Error::below("max_iterations", self.max_iterations, 1));
         }
         if !(self.regularization.is_finite() && self.regularization >= 0.0) {
             return Err(Error::below("regularization", self.regularization, 0.0));

@@ -259,7 +259,7 @@ impl Stroke {
     /// way LASA evaluations thin their 1000-sample demos.
     pub fn every(&self, step: usize) -> Result<Self> {
         if step == 0 {
-            return Err(Error::invalid("step", "must be at least 1"));
+            return Err(Error::below("step", step, 1));
         }
         let keep: Vec<usize> = (0..self.len()).step_by(step).collect();
         let times = keep.iter().map(|&i| self.times[i]).collect();

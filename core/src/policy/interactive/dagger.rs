@@ -95,7 +95,7 @@ pub fn dagger(
     task.check()?;
     initial.check()?;
     if params.iterations > 100 {
-        return Err(Error::invalid("iterations", "at most 100"));
+        return Err(Error::out_of_range("iterations", params.iterations, 0, 100));
     }
     let steps = if params.steps == 0 {
         task.lap_steps()

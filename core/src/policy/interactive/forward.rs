@@ -56,7 +56,7 @@ impl ForwardModel {
             return Err(Error::TooFewSamples { needed: 3, got: n });
         }
         if !(bandwidth.is_finite() && bandwidth > 0.0) {
-            return Err(Error::invalid("bandwidth", "must be > 0"));
+            return Err(Error::not_positive("bandwidth", bandwidth));
         }
         let n = n.min(FORWARD_MODEL_PAIRS + 1);
         let inputs: Vec<Vec<f64>> = (0..n - 1)

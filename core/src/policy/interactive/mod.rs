@@ -128,7 +128,7 @@ impl Task {
     pub fn check(&self) -> Result<()> {
         self.vehicle.check()?;
         if !(self.expert.look_ahead.is_finite() && self.expert.look_ahead > 0.0) {
-            return Err(Error::invalid("look_ahead", "must be > 0"));
+            return Err(Error::not_positive("look_ahead", self.expert.look_ahead));
         }
         Ok(())
     }

@@ -38,7 +38,7 @@ pub(super) fn classes(data: &PolicyData) -> Result<(Vec<usize>, usize)> {
 /// penalised), by Newton's method on the (convex) objective.
 pub(super) fn logistic(data: &PolicyData, c: f64) -> Result<Policy> {
     if !(c.is_finite() && c > 0.0) {
-        return Err(Error::invalid("C", "must be > 0"));
+        return Err(Error::not_positive("C", c));
     }
     let (labels, k) = classes(data)?;
     let d = data.dim() + 1;
@@ -137,7 +137,7 @@ pub(super) fn logistic(data: &PolicyData, c: f64) -> Result<Policy> {
 /// liblinear: the weights after them are kept, as liblinear keeps them).
 pub(super) fn linear_svm(data: &PolicyData, c: f64) -> Result<Policy> {
     if !(c.is_finite() && c > 0.0) {
-        return Err(Error::invalid("C", "must be > 0"));
+        return Err(Error::not_positive("C", c));
     }
     let (labels, k) = classes(data)?;
     let d = data.dim() + 1;

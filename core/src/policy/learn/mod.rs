@@ -461,7 +461,7 @@ impl Learner {
             }
             Self::Lwr { bandwidth } => {
                 if !(bandwidth.is_finite() && *bandwidth > 0.0) {
-                    return Err(Error::invalid("bandwidth", "must be > 0"));
+                    return Err(Error::not_positive("bandwidth", *bandwidth));
                 }
                 let scaler = Scaler::fit(&data.states);
                 Ok(Policy::Lwr {

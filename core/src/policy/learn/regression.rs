@@ -117,7 +117,7 @@ pub(super) fn gpr(
         return Err(Error::invalid("gpr", "length scale and noise must be > 0"));
     }
     if !(1..=5000).contains(&max_points) {
-        return Err(Error::invalid("max_points", "1…5000"));
+        return Err(Error::out_of_range("max_points", max_points, 1, 5000));
     }
     let scaler = Scaler::fit(&data.states);
     let n = data.len();
