@@ -297,3 +297,25 @@ fn a_fit_beyond_the_work_bound_says_what_to_lower() {
     assert!(studio.status().fit_error.is_none());
     assert!(studio.status().fitted);
 }
+
+/// A dismissed first-start line is stored beside the autosave (under its
+/// own key, not in the session), once per change, and reads back.
+#[test]
+fn preferences_are_stored_beside_the_autosave_when_they_change() {
+    use lfd_studio::modes::{Mode, Preferences};
+    let (mut app, recorder) = app();
+    app.store_preferences_with(|_| panic!("the platform stores it"));
+    assert!(recorder.borrow().stored.is_empty(), "nothing changed");
+    app.studio.dismiss_intro(Mode::Ds);
+    app.store_preferences_with(|_| panic!("the platform stores it"));
+    app.store_preferences_with(|_| panic!("the platform stores it"));
+    let stored = recorder.borrow().stored.clone();
+    assert_eq!(stored.len(), 1, "stored once: {stored:?}");
+    let (key, text) = &stored[0];
+    assert_eq!(key, Preferences::STORAGE_KEY);
+    let back = Preferences::from_json(text);
+    assert!(back.dismissed_intros.contains(&Mode::Ds));
+    assert_eq!(back, app.studio.ui.nav.preferences);
+    // The session itself does not carry them.
+    assert!(!app.studio.session().to_json().contains("dismissed"));
+}
