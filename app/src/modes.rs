@@ -41,6 +41,9 @@ pub struct ModeEntry {
     /// The side panel's shared sections it shows (its view's own section
     /// is always there).
     pub sections: Sections,
+    /// The session file's keys that hold its content (the fuzzer mutates
+    /// there; the trajectories' demos and fit are everyone's input).
+    pub content: &'static [&'static str],
 }
 
 /// The side panel's sections that are not a view's own.
@@ -95,6 +98,7 @@ pub static MODES: [ModeEntry; 5] = [
         intro: "Draw one motion a few times: the demos are aligned (DTW), a GMM is fitted and \
                 reproduced (GMR); keys 1–6 pick a model (DMP, ProMP, keyframes…).",
         sections: Sections::ALL,
+        content: &["demos", "params", "models"],
     },
     ModeEntry {
         mode: Mode::Characters,
@@ -106,6 +110,7 @@ pub static MODES: [ModeEntry; 5] = [
             demos: true,
             ..Sections::NONE
         },
+        content: &["characters", "demos"],
     },
     ModeEntry {
         mode: Mode::Ds,
@@ -117,6 +122,7 @@ pub static MODES: [ModeEntry; 5] = [
             demos: true,
             ..Sections::NONE
         },
+        content: &["models", "view"],
     },
     ModeEntry {
         mode: Mode::Policies,
@@ -125,6 +131,7 @@ pub static MODES: [ModeEntry; 5] = [
         intro: "Drive a lap (or let the expert), clone it and watch the learner drift off the \
                 road, then teach it back with DAgger or CBA — you are the teacher.",
         sections: Sections::NONE,
+        content: &["policies", "policy"],
     },
     ModeEntry {
         mode: Mode::Arm,
@@ -136,6 +143,7 @@ pub static MODES: [ModeEntry; 5] = [
             model: true,
             ..Sections::NONE
         },
+        content: &["arm", "view"],
     },
 ];
 

@@ -37,14 +37,12 @@ pub fn mode_of_case(seed: u64) -> Mode {
 }
 
 /// The keys of the session file holding `mode`'s content (mutations land
-/// there three times in four).
+/// there three times in four; the trajectories' cases mutate the whole
+/// file, whose content is mostly theirs).
 fn content_keys(mode: Mode) -> &'static [&'static str] {
     match mode {
         Mode::Trajectories => &[],
-        Mode::Policies => &["policies", "policy"],
-        Mode::Characters => &["characters", "demos"],
-        Mode::Ds => &["models", "view"],
-        Mode::Arm => &["arm", "view"],
+        _ => mode.entry().content,
     }
 }
 

@@ -45,6 +45,22 @@ fn every_view_belongs_to_exactly_one_mode() {
         assert_eq!(m.mode, mode, "the registry's order is the switcher's");
         assert!(!m.views.is_empty() && !m.intro.is_empty(), "{}", m.label);
     }
+    // Each mode's content keys are keys of the session file (a session
+    // with every section written, the fitted policy among them).
+    let mut studio = lfd_studio::Studio::new(Session::sample());
+    let _ = lfd_studio::views::policies::action(&mut studio, "expert-lap");
+    let _ = lfd_studio::views::policies::action(&mut studio, "clone");
+    studio.run_command_line("write 不");
+    let saved: serde_json::Value = serde_json::from_str(&studio.session().to_json()).unwrap();
+    for m in &MODES {
+        for key in m.content {
+            assert!(
+                saved.get(key).is_some(),
+                "{}: `{key}` is not a key of the session file",
+                m.label
+            );
+        }
+    }
 }
 
 /// At 1280 points the toolbar (file menu, undo, the switcher, the command
