@@ -258,16 +258,18 @@ impl Studio {
             let shown = self.mode();
             self.ui.nav.mode_tabs_at.clear();
             for entry in &MODES {
-                let keys: Vec<&str> = entry
-                    .views
-                    .iter()
-                    .filter_map(|v| panel(*v).key())
-                    .map(|k| k.name())
-                    .collect();
-                let mut tab = ui.selectable_label(shown == entry.mode, entry.label);
-                if !keys.is_empty() {
-                    tab = tab.on_hover_text(format!("key {}", keys.join(", ")));
-                }
+                // The keys are listed only while hovered (not every frame).
+                let tab = ui
+                    .selectable_label(shown == entry.mode, entry.label)
+                    .on_hover_ui(|ui| {
+                        let keys: Vec<&str> = entry
+                            .views
+                            .iter()
+                            .filter_map(|v| panel(*v).key())
+                            .map(|k| k.name())
+                            .collect();
+                        ui.label(format!("key {}", keys.join(", ")));
+                    });
                 if tab.clicked() {
                     self.show_mode(entry.mode);
                 }

@@ -96,13 +96,7 @@ pub fn dagger_step(studio: &mut Studio) {
     ) else {
         return;
     };
-    let iteration = studio
-        .ui
-        .policies
-        .compared
-        .iter()
-        .filter(|c| c.method == "DAgger")
-        .count();
+    let iteration = dagger_iterations(&studio.ui.policies);
     let mut data = policies.training_data();
     let before = data.len();
     let teacher = if policies.teacher.is_empty() {
@@ -297,6 +291,15 @@ pub fn product_lap(studio: &mut Studio) {
         }),
         Err(e) => studio.ui.notice = Some(Notice::error(format!("product of experts: {e}"))),
     }
+}
+
+/// DAgger iterations run so far (each left a row in the comparison).
+pub fn dagger_iterations(state: &crate::view_state::PolicyViewState) -> usize {
+    state
+        .compared
+        .iter()
+        .filter(|c| c.method == "DAgger")
+        .count()
 }
 
 /// How far ahead the forward model predicts (steps).

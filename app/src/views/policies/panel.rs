@@ -164,13 +164,7 @@ pub(super) fn dagger_schedule(ui: &mut egui::Ui, studio: &mut Studio) {
             .doc
             .edit_gesture("dagger beta", |c| c.policies.beta = chosen);
     }
-    let done = studio
-        .ui
-        .policies
-        .compared
-        .iter()
-        .filter(|c| c.method == "DAgger")
-        .count();
+    let done = super::operations::dagger_iterations(&studio.ui.policies);
     ui.label(format!(
         "DAgger: {done} iterations run; the next mixes the expert in with β = {:.2}",
         chosen.beta(done + 2)
