@@ -8,6 +8,13 @@ mentions outside comments (in `use` lines, grouped `use crate::{a, b}`
 lists and paths in code) is an edge to module `name`. A strongly
 connected component of more than one module is a cycle: printed with
 the files that close it, and the exit status is 1.
+
+One exception, by design: a mode's section of the session file
+(`app/src/modes/<mode>/content.rs`) sits below the session that holds
+it, while the rest of its mode sits above the studio's state. So each
+such file is a node of its own, `modes::<mode>::content`, reached by
+that full path; a `super::` in it is an edge to `modes` (any other path
+into its mode goes through `modes` too, and would close a cycle).
 """
 import pathlib
 import re
@@ -57,15 +64,34 @@ def referenced(text):
     return names
 
 
+CONTENT = re.compile(r"\bcrate::modes::(\w+)::content\b")
+
+
+def node_of(rel):
+    """The node a file belongs to (its top-level module, or a mode's content)."""
+    parts = rel.parts
+    if len(parts) == 3 and parts[0] == "modes" and parts[2] == "content.rs":
+        return f"modes::{parts[1]}::content"
+    return parts[0].removesuffix(".rs")
+
+
 def graph(src):
     edges = {}
     for path in sorted(src.rglob("*.rs")):
         rel = path.relative_to(src)
-        module = rel.parts[0].removesuffix(".rs")
+        module = node_of(rel)
         if module in ("lib", "main"):
             continue
         text = strip_comments(path.read_text(encoding="utf-8"))
-        for name in referenced(text):
+        names = referenced(CONTENT.sub("", text))
+        names |= {f"modes::{m}::content" for m in CONTENT.findall(text)}
+        if "::content" in module and re.search(r"\bsuper::", text):
+            names.add("modes")
+        for name in names:
+            if "::content" in name:
+                if name != module:
+                    edges.setdefault(module, {}).setdefault(name, set()).add(str(rel))
+                continue
             if name != module and (src / f"{name}.rs").exists() or (src / name).is_dir():
                 if name != module:
                     edges.setdefault(module, {}).setdefault(name, set()).add(str(rel))

@@ -7,7 +7,7 @@
 use std::sync::{Arc, Mutex};
 
 use crate::error::AppError;
-use crate::modes::Preferences;
+use crate::navigation::Preferences;
 use crate::platform::{FileRequest, Notice, Platform, PlatformEvent};
 use crate::session::{Session, ViewState};
 use crate::studio::Studio;
@@ -271,7 +271,7 @@ impl StudioApp {
                 PlatformEvent::Opened { name, text } => self.studio.open_text(&name, &text),
                 PlatformEvent::Notice(notice) => self.studio.ui.notice = Some(notice),
                 PlatformEvent::Policy(action) => {
-                    if let Err(e) = crate::views::policies::action(&mut self.studio, &action) {
+                    if let Err(e) = crate::modes::policies::action(&mut self.studio, &action) {
                         self.studio.ui.notice = Some(Notice::error(e.to_string()));
                     }
                 }

@@ -10,14 +10,14 @@ use lfd_core::gmm::GmmInit;
 use lfd_core::trajectory::Stroke;
 
 use crate::models::MODELS;
+use crate::modes::trajectories::em_plot;
 use crate::studio::{Notice, Studio};
-use crate::views::{em_plot, panel};
 
 impl Studio {
     /// The shown mode's sections (a policy learner has no use for the
     /// GMM's K), its view's own among them.
     pub(crate) fn controls(&mut self, ui: &mut egui::Ui) {
-        let sections = self.mode().entry().sections;
+        let sections = self.modes.entry(self.mode()).sections;
         if sections.fit {
             self.fit_controls(ui);
             ui.separator();
@@ -26,7 +26,8 @@ impl Studio {
             self.model_controls(ui);
             ui.separator();
         }
-        panel(self.ui.view.view).controls(ui, self);
+        let view = self.ui.view.view;
+        self.with_view(view, |v, studio| v.controls(ui, studio));
         if sections.layers {
             self.layer_controls(ui);
             ui.separator();

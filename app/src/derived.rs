@@ -177,7 +177,7 @@ pub struct DsCache {
 #[derive(Default)]
 pub struct RepresentationCache {
     pub key: String,
-    pub rows: Vec<crate::view_state::RepresentationRow>,
+    pub rows: Vec<RepresentationRow>,
 }
 
 /// The Policies mode's learner fitted on the document's pairs, keyed on
@@ -589,5 +589,25 @@ impl Derived {
 
     pub fn stop_em_teach(&mut self) {
         self.teach = None;
+    }
+}
+
+/// One model's measured row.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RepresentationRow {
+    pub model: crate::models::ModelId,
+    pub label: &'static str,
+    /// The core's measures (zeros, 8 pushed starts, when `error` says why
+    /// there are none); the status shows their fields in the row itself.
+    #[serde(flatten)]
+    pub measures: lfd_core::representation::Measures,
+    pub error: Option<String>,
+}
+
+/// A row reads as its measures (`row.stable`).
+impl std::ops::Deref for RepresentationRow {
+    type Target = lfd_core::representation::Measures;
+    fn deref(&self) -> &Self::Target {
+        &self.measures
     }
 }

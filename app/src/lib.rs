@@ -4,8 +4,8 @@
 //! State in three layers: the [`document`] (the session's content with
 //! undo/redo; what is saved), the [`derived`] results (fit, models, DTW,
 //! arm run — memoised on the document, never saved) and the transient UI
-//! state in [`state`]. Models and views each live in one registry
-//! ([`models::MODELS`], [`views::VIEWS`]).
+//! state in [`state`]. Models and modes each live in one registry
+//! ([`models::MODELS`], [`modes::MODES`]); each mode holds its views.
 //!
 //! - [`session`]: the versioned session file (content + view state).
 //! - [`document`]: the content with whole-content undo/redo and revisions.
@@ -14,8 +14,10 @@
 //! - [`derived`]: everything computed from the document, memoised.
 //! - [`paint`]: painting a session on the drawing plane — shared by the
 //!   window, the web page and the headless renderer.
-//! - [`views`]: the view registry (canvas, plots, DTW, compare, arm);
-//!   [`modes`]: the mode registry (each mode's views, its first-start line).
+//! - [`modes`]: the mode registry, a folder per mode (its views with
+//!   their state, its commands, its status part); [`views`]: what the
+//!   views share (the interface, the drawing plane); [`navigation`]: the
+//!   switcher's state and the preferences.
 //! - [`state`], [`studio`], [`controls`]: the studio's state, operations,
 //!   toolbar, keys and side panel.
 //! - [`platform`]: files, status and clock behind one interface;
@@ -26,7 +28,6 @@
 pub mod app;
 pub mod bench;
 pub mod characters;
-pub mod commands;
 pub mod controls;
 pub mod derived;
 pub mod document;
@@ -42,6 +43,7 @@ pub mod layouts;
 pub mod limits;
 pub mod models;
 pub mod modes;
+pub mod navigation;
 pub mod paint;
 pub mod platform;
 #[cfg(not(target_arch = "wasm32"))]
@@ -55,7 +57,6 @@ pub mod status;
 pub mod studio;
 pub mod theme;
 pub mod tube_layer;
-pub mod view_state;
 pub mod views;
 pub mod warm_up;
 #[cfg(target_arch = "wasm32")]

@@ -274,7 +274,9 @@ mod native {
         }
         if let Some(out) = out {
             // The finished page, not a frame of the writing animation.
-            studio.ui.writing_started = None;
+            if let Some(state) = lfd_studio::modes::characters::state_mut(&mut studio) {
+                state.writing_started = None;
+            }
             let image = lfd_studio::render::render_studio(studio, view, size)?;
             let target = out.display().to_string();
             image

@@ -68,67 +68,19 @@ pub struct Status {
     pub via_screen: Vec<[f32; 2]>,
     /// BIC chose the largest K allowed (`None`: K was not chosen by BIC).
     pub bic_at_upper_bound: Option<bool>,
-    pub arm: Option<ArmStatus>,
+    pub arm: Option<crate::modes::arm::ArmStatus>,
     /// An arm run being computed over frames: fraction done and stage.
     pub arm_progress: Option<(f64, &'static str)>,
     pub arm_cancelled: bool,
-    pub characters: Option<CharacterStatus>,
+    pub characters: Option<crate::modes::characters::CharacterStatus>,
     pub command_bar_screen: Option<[f32; 2]>,
     pub speak_button_screen: Option<[f32; 2]>,
     /// The DS view's field and rollout (when it is shown).
-    pub ds: Option<crate::views::DsStatus>,
+    pub ds: Option<crate::modes::ds::DsStatus>,
     /// The Representations view's measured table (when it was shown).
-    pub representations: Vec<crate::views::RepresentationRow>,
+    pub representations: Vec<crate::derived::RepresentationRow>,
     /// The Policies mode (when it is shown).
-    pub policies: Option<crate::views::PolicyStatus>,
-}
-
-/// The character mode: the library, what was written, what was recognised.
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct CharacterStatus {
-    pub taught: String,
-    pub library: Vec<String>,
-    pub library_error: Option<String>,
-    pub learn_ms: f64,
-    pub written: Vec<WrittenStatus>,
-    /// Ranked candidates of the last `recognise`.
-    pub recognised: Vec<(String, f64)>,
-}
-
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct WrittenStatus {
-    pub character: String,
-    pub strokes: Vec<String>,
-    /// Each composed stroke's mean DTW distance to its layout (box units).
-    pub layout_distances: Vec<f64>,
-    /// Layout strokes nothing in the library matches (1-based).
-    pub missing: Vec<usize>,
-    pub error: Option<String>,
-}
-
-/// The arm's run and playback.
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct ArmStatus {
-    pub error: Option<String>,
-    pub time: f64,
-    pub duration: f64,
-    pub playing: bool,
-    /// 1-based trial shown, of `trials`.
-    pub trial: usize,
-    pub trials: usize,
-    pub rmse_first: Option<f64>,
-    pub rmse_last: Option<f64>,
-    pub tip_rmse_mm: Vec<f64>,
-    pub ik_max_error_mm: f64,
-    pub ink_runs: usize,
-    pub ink_points: usize,
-    pub compute_ms: f64,
-    /// The 3D renderer is installed.
-    pub gpu: bool,
-    /// The scene's samples per pixel (`scene3d::scene_samples`: 1 in the
-    /// page on a software rasteriser) and whether the adapter is one.
-    pub samples: u32,
-    pub software_rasteriser: bool,
+    pub policies: Option<crate::modes::policies::PolicyStatus>,
 }
 
 impl Studio {
@@ -192,9 +144,15 @@ impl Status {
             toolbar_rows: studio.ui.nav.toolbar_rows,
             views_rows: studio.ui.nav.views_rows,
             navigation_clipped: studio.ui.nav.clipped,
-            intro: studio.ui.nav.intro(studio.mode()),
-            empty_state: crate::views::panel(studio.ui.view.view)
-                .empty_state(studio)
+            intro: studio
+                .ui
+                .nav
+                .shows_intro(studio.mode())
+                .then(|| studio.modes.entry(studio.mode()).intro),
+            empty_state: studio
+                .modes
+                .view(studio.ui.view.view)
+                .and_then(|v| v.empty_state(studio))
                 .map(|e| e.text),
             tube_layer: studio.ui.tube_layer,
             ellipse_layer: studio.ui.ellipse_layer,
@@ -221,110 +179,24 @@ impl Status {
                 .filter_map(|h| screen(Some(h.position)))
                 .collect(),
             bic_at_upper_bound: fitter.bic.as_ref().map(|b| b.at_upper_bound),
-            arm: arm_status(studio),
+            arm: crate::modes::arm::status(studio),
             arm_progress: studio
                 .derived
                 .arm_progress()
                 .map(|p| (p.fraction(), p.stage)),
             arm_cancelled: studio.derived.arm_cancelled(),
-            characters: character_status(studio),
+            characters: crate::modes::characters::status(studio),
             command_bar_screen: studio.ui.command_bar_at,
             speak_button_screen: studio.ui.speak_button_at,
             ds: (studio.ui.view.view == crate::session::View::Ds)
-                .then(|| crate::views::ds::status(studio)),
+                .then(|| crate::modes::ds::status(studio)),
             representations: studio.derived.representations.rows.clone(),
             policies: (studio.ui.view.view == crate::session::View::Policies)
-                .then(|| crate::views::policies::status(studio)),
+                .then(|| crate::modes::policies::status(studio)),
         }
     }
 
     pub fn to_json(&self) -> String {
         serde_json::to_string(self).unwrap_or_default()
     }
-}
-
-fn arm_status(studio: &Studio) -> Option<ArmStatus> {
-    let arm = studio.derived.arm()?;
-    let run = match &arm.run {
-        Ok(run) => run,
-        Err(e) => {
-            return Some(ArmStatus {
-                error: Some(e.to_string()),
-                ..ArmStatus::default()
-            })
-        }
-    };
-    let shown = run.trial_index(studio.doc.content().arm.shown_trial);
-    let playback = &studio.ui.arm_playback;
-    let time = playback.time.min(run.duration());
-    let ink = run.ink(shown, time);
-    Some(ArmStatus {
-        error: None,
-        time,
-        duration: run.duration(),
-        playing: playback.playing,
-        trial: shown + 1,
-        trials: run.trials.len(),
-        rmse_first: run.trials.first().map(|t| t.rmse),
-        rmse_last: run.trials.last().map(|t| t.rmse),
-        tip_rmse_mm: run.tip_rmse.iter().map(|r| r * 1e3).collect(),
-        ik_max_error_mm: run.writing.max_tip_error() * 1e3,
-        ink_runs: ink.len(),
-        ink_points: ink.iter().map(Vec::len).sum(),
-        compute_ms: arm.seconds * 1e3,
-        gpu: studio.ui.gpu_scene.is_some(),
-        samples: studio.ui.gpu_scene.map_or(0, |g| g.samples),
-        software_rasteriser: studio.ui.gpu_scene.is_some_and(|g| g.software),
-    })
-}
-
-fn character_status(studio: &Studio) -> Option<CharacterStatus> {
-    let work = studio.derived.characters()?;
-    let content = studio.doc.content();
-    let (taught, library, library_error) = match &work.library {
-        Ok(l) => (
-            l.taught.clone(),
-            l.primitives.iter().map(|p| p.name.clone()).collect(),
-            None,
-        ),
-        Err(e) => (String::new(), Vec::new(), Some(e.to_string())),
-    };
-    let written = content
-        .characters
-        .written
-        .iter()
-        .zip(&work.compositions)
-        .map(|(c, comp)| match comp {
-            Ok(comp) => WrittenStatus {
-                character: c.to_string(),
-                strokes: comp.strokes.iter().map(|s| s.primitive.clone()).collect(),
-                layout_distances: comp.strokes.iter().map(|s| s.layout_distance).collect(),
-                missing: comp.missing.iter().map(|m| m.layout_stroke + 1).collect(),
-                error: None,
-            },
-            Err(e) => WrittenStatus {
-                character: c.to_string(),
-                error: Some(e.to_string()),
-                ..WrittenStatus::default()
-            },
-        })
-        .collect();
-    Some(CharacterStatus {
-        taught,
-        library,
-        library_error,
-        learn_ms: work.seconds * 1e3,
-        written,
-        recognised: studio
-            .ui
-            .recognition
-            .as_ref()
-            .map(|r| {
-                r.characters
-                    .iter()
-                    .map(|c| (c.character.clone(), c.distance))
-                    .collect()
-            })
-            .unwrap_or_default(),
-    })
 }

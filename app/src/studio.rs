@@ -7,9 +7,7 @@
 use egui::{Color32, Key, Modifiers};
 
 use crate::models::MODELS;
-use crate::modes::MODES;
 use crate::session::View;
-use crate::views::{panel, VIEWS};
 
 pub use crate::platform::{FileRequest, Notice};
 pub use crate::state::{Studio, UiState};
@@ -90,9 +88,8 @@ impl Studio {
         crate::tube_layer::set_available(ui.ctx(), self.ui.tube_layer);
         crate::ellipse_layer::set_available(ui.ctx(), self.ui.ellipse_layer);
         use_light_theme(ui.ctx());
-        let view_panel = panel(view);
-        self.update_derived_for(view_panel.needs());
-        let empty = view_panel.empty_state(self);
+        self.update_derived_for(self.modes.needs(view));
+        let empty = self.modes.view(view).and_then(|v| v.empty_state(self));
         let words = |text: &str| {
             egui::Label::new(
                 egui::RichText::new(text)
@@ -106,7 +103,7 @@ impl Studio {
             ui.add(words(e.text));
         }
         let area = ui.available_rect_before_wrap();
-        view_panel.show(ui, self);
+        self.with_view(view, |v, studio| v.show(ui, studio));
         // Over the canvas, out of the pen's way while a stroke is drawn.
         if let Some(e) = empty.filter(|e| e.over_content && self.ui.live.is_none()) {
             let width = (area.width() - 40.0).clamp(100.0, 520.0);
@@ -118,7 +115,7 @@ impl Studio {
     /// Brings the derived results up to date for the view shown (what a
     /// frame does before drawing it).
     pub fn update_derived(&mut self) {
-        self.update_derived_for(panel(self.ui.view.view).needs());
+        self.update_derived_for(self.shown_needs());
     }
 
     fn notices(&mut self, ui: &mut egui::Ui) {
@@ -157,8 +154,10 @@ impl Studio {
             let undo = i.consume_key(Modifiers::COMMAND, Key::Z);
             let next = i.consume_key(Modifiers::NONE, Key::N);
             let play = i.consume_key(Modifiers::NONE, Key::Space);
-            let view = VIEWS
-                .iter()
+            let view = self
+                .modes
+                .all_views()
+                .into_iter()
                 .find(|v| v.key().is_some_and(|k| i.consume_key(Modifiers::NONE, k)))
                 .map(|v| v.view());
             let model = MODEL_KEYS
@@ -176,7 +175,9 @@ impl Studio {
                 .arm()
                 .and_then(|a| a.run.as_ref().ok())
                 .map_or(0.0, lfd_core::arm::WritingRun::duration);
-            crate::views::toggle_play(&mut self.ui.arm_playback, duration);
+            if let Some(playback) = crate::modes::arm::playback_mut(self) {
+                crate::modes::arm::toggle_play(playback, duration);
+            }
         }
         if let Some(m) = model {
             self.select_model(MODELS[m].id());
@@ -257,7 +258,7 @@ impl Studio {
             ui.separator();
             let shown = self.mode();
             self.ui.nav.mode_tabs_at.clear();
-            for entry in &MODES {
+            for entry in self.modes.entries().to_vec() {
                 // The keys are listed only while hovered (not every frame).
                 let tab = ui
                     .selectable_label(shown == entry.mode, entry.label)
@@ -265,7 +266,7 @@ impl Studio {
                         let keys: Vec<&str> = entry
                             .views
                             .iter()
-                            .filter_map(|v| panel(*v).key())
+                            .filter_map(|v| self.modes.view(*v).and_then(|p| p.key()))
                             .map(|k| k.name())
                             .collect();
                         ui.label(format!("key {}", keys.join(", ")));
@@ -279,7 +280,7 @@ impl Studio {
             ui.separator();
             rects.extend(self.command_bar(ui));
         });
-        self.ui.nav.toolbar_rows = crate::modes::rows_of(&rects);
+        self.ui.nav.toolbar_rows = crate::navigation::rows_of(&rects);
         self.ui.nav.clipped = rects.iter().any(|r| r.max.x > edge + 0.5);
     }
 
@@ -289,10 +290,13 @@ impl Studio {
         let mut rects = Vec::new();
         self.ui.nav.view_tabs_at.clear();
         ui.horizontal_wrapped(|ui| {
-            for view in self.mode().entry().views {
-                let v = panel(*view);
-                let mut tab = ui.selectable_label(self.ui.view.view == *view, v.label());
-                if let Some(key) = v.key() {
+            for view in self.modes.entry(self.mode()).views {
+                let Some(v) = self.modes.view(*view) else {
+                    continue;
+                };
+                let (label, key) = (v.label(), v.key());
+                let mut tab = ui.selectable_label(self.ui.view.view == *view, label);
+                if let Some(key) = key {
                     tab = tab.on_hover_text(format!("key {}", key.name()));
                 }
                 if tab.clicked() {
@@ -305,7 +309,7 @@ impl Studio {
                 rects.push(tab.rect);
             }
         });
-        self.ui.nav.views_rows = crate::modes::rows_of(&rects);
+        self.ui.nav.views_rows = crate::navigation::rows_of(&rects);
         self.ui.nav.clipped |= rects.iter().any(|r| r.max.x > edge + 0.5);
     }
 
@@ -337,9 +341,10 @@ impl Studio {
     /// The mode's first-start line (until dismissed).
     fn intro(&mut self, ui: &mut egui::Ui) {
         let mode = self.mode();
-        let Some(line) = self.ui.nav.intro(mode) else {
+        if !self.ui.nav.shows_intro(mode) {
             return;
-        };
+        }
+        let line = self.modes.entry(mode).intro;
         ui.horizontal_wrapped(|ui| {
             ui.label(egui::RichText::new(line).color(crate::theme::MUTED_TEXT));
             if ui

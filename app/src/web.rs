@@ -52,7 +52,7 @@ pub fn lfd_command(text: String) {
 }
 
 /// A Policies-mode action from the page, as its buttons do (for browser
-/// tests and page scripts): see `views::policies::action`.
+/// tests and page scripts): see `modes::policies::action`.
 #[wasm_bindgen]
 pub fn lfd_policy(action: String) {
     OPENED.with(|o| o.borrow_mut().push(PlatformEvent::Policy(action)));

@@ -25,7 +25,6 @@ use serde_json::Value;
 
 use crate::session::Session;
 use crate::studio::Studio;
-use crate::views::VIEWS;
 
 pub mod modes;
 pub use modes::{Mode, MODES};
@@ -620,9 +619,9 @@ fn one_case(bases: &modes::Bases, csv: &str, seed: u64, chain: bool) -> Result<C
     let mut studio = Studio::new(session);
     studio.ui.show_hud = false;
     let ctx = egui::Context::default();
-    for view in VIEWS {
+    for view in crate::modes::all_views() {
         let mut output = ctx.run_ui(egui::RawInput::default(), |ui| {
-            studio.view_ui(ui, view.view());
+            studio.view_ui(ui, view);
         });
         // No renderer here: the textures (the DTW heatmap) are dropped.
         output.textures_delta.clear();

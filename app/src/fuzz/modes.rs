@@ -42,7 +42,7 @@ pub fn mode_of_case(seed: u64) -> Mode {
 fn content_keys(mode: Mode) -> &'static [&'static str] {
     match mode {
         Mode::Trajectories => &[],
-        _ => mode.entry().content,
+        _ => crate::modes::entry(mode).content,
     }
 }
 
@@ -77,8 +77,8 @@ impl Bases {
             .map(|road| {
                 let mut studio = Studio::new(sample.clone());
                 studio.edit(|c| c.policies.road = road);
-                let _ = crate::views::policies::action(&mut studio, "expert-lap");
-                let _ = crate::views::policies::action(&mut studio, "dagger");
+                let _ = crate::modes::policies::action(&mut studio, "expert-lap");
+                let _ = crate::modes::policies::action(&mut studio, "dagger");
                 value_of(&studio.session())
             })
             .collect();
@@ -252,13 +252,15 @@ pub fn act(ctx: &egui::Context, studio: &mut Studio, mode: Mode, rng: &mut impl 
 }
 
 fn policy_action(ctx: &egui::Context, studio: &mut Studio, rng: &mut impl Rng) -> String {
-    use crate::views::policies::action;
+    use crate::modes::policies::action;
     let view = View::Policies;
     let canvas = |studio: &Studio| {
-        studio.ui.policies.canvas_rect.map_or(
-            Rect::from_min_size(Pos2::ZERO, SCREEN),
-            |[x0, y0, x1, y1]| Rect::from_min_max(Pos2::new(x0, y0), Pos2::new(x1, y1)),
-        )
+        crate::modes::policies::state(studio)
+            .and_then(|s| s.canvas_rect)
+            .map_or(
+                Rect::from_min_size(Pos2::ZERO, SCREEN),
+                |[x0, y0, x1, y1]| Rect::from_min_max(Pos2::new(x0, y0), Pos2::new(x1, y1)),
+            )
     };
     let inside = |rect: Rect, rng: &mut dyn rand::RngCore| {
         Pos2::new(
@@ -290,7 +292,7 @@ fn policy_action(ctx: &egui::Context, studio: &mut Studio, rng: &mut impl Rng) -
         }
         2 => {
             // The user labels the learner's states (button held).
-            if studio.ui.policies.rollout.is_none() {
+            if crate::modes::policies::state(studio).is_some_and(|s| s.rollout.is_none()) {
                 let _ = action(studio, "clone");
             }
             let _ = action(studio, "label");
@@ -367,7 +369,7 @@ fn character_action(studio: &mut Studio, rng: &mut impl Rng) -> String {
             // and shifted (or nothing).
             if let Some(demo) = studio.content().demos.first() {
                 let (scale, shift) = (rng.random_range(0.1..3.0), rng.random_range(-1.0..1.0));
-                studio.ui.query = demo
+                let query = demo
                     .strokes()
                     .iter()
                     .filter_map(|s| {
@@ -375,6 +377,9 @@ fn character_action(studio: &mut Studio, rng: &mut impl Rng) -> String {
                         lfd_core::trajectory::Stroke::new(2, s.times().to_vec(), positions).ok()
                     })
                     .collect();
+                if let Some(state) = crate::modes::characters::state_mut(studio) {
+                    state.query = query;
+                }
             }
             "recognise".into()
         }
@@ -395,7 +400,7 @@ fn character_action(studio: &mut Studio, rng: &mut impl Rng) -> String {
 fn ds_action(ctx: &egui::Context, studio: &mut Studio, rng: &mut impl Rng) -> String {
     let view = View::Ds;
     frame(ctx, studio, view, Vec::new());
-    let status = crate::views::ds::status(studio);
+    let status = crate::modes::ds::status(studio);
     let at = |p: Option<[f32; 2]>| p.map(|[x, y]| Pos2::new(x, y));
     let name = match rng.random_range(0..3) {
         0 => {

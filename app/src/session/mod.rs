@@ -89,6 +89,51 @@ impl View {
     }
 }
 
+/// The studio's modes (saved by their lowercase name in the
+/// preferences); each is a folder of `crate::modes`, its views listed in
+/// its entry there.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// Demos of one motion and the movement models learned from them.
+    Trajectories,
+    /// A taught character's strokes, recombined into others.
+    Characters,
+    /// Stable dynamical systems learned from the demos.
+    Ds,
+    /// Policies: cloning, distribution shift, DAgger, CBA.
+    Policies,
+    /// The simulated arm writing the selected model.
+    Arm,
+}
+
+impl Mode {
+    /// Every mode, in the order of the switcher.
+    pub const ALL: [Mode; 5] = [
+        Mode::Trajectories,
+        Mode::Characters,
+        Mode::Ds,
+        Mode::Policies,
+        Mode::Arm,
+    ];
+
+    /// The saved (lowercase) name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Trajectories => "trajectories",
+            Self::Characters => "characters",
+            Self::Ds => "ds",
+            Self::Policies => "policies",
+            Self::Arm => "arm",
+        }
+    }
+
+    /// Its place in [`Mode::ALL`].
+    pub fn index(self) -> usize {
+        Self::ALL.iter().position(|m| *m == self).unwrap_or(0)
+    }
+}
+
 /// What undo and redo restore: the demonstrations and every setting that
 /// changes a result.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -179,50 +224,6 @@ pub struct Session {
     pub view: ViewState,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub policy: Option<SavedPolicy>,
-}
-
-/// The Policies mode's fitted policy, saved with the session so opening it
-/// does not refit (an MLP ensemble takes ~0.2 s natively, more in the
-/// page). It is used when it was fitted with the session's learner on as
-/// many teacher and labelled pairs as the session holds (pairs are only
-/// appended or cleared); otherwise the studio refits — the learners are
-/// seeded, so to the same policy.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SavedPolicy {
-    pub learner: lfd_core::policy::Learner,
-    pub teacher_pairs: usize,
-    pub aggregated_pairs: usize,
-    pub driver: lfd_core::policy::Driver,
-}
-
-impl SavedPolicy {
-    /// The saved policy reads the observation and says whether it classifies.
-    pub(crate) fn check(&self) -> Result<(), AppError> {
-        let bad = |m: String| AppError::Session(m);
-        let dim = self.driver.policy.input_dim();
-        if dim != lfd_core::policy::OBSERVATION_DIM {
-            return Err(bad(format!(
-                "policy: reads {dim} numbers, the observation has {}",
-                lfd_core::policy::OBSERVATION_DIM
-            )));
-        }
-        if self.driver.discrete != self.learner.is_classifier() {
-            return Err(bad(
-                "policy: `discrete` must say whether its learner is a classifier".into(),
-            ));
-        }
-        Ok(())
-    }
-}
-
-impl SavedPolicy {
-    /// Whether it was fitted on what `policies` holds.
-    pub fn fits(&self, policies: &PolicySettings) -> bool {
-        self.learner == policies.learner
-            && self.teacher_pairs == policies.teacher.len()
-            && self.aggregated_pairs == policies.aggregated.len()
-    }
 }
 
 /// A version 2 file as read: every top-level field by name.
@@ -370,6 +371,12 @@ mod settings;
 mod v1;
 
 pub use settings::*;
+// Each mode's section, typed and checked in the mode's folder (below the
+// session: those files name nothing of their mode above).
+pub use crate::modes::arm::content::ArmSettings;
+pub use crate::modes::characters::content::CharacterSettings;
+pub use crate::modes::policies::content::{PolicySettings, SavedPolicy};
+pub use crate::modes::trajectories::content::FitParams;
 
 /// The demonstrations' dimensions, coordinates, durations and count.
 fn check_demos(demos: &[Shared<Demonstration>]) -> Result<(), AppError> {

@@ -6,7 +6,7 @@
 use egui::{Color32, Event, PointerButton, Sense, Vec2};
 use lfd_core::trajectory::Stroke;
 
-use super::{View, ViewPanel};
+use super::{EmptyState, View, ViewPanel};
 use crate::derived::{ModelNeed, Needs};
 use crate::fit::FitKind;
 use crate::models::HandleId;
@@ -39,8 +39,8 @@ impl ViewPanel for CanvasView {
         (self.0 == View::Keyframes).then_some(egui::Key::K)
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
-        super::no_demos(studio).then_some(super::EmptyState::over(
+    fn empty_state(&self, studio: &Studio) -> Option<EmptyState> {
+        super::no_demos(studio).then_some(EmptyState::over(
             "Draw a stroke on the canvas, then the same motion a few more times: each stroke \
              is a demonstration.",
         ))
@@ -62,12 +62,32 @@ impl ViewPanel for CanvasView {
         }
     }
 
-    fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
-        canvas(ui, studio, self.0);
+    fn show(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
+        if let Some(stroke) = canvas(ui, studio, self.0, self.needs(), None) {
+            studio.add_stroke(stroke);
+        }
     }
 }
 
-pub(super) fn canvas(ui: &mut egui::Ui, studio: &mut Studio, view: View) {
+/// A mode's own layer over the drawing plane (the characters' layouts and
+/// written characters): what the camera frames beside the demos, and its
+/// painting over them.
+pub struct Overlay<'a> {
+    pub framed: &'a dyn Fn(&Studio) -> Vec<lfd_core::trajectory::Demonstration>,
+    pub paint: &'a dyn Fn(&egui::Ui, &egui::Painter, &Transform, &Studio),
+}
+
+/// The drawing plane of `view`: pan, zoom, handles, the pen with its
+/// preview refits (of what `needs` asks for), the painting, `overlay`
+/// over it. Returns the stroke finished on this frame: the view decides
+/// what it is (a demo, or the characters mode's query).
+pub fn canvas(
+    ui: &mut egui::Ui,
+    studio: &mut Studio,
+    view: View,
+    needs: crate::derived::Needs,
+    overlay: Option<&Overlay<'_>>,
+) -> Option<Stroke> {
     let size = ui.available_size().max(Vec2::splat(50.0));
     let (response, painter) = ui.allocate_painter(size, Sense::click_and_drag());
     let rect = response.rect;
@@ -81,8 +101,8 @@ pub(super) fn canvas(ui: &mut egui::Ui, studio: &mut Studio, view: View) {
         } else {
             Vec::new()
         };
-        if view == View::Characters {
-            shown.extend(super::characters::framed(studio));
+        if let Some(o) = overlay {
+            shown.extend((o.framed)(studio));
         }
         if !shown.is_empty() {
             studio.ui.view.camera = camera_to_fit(&shown, rect.size());
@@ -93,7 +113,7 @@ pub(super) fn canvas(ui: &mut egui::Ui, studio: &mut Studio, view: View) {
         rect,
         camera: studio.ui.view.camera,
     };
-    handle_pointer(ui, studio, &response, &before, view);
+    let finished = handle_pointer(ui, studio, &response, &before, view, needs);
     let transform = Transform {
         rect,
         camera: studio.ui.view.camera,
@@ -130,12 +150,13 @@ pub(super) fn canvas(ui: &mut egui::Ui, studio: &mut Studio, view: View) {
             gmm_override: shown_model,
         },
     );
-    if view == View::Characters {
-        super::characters::paint_overlay(ui, &painter, &transform, studio);
+    if let Some(o) = overlay {
+        (o.paint)(ui, &painter, &transform, studio);
     }
     if studio.ui.show_hud {
         hud(&painter, rect, studio);
     }
+    finished
 }
 
 /// Per-stage timings of the last refit over the canvas.
@@ -242,7 +263,8 @@ fn handle_pointer(
     response: &egui::Response,
     transform: &Transform,
     view: View,
-) {
+    needs: crate::derived::Needs,
+) -> Option<Stroke> {
     // Zoom about the pointer.
     if response.hovered() {
         let (scroll, zoom_delta, hover) = ui.input(|i| {
@@ -277,9 +299,9 @@ fn handle_pointer(
     if matches!(view, View::Model | View::Keyframes)
         && model_handles(ui, studio, response, transform, view)
     {
-        return;
+        return None;
     }
-    draw(ui, studio, response, transform, super::panel(view).needs());
+    draw(ui, studio, response, transform, needs)
 }
 
 /// Drawing with the primary button (mouse, pen or touch), with a preview
@@ -290,7 +312,7 @@ fn draw(
     response: &egui::Response,
     transform: &Transform,
     needs: crate::derived::Needs,
-) {
+) -> Option<Stroke> {
     let now = ui.input(|i| i.time);
     if response.drag_started_by(PointerButton::Primary) {
         let origin = ui
@@ -349,8 +371,7 @@ fn draw(
         ui.ctx().request_repaint();
     }
     if response.drag_stopped_by(PointerButton::Primary) {
-        if let Some(stroke) = studio.ui.live.take() {
-            studio.add_stroke(stroke);
-        }
+        return studio.ui.live.take();
     }
+    None
 }

@@ -7,7 +7,7 @@
 #![allow(clippy::unwrap_used)] // helpers fail the test loudly, by design
 
 use lfd_studio::fuzz::modes::saves_and_opens_equal;
-use lfd_studio::views::policies;
+use lfd_studio::modes::policies;
 use lfd_studio::{Session, Studio};
 
 /// The first hang, as filed: a CBA lap with a linear SVM on two teacher
@@ -72,7 +72,7 @@ fn the_endless_road_is_refused_on_opening_and_its_pairs_clone_within_a_lap() {
     let mut studio = Studio::new(Session::from_json(&sample_track).unwrap());
     policies::action(&mut studio, "clone").unwrap();
     let fit_error = notice(&studio);
-    match &studio.ui.policies.rollout {
+    match &policies::state(&studio).unwrap().rollout {
         Some((drive, _)) => {
             assert!(drive.poses.len() <= studio.content().policies.task().lap_steps());
         }

@@ -168,7 +168,13 @@ fn a_hand_drawn_character_is_recognised() {
     );
     // The drawn 十 is a query, not a demonstration of 木.
     assert_eq!(h.state().content().demos.len(), demos);
-    assert_eq!(h.state().ui.query.len(), 2);
+    assert_eq!(
+        lfd_studio::modes::characters::state(h.state())
+            .unwrap()
+            .query
+            .len(),
+        2
+    );
     assert_eq!(s["characters"]["library"].as_array().unwrap().len(), 4);
 }
 
@@ -277,7 +283,9 @@ fn the_trajectory_demos_stay_out_of_the_characters_view() {
         h.run_steps(2);
         command(&mut h, "write 不 本");
         // Written out whole (no animation: both pictures at the same time).
-        h.state_mut().ui.writing_started = None;
+        lfd_studio::modes::characters::state_mut(h.state_mut())
+            .unwrap()
+            .writing_started = None;
         h.run_steps(3);
         let rect = h.state().ui.last_transform.unwrap().rect;
         let image = h.render().unwrap();

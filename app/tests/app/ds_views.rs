@@ -11,7 +11,7 @@
 use egui::{Pos2, Vec2};
 use egui_kittest::Harness;
 use lfd_studio::models::{KeyframeSettings, LpvDsSettings, ModelId};
-use lfd_studio::views::{DsMethod, DsStatus, RolloutSpeed, ROLLOUT_SPEEDS};
+use lfd_studio::modes::ds::{self, DsMethod, DsStatus, RolloutSpeed, ROLLOUT_SPEEDS};
 use lfd_studio::{Session, Studio, View};
 
 fn harness(view: View) -> Harness<'static, Studio> {
@@ -30,7 +30,8 @@ fn screen(p: [f32; 2]) -> Pos2 {
 /// fastest playback speed a user can pick (the same RK4 steps, 16 a frame
 /// instead of 4, fewer frames to paint in a debug build).
 fn run_rollout(h: &mut Harness<'static, Studio>, frames: usize) -> DsStatus {
-    h.state_mut().ui.ds.speed = RolloutSpeed(ROLLOUT_SPEEDS[ROLLOUT_SPEEDS.len() - 1]);
+    ds::state_mut(h.state_mut()).unwrap().speed =
+        RolloutSpeed(ROLLOUT_SPEEDS[ROLLOUT_SPEEDS.len() - 1]);
     for _ in 0..frames {
         h.step();
         if ds(h).rollout.as_ref().is_some_and(|r| r.done) {
@@ -136,7 +137,7 @@ fn dragging_the_attractor_moves_the_field_in_one_undo_step() {
 #[test]
 fn seds_can_be_shown_instead_and_converges_too() {
     let mut h = harness(View::Ds);
-    h.state_mut().ui.ds.method = DsMethod::Seds;
+    ds::state_mut(h.state_mut()).unwrap().method = DsMethod::Seds;
     h.run_steps(3);
     let status = ds(&h);
     assert!(status.error.is_none(), "{status:?}");

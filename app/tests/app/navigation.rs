@@ -5,8 +5,24 @@
 
 use egui::Vec2;
 use egui_kittest::kittest::Queryable as _;
-use lfd_studio::modes::{Mode, Preferences, MODES};
-use lfd_studio::views::{panel, VIEWS};
+use lfd_studio::modes::{Mode, ModeEntry, MODES};
+use lfd_studio::navigation::Preferences;
+
+/// Every mode's registry entry, in the switcher's order.
+fn entries() -> Vec<&'static ModeEntry> {
+    MODES.iter().map(|m| m.entry).collect()
+}
+
+/// Every view the modes hold, with its key, in the switcher's order.
+fn views() -> Vec<(View, Option<egui::Key>)> {
+    let studio = lfd_studio::Studio::new(Session::default());
+    studio
+        .modes
+        .all_views()
+        .iter()
+        .map(|v| (v.view(), v.key()))
+        .collect()
+}
 use lfd_studio::{Session, View};
 
 use crate::support::{harness, status};
@@ -31,28 +47,39 @@ fn every_model_id_is_one_registry_entry() {
 
 #[test]
 fn every_view_belongs_to_exactly_one_mode() {
-    for v in VIEWS {
-        let owners = MODES.iter().filter(|m| m.views.contains(&v.view())).count();
-        assert_eq!(owners, 1, "{:?} is in {owners} modes", v.view());
+    // Every `View` the file format knows is held by exactly one mode, as
+    // a view of that mode's own (its panel says it is that view).
+    use clap::ValueEnum as _;
+    let held = views();
+    for v in View::value_variants() {
+        let owners = entries().iter().filter(|m| m.views.contains(v)).count();
+        assert_eq!(owners, 1, "{v:?} is in {owners} modes");
+        assert_eq!(
+            held.iter().filter(|(h, _)| h == v).count(),
+            1,
+            "{v:?} has no panel"
+        );
     }
-    let listed: usize = MODES.iter().map(|m| m.views.len()).sum();
-    assert_eq!(
-        listed,
-        VIEWS.len(),
-        "a mode lists a view the registry lacks"
-    );
-    for (m, mode) in MODES.iter().zip(Mode::ALL) {
+    let listed: usize = entries().iter().map(|m| m.views.len()).sum();
+    assert_eq!(listed, held.len(), "a mode lists a view it does not hold");
+    // A mode holds the views its entry lists, in that order.
+    let listed: Vec<View> = entries()
+        .iter()
+        .flat_map(|m| m.views.iter().copied())
+        .collect();
+    assert_eq!(listed, held.iter().map(|(v, _)| *v).collect::<Vec<_>>());
+    for (m, mode) in entries().into_iter().zip(Mode::ALL) {
         assert_eq!(m.mode, mode, "the registry's order is the switcher's");
         assert!(!m.views.is_empty() && !m.intro.is_empty(), "{}", m.label);
     }
     // Each mode's content keys are keys of the session file (a session
     // with every section written, the fitted policy among them).
     let mut studio = lfd_studio::Studio::new(Session::sample());
-    let _ = lfd_studio::views::policies::action(&mut studio, "expert-lap");
-    let _ = lfd_studio::views::policies::action(&mut studio, "clone");
+    lfd_studio::modes::policies::action(&mut studio, "expert-lap").unwrap();
+    lfd_studio::modes::policies::action(&mut studio, "clone").unwrap();
     studio.run_command_line("write 不");
     let saved: serde_json::Value = serde_json::from_str(&studio.session().to_json()).unwrap();
-    for m in &MODES {
+    for m in entries() {
         for key in m.content {
             assert!(
                 saved.get(key).is_some(),
@@ -100,7 +127,7 @@ fn the_toolbar_fits_one_row_wide_and_two_narrow_in_every_mode() {
 #[test]
 fn each_mode_is_reachable_by_click_and_by_key() {
     let mut h = harness(Session::sample(), WIDE, 2);
-    for entry in &MODES {
+    for entry in entries() {
         h.get_by_label(entry.label).click();
         h.run_steps(2);
         assert_eq!(
@@ -121,19 +148,21 @@ fn each_mode_is_reachable_by_click_and_by_key() {
         }
     }
     // Keys stay as they were: each view's key shows it, and so its mode.
-    for v in VIEWS {
-        let Some(key) = v.key() else { continue };
+    for (v, key) in views() {
+        let Some(key) = key else { continue };
         h.state_mut().show_view(View::Gmr);
         h.run_steps(1);
         h.key_press(key);
         h.run_steps(2);
-        assert_eq!(h.state().ui.view.view, v.view(), "key {}", key.name());
-        assert_eq!(status(&h)["mode"], Mode::of(v.view()).name());
+        assert_eq!(h.state().ui.view.view, v, "key {}", key.name());
+        assert_eq!(status(&h)["mode"], lfd_studio::modes::mode_of(v).name());
     }
     // Every mode has a key through one of its views.
-    for entry in &MODES {
+    for entry in entries() {
         assert!(
-            entry.views.iter().any(|v| panel(*v).key().is_some()),
+            views()
+                .iter()
+                .any(|(v, key)| entry.views.contains(v) && key.is_some()),
             "{} has no key",
             entry.label
         );
@@ -177,7 +206,7 @@ fn a_mode_returns_to_the_view_it_showed_last() {
 #[test]
 fn first_start_lines_are_dismissed_per_mode_and_remembered() {
     let mut h = harness(Session::sample(), WIDE, 2);
-    for entry in &MODES {
+    for entry in entries() {
         h.state_mut().show_mode(entry.mode);
         h.run_steps(2);
         assert_eq!(status(&h)["intro"], entry.intro, "{}", entry.label);
@@ -188,12 +217,14 @@ fn first_start_lines_are_dismissed_per_mode_and_remembered() {
     h.get_by_label("Got it").click();
     h.run_steps(2);
     assert!(status(&h)["intro"].is_null());
-    assert!(h.query_by_label(Mode::Policies.entry().intro).is_none());
+    assert!(h
+        .query_by_label(lfd_studio::modes::entry(Mode::Policies).intro)
+        .is_none());
     h.state_mut().show_mode(Mode::Ds);
     h.run_steps(2);
     assert_eq!(
         status(&h)["intro"],
-        Mode::Ds.entry().intro,
+        lfd_studio::modes::entry(Mode::Ds).intro,
         "only one dismissed"
     );
 
@@ -221,24 +252,24 @@ fn first_start_lines_are_dismissed_per_mode_and_remembered() {
 #[test]
 fn every_view_says_what_to_do_when_it_is_empty() {
     let mut h = harness(Session::default(), WIDE, 2);
-    for v in VIEWS {
-        h.state_mut().show_view(v.view());
+    for (v, _) in views() {
+        h.state_mut().show_view(v);
         h.run_steps(2);
         let s = status(&h);
         let hint = s["empty_state"].as_str();
-        let hint = hint.unwrap_or_else(|| panic!("{:?} says nothing when empty", v.view()));
+        let hint = hint.unwrap_or_else(|| panic!("{:?} says nothing when empty", v));
         h.get_by_label(hint);
     }
     let mut h = harness(Session::sample(), WIDE, 2);
-    for v in VIEWS {
-        h.state_mut().show_view(v.view());
+    for (v, _) in views() {
+        h.state_mut().show_view(v);
         h.run_steps(2);
-        let expected = matches!(v.view(), View::Characters | View::Policies);
+        let expected = matches!(v, View::Characters | View::Policies);
         assert_eq!(
             !status(&h)["empty_state"].is_null(),
             expected,
             "{:?} on the sample (no character written, no lap driven)",
-            v.view()
+            v
         );
     }
 }

@@ -7,8 +7,8 @@
 
 use egui::{Pos2, Vec2};
 use egui_kittest::Harness;
-use lfd_studio::views::policies::{self, road_to_screen};
-use lfd_studio::views::PolicyTool;
+use lfd_studio::modes::policies::PolicyTool;
+use lfd_studio::modes::policies::{self, road_to_screen};
 use lfd_studio::{Session, Studio, View};
 
 fn harness() -> Harness<'static, Studio> {
@@ -24,7 +24,7 @@ fn harness() -> Harness<'static, Studio> {
 fn the_lesson_shows_bc_drifting_and_dagger_and_cba_staying_on_the_road() {
     let mut h = harness();
     for step in 0..5 {
-        h.state_mut().ui.policies.lesson = step;
+        policies::state_mut(h.state_mut()).unwrap().lesson = step;
         policies::apply_lesson_step(h.state_mut(), step);
         h.run_steps(2);
     }
@@ -116,10 +116,8 @@ fn a_person_drives_with_the_pointer_and_labels_two_dagger_iterations() {
     // the road at arc length 0): hover 30 m ahead of it, frame by frame.
     let task = h.state().content().policies.task();
     for _ in 0..120 {
-        let pose = h
-            .state()
-            .ui
-            .policies
+        let pose = policies::state(h.state())
+            .unwrap()
             .driving
             .as_ref()
             .unwrap()
@@ -139,10 +137,8 @@ fn a_person_drives_with_the_pointer_and_labels_two_dagger_iterations() {
     policies::roll_out(h.state_mut(), "BC");
     for iteration in 0..2 {
         policies::start_labelling(h.state_mut());
-        let total = h
-            .state()
-            .ui
-            .policies
+        let total = policies::state(h.state())
+            .unwrap()
             .labelling
             .as_ref()
             .unwrap()
@@ -150,11 +146,16 @@ fn a_person_drives_with_the_pointer_and_labels_two_dagger_iterations() {
             .len();
         assert!(total > 0);
         // Hold the button down, pointing ahead of each shown state.
-        let first = h.state().ui.policies.labelling.as_ref().unwrap().poses[0];
+        let first = policies::state(h.state())
+            .unwrap()
+            .labelling
+            .as_ref()
+            .unwrap()
+            .poses[0];
         let at = road_to_screen(h.state(), [first.x, first.y]).unwrap() + Vec2::new(5.0, 0.0);
         h.drag_at(at);
         for _ in 0..total + 2 {
-            let labelling = h.state().ui.policies.labelling.clone();
+            let labelling = policies::state(h.state()).unwrap().labelling.clone();
             if let Some(l) = labelling {
                 let pose = l.poses[l.labels.len().min(l.poses.len() - 1)];
                 let s = task.road.project([pose.x, pose.y]).s;
@@ -189,7 +190,7 @@ fn a_person_drives_with_the_pointer_and_labels_two_dagger_iterations() {
 #[test]
 fn a_drawn_road_replaces_the_track_and_a_bad_one_changes_nothing() {
     let mut h = harness();
-    h.state_mut().ui.policies.tool = PolicyTool::DrawRoad;
+    policies::state_mut(h.state_mut()).unwrap().tool = PolicyTool::DrawRoad;
     h.run_steps(1);
     let before = h.state().content().policies.clone();
     // A loop of points on screen (a closed road).
@@ -218,10 +219,10 @@ fn a_drawn_road_replaces_the_track_and_a_bad_one_changes_nothing() {
     assert!(road.closed);
     assert_ne!(Some(road), before.road);
     // A scribble that crosses itself is refused with the reason.
-    h.state_mut().ui.policies.tool = PolicyTool::DrawRoad;
+    policies::state_mut(h.state_mut()).unwrap().tool = PolicyTool::DrawRoad;
     let current = h.state().content().policies.clone();
     // A bow tie inside the road canvas.
-    let [x0, y0, x1, y1] = h.state().ui.policies.canvas_rect.unwrap();
+    let [x0, y0, x1, y1] = policies::state(h.state()).unwrap().canvas_rect.unwrap();
     let at = |u: f32, v: f32| Pos2::new(x0 + u * (x1 - x0), y0 + v * (y1 - y0));
     let scribble = [at(0.3, 0.3), at(0.7, 0.7), at(0.7, 0.3), at(0.3, 0.7)];
     h.drag_at(scribble[0]);
@@ -267,14 +268,18 @@ fn a_person_teaches_a_cba_lap_where_the_learner_is_unsure() {
     h.run_steps(1);
     let task = h.state().content().policies.task();
     let ahead_of = |h: &Harness<'static, Studio>| {
-        let pose = h.state().ui.policies.cba.as_ref().and_then(|c| c.pose)?;
+        let pose = policies::state(h.state())
+            .unwrap()
+            .cba
+            .as_ref()
+            .and_then(|c| c.pose)?;
         let s = task.road.project([pose.x, pose.y]).s;
         road_to_screen(h.state(), task.road.point_at(s + 8.0))
     };
     let start = ahead_of(&h).unwrap();
     h.drag_at(start);
     let mut frames = 0;
-    while h.state().ui.policies.cba.is_some() && frames < 3000 {
+    while policies::state(h.state()).unwrap().cba.is_some() && frames < 3000 {
         if let Some(at) = ahead_of(&h) {
             h.hover_at(at);
         }

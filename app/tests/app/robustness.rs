@@ -302,7 +302,8 @@ fn a_fit_beyond_the_work_bound_says_what_to_lower() {
 /// own key, not in the session), once per change, and reads back.
 #[test]
 fn preferences_are_stored_beside_the_autosave_when_they_change() {
-    use lfd_studio::modes::{Mode, Preferences};
+    use lfd_studio::navigation::Preferences;
+    use lfd_studio::session::Mode;
     let (mut app, recorder) = app();
     app.store_preferences_with(|_| panic!("the platform stores it"));
     assert!(recorder.borrow().stored.is_empty(), "nothing changed");

@@ -16,7 +16,7 @@ use lfd_studio::{AppError, Session, Studio, StudioApp};
 
 fn taught_session() -> Session {
     let mut studio = Studio::new(Session::sample());
-    lfd_studio::views::policies::expert_lap(&mut studio);
+    lfd_studio::modes::policies::expert_lap(&mut studio);
     studio.session()
 }
 

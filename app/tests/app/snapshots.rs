@@ -5,7 +5,6 @@
 
 use lfd_studio::models::{DmpSettings, ModelId, ProMpSettings, ViaPointSetting, MODELS};
 use lfd_studio::render::{headless_studio, render_view, view_harness};
-use lfd_studio::views::VIEWS;
 use lfd_studio::{Session, View};
 
 /// The sample with the handles of every model moved (a DMP goal, two ProMP
@@ -55,8 +54,7 @@ fn view_snapshot(session: Session, view: View, name: &str) -> egui_kittest::Snap
 #[test]
 fn every_view_and_model() {
     let mut results = egui_kittest::SnapshotResults::new();
-    for view in VIEWS {
-        let view = view.view();
+    for view in lfd_studio::modes::all_views() {
         if view == View::Model {
             continue; // once per model below
         }
@@ -119,7 +117,9 @@ fn count_near(image: &image::RgbaImage, color: [u8; 3], tolerance: i32) -> usize
 fn arm_render_shows_the_arm_and_the_ink_growing_with_time() {
     let render_at = |time: f64| {
         let mut studio = headless_studio(Session::sample());
-        studio.ui.arm_playback.time = time;
+        lfd_studio::modes::arm::playback_mut(&mut studio)
+            .unwrap()
+            .time = time;
         let mut harness = view_harness(studio, View::Arm, [640.0, 480.0]);
         harness.run_steps(4);
         harness.render().unwrap()

@@ -2,13 +2,12 @@
 
 use lfd_core::policy::{BetaSchedule, Learner, PolicyData};
 
+pub use super::state::PolicyTool;
 use crate::state::Studio;
-pub use crate::view_state::PolicyTool;
 
 use super::*;
 
-pub(super) fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
-    let state = &mut studio.ui.policies;
+pub(super) fn controls(ui: &mut egui::Ui, state: &mut PolicyViewState, studio: &mut Studio) {
     ui.horizontal(|ui| {
         ui.selectable_value(&mut state.tool, PolicyTool::Steer, "Drive");
         ui.selectable_value(&mut state.tool, PolicyTool::DrawRoad, "Draw road");
@@ -43,7 +42,7 @@ pub(super) fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
             .edit_gesture("cba threshold", |c| c.policies.cba_threshold = threshold);
     }
     ui.separator();
-    let driving = studio.ui.policies.driving.is_some();
+    let driving = state.driving.is_some();
     if ui
         .button(if driving {
             "Stop driving"
@@ -53,22 +52,22 @@ pub(super) fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
         .clicked()
     {
         if driving {
-            stop_driving(studio);
+            super::operations::stop_driving(state, studio);
         } else {
-            start_driving(studio);
+            super::operations::start_driving(state, studio);
         }
     }
     if ui.button("The expert drives a lap").clicked() {
         expert_lap(studio);
     }
     if ui.button("Clone and roll out").clicked() {
-        roll_out(studio, "BC");
+        super::operations::roll_out(state, studio, "BC");
     }
-    dagger_schedule(ui, studio);
+    dagger_schedule(ui, state, studio);
     if ui.button("DAgger iteration (expert labels)").clicked() {
-        dagger_step(studio);
+        super::operations::dagger_step(state, studio);
     }
-    let labelling = studio.ui.policies.labelling.is_some();
+    let labelling = state.labelling.is_some();
     if ui
         .button(if labelling {
             "Done labelling"
@@ -78,13 +77,13 @@ pub(super) fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
         .clicked()
     {
         if labelling {
-            finish_labelling(studio);
+            super::operations::finish_labelling(state, studio);
         } else {
-            start_labelling(studio);
+            super::operations::start_labelling(state, studio);
         }
     }
     if ui.button("CBA lap (expert corrects)").clicked() {
-        cba_lap(studio);
+        cba_lap(state, studio);
     }
     if ui
         .button("CBA lap (you correct)")
@@ -93,7 +92,7 @@ pub(super) fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
         )
         .clicked()
     {
-        start_cba_with_user(studio);
+        super::operations::start_cba_with_user(state, studio);
     }
     ui.separator();
     if ui
@@ -101,21 +100,21 @@ pub(super) fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
         .on_hover_text("one learner per third of the road, gated by their confidences")
         .clicked()
     {
-        mixture_lap(studio);
+        mixture_lap(state, studio);
     }
     if ui
         .button("Product of experts drives")
         .on_hover_text("GMR × GPR: the closed-form product of their Gaussians")
         .clicked()
     {
-        product_lap(studio);
+        product_lap(state, studio);
     }
     if ui
         .button("Learn a forward model")
         .on_hover_text("x' = f(x, u) by LWR from the teacher's drive: its error by horizon")
         .clicked()
     {
-        forward_model(studio);
+        forward_model(state, studio);
     }
     if ui.button("Clear the pairs").clicked() {
         studio.doc.edit(|c| {
@@ -124,9 +123,9 @@ pub(super) fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
             c.policies.aggregated = PolicyData::default();
             c.policies.aggregated_poses.clear();
         });
-        studio.ui.policies.compared.clear();
-        studio.ui.policies.rollout = None;
-        studio.ui.policies.forward = None;
+        state.compared.clear();
+        state.rollout = None;
+        state.forward = None;
     }
     let p = &studio.doc.content().policies;
     ui.label(format!(
@@ -135,11 +134,11 @@ pub(super) fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
         p.aggregated.len()
     ));
     ui.separator();
-    lesson(ui, studio);
+    super::lesson::lesson(ui, state, studio);
 }
 
 /// DAgger's β schedule (undoable) and where the iterations stand.
-pub(super) fn dagger_schedule(ui: &mut egui::Ui, studio: &mut Studio) {
+pub(super) fn dagger_schedule(ui: &mut egui::Ui, state: &mut PolicyViewState, studio: &mut Studio) {
     let beta = studio.doc.content().policies.beta;
     let mut decay = match beta {
         BetaSchedule::Decay { p } => Some(p),
@@ -164,7 +163,7 @@ pub(super) fn dagger_schedule(ui: &mut egui::Ui, studio: &mut Studio) {
             .doc
             .edit_gesture("dagger beta", |c| c.policies.beta = chosen);
     }
-    let done = super::operations::dagger_iterations(&studio.ui.policies);
+    let done = super::operations::dagger_iterations(state);
     ui.label(format!(
         "DAgger: {done} iterations run; the next mixes the expert in with β = {:.2}",
         chosen.beta(done + 2)

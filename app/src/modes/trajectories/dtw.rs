@@ -4,12 +4,25 @@
 
 use egui::{Color32, ColorImage, Pos2, Rect, Shape, Stroke as Pen, TextureOptions, Vec2};
 
-use super::{View, ViewPanel};
 use crate::derived::DtwPair;
 use crate::paint::{demo_color, Transform, BACKGROUND};
 use crate::state::Studio;
+use crate::views::{View, ViewPanel};
 
-pub struct DtwView;
+/// The view and its fill animation: rows of the matrix shown, playing.
+pub struct DtwView {
+    revealed: usize,
+    playing: bool,
+}
+
+impl Default for DtwView {
+    fn default() -> Self {
+        Self {
+            revealed: usize::MAX,
+            playing: false,
+        }
+    }
+}
 
 impl ViewPanel for DtwView {
     fn view(&self) -> View {
@@ -20,13 +33,13 @@ impl ViewPanel for DtwView {
         "DTW"
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
-        (studio.doc.content().demos.len() < 2).then_some(super::EmptyState::above(
+    fn empty_state(&self, studio: &Studio) -> Option<crate::views::EmptyState> {
+        (studio.doc.content().demos.len() < 2).then_some(crate::views::EmptyState::above(
             "Draw two demonstrations (in the Demos or GMR view) to compare them with DTW.",
         ))
     }
 
-    fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+    fn show(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
         let n = studio.doc.content().demos.len();
         if n < 2 {
             return;
@@ -45,15 +58,15 @@ impl ViewPanel for DtwView {
         });
         studio.ui.view.dtw_pair = (a, b);
         let resample = studio.doc.content().params.resample;
-        if studio.ui.dtw_playing {
+        if self.playing {
             // Reveal the accumulated-cost matrix a few rows per frame.
-            studio.ui.dtw_revealed = studio.ui.dtw_revealed.saturating_add(2);
-            if studio.ui.dtw_revealed >= resample {
-                studio.ui.dtw_playing = false;
+            self.revealed = self.revealed.saturating_add(2);
+            if self.revealed >= resample {
+                self.playing = false;
             }
             ui.ctx().request_repaint();
         }
-        let revealed = studio.ui.dtw_revealed;
+        let revealed = self.revealed;
         match studio.derived.dtw(&studio.doc, (a, b)) {
             Some(pair) => dtw_view(ui, pair, revealed),
             None => {
@@ -62,24 +75,23 @@ impl ViewPanel for DtwView {
         }
     }
 
-    fn controls(&self, ui: &mut egui::Ui, studio: &mut Studio) {
-        let state = &mut studio.ui;
+    fn controls(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
+        let state = self;
         ui.horizontal(|ui| {
-            let label = if state.dtw_playing {
+            let label = if state.playing {
                 "Pause fill"
             } else {
                 "Fill DTW matrix"
             };
             if ui.button(label).clicked() {
-                if !state.dtw_playing && state.dtw_revealed >= studio.doc.content().params.resample
-                {
-                    state.dtw_revealed = 0;
+                if !state.playing && state.revealed >= studio.doc.content().params.resample {
+                    state.revealed = 0;
                 }
-                state.dtw_playing = !state.dtw_playing;
+                state.playing = !state.playing;
             }
             if ui.button("Show all").clicked() {
-                state.dtw_playing = false;
-                state.dtw_revealed = usize::MAX;
+                state.playing = false;
+                state.revealed = usize::MAX;
             }
         });
     }

@@ -1,7 +1,7 @@
 //! The guided lesson, a step per click.
 
+pub use super::state::PolicyTool;
 use crate::state::Studio;
-pub use crate::view_state::PolicyTool;
 
 use super::*;
 
@@ -16,55 +16,55 @@ pub(super) const LESSON: [(&str, &str); 7] = [
     ("Your turn", "Draw your own road (Draw road), drive it with the pointer, clone, and label the learner's states yourself."),
 ];
 
-pub(super) fn lesson(ui: &mut egui::Ui, studio: &mut Studio) {
+pub(super) fn lesson(ui: &mut egui::Ui, state: &mut PolicyViewState, studio: &mut Studio) {
     ui.heading("Lesson");
-    let step = studio.ui.policies.lesson.min(LESSON.len() - 1);
+    let step = state.lesson.min(LESSON.len() - 1);
     let (title, text) = LESSON[step];
     ui.label(egui::RichText::new(format!("{}. {title}", step + 1)).strong());
     ui.label(text);
     ui.horizontal(|ui| {
         if ui.button("Restart").clicked() {
-            studio.ui.policies.lesson = 0;
-            apply_lesson_step(studio, 0);
+            state.lesson = 0;
+            apply_lesson_step(state, studio, 0);
         }
         if step + 1 < LESSON.len() && ui.button("Next step").clicked() {
-            studio.ui.policies.lesson = step + 1;
-            apply_lesson_step(studio, step + 1);
+            state.lesson = step + 1;
+            apply_lesson_step(state, studio, step + 1);
         }
     });
 }
 
 /// Sets the studio up for a lesson step.
-pub fn apply_lesson_step(studio: &mut Studio, step: usize) {
+pub(super) fn apply_lesson_step(state: &mut PolicyViewState, studio: &mut Studio, step: usize) {
     match step {
         0 => {
             studio.doc.edit(|c| {
                 c.policies = crate::session::PolicySettings::default().into();
             });
-            studio.ui.policies.compared.clear();
-            studio.ui.policies.rollout = None;
+            state.compared.clear();
+            state.rollout = None;
             expert_lap(studio);
         }
         1 | 2 => {
-            if studio.ui.policies.rollout.is_none() {
-                roll_out(studio, "BC");
+            if state.rollout.is_none() {
+                super::operations::roll_out(state, studio, "BC");
             }
         }
         3 => {
             for _ in 0..3 {
-                dagger_step(studio);
+                super::operations::dagger_step(state, studio);
             }
         }
         4 => {
             for _ in 0..2 {
-                cba_lap(studio);
+                cba_lap(state, studio);
             }
         }
         5 => {
-            mixture_lap(studio);
-            product_lap(studio);
-            forward_model(studio);
+            mixture_lap(state, studio);
+            product_lap(state, studio);
+            forward_model(state, studio);
         }
-        _ => studio.ui.policies.tool = PolicyTool::DrawRoad,
+        _ => state.tool = PolicyTool::DrawRoad,
     }
 }

@@ -11,12 +11,13 @@ use lfd_core::arm::{
 };
 use nalgebra::Vector3;
 
-use super::{View, ViewPanel};
+use super::ArmPlayback;
 use crate::derived::{ModelNeed, Needs};
 use crate::platform::FileRequest;
 use crate::scene3d::{linear_color, paint_scene, Mesh, OrbitCamera, Scene};
 use crate::session::{ArmSettings, ViewState};
-use crate::state::{ArmPlayback, Studio};
+use crate::state::Studio;
+use crate::views::{View, ViewPanel};
 
 /// The stroke library is derived only when the arm writes characters (the
 /// derived state asks for it then): teaching it is tens of milliseconds in
@@ -56,12 +57,14 @@ fn job_bar(ui: &mut egui::Ui, derived: &mut crate::derived::Derived) {
 }
 
 /// What to do before the arm has anything to write.
-fn arm_empty_state(studio: &Studio) -> Option<super::EmptyState> {
+fn arm_empty_state(studio: &Studio) -> Option<crate::views::EmptyState> {
     let written = &studio.doc.content().characters.written;
-    (super::no_demos(studio) && written.is_empty()).then_some(super::EmptyState::above(
-        "Draw demonstrations in the Trajectories mode, or type `write 不` in the command bar: \
+    (crate::views::no_demos(studio) && written.is_empty()).then_some(
+        crate::views::EmptyState::above(
+            "Draw demonstrations in the Trajectories mode, or type `write 不` in the command bar: \
          the arm writes the selected model.",
-    ))
+        ),
+    )
 }
 
 /// Shows the run, or why there is none.
@@ -84,7 +87,10 @@ fn with_run(
 }
 
 /// The 3D arm writing the selected model, with playback (key A, Space plays).
-pub struct ArmView;
+#[derive(Default)]
+pub struct ArmView {
+    pub playback: ArmPlayback,
+}
 
 impl ViewPanel for ArmView {
     fn view(&self) -> View {
@@ -103,38 +109,33 @@ impl ViewPanel for ArmView {
         ARM_NEEDS
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
+    fn empty_state(&self, studio: &Studio) -> Option<crate::views::EmptyState> {
         arm_empty_state(studio)
     }
 
-    fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+    fn show(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
         job_bar(ui, &mut studio.derived);
         let Studio {
             doc,
             derived,
             ui: state,
+            ..
         } = studio;
         let gpu = state.gpu_scene.is_some();
         with_run(ui, derived, |ui, run| {
             let settings = &doc.content().arm;
-            arm_scene(
-                ui,
-                run,
-                settings,
-                &mut state.view,
-                &mut state.arm_playback,
-                gpu,
-            );
+            arm_scene(ui, run, settings, &mut state.view, &mut self.playback, gpu);
         });
     }
 
-    fn controls(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+    fn controls(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
         arm_controls(ui, studio);
         ui.label("Drag orbits · scroll zooms · double-click resets · Space plays");
     }
 }
 
 /// The seven joint angles of the writing (key J).
+#[derive(Default)]
 pub struct JointsView;
 
 impl ViewPanel for JointsView {
@@ -154,18 +155,18 @@ impl ViewPanel for JointsView {
         ARM_NEEDS
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
+    fn empty_state(&self, studio: &Studio) -> Option<crate::views::EmptyState> {
         arm_empty_state(studio)
     }
 
-    fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+    fn show(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
         job_bar(ui, &mut studio.derived);
         with_run(ui, &studio.derived, |ui, run| {
             joint_plots(ui, run, &studio.doc.content().arm);
         });
     }
 
-    fn controls(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+    fn controls(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
         arm_controls(ui, studio);
     }
 }

@@ -7,10 +7,10 @@ use lfd_core::policy::{
     MixtureOfExperts, Pose, Task, Who,
 };
 
+use super::state::{CbaSession, Compared, Driving, ForwardErrors, Labelling, PolicyTool};
 use crate::error::AppError;
 use crate::platform::Notice;
 use crate::state::Studio;
-use crate::view_state::{CbaSession, Compared, Driving, ForwardErrors, Labelling, PolicyTool};
 
 use super::*;
 
@@ -50,13 +50,13 @@ pub(super) fn room_for(studio: &mut Studio, adding: usize) -> bool {
 }
 
 /// Rolls the learner out alone for a lap and records the measures.
-pub fn roll_out(studio: &mut Studio, method: &'static str) {
+pub(super) fn roll_out(state: &mut PolicyViewState, studio: &mut Studio, method: &'static str) {
     let task = studio.doc.content().policies.task();
     let Some(driver) = fitted_or_notice(studio, "demonstrate first: the learner has no pairs")
     else {
         return;
     };
-    record_lap(studio, method, &|_, x| {
+    record_lap(state, studio, method, &|_, x| {
         let (u, p) = driver.act(&task, x);
         (u, p.confidence)
     });
@@ -84,7 +84,7 @@ pub fn expert_lap(studio: &mut Studio) {
 /// One DAgger iteration with the scripted expert labelling: the fitted
 /// learner π̂ᵢ (cached) and the expert drive the β-mixture, the expert
 /// labels the states, the learner is refitted once and driven alone.
-pub fn dagger_step(studio: &mut Studio) {
+pub(super) fn dagger_step(state: &mut PolicyViewState, studio: &mut Studio) {
     let policies = studio.doc.content().policies.clone();
     let task = policies.task();
     if !room_for(studio, task.lap_steps()) {
@@ -96,7 +96,7 @@ pub fn dagger_step(studio: &mut Studio) {
     ) else {
         return;
     };
-    let iteration = dagger_iterations(&studio.ui.policies);
+    let iteration = dagger_iterations(state);
     let mut data = policies.training_data();
     let before = data.len();
     let teacher = if policies.teacher.is_empty() {
@@ -133,19 +133,19 @@ pub fn dagger_step(studio: &mut Studio) {
                 .derived
                 .policy
                 .set(&studio.doc.content().policies, step.driver);
-            studio.ui.policies.compared.push(Compared {
+            state.compared.push(Compared {
                 method: "DAgger",
                 labels: data.len(),
                 metrics: step.validation,
             });
-            studio.ui.policies.rollout = Some((step.lap, step.validation));
+            state.rollout = Some((step.lap, step.validation));
         }
         Err(e) => studio.ui.notice = Some(Notice::error(format!("DAgger: {e}"))),
     }
 }
 
 /// One lap of confidence-based autonomy with the scripted expert teaching.
-pub fn cba_lap(studio: &mut Studio) {
+pub(super) fn cba_lap(state: &mut PolicyViewState, studio: &mut Studio) {
     let policies = studio.doc.content().policies.clone();
     let task = policies.task();
     if !room_for(studio, task.lap_steps()) {
@@ -188,7 +188,7 @@ pub fn cba_lap(studio: &mut Studio) {
             studio.ui.notice = Some(Notice::info(format!(
                 "CBA: the learner asked {requests} times this lap"
             )));
-            roll_out(studio, "CBA");
+            roll_out(state, studio, "CBA");
         }
         Err(e) => studio.ui.notice = Some(Notice::error(format!("CBA: {e}"))),
     }
@@ -203,7 +203,12 @@ type LapPolicy<'a> = dyn Fn(Option<Pose>, &[f64]) -> (f64, f64) + 'a;
 
 /// Records a lap of a policy `act(pose, x) → (turn rate, confidence)`
 /// driving alone, as `method` in the comparison.
-pub(super) fn record_lap(studio: &mut Studio, method: &'static str, act: &LapPolicy<'_>) {
+pub(super) fn record_lap(
+    state: &mut PolicyViewState,
+    studio: &mut Studio,
+    method: &'static str,
+    act: &LapPolicy<'_>,
+) {
     let policies = &studio.doc.content().policies;
     let task = policies.task();
     let labels = policies.training_data().len();
@@ -224,12 +229,12 @@ pub(super) fn record_lap(studio: &mut Studio, method: &'static str, act: &LapPol
         &teacher,
         Some(&teacher_poses),
     );
-    studio.ui.policies.compared.push(Compared {
+    state.compared.push(Compared {
         method,
         labels,
         metrics,
     });
-    studio.ui.policies.rollout = Some((drive, metrics));
+    state.rollout = Some((drive, metrics));
 }
 
 /// A mixture of experts drives a lap, twice: one learner per third of the
@@ -237,7 +242,7 @@ pub(super) fn record_lap(studio: &mut Studio, method: &'static str, act: &LapPol
 /// states visited there, `π(x) = Σ oᵢ(x)πᵢ(x) / Σ oᵢ(x)` — first gated by
 /// the experts' own confidences (row `MoE`), then by where the vehicle is
 /// (row `MoE (part)`: the gate knows what the observation does not say).
-pub fn mixture_lap(studio: &mut Studio) {
+pub(super) fn mixture_lap(state: &mut PolicyViewState, studio: &mut Studio) {
     let policies = studio.doc.content().policies.clone();
     let task = policies.task();
     // Every pair whose pose is known: the teacher's, and the labelled ones
@@ -256,8 +261,8 @@ pub fn mixture_lap(studio: &mut Studio) {
     }
     match MixtureOfExperts::fit(&task, &policies.learner, &data, &poses, MIXTURE_PARTS, 0) {
         Ok(moe) => {
-            record_lap(studio, "MoE", &|_, x| moe.act(&task, x));
-            record_lap(studio, "MoE (part)", &|pose, x| match pose {
+            record_lap(state, studio, "MoE", &|_, x| moe.act(&task, x));
+            record_lap(state, studio, "MoE (part)", &|pose, x| match pose {
                 Some(pose) => moe.act_by_part(&task, pose, x),
                 None => moe.act(&task, x),
             });
@@ -269,7 +274,7 @@ pub fn mixture_lap(studio: &mut Studio) {
 /// A product of two Gaussian experts drives a lap: GMR and GPR fitted on
 /// all pairs, combined in closed form (precision-weighted mean); the
 /// confidence is the product's σ against the sharper expert's.
-pub fn product_lap(studio: &mut Studio) {
+pub(super) fn product_lap(state: &mut PolicyViewState, studio: &mut Studio) {
     let policies = studio.doc.content().policies.clone();
     let task = policies.task();
     let data = policies.training_data();
@@ -279,7 +284,7 @@ pub fn product_lap(studio: &mut Studio) {
         .map(|l| Driver::new(&l, &data, &task, 0))
         .collect();
     match experts {
-        Ok(experts) => record_lap(studio, "PoE", &|_, x| {
+        Ok(experts) => record_lap(state, studio, "PoE", &|_, x| {
             let predictions: Vec<_> = experts.iter().map(|e| e.policy.predict(x)).collect();
             match product_of_experts(&predictions) {
                 Some((mean, _)) => {
@@ -294,7 +299,7 @@ pub fn product_lap(studio: &mut Studio) {
 }
 
 /// DAgger iterations run so far (each left a row in the comparison).
-pub fn dagger_iterations(state: &crate::view_state::PolicyViewState) -> usize {
+pub fn dagger_iterations(state: &PolicyViewState) -> usize {
     state
         .compared
         .iter()
@@ -308,7 +313,7 @@ pub const FORWARD_HORIZON: usize = 40;
 /// A forward model `x' = f(x, u)` learned (LWR) from the teacher's longest
 /// continuous drive; its error by horizon on that drive and on the
 /// learner's last lap (states the teacher may never have shown).
-pub fn forward_model(studio: &mut Studio) {
+pub(super) fn forward_model(state: &mut PolicyViewState, studio: &mut Studio) {
     let policies = &studio.doc.content().policies;
     let task = policies.task();
     let step = task.vehicle.speed * task.vehicle.dt;
@@ -328,13 +333,11 @@ pub fn forward_model(studio: &mut Studio) {
     match ForwardModel::fit(&teacher_drive, 0.5) {
         Ok(model) => {
             let on_teacher = model.error_by_horizon(&teacher_drive, FORWARD_HORIZON);
-            let on_learner = studio
-                .ui
-                .policies
+            let on_learner = state
                 .rollout
                 .as_ref()
                 .map(|(d, _)| model.error_by_horizon(d, FORWARD_HORIZON));
-            studio.ui.policies.forward = Some(ForwardErrors {
+            state.forward = Some(ForwardErrors {
                 on_teacher,
                 on_learner,
             });
@@ -418,40 +421,44 @@ impl std::str::FromStr for PolicyAction {
 }
 
 /// Does what the button `action` does.
-pub fn perform(studio: &mut Studio, action: PolicyAction) {
+pub(super) fn perform(state: &mut PolicyViewState, studio: &mut Studio, action: PolicyAction) {
     match action {
         PolicyAction::Show => studio.show_view(View::Policies),
-        PolicyAction::DrawRoad => studio.ui.policies.tool = PolicyTool::DrawRoad,
-        PolicyAction::Steer => studio.ui.policies.tool = PolicyTool::Steer,
-        PolicyAction::Drive => start_driving(studio),
-        PolicyAction::Stop => stop_driving(studio),
+        PolicyAction::DrawRoad => state.tool = PolicyTool::DrawRoad,
+        PolicyAction::Steer => state.tool = PolicyTool::Steer,
+        PolicyAction::Drive => start_driving(state, studio),
+        PolicyAction::Stop => stop_driving(state, studio),
         PolicyAction::ExpertLap => expert_lap(studio),
-        PolicyAction::Clone => roll_out(studio, "BC"),
-        PolicyAction::Dagger => dagger_step(studio),
-        PolicyAction::Label => start_labelling(studio),
-        PolicyAction::LabelDone => finish_labelling(studio),
-        PolicyAction::Cba => cba_lap(studio),
-        PolicyAction::CbaYou => start_cba_with_user(studio),
-        PolicyAction::Moe => mixture_lap(studio),
-        PolicyAction::Poe => product_lap(studio),
-        PolicyAction::ForwardModel => forward_model(studio),
+        PolicyAction::Clone => roll_out(state, studio, "BC"),
+        PolicyAction::Dagger => dagger_step(state, studio),
+        PolicyAction::Label => start_labelling(state, studio),
+        PolicyAction::LabelDone => finish_labelling(state, studio),
+        PolicyAction::Cba => cba_lap(state, studio),
+        PolicyAction::CbaYou => start_cba_with_user(state, studio),
+        PolicyAction::Moe => mixture_lap(state, studio),
+        PolicyAction::Poe => product_lap(state, studio),
+        PolicyAction::ForwardModel => forward_model(state, studio),
         PolicyAction::LessonNext => {
-            let next = (studio.ui.policies.lesson + 1).min(LESSON.len() - 1);
-            studio.ui.policies.lesson = next;
-            apply_lesson_step(studio, next);
+            let next = (state.lesson + 1).min(LESSON.len() - 1);
+            state.lesson = next;
+            super::lesson::apply_lesson_step(state, studio, next);
         }
     }
 }
 
 /// The button named `name` (see [`PolicyAction::name`]), from the page's
 /// hook or a test.
-pub fn action(studio: &mut Studio, name: &str) -> Result<(), AppError> {
-    perform(studio, name.parse()?);
+pub(super) fn action(
+    state: &mut PolicyViewState,
+    studio: &mut Studio,
+    name: &str,
+) -> Result<(), AppError> {
+    perform(state, studio, name.parse()?);
     Ok(())
 }
 
 /// Starts a CBA lap with the user teaching.
-pub fn start_cba_with_user(studio: &mut Studio) {
+pub(super) fn start_cba_with_user(state: &mut PolicyViewState, studio: &mut Studio) {
     let lap = studio.doc.content().policies.task().lap_steps();
     if !room_for(studio, lap) {
         return;
@@ -465,7 +472,7 @@ pub fn start_cba_with_user(studio: &mut Studio) {
         return;
     }
     let task = studio.doc.content().policies.task();
-    studio.ui.policies.cba = Some(CbaSession {
+    state.cba = Some(CbaSession {
         pose: Some(task.start(0.0)),
         ..CbaSession::default()
     });
@@ -473,10 +480,15 @@ pub fn start_cba_with_user(studio: &mut Studio) {
 
 /// One frame of the user-taught CBA lap; `pointer`: where the user points
 /// while holding the button.
-pub(super) fn cba_frame(studio: &mut Studio, task: &Task, pointer: Option<[f64; 2]>) {
+pub(super) fn cba_frame(
+    state: &mut PolicyViewState,
+    studio: &mut Studio,
+    task: &Task,
+    pointer: Option<[f64; 2]>,
+) {
     let frames_per_step = studio.doc.content().policies.frames_per_step.max(1);
     let threshold = studio.doc.content().policies.cba_threshold;
-    let Some(mut session) = studio.ui.policies.cba.take() else {
+    let Some(mut session) = state.cba.take() else {
         return;
     };
     session.frames += 1;
@@ -513,15 +525,15 @@ pub(super) fn cba_frame(studio: &mut Studio, task: &Task, pointer: Option<[f64; 
         studio.ui.notice = Some(Notice::info(format!(
             "CBA with you: the learner asked {requests} times this lap"
         )));
-        roll_out(studio, "CBA (you)");
+        roll_out(state, studio, "CBA (you)");
     } else {
-        studio.ui.policies.cba = Some(session);
+        state.cba = Some(session);
     }
 }
 
 /// Starts the user labelling the last rollout's states.
-pub fn start_labelling(studio: &mut Studio) {
-    let Some((drive, _)) = &studio.ui.policies.rollout else {
+pub(super) fn start_labelling(state: &mut PolicyViewState, studio: &mut Studio) {
+    let Some((drive, _)) = &state.rollout else {
         studio.ui.notice = Some(Notice::error("roll the learner out first"));
         return;
     };
@@ -531,10 +543,10 @@ pub fn start_labelling(studio: &mut Studio) {
     if !room_for(studio, adding) {
         return;
     }
-    let Some((drive, _)) = &studio.ui.policies.rollout else {
+    let Some((drive, _)) = &state.rollout else {
         return;
     };
-    studio.ui.policies.labelling = Some(Labelling {
+    state.labelling = Some(Labelling {
         poses: picked.iter().map(|&i| drive.poses[i]).collect(),
         states: picked.iter().map(|&i| drive.states[i].clone()).collect(),
         labels: Vec::new(),
@@ -542,8 +554,8 @@ pub fn start_labelling(studio: &mut Studio) {
 }
 
 /// The user's labels join the data; the learner is refitted and rolled out.
-pub fn finish_labelling(studio: &mut Studio) {
-    let Some(l) = studio.ui.policies.labelling.take() else {
+pub(super) fn finish_labelling(state: &mut PolicyViewState, studio: &mut Studio) {
+    let Some(l) = state.labelling.take() else {
         return;
     };
     let n = l.labels.len();
@@ -559,24 +571,24 @@ pub fn finish_labelling(studio: &mut Studio) {
     studio.ui.notice = Some(Notice::info(format!(
         "{n} states labelled; the learner is retrained"
     )));
-    roll_out(studio, "DAgger (you)");
+    roll_out(state, studio, "DAgger (you)");
 }
 
 /// Starts the person driving from the road's start.
-pub fn start_driving(studio: &mut Studio) {
+pub(super) fn start_driving(state: &mut PolicyViewState, studio: &mut Studio) {
     let task = studio.doc.content().policies.task();
     if !room_for(studio, task.lap_steps()) {
         return;
     }
-    studio.ui.policies.driving = Some(Driving {
+    state.driving = Some(Driving {
         pose: Some(task.start(0.0)),
         ..Driving::default()
     });
 }
 
 /// Stops driving: the pairs become the teacher's.
-pub fn stop_driving(studio: &mut Studio) {
-    let Some(d) = studio.ui.policies.driving.take() else {
+pub(super) fn stop_driving(state: &mut PolicyViewState, studio: &mut Studio) {
+    let Some(d) = state.driving.take() else {
         return;
     };
     if d.actions.is_empty() {

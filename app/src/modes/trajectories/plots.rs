@@ -6,11 +6,11 @@ use egui::{Color32, Stroke as Pen};
 use egui_plot::{FilledArea, Line, Plot, PlotPoints, Polygon, VLine};
 use lfd_core::dmp::Dmp;
 
-use super::{View, ViewPanel};
 use crate::derived::{Derived, ModelNeed, Needs};
 use crate::fit::Fitter;
 use crate::paint::{demo_color, ellipse_points, plane_marginals, ELLIPSE, MEAN};
 use crate::state::Studio;
+use crate::views::{View, ViewPanel};
 
 pub struct TimeView;
 
@@ -23,11 +23,11 @@ impl ViewPanel for TimeView {
         "Time plots"
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
-        super::no_demos(studio).then_some(super::EmptyState::above("Draw a demonstration (in the Demos or GMR view) to see x(t), y(t) and the GMM in time."))
+    fn empty_state(&self, studio: &Studio) -> Option<crate::views::EmptyState> {
+        crate::views::no_demos(studio).then_some(crate::views::EmptyState::above("Draw a demonstration (in the Demos or GMR view) to see x(t), y(t) and the GMM in time."))
     }
 
-    fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+    fn show(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
         time_plots(ui, &studio.derived.fitter);
     }
 }
@@ -44,8 +44,8 @@ impl ViewPanel for DmpView {
         "DMP plots"
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
-        super::no_demos(studio).then_some(super::EmptyState::above(
+    fn empty_state(&self, studio: &Studio) -> Option<crate::views::EmptyState> {
+        crate::views::no_demos(studio).then_some(crate::views::EmptyState::above(
             "Draw a demonstration (in the Demos or GMR view) to see the DMP's forcing term.",
         ))
     }
@@ -58,7 +58,7 @@ impl ViewPanel for DmpView {
         }
     }
 
-    fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+    fn show(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
         dmp_plots(ui, &studio.derived);
     }
 }

@@ -9,17 +9,21 @@ use egui::{Color32, Pos2, Stroke as Pen};
 use lfd_core::character::{Layout, Placement};
 use lfd_core::trajectory::{Demonstration, Stroke};
 
-use super::{View, ViewPanel};
 use crate::characters::{label, layout, SAMPLE_BOX};
 use crate::derived::{ModelNeed, Needs};
 use crate::paint::Transform;
 use crate::platform::clock;
 use crate::state::Studio;
+use crate::views::{View, ViewPanel};
 
 /// Pause between composed strokes in the animation (seconds).
 const PEN_UP_S: f64 = 0.25;
 
-pub struct CharactersView;
+/// The view and the mode's state.
+#[derive(Default)]
+pub struct CharactersView {
+    pub state: super::CharacterState,
+}
 
 impl ViewPanel for CharactersView {
     fn view(&self) -> View {
@@ -42,20 +46,38 @@ impl ViewPanel for CharactersView {
         }
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
+    fn empty_state(&self, studio: &Studio) -> Option<crate::views::EmptyState> {
         let c = &studio.doc.content().characters;
-        (c.taught.is_none() && c.written.is_empty()).then_some(super::EmptyState::above(
+        (c.taught.is_none() && c.written.is_empty()).then_some(crate::views::EmptyState::above(
             "Type `write 不 本` in the command bar to write with 木's strokes, or `teach 木` and \
              draw it a few times to teach your own.",
         ))
     }
 
-    fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
-        super::canvas::canvas(ui, studio, View::Characters);
+    fn show(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
+        let needs = self.needs();
+        let state = &self.state;
+        let paint = |ui: &egui::Ui, painter: &egui::Painter, t: &Transform, studio: &Studio| {
+            paint_overlay(ui, painter, t, state, studio);
+        };
+        let overlay = crate::views::canvas::Overlay {
+            framed: &framed,
+            paint: &paint,
+        };
+        let finished =
+            crate::views::canvas::canvas(ui, studio, View::Characters, needs, Some(&overlay));
+        if let Some(stroke) = finished {
+            // After `stop` a drawn character is a query, never a demo.
+            if self.state.recording {
+                studio.add_stroke(stroke);
+            } else {
+                self.state.query.push(stroke);
+            }
+        }
     }
 
-    fn controls(&self, ui: &mut egui::Ui, studio: &mut Studio) {
-        controls(ui, studio);
+    fn controls(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
+        controls(ui, &mut self.state, studio);
     }
 }
 
@@ -71,7 +93,7 @@ fn taught_placement(studio: &Studio) -> Placement {
 
 /// Invisible demos that frame the taught box and the written ones (for
 /// fitting the camera).
-pub(super) fn framed(studio: &Studio) -> Vec<Demonstration> {
+fn framed(studio: &Studio) -> Vec<Demonstration> {
     let p = taught_placement(studio);
     let boxes = 1 + studio.doc.content().characters.written.len();
     let corners = [p.apply([-0.05, -0.1]), p.apply([1.2 * boxes as f64, 1.1])];
@@ -127,10 +149,11 @@ fn paint_layout(
 }
 
 /// The taught layout and the written characters, drawn stroke by stroke.
-pub(super) fn paint_overlay(
+fn paint_overlay(
     ui: &egui::Ui,
     painter: &egui::Painter,
     transform: &Transform,
+    state: &super::CharacterState,
     studio: &Studio,
 ) {
     let content = studio.doc.content();
@@ -140,7 +163,7 @@ pub(super) fn paint_overlay(
         paint_layout(painter, transform, l, placement, true);
     }
     // What was drawn to be recognised (after `stop`).
-    for stroke in &studio.ui.query {
+    for stroke in &state.query {
         let points: Vec<Pos2> = stroke
             .points()
             .map(|p| to_screen(transform, [p[0], p[1]]))
@@ -153,8 +176,7 @@ pub(super) fn paint_overlay(
     let Some(work) = studio.derived.characters() else {
         return;
     };
-    let elapsed = studio
-        .ui
+    let elapsed = state
         .writing_started
         .map_or(f64::INFINITY, |start| clock() - start);
     let mut t = 0.0;
@@ -214,10 +236,15 @@ pub(super) fn paint_overlay(
 }
 
 /// The command bar, the library, the compositions and the recognition.
-fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
+fn controls(ui: &mut egui::Ui, state: &mut super::CharacterState, studio: &mut Studio) {
     ui.label("Commands (the bar at the top, typed or spoken): teach 木 · record · stop · write 不 本 · recognise · play · speed 2 · size 0.8 · rename 捺 点 · undo · clear");
     if ui.button("Next demonstration").clicked() {
-        studio.run_command_line("record");
+        // This mode runs now (its view is shown): its command directly.
+        let outcome = super::commands::run(state, studio, &lfd_core::command::Command::Record);
+        studio.ui.notice = Some(match outcome {
+            Ok(text) => crate::platform::Notice::info(text),
+            Err(e) => crate::platform::Notice::error(e.to_string()),
+        });
     }
     ui.separator();
     let content = studio.doc.content();
@@ -287,7 +314,7 @@ fn controls(ui: &mut egui::Ui, studio: &mut Studio) {
             }
         }
     }
-    if let Some(r) = &studio.ui.recognition {
+    if let Some(r) = &state.recognition {
         ui.separator();
         let ranked: Vec<String> = r
             .characters

@@ -3,8 +3,8 @@
 use egui::{Pos2, Vec2};
 use serde::Serialize;
 
+use super::state::{Compared, ForwardErrors, PolicyViewState};
 use crate::state::Studio;
-use crate::view_state::{Compared, ForwardErrors};
 
 /// What the status reports of the mode.
 #[derive(Clone, Debug, Serialize)]
@@ -27,7 +27,8 @@ pub struct PolicyStatus {
 
 pub fn status(studio: &Studio) -> PolicyStatus {
     let p = &studio.doc.content().policies;
-    let s = &studio.ui.policies;
+    let fresh = PolicyViewState::default();
+    let s = super::state(studio).unwrap_or(&fresh);
     PolicyStatus {
         road_length: p.road().length(),
         teacher_pairs: p.teacher.len(),
@@ -50,7 +51,7 @@ pub fn status(studio: &Studio) -> PolicyStatus {
 
 /// The screen point of a world point on the last road canvas.
 pub fn road_to_screen(studio: &Studio, p: [f64; 2]) -> Option<Pos2> {
-    let (c, centre, scale) = studio.ui.policies.frame?;
+    let (c, centre, scale) = super::state(studio)?.frame?;
     Some(
         c + Vec2::new(
             ((p[0] - centre[0]) as f32) * scale,

@@ -13,8 +13,13 @@ use super::*;
 /// the text above it.
 const MIN_PLOT_HEIGHT: f32 = 140.0;
 
-pub(super) fn panels(ui: &mut egui::Ui, studio: &mut Studio, _task: &Task, height: f32) {
-    let state = &studio.ui.policies;
+pub(super) fn panels(
+    ui: &mut egui::Ui,
+    state: &mut PolicyViewState,
+    studio: &mut Studio,
+    _task: &Task,
+    height: f32,
+) {
     ui.heading("BC, DAgger, CBA and experts");
     // The table scrolls sideways on its own where it is wider than the
     // space (the text around it wraps).
@@ -120,7 +125,7 @@ pub(super) fn panels(ui: &mut egui::Ui, studio: &mut Studio, _task: &Task, heigh
 }
 
 /// The comparison table: the last eight rollouts' metrics.
-fn metrics_table(ui: &mut egui::Ui, state: &crate::view_state::PolicyViewState) {
+fn metrics_table(ui: &mut egui::Ui, state: &PolicyViewState) {
     egui::Grid::new("policy metrics")
         .striped(true)
         .show(ui, |ui| {

@@ -1,63 +1,10 @@
-//! The views' own state — what a view remembers between frames (a
-//! rollout, a drag, the person driving) — as types below `state` (which
-//! holds them in `UiState`) and `views` (which use them), so neither
-//! imports the other's half. Caches of derived results live in
-//! `derived`, not here.
+//! The Policies view's own state: the tool, a person driving or labelling,
+//! a CBA lap taught by the user, the last rollouts, the comparison, the
+//! forward model's errors, the lesson's step (never saved).
 
 use egui::Pos2;
 use lfd_core::policy::{Drive, DriveMetrics, Pose};
 use serde::Serialize;
-
-/// Which stable system the view shows.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
-pub enum DsMethod {
-    #[default]
-    LpvDs,
-    Seds,
-}
-
-/// The rollout's playback speeds (multiples of [`STEPS_PER_FRAME`]): ×1
-/// shows the motion at about the demos' pace; the faster ones show where a
-/// slow approach (SEDS near its attractor) ends without waiting for it.
-pub const ROLLOUT_SPEEDS: [usize; 3] = [1, 4, 16];
-/// The rollout's playback speed: RK4 steps a frame = `STEPS_PER_FRAME ×
-/// speed`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct RolloutSpeed(pub usize);
-
-impl Default for RolloutSpeed {
-    fn default() -> Self {
-        Self(ROLLOUT_SPEEDS[0])
-    }
-}
-
-/// A rollout in the view: its trail, how far it went, perturbations.
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct DsRollout {
-    pub trail: Vec<[f64; 2]>,
-    pub steps: usize,
-    pub perturbations: usize,
-    pub done: bool,
-}
-
-/// What is being dragged in the view.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-pub enum DsDrag {
-    Attractor,
-    Point,
-}
-
-/// The view's transient state (never saved).
-#[derive(Default)]
-pub struct DsViewState {
-    pub method: DsMethod,
-    /// The rollout's playback speed, one of [`ROLLOUT_SPEEDS`] (×1 by default).
-    pub speed: RolloutSpeed,
-    pub rollout: Option<DsRollout>,
-    pub dragging: Option<DsDrag>,
-    /// Where the attractor was drawn (screen points, for tests).
-    pub attractor_screen: Option<[f32; 2]>,
-}
 
 /// What the pointer does on the road canvas.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
@@ -143,24 +90,4 @@ pub struct PolicyViewState {
     pub(crate) frame: Option<(Pos2, [f64; 2], f32)>,
     /// Where the road canvas was drawn (screen points, for browser tests).
     pub canvas_rect: Option<[f32; 4]>,
-}
-
-/// One model's measured row.
-#[derive(Clone, Debug, Serialize)]
-pub struct RepresentationRow {
-    pub model: crate::models::ModelId,
-    pub label: &'static str,
-    /// The core's measures (zeros, 8 pushed starts, when `error` says why
-    /// there are none); the status shows their fields in the row itself.
-    #[serde(flatten)]
-    pub measures: lfd_core::representation::Measures,
-    pub error: Option<String>,
-}
-
-/// A row reads as its measures (`row.stable`).
-impl std::ops::Deref for RepresentationRow {
-    type Target = lfd_core::representation::Measures;
-    fn deref(&self) -> &Self::Target {
-        &self.measures
-    }
 }

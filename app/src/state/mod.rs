@@ -6,6 +6,8 @@
 //! the derived results up to date for the view it shows every frame
 //! (`Studio::update_derived`, in `studio.rs`, which knows the views).
 
+pub mod mode;
+
 use lfd_core::trajectory::{Demonstration, Stroke};
 
 use crate::derived::{Derived, Needs};
@@ -14,24 +16,7 @@ use crate::error::AppError;
 use crate::models::HandleId;
 use crate::paint::Transform;
 use crate::platform::{FileRequest, Notice};
-use crate::session::{demos_from_csv, Content, Session, View, ViewState};
-
-/// Playback of the arm view.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ArmPlayback {
-    pub playing: bool,
-    /// Seconds into the writing; past the end shows the finished page.
-    pub time: f64,
-}
-
-impl Default for ArmPlayback {
-    fn default() -> Self {
-        Self {
-            playing: false,
-            time: f64::INFINITY,
-        }
-    }
-}
+use crate::session::{demos_from_csv, Content, Mode, Session, View, ViewState};
 
 /// Transient UI state; `view` is saved with the session (never undone).
 pub struct UiState {
@@ -44,9 +29,6 @@ pub struct UiState {
     pub notice: Option<Notice>,
     /// File requests for the platform.
     pub requests: Vec<FileRequest>,
-    /// The DTW fill animation: rows shown, playing.
-    pub dtw_revealed: usize,
-    pub dtw_playing: bool,
     /// The canvas camera was fitted to the demos.
     pub camera_fitted: bool,
     /// Show per-stage timings over the canvas (off in snapshot images).
@@ -55,7 +37,6 @@ pub struct UiState {
     pub dragging: Option<HandleId>,
     /// The canvas' last world→screen mapping.
     pub last_transform: Option<Transform>,
-    pub arm_playback: ArmPlayback,
     /// The platform set up the 3D renderer (`scene3d::install`): its
     /// samples per pixel and whether the adapter rasterises in software.
     pub gpu_scene: Option<crate::scene3d::Installed>,
@@ -75,28 +56,15 @@ pub struct UiState {
     pub warm_up_frames: usize,
     /// The fit's serial when the skipped-demo notice was last given.
     skipped_noted: u64,
-    /// The character mode's command bar, the clock time the written
-    /// characters started being drawn, the last recognition, and a request
-    /// for the platform to listen for a spoken command.
+    /// The command bar (every mode's: the mode that answers a command
+    /// runs it), and a request for the platform to listen for a spoken
+    /// command.
     pub command_line: String,
-    /// In the character mode: strokes drawn are teaching demonstrations
-    /// (`teach`, `record`) or, after `stop`, a character to recognise
-    /// (`query`, never mixed into the demos).
-    pub recording: bool,
-    pub query: Vec<Stroke>,
-    pub writing_started: Option<f64>,
-    pub recognition: Option<Recognition>,
     pub speech_requested: bool,
     /// Where the command bar and the Speak button were drawn (screen
     /// points, for browser tests that type and click there).
     pub command_bar_at: Option<[f32; 2]>,
     pub speak_button_at: Option<[f32; 2]>,
-    /// The DS view: method, rollout, drags, its SEDS fit and streamlines.
-    pub ds: crate::view_state::DsViewState,
-    /// The Representations view's measured table.
-    /// The Policies mode: tool, a person driving or labelling, the fitted
-    /// learner, rollouts and the comparison, the lesson.
-    pub policies: crate::view_state::PolicyViewState,
     /// A session from a shared link, waiting for the user to say whether
     /// it may replace the work in this browser.
     pub pending_share: Option<Session>,
@@ -105,16 +73,7 @@ pub struct UiState {
     pub share_requested: bool,
     /// The mode switcher and views strip: preferences, each mode's last
     /// view, their layout on the last frame.
-    pub nav: crate::modes::Navigation,
-}
-
-/// What `recognise` found for the last demonstration.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
-pub struct Recognition {
-    /// Ranked characters (nearest first) with their distances.
-    pub characters: Vec<lfd_core::character::CharacterCandidate>,
-    /// Each drawn stroke's candidates (HMM log-likelihood, DTW distance).
-    pub strokes: Vec<Vec<lfd_core::character::StrokeCandidate>>,
+    pub nav: crate::navigation::Navigation,
 }
 
 impl UiState {
@@ -126,13 +85,10 @@ impl UiState {
             last_preview: f64::NEG_INFINITY,
             notice: None,
             requests: Vec::new(),
-            dtw_revealed: usize::MAX,
-            dtw_playing: false,
             camera_fitted: false,
             show_hud: true,
             dragging: None,
             last_transform: None,
-            arm_playback: ArmPlayback::default(),
             gpu_scene: None,
             tube_layer: false,
             ellipse_layer: false,
@@ -141,19 +97,13 @@ impl UiState {
             warm_up_frames: 0,
             skipped_noted: 0,
             command_line: String::new(),
-            recording: true,
-            query: Vec::new(),
-            writing_started: None,
-            recognition: None,
             speech_requested: false,
             command_bar_at: None,
             speak_button_at: None,
-            ds: crate::view_state::DsViewState::default(),
-            policies: crate::view_state::PolicyViewState::default(),
             pending_share: None,
             share_link: None,
             share_requested: false,
-            nav: crate::modes::Navigation::default(),
+            nav: crate::navigation::Navigation::default(),
         }
     }
 }
@@ -162,14 +112,19 @@ pub struct Studio {
     pub doc: Document,
     pub derived: Derived,
     pub ui: UiState,
+    /// The modes, each holding its views and their state (`Studio::new`,
+    /// in `crate::modes`, registers every one).
+    pub modes: mode::ModeSet,
 }
 
 impl Studio {
-    pub fn new(session: Session) -> Self {
+    /// The studio on `session` with `modes`.
+    pub fn with_modes(session: Session, modes: mode::ModeSet) -> Self {
         let mut studio = Self {
             doc: Document::new(session.content),
             derived: Derived::default(),
             ui: UiState::new(session.view),
+            modes,
         };
         let policies = &studio.doc.content().policies;
         studio.derived.policy.restore(policies, session.policy);
@@ -229,10 +184,6 @@ impl Studio {
 
     /// Adds a finished stroke: a new demo, or the open demo's next stroke.
     pub fn add_stroke(&mut self, stroke: Stroke) {
-        if self.ui.view.view == View::Characters && !self.ui.recording {
-            self.ui.query.push(stroke);
-            return;
-        }
         let join = !self.ui.view.stroke_is_demo && self.ui.demo_open;
         self.doc.edit(|c| {
             if let Some(last) = c.demos.last_mut().filter(|_| join) {
@@ -422,20 +373,18 @@ impl Studio {
 
     pub fn show_view(&mut self, view: View) {
         self.ui.view.view = view;
-        self.ui
-            .nav
-            .last_view
-            .insert(crate::modes::Mode::of(view), view);
+        let mode = self.modes.mode_of(view);
+        self.ui.nav.last_view.insert(mode, view);
     }
 
     /// The mode shown.
-    pub fn mode(&self) -> crate::modes::Mode {
-        crate::modes::Mode::of(self.ui.view.view)
+    pub fn mode(&self) -> Mode {
+        self.modes.mode_of(self.ui.view.view)
     }
 
     /// Switches to `mode`, at the view it showed last (its first view on
     /// a first visit).
-    pub fn show_mode(&mut self, mode: crate::modes::Mode) {
+    pub fn show_mode(&mut self, mode: Mode) {
         if self.mode() == mode {
             return;
         }
@@ -445,13 +394,13 @@ impl Studio {
             .last_view
             .get(&mode)
             .copied()
-            .unwrap_or(mode.entry().views[0]);
+            .unwrap_or(self.modes.entry(mode).views[0]);
         self.show_view(view);
     }
 
     /// Hides `mode`'s first-start line for good (a preference the app
     /// keeps beside the autosave).
-    pub fn dismiss_intro(&mut self, mode: crate::modes::Mode) {
+    pub fn dismiss_intro(&mut self, mode: Mode) {
         self.ui.nav.preferences.dismissed_intros.insert(mode);
     }
 

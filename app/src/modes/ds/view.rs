@@ -14,15 +14,13 @@ use lfd_core::ds::{
 };
 use serde::Serialize;
 
-use super::{View, ViewPanel};
+pub use super::state::{DsDrag, DsMethod, DsRollout, DsViewState, RolloutSpeed, ROLLOUT_SPEEDS};
 use crate::derived::{ModelNeed, Needs};
 use crate::error::AppError;
 use crate::models::{HandleId, LpvDsSettings};
 use crate::paint::{camera_to_fit, paint_handle, polyline, Transform, HANDLE_RADIUS};
 use crate::state::Studio;
-pub use crate::view_state::{
-    DsDrag, DsMethod, DsRollout, DsViewState, RolloutSpeed, ROLLOUT_SPEEDS,
-};
+use crate::views::{View, ViewPanel};
 use egui::Stroke as Pen;
 
 /// RK4 steps the animated rollout advances per frame at speed ×1.
@@ -60,7 +58,11 @@ impl ShownField {
     }
 }
 
-pub struct DsView;
+/// The view and its state: the method shown, the rollout, the drags.
+#[derive(Default)]
+pub struct DsView {
+    pub state: DsViewState,
+}
 
 impl ViewPanel for DsView {
     fn view(&self) -> View {
@@ -75,8 +77,8 @@ impl ViewPanel for DsView {
         Some(egui::Key::V)
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
-        super::no_demos(studio).then_some(super::EmptyState::over(
+    fn empty_state(&self, studio: &Studio) -> Option<crate::views::EmptyState> {
+        crate::views::no_demos(studio).then_some(crate::views::EmptyState::over(
             "Draw demonstrations that end at one point (or load a LASA shape in the side panel): \
              the field is learned from them.",
         ))
@@ -90,12 +92,12 @@ impl ViewPanel for DsView {
         }
     }
 
-    fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
-        show(ui, studio);
+    fn show(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
+        show(ui, &mut self.state, studio);
     }
 
-    fn controls(&self, ui: &mut egui::Ui, studio: &mut Studio) {
-        let state = &mut studio.ui.ds;
+    fn controls(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
+        let state = &mut self.state;
         ui.horizontal(|ui| {
             ui.selectable_value(&mut state.method, DsMethod::LpvDs, "LPV-DS");
             ui.selectable_value(&mut state.method, DsMethod::Seds, "SEDS");
@@ -115,7 +117,7 @@ impl ViewPanel for DsView {
         if ui.button("Reset the attractor").clicked() {
             set_attractor(studio, None);
         }
-        match shown_field(studio) {
+        match shown_field(state, studio) {
             Ok(field) => {
                 let worst = match &field {
                     ShownField::LpvDs(m) => m.stability_eigenvalues(),
@@ -173,9 +175,9 @@ fn ensure_seds(studio: &mut Studio) {
 }
 
 /// The field shown, moved to the document's attractor.
-pub fn shown_field(studio: &Studio) -> Result<ShownField, AppError> {
+pub fn shown_field(state: &DsViewState, studio: &Studio) -> Result<ShownField, AppError> {
     let goal = lpv_settings(studio).goal;
-    match studio.ui.ds.method {
+    match state.method {
         DsMethod::LpvDs => {
             let fitted = studio.derived.model(crate::models::ModelId::LpvDs).ok_or(
                 AppError::Unavailable("draw demonstrations that end at one point"),
@@ -203,8 +205,8 @@ pub fn shown_field(studio: &Studio) -> Result<ShownField, AppError> {
     }
 }
 
-fn show(ui: &mut egui::Ui, studio: &mut Studio) {
-    if studio.ui.ds.method == DsMethod::Seds {
+fn show(ui: &mut egui::Ui, state: &mut DsViewState, studio: &mut Studio) {
+    if state.method == DsMethod::Seds {
         ensure_seds(studio);
     }
     let size = ui.available_size().max(Vec2::splat(50.0));
@@ -221,7 +223,7 @@ fn show(ui: &mut egui::Ui, studio: &mut Studio) {
     };
     studio.ui.last_transform = Some(transform);
     painter.rect_filled(rect, 0.0, crate::theme::BACKGROUND);
-    let field = match shown_field(studio) {
+    let field = match shown_field(state, studio) {
         Ok(f) => f,
         Err(e) => {
             // Without demos the view's empty state says what to do.
@@ -234,14 +236,14 @@ fn show(ui: &mut egui::Ui, studio: &mut Studio) {
                     Color32::DARK_RED,
                 );
             }
-            studio.ui.ds.attractor_screen = None;
+            state.attractor_screen = None;
             return;
         }
     };
-    pointer(ui, studio, &response, &transform, &field);
+    pointer(ui, state, studio, &response, &transform, &field);
     // The pointer may have moved the attractor: draw the field as it is now.
-    let field = shown_field(studio).unwrap_or(field);
-    paint_field(&painter, &transform, studio, &field);
+    let field = shown_field(state, studio).unwrap_or(field);
+    paint_field(&painter, &transform, state, studio, &field);
     // The demos over the field, so the field's fit to them shows.
     for (i, demo) in studio.doc.content().demos.iter().enumerate() {
         for s in demo.strokes() {
@@ -253,8 +255,8 @@ fn show(ui: &mut egui::Ui, studio: &mut Studio) {
             );
         }
     }
-    advance_rollout(studio, &field);
-    if let Some(r) = &studio.ui.ds.rollout {
+    advance_rollout(state, studio, &field);
+    if let Some(r) = &state.rollout {
         let points: Vec<Pos2> = r.trail.iter().map(|p| transform.to_screen(*p)).collect();
         painter.add(egui::Shape::line(
             points,
@@ -272,13 +274,19 @@ fn show(ui: &mut egui::Ui, studio: &mut Studio) {
     let attractor = field.system().attractor();
     let at = transform.to_screen([attractor[0], attractor[1]]);
     paint_handle(&painter, at, HandleId::Goal);
-    studio.ui.ds.attractor_screen = Some([at.x, at.y]);
+    state.attractor_screen = Some([at.x, at.y]);
 }
 
 /// Streamlines (cached) and level sets. While the attractor is dragged
 /// the field only translates: the cached lines move with it and are
 /// traced again on release.
-fn paint_field(painter: &egui::Painter, t: &Transform, studio: &mut Studio, field: &ShownField) {
+fn paint_field(
+    painter: &egui::Painter,
+    t: &Transform,
+    state: &DsViewState,
+    studio: &mut Studio,
+    field: &ShownField,
+) {
     let lo = t.to_world(t.rect.left_bottom());
     let hi = t.to_world(t.rect.right_top());
     let (lo, hi) = (
@@ -288,13 +296,13 @@ fn paint_field(painter: &egui::Painter, t: &Transform, studio: &mut Studio, fiel
     let attractor = [field.system().attractor()[0], field.system().attractor()[1]];
     let key = format!(
         "{:?} {} {:?} {:?} {:?}",
-        studio.ui.ds.method,
+        state.method,
         studio.derived.fitter.serial,
         lo,
         hi,
         lpv_settings(studio).max_k
     );
-    let dragging = studio.ui.ds.dragging == Some(DsDrag::Attractor);
+    let dragging = state.dragging == Some(DsDrag::Attractor);
     let stale = studio
         .derived
         .ds
@@ -362,18 +370,16 @@ fn rollout_dt(studio: &Studio) -> f64 {
 }
 
 /// Advances the rollout a few RK4 steps (not while its point is dragged).
-fn advance_rollout(studio: &mut Studio, field: &ShownField) {
+fn advance_rollout(state: &mut DsViewState, studio: &mut Studio, field: &ShownField) {
     let dt = rollout_dt(studio);
     let extent = studio.doc.content().extent();
-    let dragging_point = studio.ui.ds.dragging == Some(DsDrag::Point);
+    let dragging_point = state.dragging == Some(DsDrag::Point);
     // A speed from outside the offered ones (a test's) is held to them.
-    let speed = studio
-        .ui
-        .ds
+    let speed = state
         .speed
         .0
         .clamp(ROLLOUT_SPEEDS[0], ROLLOUT_SPEEDS[ROLLOUT_SPEEDS.len() - 1]);
-    let Some(r) = studio.ui.ds.rollout.as_mut() else {
+    let Some(r) = state.rollout.as_mut() else {
         return;
     };
     if r.done || dragging_point {
@@ -404,6 +410,7 @@ fn advance_rollout(studio: &mut Studio, field: &ShownField) {
 
 fn pointer(
     ui: &egui::Ui,
+    state: &mut DsViewState,
     studio: &mut Studio,
     response: &egui::Response,
     t: &Transform,
@@ -411,9 +418,7 @@ fn pointer(
 ) {
     let attractor = field.system().attractor();
     let attractor = t.to_screen([attractor[0], attractor[1]]);
-    let head = studio
-        .ui
-        .ds
+    let head = state
         .rollout
         .as_ref()
         .and_then(|r| r.trail.last())
@@ -424,7 +429,7 @@ fn pointer(
     let pressed = ui.input(|i| i.pointer.primary_pressed()) && response.hovered();
     if pressed {
         let press = ui.input(|i| i.pointer.press_origin());
-        studio.ui.ds.dragging = press.and_then(|p| {
+        state.dragging = press.and_then(|p| {
             if head.is_some_and(|h| near(h, p)) {
                 Some(DsDrag::Point)
             } else if near(attractor, p) {
@@ -435,29 +440,26 @@ fn pointer(
         });
     }
     let released = ui.input(|i| i.pointer.primary_released());
-    match studio.ui.ds.dragging {
+    match state.dragging {
         Some(DsDrag::Attractor) => {
             if let Some(p) = response.interact_pointer_pos() {
                 set_attractor(studio, Some(t.to_world(p)));
             }
             if released {
-                studio.ui.ds.dragging = None;
+                state.dragging = None;
                 studio.doc.end_gesture();
             }
         }
         Some(DsDrag::Point) => {
-            if let (Some(p), Some(r)) = (
-                response.interact_pointer_pos(),
-                studio.ui.ds.rollout.as_mut(),
-            ) {
+            if let (Some(p), Some(r)) = (response.interact_pointer_pos(), state.rollout.as_mut()) {
                 let to = t.to_world(p);
                 if r.trail.last() != Some(&to) {
                     r.trail.push(to);
                 }
             }
             if released {
-                studio.ui.ds.dragging = None;
-                if let Some(r) = studio.ui.ds.rollout.as_mut() {
+                state.dragging = None;
+                if let Some(r) = state.rollout.as_mut() {
                     r.perturbations += 1;
                     r.done = false;
                 }
@@ -466,7 +468,7 @@ fn pointer(
         None => {
             if response.clicked_by(PointerButton::Primary) {
                 if let Some(p) = response.interact_pointer_pos() {
-                    studio.ui.ds.rollout = Some(DsRollout {
+                    state.rollout = Some(DsRollout {
                         trail: vec![t.to_world(p)],
                         ..DsRollout::default()
                     });
@@ -490,17 +492,19 @@ pub struct DsStatus {
 }
 
 pub fn status(studio: &Studio) -> DsStatus {
-    let field = shown_field(studio);
+    let fresh = DsViewState::default();
+    let state = super::state(studio).unwrap_or(&fresh);
+    let field = shown_field(state, studio);
     let attractor = field
         .as_ref()
         .ok()
         .map(|f| [f.system().attractor()[0], f.system().attractor()[1]]);
-    let rollout = studio.ui.ds.rollout.clone();
+    let rollout = state.rollout.clone();
     let head = rollout.as_ref().and_then(|r| r.trail.last().copied());
     DsStatus {
-        method: studio.ui.ds.method,
+        method: state.method,
         attractor,
-        attractor_screen: studio.ui.ds.attractor_screen,
+        attractor_screen: state.attractor_screen,
         head_screen: head
             .and_then(|h| studio.world_to_screen(h))
             .map(|s| [s.x, s.y]),

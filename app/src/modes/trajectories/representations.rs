@@ -5,12 +5,12 @@
 use egui::{Color32, RichText};
 use lfd_core::movement::MovementModel;
 
-use super::{View, ViewPanel};
 use crate::derived::RepresentationCache;
+pub use crate::derived::RepresentationRow;
 use crate::derived::{ModelNeed, Needs};
 use crate::models::MODELS;
 use crate::state::Studio;
-pub use crate::view_state::RepresentationRow;
+use crate::views::{View, ViewPanel};
 
 /// The core's measures of `model`.
 fn measure(
@@ -76,8 +76,8 @@ impl ViewPanel for RepresentationsView {
         Some(egui::Key::R)
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
-        super::no_demos(studio).then_some(super::EmptyState::above("Draw demonstrations (in the Demos or GMR view) to measure each model's representation."))
+    fn empty_state(&self, studio: &Studio) -> Option<crate::views::EmptyState> {
+        crate::views::no_demos(studio).then_some(crate::views::EmptyState::above("Draw demonstrations (in the Demos or GMR view) to measure each model's representation."))
     }
 
     fn needs(&self) -> Needs {
@@ -88,7 +88,7 @@ impl ViewPanel for RepresentationsView {
         }
     }
 
-    fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+    fn show(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
         ui.heading("Trajectory representations, measured on these demos");
         ui.label(
             "Each cell is a measurement through the model's reproduction, and whether it shows the property. \

@@ -3,12 +3,12 @@
 
 use egui::{Color32, Stroke as Pen, Vec2};
 
-use super::{View, ViewPanel};
 use crate::derived::{Derived, ModelNeed, Needs};
 use crate::models::MODELS;
 use crate::paint::{demo_color, Transform, BACKGROUND};
 use crate::session::Content;
 use crate::state::Studio;
+use crate::views::{View, ViewPanel};
 
 pub struct CompareView;
 
@@ -21,8 +21,8 @@ impl ViewPanel for CompareView {
         "Compare"
     }
 
-    fn empty_state(&self, studio: &Studio) -> Option<super::EmptyState> {
-        super::no_demos(studio).then_some(super::EmptyState::above(
+    fn empty_state(&self, studio: &Studio) -> Option<crate::views::EmptyState> {
+        crate::views::no_demos(studio).then_some(crate::views::EmptyState::above(
             "Draw demonstrations (in the Demos or GMR view) to compare every model on them.",
         ))
     }
@@ -35,7 +35,7 @@ impl ViewPanel for CompareView {
         }
     }
 
-    fn show(&self, ui: &mut egui::Ui, studio: &mut Studio) {
+    fn show(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
         compare_view(ui, studio.doc.content(), &studio.derived);
     }
 }

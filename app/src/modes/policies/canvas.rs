@@ -4,15 +4,21 @@
 use egui::{Color32, PointerButton, Pos2, Sense, Stroke, Vec2};
 use lfd_core::policy::{PolicyData, Pose, Task};
 
+pub use super::state::PolicyTool;
 use crate::platform::Notice;
 use crate::state::Studio;
-pub use crate::view_state::PolicyTool;
 
 use super::*;
 
 /// The road canvas: road, teacher trails, the learner's trail coloured by
 /// confidence, the vehicle; drawing and steering with the pointer.
-pub(super) fn road_canvas(ui: &mut egui::Ui, studio: &mut Studio, task: &Task, height: f32) {
+pub(super) fn road_canvas(
+    ui: &mut egui::Ui,
+    state: &mut PolicyViewState,
+    studio: &mut Studio,
+    task: &Task,
+    height: f32,
+) {
     let size = Vec2::new(ui.available_width(), (height * 0.98).max(100.0));
     let (response, painter) = ui.allocate_painter(size, Sense::click_and_drag());
     let rect = response.rect;
@@ -32,8 +38,8 @@ pub(super) fn road_canvas(ui: &mut egui::Ui, studio: &mut Studio, task: &Task, h
         .max(1e-6);
     let scale = (rect.width().min(rect.height()) as f64 / span) as f32;
     let centre = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
-    studio.ui.policies.frame = Some((rect.center(), centre, scale));
-    studio.ui.policies.canvas_rect = Some([rect.min.x, rect.min.y, rect.max.x, rect.max.y]);
+    state.frame = Some((rect.center(), centre, scale));
+    state.canvas_rect = Some([rect.min.x, rect.min.y, rect.max.x, rect.max.y]);
     let to_screen = |p: [f64; 2]| {
         rect.center()
             + Vec2::new(
@@ -47,7 +53,7 @@ pub(super) fn road_canvas(ui: &mut egui::Ui, studio: &mut Studio, task: &Task, h
             centre[1] - f64::from((s.y - rect.center().y) / scale),
         ]
     };
-    pointer(ui, studio, task, &response, &to_world);
+    pointer(ui, state, studio, task, &response, &to_world);
     // The road: tarmac as a wide line, the centre dashed.
     let mut ring: Vec<Pos2> = points.iter().map(|p| to_screen(*p)).collect();
     if task.road.closed {
@@ -65,7 +71,6 @@ pub(super) fn road_canvas(ui: &mut egui::Ui, studio: &mut Studio, task: &Task, h
         6.0,
         6.0,
     ));
-    let state = &studio.ui.policies;
     let teacher = &studio.doc.content().policies.teacher_poses;
     let trail: Vec<Pos2> = teacher.iter().map(|p| to_screen([p.x, p.y])).collect();
     for chunk in trail.chunks(400) {
@@ -132,10 +137,7 @@ pub(super) fn road_canvas(ui: &mut egui::Ui, studio: &mut Studio, task: &Task, h
         let line: Vec<Pos2> = state.drawn_road.iter().map(|p| to_screen(*p)).collect();
         painter.add(egui::Shape::line(line, Stroke::new(2.0, Color32::BLACK)));
     }
-    if studio.ui.policies.driving.is_some()
-        || studio.ui.policies.labelling.is_some()
-        || studio.ui.policies.cba.is_some()
-    {
+    if state.driving.is_some() || state.labelling.is_some() || state.cba.is_some() {
         ui.ctx().request_repaint();
     }
 }
@@ -156,26 +158,27 @@ pub(super) fn vehicle(painter: &egui::Painter, at: Pos2, heading: f64, colour: C
 
 pub(super) fn pointer(
     ui: &egui::Ui,
+    state: &mut PolicyViewState,
     studio: &mut Studio,
     task: &Task,
     response: &egui::Response,
     to_world: &dyn Fn(Pos2) -> [f64; 2],
 ) {
     let hover = ui.input(|i| i.pointer.hover_pos());
-    match studio.ui.policies.tool {
+    match state.tool {
         PolicyTool::DrawRoad => {
             if response.drag_started_by(PointerButton::Primary) {
                 if let Some(p) = ui.input(|i| i.pointer.press_origin()) {
-                    studio.ui.policies.drawn_road = vec![to_world(p)];
+                    state.drawn_road = vec![to_world(p)];
                 }
             }
             if response.dragged_by(PointerButton::Primary) {
                 if let Some(p) = response.interact_pointer_pos() {
-                    studio.ui.policies.drawn_road.push(to_world(p));
+                    state.drawn_road.push(to_world(p));
                 }
             }
             if response.drag_stopped() {
-                let drawn = std::mem::take(&mut studio.ui.policies.drawn_road);
+                let drawn = std::mem::take(&mut state.drawn_road);
                 let closed = drawn.len() > 2 && {
                     let (a, b) = (drawn[0], drawn[drawn.len() - 1]);
                     (a[0] - b[0]).hypot(a[1] - b[1]) < 2.0 * task.road.width
@@ -190,9 +193,9 @@ pub(super) fn pointer(
                             c.policies.aggregated = PolicyData::default();
                             c.policies.aggregated_poses.clear();
                         });
-                        studio.ui.policies.rollout = None;
-                        studio.ui.policies.compared.clear();
-                        studio.ui.policies.tool = PolicyTool::Steer;
+                        state.rollout = None;
+                        state.compared.clear();
+                        state.tool = PolicyTool::Steer;
                     }
                     Err(e) => {
                         studio.ui.notice =
@@ -204,7 +207,7 @@ pub(super) fn pointer(
         PolicyTool::Steer => {
             let frames_per_step = studio.doc.content().policies.frames_per_step.max(1);
             let lap = task.lap_steps();
-            if let Some(d) = studio.ui.policies.driving.as_mut() {
+            if let Some(d) = state.driving.as_mut() {
                 d.frames += 1;
                 if d.frames >= frames_per_step {
                     d.frames = 0;
@@ -220,23 +223,23 @@ pub(super) fn pointer(
                     }
                 }
                 if d.steps >= lap {
-                    stop_driving(studio);
+                    super::operations::stop_driving(state, studio);
                 }
                 return;
             }
             let held = ui.input(|i| i.pointer.primary_down()) && response.hovered();
-            if studio.ui.policies.cba.is_some() {
+            if state.cba.is_some() {
                 let pointer = if held { hover.map(to_world) } else { None };
-                cba_frame(studio, task, pointer);
+                cba_frame(state, studio, task, pointer);
                 return;
             }
-            if let (Some(l), true) = (studio.ui.policies.labelling.as_mut(), held) {
+            if let (Some(l), true) = (state.labelling.as_mut(), held) {
                 let i = l.labels.len();
                 if let (Some(pose), Some(target)) = (l.poses.get(i), hover.map(to_world)) {
                     l.labels.push(steering(task, *pose, target));
                 }
                 if l.labels.len() >= l.poses.len() {
-                    finish_labelling(studio);
+                    super::operations::finish_labelling(state, studio);
                 }
             }
         }

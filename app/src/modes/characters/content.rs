@@ -1,0 +1,75 @@
+//! The characters mode's section of the session: what is taught, the
+//! strokes' names, what is written, with its check. Below the session,
+//! which holds it.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::AppError;
+use crate::limits::{self as lim, check_f64, check_usize};
+
+/// The character mode: what is taught (the session's demos are its
+/// demonstrations), the strokes' names, and what to write. The stroke
+/// library itself is learned from these (it is derived, never stale).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CharacterSettings {
+    /// The character being taught (`None`: the built-in 木 library).
+    pub taught: Option<char>,
+    /// The taught character's stroke names, in stroke order (renames).
+    pub names: Vec<String>,
+    /// The characters of the last `write`.
+    pub written: Vec<char>,
+    /// Writing speed and size relative to the demonstrations.
+    pub speed: f64,
+    pub size: f64,
+}
+
+impl Default for CharacterSettings {
+    fn default() -> Self {
+        Self {
+            taught: None,
+            names: Vec::new(),
+            written: Vec::new(),
+            speed: 1.0,
+            size: 1.0,
+        }
+    }
+}
+
+impl CharacterSettings {
+    /// A taught character with a layout, names, what is written, speed and size.
+    pub fn check(&self) -> Result<(), AppError> {
+        let bad = |m: String| AppError::Session(m);
+        if let Some(t) = self.taught {
+            if crate::layouts::layout(t).is_none() {
+                return Err(bad(format!(
+                    "characters.taught is {t}, which has no layout (the studio ships {})",
+                    crate::layouts::shipped()
+                )));
+            }
+        }
+        check_usize(
+            "characters.names (count)",
+            self.names.len(),
+            &(0..=lim::CHARACTER_STROKES),
+        )?;
+        if let Some((i, n)) = self
+            .names
+            .iter()
+            .enumerate()
+            .find(|(_, n)| n.chars().count() > 16 || n.is_empty())
+        {
+            return Err(bad(format!(
+                "characters.names[{i}] `{n}` must have 1…16 characters"
+            )));
+        }
+        check_usize(
+            "characters.written (count)",
+            self.written.len(),
+            &(0..=lim::WRITTEN),
+        )?;
+        check_f64("characters.speed", self.speed, &lim::CHARACTER_SPEED)?;
+        check_f64("characters.size", self.size, &lim::CHARACTER_SIZE)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,78 @@
+//! The characters mode's part of the status: the library, what was
+//! written, what was recognised.
+
+use serde::Serialize;
+
+use crate::state::Studio;
+
+/// The character mode: the library, what was written, what was recognised.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct CharacterStatus {
+    pub taught: String,
+    pub library: Vec<String>,
+    pub library_error: Option<String>,
+    pub learn_ms: f64,
+    pub written: Vec<WrittenStatus>,
+    /// Ranked candidates of the last `recognise`.
+    pub recognised: Vec<(String, f64)>,
+}
+
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct WrittenStatus {
+    pub character: String,
+    pub strokes: Vec<String>,
+    /// Each composed stroke's mean DTW distance to its layout (box units).
+    pub layout_distances: Vec<f64>,
+    /// Layout strokes nothing in the library matches (1-based).
+    pub missing: Vec<usize>,
+    pub error: Option<String>,
+}
+
+pub fn status(studio: &Studio) -> Option<CharacterStatus> {
+    let work = studio.derived.characters()?;
+    let content = studio.doc.content();
+    let (taught, library, library_error) = match &work.library {
+        Ok(l) => (
+            l.taught.clone(),
+            l.primitives.iter().map(|p| p.name.clone()).collect(),
+            None,
+        ),
+        Err(e) => (String::new(), Vec::new(), Some(e.to_string())),
+    };
+    let written = content
+        .characters
+        .written
+        .iter()
+        .zip(&work.compositions)
+        .map(|(c, comp)| match comp {
+            Ok(comp) => WrittenStatus {
+                character: c.to_string(),
+                strokes: comp.strokes.iter().map(|s| s.primitive.clone()).collect(),
+                layout_distances: comp.strokes.iter().map(|s| s.layout_distance).collect(),
+                missing: comp.missing.iter().map(|m| m.layout_stroke + 1).collect(),
+                error: None,
+            },
+            Err(e) => WrittenStatus {
+                character: c.to_string(),
+                error: Some(e.to_string()),
+                ..WrittenStatus::default()
+            },
+        })
+        .collect();
+    Some(CharacterStatus {
+        taught,
+        library,
+        library_error,
+        learn_ms: work.seconds * 1e3,
+        written,
+        recognised: super::state(studio)
+            .and_then(|s| s.recognition.as_ref())
+            .map(|r| {
+                r.characters
+                    .iter()
+                    .map(|c| (c.character.clone(), c.distance))
+                    .collect()
+            })
+            .unwrap_or_default(),
+    })
+}
