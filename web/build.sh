@@ -33,7 +33,7 @@ if [ "$simd_only" = false ]; then
   wasm-bindgen --target web --no-typescript --out-dir "$out/scalar" \
     "$CARGO_TARGET_DIR-scalar/wasm32-unknown-unknown/$profile/lfd-studio.wasm"
 fi
-cp web/index.html "$out/"
+cp web/index.html web/worker.js "$out/"
 # Precompressed twins: serve.py sends them to browsers that accept gzip.
 for f in "$out"/lfd-studio_bg.wasm "$out"/lfd-studio.js "$out"/scalar/lfd-studio_bg.wasm "$out"/scalar/lfd-studio.js; do
   if [ -f "$f" ]; then gzip -9 -k -f "$f"; fi

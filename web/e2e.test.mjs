@@ -515,6 +515,50 @@ test('the Policies mode: draw a road, drive it with the pointer, clone, roll out
   console.log(`policy benchmark in the browser: ${JSON.stringify(bench)}`);
 });
 
+test('long fits run in a Web Worker: the page answers while the learner is fitted, a panic inside a job is its error, Cancel stops it', async () => {
+  await freshPage('?blank');
+  await status((s) => s.view);
+  // A linear SVM (the page's slowest learner) on seven expert laps.
+  const session = { format: 'lfd-studio-session', version: 3, policies: { learner: { kind: 'linear_svm', c: 1.0 } } };
+  await page.setInputFiles('#lfd-open', { name: 'svm.json', mimeType: 'application/json', buffer: Buffer.from(JSON.stringify(session)) });
+  await status((s) => s.notice && s.notice.startsWith('opened'));
+  await page.evaluate(() => window.lfdPolicy('show'));
+  for (let lap = 0; lap < 7; lap++) await page.evaluate(() => window.lfdPolicy('expert-lap'));
+  let s = await status((s) => s.policies && s.policies.teacher_pairs > 4000);
+  assert.equal(s.jobs_in_background, true, 'the page runs jobs in its worker');
+  // Clone: the fit goes to the worker; the button's work waits for it.
+  await page.evaluate(() => window.lfdPolicy('clone'));
+  // (Inline, the clone would have driven in the frame that took the press.)
+  const first = await status((s) => s.policies.after_fit === 'clone' || s.policies.compared.length > 0);
+  assert.equal(first.policies.after_fit, 'clone', JSON.stringify(first.policies));
+  assert.deepEqual(first.jobs.map(([slot]) => slot), ['PolicyFit']);
+  // While it fits, the page keeps answering (each status read is a turn of
+  // the page's own thread) and painting.
+  await startFrames(page);
+  let answered = 0;
+  s = await until((s) => { if (s.jobs.length) answered++; return s.policies.compared.length === 1; }, 120000);
+  const frames = await stopFrames(page);
+  assert.equal(s.policies.compared[0].method, 'BC');
+  assert.equal(s.policies.after_fit, null);
+  console.log(`fitted in the worker: the page answered ${answered} status reads and drew ${frames.length} frames meanwhile (longest ${Math.max(...frames).toFixed(0)} ms)`);
+  // A panic inside a job is the job's error (the worker dies and is
+  // replaced); the page goes on.
+  await page.evaluate(() => window.lfdTestJob(true));
+  s = await status((s) => s.notice && s.notice.includes('the job failed inside'));
+  assert.ok(s.notice_is_error);
+  assert.ok(!(await page.isVisible('#lfd-message')), 'no crash message: the page is not blank');
+  await page.evaluate(() => window.lfdTestJob(false));
+  await status((s) => s.notice === 'the probe job finished');
+  // Cancel: a new fit (the pairs changed) stopped before it answers.
+  await page.evaluate(() => window.lfdPolicy('expert-lap'));
+  await page.evaluate(() => window.lfdPolicy('clone'));
+  await page.evaluate(() => window.lfdPolicy('cancel-fit'));
+  s = await status((s) => s.policies && s.policies.fit_cancelled);
+  assert.equal(s.jobs.length, 0);
+  assert.equal(s.policies.after_fit, null);
+  assert.equal(s.policies.compared.length, 1, 'the cancelled clone never ran');
+});
+
 /** Frame intervals (ms) recorded by requestAnimationFrame while `act` runs. */
 async function frameTimes(act) {
   await startFrames(page);

@@ -67,6 +67,10 @@ impl StudioApp {
         // 16.7 ms; this leaves room for the fit and the painting).
         studio.derived.arm_frame_budget = Some(ARM_FRAME_BUDGET_S);
         studio.ui.host_clears_to_panel_fill = true;
+        // Long fits (the learner, SEDS) off the thread that paints.
+        if let Some(backend) = platform.job_backend(&cc.egui_ctx) {
+            studio.derived.jobs.set_backend(backend);
+        }
         if let Some(render_state) = &cc.wgpu_render_state {
             studio.ui.gpu_scene = Some(crate::scene3d::install(render_state));
             studio.ui.tube_layer = crate::tube_layer::install(render_state);
@@ -270,6 +274,7 @@ impl StudioApp {
             match event {
                 PlatformEvent::Opened { name, text } => self.studio.open_text(&name, &text),
                 PlatformEvent::Notice(notice) => self.studio.ui.notice = Some(notice),
+                PlatformEvent::ProbeJob { panic } => self.studio.probe_job(panic),
                 PlatformEvent::Policy(action) => {
                     if let Err(e) = crate::modes::policies::action(&mut self.studio, &action) {
                         self.studio.ui.notice = Some(Notice::error(e.to_string()));

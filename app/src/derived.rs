@@ -161,6 +161,9 @@ pub struct Derived {
     pub ds: DsCache,
     /// The Representations view's table.
     pub representations: RepresentationCache,
+    /// The fits that run as jobs (the learner, SEDS): at once by default,
+    /// in the background where the platform says so.
+    pub jobs: crate::jobs::Jobs,
 }
 
 /// The DS view's caches.
@@ -179,6 +182,9 @@ pub struct RepresentationCache {
     pub key: String,
     pub rows: Vec<RepresentationRow>,
 }
+
+/// The error of a fit the user stopped.
+const CANCELLED: &str = "the fit was stopped (Fit it starts it again)";
 
 /// The Policies mode's learner fitted on the document's pairs, keyed on
 /// what it was fitted from; saved with the session (`SavedPolicy`) so
@@ -205,21 +211,66 @@ impl PolicyFit {
         )
     }
 
-    /// The learner fitted on `policies`' pairs (fitted now if stale; `None`
-    /// without pairs or when the fit failed — [`Self::error`] says why).
-    pub fn get(&mut self, policies: &PolicySettings) -> Option<&lfd_core::policy::Driver> {
+    /// The learner fitted on `policies`' pairs: asked of `jobs` if stale
+    /// (ready at once with the inline backend; `None` while a background
+    /// job fits it — [`Derived::policy_fitting`] — without pairs, or when
+    /// the fit failed — [`Self::error`] says why).
+    pub fn get(
+        &mut self,
+        policies: &PolicySettings,
+        jobs: &mut crate::jobs::Jobs,
+    ) -> Option<&lfd_core::policy::Driver> {
+        use crate::jobs::{Job, JobOutput, Slot};
         let key = Self::key(policies);
         if self.fitted.as_ref().is_none_or(|(k, _)| *k != key) {
-            let data = policies.training_data();
-            if data.is_empty() {
+            if policies.teacher.is_empty() && policies.aggregated.is_empty() {
                 self.fitted = None;
+                jobs.cancel(Slot::PolicyFit);
                 return None;
             }
-            let fit = lfd_core::policy::Driver::new(&policies.learner, &data, &policies.task(), 0)
-                .map_err(AppError::from);
-            self.fitted = Some((key, fit));
+            let mut answer = jobs.take(Slot::PolicyFit, &key);
+            if answer.is_none() && jobs.pending(Slot::PolicyFit).is_none_or(|p| p.key != key) {
+                let job = Job::PolicyFit {
+                    learner: policies.learner.clone(),
+                    data: policies.training_data(),
+                    task: policies.task(),
+                };
+                jobs.submit(Slot::PolicyFit, &key, job, crate::platform::clock());
+                answer = jobs.take(Slot::PolicyFit, &key);
+            }
+            if let Some(result) = answer {
+                let fit = match result {
+                    Ok(JobOutput::Policy(driver)) => Ok(driver),
+                    Ok(_) => Err(AppError::Job(
+                        "the learner's job gave something else".into(),
+                    )),
+                    Err(e) => Err(AppError::Job(e)),
+                };
+                self.fitted = Some((key, fit));
+            }
         }
         self.fitted.as_ref().and_then(|(_, f)| f.as_ref().ok())
+    }
+
+    /// Stops the fit under way (it is not started again until what it
+    /// fits changes, or [`Self::retry`]).
+    pub fn cancel(&mut self, policies: &PolicySettings, jobs: &mut crate::jobs::Jobs) {
+        if jobs.pending(crate::jobs::Slot::PolicyFit).is_some() {
+            jobs.cancel(crate::jobs::Slot::PolicyFit);
+            self.fitted = Some((Self::key(policies), Err(AppError::Job(CANCELLED.into()))));
+        }
+    }
+
+    /// Whether the user stopped the fit of what is there now.
+    pub fn cancelled(&self) -> bool {
+        matches!(&self.fitted, Some((_, Err(AppError::Job(e)))) if e == CANCELLED)
+    }
+
+    /// Forgets a stopped fit: the next use fits again.
+    pub fn retry(&mut self) {
+        if self.cancelled() {
+            self.fitted = None;
+        }
     }
 
     /// Why the last fit failed.
@@ -256,6 +307,22 @@ impl PolicyFit {
 }
 
 impl Derived {
+    /// The learner fitted on `policies`' pairs (see [`PolicyFit::get`]).
+    pub fn policy_driver(
+        &mut self,
+        policies: &PolicySettings,
+    ) -> Option<&lfd_core::policy::Driver> {
+        self.policy.get(policies, &mut self.jobs)
+    }
+
+    /// The learner's fit under way in the background: since when (the
+    /// clock's seconds).
+    pub fn policy_fitting(&self) -> Option<f64> {
+        self.jobs
+            .pending(crate::jobs::Slot::PolicyFit)
+            .map(|p| p.started)
+    }
+
     /// Brings what `needs` asks for up to date with the document. While the
     /// pen is down (`drawing`), the arm is not recomputed.
     pub fn update(&mut self, doc: &Document, needs: Needs, drawing: bool) {

@@ -22,6 +22,9 @@ pub enum AppError {
     /// The browser refused something (speech, a download).
     #[error("{0}")]
     Browser(String),
+    /// A job (a fit away from the UI thread) failed, or failed inside.
+    #[error("{0}")]
+    Job(String),
     /// Something needs a result that does not exist yet.
     #[error("{0}")]
     Unavailable(&'static str),

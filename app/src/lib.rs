@@ -37,6 +37,7 @@ pub mod fit;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod fuzz;
 pub mod gpu;
+pub mod jobs;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod lasa;
 pub mod layouts;

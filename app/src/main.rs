@@ -464,5 +464,9 @@ fn main() {
 
 #[cfg(target_arch = "wasm32")]
 fn main() {
-    wasm_bindgen_futures::spawn_local(lfd_studio::web::start());
+    // In the page: the studio. In the page's job worker (no window), the
+    // same module only answers `lfd_run_job`.
+    if web_sys::window().is_some() {
+        wasm_bindgen_futures::spawn_local(lfd_studio::web::start());
+    }
 }

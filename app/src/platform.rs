@@ -87,6 +87,11 @@ pub enum PlatformEvent {
     Command(String),
     /// A Policies-mode action sent by the page (`window.lfd_policy`).
     Policy(String),
+    /// A probe job for the page's test of the job worker (`panic`: it
+    /// panics inside the worker).
+    ProbeJob {
+        panic: bool,
+    },
 }
 
 /// The platform interface `StudioApp` calls.
@@ -130,6 +135,11 @@ pub trait Platform {
     /// frames (`warm_up`: the page, whose wasm is compiled as it runs).
     fn warms_up_compiler(&self) -> bool {
         false
+    }
+    /// Where long fits run away from the UI thread (`None`: at once, on
+    /// it); `ctx` is woken when one finishes.
+    fn job_backend(&self, _ctx: &egui::Context) -> Option<Box<dyn crate::jobs::JobBackend>> {
+        None
     }
     /// The platform's own UI over the app (the native path prompt), and
     /// input only the platform sees (files dropped on the window).
@@ -352,6 +362,13 @@ impl NativePlatform {
 
 #[cfg(not(target_arch = "wasm32"))]
 impl Platform for NativePlatform {
+    fn job_backend(&self, ctx: &egui::Context) -> Option<Box<dyn crate::jobs::JobBackend>> {
+        let ctx = ctx.clone();
+        Some(Box::new(crate::jobs::Threads::new(move || {
+            ctx.request_repaint();
+        })))
+    }
+
     fn pick_file(&mut self, request: FileRequest) {
         if self.pending.is_none() {
             self.choose(request, request.default_name(), None);

@@ -79,6 +79,12 @@ pub struct Status {
     pub ds: Option<crate::modes::ds::DsStatus>,
     /// The Representations view's measured table (when it was shown).
     pub representations: Vec<crate::derived::RepresentationRow>,
+    /// The jobs under way (fits off the UI thread): their slot and seconds
+    /// so far; answers dropped because a newer job superseded theirs.
+    pub jobs: Vec<(crate::jobs::Slot, f64)>,
+    pub jobs_dropped_stale: usize,
+    /// Whether jobs run in the background (a worker, a thread).
+    pub jobs_in_background: bool,
     /// The Policies mode (when it is shown).
     pub policies: Option<crate::modes::policies::PolicyStatus>,
 }
@@ -191,6 +197,14 @@ impl Status {
             ds: (studio.ui.view.view == crate::session::View::Ds)
                 .then(|| crate::modes::ds::status(studio)),
             representations: studio.derived.representations.rows.clone(),
+            jobs: studio
+                .derived
+                .jobs
+                .all_pending()
+                .map(|(slot, p)| (slot, crate::platform::clock() - p.started))
+                .collect(),
+            jobs_dropped_stale: studio.derived.jobs.dropped_stale,
+            jobs_in_background: studio.derived.jobs.is_background(),
             policies: (studio.ui.view.view == crate::session::View::Policies)
                 .then(|| crate::modes::policies::status(studio)),
         }

@@ -63,6 +63,18 @@ pub fn lfd_policy(action: String) {
     });
 }
 
+/// A probe job for the browser test of the job worker: it finishes (or,
+/// with `panic`, panics inside the worker); the outcome is the notice.
+#[wasm_bindgen]
+pub fn lfd_test_job(panic: bool) {
+    OPENED.with(|o| o.borrow_mut().push(PlatformEvent::ProbeJob { panic }));
+    CONTEXT.with(|c| {
+        if let Some(ctx) = c.borrow().as_ref() {
+            ctx.request_repaint();
+        }
+    });
+}
+
 /// A message from the page (e.g. the speech recogniser's error).
 #[wasm_bindgen]
 pub fn lfd_notice(text: String, is_error: bool) {
@@ -114,12 +126,162 @@ pub fn lfd_test_panic() {
     panic!("test panic requested from the page");
 }
 
+/// Runs one job (JSON in, JSON out): what `worker.js`, the page's job
+/// worker, calls in its own instance of this module.
+#[wasm_bindgen]
+pub fn lfd_run_job(job: &str) -> String {
+    crate::jobs::run_json(job)
+}
+
+/// Jobs in a Web Worker running a second instance of the page's wasm
+/// (`worker.js`; no shared memory, so no nightly `build-std`). One job at
+/// a time; cancelling the running one terminates the worker (a fresh one
+/// starts for the next job), so a cancelled fit really stops.
+pub struct WorkerBackend {
+    worker: Option<web_sys::Worker>,
+    running: Option<crate::jobs::JobId>,
+    queue: std::collections::VecDeque<(crate::jobs::JobId, crate::jobs::Job)>,
+    /// What the worker answered: the job, its JSON result, whether the
+    /// worker died doing it.
+    inbox: std::rc::Rc<RefCell<Vec<(crate::jobs::JobId, String, bool)>>>,
+    on_message: Option<Closure<dyn FnMut(web_sys::MessageEvent)>>,
+    ctx: egui::Context,
+}
+
+impl WorkerBackend {
+    pub fn new(ctx: egui::Context) -> Self {
+        Self {
+            worker: None,
+            running: None,
+            queue: std::collections::VecDeque::new(),
+            inbox: std::rc::Rc::default(),
+            on_message: None,
+            ctx,
+        }
+    }
+
+    /// The worker, started if there is none (it loads the page's own
+    /// build: `window.lfdModule`, set by index.html).
+    fn worker(&mut self) -> Result<&web_sys::Worker, String> {
+        if self.worker.is_none() {
+            let module = js_sys::Reflect::get(&js_sys::global(), &"lfdModule".into())
+                .ok()
+                .and_then(|m| m.as_string())
+                .unwrap_or_else(|| "./lfd-studio.js".to_owned());
+            let options = web_sys::WorkerOptions::new();
+            options.set_type(web_sys::WorkerType::Module);
+            let url = format!(
+                "./worker.js?module={}",
+                js_sys::encode_uri_component(&module)
+            );
+            let worker = web_sys::Worker::new_with_options(&url, &options)
+                .map_err(|e| format!("the page cannot start its job worker: {e:?}"))?;
+            let inbox = self.inbox.clone();
+            let ctx = self.ctx.clone();
+            let on_message = Closure::<dyn FnMut(web_sys::MessageEvent)>::new(
+                move |event: web_sys::MessageEvent| {
+                    let data = event.data();
+                    let field = |name: &str| js_sys::Reflect::get(&data, &name.into()).ok();
+                    let id = field("id").and_then(|v| v.as_f64()).unwrap_or(0.0) as u64;
+                    let out = field("out").and_then(|v| v.as_string()).unwrap_or_default();
+                    let dead = field("dead").and_then(|v| v.as_bool()).unwrap_or(false);
+                    inbox.borrow_mut().push((id, out, dead));
+                    ctx.request_repaint();
+                },
+            );
+            worker.set_onmessage(Some(on_message.as_ref().unchecked_ref()));
+            self.on_message = Some(on_message);
+            self.worker = Some(worker);
+        }
+        self.worker.as_ref().ok_or_else(|| "no worker".to_owned())
+    }
+
+    fn drop_worker(&mut self) {
+        if let Some(w) = self.worker.take() {
+            w.terminate();
+        }
+        self.on_message = None;
+        self.running = None;
+    }
+
+    /// Sends the next job when the worker is free.
+    fn pump(&mut self, failed: &mut Vec<crate::jobs::JobEvent>) {
+        if self.running.is_some() {
+            return;
+        }
+        let Some((id, job)) = self.queue.pop_front() else {
+            return;
+        };
+        let message = js_sys::Object::new();
+        let text = serde_json::to_string(&job).unwrap_or_default();
+        let sent = self.worker().and_then(|w| {
+            let _ = js_sys::Reflect::set(&message, &"id".into(), &(id as f64).into());
+            let _ = js_sys::Reflect::set(&message, &"job".into(), &text.into());
+            w.post_message(&message)
+                .map_err(|e| format!("the job worker refused the job: {e:?}"))
+        });
+        match sent {
+            Ok(()) => self.running = Some(id),
+            Err(e) => failed.push(crate::jobs::JobEvent::Done { id, result: Err(e) }),
+        }
+    }
+}
+
+impl crate::jobs::JobBackend for WorkerBackend {
+    fn start(&mut self, id: crate::jobs::JobId, job: crate::jobs::Job) {
+        self.queue.push_back((id, job));
+        let mut failed = Vec::new();
+        self.pump(&mut failed);
+        self.inbox.borrow_mut().extend(failed.into_iter().map(|e| {
+            let crate::jobs::JobEvent::Done { id, result } = e;
+            (
+                id,
+                serde_json::to_string(&result).unwrap_or_default(),
+                false,
+            )
+        }));
+    }
+
+    fn cancel(&mut self, id: crate::jobs::JobId) {
+        self.queue.retain(|(queued, _)| *queued != id);
+        if self.running == Some(id) {
+            self.drop_worker();
+        }
+    }
+
+    fn poll(&mut self) -> Vec<crate::jobs::JobEvent> {
+        let answers = std::mem::take(&mut *self.inbox.borrow_mut());
+        let mut events = Vec::new();
+        for (id, out, dead) in answers {
+            if self.running == Some(id) {
+                self.running = None;
+            }
+            if dead {
+                self.drop_worker();
+            }
+            let result = serde_json::from_str::<Result<crate::jobs::JobOutput, String>>(&out)
+                .unwrap_or_else(|e| Err(format!("the job worker's answer is unreadable: {e}")));
+            events.push(crate::jobs::JobEvent::Done { id, result });
+        }
+        self.pump(&mut events);
+        events
+    }
+
+    fn is_background(&self) -> bool {
+        true
+    }
+}
+
 /// The page as the app's platform.
 pub struct WebPlatform;
 
 impl Platform for WebPlatform {
     fn warms_up_compiler(&self) -> bool {
         true
+    }
+
+    fn job_backend(&self, ctx: &egui::Context) -> Option<Box<dyn crate::jobs::JobBackend>> {
+        Some(Box::new(WorkerBackend::new(ctx.clone())))
     }
 
     fn pick_file(&mut self, request: FileRequest) {

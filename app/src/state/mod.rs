@@ -108,6 +108,9 @@ impl UiState {
     }
 }
 
+/// The key of [`Studio::probe_job`]'s jobs.
+const PROBE_KEY: &str = "probe";
+
 pub struct Studio {
     pub doc: Document,
     pub derived: Derived,
@@ -155,6 +158,13 @@ impl Studio {
     /// what `needs` asks for.
     pub fn update_derived_for(&mut self, needs: Needs) {
         let drawing = self.ui.live.is_some();
+        self.derived.jobs.collect();
+        if let Some(result) = self.derived.jobs.take(crate::jobs::Slot::Probe, PROBE_KEY) {
+            self.ui.notice = Some(match result {
+                Ok(_) => Notice::info("the probe job finished".to_owned()),
+                Err(e) => Notice::error(e),
+            });
+        }
         self.derived.update(&self.doc, needs, drawing);
         self.report_skipped();
         let n = self.doc.content().demos.len();
@@ -173,6 +183,21 @@ impl Studio {
                 fitter.skipped
             )));
         }
+    }
+
+    /// A job that does nothing (or panics inside): what the page's test of
+    /// the job boundary sends (`window.lfdTestJob`); its outcome is the
+    /// notice.
+    pub fn probe_job(&mut self, panic: bool) {
+        let job = crate::jobs::Job::Probe {
+            millis: 0,
+            fail: false,
+            panic,
+        };
+        let now = crate::platform::clock();
+        self.derived
+            .jobs
+            .submit(crate::jobs::Slot::Probe, PROBE_KEY, job, now);
     }
 
     /// A preview refit with the stroke being drawn (warm-started), and what

@@ -11,6 +11,7 @@ mod ds_views;
 mod file_dialog;
 mod fuzz;
 mod interaction;
+mod jobs;
 mod lasa;
 mod navigation;
 mod policies;

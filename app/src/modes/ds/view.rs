@@ -9,9 +9,7 @@
 use std::sync::Arc;
 
 use egui::{Color32, PointerButton, Pos2, Sense, Vec2};
-use lfd_core::ds::{
-    DsData, DynamicalSystem, FramedField, LpvDs, Rollout, Seds, SedsObjective, SedsParams,
-};
+use lfd_core::ds::{DynamicalSystem, FramedField, LpvDs, Rollout, Seds, SedsObjective, SedsParams};
 use serde::Serialize;
 
 pub use super::state::{DsDrag, DsMethod, DsRollout, DsViewState, RolloutSpeed, ROLLOUT_SPEEDS};
@@ -150,6 +148,7 @@ fn set_attractor(studio: &mut Studio, to: Option<[f64; 2]>) {
 /// SEDS on the demos (K = 4, the velocity-MSE objective, every second
 /// sample), once per pipeline fit.
 fn ensure_seds(studio: &mut Studio) {
+    use crate::jobs::{Job, JobOutput, Slot};
     let serial = studio.derived.fitter.serial;
     if studio
         .derived
@@ -160,17 +159,28 @@ fn ensure_seds(studio: &mut Studio) {
     {
         return;
     }
-    let Some(out) = studio.derived.fitter.output.as_ref() else {
-        return;
+    let key = serial.to_string();
+    let jobs = &mut studio.derived.jobs;
+    let mut answer = jobs.take(Slot::SedsFit, &key);
+    if answer.is_none() && jobs.pending(Slot::SedsFit).is_none_or(|p| p.key != key) {
+        let Some(out) = studio.derived.fitter.output.as_ref() else {
+            return;
+        };
+        let mut params = SedsParams::new(4).objective(SedsObjective::Mse);
+        params.max_iterations = 60;
+        let job = Job::SedsFit {
+            demos: out.resampled.clone(),
+            params,
+        };
+        jobs.submit(Slot::SedsFit, &key, job, crate::platform::clock());
+        answer = jobs.take(Slot::SedsFit, &key);
+    }
+    let fit = match answer {
+        None => return, // being fitted in the background
+        Some(Ok(JobOutput::Seds(model))) => Ok(Arc::new(model)),
+        Some(Ok(_)) => Err(AppError::Job("the SEDS job gave something else".into())),
+        Some(Err(e)) => Err(AppError::Job(e)),
     };
-    let fit = DsData::new(&out.resampled, 2)
-        .and_then(|data| {
-            let mut params = SedsParams::new(4).objective(SedsObjective::Mse);
-            params.max_iterations = 60;
-            params.fit(&data)
-        })
-        .map(|f| Arc::new(f.model))
-        .map_err(AppError::from);
     studio.derived.ds.seds = Some((serial, fit));
 }
 
@@ -208,6 +218,21 @@ pub fn shown_field(state: &DsViewState, studio: &Studio) -> Result<ShownField, A
 fn show(ui: &mut egui::Ui, state: &mut DsViewState, studio: &mut Studio) {
     if state.method == DsMethod::Seds {
         ensure_seds(studio);
+        let fitting = studio.derived.jobs.pending(crate::jobs::Slot::SedsFit);
+        if let Some(since) = fitting.map(|p| p.started) {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label(format!(
+                    "fitting SEDS in the background: {:.1} s",
+                    crate::platform::clock() - since
+                ));
+                if ui.button("Cancel").clicked() {
+                    studio.derived.jobs.cancel(crate::jobs::Slot::SedsFit);
+                    state.method = DsMethod::LpvDs;
+                }
+            });
+            ui.ctx().request_repaint();
+        }
     }
     let size = ui.available_size().max(Vec2::splat(50.0));
     let (response, painter) = ui.allocate_painter(size, Sense::click_and_drag());

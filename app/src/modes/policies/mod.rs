@@ -161,6 +161,36 @@ pub fn stop_driving(studio: &mut Studio) {
     with_state(studio, operations::stop_driving);
 }
 
+/// While the learner is fitted in the background: how long it has taken,
+/// what waits for it, and Cancel; once stopped, a button that fits again.
+fn fit_bar(ui: &mut egui::Ui, state: &mut PolicyViewState, studio: &mut Studio) {
+    if let Some(since) = studio.derived.policy_fitting() {
+        ui.horizontal(|ui| {
+            ui.spinner();
+            let waiting = state
+                .after_fit
+                .map(|a| format!(" — then {}", a.name()))
+                .unwrap_or_default();
+            ui.label(format!(
+                "fitting the learner in the background: {:.1} s{waiting}",
+                crate::platform::clock() - since
+            ));
+            if ui.button("Cancel").clicked() {
+                operations::cancel_fit(state, studio);
+            }
+        });
+        ui.ctx().request_repaint();
+    } else if studio.derived.policy.cancelled() {
+        ui.horizontal(|ui| {
+            ui.label("The learner's fit was stopped.");
+            if ui.button("Fit it").clicked() {
+                studio.derived.policy.retry();
+                let _ = fitted(studio);
+            }
+        });
+    }
+}
+
 /// Below this width (points) the road and the plots are stacked.
 const NARROW_BELOW: f32 = 640.0;
 
@@ -195,6 +225,8 @@ impl ViewPanel for PoliciesView {
     }
 
     fn show(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
+        operations::run_after_fit(&mut self.state, studio);
+        fit_bar(ui, &mut self.state, studio);
         let task = studio.doc.content().policies.task();
         let height = ui.available_height();
         let width = ui.available_width();

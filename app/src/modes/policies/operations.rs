@@ -14,9 +14,34 @@ use crate::state::Studio;
 
 use super::*;
 
+/// The button pressed during a background fit, once the fit is done (each
+/// frame of the view).
+pub(super) fn run_after_fit(state: &mut PolicyViewState, studio: &mut Studio) {
+    let Some(action) = state.after_fit else {
+        return;
+    };
+    let _ = fitted(studio);
+    if studio.derived.policy_fitting().is_none() {
+        state.after_fit = None;
+        if !studio.derived.policy.cancelled() {
+            perform(state, studio, action);
+        }
+    }
+}
+
+/// Stops the learner's background fit and what waited for it.
+pub(super) fn cancel_fit(state: &mut PolicyViewState, studio: &mut Studio) {
+    state.after_fit = None;
+    let policies = &studio.doc.content().policies;
+    studio
+        .derived
+        .policy
+        .cancel(policies, &mut studio.derived.jobs);
+}
+
 /// The learner fitted on the document's data (cached in `Derived`).
 pub fn fitted(studio: &mut Studio) -> Option<&Driver> {
-    studio.derived.policy.get(&studio.doc.content().policies)
+    studio.derived.policy_driver(&studio.doc.content().policies)
 }
 
 /// The fitted learner, or a notice saying why there is none (no pairs
@@ -25,9 +50,13 @@ pub(super) fn fitted_or_notice(studio: &mut Studio, no_pairs: &str) -> Option<Dr
     if let Some(driver) = fitted(studio) {
         return Some(driver.clone());
     }
-    let why = match studio.derived.policy.error() {
-        Some(e) => format!("the learner cannot be fitted: {e}"),
-        None => no_pairs.to_owned(),
+    let why = match (
+        studio.derived.policy.error(),
+        studio.derived.policy_fitting(),
+    ) {
+        (_, Some(_)) => "the learner is being fitted: this runs when it is done".to_owned(),
+        (Some(e), None) => format!("the learner cannot be fitted: {e}"),
+        (None, None) => no_pairs.to_owned(),
     };
     studio.ui.notice = Some(Notice::error(why));
     None
@@ -365,10 +394,17 @@ pub enum PolicyAction {
     Poe,
     ForwardModel,
     LessonNext,
+    /// Stops the learner's background fit.
+    CancelFit,
 }
 
 impl PolicyAction {
-    pub const ALL: [Self; 16] = [
+    /// Whether it drives the fitted learner (so waits for its fit).
+    pub fn needs_fit(self) -> bool {
+        matches!(self, Self::Clone | Self::Dagger | Self::CbaYou)
+    }
+
+    pub const ALL: [Self; 17] = [
         Self::Show,
         Self::DrawRoad,
         Self::Steer,
@@ -385,6 +421,7 @@ impl PolicyAction {
         Self::Poe,
         Self::ForwardModel,
         Self::LessonNext,
+        Self::CancelFit,
     ];
 
     /// The name the page and the tests use.
@@ -406,6 +443,7 @@ impl PolicyAction {
             Self::Poe => "poe",
             Self::ForwardModel => "forward-model",
             Self::LessonNext => "lesson-next",
+            Self::CancelFit => "cancel-fit",
         }
     }
 }
@@ -422,6 +460,16 @@ impl std::str::FromStr for PolicyAction {
 
 /// Does what the button `action` does.
 pub(super) fn perform(state: &mut PolicyViewState, studio: &mut Studio, action: PolicyAction) {
+    if action.needs_fit() {
+        studio.derived.policy.retry();
+        let _ = fitted(studio);
+        if studio.derived.policy_fitting().is_some() {
+            // Fitted in the background: the button's work runs when it is
+            // done (`run_after_fit`, each frame), the page painting meanwhile.
+            state.after_fit = Some(action);
+            return;
+        }
+    }
     match action {
         PolicyAction::Show => studio.show_view(View::Policies),
         PolicyAction::DrawRoad => state.tool = PolicyTool::DrawRoad,
@@ -438,6 +486,7 @@ pub(super) fn perform(state: &mut PolicyViewState, studio: &mut Studio, action: 
         PolicyAction::Moe => mixture_lap(state, studio),
         PolicyAction::Poe => product_lap(state, studio),
         PolicyAction::ForwardModel => forward_model(state, studio),
+        PolicyAction::CancelFit => cancel_fit(state, studio),
         PolicyAction::LessonNext => {
             let next = (state.lesson + 1).min(LESSON.len() - 1);
             state.lesson = next;

@@ -23,6 +23,9 @@ pub struct PolicyStatus {
     pub fit_error: Option<String>,
     pub canvas_rect: Option<[f32; 4]>,
     pub road_closed: bool,
+    /// A button waiting for the learner's background fit.
+    pub after_fit: Option<&'static str>,
+    pub fit_cancelled: bool,
 }
 
 pub fn status(studio: &Studio) -> PolicyStatus {
@@ -46,6 +49,8 @@ pub fn status(studio: &Studio) -> PolicyStatus {
         fit_error: studio.derived.policy.error().map(ToString::to_string),
         canvas_rect: s.canvas_rect,
         road_closed: p.road().closed,
+        after_fit: s.after_fit.map(|a| a.name()),
+        fit_cancelled: studio.derived.policy.cancelled(),
     }
 }
 

@@ -1,0 +1,336 @@
+//! Long work off the thread that paints: a fit that can take longer than a
+//! frame is a [`Job`] (serialisable: it crosses into a Web Worker as
+//! JSON), run by a [`JobBackend`] — at once on this thread ([`Inline`]:
+//! the tests, the command line, the headless renderer, the fuzzer), on a
+//! thread of its own natively (`Threads`, the window), in a Web Worker
+//! running a second instance of the same wasm in the page (`web`). The
+//! answer comes back as a [`JobEvent`]; [`Jobs`] keeps one job per
+//! [`Slot`], so a newer request supersedes an older one and an older
+//! answer that still arrives is dropped, never shown (tested by id).
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+/// One fit, with everything it reads.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Job {
+    /// The Policies mode's learner on its pairs.
+    PolicyFit {
+        learner: lfd_core::policy::Learner,
+        data: lfd_core::policy::PolicyData,
+        task: lfd_core::policy::Task,
+    },
+    /// SEDS (Khansari-Zadeh & Billard 2011) on the resampled demos.
+    SedsFit {
+        demos: Vec<lfd_core::trajectory::Stroke>,
+        params: lfd_core::ds::SedsParams,
+    },
+    /// For the tests of the boundary: waits `millis` (natively) or fails.
+    #[doc(hidden)]
+    Probe {
+        millis: u64,
+        fail: bool,
+        panic: bool,
+    },
+}
+
+/// What a job gives back.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum JobOutput {
+    Policy(lfd_core::policy::Driver),
+    Seds(lfd_core::ds::Seds),
+    Probe,
+}
+
+/// A job's number: larger is newer.
+pub type JobId = u64;
+
+/// What a backend reports.
+#[derive(Clone, Debug, PartialEq)]
+pub enum JobEvent {
+    /// The job finished: its output or why not (a panic inside the job is
+    /// an error here, never a crash of the page).
+    Done {
+        id: JobId,
+        result: Result<JobOutput, String>,
+    },
+}
+
+/// Runs `job` here and now (what every backend calls, in its thread or
+/// worker).
+pub fn run(job: &Job) -> Result<JobOutput, String> {
+    match job {
+        Job::PolicyFit {
+            learner,
+            data,
+            task,
+        } => lfd_core::policy::Driver::new(learner, data, task, 0)
+            .map(JobOutput::Policy)
+            .map_err(|e| e.to_string()),
+        Job::SedsFit { demos, params } => lfd_core::ds::DsData::new(demos, 2)
+            .and_then(|data| params.fit(&data))
+            .map(|f| JobOutput::Seds(f.model))
+            .map_err(|e| e.to_string()),
+        Job::Probe {
+            millis,
+            fail,
+            panic,
+        } => {
+            assert!(!*panic, "a probe job panicked on purpose");
+            #[cfg(not(target_arch = "wasm32"))]
+            std::thread::sleep(std::time::Duration::from_millis(*millis));
+            #[cfg(target_arch = "wasm32")]
+            let _ = millis;
+            if *fail {
+                Err("the probe job failed on purpose".into())
+            } else {
+                Ok(JobOutput::Probe)
+            }
+        }
+    }
+}
+
+/// [`run`] with a panic caught and reported as the job's error.
+pub fn run_caught(job: &Job) -> Result<JobOutput, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(job))).unwrap_or_else(|panic| {
+        let what = panic
+            .downcast_ref::<&str>()
+            .map(|s| (*s).to_owned())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "a panic".to_owned());
+        Err(format!("the job failed inside: {what}"))
+    })
+}
+
+/// The JSON a worker receives and sends back (the page's `worker.js`).
+pub fn run_json(job: &str) -> String {
+    let result = serde_json::from_str::<Job>(job)
+        .map_err(|e| format!("a job the worker cannot read: {e}"))
+        .and_then(|job| run_caught(&job));
+    serde_json::to_string(&result).unwrap_or_else(|e| {
+        serde_json::to_string(&Err::<JobOutput, String>(e.to_string())).unwrap_or_default()
+    })
+}
+
+/// Where jobs run.
+pub trait JobBackend {
+    fn start(&mut self, id: JobId, job: Job);
+    /// The job is not wanted any more: stop it if the backend can (a
+    /// worker is terminated; a native thread runs to its end, unheard).
+    fn cancel(&mut self, id: JobId);
+    /// What finished since the last call.
+    fn poll(&mut self) -> Vec<JobEvent>;
+    /// Whether it runs jobs away from the caller's thread.
+    fn is_background(&self) -> bool;
+}
+
+/// Jobs run at once, on the caller's thread (the answer is ready on the
+/// next [`JobBackend::poll`]).
+#[derive(Default)]
+pub struct Inline {
+    done: Vec<JobEvent>,
+}
+
+impl JobBackend for Inline {
+    fn start(&mut self, id: JobId, job: Job) {
+        let result = run_caught(&job);
+        self.done.push(JobEvent::Done { id, result });
+    }
+
+    fn cancel(&mut self, _id: JobId) {}
+
+    fn poll(&mut self) -> Vec<JobEvent> {
+        std::mem::take(&mut self.done)
+    }
+
+    fn is_background(&self) -> bool {
+        false
+    }
+}
+
+/// Natively: each job on a thread of its own, the answers over a channel.
+#[cfg(not(target_arch = "wasm32"))]
+pub struct Threads {
+    sender: std::sync::mpsc::Sender<JobEvent>,
+    receiver: std::sync::mpsc::Receiver<JobEvent>,
+    /// Wakes the UI when an answer arrives.
+    wake: std::sync::Arc<dyn Fn() + Send + Sync>,
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+impl Threads {
+    /// `wake` is called from the job's thread when it is done (the window
+    /// repaints).
+    pub fn new(wake: impl Fn() + Send + Sync + 'static) -> Self {
+        let (sender, receiver) = std::sync::mpsc::channel();
+        Self {
+            sender,
+            receiver,
+            wake: std::sync::Arc::new(wake),
+        }
+    }
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+impl JobBackend for Threads {
+    fn start(&mut self, id: JobId, job: Job) {
+        let sender = self.sender.clone();
+        let wake = self.wake.clone();
+        let spawned = std::thread::Builder::new()
+            .name(format!("lfd-job-{id}"))
+            .spawn(move || {
+                let result = run_caught(&job);
+                let _ = sender.send(JobEvent::Done { id, result });
+                wake();
+            });
+        if let Err(e) = spawned {
+            let _ = self.sender.send(JobEvent::Done {
+                id,
+                result: Err(format!("no thread for the job: {e}")),
+            });
+        }
+    }
+
+    fn cancel(&mut self, _id: JobId) {}
+
+    fn poll(&mut self) -> Vec<JobEvent> {
+        self.receiver.try_iter().collect()
+    }
+
+    fn is_background(&self) -> bool {
+        true
+    }
+}
+
+/// Which derived result a job is for: one job at a time per slot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+pub enum Slot {
+    PolicyFit,
+    SedsFit,
+    #[doc(hidden)]
+    Probe,
+}
+
+/// A job under way.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Pending {
+    pub id: JobId,
+    /// What the job was made from (the cache's key).
+    pub key: String,
+    /// The clock when it started (seconds, `platform::clock`).
+    pub started: f64,
+}
+
+/// The jobs of the studio: one backend, one job per slot.
+pub struct Jobs {
+    backend: Box<dyn JobBackend>,
+    next_id: JobId,
+    pending: BTreeMap<Slot, Pending>,
+    finished: BTreeMap<Slot, (String, Result<JobOutput, String>)>,
+    /// Answers that arrived for a job superseded or cancelled since.
+    pub dropped_stale: usize,
+}
+
+impl Default for Jobs {
+    fn default() -> Self {
+        Self::new(Box::<Inline>::default())
+    }
+}
+
+impl Jobs {
+    pub fn new(backend: Box<dyn JobBackend>) -> Self {
+        Self {
+            backend,
+            next_id: 1,
+            pending: BTreeMap::new(),
+            finished: BTreeMap::new(),
+            dropped_stale: 0,
+        }
+    }
+
+    /// Runs jobs on `backend` from now on (the platform's choice).
+    pub fn set_backend(&mut self, backend: Box<dyn JobBackend>) {
+        for p in self.pending.values() {
+            self.backend.cancel(p.id);
+        }
+        self.pending.clear();
+        self.backend = backend;
+    }
+
+    pub fn is_background(&self) -> bool {
+        self.backend.is_background()
+    }
+
+    /// Asks for `job` in `slot`, made from `key`: nothing new when that
+    /// is already under way; otherwise the slot's older job is cancelled
+    /// and its answer will be dropped.
+    pub fn submit(&mut self, slot: Slot, key: &str, job: Job, now: f64) -> JobId {
+        if let Some(p) = self.pending.get(&slot).filter(|p| p.key == key) {
+            return p.id;
+        }
+        self.cancel(slot);
+        let id = self.next_id;
+        self.next_id += 1;
+        self.pending.insert(
+            slot,
+            Pending {
+                id,
+                key: key.to_owned(),
+                started: now,
+            },
+        );
+        self.backend.start(id, job);
+        self.collect();
+        id
+    }
+
+    /// Stops the slot's job (its answer, if it comes, is dropped).
+    pub fn cancel(&mut self, slot: Slot) {
+        if let Some(p) = self.pending.remove(&slot) {
+            self.backend.cancel(p.id);
+        }
+    }
+
+    /// The job under way in `slot`.
+    pub fn pending(&self, slot: Slot) -> Option<&Pending> {
+        self.pending.get(&slot)
+    }
+
+    /// Every job under way.
+    pub fn all_pending(&self) -> impl Iterator<Item = (Slot, &Pending)> {
+        self.pending.iter().map(|(s, p)| (*s, p))
+    }
+
+    /// Takes in what the backend finished: the answer of a slot's current
+    /// job is kept for [`Self::take`]; any other is stale and dropped.
+    pub fn collect(&mut self) {
+        for event in self.backend.poll() {
+            let JobEvent::Done { id, result } = event;
+            let slot = self
+                .pending
+                .iter()
+                .find(|(_, p)| p.id == id)
+                .map(|(s, _)| *s);
+            match slot.and_then(|s| self.pending.remove(&s).map(|p| (s, p))) {
+                Some((slot, p)) => {
+                    self.finished.insert(slot, (p.key, result));
+                }
+                None => self.dropped_stale += 1,
+            }
+        }
+    }
+
+    /// The answer in `slot` for `key`, once (an answer for another key is
+    /// dropped: what it was made from has changed since).
+    pub fn take(&mut self, slot: Slot, key: &str) -> Option<Result<JobOutput, String>> {
+        self.collect();
+        let (k, _) = self.finished.get(&slot)?;
+        if k != key {
+            self.finished.remove(&slot);
+            self.dropped_stale += 1;
+            return None;
+        }
+        self.finished.remove(&slot).map(|(_, r)| r)
+    }
+}

@@ -1,0 +1,269 @@
+//! The job boundary (long fits off the UI thread): a newer job supersedes
+//! an older one and the older answer is dropped, a cancelled job's answer
+//! is dropped, an error and a panic inside a job come back as the job's
+//! error (and the backend keeps working), a job crosses as JSON unchanged,
+//! and the Policies mode's Clone waits for a background fit while frames
+//! go on, then drives the same learner the inline fit gives.
+#![allow(clippy::unwrap_used)] // helpers fail the test loudly, by design
+
+use egui::Vec2;
+use egui_kittest::kittest::Queryable as _;
+use std::sync::{Arc, Mutex};
+
+use lfd_studio::jobs::{
+    self, Inline, Job, JobBackend, JobEvent, JobId, JobOutput, Jobs, Slot, Threads,
+};
+use lfd_studio::modes::policies;
+use lfd_studio::{Session, View};
+
+/// A backend that holds its jobs until the test releases them: what runs
+/// when is the test's, not a thread scheduler's.
+#[derive(Clone, Default)]
+struct Held(Arc<Mutex<HeldJobs>>);
+
+/// Held jobs, answers not yet polled, cancellations the backend was told.
+#[derive(Default)]
+struct HeldJobs {
+    queued: Vec<(JobId, Job)>,
+    answered: Vec<JobEvent>,
+    cancelled: Vec<JobId>,
+}
+
+impl Held {
+    /// Runs every job held (those cancelled too: their answers must be
+    /// dropped by `Jobs`, as a thread's that finishes late).
+    fn release(&self) {
+        let mut held = self.0.lock().unwrap();
+        let queued = std::mem::take(&mut held.queued);
+        for (id, job) in queued {
+            let result = jobs::run_caught(&job);
+            held.answered.push(JobEvent::Done { id, result });
+        }
+    }
+
+    fn cancelled(&self) -> Vec<JobId> {
+        self.0.lock().unwrap().cancelled.clone()
+    }
+}
+
+impl JobBackend for Held {
+    fn start(&mut self, id: JobId, job: Job) {
+        self.0.lock().unwrap().queued.push((id, job));
+    }
+    fn cancel(&mut self, id: JobId) {
+        self.0.lock().unwrap().cancelled.push(id);
+    }
+    fn poll(&mut self) -> Vec<JobEvent> {
+        std::mem::take(&mut self.0.lock().unwrap().answered)
+    }
+    fn is_background(&self) -> bool {
+        true
+    }
+}
+
+fn probe(millis: u64) -> Job {
+    Job::Probe {
+        millis,
+        fail: false,
+        panic: false,
+    }
+}
+
+/// Collects until `slot` has nothing under way (a thread's answer may take
+/// a while on a busy machine: the bound is a hang bound, not a timing).
+fn settle(jobs: &mut Jobs, slot: Slot) {
+    for _ in 0..6000 {
+        jobs.collect();
+        if jobs.pending(slot).is_none() {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    panic!("the job never finished");
+}
+
+#[test]
+fn a_newer_job_supersedes_an_older_one_whose_answer_is_dropped() {
+    let mut jobs = Jobs::new(Box::new(Threads::new(|| {})));
+    let old = jobs.submit(Slot::Probe, "old", probe(300), 0.0);
+    let new = jobs.submit(Slot::Probe, "new", probe(1), 0.0);
+    assert!(new > old, "ids grow");
+    assert_eq!(jobs.pending(Slot::Probe).unwrap().key, "new");
+    settle(&mut jobs, Slot::Probe);
+    // The old thread still runs to its end; wait for its answer too.
+    for _ in 0..6000 {
+        jobs.collect();
+        if jobs.dropped_stale == 1 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    assert_eq!(jobs.dropped_stale, 1, "the superseded answer was dropped");
+    assert_eq!(jobs.take(Slot::Probe, "old"), None, "never shown");
+    // (`take` of another key drops the kept answer, so ask for the new one
+    // on a fresh submission.)
+    let mut jobs = Jobs::new(Box::new(Threads::new(|| {})));
+    jobs.submit(Slot::Probe, "a", probe(200), 0.0);
+    jobs.submit(Slot::Probe, "b", probe(1), 0.0);
+    settle(&mut jobs, Slot::Probe);
+    assert_eq!(jobs.take(Slot::Probe, "b"), Some(Ok(JobOutput::Probe)));
+    // The same request again while it runs starts nothing new.
+    let first = jobs.submit(Slot::Probe, "c", probe(50), 0.0);
+    assert_eq!(jobs.submit(Slot::Probe, "c", probe(50), 0.0), first);
+}
+
+#[test]
+fn a_cancelled_jobs_answer_is_dropped() {
+    let mut jobs = Jobs::new(Box::new(Threads::new(|| {})));
+    jobs.submit(Slot::Probe, "k", probe(50), 0.0);
+    jobs.cancel(Slot::Probe);
+    assert!(jobs.pending(Slot::Probe).is_none());
+    for _ in 0..6000 {
+        jobs.collect();
+        if jobs.dropped_stale == 1 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    assert_eq!(jobs.dropped_stale, 1);
+    assert_eq!(jobs.take(Slot::Probe, "k"), None);
+}
+
+#[test]
+fn an_error_and_a_panic_inside_a_job_are_its_error_and_the_backend_goes_on() {
+    for background in [false, true] {
+        let mut jobs = match background {
+            true => Jobs::new(Box::new(Threads::new(|| {}))),
+            false => Jobs::new(Box::<Inline>::default()),
+        };
+        let failing = Job::Probe {
+            millis: 1,
+            fail: true,
+            panic: false,
+        };
+        jobs.submit(Slot::Probe, "fail", failing, 0.0);
+        settle(&mut jobs, Slot::Probe);
+        let failed = jobs.take(Slot::Probe, "fail").unwrap();
+        assert_eq!(failed, Err("the probe job failed on purpose".into()));
+        let panicking = Job::Probe {
+            millis: 1,
+            fail: false,
+            panic: true,
+        };
+        jobs.submit(Slot::Probe, "panic", panicking, 0.0);
+        settle(&mut jobs, Slot::Probe);
+        let panicked = jobs.take(Slot::Probe, "panic").unwrap().unwrap_err();
+        assert!(panicked.contains("panicked on purpose"), "{panicked}");
+        jobs.submit(Slot::Probe, "after", probe(1), 0.0);
+        settle(&mut jobs, Slot::Probe);
+        assert_eq!(jobs.take(Slot::Probe, "after"), Some(Ok(JobOutput::Probe)));
+    }
+}
+
+/// What a worker receives and sends back is JSON: the learner fitted
+/// through it is the learner fitted here, number for number.
+#[test]
+fn a_job_crosses_as_json_unchanged() {
+    let task = lfd_core::policy::Task::default();
+    let mut data = lfd_core::policy::PolicyData::default();
+    let drive = task.drive(task.start(0.0), 200, |_, pose, _| {
+        (task.expert_action(pose), lfd_core::policy::Who::Expert, 1.0)
+    });
+    for (pose, state) in drive.poses.iter().zip(&drive.states) {
+        data.push(state.clone(), task.expert_action(*pose));
+    }
+    let learner = lfd_core::policy::Learner::Lwr { bandwidth: 0.5 };
+    let job = Job::PolicyFit {
+        learner: learner.clone(),
+        data: data.clone(),
+        task: task.clone(),
+    };
+    let answer = jobs::run_json(&serde_json::to_string(&job).unwrap());
+    let result: Result<JobOutput, String> = serde_json::from_str(&answer).unwrap();
+    let direct = lfd_core::policy::Driver::new(&learner, &data, &task, 0).unwrap();
+    assert_eq!(result, Ok(JobOutput::Policy(direct)));
+    // A job the worker cannot read is an error, not a crash.
+    let bad: Result<JobOutput, String> = serde_json::from_str(&jobs::run_json("{")).unwrap();
+    assert!(bad.unwrap_err().starts_with("a job the worker cannot read"));
+}
+
+/// With the learner fitted in the background, Clone waits for the fit
+/// (frames go on meanwhile, the view saying so) and then drives: the same
+/// lap as the inline fit's.
+#[test]
+fn clone_waits_for_a_background_fit_and_drives_the_same_learner() {
+    let inline = {
+        let mut studio = lfd_studio::Studio::new(Session::default());
+        policies::action(&mut studio, "expert-lap").unwrap();
+        policies::action(&mut studio, "clone").unwrap();
+        policies::state(&studio).unwrap().rollout.clone().unwrap()
+    };
+    let mut h = crate::support::harness_on(
+        Session::default(),
+        Vec2::new(1200.0, 760.0),
+        View::Policies,
+        2,
+    );
+    let held = Held::default();
+    h.state_mut()
+        .derived
+        .jobs
+        .set_backend(Box::new(held.clone()));
+    policies::action(h.state_mut(), "expert-lap").unwrap();
+    policies::action(h.state_mut(), "clone").unwrap();
+    let waiting = policies::state(h.state()).unwrap().after_fit;
+    assert_eq!(waiting, Some(policies::PolicyAction::Clone));
+    h.run_steps(5);
+    assert!(h.state().derived.policy_fitting().is_some());
+    assert!(policies::state(h.state()).unwrap().rollout.is_none());
+    h.get_by_label_contains("fitting the learner in the background");
+    held.release();
+    h.run_steps(2);
+    let (drive, metrics) = policies::state(h.state()).unwrap().rollout.clone().unwrap();
+    assert_eq!(metrics, inline.1);
+    assert_eq!(drive.poses, inline.0.poses);
+    assert!(policies::state(h.state()).unwrap().after_fit.is_none());
+    assert!(h.state().derived.policy_fitting().is_none());
+}
+
+/// Cancel stops the fit and what waited for it (its answer, if it comes,
+/// is dropped); nothing is fitted again until asked (or the pairs change).
+#[test]
+fn cancelling_a_background_fit_drops_it_and_what_waited() {
+    let mut h = crate::support::harness_on(
+        Session::default(),
+        Vec2::new(1200.0, 760.0),
+        View::Policies,
+        2,
+    );
+    let held = Held::default();
+    h.state_mut()
+        .derived
+        .jobs
+        .set_backend(Box::new(held.clone()));
+    policies::action(h.state_mut(), "expert-lap").unwrap();
+    policies::action(h.state_mut(), "clone").unwrap();
+    h.run_steps(1);
+    h.get_by_label("Cancel").click();
+    h.run_steps(2);
+    assert_eq!(held.cancelled().len(), 1, "the backend was told");
+    assert!(h.state().derived.policy_fitting().is_none());
+    assert!(h.state().derived.policy.cancelled());
+    assert!(policies::state(h.state()).unwrap().after_fit.is_none());
+    held.release();
+    h.run_steps(3);
+    assert_eq!(h.state().derived.jobs.dropped_stale, 1);
+    assert!(policies::state(h.state()).unwrap().rollout.is_none());
+    assert!(
+        h.state().derived.policy.cancelled(),
+        "not fitted again unasked"
+    );
+    h.get_by_label("Fit it").click();
+    h.run_steps(1);
+    assert!(h.state().derived.policy_fitting().is_some());
+    held.release();
+    h.run_steps(1);
+    let policies = h.state().content().policies.clone();
+    assert!(h.state_mut().derived.policy_driver(&policies).is_some());
+    assert!(!h.state().derived.policy.cancelled());
+}

@@ -1,0 +1,28 @@
+// The page's job worker: a second instance of the studio's wasm (the
+// page's own build, `?module=`), answering one job at a time with
+// `lfd_run_job` (JSON in, JSON out). A job that fails inside the wasm (a
+// panic traps) is reported as the job's error and this worker closes: the
+// page starts a fresh one for the next job.
+const module = new URL(self.location.href).searchParams.get('module') || './lfd-studio.js';
+const ready = import(new URL(module, new URL('.', self.location.href)).href).then(async (studio) => {
+  await studio.default();
+  return studio;
+});
+
+self.onmessage = async (event) => {
+  const { id, job } = event.data;
+  let studio;
+  try {
+    studio = await ready;
+  } catch (e) {
+    self.postMessage({ id, out: JSON.stringify({ Err: 'the job worker could not load the studio: ' + e }), dead: true });
+    self.close();
+    return;
+  }
+  try {
+    self.postMessage({ id, out: studio.lfd_run_job(job) });
+  } catch (e) {
+    self.postMessage({ id, out: JSON.stringify({ Err: 'the job failed inside: ' + e }), dead: true });
+    self.close();
+  }
+};
