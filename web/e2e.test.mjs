@@ -529,8 +529,8 @@ test('long fits run in a Web Worker: the page answers while the learner is fitte
   // Clone: the fit goes to the worker; the button's work waits for it.
   await page.evaluate(() => window.lfdPolicy('clone'));
   // (Inline, the clone would have driven in the frame that took the press.)
-  const first = await status((s) => s.policies.after_fit === 'clone' || s.policies.compared.length > 0);
-  assert.equal(first.policies.after_fit, 'clone', JSON.stringify(first.policies));
+  const first = await status((s) => s.policies.waiting.length > 0 || s.policies.compared.length > 0);
+  assert.deepEqual(first.policies.waiting, ['clone'], JSON.stringify(first.policies));
   assert.deepEqual(first.jobs.map(([slot]) => slot), ['PolicyFit']);
   // While it fits, the page keeps answering (each status read is a turn of
   // the page's own thread) and painting.
@@ -539,7 +539,7 @@ test('long fits run in a Web Worker: the page answers while the learner is fitte
   s = await until((s) => { if (s.jobs.length) answered++; return s.policies.compared.length === 1; }, 120000);
   const frames = await stopFrames(page);
   assert.equal(s.policies.compared[0].method, 'BC');
-  assert.equal(s.policies.after_fit, null);
+  assert.deepEqual(s.policies.waiting, []);
   console.log(`fitted in the worker: the page answered ${answered} status reads and drew ${frames.length} frames meanwhile (longest ${Math.max(...frames).toFixed(0)} ms)`);
   // A panic inside a job is the job's error (the worker dies and is
   // replaced); the page goes on.
@@ -555,7 +555,7 @@ test('long fits run in a Web Worker: the page answers while the learner is fitte
   await page.evaluate(() => window.lfdPolicy('cancel-fit'));
   s = await status((s) => s.policies && s.policies.fit_cancelled);
   assert.equal(s.jobs.length, 0);
-  assert.equal(s.policies.after_fit, null);
+  assert.deepEqual(s.policies.waiting, []);
   assert.equal(s.policies.compared.length, 1, 'the cancelled clone never ran');
 });
 

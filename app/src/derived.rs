@@ -198,7 +198,7 @@ impl PolicyFit {
     /// What the fit depends on — the learner, the pairs' counts (pairs are
     /// only ever appended or cleared), the road — read without copying the
     /// data or the road (the c₀ slider, say, must not refit).
-    fn key(policies: &PolicySettings) -> String {
+    pub fn key(policies: &PolicySettings) -> String {
         format!(
             "{:?} {} {} {:?}",
             policies.learner,

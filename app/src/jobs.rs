@@ -26,6 +26,8 @@ pub enum Job {
         demos: Vec<lfd_core::trajectory::Stroke>,
         params: lfd_core::ds::SedsParams,
     },
+    /// One DAgger iteration (boxed: it is the largest job).
+    Dagger(Box<DaggerJob>),
     /// For the tests of the boundary: waits `millis` (natively) or fails.
     #[doc(hidden)]
     Probe {
@@ -35,10 +37,30 @@ pub enum Job {
     },
 }
 
+/// One DAgger iteration from the fitted learner `current` (the scripted
+/// expert labels; `iteration` seeds the β-mixture's draws): the lap, its
+/// labels and the refit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DaggerJob {
+    pub task: lfd_core::policy::Task,
+    pub learner: lfd_core::policy::Learner,
+    pub current: lfd_core::policy::Driver,
+    pub data: lfd_core::policy::PolicyData,
+    pub teacher: lfd_core::policy::PolicyData,
+    pub mix: lfd_core::policy::DaggerMix,
+    pub iteration: usize,
+}
+
 /// What a job gives back.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum JobOutput {
     Policy(lfd_core::policy::Driver),
+    /// The pairs the iteration added (states, actions) and the step.
+    Dagger {
+        states: Vec<Vec<f64>>,
+        actions: Vec<f64>,
+        step: Box<lfd_core::policy::DaggerStep>,
+    },
     Seds(lfd_core::ds::Seds),
     Probe,
 }
@@ -68,6 +90,36 @@ pub fn run(job: &Job) -> Result<JobOutput, String> {
         } => lfd_core::policy::Driver::new(learner, data, task, 0)
             .map(JobOutput::Policy)
             .map_err(|e| e.to_string()),
+        Job::Dagger(job) => {
+            let DaggerJob {
+                task,
+                learner,
+                current,
+                data,
+                teacher,
+                mix,
+                iteration,
+            } = &**job;
+            let mut data = data.clone();
+            let before = data.len();
+            let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(*iteration as u64);
+            lfd_core::policy::dagger_step(
+                task,
+                learner,
+                current,
+                &mut data,
+                teacher,
+                *mix,
+                &mut rng,
+                |pose| task.expert_action(pose),
+            )
+            .map(|step| JobOutput::Dagger {
+                states: data.states[before..].to_vec(),
+                actions: data.actions[before..].to_vec(),
+                step: Box::new(step),
+            })
+            .map_err(|e| e.to_string())
+        }
         Job::SedsFit { demos, params } => lfd_core::ds::DsData::new(demos, 2)
             .and_then(|data| params.fit(&data))
             .map(|f| JobOutput::Seds(f.model))
@@ -207,6 +259,7 @@ impl JobBackend for Threads {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
 pub enum Slot {
     PolicyFit,
+    Dagger,
     SedsFit,
     #[doc(hidden)]
     Probe,

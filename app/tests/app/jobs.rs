@@ -211,8 +211,8 @@ fn clone_waits_for_a_background_fit_and_drives_the_same_learner() {
         .set_backend(Box::new(held.clone()));
     policies::action(h.state_mut(), "expert-lap").unwrap();
     policies::action(h.state_mut(), "clone").unwrap();
-    let waiting = policies::state(h.state()).unwrap().after_fit;
-    assert_eq!(waiting, Some(policies::PolicyAction::Clone));
+    let waiting = policies::state(h.state()).unwrap().waiting.clone();
+    assert_eq!(waiting, [policies::PolicyAction::Clone]);
     h.run_steps(5);
     assert!(h.state().derived.policy_fitting().is_some());
     assert!(policies::state(h.state()).unwrap().rollout.is_none());
@@ -222,7 +222,7 @@ fn clone_waits_for_a_background_fit_and_drives_the_same_learner() {
     let (drive, metrics) = policies::state(h.state()).unwrap().rollout.clone().unwrap();
     assert_eq!(metrics, inline.1);
     assert_eq!(drive.poses, inline.0.poses);
-    assert!(policies::state(h.state()).unwrap().after_fit.is_none());
+    assert!(policies::state(h.state()).unwrap().waiting.is_empty());
     assert!(h.state().derived.policy_fitting().is_none());
 }
 
@@ -249,7 +249,7 @@ fn cancelling_a_background_fit_drops_it_and_what_waited() {
     assert_eq!(held.cancelled().len(), 1, "the backend was told");
     assert!(h.state().derived.policy_fitting().is_none());
     assert!(h.state().derived.policy.cancelled());
-    assert!(policies::state(h.state()).unwrap().after_fit.is_none());
+    assert!(policies::state(h.state()).unwrap().waiting.is_empty());
     held.release();
     h.run_steps(3);
     assert_eq!(h.state().derived.jobs.dropped_stale, 1);
@@ -266,4 +266,96 @@ fn cancelling_a_background_fit_drops_it_and_what_waited() {
     let policies = h.state().content().policies.clone();
     assert!(h.state_mut().derived.policy_driver(&policies).is_some());
     assert!(!h.state().derived.policy.cancelled());
+}
+
+/// A DAgger iteration in the background: the buttons pressed meanwhile
+/// wait and run after it, in order; the iteration gives what the inline
+/// one gives.
+#[test]
+fn a_background_dagger_iteration_runs_the_buttons_pressed_meanwhile_after_it() {
+    let inline = {
+        let mut studio = lfd_studio::Studio::new(Session::default());
+        for action in ["expert-lap", "clone", "dagger", "clone"] {
+            policies::action(&mut studio, action).unwrap();
+        }
+        policies::state(&studio).unwrap().compared.clone()
+    };
+    let mut h = crate::support::harness_on(
+        Session::default(),
+        Vec2::new(1200.0, 760.0),
+        View::Policies,
+        2,
+    );
+    let held = Held::default();
+    h.state_mut()
+        .derived
+        .jobs
+        .set_backend(Box::new(held.clone()));
+    policies::action(h.state_mut(), "expert-lap").unwrap();
+    policies::action(h.state_mut(), "clone").unwrap();
+    held.release(); // the learner's fit
+    h.run_steps(1);
+    policies::action(h.state_mut(), "dagger").unwrap();
+    policies::action(h.state_mut(), "clone").unwrap();
+    h.run_steps(2);
+    let waiting = policies::state(h.state()).unwrap().waiting.clone();
+    assert_eq!(
+        waiting,
+        [policies::PolicyAction::Clone],
+        "Clone waits for DAgger"
+    );
+    assert_eq!(h.state().status().jobs.len(), 1);
+    h.get_by_label_contains("a DAgger iteration in the background");
+    held.release();
+    h.run_steps(2);
+    let compared = policies::state(h.state()).unwrap().compared.clone();
+    let methods: Vec<&str> = compared.iter().map(|c| c.method).collect();
+    assert_eq!(methods, ["BC", "DAgger", "BC"]);
+    for (a, b) in compared.iter().zip(&inline) {
+        assert_eq!(
+            (a.method, a.labels, a.metrics),
+            (b.method, b.labels, b.metrics)
+        );
+    }
+}
+
+/// What a background DAgger iteration was computed from changed before it
+/// answered (another learner): its answer is dropped, never applied.
+#[test]
+fn a_stale_dagger_answer_is_dropped() {
+    let mut h = crate::support::harness_on(
+        Session::default(),
+        Vec2::new(1200.0, 760.0),
+        View::Policies,
+        2,
+    );
+    let held = Held::default();
+    h.state_mut()
+        .derived
+        .jobs
+        .set_backend(Box::new(held.clone()));
+    policies::action(h.state_mut(), "expert-lap").unwrap();
+    policies::action(h.state_mut(), "dagger").unwrap();
+    held.release(); // the learner's fit; DAgger is submitted next frame
+    h.run_steps(2);
+    assert!(h
+        .state()
+        .status()
+        .jobs
+        .iter()
+        .any(|(slot, _)| *slot == Slot::Dagger));
+    let pairs = h.state().content().policies.aggregated.len();
+    h.state_mut().edit(|c| {
+        c.policies.learner = lfd_core::policy::Learner::Lwr { bandwidth: 0.8 };
+    });
+    held.release();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().content().policies.aggregated.len(),
+        pairs,
+        "not applied"
+    );
+    assert_eq!(h.state().derived.jobs.dropped_stale, 1);
+    let compared = &policies::state(h.state()).unwrap().compared;
+    assert!(compared.iter().all(|c| c.method != "DAgger"));
 }

@@ -34,8 +34,12 @@ pub(super) fn lesson(ui: &mut egui::Ui, state: &mut PolicyViewState, studio: &mu
     });
 }
 
-/// Sets the studio up for a lesson step.
-pub(super) fn apply_lesson_step(state: &mut PolicyViewState, studio: &mut Studio, step: usize) {
+/// Sets the studio up for a lesson step: its buttons, queued (they run
+/// in order, each after the background work before it).
+pub(super) fn queue_lesson_step(state: &mut PolicyViewState, studio: &mut Studio, step: usize) {
+    let press = |state: &mut PolicyViewState, actions: &[PolicyAction]| {
+        state.waiting.extend(actions.iter().copied());
+    };
     match step {
         0 => {
             studio.doc.edit(|c| {
@@ -43,28 +47,30 @@ pub(super) fn apply_lesson_step(state: &mut PolicyViewState, studio: &mut Studio
             });
             state.compared.clear();
             state.rollout = None;
+            state.waiting.clear();
             expert_lap(studio);
         }
         1 | 2 => {
             if state.rollout.is_none() {
-                super::operations::roll_out(state, studio, "BC");
+                press(state, &[PolicyAction::Clone]);
             }
         }
-        3 => {
-            for _ in 0..3 {
-                super::operations::dagger_step(state, studio);
-            }
-        }
-        4 => {
-            for _ in 0..2 {
-                cba_lap(state, studio);
-            }
-        }
-        5 => {
-            mixture_lap(state, studio);
-            product_lap(state, studio);
-            forward_model(state, studio);
-        }
+        3 => press(state, &[PolicyAction::Dagger; 3]),
+        4 => press(state, &[PolicyAction::Cba; 2]),
+        5 => press(
+            state,
+            &[
+                PolicyAction::Moe,
+                PolicyAction::Poe,
+                PolicyAction::ForwardModel,
+            ],
+        ),
         _ => state.tool = PolicyTool::DrawRoad,
     }
+}
+
+/// A lesson step, run as far as the background work allows.
+pub(super) fn apply_lesson_step(state: &mut PolicyViewState, studio: &mut Studio, step: usize) {
+    queue_lesson_step(state, studio, step);
+    super::operations::run_waiting(state, studio);
 }

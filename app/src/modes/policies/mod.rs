@@ -161,18 +161,27 @@ pub fn stop_driving(studio: &mut Studio) {
     with_state(studio, operations::stop_driving);
 }
 
-/// While the learner is fitted in the background: how long it has taken,
-/// what waits for it, and Cancel; once stopped, a button that fits again.
+/// While background work runs (the learner's fit, a DAgger iteration):
+/// what it is, how long it has taken, what waits for it, and Cancel; once
+/// a fit was stopped, a button that fits again.
 fn fit_bar(ui: &mut egui::Ui, state: &mut PolicyViewState, studio: &mut Studio) {
-    if let Some(since) = studio.derived.policy_fitting() {
+    let jobs = &studio.derived.jobs;
+    let running = [
+        (crate::jobs::Slot::PolicyFit, "fitting the learner"),
+        (crate::jobs::Slot::Dagger, "a DAgger iteration"),
+    ]
+    .into_iter()
+    .find_map(|(slot, what)| jobs.pending(slot).map(|p| (what, p.started)));
+    if let Some((what, since)) = running {
         ui.horizontal(|ui| {
             ui.spinner();
-            let waiting = state
-                .after_fit
-                .map(|a| format!(" — then {}", a.name()))
-                .unwrap_or_default();
+            let waiting: Vec<&str> = state.waiting.iter().map(|a| a.name()).collect();
+            let then = match waiting.is_empty() {
+                true => String::new(),
+                false => format!(" — then {}", waiting.join(", ")),
+            };
             ui.label(format!(
-                "fitting the learner in the background: {:.1} s{waiting}",
+                "{what} in the background: {:.1} s{then}",
                 crate::platform::clock() - since
             ));
             if ui.button("Cancel").clicked() {
@@ -225,7 +234,7 @@ impl ViewPanel for PoliciesView {
     }
 
     fn show(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
-        operations::run_after_fit(&mut self.state, studio);
+        operations::run_waiting(&mut self.state, studio);
         fit_bar(ui, &mut self.state, studio);
         let task = studio.doc.content().policies.task();
         let height = ui.available_height();

@@ -2,6 +2,7 @@
 //! (no egui): laps, DAgger, CBA, experts, the forward model, driving and
 //! labelling.
 
+use crate::jobs::{Job, JobOutput, Slot};
 use lfd_core::policy::{
     confidence_based_autonomy, product_of_experts, DaggerMix, Drive, Driver, ForwardModel, Learner,
     MixtureOfExperts, Pose, Task, Who,
@@ -14,24 +15,35 @@ use crate::state::Studio;
 
 use super::*;
 
-/// The button pressed during a background fit, once the fit is done (each
-/// frame of the view).
-pub(super) fn run_after_fit(state: &mut PolicyViewState, studio: &mut Studio) {
-    let Some(action) = state.after_fit else {
-        return;
-    };
-    let _ = fitted(studio);
-    if studio.derived.policy_fitting().is_none() {
-        state.after_fit = None;
-        if !studio.derived.policy.cancelled() {
-            perform(state, studio, action);
+/// Runs the buttons pressed, in order, while no background work is under
+/// way (each frame of the view, and after a press): a button that drives
+/// the learner waits for its fit, and every button waits for a DAgger
+/// iteration computed in the background. With the inline backend all of
+/// them run at once.
+pub(super) fn run_waiting(state: &mut PolicyViewState, studio: &mut Studio) {
+    collect_dagger(state, studio);
+    while let Some(&action) = state.waiting.front() {
+        if studio.derived.jobs.pending(Slot::Dagger).is_some() {
+            return;
         }
+        if action.needs_fit() {
+            studio.derived.policy.retry();
+            let _ = fitted(studio);
+            if studio.derived.policy_fitting().is_some() {
+                return;
+            }
+        }
+        state.waiting.pop_front();
+        act(state, studio, action);
+        collect_dagger(state, studio);
     }
 }
 
-/// Stops the learner's background fit and what waited for it.
+/// Stops the background work (the learner's fit, a DAgger iteration) and
+/// what waited for it.
 pub(super) fn cancel_fit(state: &mut PolicyViewState, studio: &mut Studio) {
-    state.after_fit = None;
+    state.waiting.clear();
+    studio.derived.jobs.cancel(Slot::Dagger);
     let policies = &studio.doc.content().policies;
     studio
         .derived
@@ -126,8 +138,7 @@ pub(super) fn dagger_step(state: &mut PolicyViewState, studio: &mut Studio) {
         return;
     };
     let iteration = dagger_iterations(state);
-    let mut data = policies.training_data();
-    let before = data.len();
+    let data = policies.training_data();
     let teacher = if policies.teacher.is_empty() {
         data.clone()
     } else {
@@ -139,35 +150,62 @@ pub(super) fn dagger_step(state: &mut PolicyViewState, studio: &mut Studio) {
         steps: task.lap_steps(),
         seed: 0,
     };
-    let mut rng = <rand_pcg::Pcg64 as rand::SeedableRng>::seed_from_u64(iteration as u64);
-    match lfd_core::policy::dagger_step(
-        &task,
-        &policies.learner,
-        &current,
-        &mut data,
-        &teacher,
+    let job = Job::Dagger(Box::new(crate::jobs::DaggerJob {
+        task,
+        learner: policies.learner.clone(),
+        current,
+        data,
+        teacher,
         mix,
-        &mut rng,
-        |pose| task.expert_action(pose),
-    ) {
-        Ok(step) => {
+        iteration,
+    }));
+    let key = dagger_key(&policies, iteration);
+    studio
+        .derived
+        .jobs
+        .submit(Slot::Dagger, &key, job, crate::platform::clock());
+    collect_dagger(state, studio);
+}
+
+/// What a DAgger iteration is computed from: the pairs it starts from and
+/// its number (an answer for anything else is dropped).
+fn dagger_key(policies: &crate::session::PolicySettings, iteration: usize) -> String {
+    format!("{} #{iteration}", crate::derived::PolicyFit::key(policies))
+}
+
+/// A DAgger iteration's answer, once it is there: its labelled pairs join
+/// the document, its refit becomes the cache's, its lap is measured.
+fn collect_dagger(state: &mut PolicyViewState, studio: &mut Studio) {
+    let iteration = dagger_iterations(state);
+    let key = dagger_key(&studio.doc.content().policies, iteration);
+    let Some(answer) = studio.derived.jobs.take(Slot::Dagger, &key) else {
+        return;
+    };
+    match answer {
+        Ok(JobOutput::Dagger {
+            states,
+            actions,
+            step,
+        }) => {
             studio.doc.edit(|c| {
-                for (s, a) in data.states[before..].iter().zip(&data.actions[before..]) {
+                for (s, a) in states.iter().zip(&actions) {
                     c.policies.aggregated.push(s.clone(), *a);
                 }
                 c.policies.aggregated_poses.extend(&step.labelled_poses);
             });
+            let policies = &studio.doc.content().policies;
+            let labels = policies.teacher.len() + policies.aggregated.len();
             // The refit is the cache's fit of the new data (no second fit).
-            studio
-                .derived
-                .policy
-                .set(&studio.doc.content().policies, step.driver);
+            studio.derived.policy.set(policies, step.driver);
             state.compared.push(Compared {
                 method: "DAgger",
-                labels: data.len(),
+                labels,
                 metrics: step.validation,
             });
             state.rollout = Some((step.lap, step.validation));
+        }
+        Ok(_) => {
+            studio.ui.notice = Some(Notice::error("DAgger: the job gave something else"));
         }
         Err(e) => studio.ui.notice = Some(Notice::error(format!("DAgger: {e}"))),
     }
@@ -458,18 +496,15 @@ impl std::str::FromStr for PolicyAction {
     }
 }
 
-/// Does what the button `action` does.
+/// Presses the button `action`: it runs now, or when the background work
+/// before it is done ([`run_waiting`]).
 pub(super) fn perform(state: &mut PolicyViewState, studio: &mut Studio, action: PolicyAction) {
-    if action.needs_fit() {
-        studio.derived.policy.retry();
-        let _ = fitted(studio);
-        if studio.derived.policy_fitting().is_some() {
-            // Fitted in the background: the button's work runs when it is
-            // done (`run_after_fit`, each frame), the page painting meanwhile.
-            state.after_fit = Some(action);
-            return;
-        }
-    }
+    state.waiting.push_back(action);
+    run_waiting(state, studio);
+}
+
+/// Does what the button `action` does.
+fn act(state: &mut PolicyViewState, studio: &mut Studio, action: PolicyAction) {
     match action {
         PolicyAction::Show => studio.show_view(View::Policies),
         PolicyAction::DrawRoad => state.tool = PolicyTool::DrawRoad,
@@ -490,7 +525,7 @@ pub(super) fn perform(state: &mut PolicyViewState, studio: &mut Studio, action: 
         PolicyAction::LessonNext => {
             let next = (state.lesson + 1).min(LESSON.len() - 1);
             state.lesson = next;
-            super::lesson::apply_lesson_step(state, studio, next);
+            super::lesson::queue_lesson_step(state, studio, next);
         }
     }
 }

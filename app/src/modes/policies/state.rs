@@ -86,9 +86,9 @@ pub struct PolicyViewState {
     pub forward: Option<ForwardErrors>,
     pub lesson: usize,
     pub presentation: bool,
-    /// A button pressed while the learner is fitted in the background: it
-    /// runs when the fit is done.
-    pub after_fit: Option<super::PolicyAction>,
+    /// Buttons pressed while background work (the learner's fit, a DAgger
+    /// iteration) is under way: they run in order when it is done.
+    pub waiting: std::collections::VecDeque<super::PolicyAction>,
     /// World → screen of the road canvas: centre, scale (points per m).
     pub(crate) frame: Option<(Pos2, [f64; 2], f32)>,
     /// Where the road canvas was drawn (screen points, for browser tests).

@@ -23,8 +23,8 @@ pub struct PolicyStatus {
     pub fit_error: Option<String>,
     pub canvas_rect: Option<[f32; 4]>,
     pub road_closed: bool,
-    /// A button waiting for the learner's background fit.
-    pub after_fit: Option<&'static str>,
+    /// The buttons waiting for background work, in order.
+    pub waiting: Vec<&'static str>,
     pub fit_cancelled: bool,
 }
 
@@ -49,7 +49,7 @@ pub fn status(studio: &Studio) -> PolicyStatus {
         fit_error: studio.derived.policy.error().map(ToString::to_string),
         canvas_rect: s.canvas_rect,
         road_closed: p.road().closed,
-        after_fit: s.after_fit.map(|a| a.name()),
+        waiting: s.waiting.iter().map(|a| a.name()).collect(),
         fit_cancelled: studio.derived.policy.cancelled(),
     }
 }

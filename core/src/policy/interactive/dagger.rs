@@ -153,7 +153,7 @@ pub fn dagger(
 
 /// How one DAgger iteration drives: the mixture's β, the drive's length,
 /// the seed of the fit.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DaggerMix {
     pub beta: f64,
     pub steps: usize,
@@ -161,7 +161,7 @@ pub struct DaggerMix {
 }
 
 /// What one DAgger iteration produced.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DaggerStep {
     /// π̂ᵢ₊₁, fitted on the aggregated data.
     pub driver: Driver,

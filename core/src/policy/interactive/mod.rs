@@ -60,7 +60,7 @@ pub enum Who {
 
 /// One drive: every step's pose, observation, action, who chose it, the
 /// learner's confidence there.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Drive {
     pub poses: Vec<Pose>,
     pub states: Vec<Vec<f64>>,
