@@ -275,6 +275,19 @@ impl StudioApp {
                 PlatformEvent::Opened { name, text } => self.studio.open_text(&name, &text),
                 PlatformEvent::Notice(notice) => self.studio.ui.notice = Some(notice),
                 PlatformEvent::ProbeJob { panic } => self.studio.probe_job(panic),
+                PlatformEvent::SetLearner(index) => {
+                    if let Some(learner) = lfd_core::policy::Learner::all().get(index).cloned() {
+                        self.studio.edit(|c| c.policies.learner = learner);
+                    }
+                }
+                PlatformEvent::DsMethod { seds } => {
+                    if let Some(state) = crate::modes::ds::state_mut(&mut self.studio) {
+                        state.method = match seds {
+                            true => crate::modes::ds::DsMethod::Seds,
+                            false => crate::modes::ds::DsMethod::LpvDs,
+                        };
+                    }
+                }
                 PlatformEvent::Policy(action) => {
                     if let Err(e) = crate::modes::policies::action(&mut self.studio, &action) {
                         self.studio.ui.notice = Some(Notice::error(e.to_string()));

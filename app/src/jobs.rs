@@ -28,6 +28,11 @@ pub enum Job {
     },
     /// One DAgger iteration (boxed: it is the largest job).
     Dagger(Box<DaggerJob>),
+    /// The fitted learner driving a lap alone, measured.
+    Lap(Box<LapJob>),
+    /// A lap of confidence-based autonomy (the scripted expert answers),
+    /// then the refitted learner's lap alone.
+    Cba(Box<CbaJob>),
     /// For the tests of the boundary: waits `millis` (natively) or fails.
     #[doc(hidden)]
     Probe {
@@ -51,10 +56,85 @@ pub struct DaggerJob {
     pub iteration: usize,
 }
 
+/// A lap of `driver` alone on `task`, measured against the teacher's pairs
+/// (`teacher`, visited at `teacher_poses` where known).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LapJob {
+    pub task: lfd_core::policy::Task,
+    pub driver: lfd_core::policy::Driver,
+    pub teacher: lfd_core::policy::PolicyData,
+    pub teacher_poses: Vec<lfd_core::policy::Pose>,
+}
+
+/// A CBA lap from the pairs `data` with `learner` at confidence threshold
+/// `threshold`; its lap alone measured as [`LapJob`]'s.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CbaJob {
+    pub task: lfd_core::policy::Task,
+    pub learner: lfd_core::policy::Learner,
+    pub data: lfd_core::policy::PolicyData,
+    pub threshold: f64,
+    pub teacher: lfd_core::policy::PolicyData,
+    pub teacher_poses: Vec<lfd_core::policy::Pose>,
+}
+
+/// A lap and its measures.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Lap {
+    pub drive: lfd_core::policy::Drive,
+    pub metrics: lfd_core::policy::DriveMetrics,
+}
+
+/// A policy `act(pose, x) → (turn rate, confidence)`.
+pub type LapPolicy<'a> = dyn Fn(Option<lfd_core::policy::Pose>, &[f64]) -> (f64, f64) + 'a;
+
+/// The learner alone for a lap, and its measures (what the Policies mode
+/// records for every method).
+pub fn lap(
+    task: &lfd_core::policy::Task,
+    act: &LapPolicy<'_>,
+    teacher: &lfd_core::policy::PolicyData,
+    teacher_poses: &[lfd_core::policy::Pose],
+) -> Lap {
+    use lfd_core::policy::Who;
+    let drive = task.drive(task.start(0.0), task.lap_steps(), |_, pose, x| {
+        let (u, c) = act(Some(pose), x);
+        (u, Who::Learner, c)
+    });
+    let metrics = task.metrics_of(
+        &drive,
+        &|pose, x: &[f64]| act(pose, x).0,
+        teacher,
+        Some(teacher_poses),
+    );
+    Lap { drive, metrics }
+}
+
+/// `driver`'s own lap (see [`lap`]).
+fn driver_lap(
+    task: &lfd_core::policy::Task,
+    driver: &lfd_core::policy::Driver,
+    teacher: &lfd_core::policy::PolicyData,
+    teacher_poses: &[lfd_core::policy::Pose],
+) -> Lap {
+    let act = |_: Option<lfd_core::policy::Pose>, x: &[f64]| {
+        let (u, p) = driver.act(task, x);
+        (u, p.confidence)
+    };
+    lap(task, &act, teacher, teacher_poses)
+}
+
 /// What a job gives back.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum JobOutput {
     Policy(lfd_core::policy::Driver),
+    Lap(Box<Lap>),
+    /// The CBA run (its added pairs are `run.data` past the job's `data`)
+    /// and its learner's lap.
+    Cba {
+        run: Box<lfd_core::policy::CbaRun>,
+        lap: Box<Lap>,
+    },
     /// The pairs the iteration added (states, actions) and the step.
     Dagger {
         states: Vec<Vec<f64>>,
@@ -120,6 +200,29 @@ pub fn run(job: &Job) -> Result<JobOutput, String> {
             })
             .map_err(|e| e.to_string())
         }
+        Job::Lap(job) => Ok(JobOutput::Lap(Box::new(driver_lap(
+            &job.task,
+            &job.driver,
+            &job.teacher,
+            &job.teacher_poses,
+        )))),
+        Job::Cba(job) => lfd_core::policy::confidence_based_autonomy(
+            &job.task,
+            &job.learner,
+            &job.data,
+            job.threshold,
+            1,
+            0,
+            |pose| job.task.expert_action(pose),
+        )
+        .map(|run| {
+            let lap = driver_lap(&job.task, &run.driver, &job.teacher, &job.teacher_poses);
+            JobOutput::Cba {
+                run: Box::new(run),
+                lap: Box::new(lap),
+            }
+        })
+        .map_err(|e| e.to_string()),
         Job::SedsFit { demos, params } => lfd_core::ds::DsData::new(demos, 2)
             .and_then(|data| params.fit(&data))
             .map(|f| JobOutput::Seds(f.model))
@@ -260,6 +363,8 @@ impl JobBackend for Threads {
 pub enum Slot {
     PolicyFit,
     Dagger,
+    Lap,
+    Cba,
     SedsFit,
     #[doc(hidden)]
     Probe,

@@ -92,6 +92,13 @@ pub enum PlatformEvent {
     ProbeJob {
         panic: bool,
     },
+    /// The Policies mode's learner, by its place in `Learner::all()` (the
+    /// page's measurement scripts).
+    SetLearner(usize),
+    /// The DS view's system: SEDS or LPV-DS (the measurement scripts).
+    DsMethod {
+        seds: bool,
+    },
 }
 
 /// The platform interface `StudioApp` calls.

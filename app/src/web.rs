@@ -75,6 +75,39 @@ pub fn lfd_test_job(panic: bool) {
     });
 }
 
+/// The Policies mode's learners (labels, in `Learner::all()` order).
+#[wasm_bindgen]
+pub fn lfd_learners() -> String {
+    let labels: Vec<&str> = lfd_core::policy::Learner::all()
+        .iter()
+        .map(lfd_core::policy::Learner::label)
+        .collect();
+    serde_json::to_string(&labels).unwrap_or_default()
+}
+
+/// Chooses the Policies mode's learner `index` of [`lfd_learners`] (the
+/// measurement scripts), as the side panel's selector does.
+#[wasm_bindgen]
+pub fn lfd_set_learner(index: usize) {
+    push_event(PlatformEvent::SetLearner(index));
+}
+
+/// Shows SEDS (`true`) or LPV-DS in the DS view (the measurement scripts).
+#[wasm_bindgen]
+pub fn lfd_ds_method(seds: bool) {
+    push_event(PlatformEvent::DsMethod { seds });
+}
+
+/// Hands `event` to the app and wakes it.
+fn push_event(event: PlatformEvent) {
+    OPENED.with(|o| o.borrow_mut().push(event));
+    CONTEXT.with(|c| {
+        if let Some(ctx) = c.borrow().as_ref() {
+            ctx.request_repaint();
+        }
+    });
+}
+
 /// A message from the page (e.g. the speech recogniser's error).
 #[wasm_bindgen]
 pub fn lfd_notice(text: String, is_error: bool) {

@@ -61,6 +61,19 @@ impl JobBackend for Held {
     }
 }
 
+/// Releases the held jobs, frame after frame, until nothing is under way
+/// (a job's answer may start the next: the fit, then the lap).
+fn drain(h: &mut egui_kittest::Harness<'static, lfd_studio::Studio>, held: &Held) {
+    for _ in 0..20 {
+        held.release();
+        h.run_steps(2);
+        if h.state().status().jobs.is_empty() {
+            return;
+        }
+    }
+    panic!("the jobs never settled");
+}
+
 fn probe(millis: u64) -> Job {
     Job::Probe {
         millis,
@@ -219,6 +232,11 @@ fn clone_waits_for_a_background_fit_and_drives_the_same_learner() {
     h.get_by_label_contains("fitting the learner in the background");
     held.release();
     h.run_steps(2);
+    // The fit answered; the clone's lap is the next job.
+    h.get_by_label_contains("the learner's lap in the background");
+    assert!(policies::state(h.state()).unwrap().rollout.is_none());
+    held.release();
+    h.run_steps(2);
     let (drive, metrics) = policies::state(h.state()).unwrap().rollout.clone().unwrap();
     assert_eq!(metrics, inline.1);
     assert_eq!(drive.poses, inline.0.poses);
@@ -293,8 +311,7 @@ fn a_background_dagger_iteration_runs_the_buttons_pressed_meanwhile_after_it() {
         .set_backend(Box::new(held.clone()));
     policies::action(h.state_mut(), "expert-lap").unwrap();
     policies::action(h.state_mut(), "clone").unwrap();
-    held.release(); // the learner's fit
-    h.run_steps(1);
+    drain(&mut h, &held); // the learner's fit, the clone's lap
     policies::action(h.state_mut(), "dagger").unwrap();
     policies::action(h.state_mut(), "clone").unwrap();
     h.run_steps(2);
@@ -306,8 +323,7 @@ fn a_background_dagger_iteration_runs_the_buttons_pressed_meanwhile_after_it() {
     );
     assert_eq!(h.state().status().jobs.len(), 1);
     h.get_by_label_contains("a DAgger iteration in the background");
-    held.release();
-    h.run_steps(2);
+    drain(&mut h, &held); // DAgger, then the clone's lap
     let compared = policies::state(h.state()).unwrap().compared.clone();
     let methods: Vec<&str> = compared.iter().map(|c| c.method).collect();
     assert_eq!(methods, ["BC", "DAgger", "BC"]);
@@ -358,4 +374,42 @@ fn a_stale_dagger_answer_is_dropped() {
     assert_eq!(h.state().derived.jobs.dropped_stale, 1);
     let compared = &policies::state(h.state()).unwrap().compared;
     assert!(compared.iter().all(|c| c.method != "DAgger"));
+}
+
+/// A CBA lap in the background gives what the inline one gives: the same
+/// pairs asked for, the same lap.
+#[test]
+fn a_background_cba_lap_is_the_inline_one() {
+    let run = |background: bool| {
+        let mut h = crate::support::harness_on(
+            Session::default(),
+            Vec2::new(1200.0, 760.0),
+            View::Policies,
+            2,
+        );
+        let held = Held::default();
+        if background {
+            h.state_mut().derived.jobs.set_backend(Box::new(held.clone()));
+        }
+        policies::action(h.state_mut(), "expert-lap").unwrap();
+        policies::action(h.state_mut(), "cba").unwrap();
+        if background {
+            h.run_steps(2);
+            assert_eq!(h.state().status().jobs.len(), 1, "the CBA lap is a job");
+            drain(&mut h, &held);
+        }
+        let compared = policies::state(h.state()).unwrap().compared.clone();
+        let pairs = h.state().content().policies.clone();
+        (compared, pairs)
+    };
+    let (inline, inline_pairs) = run(false);
+    let (background, background_pairs) = run(true);
+    assert_eq!(inline.len(), 1);
+    assert_eq!(inline[0].method, "CBA");
+    assert_eq!(background.len(), 1);
+    assert_eq!(
+        (background[0].labels, background[0].metrics),
+        (inline[0].labels, inline[0].metrics)
+    );
+    assert_eq!(background_pairs, inline_pairs);
 }

@@ -16,7 +16,7 @@ mod status;
 
 use canvas::road_canvas;
 use lesson::LESSON;
-use operations::{cba_frame, cba_lap, forward_model, mixture_lap, product_lap};
+use operations::cba_frame;
 pub use operations::{
     dagger_iterations, expert_lap, fitted, PolicyAction, FORWARD_HORIZON, MIXTURE_PARTS,
 };
@@ -169,6 +169,8 @@ fn fit_bar(ui: &mut egui::Ui, state: &mut PolicyViewState, studio: &mut Studio) 
     let running = [
         (crate::jobs::Slot::PolicyFit, "fitting the learner"),
         (crate::jobs::Slot::Dagger, "a DAgger iteration"),
+        (crate::jobs::Slot::Cba, "a CBA lap"),
+        (crate::jobs::Slot::Lap, "the learner's lap"),
     ]
     .into_iter()
     .find_map(|(slot, what)| jobs.pending(slot).map(|p| (what, p.started)));

@@ -4,8 +4,8 @@
 
 use crate::jobs::{Job, JobOutput, Slot};
 use lfd_core::policy::{
-    confidence_based_autonomy, product_of_experts, DaggerMix, Drive, Driver, ForwardModel, Learner,
-    MixtureOfExperts, Pose, Task, Who,
+    product_of_experts, DaggerMix, Drive, Driver, ForwardModel, Learner, MixtureOfExperts, Pose,
+    Task, Who,
 };
 
 use super::state::{CbaSession, Compared, Driving, ForwardErrors, Labelling, PolicyTool};
@@ -21,9 +21,12 @@ use super::*;
 /// iteration computed in the background. With the inline backend all of
 /// them run at once.
 pub(super) fn run_waiting(state: &mut PolicyViewState, studio: &mut Studio) {
-    collect_dagger(state, studio);
+    collect(state, studio);
     while let Some(&action) = state.waiting.front() {
-        if studio.derived.jobs.pending(Slot::Dagger).is_some() {
+        if BACKGROUND
+            .iter()
+            .any(|s| studio.derived.jobs.pending(*s).is_some())
+        {
             return;
         }
         if action.needs_fit() {
@@ -35,15 +38,28 @@ pub(super) fn run_waiting(state: &mut PolicyViewState, studio: &mut Studio) {
         }
         state.waiting.pop_front();
         act(state, studio, action);
-        collect_dagger(state, studio);
+        collect(state, studio);
     }
+}
+
+/// The mode's background work besides the learner's fit.
+pub(super) const BACKGROUND: [Slot; 3] = [Slot::Dagger, Slot::Lap, Slot::Cba];
+
+/// Takes in what the background work answered.
+fn collect(state: &mut PolicyViewState, studio: &mut Studio) {
+    collect_dagger(state, studio);
+    collect_cba(state, studio);
+    collect_lap(state, studio);
 }
 
 /// Stops the background work (the learner's fit, a DAgger iteration) and
 /// what waited for it.
 pub(super) fn cancel_fit(state: &mut PolicyViewState, studio: &mut Studio) {
     state.waiting.clear();
-    studio.derived.jobs.cancel(Slot::Dagger);
+    state.lap_method = None;
+    for slot in BACKGROUND {
+        studio.derived.jobs.cancel(slot);
+    }
     let policies = &studio.doc.content().policies;
     studio
         .derived
@@ -92,15 +108,73 @@ pub(super) fn room_for(studio: &mut Studio, adding: usize) -> bool {
 
 /// Rolls the learner out alone for a lap and records the measures.
 pub(super) fn roll_out(state: &mut PolicyViewState, studio: &mut Studio, method: &'static str) {
-    let task = studio.doc.content().policies.task();
+    let policies = studio.doc.content().policies.clone();
     let Some(driver) = fitted_or_notice(studio, "demonstrate first: the learner has no pairs")
     else {
         return;
     };
-    record_lap(state, studio, method, &|_, x| {
-        let (u, p) = driver.act(&task, x);
-        (u, p.confidence)
+    let (teacher, teacher_poses) = teacher_of(&policies);
+    let job = Job::Lap(Box::new(crate::jobs::LapJob {
+        task: policies.task(),
+        driver,
+        teacher,
+        teacher_poses,
+    }));
+    state.lap_method = Some(method);
+    let key = lap_key(&policies, method);
+    studio
+        .derived
+        .jobs
+        .submit(Slot::Lap, &key, job, crate::platform::clock());
+    collect_lap(state, studio);
+}
+
+/// What a lap is computed from (an answer for anything else is dropped).
+fn lap_key(policies: &crate::session::PolicySettings, method: &str) -> String {
+    format!("{} lap {method}", crate::derived::PolicyFit::key(policies))
+}
+
+/// The lap's answer, once it is there: recorded under its method.
+fn collect_lap(state: &mut PolicyViewState, studio: &mut Studio) {
+    let Some(method) = state.lap_method else {
+        return;
+    };
+    let policies = &studio.doc.content().policies;
+    let key = lap_key(policies, method);
+    let Some(answer) = studio.derived.jobs.take(Slot::Lap, &key) else {
+        return;
+    };
+    state.lap_method = None;
+    match answer {
+        Ok(JobOutput::Lap(lap)) => {
+            let labels = policies.teacher.len() + policies.aggregated.len();
+            record(state, method, labels, *lap);
+        }
+        Ok(_) => studio.ui.notice = Some(Notice::error("the lap's job gave something else")),
+        Err(e) => studio.ui.notice = Some(Notice::error(format!("{method}: {e}"))),
+    }
+}
+
+/// A lap recorded: in the comparison and as the rollout shown.
+fn record(state: &mut PolicyViewState, method: &'static str, labels: usize, lap: crate::jobs::Lap) {
+    state.compared.push(Compared {
+        method,
+        labels,
+        metrics: lap.metrics,
     });
+    state.rollout = Some((lap.drive, lap.metrics));
+}
+
+/// The teacher's pairs the measures compare with (all pairs when only
+/// labelled ones exist) and where they were visited.
+fn teacher_of(
+    policies: &crate::session::PolicySettings,
+) -> (lfd_core::policy::PolicyData, Vec<Pose>) {
+    if policies.teacher.is_empty() {
+        (policies.training_data(), Vec::new())
+    } else {
+        (policies.teacher.clone(), policies.teacher_poses.clone())
+    }
 }
 
 /// The scripted expert drives a lap (its pairs become teacher data).
@@ -225,38 +299,64 @@ pub(super) fn cba_lap(state: &mut PolicyViewState, studio: &mut Studio) {
         ));
         return;
     }
-    match confidence_based_autonomy(
-        &task,
-        &policies.learner,
-        &data,
-        policies.cba_threshold,
-        1,
-        0,
-        |pose| task.expert_action(pose),
-    ) {
-        Ok(run) => {
-            let new: Vec<(Vec<f64>, f64)> = run.data.states[data.len()..]
-                .iter()
-                .cloned()
-                .zip(run.data.actions[data.len()..].iter().copied())
-                .collect();
-            let requests = new.len();
+    let (teacher, teacher_poses) = teacher_of(&policies);
+    let job = Job::Cba(Box::new(crate::jobs::CbaJob {
+        task,
+        learner: policies.learner.clone(),
+        data,
+        threshold: policies.cba_threshold,
+        teacher,
+        teacher_poses,
+    }));
+    let key = cba_key(&policies);
+    studio
+        .derived
+        .jobs
+        .submit(Slot::Cba, &key, job, crate::platform::clock());
+    collect_cba(state, studio);
+}
+
+fn cba_key(policies: &crate::session::PolicySettings) -> String {
+    format!(
+        "{} cba {}",
+        crate::derived::PolicyFit::key(policies),
+        policies.cba_threshold
+    )
+}
+
+/// A CBA lap's answer, once it is there: the pairs it asked for join the
+/// document, its last refit becomes the cache's, its learner's lap is
+/// recorded.
+fn collect_cba(state: &mut PolicyViewState, studio: &mut Studio) {
+    let key = cba_key(&studio.doc.content().policies);
+    let Some(answer) = studio.derived.jobs.take(Slot::Cba, &key) else {
+        return;
+    };
+    match answer {
+        Ok(JobOutput::Cba { run, lap }) => {
+            let before = {
+                let p = &studio.doc.content().policies;
+                p.teacher.len() + p.aggregated.len()
+            };
+            let requests = run.data.len() - before;
             studio.doc.edit(|c| {
-                for (s, a) in new {
-                    c.policies.aggregated.push(s, a);
+                for (s, a) in run.data.states[before..]
+                    .iter()
+                    .zip(&run.data.actions[before..])
+                {
+                    c.policies.aggregated.push(s.clone(), *a);
                 }
                 c.policies.aggregated_poses.extend(&run.poses);
             });
             // CBA's last refit is on all of the data: the cache's fit.
-            studio
-                .derived
-                .policy
-                .set(&studio.doc.content().policies, run.driver);
+            let policies = &studio.doc.content().policies;
+            studio.derived.policy.set(policies, run.driver);
             studio.ui.notice = Some(Notice::info(format!(
                 "CBA: the learner asked {requests} times this lap"
             )));
-            roll_out(state, studio, "CBA");
+            record(state, "CBA", run.data.len(), *lap);
         }
+        Ok(_) => studio.ui.notice = Some(Notice::error("CBA: the job gave something else")),
         Err(e) => studio.ui.notice = Some(Notice::error(format!("CBA: {e}"))),
     }
 }
@@ -266,7 +366,7 @@ pub const MIXTURE_PARTS: usize = 3;
 
 /// A policy for one lap: `(pose if known, observation) → (turn rate,
 /// confidence)`.
-type LapPolicy<'a> = dyn Fn(Option<Pose>, &[f64]) -> (f64, f64) + 'a;
+use crate::jobs::LapPolicy;
 
 /// Records a lap of a policy `act(pose, x) → (turn rate, confidence)`
 /// driving alone, as `method` in the comparison.
@@ -277,31 +377,10 @@ pub(super) fn record_lap(
     act: &LapPolicy<'_>,
 ) {
     let policies = &studio.doc.content().policies;
-    let task = policies.task();
     let labels = policies.training_data().len();
-    // The error on the teacher's states: on all pairs when only labelled
-    // ones exist.
-    let (teacher, teacher_poses) = if policies.teacher.is_empty() {
-        (policies.training_data(), Vec::new())
-    } else {
-        (policies.teacher.clone(), policies.teacher_poses.clone())
-    };
-    let drive = task.drive(task.start(0.0), task.lap_steps(), |_, pose, x| {
-        let (u, c) = act(Some(pose), x);
-        (u, Who::Learner, c)
-    });
-    let metrics = task.metrics_of(
-        &drive,
-        &|pose, x: &[f64]| act(pose, x).0,
-        &teacher,
-        Some(&teacher_poses),
-    );
-    state.compared.push(Compared {
-        method,
-        labels,
-        metrics,
-    });
-    state.rollout = Some((drive, metrics));
+    let (teacher, teacher_poses) = teacher_of(policies);
+    let lap = crate::jobs::lap(&policies.task(), act, &teacher, &teacher_poses);
+    record(state, method, labels, lap);
 }
 
 /// A mixture of experts drives a lap, twice: one learner per third of the

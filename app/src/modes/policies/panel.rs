@@ -51,21 +51,21 @@ pub(super) fn controls(ui: &mut egui::Ui, state: &mut PolicyViewState, studio: &
         })
         .clicked()
     {
-        if driving {
-            super::operations::stop_driving(state, studio);
-        } else {
-            super::operations::start_driving(state, studio);
-        }
+        let action = match driving {
+            true => PolicyAction::Stop,
+            false => PolicyAction::Drive,
+        };
+        super::operations::perform(state, studio, action);
     }
     if ui.button("The expert drives a lap").clicked() {
-        expert_lap(studio);
+        super::operations::perform(state, studio, PolicyAction::ExpertLap);
     }
     if ui.button("Clone and roll out").clicked() {
-        super::operations::roll_out(state, studio, "BC");
+        super::operations::perform(state, studio, PolicyAction::Clone);
     }
     dagger_schedule(ui, state, studio);
     if ui.button("DAgger iteration (expert labels)").clicked() {
-        super::operations::dagger_step(state, studio);
+        super::operations::perform(state, studio, PolicyAction::Dagger);
     }
     let labelling = state.labelling.is_some();
     if ui
@@ -76,14 +76,14 @@ pub(super) fn controls(ui: &mut egui::Ui, state: &mut PolicyViewState, studio: &
         })
         .clicked()
     {
-        if labelling {
-            super::operations::finish_labelling(state, studio);
-        } else {
-            super::operations::start_labelling(state, studio);
-        }
+        let action = match labelling {
+            true => PolicyAction::LabelDone,
+            false => PolicyAction::Label,
+        };
+        super::operations::perform(state, studio, action);
     }
     if ui.button("CBA lap (expert corrects)").clicked() {
-        cba_lap(state, studio);
+        super::operations::perform(state, studio, PolicyAction::Cba);
     }
     if ui
         .button("CBA lap (you correct)")
@@ -92,7 +92,7 @@ pub(super) fn controls(ui: &mut egui::Ui, state: &mut PolicyViewState, studio: &
         )
         .clicked()
     {
-        super::operations::start_cba_with_user(state, studio);
+        super::operations::perform(state, studio, PolicyAction::CbaYou);
     }
     ui.separator();
     if ui
@@ -100,21 +100,21 @@ pub(super) fn controls(ui: &mut egui::Ui, state: &mut PolicyViewState, studio: &
         .on_hover_text("one learner per third of the road, gated by their confidences")
         .clicked()
     {
-        mixture_lap(state, studio);
+        super::operations::perform(state, studio, PolicyAction::Moe);
     }
     if ui
         .button("Product of experts drives")
         .on_hover_text("GMR × GPR: the closed-form product of their Gaussians")
         .clicked()
     {
-        product_lap(state, studio);
+        super::operations::perform(state, studio, PolicyAction::Poe);
     }
     if ui
         .button("Learn a forward model")
         .on_hover_text("x' = f(x, u) by LWR from the teacher's drive: its error by horizon")
         .clicked()
     {
-        forward_model(state, studio);
+        super::operations::perform(state, studio, PolicyAction::ForwardModel);
     }
     if ui.button("Clear the pairs").clicked() {
         studio.doc.edit(|c| {

@@ -89,6 +89,8 @@ pub struct PolicyViewState {
     /// Buttons pressed while background work (the learner's fit, a DAgger
     /// iteration) is under way: they run in order when it is done.
     pub waiting: std::collections::VecDeque<super::PolicyAction>,
+    /// The method of the lap computed in the background.
+    pub(crate) lap_method: Option<&'static str>,
     /// World → screen of the road canvas: centre, scale (points per m).
     pub(crate) frame: Option<(Pos2, [f64; 2], f32)>,
     /// Where the road canvas was drawn (screen points, for browser tests).

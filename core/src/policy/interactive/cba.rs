@@ -9,7 +9,7 @@ use crate::policy::vehicle::Pose;
 use super::*;
 
 /// One lap of confidence-based autonomy.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CbaLap {
     pub lap: usize,
     /// Demonstrations the learner asked for in this lap.
@@ -20,7 +20,7 @@ pub struct CbaLap {
     pub metrics: DriveMetrics,
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CbaRun {
     pub laps: Vec<CbaLap>,
     pub driver: Driver,

@@ -1,0 +1,130 @@
+// The longest frame of each long action on a fresh page (issue 29 §2): a
+// measurement that prints, not a test (CI machines are shared and noisy).
+//   node web/long-frames.mjs [DIST]        (default web/dist; CHROMIUM overrides /usr/bin/chromium)
+// Each row: the rAF frames while the action ran (their count, the longest
+// interval: how long the page's thread was away) and the longest CPU time
+// the studio's own frame took (`lfdFrameCpuMs`: update + tessellation),
+// which tells whether the studio or the browser (the software rasteriser,
+// compositing) held the longest frame. Two floors come first: the page
+// idle, and the pointer moving over the canvas (a repaint every move).
+import { chromium } from 'playwright-core';
+import { serveDist, startFrames, stopFrames } from './measure.mjs';
+
+const { port, stop } = await serveDist(process.argv[2]);
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
+  headless: true,
+  args: ['--no-sandbox', '--disable-gpu'],
+});
+const page = await browser.newPage({ viewport: { width: 720, height: 480 } });
+await page.goto(`http://127.0.0.1:${port}/`);
+
+async function until(predicate, timeout = 180000) {
+  const end = Date.now() + timeout;
+  let last = null;
+  while (Date.now() < end) {
+    last = await page.evaluate(() => window.lfdStatus && window.lfdStatus());
+    if (last && predicate(last)) return last;
+    await new Promise((r) => setTimeout(r, 50));
+  }
+  throw new Error(`status never matched; last: ${JSON.stringify(last)?.slice(0, 400)}`);
+}
+
+const rows = [];
+/** Runs `act`, waits for `done(status)`, and records the frames between. */
+async function measure(name, act, done) {
+  await page.evaluate(() => window.lfdFrameCpuMs());
+  await startFrames(page);
+  const started = Date.now();
+  await act();
+  const s = await until(done);
+  const seconds = (Date.now() - started) / 1000;
+  const frames = await stopFrames(page);
+  const cpu = await page.evaluate(() => window.lfdFrameCpuMs());
+  const row = {
+    name,
+    seconds: +seconds.toFixed(2),
+    frames: frames.length,
+    longest_ms: frames.length ? Math.round(Math.max(...frames)) : null,
+    over_50ms: frames.filter((f) => f > 50).length,
+    studio_cpu_max_ms: cpu.length ? Math.round(Math.max(...cpu)) : null,
+  };
+  rows.push(row);
+  console.log(JSON.stringify(row));
+  return s;
+}
+
+await until((s) => s.fitted);
+const idleUntil = Date.now() + 2000;
+await measure('floor: the page idle, 2 s', async () => {}, () => Date.now() > idleUntil);
+const moveUntil = { t: 0 };
+await measure('floor: the pointer moving over the canvas, 2 s', async () => {
+  moveUntil.t = Date.now() + 2000;
+  for (let i = 0; Date.now() < moveUntil.t; i++) {
+    await page.mouse.move(400 + 100 * Math.cos(i / 10), 300 + 60 * Math.sin(i / 10));
+  }
+}, () => true);
+
+// Draw a stroke (the live refit on every pen move).
+let demos = (await until((s) => s.fitted)).demos;
+await measure('draw a stroke', async () => {
+  await page.mouse.move(300, 250);
+  await page.mouse.down();
+  for (let i = 0; i <= 40; i++) await page.mouse.move(300 + 8 * i, 250 + 40 * Math.sin(i / 6), { steps: 2 });
+  await page.mouse.up();
+}, (s) => s.demos === demos + 1 && s.fitted && !s.drawing);
+// (Undone: the DS view needs demos that end at one point.)
+await page.keyboard.press('Control+z');
+await until((s) => s.demos === demos && s.fitted);
+
+// SEDS in the DS view (fitted on demand).
+await page.keyboard.press('v');
+await until((s) => s.view === 'ds' && s.ds && s.ds.streamlines > 0);
+await measure('SEDS toggled in the DS view', () => page.evaluate(() => window.lfdDsMethod(true)),
+  (s) => s.ds && s.ds.method === 'Seds' && !s.ds.error && s.ds.streamlines > 0 && s.jobs.length === 0);
+
+// A 200-demo session opened (and refitted).
+const wave = (k) => {
+  const t = [], pos = [];
+  for (let i = 0; i < 100; i++) {
+    t.push(i / 50);
+    pos.push(i * 3, 40 * Math.sin(i / 12 + k / 50) + k / 10);
+  }
+  return { strokes: [{ dim: 2, t, pos }] };
+};
+const big = { format: 'lfd-studio-session', version: 3, demos: Array.from({ length: 200 }, (_, k) => wave(k)) };
+await page.keyboard.press('g');
+await measure('open a 200-demo session', () => page.setInputFiles('#lfd-open', {
+  name: 'big.json', mimeType: 'application/json', buffer: Buffer.from(JSON.stringify(big)),
+}), (s) => s.demos === 200 && s.fitted);
+
+// The Policies mode: every learner fitted on 5 000 pairs, then DAgger and CBA.
+await page.evaluate(() => window.lfdPolicy('show'));
+for (let lap = 0; lap < 8; lap++) await page.evaluate(() => window.lfdPolicy('expert-lap'));
+let s = await until((s) => s.policies && s.policies.teacher_pairs >= 5000);
+console.log(`${s.policies.teacher_pairs} teacher pairs; jobs in the background: ${s.jobs_in_background}`);
+const learners = await page.evaluate(() => window.lfdLearners());
+for (let i = 0; i < learners.length; i++) {
+  await page.evaluate((i) => window.lfdSetLearner(i), i);
+  await until((s) => s.policies.learner === learners[i]);
+  const before = (await until(() => true)).policies.compared.length;
+  await measure(`fit ${learners[i]} on ${s.policies.teacher_pairs} pairs, clone, a lap`,
+    () => page.evaluate(() => window.lfdPolicy('clone')),
+    (s) => s.policies.compared.length > before || (s.policies.fit_error && s.policies.waiting.length === 0));
+}
+await page.evaluate((i) => window.lfdSetLearner(i), learners.indexOf('LWR'));
+await until((s) => s.policies.learner === 'LWR');
+let before = (await until(() => true)).policies.compared.length;
+await measure('a DAgger iteration (LWR)', () => page.evaluate(() => window.lfdPolicy('dagger')),
+  (s) => s.policies.compared.length > before && s.policies.waiting.length === 0);
+before = (await until(() => true)).policies.compared.length;
+await measure('a CBA lap (LWR)', () => page.evaluate(() => window.lfdPolicy('cba')),
+  (s) => s.policies.compared.length > before && s.policies.waiting.length === 0);
+
+console.log('\n| action | s | frames | longest frame (ms) | frames > 50 ms | studio frame CPU max (ms) |');
+console.log('|---|---|---|---|---|---|');
+for (const r of rows) {
+  console.log(`| ${r.name} | ${r.seconds} | ${r.frames} | ${r.longest_ms} | ${r.over_50ms} | ${r.studio_cpu_max_ms} |`);
+}
+await browser.close();
+stop();
