@@ -389,7 +389,10 @@ fn a_background_cba_lap_is_the_inline_one() {
         );
         let held = Held::default();
         if background {
-            h.state_mut().derived.jobs.set_backend(Box::new(held.clone()));
+            h.state_mut()
+                .derived
+                .jobs
+                .set_backend(Box::new(held.clone()));
         }
         policies::action(h.state_mut(), "expert-lap").unwrap();
         policies::action(h.state_mut(), "cba").unwrap();
@@ -412,4 +415,19 @@ fn a_background_cba_lap_is_the_inline_one() {
         (inline[0].labels, inline[0].metrics)
     );
     assert_eq!(background_pairs, inline_pairs);
+}
+
+/// Cancel does not wait its turn: pressed behind a button that waits for
+/// the fit, it stops both.
+#[test]
+fn cancel_does_not_queue_behind_what_it_cancels() {
+    let mut studio = lfd_studio::Studio::new(Session::default());
+    let held = Held::default();
+    studio.derived.jobs.set_backend(Box::new(held.clone()));
+    policies::action(&mut studio, "expert-lap").unwrap();
+    policies::action(&mut studio, "clone").unwrap();
+    policies::action(&mut studio, "cancel-fit").unwrap();
+    assert!(policies::state(&studio).unwrap().waiting.is_empty());
+    assert!(studio.derived.policy.cancelled());
+    assert_eq!(held.cancelled().len(), 1);
 }

@@ -516,6 +516,15 @@ pub enum PolicyAction {
 }
 
 impl PolicyAction {
+    /// Whether it waits its turn behind background work (Cancel, the view
+    /// and the pointer's tool do not).
+    pub fn waits(self) -> bool {
+        !matches!(
+            self,
+            Self::CancelFit | Self::Show | Self::DrawRoad | Self::Steer
+        )
+    }
+
     /// Whether it drives the fitted learner (so waits for its fit).
     pub fn needs_fit(self) -> bool {
         matches!(self, Self::Clone | Self::Dagger | Self::CbaYou)
@@ -578,8 +587,12 @@ impl std::str::FromStr for PolicyAction {
 /// Presses the button `action`: it runs now, or when the background work
 /// before it is done ([`run_waiting`]).
 pub(super) fn perform(state: &mut PolicyViewState, studio: &mut Studio, action: PolicyAction) {
-    state.waiting.push_back(action);
-    run_waiting(state, studio);
+    if action.waits() {
+        state.waiting.push_back(action);
+        run_waiting(state, studio);
+    } else {
+        act(state, studio, action);
+    }
 }
 
 /// Does what the button `action` does.
