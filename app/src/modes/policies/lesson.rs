@@ -72,5 +72,5 @@ pub(super) fn queue_lesson_step(state: &mut PolicyViewState, studio: &mut Studio
 /// A lesson step, run as far as the background work allows.
 pub(super) fn apply_lesson_step(state: &mut PolicyViewState, studio: &mut Studio, step: usize) {
     queue_lesson_step(state, studio, step);
-    super::operations::run_waiting(state, studio);
+    super::background::run_waiting(state, studio);
 }

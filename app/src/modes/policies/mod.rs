@@ -5,6 +5,7 @@
 //! compared at equal numbers of expert labels. A guided lesson clicks
 //! through it on a projector (presentation: larger text).
 
+mod background;
 mod canvas;
 pub mod content;
 mod lesson;
@@ -121,13 +122,13 @@ pub fn action(studio: &mut Studio, name: &str) -> Result<(), crate::error::AppEr
 /// The learner alone for a lap, measured, under `method`'s name.
 pub fn roll_out(studio: &mut Studio, method: &'static str) {
     with_state(studio, |state, studio| {
-        operations::roll_out(state, studio, method);
+        background::roll_out(state, studio, method);
     });
 }
 
 /// One DAgger iteration (the scripted expert labels the learner's states).
 pub fn dagger_step(studio: &mut Studio) {
-    with_state(studio, operations::dagger_step);
+    with_state(studio, background::dagger_step);
 }
 
 /// The lesson at `step` (what its button does).
@@ -187,7 +188,7 @@ fn fit_bar(ui: &mut egui::Ui, state: &mut PolicyViewState, studio: &mut Studio) 
                 crate::platform::clock() - since
             ));
             if ui.button("Cancel").clicked() {
-                operations::cancel_fit(state, studio);
+                background::cancel_fit(state, studio);
             }
         });
         ui.ctx().request_repaint();
@@ -236,7 +237,7 @@ impl ViewPanel for PoliciesView {
     }
 
     fn show(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
-        operations::run_waiting(&mut self.state, studio);
+        background::run_waiting(&mut self.state, studio);
         fit_bar(ui, &mut self.state, studio);
         let task = studio.doc.content().policies.task();
         let height = ui.available_height();
