@@ -307,6 +307,48 @@ impl PolicyFit {
 }
 
 impl Derived {
+    /// The full refit when it is due: a job when it is large and jobs run
+    /// in the background (the last fit is shown until it answers), else
+    /// here and now.
+    fn refit(&mut self, doc: &Document) {
+        use crate::jobs::{Job, JobOutput, RefitJob, Slot};
+        let content = doc.content();
+        let background = self.jobs.is_background();
+        let job = background
+            .then(|| self.fitter.background_refit(content, doc.demos_revision()))
+            .flatten();
+        match job {
+            Some((key, demos, params)) => {
+                let job = Job::Refit(Box::new(RefitJob { demos, params }));
+                self.jobs
+                    .submit(Slot::Refit, &key, job, crate::clock::clock());
+            }
+            None => {
+                if self.fitter.ensure(content, doc.demos_revision()) {
+                    // A small refit here supersedes a large one under way.
+                    self.fitter.refitting = None;
+                    self.jobs.cancel(Slot::Refit);
+                }
+            }
+        }
+        let Some((key, _)) = &self.fitter.refitting else {
+            return;
+        };
+        if let Some(answer) = self.jobs.take(Slot::Refit, &key.clone()) {
+            let result = match answer {
+                Ok(JobOutput::Refit(fit)) => Ok(*fit),
+                Ok(_) => Err("the refit's job gave something else".to_owned()),
+                Err(e) => Err(e),
+            };
+            self.fitter.finish_background(result);
+        }
+    }
+
+    /// A full refit under way in the background: since when.
+    pub fn refitting(&self) -> Option<f64> {
+        self.fitter.refitting.as_ref().map(|(_, t)| *t)
+    }
+
     /// The learner fitted on `policies`' pairs (see [`PolicyFit::get`]).
     pub fn policy_driver(
         &mut self,
@@ -327,7 +369,7 @@ impl Derived {
     /// pen is down (`drawing`), the arm is not recomputed.
     pub fn update(&mut self, doc: &Document, needs: Needs, drawing: bool) {
         if !drawing {
-            self.fitter.ensure(doc.content(), doc.demos_revision());
+            self.refit(doc);
         }
         let content = doc.content();
         // The demos' extent (what relative settings scale by), once per demo set.

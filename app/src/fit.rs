@@ -9,8 +9,8 @@ use lfd_core::gmm::{select_k_by_bic, Gmm, GmmParams};
 use lfd_core::pipeline::{refit, PipelineOutput, PipelineParams, StageTimings};
 use lfd_core::trajectory::{time_position_rows, Stroke};
 
+use crate::clock::clock;
 use crate::error::AppError;
-use crate::platform::clock;
 use crate::session::{Content, FitParams};
 
 /// What kind of refit ran last.
@@ -23,7 +23,7 @@ pub enum FitKind {
 }
 
 /// How BIC chose K on the last full fit.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BicChoice {
     /// `(K, BIC)` for every K tried.
     pub scores: Vec<(usize, f64)>,
@@ -49,6 +49,86 @@ pub struct Fitter {
     pub serial: u64,
     /// The demos' revision and the parameters of the last full fit.
     key: Option<(u64, FitParams)>,
+    /// A full fit running as a job: its key and when it started.
+    pub refitting: Option<(String, f64)>,
+}
+
+/// A full refit over this many units of EM work (demos × samples ×
+/// components) runs as a job where jobs run in the background: about 5 ms
+/// of EM in the page at the sample's rate (3 000 units: 0.6 ms), so the
+/// drawing sessions of a lesson (≤ 20 demos of 100 samples, K = 6:
+/// 12 000) stay on the UI thread, refitted in the frame of the pen-up.
+pub const BACKGROUND_REFIT_WORK: usize = 20_000;
+
+/// The demos a fit uses (those with at least two samples) and how many
+/// were left out.
+fn fit_demos_of(content: &Content, live: Option<&Stroke>) -> (Vec<Stroke>, usize) {
+    let mut demos: Vec<Stroke> = content.demo_strokes();
+    if let Some(stroke) = live {
+        demos.push(stroke.clone());
+    }
+    let total = demos.len();
+    demos.retain(|d| d.len() >= 2);
+    let skipped = total - demos.len();
+    (demos, skipped)
+}
+
+/// EM's work of a refit: rows × components (BIC tries K = 1…`max_k`).
+pub fn refit_work(demos: usize, params: &FitParams) -> usize {
+    let components = if params.choose_k_by_bic {
+        params.max_k * (params.max_k + 1) / 2
+    } else {
+        params.k
+    };
+    demos * params.resample * components
+}
+
+/// A full fit from scratch (k-means++ start) of `demos`, K chosen by BIC
+/// when asked: what the UI thread and a job both run.
+pub fn full_fit(
+    demos: &[Stroke],
+    params: &FitParams,
+    clock: &dyn Fn() -> f64,
+) -> lfd_core::Result<(PipelineOutput, Option<BicChoice>)> {
+    check_work(demos.len(), params)?;
+    let mut k = params.k;
+    let mut bic = None;
+    if params.choose_k_by_bic {
+        let base = pipeline_params(params, params.max_k);
+        let resampled = demos
+            .iter()
+            .map(|d| d.resample_time(params.resample))
+            .collect::<lfd_core::Result<Vec<_>>>()?;
+        let aligned = align(&resampled, base.reference, &base.dtw)?;
+        let rows = time_position_rows(&aligned.aligned)?;
+        let selection = select_k_by_bic(&base.gmm, &rows, rows.dim())?;
+        k = selection.best_k;
+        bic = Some(BicChoice {
+            scores: selection.scores,
+            best_k: selection.best_k,
+            at_upper_bound: selection.at_upper_bound,
+        });
+    }
+    let out = refit(demos, &pipeline_params(params, k), None, clock)?;
+    Ok((out, bic))
+}
+
+/// EM's work bounded, so one refit stays near a fifth of a second natively.
+fn check_work(demos: usize, params: &FitParams) -> lfd_core::Result<()> {
+    let work = refit_work(demos, params);
+    if work > crate::limits::FIT_WORK {
+        return Err(lfd_core::Error::invalid(
+            "resample",
+            format!(
+                "{demos} demos × {} samples × {} components is {work} units of EM work, more \
+                 than a live fit does ({}): lower the resample count or K",
+                params.resample,
+                work / (demos * params.resample).max(1),
+                crate::limits::FIT_WORK
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The core pipeline's parameters for the studio's settings and K.
@@ -87,13 +167,8 @@ impl Fitter {
 
     fn run(&mut self, content: &Content, live: Option<&Stroke>, kind: FitKind) {
         let start = clock();
-        let mut demos: Vec<Stroke> = content.demo_strokes();
-        if let Some(stroke) = live {
-            demos.push(stroke.clone());
-        }
-        let total = demos.len();
-        demos.retain(|d| d.len() >= 2);
-        self.skipped = total - demos.len();
+        let (demos, skipped) = fit_demos_of(content, live);
+        self.skipped = skipped;
         self.kind = Some(kind);
         if demos.is_empty() {
             self.output = None;
@@ -120,61 +195,71 @@ impl Fitter {
         params: &FitParams,
         kind: FitKind,
     ) -> lfd_core::Result<PipelineOutput> {
-        // EM's work is rows × components (BIC tries K = 1…max_k): bounded,
-        // so one refit stays near a fifth of a second natively.
-        let components = if params.choose_k_by_bic {
-            params.max_k * (params.max_k + 1) / 2
-        } else {
-            params.k
-        };
-        let work = demos.len() * params.resample * components;
-        if work > crate::limits::FIT_WORK {
-            return Err(lfd_core::Error::invalid(
-                "resample",
-                format!(
-                    "{} demos × {} samples × {components} components is {work} units of EM work, \
-                     more than a live fit does ({}): lower the resample count or K",
-                    demos.len(),
-                    params.resample,
-                    crate::limits::FIT_WORK
-                ),
-            ));
+        if kind == FitKind::Full {
+            let (out, bic) = full_fit(demos, params, &clock)?;
+            self.bic = bic;
+            return Ok(out);
         }
-        let mut k = params.k;
-        if params.choose_k_by_bic && kind == FitKind::Full {
-            let base = pipeline_params(params, params.max_k);
-            let resampled = demos
-                .iter()
-                .map(|d| d.resample_time(params.resample))
-                .collect::<lfd_core::Result<Vec<_>>>()?;
-            let aligned = align(&resampled, base.reference, &base.dtw)?;
-            let rows = time_position_rows(&aligned.aligned)?;
-            let selection = select_k_by_bic(&base.gmm, &rows, rows.dim())?;
-            k = selection.best_k;
-            self.bic = Some(BicChoice {
-                scores: selection.scores,
-                best_k: selection.best_k,
-                at_upper_bound: selection.at_upper_bound,
-            });
-        } else if params.choose_k_by_bic {
-            // Keep the K the last full fit chose while the pen moves.
-            k = self.model().map_or(params.k, Gmm::k);
-        } else {
+        check_work(demos.len(), params)?;
+        // Keep the K the last full fit chose while the pen moves.
+        let k = match params.choose_k_by_bic {
+            true => self.model().map_or(params.k, Gmm::k),
+            false => params.k,
+        };
+        if !params.choose_k_by_bic {
             self.bic = None;
         }
-        let warm = match kind {
-            FitKind::Preview => self.model().cloned(),
-            FitKind::Full => None,
-        };
+        let warm = self.model().cloned();
         let mut pipeline = pipeline_params(params, k);
         // The medoid compares every pair of demos: it is found on full fits
         // only; a preview (the live stroke last) keeps the last full fit's.
-        if let (FitKind::Preview, Reference::Medoid, Some(out)) =
-            (kind, params.reference, self.output.as_ref())
-        {
+        if let (Reference::Medoid, Some(out)) = (params.reference, self.output.as_ref()) {
             pipeline.reference = Reference::Index(out.alignment.reference);
         }
         refit(demos, &pipeline, warm.as_ref(), &clock)
+    }
+
+    /// A full refit of `content` to run as a job, when one is due and
+    /// large (over [`BACKGROUND_REFIT_WORK`]): its key and the demos. The
+    /// fit's key is taken now, so it is not asked again while it runs.
+    pub fn background_refit(
+        &mut self,
+        content: &Content,
+        demos_revision: u64,
+    ) -> Option<(String, Vec<Stroke>, FitParams)> {
+        let key = (demos_revision, content.params.clone());
+        if self.key.as_ref() == Some(&key) {
+            return None;
+        }
+        let (demos, skipped) = fit_demos_of(content, None);
+        if demos.is_empty() || refit_work(demos.len(), &content.params) <= BACKGROUND_REFIT_WORK {
+            return None;
+        }
+        let name = format!("{demos_revision} {:?}", content.params);
+        self.key = Some(key);
+        self.skipped = skipped;
+        self.refitting = Some((name.clone(), clock()));
+        Some((name, demos, content.params.clone()))
+    }
+
+    /// A background refit's answer (for the key it was asked with).
+    pub fn finish_background(
+        &mut self,
+        result: Result<(PipelineOutput, Option<BicChoice>), String>,
+    ) {
+        let started = self.refitting.take().map_or(clock(), |(_, t)| t);
+        self.kind = Some(FitKind::Full);
+        match result {
+            Ok((out, bic)) => {
+                self.output = Some(out);
+                self.bic = bic;
+                self.error = None;
+            }
+            Err(e) => self.error = Some(AppError::Job(e)),
+        }
+        self.serial += 1;
+        self.fits += 1;
+        self.last_seconds = clock() - started;
     }
 
     /// The fitted mixture, if any.

@@ -30,6 +30,8 @@ pub enum Job {
     Dagger(Box<DaggerJob>),
     /// The fitted learner driving a lap alone, measured.
     Lap(Box<LapJob>),
+    /// A full refit of a large session (resample → align → GMM → GMR).
+    Refit(Box<RefitJob>),
     /// A lap of confidence-based autonomy (the scripted expert answers),
     /// then the refitted learner's lap alone.
     Cba(Box<CbaJob>),
@@ -76,6 +78,13 @@ pub struct CbaJob {
     pub threshold: f64,
     pub teacher: lfd_core::policy::PolicyData,
     pub teacher_poses: Vec<lfd_core::policy::Pose>,
+}
+
+/// The demos (each with two samples or more) and the fit parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RefitJob {
+    pub demos: Vec<lfd_core::trajectory::Stroke>,
+    pub params: crate::session::FitParams,
 }
 
 /// A lap and its measures.
@@ -128,6 +137,12 @@ fn driver_lap(
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum JobOutput {
     Policy(lfd_core::policy::Driver),
+    Refit(
+        Box<(
+            lfd_core::pipeline::PipelineOutput,
+            Option<crate::fit::BicChoice>,
+        )>,
+    ),
     Lap(Box<Lap>),
     /// The CBA run (its added pairs are `run.data` past the job's `data`)
     /// and its learner's lap.
@@ -200,6 +215,9 @@ pub fn run(job: &Job) -> Result<JobOutput, String> {
             })
             .map_err(|e| e.to_string())
         }
+        Job::Refit(job) => crate::fit::full_fit(&job.demos, &job.params, &crate::clock::clock)
+            .map(|answer| JobOutput::Refit(Box::new(answer)))
+            .map_err(|e| e.to_string()),
         Job::Lap(job) => Ok(JobOutput::Lap(Box::new(driver_lap(
             &job.task,
             &job.driver,
@@ -361,6 +379,7 @@ impl JobBackend for Threads {
 /// Which derived result a job is for: one job at a time per slot.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
 pub enum Slot {
+    Refit,
     PolicyFit,
     Dagger,
     Lap,

@@ -28,6 +28,7 @@
 pub mod app;
 pub mod bench;
 pub mod characters;
+pub mod clock;
 pub mod controls;
 pub mod derived;
 pub mod document;

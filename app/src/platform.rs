@@ -153,25 +153,7 @@ pub trait Platform {
     fn ui(&mut self, ctx: &egui::Context);
 }
 
-/// Seconds from an arbitrary origin: `Instant` natively, `performance.now()`
-/// in the browser (where `std::time::Instant` does not exist).
-pub fn clock() -> f64 {
-    #[cfg(target_arch = "wasm32")]
-    {
-        web_sys::window()
-            .and_then(|w| w.performance())
-            .map_or(0.0, |p| p.now() / 1000.0)
-    }
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        use std::sync::OnceLock;
-        static START: OnceLock<std::time::Instant> = OnceLock::new();
-        START
-            .get_or_init(std::time::Instant::now)
-            .elapsed()
-            .as_secs_f64()
-    }
-}
+pub use crate::clock::clock;
 
 /// A system file dialog. `Ok(None)`: the user cancelled; `Err`: there is
 /// no dialog to show (the caller falls back to the path prompt).

@@ -83,6 +83,9 @@ pub struct Status {
     /// so far; answers dropped because a newer job superseded theirs.
     pub jobs: Vec<(crate::jobs::Slot, f64)>,
     pub jobs_dropped_stale: usize,
+    /// A full refit of a large session running in the background: seconds
+    /// so far (the last fit is shown meanwhile).
+    pub refitting: Option<f64>,
     /// Whether jobs run in the background (a worker, a thread).
     pub jobs_in_background: bool,
     /// The Policies mode (when it is shown).
@@ -204,6 +207,10 @@ impl Status {
                 .map(|(slot, p)| (slot, crate::platform::clock() - p.started))
                 .collect(),
             jobs_dropped_stale: studio.derived.jobs.dropped_stale,
+            refitting: studio
+                .derived
+                .refitting()
+                .map(|since| crate::platform::clock() - since),
             jobs_in_background: studio.derived.jobs.is_background(),
             policies: (studio.ui.view.view == crate::session::View::Policies)
                 .then(|| crate::modes::policies::status(studio)),

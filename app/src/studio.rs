@@ -134,6 +134,17 @@ impl Studio {
                 }
             });
         }
+        if let Some(since) = self.derived.refitting() {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label(format!(
+                    "refitting {} demos in the background: {:.1} s (the last fit is shown)",
+                    self.doc.content().demos.len(),
+                    crate::platform::clock() - since
+                ));
+            });
+            ui.ctx().request_repaint();
+        }
         if let Some(e) = &self.derived.fitter.error {
             ui.add(
                 egui::Label::new(egui::RichText::new(format!("fit failed: {e}")).color(red)).wrap(),

@@ -56,7 +56,7 @@ pub struct Prediction {
 
 /// Predictions for many queries, flat: `means` is `(Q × q)` and
 /// `covariances` `(Q × q × q)`, both row-major.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GmrTrajectory {
     pub output_dim: usize,
     pub means: Vec<f64>,

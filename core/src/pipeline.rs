@@ -57,8 +57,8 @@ impl StageTimings {
     }
 }
 
-/// What one refit produces.
-#[derive(Clone, Debug, PartialEq)]
+/// What one refit produces (serde: a refit can run in a worker).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PipelineOutput {
     pub resampled: Vec<Stroke>,
     pub alignment: Alignment,

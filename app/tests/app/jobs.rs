@@ -195,6 +195,24 @@ fn a_job_crosses_as_json_unchanged() {
     let result: Result<JobOutput, String> = serde_json::from_str(&answer).unwrap();
     let direct = lfd_core::policy::Driver::new(&learner, &data, &task, 0).unwrap();
     assert_eq!(result, Ok(JobOutput::Policy(direct)));
+    // The pipeline's whole fit crosses unchanged too (its mixture is
+    // checked again when read).
+    let sample = Session::sample();
+    let refit = Job::Refit(Box::new(jobs::RefitJob {
+        demos: sample.content.demo_strokes(),
+        params: sample.content.params.clone(),
+    }));
+    let answer = jobs::run_json(&serde_json::to_string(&refit).unwrap());
+    let crossed: Result<JobOutput, String> = serde_json::from_str(&answer).unwrap();
+    let Ok(JobOutput::Refit(crossed)) = crossed else {
+        panic!("not a refit: {answer:.200}");
+    };
+    let Ok(JobOutput::Refit(here)) = jobs::run(&refit) else {
+        panic!("the refit failed");
+    };
+    assert_eq!(crossed.0.gmm.model, here.0.gmm.model);
+    assert_eq!(crossed.0.regression, here.0.regression);
+    assert_eq!(crossed.0.alignment, here.0.alignment);
     // A job the worker cannot read is an error, not a crash.
     let bad: Result<JobOutput, String> = serde_json::from_str(&jobs::run_json("{")).unwrap();
     assert!(bad.unwrap_err().starts_with("a job the worker cannot read"));
@@ -430,4 +448,75 @@ fn cancel_does_not_queue_behind_what_it_cancels() {
     assert!(policies::state(&studio).unwrap().waiting.is_empty());
     assert!(studio.derived.policy.cancelled());
     assert_eq!(held.cancelled().len(), 1);
+}
+
+/// A session of 40 demos (40 × 100 samples × K 6 = 24 000 units of EM
+/// work, over `BACKGROUND_REFIT_WORK`) is refitted as a job: the frames go
+/// on, the status says so, and the answer is the fit the UI thread makes.
+/// A small session stays on the UI thread.
+#[test]
+fn a_large_session_is_refitted_in_the_background_and_a_small_one_is_not() {
+    let wave = |k: usize| {
+        let t: Vec<f64> = (0..100).map(|i| i as f64 / 50.0).collect();
+        let pos: Vec<f64> = (0..100)
+            .flat_map(|i| {
+                let x = i as f64;
+                [
+                    3.0 * x,
+                    40.0 * (x / 12.0 + k as f64 / 50.0).sin() + k as f64 / 10.0,
+                ]
+            })
+            .collect();
+        lfd_core::trajectory::Demonstration::single(
+            lfd_core::trajectory::Stroke::new(2, t, pos).unwrap(),
+        )
+    };
+    let mut session = Session::default();
+    session.content.demos = lfd_studio::session::shared_demos((0..40).map(wave).collect());
+    assert!(
+        lfd_studio::fit::refit_work(40, &session.content.params)
+            > lfd_studio::fit::BACKGROUND_REFIT_WORK
+    );
+    let inline = lfd_studio::Studio::new(session.clone());
+    let expected = inline.derived.fitter.output.clone().unwrap();
+
+    let mut h = crate::support::harness(Session::default(), Vec2::new(1000.0, 700.0), 2);
+    let held = Held::default();
+    h.state_mut()
+        .derived
+        .jobs
+        .set_backend(Box::new(held.clone()));
+    let text = session.to_json();
+    assert!(h.state_mut().open_session_text("forty.json", &text));
+    h.run_steps(3);
+    assert!(h.state().status().refitting.is_some());
+    assert!(
+        h.state().derived.fitter.output.is_none(),
+        "nothing shown yet"
+    );
+    h.get_by_label_contains("refitting 40 demos in the background");
+    held.release();
+    h.run_steps(2);
+    assert!(h.state().status().refitting.is_none());
+    let got = h.state().derived.fitter.output.clone().unwrap();
+    assert_eq!(got.regression, expected.regression);
+    assert_eq!(got.gmm.model, expected.gmm.model);
+    // A small session (the sample) is fitted in the frame that opened it.
+    assert!(h
+        .state_mut()
+        .open_session_text("sample.json", &Session::sample().to_json()));
+    h.run_steps(1);
+    assert!(h.state().status().refitting.is_none());
+    assert!(held.0.lock().unwrap().queued.is_empty());
+    assert_eq!(
+        h.state()
+            .derived
+            .fitter
+            .output
+            .as_ref()
+            .unwrap()
+            .resampled
+            .len(),
+        5
+    );
 }

@@ -21,7 +21,7 @@ pub enum Reference {
 }
 
 /// Demonstrations warped onto one reference's time base.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Alignment {
     /// Index of the reference demonstration.
     pub reference: usize,

@@ -161,7 +161,7 @@ impl Gmm {
 }
 
 /// The outcome of an EM fit.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GmmFit {
     /// The fitted mixture.
     pub model: Gmm,
