@@ -96,7 +96,7 @@ const big = { format: 'lfd-studio-session', version: 3, demos: Array.from({ leng
 await page.keyboard.press('g');
 await measure('open a 200-demo session', () => page.setInputFiles('#lfd-open', {
   name: 'big.json', mimeType: 'application/json', buffer: Buffer.from(JSON.stringify(big)),
-}), (s) => s.demos === 200 && s.fitted);
+}), (s) => s.demos === 200 && s.fitted && s.refitting === null && s.fits > 0);
 
 // The Policies mode: every learner fitted on 5 000 pairs, then DAgger and CBA.
 await page.evaluate(() => window.lfdPolicy('show'));
