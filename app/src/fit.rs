@@ -231,10 +231,15 @@ impl Fitter {
         if self.key.as_ref() == Some(&key) {
             return None;
         }
-        let (demos, skipped) = fit_demos_of(content, None);
-        if demos.is_empty() || refit_work(demos.len(), &content.params) <= BACKGROUND_REFIT_WORK {
+        // Counted first, without copying the demos: a small refit runs here.
+        let samples = |d: &lfd_core::trajectory::Demonstration| {
+            d.strokes().iter().map(Stroke::len).sum::<usize>()
+        };
+        let fitted = content.demos.iter().filter(|d| samples(d) >= 2).count();
+        if fitted == 0 || refit_work(fitted, &content.params) <= BACKGROUND_REFIT_WORK {
             return None;
         }
+        let (demos, skipped) = fit_demos_of(content, None);
         let name = format!("{demos_revision} {:?}", content.params);
         self.key = Some(key);
         self.skipped = skipped;

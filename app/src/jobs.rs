@@ -498,6 +498,12 @@ impl Jobs {
         }
     }
 
+    /// Whether `slot` holds an answer not taken yet (what a caller checks
+    /// before building the key to take it with).
+    pub fn answered(&self, slot: Slot) -> bool {
+        self.finished.contains_key(&slot)
+    }
+
     /// The answer in `slot` for `key`, once (an answer for another key is
     /// dropped: what it was made from has changed since).
     pub fn take(&mut self, slot: Slot, key: &str) -> Option<Result<JobOutput, String>> {

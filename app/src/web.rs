@@ -29,13 +29,8 @@ pub fn lfd_status() -> String {
 /// Called by the page when the user picked a file in `#lfd-open`.
 #[wasm_bindgen]
 pub fn lfd_open_file(name: String, text: String) {
-    OPENED.with(|o| o.borrow_mut().push(PlatformEvent::Opened { name, text }));
     // egui paints only on input; a file from the page is input too.
-    CONTEXT.with(|c| {
-        if let Some(ctx) = c.borrow().as_ref() {
-            ctx.request_repaint();
-        }
-    });
+    push_event(PlatformEvent::Opened { name, text });
 }
 
 /// A command for the studio, as if typed in its command bar: what the
@@ -43,36 +38,21 @@ pub fn lfd_open_file(name: String, text: String) {
 /// the Web Speech API), or a test's.
 #[wasm_bindgen]
 pub fn lfd_command(text: String) {
-    OPENED.with(|o| o.borrow_mut().push(PlatformEvent::Command(text)));
-    CONTEXT.with(|c| {
-        if let Some(ctx) = c.borrow().as_ref() {
-            ctx.request_repaint();
-        }
-    });
+    push_event(PlatformEvent::Command(text));
 }
 
 /// A Policies-mode action from the page, as its buttons do (for browser
 /// tests and page scripts): see `modes::policies::action`.
 #[wasm_bindgen]
 pub fn lfd_policy(action: String) {
-    OPENED.with(|o| o.borrow_mut().push(PlatformEvent::Policy(action)));
-    CONTEXT.with(|c| {
-        if let Some(ctx) = c.borrow().as_ref() {
-            ctx.request_repaint();
-        }
-    });
+    push_event(PlatformEvent::Policy(action));
 }
 
 /// A probe job for the browser test of the job worker: it finishes (or,
 /// with `panic`, panics inside the worker); the outcome is the notice.
 #[wasm_bindgen]
 pub fn lfd_test_job(panic: bool) {
-    OPENED.with(|o| o.borrow_mut().push(PlatformEvent::ProbeJob { panic }));
-    CONTEXT.with(|c| {
-        if let Some(ctx) = c.borrow().as_ref() {
-            ctx.request_repaint();
-        }
-    });
+    push_event(PlatformEvent::ProbeJob { panic });
 }
 
 /// The Policies mode's learners (labels, in `Learner::all()` order).
@@ -98,7 +78,7 @@ pub fn lfd_ds_method(seds: bool) {
     push_event(PlatformEvent::DsMethod { seds });
 }
 
-/// Hands `event` to the app and wakes it.
+/// Hands `event` to the app and wakes it (egui paints only on input).
 fn push_event(event: PlatformEvent) {
     OPENED.with(|o| o.borrow_mut().push(event));
     CONTEXT.with(|c| {
@@ -116,12 +96,7 @@ pub fn lfd_notice(text: String, is_error: bool) {
     } else {
         Notice::info(text)
     };
-    OPENED.with(|o| o.borrow_mut().push(PlatformEvent::Notice(notice)));
-    CONTEXT.with(|c| {
-        if let Some(ctx) = c.borrow().as_ref() {
-            ctx.request_repaint();
-        }
-    });
+    push_event(PlatformEvent::Notice(notice));
 }
 
 /// Median time of `runs` full refits of the embedded sample session, as

@@ -21,6 +21,29 @@ macro_rules! mode_as_any {
     };
 }
 
+/// A one-view mode's `StudioMode` methods: its `ENTRY` and its one view,
+/// held in `self.$view`.
+macro_rules! one_view_mode {
+    ($view:ident) => {
+        fn entry(&self) -> &'static $crate::modes::ModeEntry {
+            &ENTRY
+        }
+
+        fn views(&self) -> Vec<&dyn $crate::views::ViewPanel> {
+            vec![&self.$view]
+        }
+
+        fn view_mut(
+            &mut self,
+            view: $crate::session::View,
+        ) -> Option<&mut dyn $crate::views::ViewPanel> {
+            $crate::modes::one_view(&mut self.$view, view)
+        }
+
+        mode_as_any!();
+    };
+}
+
 pub mod arm;
 pub mod characters;
 pub mod ds;
@@ -33,6 +56,11 @@ use crate::state::mode::ViewPanel;
 pub use crate::state::mode::{ModeEntry, ModeSet, Sections, StudioMode};
 use crate::state::Studio;
 
+/// A fresh `T` (each view's state at its start), as the registry makes it.
+fn boxed<T: StudioMode + Default>() -> Box<dyn StudioMode> {
+    Box::<T>::default()
+}
+
 /// A mode in the registry: what the UI knows of it, and how to make it.
 pub struct Registered {
     pub entry: &'static ModeEntry,
@@ -43,23 +71,23 @@ pub struct Registered {
 pub static MODES: [Registered; 5] = [
     Registered {
         entry: &trajectories::ENTRY,
-        new: trajectories::TrajectoriesMode::boxed,
+        new: boxed::<trajectories::TrajectoriesMode>,
     },
     Registered {
         entry: &characters::ENTRY,
-        new: characters::CharactersMode::boxed,
+        new: boxed::<characters::CharactersMode>,
     },
     Registered {
         entry: &ds::ENTRY,
-        new: ds::DsMode::boxed,
+        new: boxed::<ds::DsMode>,
     },
     Registered {
         entry: &policies::ENTRY,
-        new: policies::PoliciesMode::boxed,
+        new: boxed::<policies::PoliciesMode>,
     },
     Registered {
         entry: &arm::ENTRY,
-        new: arm::ArmMode::boxed,
+        new: boxed::<arm::ArmMode>,
     },
 ];
 

@@ -276,8 +276,22 @@ impl Studio {
 
     /// Replaces the demos with those of a CSV file (undoable).
     pub fn import_csv_text(&mut self, name: &str, text: &str) -> bool {
-        // The imported demos are held to the same limits as a session's.
-        let checked = demos_from_csv(text).and_then(|demos| {
+        self.replace_demos(demos_from_csv(text), name, "import", |n| {
+            format!("imported {n} demos from {name}")
+        })
+    }
+
+    /// Replaces the demos with `demos` (undoable), held to the same limits
+    /// as a session's; a failure (`verb` `what`) changes nothing and says
+    /// why, a success says `done(count)`.
+    fn replace_demos(
+        &mut self,
+        demos: Result<Vec<Demonstration>, AppError>,
+        what: &str,
+        verb: &str,
+        done: impl FnOnce(usize) -> String,
+    ) -> bool {
+        let checked = demos.and_then(|demos| {
             let mut candidate = self.session();
             candidate.content.demos = crate::session::shared_demos(demos);
             candidate.check()?;
@@ -288,11 +302,11 @@ impl Studio {
                 let n = demos.len();
                 self.doc.edit(|c| c.demos = demos);
                 self.ui.camera_fitted = false;
-                self.ui.notice = Some(Notice::info(format!("imported {n} demos from {name}")));
+                self.ui.notice = Some(Notice::info(done(n)));
                 true
             }
             Err(e) => {
-                self.fail(name, "import", &e);
+                self.fail(what, verb, &e);
                 false
             }
         }
@@ -320,26 +334,10 @@ impl Studio {
                     })
                     .collect::<lfd_core::Result<Vec<_>>>()
             })
-            .map_err(AppError::from)
-            .and_then(|demos| {
-                let mut candidate = self.session();
-                candidate.content.demos = crate::session::shared_demos(demos);
-                candidate.check()?;
-                Ok(candidate.content.demos)
-            });
-        match loaded {
-            Ok(demos) => {
-                let n = demos.len();
-                self.doc.edit(|c| c.demos = demos);
-                self.ui.camera_fitted = false;
-                self.ui.notice = Some(Notice::info(format!("loaded LASA {name}: {n} demos")));
-                true
-            }
-            Err(e) => {
-                self.fail(&format!("LASA {name}"), "load", &e);
-                false
-            }
-        }
+            .map_err(AppError::from);
+        self.replace_demos(loaded, &format!("LASA {name}"), "load", |n| {
+            format!("loaded LASA {name}: {n} demos")
+        })
     }
 
     /// Opens a shared session (undoable: the work it replaces comes back

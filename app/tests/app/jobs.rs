@@ -74,6 +74,22 @@ fn drain(h: &mut egui_kittest::Harness<'static, lfd_studio::Studio>, held: &Held
     panic!("the jobs never settled");
 }
 
+/// The Policies view on an empty session, its jobs held by the test.
+fn policies_in_the_background() -> (egui_kittest::Harness<'static, lfd_studio::Studio>, Held) {
+    let mut h = crate::support::harness_on(
+        Session::default(),
+        Vec2::new(1200.0, 760.0),
+        View::Policies,
+        2,
+    );
+    let held = Held::default();
+    h.state_mut()
+        .derived
+        .jobs
+        .set_backend(Box::new(held.clone()));
+    (h, held)
+}
+
 fn probe(millis: u64) -> Job {
     Job::Probe {
         millis,
@@ -229,17 +245,7 @@ fn clone_waits_for_a_background_fit_and_drives_the_same_learner() {
         policies::action(&mut studio, "clone").unwrap();
         policies::state(&studio).unwrap().rollout.clone().unwrap()
     };
-    let mut h = crate::support::harness_on(
-        Session::default(),
-        Vec2::new(1200.0, 760.0),
-        View::Policies,
-        2,
-    );
-    let held = Held::default();
-    h.state_mut()
-        .derived
-        .jobs
-        .set_backend(Box::new(held.clone()));
+    let (mut h, held) = policies_in_the_background();
     policies::action(h.state_mut(), "expert-lap").unwrap();
     policies::action(h.state_mut(), "clone").unwrap();
     let waiting = policies::state(h.state()).unwrap().waiting.clone();
@@ -266,17 +272,7 @@ fn clone_waits_for_a_background_fit_and_drives_the_same_learner() {
 /// is dropped); nothing is fitted again until asked (or the pairs change).
 #[test]
 fn cancelling_a_background_fit_drops_it_and_what_waited() {
-    let mut h = crate::support::harness_on(
-        Session::default(),
-        Vec2::new(1200.0, 760.0),
-        View::Policies,
-        2,
-    );
-    let held = Held::default();
-    h.state_mut()
-        .derived
-        .jobs
-        .set_backend(Box::new(held.clone()));
+    let (mut h, held) = policies_in_the_background();
     policies::action(h.state_mut(), "expert-lap").unwrap();
     policies::action(h.state_mut(), "clone").unwrap();
     h.run_steps(1);
@@ -316,17 +312,7 @@ fn a_background_dagger_iteration_runs_the_buttons_pressed_meanwhile_after_it() {
         }
         policies::state(&studio).unwrap().compared.clone()
     };
-    let mut h = crate::support::harness_on(
-        Session::default(),
-        Vec2::new(1200.0, 760.0),
-        View::Policies,
-        2,
-    );
-    let held = Held::default();
-    h.state_mut()
-        .derived
-        .jobs
-        .set_backend(Box::new(held.clone()));
+    let (mut h, held) = policies_in_the_background();
     policies::action(h.state_mut(), "expert-lap").unwrap();
     policies::action(h.state_mut(), "clone").unwrap();
     drain(&mut h, &held); // the learner's fit, the clone's lap
@@ -357,17 +343,7 @@ fn a_background_dagger_iteration_runs_the_buttons_pressed_meanwhile_after_it() {
 /// answered (another learner): its answer is dropped, never applied.
 #[test]
 fn a_stale_dagger_answer_is_dropped() {
-    let mut h = crate::support::harness_on(
-        Session::default(),
-        Vec2::new(1200.0, 760.0),
-        View::Policies,
-        2,
-    );
-    let held = Held::default();
-    h.state_mut()
-        .derived
-        .jobs
-        .set_backend(Box::new(held.clone()));
+    let (mut h, held) = policies_in_the_background();
     policies::action(h.state_mut(), "expert-lap").unwrap();
     policies::action(h.state_mut(), "dagger").unwrap();
     held.release(); // the learner's fit; DAgger is submitted next frame

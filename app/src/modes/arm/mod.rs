@@ -62,12 +62,6 @@ pub struct ArmMode {
     joints: JointsView,
 }
 
-impl ArmMode {
-    pub fn boxed() -> Box<dyn StudioMode> {
-        Box::<Self>::default()
-    }
-}
-
 impl StudioMode for ArmMode {
     fn entry(&self) -> &'static ModeEntry {
         &ENTRY

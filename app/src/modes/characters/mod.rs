@@ -15,7 +15,6 @@ pub use status::{status, CharacterStatus, WrittenStatus};
 
 use super::{ModeEntry, Sections, StudioMode};
 use crate::session::View;
-use crate::views::ViewPanel;
 
 pub static ENTRY: ModeEntry = ModeEntry {
     mode: super::Mode::Characters,
@@ -81,24 +80,8 @@ pub fn state_mut(studio: &mut crate::state::Studio) -> Option<&mut CharacterStat
         .map(|m| &mut m.view.state)
 }
 
-impl CharactersMode {
-    pub fn boxed() -> Box<dyn StudioMode> {
-        Box::<Self>::default()
-    }
-}
-
 impl StudioMode for CharactersMode {
-    fn entry(&self) -> &'static ModeEntry {
-        &ENTRY
-    }
-
-    fn views(&self) -> Vec<&dyn ViewPanel> {
-        vec![&self.view]
-    }
-
-    fn view_mut(&mut self, view: View) -> Option<&mut dyn ViewPanel> {
-        super::one_view(&mut self.view, view)
-    }
+    one_view_mode!(view);
 
     fn command(
         &mut self,
@@ -107,6 +90,4 @@ impl StudioMode for CharactersMode {
     ) -> Option<Result<String, crate::error::AppError>> {
         Some(commands::run(&mut self.view.state, studio, command))
     }
-
-    mode_as_any!();
 }

@@ -13,7 +13,6 @@ pub use view::{
 
 use super::{ModeEntry, Sections, StudioMode};
 use crate::session::View;
-use crate::views::ViewPanel;
 
 pub static ENTRY: ModeEntry = ModeEntry {
     mode: super::Mode::Ds,
@@ -43,24 +42,6 @@ pub fn state_mut(studio: &mut crate::state::Studio) -> Option<&mut DsViewState> 
     studio.mode_state_mut::<DsMode>().map(|m| &mut m.view.state)
 }
 
-impl DsMode {
-    pub fn boxed() -> Box<dyn StudioMode> {
-        Box::<Self>::default()
-    }
-}
-
 impl StudioMode for DsMode {
-    fn entry(&self) -> &'static ModeEntry {
-        &ENTRY
-    }
-
-    fn views(&self) -> Vec<&dyn ViewPanel> {
-        vec![&self.view]
-    }
-
-    fn view_mut(&mut self, view: View) -> Option<&mut dyn ViewPanel> {
-        super::one_view(&mut self.view, view)
-    }
-
-    mode_as_any!();
+    one_view_mode!(view);
 }

@@ -93,6 +93,9 @@ fn lap_key(policies: &crate::session::PolicySettings, method: &str) -> String {
 
 /// The lap's answer, once it is there: recorded under its method.
 fn collect_lap(state: &mut PolicyViewState, studio: &mut Studio) {
+    if !studio.derived.jobs.answered(Slot::Lap) {
+        return;
+    }
     let Some(method) = state.lap_method else {
         return;
     };
@@ -193,6 +196,9 @@ fn dagger_key(policies: &crate::session::PolicySettings, iteration: usize) -> St
 /// A DAgger iteration's answer, once it is there: its labelled pairs join
 /// the document, its refit becomes the cache's, its lap is measured.
 fn collect_dagger(state: &mut PolicyViewState, studio: &mut Studio) {
+    if !studio.derived.jobs.answered(Slot::Dagger) {
+        return;
+    }
     let iteration = dagger_iterations(state);
     let key = dagger_key(&studio.doc.content().policies, iteration);
     let Some(answer) = studio.derived.jobs.take(Slot::Dagger, &key) else {
@@ -271,6 +277,9 @@ fn cba_key(policies: &crate::session::PolicySettings) -> String {
 /// document, its last refit becomes the cache's, its learner's lap is
 /// recorded.
 fn collect_cba(state: &mut PolicyViewState, studio: &mut Studio) {
+    if !studio.derived.jobs.answered(Slot::Cba) {
+        return;
+    }
     let key = cba_key(&studio.doc.content().policies);
     let Some(answer) = studio.derived.jobs.take(Slot::Cba, &key) else {
         return;

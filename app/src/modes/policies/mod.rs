@@ -58,26 +58,8 @@ pub struct PoliciesMode {
     pub view: PoliciesView,
 }
 
-impl PoliciesMode {
-    pub fn boxed() -> Box<dyn StudioMode> {
-        Box::<Self>::default()
-    }
-}
-
 impl StudioMode for PoliciesMode {
-    fn entry(&self) -> &'static ModeEntry {
-        &ENTRY
-    }
-
-    fn views(&self) -> Vec<&dyn ViewPanel> {
-        vec![&self.view]
-    }
-
-    fn view_mut(&mut self, view: View) -> Option<&mut dyn ViewPanel> {
-        super::one_view(&mut self.view, view)
-    }
-
-    mode_as_any!();
+    one_view_mode!(view);
 }
 
 /// The view and its state: the tool, a person driving or labelling, the

@@ -44,8 +44,8 @@ pub struct TrajectoriesMode {
     views: Vec<Box<dyn ViewPanel>>,
 }
 
-impl TrajectoriesMode {
-    pub fn boxed() -> Box<dyn StudioMode> {
+impl Default for TrajectoriesMode {
+    fn default() -> Self {
         let views: Vec<Box<dyn ViewPanel>> = vec![
             Box::new(CanvasView(View::Demos)),
             Box::new(CanvasView(View::Gmm)),
@@ -58,7 +58,7 @@ impl TrajectoriesMode {
             Box::new(compare::CompareView),
             Box::new(representations::RepresentationsView),
         ];
-        Box::new(Self { views })
+        Self { views }
     }
 }
 
