@@ -20,7 +20,8 @@ self.onmessage = async (event) => {
     return;
   }
   try {
-    self.postMessage({ id, out: studio.lfd_run_job(job) });
+    const progress = (fraction) => self.postMessage({ id, progress: fraction });
+    self.postMessage({ id, out: studio.lfd_run_job(job, progress) });
   } catch (e) {
     self.postMessage({ id, out: JSON.stringify({ Err: 'the job failed inside: ' + e }), dead: true });
     self.close();

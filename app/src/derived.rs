@@ -349,6 +349,20 @@ impl Derived {
         self.fitter.refitting.as_ref().map(|(_, t)| *t)
     }
 
+    /// Whether model `id` is being fitted in the background.
+    pub fn model_fitting(&self, id: crate::models::ModelId) -> Option<&crate::jobs::Pending> {
+        self.jobs
+            .pending(crate::jobs::Slot::ModelFit)
+            .filter(|p| p.key.starts_with(&format!("{id}:")))
+    }
+
+    /// How far the background refit is (0…1).
+    pub fn refit_progress(&self) -> f64 {
+        self.jobs
+            .pending(crate::jobs::Slot::Refit)
+            .map_or(0.0, |p| p.progress)
+    }
+
     /// The learner fitted on `policies`' pairs (see [`PolicyFit::get`]).
     pub fn policy_driver(
         &mut self,
@@ -438,19 +452,44 @@ impl Derived {
         let Some(out) = self.fitter.output.as_ref() else {
             return;
         };
+        let input = FitInput {
+            aligned: &out.alignment.aligned,
+            resampled: &out.resampled,
+            reference: out.alignment.reference,
+            gmm: &out.gmm.model,
+            regularization: content.params.regularization,
+            seed: content.params.seed,
+        };
         let model = match (refit, self.models.get(&panel.id())) {
             (false, Some(e)) => e.fitted.model.clone(),
-            _ => {
-                let input = FitInput {
-                    aligned: &out.alignment.aligned,
-                    resampled: &out.resampled,
-                    reference: out.alignment.reference,
-                    gmm: &out.gmm.model,
-                    regularization: content.params.regularization,
-                    seed: content.params.seed,
-                };
-                panel.fit(&input, &content.models).map(Arc::from)
+            _ if panel.fits_in_background() && self.jobs.is_background() => {
+                use crate::jobs::{Job, JobOutput, ModelFitJob, Slot};
+                let key = format!("{}:{serial}:{fit_key}", panel.id());
+                match self.jobs.take(Slot::ModelFit, &key) {
+                    Some(Ok(JobOutput::Model(fitted))) => {
+                        panel.model_from_json(fitted).map(Arc::from)
+                    }
+                    Some(Ok(_)) => Err(AppError::Job("the model's job gave something else".into())),
+                    Some(Err(e)) => Err(AppError::Job(e)),
+                    None => {
+                        if self
+                            .jobs
+                            .pending(Slot::ModelFit)
+                            .is_none_or(|p| p.key != key)
+                        {
+                            let job = Job::ModelFit(Box::new(ModelFitJob {
+                                model: panel.id(),
+                                input: crate::models::OwnedFitInput::of(&input),
+                                settings: content.models.clone(),
+                            }));
+                            self.jobs.submit(Slot::ModelFit, &key, job, clock());
+                        }
+                        // The last fit stays shown until the job answers.
+                        return;
+                    }
+                }
             }
+            _ => panel.fit(&input, &content.models).map(Arc::from),
         };
         let reproduction = match &model {
             Ok(m) => m.reproduce(&config).map_err(AppError::from),

@@ -101,7 +101,9 @@ pub fn full_fit(
             .collect::<lfd_core::Result<Vec<_>>>()?;
         let aligned = align(&resampled, base.reference, &base.dtw)?;
         let rows = time_position_rows(&aligned.aligned)?;
-        let selection = select_k_by_bic(&base.gmm, &rows, rows.dim())?;
+        // Σ K of BIC's fits against one of K: most of the work.
+        let selection =
+            lfd_core::progress::stage(0.0, 0.8, || select_k_by_bic(&base.gmm, &rows, rows.dim()))?;
         k = selection.best_k;
         bic = Some(BicChoice {
             scores: selection.scores,
@@ -109,7 +111,10 @@ pub fn full_fit(
             at_upper_bound: selection.at_upper_bound,
         });
     }
-    let out = refit(demos, &pipeline_params(params, k), None, clock)?;
+    let from = if bic.is_some() { 0.8 } else { 0.0 };
+    let out = lfd_core::progress::stage(from, 1.0, || {
+        refit(demos, &pipeline_params(params, k), None, clock)
+    })?;
     Ok((out, bic))
 }
 

@@ -35,6 +35,9 @@ pub enum Job {
     /// A lap of confidence-based autonomy (the scripted expert answers),
     /// then the refitted learner's lap alone.
     Cba(Box<CbaJob>),
+    /// A movement model of the registry whose fit can take longer than a
+    /// frame (`StudioModel::fits_in_background`).
+    ModelFit(Box<ModelFitJob>),
     /// For the tests of the boundary: waits `millis` (natively) or fails.
     #[doc(hidden)]
     Probe {
@@ -85,6 +88,14 @@ pub struct CbaJob {
 pub struct RefitJob {
     pub demos: Vec<lfd_core::trajectory::Stroke>,
     pub params: crate::session::FitParams,
+}
+
+/// A model's fit: which model, on what, with which settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelFitJob {
+    pub model: crate::models::ModelId,
+    pub input: crate::models::OwnedFitInput,
+    pub settings: crate::models::ModelSettings,
 }
 
 /// A lap and its measures.
@@ -157,6 +168,8 @@ pub enum JobOutput {
         step: Box<lfd_core::policy::DaggerStep>,
     },
     Seds(lfd_core::ds::Seds),
+    /// A model as its `StudioModel::fit_json` gave it.
+    Model(serde_json::Value),
     Probe,
 }
 
@@ -164,14 +177,56 @@ pub enum JobOutput {
 pub type JobId = u64;
 
 /// What a backend reports.
+// (Events pass through a channel one at a time: boxing the answer would
+// only add an allocation.)
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum JobEvent {
+    /// The job is `fraction` (0…1) done.
+    Progress { id: JobId, fraction: f64 },
     /// The job finished: its output or why not (a panic inside the job is
     /// an error here, never a crash of the page).
     Done {
         id: JobId,
         result: Result<JobOutput, String>,
     },
+}
+
+/// The job's watcher inside its thread or worker: passes progress on in
+/// steps of a hundredth at least (each step is a message and a repaint)
+/// and asks whether the job was cancelled.
+struct Watcher<P: Fn(f64), C: Fn() -> bool> {
+    send: P,
+    cancelled: C,
+    sent: std::cell::Cell<f64>,
+}
+
+impl<P: Fn(f64), C: Fn() -> bool> lfd_core::progress::Observer for Watcher<P, C> {
+    fn progress(&self, fraction: f64) {
+        if fraction >= self.sent.get() + 0.01 {
+            self.sent.set(fraction);
+            (self.send)(fraction);
+        }
+    }
+
+    fn cancelled(&self) -> bool {
+        (self.cancelled)()
+    }
+}
+
+/// [`run_caught`] with `progress` told how far the job is and `cancelled`
+/// asked whether to stop (a cancelled job ends with an error, unheard).
+pub fn run_watched(
+    job: &Job,
+    progress: impl Fn(f64) + 'static,
+    cancelled: impl Fn() -> bool + 'static,
+) -> Result<JobOutput, String> {
+    let watcher = std::rc::Rc::new(Watcher {
+        send: progress,
+        cancelled,
+        sent: std::cell::Cell::new(0.0),
+    });
+    lfd_core::progress::observe(watcher, || run_caught(job))
 }
 
 /// Runs `job` here and now (what every backend calls, in its thread or
@@ -245,14 +300,22 @@ pub fn run(job: &Job) -> Result<JobOutput, String> {
             .and_then(|data| params.fit(&data))
             .map(|f| JobOutput::Seds(f.model))
             .map_err(|e| e.to_string()),
+        Job::ModelFit(job) => crate::models::model(job.model)
+            .fit_json(&job.input.input(), &job.settings)
+            .map(JobOutput::Model)
+            .map_err(|e| e.to_string()),
         Job::Probe {
             millis,
             fail,
             panic,
         } => {
             assert!(!*panic, "a probe job panicked on purpose");
+            // A hundred steps, each reported (and so cancellable).
             #[cfg(not(target_arch = "wasm32"))]
-            std::thread::sleep(std::time::Duration::from_millis(*millis));
+            for step in 0..100 {
+                lfd_core::progress::report(f64::from(step) / 100.0).map_err(|e| e.to_string())?;
+                std::thread::sleep(std::time::Duration::from_micros(millis * 10));
+            }
             #[cfg(target_arch = "wasm32")]
             let _ = millis;
             if *fail {
@@ -276,11 +339,12 @@ pub fn run_caught(job: &Job) -> Result<JobOutput, String> {
     })
 }
 
-/// The JSON a worker receives and sends back (the page's `worker.js`).
-pub fn run_json(job: &str) -> String {
+/// The JSON a worker receives and sends back (the page's `worker.js`),
+/// `progress` told how far the job is.
+pub fn run_json(job: &str, progress: impl Fn(f64) + 'static) -> String {
     let result = serde_json::from_str::<Job>(job)
         .map_err(|e| format!("a job the worker cannot read: {e}"))
-        .and_then(|job| run_caught(&job));
+        .and_then(|job| run_watched(&job, progress, || false));
     serde_json::to_string(&result).unwrap_or_else(|e| {
         serde_json::to_string(&Err::<JobOutput, String>(e.to_string())).unwrap_or_default()
     })
@@ -322,13 +386,16 @@ impl JobBackend for Inline {
     }
 }
 
-/// Natively: each job on a thread of its own, the answers over a channel.
+/// Natively: each job on a thread of its own, the answers and progress
+/// over a channel; a cancelled job stops at its next progress report.
 #[cfg(not(target_arch = "wasm32"))]
 pub struct Threads {
     sender: std::sync::mpsc::Sender<JobEvent>,
     receiver: std::sync::mpsc::Receiver<JobEvent>,
     /// Wakes the UI when an answer arrives.
     wake: std::sync::Arc<dyn Fn() + Send + Sync>,
+    /// The running jobs' cancel flags.
+    running: BTreeMap<JobId, std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 #[cfg(not(target_arch = "wasm32"))]
@@ -341,6 +408,7 @@ impl Threads {
             sender,
             receiver,
             wake: std::sync::Arc::new(wake),
+            running: BTreeMap::new(),
         }
     }
 }
@@ -348,12 +416,23 @@ impl Threads {
 #[cfg(not(target_arch = "wasm32"))]
 impl JobBackend for Threads {
     fn start(&mut self, id: JobId, job: Job) {
+        use std::sync::atomic::Ordering;
         let sender = self.sender.clone();
         let wake = self.wake.clone();
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        self.running.insert(id, stop.clone());
         let spawned = std::thread::Builder::new()
             .name(format!("lfd-job-{id}"))
             .spawn(move || {
-                let result = run_caught(&job);
+                let (progress_sender, progress_wake) = (sender.clone(), wake.clone());
+                let result = run_watched(
+                    &job,
+                    move |fraction| {
+                        let _ = progress_sender.send(JobEvent::Progress { id, fraction });
+                        progress_wake();
+                    },
+                    move || stop.load(Ordering::Relaxed),
+                );
                 let _ = sender.send(JobEvent::Done { id, result });
                 wake();
             });
@@ -365,10 +444,20 @@ impl JobBackend for Threads {
         }
     }
 
-    fn cancel(&mut self, _id: JobId) {}
+    fn cancel(&mut self, id: JobId) {
+        if let Some(stop) = self.running.remove(&id) {
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+    }
 
     fn poll(&mut self) -> Vec<JobEvent> {
-        self.receiver.try_iter().collect()
+        let events: Vec<JobEvent> = self.receiver.try_iter().collect();
+        for event in &events {
+            if let JobEvent::Done { id, .. } = event {
+                self.running.remove(id);
+            }
+        }
+        events
     }
 
     fn is_background(&self) -> bool {
@@ -385,6 +474,7 @@ pub enum Slot {
     Lap,
     Cba,
     SedsFit,
+    ModelFit,
     #[doc(hidden)]
     Probe,
 }
@@ -397,6 +487,8 @@ pub struct Pending {
     pub key: String,
     /// The clock when it started (seconds, `platform::clock`).
     pub started: f64,
+    /// How far it is (0…1), as the job last reported.
+    pub progress: f64,
 }
 
 /// The jobs of the studio: one backend, one job per slot.
@@ -455,6 +547,7 @@ impl Jobs {
                 id,
                 key: key.to_owned(),
                 started: now,
+                progress: 0.0,
             },
         );
         self.backend.start(id, job);
@@ -483,7 +576,15 @@ impl Jobs {
     /// job is kept for [`Self::take`]; any other is stale and dropped.
     pub fn collect(&mut self) {
         for event in self.backend.poll() {
-            let JobEvent::Done { id, result } = event;
+            let (id, result) = match event {
+                JobEvent::Progress { id, fraction } => {
+                    if let Some(p) = self.pending.values_mut().find(|p| p.id == id) {
+                        p.progress = p.progress.max(fraction.clamp(0.0, 1.0));
+                    }
+                    continue;
+                }
+                JobEvent::Done { id, result } => (id, result),
+            };
             let slot = self
                 .pending
                 .iter()

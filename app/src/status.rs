@@ -79,9 +79,10 @@ pub struct Status {
     pub ds: Option<crate::modes::ds::DsStatus>,
     /// The Representations view's measured table (when it was shown).
     pub representations: Vec<crate::derived::RepresentationRow>,
-    /// The jobs under way (fits off the UI thread): their slot and seconds
-    /// so far; answers dropped because a newer job superseded theirs.
-    pub jobs: Vec<(crate::jobs::Slot, f64)>,
+    /// The jobs under way (fits off the UI thread): their slot, seconds so
+    /// far and progress (0…1); answers dropped because a newer job
+    /// superseded theirs.
+    pub jobs: Vec<(crate::jobs::Slot, f64, f64)>,
     pub jobs_dropped_stale: usize,
     /// A full refit of a large session running in the background: seconds
     /// so far (the last fit is shown meanwhile).
@@ -204,7 +205,7 @@ impl Status {
                 .derived
                 .jobs
                 .all_pending()
-                .map(|(slot, p)| (slot, crate::platform::clock() - p.started))
+                .map(|(slot, p)| (slot, crate::platform::clock() - p.started, p.progress))
                 .collect(),
             jobs_dropped_stale: studio.derived.jobs.dropped_stale,
             refitting: studio

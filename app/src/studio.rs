@@ -137,9 +137,30 @@ impl Studio {
         if let Some(since) = self.derived.refitting() {
             ui.horizontal(|ui| {
                 ui.spinner();
+                ui.add(
+                    egui::ProgressBar::new(self.derived.refit_progress() as f32)
+                        .desired_width(80.0)
+                        .show_percentage(),
+                );
                 ui.label(format!(
                     "refitting {} demos in the background: {:.1} s (the last fit is shown)",
                     self.doc.content().demos.len(),
+                    crate::platform::clock() - since
+                ));
+            });
+            ui.ctx().request_repaint();
+        }
+        if let Some(p) = self.derived.model_fitting(crate::models::ModelId::LpvDs) {
+            let (since, progress) = (p.started, p.progress);
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.add(
+                    egui::ProgressBar::new(progress as f32)
+                        .desired_width(80.0)
+                        .show_percentage(),
+                );
+                ui.label(format!(
+                    "fitting LPV-DS in the background: {:.1} s",
                     crate::platform::clock() - since
                 ));
             });

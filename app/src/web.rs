@@ -137,8 +137,10 @@ pub fn lfd_test_panic() {
 /// Runs one job (JSON in, JSON out): what `worker.js`, the page's job
 /// worker, calls in its own instance of this module.
 #[wasm_bindgen]
-pub fn lfd_run_job(job: &str) -> String {
-    crate::jobs::run_json(job)
+pub fn lfd_run_job(job: &str, on_progress: js_sys::Function) -> String {
+    crate::jobs::run_json(job, move |fraction| {
+        let _ = on_progress.call1(&JsValue::NULL, &fraction.into());
+    })
 }
 
 /// Jobs in a Web Worker running a second instance of the page's wasm
@@ -152,6 +154,8 @@ pub struct WorkerBackend {
     /// What the worker answered: the job, its JSON result, whether the
     /// worker died doing it.
     inbox: std::rc::Rc<RefCell<Vec<(crate::jobs::JobId, String, bool)>>>,
+    /// The progress the worker reported.
+    progress: std::rc::Rc<RefCell<Vec<(crate::jobs::JobId, f64)>>>,
     on_message: Option<Closure<dyn FnMut(web_sys::MessageEvent)>>,
     ctx: egui::Context,
 }
@@ -163,6 +167,7 @@ impl WorkerBackend {
             running: None,
             queue: std::collections::VecDeque::new(),
             inbox: std::rc::Rc::default(),
+            progress: std::rc::Rc::default(),
             on_message: None,
             ctx,
         }
@@ -185,12 +190,18 @@ impl WorkerBackend {
             let worker = web_sys::Worker::new_with_options(&url, &options)
                 .map_err(|e| format!("the page cannot start its job worker: {e:?}"))?;
             let inbox = self.inbox.clone();
+            let progress = self.progress.clone();
             let ctx = self.ctx.clone();
             let on_message = Closure::<dyn FnMut(web_sys::MessageEvent)>::new(
                 move |event: web_sys::MessageEvent| {
                     let data = event.data();
                     let field = |name: &str| js_sys::Reflect::get(&data, &name.into()).ok();
                     let id = field("id").and_then(|v| v.as_f64()).unwrap_or(0.0) as u64;
+                    if let Some(fraction) = field("progress").and_then(|v| v.as_f64()) {
+                        progress.borrow_mut().push((id, fraction));
+                        ctx.request_repaint();
+                        return;
+                    }
                     let out = field("out").and_then(|v| v.as_string()).unwrap_or_default();
                     let dead = field("dead").and_then(|v| v.as_bool()).unwrap_or(false);
                     inbox.borrow_mut().push((id, out, dead));
@@ -240,14 +251,16 @@ impl crate::jobs::JobBackend for WorkerBackend {
         self.queue.push_back((id, job));
         let mut failed = Vec::new();
         self.pump(&mut failed);
-        self.inbox.borrow_mut().extend(failed.into_iter().map(|e| {
-            let crate::jobs::JobEvent::Done { id, result } = e;
-            (
-                id,
-                serde_json::to_string(&result).unwrap_or_default(),
-                false,
-            )
-        }));
+        self.inbox
+            .borrow_mut()
+            .extend(failed.into_iter().filter_map(|e| match e {
+                crate::jobs::JobEvent::Done { id, result } => Some((
+                    id,
+                    serde_json::to_string(&result).unwrap_or_default(),
+                    false,
+                )),
+                crate::jobs::JobEvent::Progress { .. } => None,
+            }));
     }
 
     fn cancel(&mut self, id: crate::jobs::JobId) {
@@ -259,7 +272,11 @@ impl crate::jobs::JobBackend for WorkerBackend {
 
     fn poll(&mut self) -> Vec<crate::jobs::JobEvent> {
         let answers = std::mem::take(&mut *self.inbox.borrow_mut());
-        let mut events = Vec::new();
+        let mut events: Vec<crate::jobs::JobEvent> =
+            std::mem::take(&mut *self.progress.borrow_mut())
+                .into_iter()
+                .map(|(id, fraction)| crate::jobs::JobEvent::Progress { id, fraction })
+                .collect();
         for (id, out, dead) in answers {
             if self.running == Some(id) {
                 self.running = None;

@@ -67,6 +67,10 @@ pub enum Error {
     /// A data-set file is missing or malformed.
     #[error("data set: {0}")]
     Dataset(String),
+
+    /// The fit was stopped by whoever watched it ([`crate::progress`]).
+    #[error("cancelled")]
+    Cancelled,
 }
 
 /// What a parameter must be: the rule an [`Error::InvalidParameter`]

@@ -160,7 +160,8 @@ impl HmmParams {
         let mut model = initial;
         let mut history = Vec::new();
         let mut converged = false;
-        for _ in 0..self.max_iterations {
+        for iteration in 0..self.max_iterations {
+            crate::progress::report(iteration as f64 / self.max_iterations as f64)?;
             let (stats, log_likelihood) = model.statistics(sequences)?;
             let gain = history
                 .last()

@@ -32,6 +32,7 @@
 //! - [`representation`]: the lecture's table of trajectory representations
 //!   (time dependence, stable attraction, stochasticity, coordination),
 //!   measured through a model's reproduction.
+//! - [`progress`]: how far a long fit is, and a way to stop it.
 //! - [`pipeline`]: the live refit (resample → align → GMM → GMR) the studio
 //!   and the benchmark run.
 //! - `lasa` (native only): the LASA handwriting data set.
@@ -80,6 +81,7 @@ pub mod movement;
 pub mod optim;
 pub mod pipeline;
 pub mod policy;
+pub mod progress;
 pub mod promp;
 pub mod representation;
 pub mod segment;

@@ -6,7 +6,10 @@ use nalgebra::DVector;
 
 /// Minimises `f` from `x0` with forward-difference gradients; returns the
 /// minimiser, its value, and the iterations taken. Every accepted step
-/// decreases `f` (Armijo), so the result is never worse than `x0`.
+/// decreases `f` (Armijo), so the result is never worse than `x0`. It
+/// reports its share of `max_iterations` to [`crate::progress`] and stops
+/// early when that is cancelled (the caller then calls
+/// [`crate::progress::check`]).
 pub fn lbfgs(
     f: &dyn Fn(&DVector<f64>) -> f64,
     x0: DVector<f64>,
@@ -33,6 +36,9 @@ pub fn lbfgs(
     let mut g = gradient(&x, fx);
     let mut history: Vec<(DVector<f64>, DVector<f64>, f64)> = Vec::new();
     for iteration in 0..max_iterations {
+        if crate::progress::report(iteration as f64 / max_iterations as f64).is_err() {
+            return (x, fx, iteration);
+        }
         // Two-loop recursion: d = −H g.
         let mut q = g.clone();
         let mut alphas = Vec::with_capacity(history.len());

@@ -96,13 +96,15 @@ pub fn refit(
         .collect::<Result<Vec<_>>>()?;
     let t1 = clock();
     let alignment = align(&resampled, params.reference, &params.dtw)?;
+    crate::progress::report(0.1)?;
     let t2 = clock();
     let rows = time_position_rows(&alignment.aligned)?;
     let dim = rows.dim();
-    let gmm = match warm_start {
-        Some(previous) => params.gmm.fit_warm_rows(&rows, previous)?,
-        None => params.gmm.fit_rows(&rows)?,
-    };
+    // EM is nearly all of a cold refit's work (see the benchmark's stages).
+    let gmm = crate::progress::stage(0.1, 0.98, || match warm_start {
+        Some(previous) => params.gmm.fit_warm_rows(&rows, previous),
+        None => params.gmm.fit_rows(&rows),
+    })?;
     let t3 = clock();
     let reference = &alignment.aligned[alignment.reference];
     let (start, end) = (reference.start_time(), reference.end_time());

@@ -5,7 +5,7 @@
 //! the goal handle moves the whole field. The DS view shows its streamlines.
 
 use egui::Color32;
-use lfd_core::ds::{DsData, LpvDsParams};
+use lfd_core::ds::{DsData, LpvDs, LpvDsParams};
 use lfd_core::movement::{MovementModel, ReproduceConfig};
 use serde::{Deserialize, Serialize};
 
@@ -38,6 +38,13 @@ impl Default for LpvDsSettings {
 }
 
 pub struct LpvDsModel;
+
+fn fit_lpv_ds(input: &FitInput<'_>, s: &LpvDsSettings) -> Result<LpvDs, AppError> {
+    let data = DsData::new(input.resampled, 1)?;
+    let mut params = LpvDsParams::new(s.max_k);
+    params.seed = input.seed;
+    Ok(params.fit(&data)?)
+}
 
 /// How many durations a DS reproduction may run on to settle.
 pub const DS_HORIZON: f64 = 3.0;
@@ -84,10 +91,34 @@ impl TypedModel for LpvDsModel {
         input: &FitInput<'_>,
         s: &LpvDsSettings,
     ) -> Result<Box<dyn MovementModel>, AppError> {
-        let data = DsData::new(input.resampled, 1)?;
-        let mut params = LpvDsParams::new(s.max_k);
-        params.seed = input.seed;
-        Ok(Box::new(params.fit(&data)?))
+        Ok(Box::new(fit_lpv_ds(input, s)?))
+    }
+
+    /// BIC's fits up to K = 8 and the projected gradient: ~40 ms natively
+    /// on the sample, more in the page — longer than a frame.
+    fn fits_in_background(&self) -> bool {
+        true
+    }
+
+    fn fit_json(
+        &self,
+        input: &FitInput<'_>,
+        s: &LpvDsSettings,
+    ) -> Option<Result<serde_json::Value, AppError>> {
+        Some(
+            fit_lpv_ds(input, s)
+                .and_then(|m| serde_json::to_value(m).map_err(|e| AppError::Job(e.to_string()))),
+        )
+    }
+
+    fn model_from_json(
+        &self,
+        fitted: serde_json::Value,
+    ) -> Result<Box<dyn MovementModel>, AppError> {
+        // (Its deserialisation checks the model.)
+        let model: LpvDs = serde_json::from_value(fitted)
+            .map_err(|e| AppError::Job(format!("the LPV-DS job's answer: {e}")))?;
+        Ok(Box::new(model))
     }
 
     fn fit_part(&self, s: &LpvDsSettings) -> serde_json::Value {

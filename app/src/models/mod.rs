@@ -151,6 +151,41 @@ pub fn check_settings(settings: &ModelSettings) -> Result<(), AppError> {
 
 /// What every model is fitted on: the pipeline's DTW-aligned demos and its
 /// mixture (whose K is the one actually used, also when BIC chose it).
+/// [`FitInput`] owned, for a fit that runs as a job.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OwnedFitInput {
+    pub aligned: Vec<Stroke>,
+    pub resampled: Vec<Stroke>,
+    pub reference: usize,
+    pub gmm: Gmm,
+    pub regularization: f64,
+    pub seed: u64,
+}
+
+impl OwnedFitInput {
+    pub fn of(input: &FitInput<'_>) -> Self {
+        Self {
+            aligned: input.aligned.to_vec(),
+            resampled: input.resampled.to_vec(),
+            reference: input.reference,
+            gmm: input.gmm.clone(),
+            regularization: input.regularization,
+            seed: input.seed,
+        }
+    }
+
+    pub fn input(&self) -> FitInput<'_> {
+        FitInput {
+            aligned: &self.aligned,
+            resampled: &self.resampled,
+            reference: self.reference,
+            gmm: &self.gmm,
+            regularization: self.regularization,
+            seed: self.seed,
+        }
+    }
+}
+
 pub struct FitInput<'a> {
     pub aligned: &'a [Stroke],
     /// The demos resampled in time but not warped (what a dynamical system
@@ -233,6 +268,21 @@ pub trait StudioModel: Sync {
     /// The settings a fit depends on, as a comparable key (the rest only
     /// changes the reproduction).
     fn fit_key(&self, settings: &ModelSettings) -> String;
+    /// Whether a fit can take longer than a frame: then it runs as a job
+    /// where jobs run in the background ([`Self::fit_json`] in the job,
+    /// [`Self::model_from_json`] with its answer).
+    fn fits_in_background(&self) -> bool;
+    /// The fitted model as JSON (what a job sends back).
+    fn fit_json(
+        &self,
+        input: &FitInput<'_>,
+        settings: &ModelSettings,
+    ) -> Result<serde_json::Value, AppError>;
+    /// The model a job sent back.
+    fn model_from_json(
+        &self,
+        fitted: serde_json::Value,
+    ) -> Result<Box<dyn MovementModel>, AppError>;
     /// The reproduction for the settings, `samples` over the movement.
     fn configure(&self, settings: &ModelSettings, samples: usize, extent: f64) -> ReproduceConfig;
     /// The side-panel settings; returns whether they changed.
@@ -266,6 +316,29 @@ pub trait TypedModel: Sync {
     /// The part of the settings the fit depends on (default: none).
     fn fit_part(&self, _settings: &Self::Settings) -> serde_json::Value {
         serde_json::Value::Null
+    }
+    /// A fit that can take longer than a frame: the fitted model as JSON,
+    /// for a job (`None`, the default: the model is fitted inline).
+    fn fit_json(
+        &self,
+        _input: &FitInput<'_>,
+        _settings: &Self::Settings,
+    ) -> Option<Result<serde_json::Value, AppError>> {
+        None
+    }
+    /// The model [`Self::fit_json`] gave.
+    fn model_from_json(
+        &self,
+        _fitted: serde_json::Value,
+    ) -> Result<Box<dyn MovementModel>, AppError> {
+        Err(AppError::Job(format!(
+            "{} is not fitted as a job",
+            self.label()
+        )))
+    }
+    /// Whether [`Self::fit_json`] is offered.
+    fn fits_in_background(&self) -> bool {
+        false
     }
     fn configure(
         &self,
@@ -343,6 +416,32 @@ impl<T: TypedModel> StudioModel for Adapter<T> {
 
     fn fit_key(&self, settings: &ModelSettings) -> String {
         self.0.fit_part(self.get(settings)).to_string()
+    }
+
+    fn fits_in_background(&self) -> bool {
+        self.0.fits_in_background()
+    }
+
+    fn fit_json(
+        &self,
+        input: &FitInput<'_>,
+        settings: &ModelSettings,
+    ) -> Result<serde_json::Value, AppError> {
+        self.0
+            .fit_json(input, self.get(settings))
+            .unwrap_or_else(|| {
+                Err(AppError::Job(format!(
+                    "{} is not fitted as a job",
+                    self.0.label()
+                )))
+            })
+    }
+
+    fn model_from_json(
+        &self,
+        fitted: serde_json::Value,
+    ) -> Result<Box<dyn MovementModel>, AppError> {
+        self.0.model_from_json(fitted)
     }
 
     fn configure(&self, settings: &ModelSettings, samples: usize, extent: f64) -> ReproduceConfig {

@@ -189,6 +189,132 @@ fn an_error_and_a_panic_inside_a_job_are_its_error_and_the_backend_goes_on() {
     }
 }
 
+/// A cancelled job on a native thread stops at its next progress report
+/// (its answer is the cancellation, long before its own end: a probe of
+/// 10 minutes), and its progress arrived on the way, growing.
+#[test]
+fn a_cancelled_native_job_stops_and_reports_progress_before() {
+    let mut threads = Threads::new(|| {});
+    threads.start(7, probe(600_000));
+    let mut progress = Vec::new();
+    let mut done = None;
+    for _ in 0..60_000 {
+        for event in threads.poll() {
+            match event {
+                JobEvent::Progress { id, fraction } => {
+                    assert_eq!(id, 7);
+                    progress.push(fraction);
+                    if progress.len() == 2 {
+                        threads.cancel(7);
+                    }
+                }
+                JobEvent::Done { id, result } => done = Some((id, result)),
+            }
+        }
+        if done.is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    let (id, result) = done.expect("the cancelled job answered");
+    assert_eq!(id, 7);
+    assert_eq!(result, Err("cancelled".into()));
+    // Steps of a hundredth: the probe reports 0.00, 0.01, …; the watcher
+    // passes on each rise of at least 0.01.
+    assert!(progress.len() >= 2, "{progress:?}");
+    assert!(progress.windows(2).all(|w| w[0] < w[1]), "{progress:?}");
+    assert!(
+        progress.iter().all(|f| (0.0..1.0).contains(f)),
+        "{progress:?}"
+    );
+}
+
+/// A job's answer without the refit's stage timings (the clock's).
+fn without_timings(answer: Result<JobOutput, String>) -> Result<JobOutput, String> {
+    answer.map(|out| match out {
+        JobOutput::Refit(mut refit) => {
+            refit.0.timings = Default::default();
+            JobOutput::Refit(refit)
+        }
+        other => other,
+    })
+}
+
+/// A real fit watched: its progress grows from near 0 to near 1, the fit
+/// is the unwatched one number for number, and cancelled after a few
+/// reports it ends with the cancellation instead (EM, SEDS, the MLP, a
+/// DAgger iteration).
+#[test]
+fn a_watched_fit_reports_its_progress_and_stops_when_cancelled() {
+    use std::cell::RefCell;
+    use std::rc::Rc;
+    let task = lfd_core::policy::Task::default();
+    let teacher = task.expert_demos(2, 300, 0.0, 1);
+    let sample = Session::sample();
+    let mlp = lfd_core::policy::Learner::Mlp {
+        hidden: vec![8],
+        epochs: 40,
+        rate: 0.02,
+        batch: 64,
+    };
+    let current = lfd_core::policy::Driver::new(&mlp, &teacher, &task, 0).unwrap();
+    let fits = [
+        Job::Refit(Box::new(jobs::RefitJob {
+            demos: sample.content.demo_strokes(),
+            params: sample.content.params.clone(),
+        })),
+        Job::SedsFit {
+            demos: sample.content.demo_strokes(),
+            params: lfd_core::ds::SedsParams::new(3),
+        },
+        Job::PolicyFit {
+            learner: mlp.clone(),
+            data: teacher.clone(),
+            task: task.clone(),
+        },
+        Job::Dagger(Box::new(jobs::DaggerJob {
+            task: task.clone(),
+            learner: mlp.clone(),
+            current,
+            data: teacher.clone(),
+            teacher: teacher.clone(),
+            mix: lfd_core::policy::DaggerMix {
+                beta: 0.5,
+                steps: 300,
+                seed: 0,
+            },
+            iteration: 1,
+        })),
+    ];
+    for job in &fits {
+        let seen = Rc::new(RefCell::new(Vec::new()));
+        let log = seen.clone();
+        let watched = jobs::run_watched(job, move |f| log.borrow_mut().push(f), || false);
+        assert!(
+            without_timings(watched) == without_timings(jobs::run(job)),
+            "{job:.60?}: watching changes nothing"
+        );
+        let seen = seen.borrow().clone();
+        assert!(seen.len() >= 3, "{job:.60?}: {seen:?}");
+        assert!(seen.windows(2).all(|w| w[0] < w[1]), "{seen:?}");
+        assert!(seen[0] < 0.2, "{job:.60?} starts near 0: {seen:?}");
+        // The last report is the last stage's last step (its share of
+        // 1 − 1/steps): past nine tenths for each of these.
+        assert!(
+            *seen.last().unwrap() > 0.9,
+            "{job:.60?} ends near 1: {seen:?}"
+        );
+        let reports = Rc::new(RefCell::new(0));
+        let count = reports.clone();
+        let stopped = jobs::run_watched(
+            job,
+            move |_| *count.borrow_mut() += 1,
+            move || *reports.borrow() >= 2,
+        );
+        assert_eq!(stopped, Err("cancelled".into()), "{job:.60?}");
+    }
+}
+
 /// What a worker receives and sends back is JSON: the learner fitted
 /// through it is the learner fitted here, number for number.
 #[test]
@@ -207,7 +333,7 @@ fn a_job_crosses_as_json_unchanged() {
         data: data.clone(),
         task: task.clone(),
     };
-    let answer = jobs::run_json(&serde_json::to_string(&job).unwrap());
+    let answer = jobs::run_json(&serde_json::to_string(&job).unwrap(), |_| ());
     let result: Result<JobOutput, String> = serde_json::from_str(&answer).unwrap();
     let direct = lfd_core::policy::Driver::new(&learner, &data, &task, 0).unwrap();
     assert_eq!(result, Ok(JobOutput::Policy(direct)));
@@ -218,7 +344,7 @@ fn a_job_crosses_as_json_unchanged() {
         demos: sample.content.demo_strokes(),
         params: sample.content.params.clone(),
     }));
-    let answer = jobs::run_json(&serde_json::to_string(&refit).unwrap());
+    let answer = jobs::run_json(&serde_json::to_string(&refit).unwrap(), |_| ());
     let crossed: Result<JobOutput, String> = serde_json::from_str(&answer).unwrap();
     let Ok(JobOutput::Refit(crossed)) = crossed else {
         panic!("not a refit: {answer:.200}");
@@ -230,7 +356,8 @@ fn a_job_crosses_as_json_unchanged() {
     assert_eq!(crossed.0.regression, here.0.regression);
     assert_eq!(crossed.0.alignment, here.0.alignment);
     // A job the worker cannot read is an error, not a crash.
-    let bad: Result<JobOutput, String> = serde_json::from_str(&jobs::run_json("{")).unwrap();
+    let bad: Result<JobOutput, String> =
+        serde_json::from_str(&jobs::run_json("{", |_| ())).unwrap();
     assert!(bad.unwrap_err().starts_with("a job the worker cannot read"));
 }
 
@@ -353,7 +480,7 @@ fn a_stale_dagger_answer_is_dropped() {
         .status()
         .jobs
         .iter()
-        .any(|(slot, _)| *slot == Slot::Dagger));
+        .any(|(slot, _, _)| *slot == Slot::Dagger));
     let pairs = h.state().content().policies.aggregated.len();
     h.state_mut().edit(|c| {
         c.policies.learner = lfd_core::policy::Learner::Lwr { bandwidth: 0.8 };
@@ -495,4 +622,59 @@ fn a_large_session_is_refitted_in_the_background_and_a_small_one_is_not() {
             .len(),
         5
     );
+}
+
+/// LPV-DS (BIC's fits and the projected gradient: longer than a frame in
+/// the page) is fitted as a job where jobs run in the background: the DS
+/// view says it is being fitted, with the job's progress beside it, and
+/// then shows the field the UI thread's own fit gives, number for number.
+#[test]
+fn lpv_ds_is_fitted_in_the_background() {
+    use lfd_studio::models::ModelId;
+    let inline = lfd_studio::Studio::new(Session::sample());
+    let mut h = crate::support::harness(Session::default(), Vec2::new(1000.0, 700.0), 2);
+    let held = Held::default();
+    h.state_mut()
+        .derived
+        .jobs
+        .set_backend(Box::new(held.clone()));
+    assert!(h
+        .state_mut()
+        .open_session_text("sample.json", &Session::sample().to_json()));
+    h.state_mut().show_view(View::Ds);
+    h.run_steps(2);
+    let status = h.state().status();
+    assert!(
+        status
+            .jobs
+            .iter()
+            .any(|(slot, _, _)| *slot == Slot::ModelFit),
+        "{:?}",
+        status.jobs
+    );
+    assert_eq!(
+        status.ds.unwrap().error.as_deref(),
+        Some("LPV-DS is being fitted")
+    );
+    h.get_by_label_contains("fitting LPV-DS in the background");
+    held.release();
+    h.run_steps(2);
+    let status = h.state().status();
+    assert!(status.jobs.is_empty(), "{:?}", status.jobs);
+    let ds = status.ds.unwrap();
+    assert_eq!(ds.error, None);
+    assert!(ds.streamlines > 0);
+    let field = |s: &lfd_studio::Studio| {
+        s.derived
+            .model(ModelId::LpvDs)
+            .unwrap()
+            .concrete::<lfd_core::ds::LpvDs>()
+            .unwrap()
+            .unwrap()
+            .clone()
+    };
+    let mut inline = inline;
+    inline.show_view(View::Ds);
+    inline.update_derived();
+    assert_eq!(field(h.state()), field(&inline));
 }

@@ -94,12 +94,16 @@ impl LpvDsParams {
             .collect();
         let mut gmm_params = GmmParams::new(self.max_k.min(x.len()));
         gmm_params.seed = self.seed;
-        let gmm = crate::gmm::select_k_by_bic(&gmm_params, &rows, width)?
-            .fit
-            .model
-            .marginal(&(0..d).collect::<Vec<_>>())?;
+        // Shares of the work, as measured on the LASA shapes.
+        let gmm = crate::progress::stage(0.0, 0.6, || {
+            crate::gmm::select_k_by_bic(&gmm_params, &rows, width)
+        })?
+        .fit
+        .model
+        .marginal(&(0..d).collect::<Vec<_>>())?;
         let k = gmm.k();
-        let p = learn_quadratic_lyapunov(&x, &v);
+        let p = crate::progress::stage(0.6, 0.7, || learn_quadratic_lyapunov(&x, &v));
+        crate::progress::check()?;
         let p_inverse = p.clone().try_inverse().ok_or_else(|| {
             Error::numerical(crate::error::NumericalFailure::Singular(
                 "the Lyapunov matrix",
@@ -183,7 +187,10 @@ impl LpvDsParams {
         // than the start, with FISTA's O(1/k²) rate.
         let (mut y, mut t) = (m.clone(), 1.0_f64);
         let mut value = initial_objective;
-        for _ in 0..self.iterations {
+        for iteration in 0..self.iterations {
+            crate::progress::stage(0.7, 1.0, || {
+                crate::progress::report(iteration as f64 / self.iterations as f64)
+            })?;
             let gradient = (&h * &y - &g) * 2.0;
             let z = project(&(&y - gradient / lipschitz));
             let z_value = objective(&z);

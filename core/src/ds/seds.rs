@@ -68,7 +68,8 @@ impl SedsParams {
     /// Fits SEDS to `data`.
     pub fn fit(&self, data: &DsData) -> Result<SedsFit> {
         self.check()?;
-        let (x, v, gmm) = data.joint_gmm(self.k, self.seed)?;
+        // EM is a small part of the work; the optimiser is the rest.
+        let (x, v, gmm) = crate::progress::stage(0.0, 0.05, || data.joint_gmm(self.k, self.seed))?;
         let d = data.dim;
         let layout = Layout::new(d, self.k);
         let theta0 = layout.initial(&gmm)?;
@@ -82,8 +83,10 @@ impl SedsParams {
             }
         };
         let initial_objective = objective(&theta0);
-        let (theta, final_objective, iterations) =
-            lbfgs(&objective, theta0, self.max_iterations, self.tolerance);
+        let (theta, final_objective, iterations) = crate::progress::stage(0.05, 1.0, || {
+            lbfgs(&objective, theta0, self.max_iterations, self.tolerance)
+        });
+        crate::progress::check()?;
         let params = layout.decode(&theta)?;
         let mixture = params.mixture()?;
         let model = Seds {

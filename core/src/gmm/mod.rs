@@ -201,7 +201,8 @@ impl GmmParams {
         let mut converged = false;
         let mut reseeded = 0;
         let mut previous = f64::NEG_INFINITY;
-        for _ in 0..self.max_iterations {
+        let mut first_change = None;
+        for iteration in 0..self.max_iterations {
             let precomputed = Precomputed::new(&components, self.regularization)?;
             let ll = em.e_step(&precomputed, &mut resp);
             let mut next = em.m_step(&resp, self.regularization);
@@ -211,9 +212,25 @@ impl GmmParams {
             if self.record_snapshots {
                 snapshots.push(Gmm::unchecked(em.dim, components.clone()));
             }
-            if (ll - previous).abs() < self.tolerance {
+            let change = (ll - previous).abs();
+            if change < self.tolerance {
                 converged = true;
                 break;
+            }
+            if crate::progress::watched() {
+                // The first change is from −∞: the second is the first measured.
+                let first =
+                    *first_change.get_or_insert(if change.is_finite() { change } else { f64::NAN });
+                crate::progress::report(em_progress(
+                    iteration + 1,
+                    self.max_iterations,
+                    if first.is_nan() { change } else { first },
+                    change,
+                    self.tolerance,
+                ))?;
+                if first.is_nan() {
+                    first_change = None;
+                }
             }
             previous = ll;
         }
@@ -234,6 +251,20 @@ impl GmmParams {
             snapshots,
         })
     }
+}
+
+/// How far EM is: its share of the iteration cap, or — when further — how
+/// far the log-likelihood's change has fallen from its first value towards
+/// the tolerance, on a log scale (EM's change falls about geometrically).
+fn em_progress(iteration: usize, cap: usize, first: f64, change: f64, tolerance: f64) -> f64 {
+    let by_count = iteration as f64 / cap.max(1) as f64;
+    let span = (first / tolerance).ln();
+    let by_change = if span > 0.0 && change > 0.0 {
+        (first / change).ln() / span
+    } else {
+        0.0
+    };
+    by_count.max(by_change).clamp(0.0, 1.0)
 }
 
 fn check_data(data: &[f64], dim: usize, k: usize) -> Result<usize> {

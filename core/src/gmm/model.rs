@@ -209,11 +209,16 @@ pub fn select_k_by_bic(params: &GmmParams, data: &[f64], dim: usize) -> Result<B
     let mut best: Option<(f64, GmmFit)> = None;
     let mut scores = Vec::new();
     for k in ks.filter(|&k| k >= 1 && k <= n) {
-        let fit = GmmParams {
-            k,
-            ..params.clone()
-        }
-        .fit(data, dim)?;
+        // EM's work grows with K: K's share of the whole is k / Σk.
+        let total = (largest_tried * (largest_tried + 1) / 2) as f64;
+        let done = ((k - 1) * k / 2) as f64;
+        let fit = crate::progress::stage(done / total, (done + k as f64) / total, || {
+            GmmParams {
+                k,
+                ..params.clone()
+            }
+            .fit(data, dim)
+        })?;
         let bic = fit.model.bic(data)?;
         scores.push((k, bic));
         if best.as_ref().is_none_or(|(b, _)| bic < *b) {

@@ -189,9 +189,13 @@ pub fn shown_field(state: &DsViewState, studio: &Studio) -> Result<ShownField, A
     let goal = lpv_settings(studio).goal;
     match state.method {
         DsMethod::LpvDs => {
-            let fitted = studio.derived.model(crate::models::ModelId::LpvDs).ok_or(
-                AppError::Unavailable("draw demonstrations that end at one point"),
-            )?;
+            let fitted =
+                studio.derived.model(crate::models::ModelId::LpvDs).ok_or(
+                    match studio.derived.model_fitting(crate::models::ModelId::LpvDs) {
+                        Some(_) => AppError::Unavailable("LPV-DS is being fitted"),
+                        None => AppError::Unavailable("draw demonstrations that end at one point"),
+                    },
+                )?;
             let lpv = fitted
                 .concrete::<LpvDs>()
                 .map_err(Clone::clone)?
@@ -219,9 +223,14 @@ fn show(ui: &mut egui::Ui, state: &mut DsViewState, studio: &mut Studio) {
     if state.method == DsMethod::Seds {
         ensure_seds(studio);
         let fitting = studio.derived.jobs.pending(crate::jobs::Slot::SedsFit);
-        if let Some(since) = fitting.map(|p| p.started) {
+        if let Some((since, progress)) = fitting.map(|p| (p.started, p.progress)) {
             ui.horizontal(|ui| {
                 ui.spinner();
+                ui.add(
+                    egui::ProgressBar::new(progress as f32)
+                        .desired_width(80.0)
+                        .show_percentage(),
+                );
                 ui.label(format!(
                     "fitting SEDS in the background: {:.1} s",
                     crate::platform::clock() - since

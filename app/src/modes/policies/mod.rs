@@ -156,10 +156,15 @@ fn fit_bar(ui: &mut egui::Ui, state: &mut PolicyViewState, studio: &mut Studio) 
         (crate::jobs::Slot::Lap, "the learner's lap"),
     ]
     .into_iter()
-    .find_map(|(slot, what)| jobs.pending(slot).map(|p| (what, p.started)));
-    if let Some((what, since)) = running {
+    .find_map(|(slot, what)| jobs.pending(slot).map(|p| (what, p.started, p.progress)));
+    if let Some((what, since, progress)) = running {
         ui.horizontal(|ui| {
             ui.spinner();
+            ui.add(
+                egui::ProgressBar::new(progress as f32)
+                    .desired_width(80.0)
+                    .show_percentage(),
+            );
             let waiting: Vec<&str> = state.waiting.iter().map(|a| a.name()).collect();
             let then = match waiting.is_empty() {
                 true => String::new(),

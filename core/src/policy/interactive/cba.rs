@@ -66,37 +66,45 @@ pub fn confidence_based_autonomy(
     }
     let mut data = initial.clone();
     let mut poses = Vec::new();
-    let mut driver = Driver::new(learner, &data, task, seed)?;
+    let mut driver = crate::progress::stage(0.0, 0.1, || Driver::new(learner, &data, task, seed))?;
     let mut fitted_on = data.len();
     let mut out = Vec::new();
     for lap in 1..=laps {
+        // The laps share what is left after the first fit; a refit during
+        // a lap reports nothing of its own (a stage of no width).
+        let share = |l: usize| 0.1 + 0.9 * l as f64 / laps as f64;
         let mut requests = 0;
         let mut failure = None;
         let mut lap_work = 0.0;
         let mut refits = 0;
-        let drive = task.drive(task.start(0.0), task.lap_steps(), |_, pose, x| {
-            let (u, p) = driver.act(task, x);
-            if p.confidence >= threshold {
-                return (u, Who::Learner, p.confidence);
-            }
-            requests += 1;
-            let taught = label(pose);
-            data.push(x.to_vec(), taught);
-            poses.push(pose);
-            let grown = data.len() - fitted_on;
-            let due = grown as f64 >= (CBA_REFIT_GROWTH * fitted_on as f64).max(1.0);
-            let work = learner.fit_work(&data);
-            if due && failure.is_none() && lap_work + work <= CBA_LAP_FIT_WORK {
-                lap_work += work;
-                refits += 1;
-                fitted_on = data.len();
-                match Driver::new(learner, &data, task, seed) {
-                    Ok(d) => driver = d,
-                    Err(e) => failure = Some(e),
+        let drive = crate::progress::stage(share(lap - 1), share(lap), || {
+            task.drive(task.start(0.0), task.lap_steps(), |_, pose, x| {
+                let (u, p) = driver.act(task, x);
+                if p.confidence >= threshold {
+                    return (u, Who::Learner, p.confidence);
                 }
-            }
-            (taught, Who::Expert, p.confidence)
+                requests += 1;
+                let taught = label(pose);
+                data.push(x.to_vec(), taught);
+                poses.push(pose);
+                let grown = data.len() - fitted_on;
+                let due = grown as f64 >= (CBA_REFIT_GROWTH * fitted_on as f64).max(1.0);
+                let work = learner.fit_work(&data);
+                if due && failure.is_none() && lap_work + work <= CBA_LAP_FIT_WORK {
+                    lap_work += work;
+                    refits += 1;
+                    fitted_on = data.len();
+                    match crate::progress::stage(0.0, 0.0, || {
+                        Driver::new(learner, &data, task, seed)
+                    }) {
+                        Ok(d) => driver = d,
+                        Err(e) => failure = Some(e),
+                    }
+                }
+                (taught, Who::Expert, p.confidence)
+            })
         });
+        crate::progress::check()?;
         if let Some(e) = failure {
             return Err(e);
         }

@@ -188,19 +188,24 @@ pub fn dagger_step(
     rng: &mut impl Rng,
     mut label: impl FnMut(Pose) -> f64,
 ) -> Result<DaggerStep> {
-    let drive = task.drive(task.start(0.0), mix.steps, |_, pose, x| {
-        if rng.random::<f64>() < mix.beta {
-            (task.expert_action(pose), Who::Expert, 1.0)
-        } else {
-            let (u, p) = current.act(task, x);
-            (u, Who::Learner, p.confidence)
-        }
+    // Shares of an iteration's work: the drive, the refit, the lap.
+    let drive = crate::progress::stage(0.0, 0.3, || {
+        task.drive(task.start(0.0), mix.steps, |_, pose, x| {
+            if rng.random::<f64>() < mix.beta {
+                (task.expert_action(pose), Who::Expert, 1.0)
+            } else {
+                let (u, p) = current.act(task, x);
+                (u, Who::Learner, p.confidence)
+            }
+        })
     });
+    crate::progress::check()?;
     for (pose, state) in drive.poses.iter().zip(&drive.states) {
         data.push(state.clone(), label(*pose));
     }
-    let driver = Driver::new(learner, data, task, mix.seed)?;
-    let lap = task.roll_out(&driver, task.lap_steps());
+    let driver = crate::progress::stage(0.3, 0.6, || Driver::new(learner, data, task, mix.seed))?;
+    let lap = crate::progress::stage(0.6, 1.0, || task.roll_out(&driver, task.lap_steps()));
+    crate::progress::check()?;
     let validation = task.metrics(&lap, &driver, teacher);
     Ok(DaggerStep {
         driver,

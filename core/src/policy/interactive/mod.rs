@@ -190,6 +190,10 @@ impl Task {
         let mut progress = 0.0;
         let length = self.road.length();
         for step in 0..steps {
+            // A drive cannot fail: cancelled, it stops, and its caller checks.
+            if crate::progress::report(step as f64 / steps as f64).is_err() {
+                break;
+            }
             let x = self.vehicle.observe(&self.road, pose);
             let (action, who, confidence) = choose(step, pose, &x);
             drive.poses.push(pose);

@@ -64,7 +64,8 @@ pub(super) fn logistic(data: &PolicyData, c: f64) -> Result<Policy> {
         }
         f
     };
-    for _ in 0..LOGISTIC_ITERATIONS {
+    for iteration in 0..LOGISTIC_ITERATIONS {
+        crate::progress::report(iteration as f64 / LOGISTIC_ITERATIONS as f64)?;
         let mut grad = DVector::<f64>::zeros(p);
         let mut hess = DMatrix::<f64>::zeros(p, p);
         for (phi, &y) in phis.iter().zip(&labels) {
@@ -151,7 +152,9 @@ pub(super) fn linear_svm(data: &PolicyData, c: f64) -> Result<Policy> {
             .collect();
         let mut alpha = vec![0.0; phis.len()];
         let mut wc = DVector::<f64>::zeros(d);
-        for _ in 0..SVM_PASSES {
+        for pass in 0..SVM_PASSES {
+            // (Passes end early at convergence: the cap is the scale.)
+            crate::progress::report((cl as f64 + pass as f64 / SVM_PASSES as f64) / k as f64)?;
             let mut largest_change: f64 = 0.0;
             let (mut pg_max, mut pg_min) = (f64::NEG_INFINITY, f64::INFINITY);
             for i in 0..phis.len() {

@@ -158,7 +158,10 @@ impl Mlp {
                 DVector::from_column_slice(y),
             )
         });
-        for _ in 0..epochs {
+        for epoch in 0..epochs {
+            if crate::progress::report(epoch as f64 / epochs as f64).is_err() {
+                return;
+            }
             if full.is_none() {
                 // Fisher–Yates with the seeded generator.
                 for i in (1..n).rev() {

@@ -445,7 +445,8 @@ impl Learner {
                 // loss match Σ|rᵢ| at the current residuals.
                 let mut weights = vec![1.0; n];
                 let mut policy = linear(data, &weights)?;
-                for _ in 0..IRLS_ITERATIONS {
+                for iteration in 0..IRLS_ITERATIONS {
+                    crate::progress::report(iteration as f64 / IRLS_ITERATIONS as f64)?;
                     let residuals: Vec<f64> = data
                         .states
                         .iter()
@@ -543,10 +544,14 @@ impl Learner {
                         layers.push(1);
                         let net_seed = seed.wrapping_add(m as u64);
                         let mut net = Mlp::new(&layers, net_seed);
-                        net.train(&x, &y, *epochs, *rate, *batch, net_seed);
-                        net
+                        let share = |m: usize| m as f64 / ENSEMBLE as f64;
+                        crate::progress::stage(share(m), share(m + 1), || {
+                            net.train(&x, &y, *epochs, *rate, *batch, net_seed);
+                        });
+                        // (Training stops early when cancelled.)
+                        crate::progress::check().map(|()| net)
                     })
-                    .collect();
+                    .collect::<Result<_>>()?;
                 Ok(Policy::Mlp {
                     scaler,
                     nets,
