@@ -61,16 +61,29 @@ pub fn builtin_library() -> &'static Result<StrokeLibrary, AppError> {
 
 /// The library the content teaches (its demos of `characters.taught`).
 pub fn teach(content: &Content) -> Result<StrokeLibrary, AppError> {
-    let c = content.characters.taught.unwrap_or('木');
+    teach_demos(
+        content.characters.taught.unwrap_or('木'),
+        &content.demo_list(),
+        &content.characters.names,
+    )
+}
+
+/// The library `demos` of `c` teach, its strokes named `names` (what a
+/// library job runs).
+pub fn teach_demos(
+    c: char,
+    demos: &[lfd_core::trajectory::Demonstration],
+    names: &[String],
+) -> Result<StrokeLibrary, AppError> {
     let layout = layout(c).ok_or_else(|| no_layout(c))?;
-    if content.demos.is_empty() {
+    if demos.is_empty() {
         return Err(AppError::Format(format!(
             "write {} a few times (each a demonstration of {} strokes)",
             layout.character,
             layout.strokes.len()
         )));
     }
-    Ok(LibraryParams::default().teach(layout, &content.demo_list(), &content.characters.names)?)
+    Ok(LibraryParams::default().teach(layout, demos, names)?)
 }
 
 /// The characters of `settings.written`, each composed beside the taught

@@ -146,6 +146,9 @@ pub struct Derived {
     extent: Option<(u64, f64)>,
     dtw: Option<DtwPair>,
     characters: Option<CharacterWork>,
+    /// The taught library and what it was learned from (demos' revision,
+    /// character, names): writing other characters does not relearn it.
+    library: Option<(String, Result<lfd_core::character::StrokeLibrary, AppError>)>,
     arm: Option<ArmRun>,
     arm_job: Option<ArmJob>,
     /// The run the user stopped (not restarted until something changes).
@@ -349,6 +352,11 @@ impl Derived {
         self.fitter.refitting.as_ref().map(|(_, t)| *t)
     }
 
+    /// The stroke library being learned in the background.
+    pub fn library_learning(&self) -> Option<&crate::jobs::Pending> {
+        self.jobs.pending(crate::jobs::Slot::Library)
+    }
+
     /// Whether model `id` is being fitted in the background.
     pub fn model_fitting(&self, id: crate::models::ModelId) -> Option<&crate::jobs::Pending> {
         self.jobs
@@ -537,10 +545,51 @@ impl Derived {
             return;
         }
         let started = clock();
-        let library = if content.characters.taught.is_some() {
-            crate::characters::teach(content)
-        } else {
-            crate::characters::builtin_library().clone()
+        let library = match content.characters.taught {
+            Some(taught) => {
+                let names = &content.characters.names;
+                let key = format!("{}:{taught}:{names:?}", doc.demos_revision());
+                match self.library.take().filter(|(k, _)| *k == key) {
+                    // Only what is written changed: the library stays.
+                    Some(cached) => {
+                        self.library = Some(cached);
+                    }
+                    None if self.jobs.is_background() => {
+                        use crate::jobs::{Job, JobOutput, LibraryJob, Slot};
+                        let learned = match self.jobs.take(Slot::Library, &key) {
+                            Some(Ok(JobOutput::Library(library))) => Ok(*library),
+                            Some(Ok(_)) => Err(AppError::Job(
+                                "the library's job gave something else".into(),
+                            )),
+                            Some(Err(e)) => Err(AppError::Job(e)),
+                            None => {
+                                if self
+                                    .jobs
+                                    .pending(Slot::Library)
+                                    .is_none_or(|p| p.key != key)
+                                {
+                                    let job = Job::Library(Box::new(LibraryJob {
+                                        taught,
+                                        demos: content.demo_list(),
+                                        names: names.clone(),
+                                    }));
+                                    self.jobs.submit(Slot::Library, &key, job, clock());
+                                }
+                                // What was composed last stays shown.
+                                return;
+                            }
+                        };
+                        self.library = Some((key, learned));
+                    }
+                    None => self.library = Some((key, crate::characters::teach(content))),
+                }
+                self.library
+                    .as_ref()
+                    .map_or(Err(AppError::Unavailable("no stroke library")), |(_, l)| {
+                        l.clone()
+                    })
+            }
+            None => crate::characters::builtin_library().clone(),
         };
         let compositions = match &library {
             Ok(library) => crate::characters::compose(library, &content.characters),

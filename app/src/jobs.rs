@@ -35,6 +35,9 @@ pub enum Job {
     /// A lap of confidence-based autonomy (the scripted expert answers),
     /// then the refitted learner's lap alone.
     Cba(Box<CbaJob>),
+    /// The stroke library a taught character's demos teach (segmentation,
+    /// each stroke's DMP + GMR and HMM).
+    Library(Box<LibraryJob>),
     /// A movement model of the registry whose fit can take longer than a
     /// frame (`StudioModel::fits_in_background`).
     ModelFit(Box<ModelFitJob>),
@@ -88,6 +91,14 @@ pub struct CbaJob {
 pub struct RefitJob {
     pub demos: Vec<lfd_core::trajectory::Stroke>,
     pub params: crate::session::FitParams,
+}
+
+/// The taught character, its demos, its strokes' names.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LibraryJob {
+    pub taught: char,
+    pub demos: Vec<lfd_core::trajectory::Demonstration>,
+    pub names: Vec<String>,
 }
 
 /// A model's fit: which model, on what, with which settings.
@@ -168,6 +179,7 @@ pub enum JobOutput {
         step: Box<lfd_core::policy::DaggerStep>,
     },
     Seds(lfd_core::ds::Seds),
+    Library(Box<lfd_core::character::StrokeLibrary>),
     /// A model as its `StudioModel::fit_json` gave it.
     Model(serde_json::Value),
     Probe,
@@ -299,6 +311,9 @@ pub fn run(job: &Job) -> Result<JobOutput, String> {
         Job::SedsFit { demos, params } => lfd_core::ds::DsData::new(demos, 2)
             .and_then(|data| params.fit(&data))
             .map(|f| JobOutput::Seds(f.model))
+            .map_err(|e| e.to_string()),
+        Job::Library(job) => crate::characters::teach_demos(job.taught, &job.demos, &job.names)
+            .map(|library| JobOutput::Library(Box::new(library)))
             .map_err(|e| e.to_string()),
         Job::ModelFit(job) => crate::models::model(job.model)
             .fit_json(&job.input.input(), &job.settings)
@@ -475,6 +490,7 @@ pub enum Slot {
     Cba,
     SedsFit,
     ModelFit,
+    Library,
     #[doc(hidden)]
     Probe,
 }

@@ -678,3 +678,54 @@ fn lpv_ds_is_fitted_in_the_background() {
     inline.update_derived();
     assert_eq!(field(h.state()), field(&inline));
 }
+
+/// The taught library (segmentation, each stroke's DMP + GMR and HMM) is
+/// learned as a job where jobs run in the background; `write 不` typed
+/// meanwhile waits for it, says so, and runs when it answers — writing the
+/// same strokes the inline library gives. Writing another character then
+/// reuses the library (no second job).
+#[test]
+fn the_library_is_learned_in_the_background_and_a_command_waits_for_it() {
+    let mu = Session::from_json(lfd_studio::characters::MU_SESSION).unwrap();
+    assert_eq!(mu.content.characters.taught, Some('木'));
+    let mut inline = lfd_studio::Studio::new(mu.clone());
+    inline.run_command_line("write 不");
+    let expected = inline.status().characters.unwrap().written;
+
+    let mut h = crate::support::harness(Session::default(), Vec2::new(1000.0, 700.0), 2);
+    let held = Held::default();
+    h.state_mut()
+        .derived
+        .jobs
+        .set_backend(Box::new(held.clone()));
+    assert!(h.state_mut().open_session_text("mu.json", &mu.to_json()));
+    h.run_steps(2);
+    assert!(h.state().derived.library_learning().is_some());
+    h.get_by_label_contains("learning the stroke library in the background");
+    h.state_mut().run_command_line("write 不");
+    let notice = h.state().ui.notice.clone().unwrap().text;
+    assert!(
+        notice.contains("being learned in the background"),
+        "{notice}"
+    );
+    h.run_steps(1);
+    let status = h.state().status().characters.unwrap();
+    assert!(status.learning);
+    assert_eq!(status.waiting, 1);
+    held.release();
+    h.run_steps(2);
+    let status = h.state().status().characters.unwrap();
+    assert!(!status.learning);
+    assert_eq!(status.waiting, 0);
+    let notice = h.state().ui.notice.clone().unwrap().text;
+    assert!(notice.contains("不 (4 strokes)"), "{notice}");
+    assert_eq!(
+        serde_json::to_value(&status.written).unwrap(),
+        serde_json::to_value(&expected).unwrap()
+    );
+    h.state_mut().run_command_line("write 本");
+    h.run_steps(1);
+    assert!(held.0.lock().unwrap().queued.is_empty(), "no second job");
+    let notice = h.state().ui.notice.clone().unwrap().text;
+    assert!(notice.contains("本 (5 strokes)"), "{notice}");
+}

@@ -20,6 +20,26 @@ pub(super) fn run(
     use crate::limits as lim;
     use lfd_core::command::Command;
     let no_layout = |c: char| AppError::Refused(crate::characters::no_layout(c).to_string());
+    if matches!(
+        command,
+        Command::Write(_) | Command::Recognise | Command::Rename { .. }
+    ) {
+        // These read the library: one being learned in the background is
+        // waited for (the command runs when it answers, see `run_waiting`).
+        studio.update_derived_for(crate::derived::Needs {
+            characters: true,
+            ..crate::derived::Needs::FIT
+        });
+        if let Some(learning) = studio.derived.library_learning() {
+            let progress = learning.progress;
+            state.waiting.push_back(command.clone());
+            studio.ui.view.view = View::Characters;
+            return Ok(format!(
+                "the stroke library is being learned in the background ({:.0} %): the command runs when it is done",
+                100.0 * progress
+            ));
+        }
+    }
     match command {
         Command::Teach(c) => {
             let layout = layout(*c).ok_or_else(|| no_layout(*c))?;
@@ -227,5 +247,19 @@ pub(super) fn run(
             studio.doc.edit(|content| content.characters.names = names);
             Ok(format!("renamed {from} to {to}"))
         }
+    }
+}
+
+/// Runs the commands that waited for the library, once it is learned; the
+/// last one's outcome is the notice.
+pub(super) fn run_waiting(state: &mut CharacterState, studio: &mut Studio) {
+    while studio.derived.library_learning().is_none() {
+        let Some(command) = state.waiting.pop_front() else {
+            return;
+        };
+        studio.ui.notice = Some(match run(state, studio, &command) {
+            Ok(text) => crate::platform::Notice::info(text),
+            Err(e) => crate::platform::Notice::error(e.to_string()),
+        });
     }
 }

@@ -41,6 +41,8 @@ pub struct CharacterState {
     /// shown finished).
     pub writing_started: Option<f64>,
     pub recognition: Option<Recognition>,
+    /// Commands waiting for the library being learned in the background.
+    pub waiting: std::collections::VecDeque<lfd_core::command::Command>,
 }
 
 impl Default for CharacterState {
@@ -50,6 +52,7 @@ impl Default for CharacterState {
             query: Vec::new(),
             writing_started: None,
             recognition: None,
+            waiting: std::collections::VecDeque::new(),
         }
     }
 }

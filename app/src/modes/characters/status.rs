@@ -15,6 +15,10 @@ pub struct CharacterStatus {
     pub written: Vec<WrittenStatus>,
     /// Ranked candidates of the last `recognise`.
     pub recognised: Vec<(String, f64)>,
+    /// The library is being learned in the background (what is shown is
+    /// the last one), and the commands waiting for it.
+    pub learning: bool,
+    pub waiting: usize,
 }
 
 #[derive(Clone, Debug, Default, Serialize)]
@@ -29,7 +33,16 @@ pub struct WrittenStatus {
 }
 
 pub fn status(studio: &Studio) -> Option<CharacterStatus> {
-    let work = studio.derived.characters()?;
+    let learning = studio.derived.library_learning().is_some();
+    let waiting = super::state(studio).map_or(0, |s| s.waiting.len());
+    let Some(work) = studio.derived.characters() else {
+        // The first library still being learned: only that.
+        return learning.then(|| CharacterStatus {
+            learning,
+            waiting,
+            ..CharacterStatus::default()
+        });
+    };
     let content = studio.doc.content();
     let (taught, library, library_error) = match &work.library {
         Ok(l) => (
@@ -74,5 +87,7 @@ pub fn status(studio: &Studio) -> Option<CharacterStatus> {
                     .collect()
             })
             .unwrap_or_default(),
+        learning,
+        waiting,
     })
 }
