@@ -1,6 +1,6 @@
 // The page's job worker: a second instance of the studio's wasm (the
 // page's own build, `?module=`), answering one job at a time with
-// `lfd_run_job` (JSON in, JSON out). A job that fails inside the wasm (a
+// `lfd_run_job` (MessagePack bytes in and out). A job that fails inside the wasm (a
 // panic traps) is reported as the job's error and this worker closes: the
 // page starts a fresh one for the next job.
 const module = new URL(self.location.href).searchParams.get('module') || './lfd-studio.js';
@@ -15,15 +15,17 @@ self.onmessage = async (event) => {
   try {
     studio = await ready;
   } catch (e) {
-    self.postMessage({ id, out: JSON.stringify({ Err: 'the job worker could not load the studio: ' + e }), dead: true });
+    self.postMessage({ id, error: 'the job worker could not load the studio: ' + e, dead: true });
     self.close();
     return;
   }
   try {
     const progress = (fraction) => self.postMessage({ id, progress: fraction });
-    self.postMessage({ id, out: studio.lfd_run_job(job, progress) });
+    const out = studio.lfd_run_job(job, progress);
+    // The answer's buffer is handed over, not copied.
+    self.postMessage({ id, out }, [out.buffer]);
   } catch (e) {
-    self.postMessage({ id, out: JSON.stringify({ Err: 'the job failed inside: ' + e }), dead: true });
+    self.postMessage({ id, error: 'the job failed inside: ' + e, dead: true });
     self.close();
   }
 };

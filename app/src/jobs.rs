@@ -1,6 +1,6 @@
 //! Long work off the thread that paints: a fit that can take longer than a
 //! frame is a [`Job`] (serialisable: it crosses into a Web Worker as
-//! JSON), run by a [`JobBackend`] — at once on this thread ([`Inline`]:
+//! `MessagePack` bytes), run by a [`JobBackend`] — at once on this thread ([`Inline`]:
 //! the tests, the command line, the headless renderer, the fuzzer), on a
 //! thread of its own natively (`Threads`, the window), in a Web Worker
 //! running a second instance of the same wasm in the page (`web`). The
@@ -354,15 +354,26 @@ pub fn run_caught(job: &Job) -> Result<JobOutput, String> {
     })
 }
 
-/// The JSON a worker receives and sends back (the page's `worker.js`),
-/// `progress` told how far the job is.
-pub fn run_json(job: &str, progress: impl Fn(f64) + 'static) -> String {
-    let result = serde_json::from_str::<Job>(job)
-        .map_err(|e| format!("a job the worker cannot read: {e}"))
-        .and_then(|job| run_watched(&job, progress, || false));
-    serde_json::to_string(&result).unwrap_or_else(|e| {
-        serde_json::to_string(&Err::<JobOutput, String>(e.to_string())).unwrap_or_default()
-    })
+/// A job or its answer as the bytes that cross into and out of a worker:
+/// `MessagePack` with named fields (self-describing like JSON, so every
+/// serde attribute of the models holds, but floats are 9 bytes copied, not
+/// text to print and parse: a 1 000-demo refit's answer decodes in
+/// milliseconds).
+pub fn encode<T: Serialize>(value: &T) -> Result<Vec<u8>, String> {
+    rmp_serde::to_vec_named(value).map_err(|e| format!("a job that cannot be written: {e}"))
+}
+
+/// [`encode`]'s bytes read back.
+pub fn decode<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, String> {
+    rmp_serde::from_slice(bytes).map_err(|e| format!("a job message that cannot be read: {e}"))
+}
+
+/// What a worker receives and sends back (the page's `worker.js`):
+/// [`encode`]'s bytes of a [`Job`] in, of its `Result<JobOutput, String>`
+/// out, `progress` told how far the job is.
+pub fn run_bytes(job: &[u8], progress: impl Fn(f64) + 'static) -> Vec<u8> {
+    let result = decode::<Job>(job).and_then(|job| run_watched(&job, progress, || false));
+    encode(&result).unwrap_or_else(|e| encode(&Err::<JobOutput, String>(e)).unwrap_or_default())
 }
 
 /// Where jobs run.

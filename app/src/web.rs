@@ -137,10 +137,17 @@ pub fn lfd_test_panic() {
 /// Runs one job (JSON in, JSON out): what `worker.js`, the page's job
 /// worker, calls in its own instance of this module.
 #[wasm_bindgen]
-pub fn lfd_run_job(job: &str, on_progress: js_sys::Function) -> String {
-    crate::jobs::run_json(job, move |fraction| {
+pub fn lfd_run_job(job: &[u8], on_progress: js_sys::Function) -> Vec<u8> {
+    crate::jobs::run_bytes(job, move |fraction| {
         let _ = on_progress.call1(&JsValue::NULL, &fraction.into());
     })
+}
+
+/// What the worker sent back: the answer's bytes, or why there are none
+/// (the worker could not load, or the job trapped).
+enum WorkerAnswer {
+    Bytes(Vec<u8>),
+    Failed(String),
 }
 
 /// Jobs in a Web Worker running a second instance of the page's wasm
@@ -153,7 +160,7 @@ pub struct WorkerBackend {
     queue: std::collections::VecDeque<(crate::jobs::JobId, crate::jobs::Job)>,
     /// What the worker answered: the job, its JSON result, whether the
     /// worker died doing it.
-    inbox: std::rc::Rc<RefCell<Vec<(crate::jobs::JobId, String, bool)>>>,
+    inbox: std::rc::Rc<RefCell<Vec<(crate::jobs::JobId, WorkerAnswer, bool)>>>,
     /// The progress the worker reported.
     progress: std::rc::Rc<RefCell<Vec<(crate::jobs::JobId, f64)>>>,
     on_message: Option<Closure<dyn FnMut(web_sys::MessageEvent)>>,
@@ -202,7 +209,14 @@ impl WorkerBackend {
                         ctx.request_repaint();
                         return;
                     }
-                    let out = field("out").and_then(|v| v.as_string()).unwrap_or_default();
+                    let out = match field("error").and_then(|v| v.as_string()) {
+                        Some(e) => WorkerAnswer::Failed(e),
+                        None => WorkerAnswer::Bytes(
+                            field("out")
+                                .map(|v| js_sys::Uint8Array::new(&v).to_vec())
+                                .unwrap_or_default(),
+                        ),
+                    };
                     let dead = field("dead").and_then(|v| v.as_bool()).unwrap_or(false);
                     inbox.borrow_mut().push((id, out, dead));
                     ctx.request_repaint();
@@ -232,10 +246,17 @@ impl WorkerBackend {
             return;
         };
         let message = js_sys::Object::new();
-        let text = serde_json::to_string(&job).unwrap_or_default();
+        let bytes = match crate::jobs::encode(&job) {
+            Ok(bytes) => bytes,
+            Err(e) => {
+                failed.push(crate::jobs::JobEvent::Done { id, result: Err(e) });
+                return;
+            }
+        };
         let sent = self.worker().and_then(|w| {
+            let array = js_sys::Uint8Array::from(bytes.as_slice());
             let _ = js_sys::Reflect::set(&message, &"id".into(), &(id as f64).into());
-            let _ = js_sys::Reflect::set(&message, &"job".into(), &text.into());
+            let _ = js_sys::Reflect::set(&message, &"job".into(), &array);
             w.post_message(&message)
                 .map_err(|e| format!("the job worker refused the job: {e:?}"))
         });
@@ -256,7 +277,7 @@ impl crate::jobs::JobBackend for WorkerBackend {
             .extend(failed.into_iter().filter_map(|e| match e {
                 crate::jobs::JobEvent::Done { id, result } => Some((
                     id,
-                    serde_json::to_string(&result).unwrap_or_default(),
+                    WorkerAnswer::Failed(result.err().unwrap_or_default()),
                     false,
                 )),
                 crate::jobs::JobEvent::Progress { .. } => None,
@@ -284,8 +305,13 @@ impl crate::jobs::JobBackend for WorkerBackend {
             if dead {
                 self.drop_worker();
             }
-            let result = serde_json::from_str::<Result<crate::jobs::JobOutput, String>>(&out)
-                .unwrap_or_else(|e| Err(format!("the job worker's answer is unreadable: {e}")));
+            let result = match out {
+                WorkerAnswer::Bytes(bytes) => {
+                    crate::jobs::decode::<Result<crate::jobs::JobOutput, String>>(&bytes)
+                        .unwrap_or_else(Err)
+                }
+                WorkerAnswer::Failed(e) => Err(e),
+            };
             events.push(crate::jobs::JobEvent::Done { id, result });
         }
         self.pump(&mut events);

@@ -240,10 +240,11 @@ fn without_timings(answer: Result<JobOutput, String>) -> Result<JobOutput, Strin
     })
 }
 
-/// A real fit watched: its progress grows from near 0 to near 1, the fit
-/// is the unwatched one number for number, and cancelled after a few
-/// reports it ends with the cancellation instead (EM, SEDS, the MLP, a
-/// DAgger iteration).
+/// A real fit watched: it crosses the worker's bytes unchanged, its
+/// progress grows from near 0 into its last stage, the fit is the unwatched one
+/// number for number, and cancelled after a few reports it ends with the
+/// cancellation instead (the refit's EM, SEDS, the MLP, a DAgger
+/// iteration, the stroke library's HMMs, LPV-DS).
 #[test]
 fn a_watched_fit_reports_its_progress_and_stops_when_cancelled() {
     use std::cell::RefCell;
@@ -285,8 +286,47 @@ fn a_watched_fit_reports_its_progress_and_stops_when_cancelled() {
             },
             iteration: 1,
         })),
+        Job::Library(Box::new(jobs::LibraryJob {
+            taught: '木',
+            demos: Session::from_json(lfd_studio::characters::MU_SESSION)
+                .unwrap()
+                .content
+                .demo_list(),
+            names: Vec::new(),
+        })),
+        Job::ModelFit(Box::new(jobs::ModelFitJob {
+            model: lfd_studio::models::ModelId::LpvDs,
+            input: {
+                let studio = lfd_studio::Studio::new(sample.clone());
+                let out = studio.derived.fitter.output.clone().unwrap();
+                lfd_studio::models::OwnedFitInput {
+                    aligned: out.alignment.aligned.clone(),
+                    resampled: out.resampled.clone(),
+                    reference: out.alignment.reference,
+                    gmm: out.gmm.model.clone(),
+                    regularization: sample.content.params.regularization,
+                    seed: sample.content.params.seed,
+                }
+            },
+            settings: sample.content.models.clone(),
+        })),
     ];
-    for job in &fits {
+    // Where each job's last reporting stage starts (the stage shares in
+    // the core): the refit's EM 0.1, SEDS's optimiser 0.05, the last of the
+    // MLP's 5 nets 0.8, DAgger's lap 0.6, the 4th of 木's 4 strokes 0.75,
+    // LPV-DS's projected gradient 0.7. A converged EM or optimiser stops
+    // before its stage's end, so that start is what a last report passes.
+    let last_stages = [0.1, 0.05, 0.8, 0.6, 0.75, 0.7];
+    for (job, last_stage) in fits.iter().zip(last_stages) {
+        // Through the worker's bytes each job and its answer cross unchanged.
+        let job_bytes = jobs::encode(job).unwrap();
+        assert_eq!(&jobs::decode::<Job>(&job_bytes).unwrap(), job);
+        let answer: Result<JobOutput, String> =
+            jobs::decode(&jobs::run_bytes(&job_bytes, |_| ())).unwrap();
+        assert!(
+            without_timings(answer) == without_timings(jobs::run(job)),
+            "{job:.60?}: crossing changes nothing"
+        );
         let seen = Rc::new(RefCell::new(Vec::new()));
         let log = seen.clone();
         let watched = jobs::run_watched(job, move |f| log.borrow_mut().push(f), || false);
@@ -298,11 +338,9 @@ fn a_watched_fit_reports_its_progress_and_stops_when_cancelled() {
         assert!(seen.len() >= 3, "{job:.60?}: {seen:?}");
         assert!(seen.windows(2).all(|w| w[0] < w[1]), "{seen:?}");
         assert!(seen[0] < 0.2, "{job:.60?} starts near 0: {seen:?}");
-        // The last report is the last stage's last step (its share of
-        // 1 − 1/steps): past nine tenths for each of these.
         assert!(
-            *seen.last().unwrap() > 0.9,
-            "{job:.60?} ends near 1: {seen:?}"
+            *seen.last().unwrap() > last_stage,
+            "{job:.60?} reports into its last stage: {seen:?}"
         );
         let reports = Rc::new(RefCell::new(0));
         let count = reports.clone();
@@ -315,10 +353,10 @@ fn a_watched_fit_reports_its_progress_and_stops_when_cancelled() {
     }
 }
 
-/// What a worker receives and sends back is JSON: the learner fitted
+/// What a worker receives and sends back is `MessagePack`: the learner fitted
 /// through it is the learner fitted here, number for number.
 #[test]
-fn a_job_crosses_as_json_unchanged() {
+fn a_job_crosses_as_bytes_unchanged() {
     let task = lfd_core::policy::Task::default();
     let mut data = lfd_core::policy::PolicyData::default();
     let drive = task.drive(task.start(0.0), 200, |_, pose, _| {
@@ -333,8 +371,8 @@ fn a_job_crosses_as_json_unchanged() {
         data: data.clone(),
         task: task.clone(),
     };
-    let answer = jobs::run_json(&serde_json::to_string(&job).unwrap(), |_| ());
-    let result: Result<JobOutput, String> = serde_json::from_str(&answer).unwrap();
+    let answer = jobs::run_bytes(&jobs::encode(&job).unwrap(), |_| ());
+    let result: Result<JobOutput, String> = jobs::decode(&answer).unwrap();
     let direct = lfd_core::policy::Driver::new(&learner, &data, &task, 0).unwrap();
     assert_eq!(result, Ok(JobOutput::Policy(direct)));
     // The pipeline's whole fit crosses unchanged too (its mixture is
@@ -344,10 +382,10 @@ fn a_job_crosses_as_json_unchanged() {
         demos: sample.content.demo_strokes(),
         params: sample.content.params.clone(),
     }));
-    let answer = jobs::run_json(&serde_json::to_string(&refit).unwrap(), |_| ());
-    let crossed: Result<JobOutput, String> = serde_json::from_str(&answer).unwrap();
+    let answer = jobs::run_bytes(&jobs::encode(&refit).unwrap(), |_| ());
+    let crossed: Result<JobOutput, String> = jobs::decode(&answer).unwrap();
     let Ok(JobOutput::Refit(crossed)) = crossed else {
-        panic!("not a refit: {answer:.200}");
+        panic!("not a refit: {crossed:.200?}");
     };
     let Ok(JobOutput::Refit(here)) = jobs::run(&refit) else {
         panic!("the refit failed");
@@ -356,9 +394,10 @@ fn a_job_crosses_as_json_unchanged() {
     assert_eq!(crossed.0.regression, here.0.regression);
     assert_eq!(crossed.0.alignment, here.0.alignment);
     // A job the worker cannot read is an error, not a crash.
-    let bad: Result<JobOutput, String> =
-        serde_json::from_str(&jobs::run_json("{", |_| ())).unwrap();
-    assert!(bad.unwrap_err().starts_with("a job the worker cannot read"));
+    let bad: Result<JobOutput, String> = jobs::decode(&jobs::run_bytes(b"{", |_| ())).unwrap();
+    assert!(bad
+        .unwrap_err()
+        .starts_with("a job message that cannot be read"));
 }
 
 /// With the learner fitted in the background, Clone waits for the fit

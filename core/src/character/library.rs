@@ -237,8 +237,12 @@ impl LibraryParams {
                 .get(k)
                 .cloned()
                 .unwrap_or_else(|| stroke_kind(&group[0]).to_owned());
-            primitives.push(self.learn(&name, group).map_err(|e| {
-                Error::invalid("strokes", format!("stroke {} ({name}): {e}", k + 1))
+            let share = |k: usize| k as f64 / groups.len() as f64;
+            let learned =
+                crate::progress::stage(share(k), share(k + 1), || self.learn(&name, group));
+            primitives.push(learned.map_err(|e| match e {
+                Error::Cancelled => e,
+                e => Error::invalid("strokes", format!("stroke {} ({name}): {e}", k + 1)),
             })?);
         }
         let placement = fit_placement(layout, &primitives)?;
@@ -264,16 +268,19 @@ impl LibraryParams {
             &DtwParams::new().band(self.resample / 5),
         )?;
         let aligned = alignment.aligned;
-        let dmp = DmpGmr::fit(&self.dmp, &self.gmm, &aligned)?;
-        let gmr = TimeGmrParams {
-            gmm: self.gmm.clone(),
-        }
-        .imitate(&aligned, 0)?;
+        // Shares of a stroke's work: its two GMMs, then the HMM's EM.
+        let dmp = crate::progress::stage(0.0, 0.3, || DmpGmr::fit(&self.dmp, &self.gmm, &aligned))?;
+        let gmr = crate::progress::stage(0.3, 0.5, || {
+            TimeGmrParams {
+                gmm: self.gmm.clone(),
+            }
+            .imitate(&aligned, 0)
+        })?;
         let features = resampled
             .iter()
             .map(tangent_features)
             .collect::<Result<Vec<_>>>()?;
-        let hmm = self.hmm.fit(&features)?.model;
+        let hmm = crate::progress::stage(0.5, 1.0, || self.hmm.fit(&features))?.model;
         let mean = mean_stroke(&aligned)?;
         let n = strokes.len() as f64;
         Ok(Primitive {
