@@ -199,3 +199,118 @@ pub fn undo_scenario_json(scenario: &str) -> String {
     })
     .to_string()
 }
+
+/// A session of `demos` demonstrations × `samples` samples each (the
+/// scale of the 1 000 × 1 000): the sample's settings, each demo
+/// a wave of its own phase, amplitude and duration with a little seeded
+/// noise, coordinates rounded as a tablet reports them (0.01 px, 1 ms).
+pub fn scale_session(demos: usize, samples: usize) -> Session {
+    use lfd_core::trajectory::{Demonstration, Stroke};
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+    let round = |v: f64, step: f64| (v / step).round() * step;
+    let samples = samples.max(2);
+    let strokes = (0..demos).filter_map(|k| {
+        let duration = 1.0 + 0.5 * rng.random::<f64>();
+        let phase = 0.6 * rng.random::<f64>();
+        let amplitude = 50.0 + 20.0 * rng.random::<f64>();
+        let times: Vec<f64> = (0..samples)
+            .map(|i| round(duration * i as f64 / (samples - 1) as f64, 1e-3))
+            .collect();
+        let positions: Vec<f64> = (0..samples)
+            .flat_map(|i| {
+                let s = i as f64 / (samples - 1) as f64;
+                let jitter = rng.random::<f64>() - 0.5;
+                [
+                    round(-160.0 + 320.0 * s + jitter, 0.01),
+                    round(
+                        amplitude * (std::f64::consts::TAU * s + phase).sin() + k as f64 * 0.01,
+                        0.01,
+                    ),
+                ]
+            })
+            .collect();
+        // Times rounded to 1 ms stay increasing at up to 1 000 samples a
+        // second; beyond, dedupe the equal ones (as a tablet's driver does).
+        Stroke::new(2, times, positions).ok()
+    });
+    let mut session = Session::sample();
+    session.content.demos =
+        crate::session::shared_demos(strokes.map(Demonstration::single).collect());
+    session
+}
+
+/// The 1 000 × 1 000 measurement (JSON): the file's size; reading it in
+/// one go, and over frames as the studio does (the longest step at its
+/// 8 ms budget); the first full fit and the subsample preview; and what
+/// the studio holds with the session open and fitted (resident growth over
+/// the file's text alone, Linux; run in a fresh process).
+#[cfg(not(target_arch = "wasm32"))]
+pub fn scale_json(demos: usize, samples: usize) -> String {
+    let clock = crate::clock::clock;
+    let text = scale_session(demos, samples).to_json();
+    let with_text = resident_bytes();
+    let started = clock();
+    let one_go = Session::from_json(&text);
+    let one_go_ms = (clock() - started) * 1e3;
+    let mut reader = crate::session::SessionReader::new(text.clone());
+    let (mut steps, mut longest, started) = (0, 0.0_f64, clock());
+    let read = loop {
+        let t = clock();
+        let done = reader.step(0.008, &clock);
+        longest = longest.max(clock() - t);
+        steps += 1;
+        if let Some(done) = done {
+            break done;
+        }
+    };
+    let read_ms = (clock() - started) * 1e3;
+    let same = match (&read, &one_go) {
+        (Ok(a), Ok(b)) => Some(a.content == b.content),
+        _ => None,
+    };
+    drop(one_go);
+    let Ok(session) = read else {
+        return serde_json::json!({ "error": read.err().map(|e| e.to_string()) }).to_string();
+    };
+    let demo_strokes = session.content.demo_strokes();
+    let params = session.content.params.clone();
+    let started = clock();
+    let fit = crate::fit::full_fit(&demo_strokes, &params, &clock);
+    let fit_ms = (clock() - started) * 1e3;
+    let every = crate::fit::preview_subsample(demo_strokes.len(), &params);
+    let sub: Vec<_> = demo_strokes.iter().step_by(every).cloned().collect();
+    let started = clock();
+    let preview_fit = crate::fit::full_fit(&sub, &params, &clock);
+    let preview_ms = (clock() - started) * 1e3;
+    drop((demo_strokes, sub, fit.as_ref().ok().cloned()));
+    // The studio with the session open and fitted, the text dropped.
+    let file_mb = text.len() as f64 / 1e6;
+    drop(text);
+    let studio = crate::Studio::new(session);
+    let with_studio = resident_bytes();
+    let mb =
+        |b: Option<u64>, a: Option<u64>| b.zip(a).map(|(b, a)| a as f64 / 1e6 - b as f64 / 1e6);
+    serde_json::json!({
+        "demos": demos,
+        "samples": samples,
+        "file_mb": file_mb,
+        "read_in_one_go_ms": one_go_ms,
+        "read_over_frames_ms": read_ms,
+        "read_steps": steps,
+        "read_longest_step_ms": longest * 1e3,
+        "read_same_session": same,
+        "first_fit_ms": fit_ms,
+        "first_fit_error": fit.err().map(|e| e.to_string()),
+        "fit_work": crate::fit::refit_work(demos, &params),
+        "preview_every": every,
+        "preview_demos": demos.div_ceil(every),
+        "preview_fit_ms": preview_ms,
+        "preview_fit_error": preview_fit.err().map(|e| e.to_string()),
+        "samples_mb": (demos * samples * 3 * 8) as f64 / 1e6,
+        "studio_fitted": studio.derived.fitter.output.is_some(),
+        "resident_mb_with_text": with_text.map(|b| b as f64 / 1e6),
+        "resident_mb_studio_over_text": mb(with_text, with_studio),
+    })
+    .to_string()
+}

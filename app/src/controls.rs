@@ -169,25 +169,33 @@ impl Studio {
         let demos = &self.doc.content().demos;
         ui.heading(format!("Demos ({})", demos.len()));
         let mut delete = None;
-        for (i, demo) in demos.iter().enumerate() {
-            ui.horizontal(|ui| {
-                let (swatch, _) = ui.allocate_exact_size(egui::Vec2::splat(10.0), Sense::hover());
-                ui.painter()
-                    .rect_filled(swatch, 2.0, crate::theme::demo_color(i));
-                let samples: usize = demo.strokes().iter().map(Stroke::len).sum();
-                ui.label(format!(
-                    "demo {i}: {} stroke(s), {samples} samples",
-                    demo.strokes().len()
-                ));
-                if ui
-                    .small_button("x")
-                    .on_hover_text("delete this demo")
-                    .clicked()
-                {
-                    delete = Some(i);
+        // Only the rows in sight are laid out (a session may hold 1 000).
+        let row_height = ui.spacing().interact_size.y;
+        egui::ScrollArea::vertical()
+            .id_salt("demo list")
+            .max_height(12.0 * row_height)
+            .show_rows(ui, row_height, demos.len(), |ui, rows| {
+                for (i, demo) in demos.iter().enumerate().skip(rows.start).take(rows.len()) {
+                    ui.horizontal(|ui| {
+                        let (swatch, _) =
+                            ui.allocate_exact_size(egui::Vec2::splat(10.0), Sense::hover());
+                        ui.painter()
+                            .rect_filled(swatch, 2.0, crate::theme::demo_color(i));
+                        let samples: usize = demo.strokes().iter().map(Stroke::len).sum();
+                        ui.label(format!(
+                            "demo {i}: {} stroke(s), {samples} samples",
+                            demo.strokes().len()
+                        ));
+                        if ui
+                            .small_button("x")
+                            .on_hover_text("delete this demo")
+                            .clicked()
+                        {
+                            delete = Some(i);
+                        }
+                    });
                 }
             });
-        }
         if let Some(i) = delete {
             self.delete_demo(i);
         }

@@ -51,6 +51,16 @@ pub struct Fitter {
     key: Option<(u64, FitParams)>,
     /// A full fit running as a job: its key and when it started.
     pub refitting: Option<(String, f64)>,
+    /// What is shown meanwhile, when it is a fit of a subsample.
+    pub preview_of: Option<SubsamplePreview>,
+}
+
+/// A preview fitted on every `every`-th demo: `shown` of `of`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct SubsamplePreview {
+    pub every: usize,
+    pub shown: usize,
+    pub of: usize,
 }
 
 /// A full refit over this many units of EM work (demos × samples ×
@@ -91,14 +101,30 @@ pub fn full_fit(
     clock: &dyn Fn() -> f64,
 ) -> lfd_core::Result<(PipelineOutput, Option<BicChoice>)> {
     check_work(demos.len(), params)?;
+    full_fit_resampled(resample_all(demos, params)?, params, clock)
+}
+
+/// Every demo resampled to the fit's sample count (what a refit job is
+/// sent instead of the demos themselves).
+pub fn resample_all(demos: &[Stroke], params: &FitParams) -> lfd_core::Result<Vec<Stroke>> {
+    demos
+        .iter()
+        .map(|d| d.resample_time(params.resample))
+        .collect()
+}
+
+/// [`full_fit`] of demos [`resample_all`] gave, without the live fit's
+/// bound on EM's work: what a job runs (with progress, cancellable), so a
+/// session beyond the bound is fitted in the background, not refused.
+pub fn full_fit_resampled(
+    resampled: Vec<Stroke>,
+    params: &FitParams,
+    clock: &dyn Fn() -> f64,
+) -> lfd_core::Result<(PipelineOutput, Option<BicChoice>)> {
     let mut k = params.k;
     let mut bic = None;
     if params.choose_k_by_bic {
         let base = pipeline_params(params, params.max_k);
-        let resampled = demos
-            .iter()
-            .map(|d| d.resample_time(params.resample))
-            .collect::<lfd_core::Result<Vec<_>>>()?;
         let aligned = align(&resampled, base.reference, &base.dtw)?;
         let rows = time_position_rows(&aligned.aligned)?;
         // Σ K of BIC's fits against one of K: most of the work.
@@ -113,9 +139,19 @@ pub fn full_fit(
     }
     let from = if bic.is_some() { 0.8 } else { 0.0 };
     let out = lfd_core::progress::stage(from, 1.0, || {
-        refit(demos, &pipeline_params(params, k), None, clock)
+        lfd_core::pipeline::refit_resampled(resampled, &pipeline_params(params, k), None, clock)
     })?;
     Ok((out, bic))
+}
+
+/// The stride of the demos a preview fits while a large session's full
+/// fit runs in the background: every `m`-th demo, `m` the least that keeps
+/// the preview's EM work within [`BACKGROUND_REFIT_WORK`] (a fit of a
+/// few milliseconds on the UI thread).
+pub fn preview_subsample(demos: usize, params: &FitParams) -> usize {
+    let per_demo = refit_work(1, params).max(1);
+    let fits = (BACKGROUND_REFIT_WORK / per_demo).max(1);
+    demos.div_ceil(fits).max(1)
 }
 
 /// EM's work bounded, so one refit stays near a fifth of a second natively.
@@ -245,11 +281,36 @@ impl Fitter {
             return None;
         }
         let (demos, skipped) = fit_demos_of(content, None);
+        // Resampled here, so the job carries a tenth of a 1 000-sample
+        // session; demos that cannot be are fitted (and refused) here.
+        let resampled = resample_all(&demos, &content.params).ok()?;
         let name = format!("{demos_revision} {:?}", content.params);
         self.key = Some(key);
         self.skipped = skipped;
         self.refitting = Some((name.clone(), clock()));
-        Some((name, demos, content.params.clone()))
+        if self.output.is_none() {
+            self.preview_subsample(&resampled, &content.params);
+        }
+        Some((name, resampled, content.params.clone()))
+    }
+
+    /// Shows a fit of every m-th demo ([`preview_subsample`]) while the
+    /// full fit runs: a large session just opened shows something at once.
+    fn preview_subsample(&mut self, resampled: &[Stroke], params: &FitParams) {
+        let every = preview_subsample(resampled.len(), params);
+        let sub: Vec<Stroke> = resampled.iter().step_by(every).cloned().collect();
+        let shown = sub.len();
+        if let Ok((out, bic)) = full_fit_resampled(sub, params, &clock) {
+            self.output = Some(out);
+            self.bic = bic;
+            self.error = None;
+            self.serial += 1;
+            self.preview_of = Some(SubsamplePreview {
+                every,
+                shown,
+                of: resampled.len(),
+            });
+        }
     }
 
     /// A background refit's answer (for the key it was asked with).
@@ -259,6 +320,7 @@ impl Fitter {
     ) {
         let started = self.refitting.take().map_or(clock(), |(_, t)| t);
         self.kind = Some(FitKind::Full);
+        self.preview_of = None;
         match result {
             Ok((out, bic)) => {
                 self.output = Some(out);

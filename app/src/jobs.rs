@@ -86,7 +86,8 @@ pub struct CbaJob {
     pub teacher_poses: Vec<lfd_core::policy::Pose>,
 }
 
-/// The demos (each with two samples or more) and the fit parameters.
+/// The demos (each with two samples or more), resampled to the fit's
+/// count (`fit::resample_all`), and the fit parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RefitJob {
     pub demos: Vec<lfd_core::trajectory::Stroke>,
@@ -282,9 +283,11 @@ pub fn run(job: &Job) -> Result<JobOutput, String> {
             })
             .map_err(|e| e.to_string())
         }
-        Job::Refit(job) => crate::fit::full_fit(&job.demos, &job.params, &crate::clock::clock)
-            .map(|answer| JobOutput::Refit(Box::new(answer)))
-            .map_err(|e| e.to_string()),
+        Job::Refit(job) => {
+            crate::fit::full_fit_resampled(job.demos.clone(), &job.params, &crate::clock::clock)
+                .map(|answer| JobOutput::Refit(Box::new(answer)))
+                .map_err(|e| e.to_string())
+        }
         Job::Lap(job) => Ok(JobOutput::Lap(Box::new(driver_lap(
             &job.task,
             &job.driver,

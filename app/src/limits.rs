@@ -141,13 +141,19 @@ pub fn check_f64(path: &str, value: f64, range: &RangeInclusive<f64>) -> Result<
 
 /// Every coordinate finite and within ±[`COORDINATE`].
 pub fn check_point(path: &str, point: &[f64]) -> Result<(), AppError> {
+    check_point_at(|| path.to_owned(), point)
+}
+
+/// [`check_point`] with the path made only when the point is out of range
+/// (a session's million samples would otherwise format a million paths).
+pub fn check_point_at(path: impl FnOnce() -> String, point: &[f64]) -> Result<(), AppError> {
     match point
         .iter()
         .position(|v| !(v.is_finite() && v.abs() <= COORDINATE))
     {
         None => Ok(()),
         Some(k) => Err(out_of(
-            &format!("{path}[{k}]"),
+            &format!("{}[{k}]", path()),
             readable(point[k]),
             &format!("±{COORDINATE:e}"),
         )),

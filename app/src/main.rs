@@ -56,6 +56,18 @@ mod native {
             #[arg(long, default_value_t = 5)]
             runs: usize,
         },
+        /// A session of DEMOS × SAMPLES (default the 1 000 × 1 000):
+        /// the file's size, reading it in one go and over frames, the first
+        /// full fit, the subsample preview, resident memory (JSON). `--write`
+        /// saves the session (what `web/scale.mjs` opens in the page).
+        BenchScale {
+            #[arg(long, default_value_t = 1000)]
+            demos: usize,
+            #[arg(long, default_value_t = 1000)]
+            samples: usize,
+            #[arg(long)]
+            write: Option<PathBuf>,
+        },
         /// The memory 200 undo steps keep on a session of 100 demos × 2 000
         /// samples and a 5 000-pair policy: a parameter, a labelled pair and
         /// a stroke edited 200 times, each in a fresh process (JSON lines).
@@ -369,6 +381,21 @@ mod native {
                 println!("{}", lfd_studio::bench::policy_json(runs));
                 Ok(())
             }
+            Some(Command::BenchScale {
+                demos,
+                samples,
+                write,
+            }) => match write {
+                Some(path) => std::fs::write(
+                    &path,
+                    lfd_studio::bench::scale_session(demos, samples).to_json(),
+                )
+                .map_err(|e| AppError::io("write", &path.display().to_string(), e)),
+                None => {
+                    println!("{}", lfd_studio::bench::scale_json(demos, samples));
+                    Ok(())
+                }
+            },
             Some(Command::BenchUndo { scenario }) => {
                 match scenario {
                     Some(s) => println!("{}", lfd_studio::bench::undo_scenario_json(&s)),

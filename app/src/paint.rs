@@ -515,12 +515,12 @@ pub fn paint_canvas(painter: &Painter, transform: &Transform, canvas: &Canvas<'_
     if show_raw {
         let faded = (view == View::Gmr && layers.regression)
             || matches!(view, View::Model | View::Keyframes);
-        for (i, demo) in content.demos.iter().enumerate() {
+        for i in drawn(content.demos.len()) {
             let mut color = demo_color(i);
             if faded {
                 color = color.gamma_multiply(0.45);
             }
-            for s in demo.strokes() {
+            for s in content.demos[i].strokes() {
                 polyline(painter, transform, s, Pen::new(2.0, color));
             }
         }
@@ -528,11 +528,12 @@ pub fn paint_canvas(painter: &Painter, transform: &Transform, canvas: &Canvas<'_
     if view != View::Demos {
         if let Some(out) = output {
             if layers.aligned {
-                for (i, s) in out.alignment.aligned.iter().enumerate() {
+                let aligned = &out.alignment.aligned;
+                for i in drawn(aligned.len()) {
                     polyline(
                         painter,
                         transform,
-                        s,
+                        &aligned[i],
                         Pen::new(1.0, demo_color(i).gamma_multiply(0.8)),
                     );
                 }
@@ -554,6 +555,50 @@ pub fn paint_canvas(painter: &Painter, transform: &Transform, canvas: &Canvas<'_
     if let Some(s) = live {
         polyline(painter, transform, s, Pen::new(2.5, Color32::BLACK));
     }
+    let n = content.demos.len();
+    if (show_raw || layers.aligned) && n > MAX_DRAWN_DEMOS {
+        painter.text(
+            transform.rect.left_bottom() + Vec2::new(8.0, -8.0),
+            egui::Align2::LEFT_BOTTOM,
+            format!(
+                "drawn: every {} demo and the last ({} of {n}); all {n} are fitted",
+                ordinal(drawn_every(n)),
+                drawn(n).count()
+            ),
+            egui::FontId::proportional(12.0),
+            Color32::DARK_GRAY,
+        );
+    }
+}
+
+/// The most demos a canvas draws one by one: each costs its polyline's
+/// triangles every frame (a software rasteriser pays ~1 µs each), so a
+/// session of 1 000 would not pan at frame rate. Beyond it every m-th is
+/// drawn, and the last (the one just drawn or opened last).
+pub const MAX_DRAWN_DEMOS: usize = 100;
+
+/// "2nd", "30th": which demos a subsample keeps.
+pub fn ordinal(n: usize) -> String {
+    let suffix = match (n % 10, n % 100) {
+        (1, 11) | (2, 12) | (3, 13) => "th",
+        (1, _) => "st",
+        (2, _) => "nd",
+        (3, _) => "rd",
+        _ => "th",
+    };
+    format!("{n}{suffix}")
+}
+
+/// The stride of the demos drawn of `n`.
+fn drawn_every(n: usize) -> usize {
+    n.div_ceil(MAX_DRAWN_DEMOS).max(1)
+}
+
+/// The demos drawn of `n` (their indices, in order).
+pub fn drawn(n: usize) -> impl Iterator<Item = usize> {
+    let every = drawn_every(n);
+    let last = n.checked_sub(1).filter(|l| l % every != 0);
+    (0..n).step_by(every).chain(last)
 }
 
 /// A speed colour map, `t ∈ [0, 1]`: blue (slow) → green → red (fast),

@@ -87,6 +87,10 @@ pub struct Status {
     /// A full refit of a large session running in the background: seconds
     /// so far (the last fit is shown meanwhile).
     pub refitting: Option<f64>,
+    /// While it runs, whether a fit of a subsample is shown (which).
+    pub preview_of: Option<crate::fit::SubsamplePreview>,
+    /// A large session file being read over frames: how far (0…1).
+    pub reading: Option<f64>,
     /// Whether jobs run in the background (a worker, a thread).
     pub jobs_in_background: bool,
     /// The Policies mode (when it is shown).
@@ -213,6 +217,8 @@ impl Status {
                 .refitting()
                 .map(|since| crate::platform::clock() - since),
             jobs_in_background: studio.derived.jobs.is_background(),
+            preview_of: studio.derived.fitter.preview_of,
+            reading: studio.ui.reading.as_ref().map(|(_, r)| r.progress()),
             policies: (studio.ui.view.view == crate::session::View::Policies)
                 .then(|| crate::modes::policies::status(studio)),
         }

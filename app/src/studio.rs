@@ -33,11 +33,20 @@ const MODEL_KEYS: [Key; 9] = [
     Key::Num9,
 ];
 
+/// Seconds of each frame a large session file's reading may take (half a
+/// 60 Hz frame: the rest paints).
+const READ_BUDGET: f64 = 0.008;
+
 impl Studio {
     /// The whole studio: toolbar, side panel, the selected view.
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         use_light_theme(ui.ctx());
         crate::characters::install_font(ui.ctx());
+        // A large file's reading takes a share of each frame.
+        self.read_some(READ_BUDGET);
+        if self.ui.reading.is_some() {
+            ui.ctx().request_repaint();
+        }
         let revision = self.doc.revision();
         self.shortcuts(ui);
         self.shared_prompt(ui.ctx());
@@ -134,6 +143,18 @@ impl Studio {
                 }
             });
         }
+        if let Some((name, reader)) = &self.ui.reading {
+            let (progress, megabytes) = (reader.progress(), reader.len() as f64 / 1e6);
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.add(
+                    egui::ProgressBar::new(progress as f32)
+                        .desired_width(80.0)
+                        .show_percentage(),
+                );
+                ui.label(format!("reading {name} ({megabytes:.1} MB)"));
+            });
+        }
         if let Some(since) = self.derived.refitting() {
             ui.horizontal(|ui| {
                 ui.spinner();
@@ -142,8 +163,17 @@ impl Studio {
                         .desired_width(80.0)
                         .show_percentage(),
                 );
+                let shown = match self.derived.fitter.preview_of {
+                    Some(p) => format!(
+                        "a preview fitted on every {} demo ({} of {}) is shown",
+                        crate::paint::ordinal(p.every),
+                        p.shown,
+                        p.of
+                    ),
+                    None => "the last fit is shown".to_owned(),
+                };
                 ui.label(format!(
-                    "refitting {} demos in the background: {:.1} s (the last fit is shown)",
+                    "refitting {} demos in the background: {:.1} s ({shown})",
                     self.doc.content().demos.len(),
                     crate::platform::clock() - since
                 ));

@@ -88,12 +88,36 @@ pub fn refit(
             2,
         ));
     }
-    let mut timings = StageTimings::default();
     let t0 = clock();
     let resampled = demos
         .iter()
         .map(|d| d.resample_time(params.resample))
         .collect::<Result<Vec<_>>>()?;
+    let resample_seconds = clock() - t0;
+    let mut out = refit_resampled(resampled, params, warm_start, clock)?;
+    out.timings.resample = resample_seconds;
+    Ok(out)
+}
+
+/// [`refit`] of demos already resampled to `params.resample` samples (what
+/// a job is sent: a tenth of a 1 000-sample session's bytes).
+pub fn refit_resampled(
+    resampled: Vec<Stroke>,
+    params: &PipelineParams,
+    warm_start: Option<&Gmm>,
+    clock: &dyn Fn() -> f64,
+) -> Result<PipelineOutput> {
+    if resampled.is_empty() {
+        return Err(Error::NoDemonstrations);
+    }
+    if params.regression_points < 2 {
+        return Err(Error::below(
+            "regression_points",
+            params.regression_points,
+            2,
+        ));
+    }
+    let mut timings = StageTimings::default();
     let t1 = clock();
     let alignment = align(&resampled, params.reference, &params.dtw)?;
     crate::progress::report(0.1)?;
@@ -118,7 +142,6 @@ pub fn refit(
         .condition(&[0], &outputs)?
         .predict_many(&query_times)?;
     let t4 = clock();
-    timings.resample = t1 - t0;
     timings.dtw_align = t2 - t1;
     timings.gmm_em = t3 - t2;
     timings.gmr = t4 - t3;

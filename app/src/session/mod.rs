@@ -275,6 +275,13 @@ impl Session {
     /// of the wrong type (`demos[3].strokes[0].t[17]: invalid type …`) or out
     /// of range, the key for one the format does not know.
     pub fn from_json(text: &str) -> Result<Self, AppError> {
+        let session = Self::from_json_unchecked(text)?;
+        session.check()?;
+        Ok(session)
+    }
+
+    /// [`Self::from_json`] without the final check of the whole.
+    fn from_json_unchecked(text: &str) -> Result<Self, AppError> {
         let bad = |m: String| AppError::Session(m);
         let value: serde_json::Value =
             serde_json::from_str(text).map_err(|e| bad(format!("not a JSON session file: {e}")))?;
@@ -340,7 +347,6 @@ impl Session {
                 policy: file.policy,
             }
         };
-        session.check()?;
         Ok(session)
     }
 
@@ -367,8 +373,21 @@ impl Session {
     }
 }
 
+mod reader;
 mod settings;
 mod v1;
+
+pub use reader::{SessionReader, READ_IN_ONE_GO};
+
+/// Whether `text` is a session of version 2 or later (what
+/// [`SessionReader`] splits; anything else is read in one go).
+fn is_current_version(text: &str) -> bool {
+    #[derive(Deserialize)]
+    struct Version {
+        version: u64,
+    }
+    serde_json::from_str::<Version>(text).is_ok_and(|v| v.version >= 2)
+}
 
 pub use settings::*;
 // Each mode's section, typed and checked in the mode's folder (below the
@@ -380,7 +399,7 @@ pub use crate::modes::trajectories::content::FitParams;
 
 /// The demonstrations' dimensions, coordinates, durations and count.
 fn check_demos(demos: &[Shared<Demonstration>]) -> Result<(), AppError> {
-    use crate::limits::{self as lim, check_f64, check_point};
+    use crate::limits::{self as lim, check_f64};
     let bad = |m: String| AppError::Session(m);
     if demos.len() > lim::DEMOS {
         return Err(bad(format!(
@@ -400,7 +419,7 @@ fn check_demos(demos: &[Shared<Demonstration>]) -> Result<(), AppError> {
         for (j, stroke) in demo.strokes().iter().enumerate() {
             samples += stroke.len();
             for (k, p) in stroke.points().enumerate() {
-                check_point(&format!("demos[{i}].strokes[{j}].pos[{k}]"), p)?;
+                lim::check_point_at(|| format!("demos[{i}].strokes[{j}].pos[{k}]"), p)?;
             }
             check_f64(
                 &format!("demos[{i}].strokes[{j}] duration (s)"),

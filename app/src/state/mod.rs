@@ -21,6 +21,8 @@ use crate::session::{demos_from_csv, Content, Mode, Session, View, ViewState};
 /// Transient UI state; `view` is saved with the session (never undone).
 pub struct UiState {
     pub view: ViewState,
+    /// A large session file being read over several frames: its name.
+    pub reading: Option<(String, crate::session::SessionReader)>,
     /// The stroke being drawn (world coordinates).
     pub live: Option<Stroke>,
     /// In multi-stroke mode: the next stroke joins the last demo.
@@ -80,6 +82,7 @@ impl UiState {
     fn new(view: ViewState) -> Self {
         Self {
             view,
+            reading: None,
             live: None,
             demo_open: false,
             last_preview: f64::NEG_INFINITY,
@@ -257,7 +260,30 @@ impl Studio {
     /// restores the previous content exactly). A bad file changes nothing
     /// and says why.
     pub fn open_session_text(&mut self, name: &str, text: &str) -> bool {
-        match Session::from_json(text) {
+        if text.len() > crate::session::READ_IN_ONE_GO && self.derived.jobs.is_background() {
+            // Read over the next frames (`read_some`): the page keeps painting.
+            let reader = crate::session::SessionReader::new(text.to_owned());
+            self.ui.reading = Some((name.to_owned(), reader));
+            return true;
+        }
+        self.open_session(name, Session::from_json(text))
+    }
+
+    /// Reads on in a large session file for about `budget` seconds; opens
+    /// it once it is read (or says why not).
+    pub fn read_some(&mut self, budget: f64) {
+        let Some((_, reader)) = self.ui.reading.as_mut() else {
+            return;
+        };
+        if let Some(read) = reader.step(budget, &crate::clock::clock) {
+            let name = self.ui.reading.take().map(|(n, _)| n).unwrap_or_default();
+            self.open_session(&name, read);
+        }
+    }
+
+    /// Opens a session read from file `name` (or says why it cannot).
+    fn open_session(&mut self, name: &str, read: Result<Session, AppError>) -> bool {
+        match read {
             Ok(session) => {
                 self.doc.replace(session.content);
                 self.ui.view = session.view;

@@ -19,12 +19,12 @@ use lfd_studio::{Session, View};
 /// A backend that holds its jobs until the test releases them: what runs
 /// when is the test's, not a thread scheduler's.
 #[derive(Clone, Default)]
-struct Held(Arc<Mutex<HeldJobs>>);
+pub struct Held(pub Arc<Mutex<HeldJobs>>);
 
 /// Held jobs, answers not yet polled, cancellations the backend was told.
 #[derive(Default)]
-struct HeldJobs {
-    queued: Vec<(JobId, Job)>,
+pub struct HeldJobs {
+    pub queued: Vec<(JobId, Job)>,
     answered: Vec<JobEvent>,
     cancelled: Vec<JobId>,
 }
@@ -32,7 +32,7 @@ struct HeldJobs {
 impl Held {
     /// Runs every job held (those cancelled too: their answers must be
     /// dropped by `Jobs`, as a thread's that finishes late).
-    fn release(&self) {
+    pub fn release(&self) {
         let mut held = self.0.lock().unwrap();
         let queued = std::mem::take(&mut held.queued);
         for (id, job) in queued {

@@ -16,6 +16,7 @@ mod lasa;
 mod navigation;
 mod policies;
 mod robustness;
+mod scale;
 mod share;
 mod snapshots;
 mod support;

@@ -279,8 +279,9 @@ fn show(ui: &mut egui::Ui, state: &mut DsViewState, studio: &mut Studio) {
     let field = shown_field(state, studio).unwrap_or(field);
     paint_field(&painter, &transform, state, studio, &field);
     // The demos over the field, so the field's fit to them shows.
-    for (i, demo) in studio.doc.content().demos.iter().enumerate() {
-        for s in demo.strokes() {
+    let demos = &studio.doc.content().demos;
+    for i in crate::paint::drawn(demos.len()) {
+        for s in demos[i].strokes() {
             polyline(
                 &painter,
                 &transform,

@@ -62,8 +62,8 @@ fn compare_view(ui: &mut egui::Ui, content: &Content, derived: &Derived) {
                     ),
                 };
                 painter.rect_filled(response.rect, 0.0, BACKGROUND);
-                for (i, demo) in content.demos.iter().enumerate() {
-                    for s in demo.strokes() {
+                for i in crate::paint::drawn(content.demos.len()) {
+                    for s in content.demos[i].strokes() {
                         crate::paint::polyline(
                             &painter,
                             &t,

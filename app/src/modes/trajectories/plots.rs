@@ -97,7 +97,8 @@ fn time_plots(ui: &mut egui::Ui, fitter: &Fitter) {
                     FilledArea::new("GMR ± 2σ", times, &lo, &hi)
                         .fill_color(Color32::from_rgba_unmultiplied(70, 110, 220, 60)),
                 );
-                for (d, s) in out.alignment.aligned.iter().enumerate() {
+                let aligned = &out.alignment.aligned;
+                for (d, s) in crate::paint::drawn(aligned.len()).map(|d| (d, &aligned[d])) {
                     let pts: Vec<[f64; 2]> = s
                         .times()
                         .iter()
