@@ -98,6 +98,42 @@ await measure('open a 200-demo session', () => page.setInputFiles('#lfd-open', {
   name: 'big.json', mimeType: 'application/json', buffer: Buffer.from(JSON.stringify(big)),
 }), (s) => s.demos === 200 && s.fitted && s.refitting === null && s.fits > 0);
 
+// The issue's scale (§4): 1 000 demos × 1 000 samples opened from a file —
+// read over frames, a subsample preview at once, the full fit in the
+// worker — then panned and zoomed. (A tablet's rounding: 0.01 px, 1 ms.)
+if (!process.env.SKIP_SCALE) {
+  const demo = (k) => {
+    const t = [], pos = [];
+    const duration = 1 + 0.5 * ((k * 0.618) % 1), phase = 0.6 * ((k * 0.377) % 1);
+    for (let i = 0; i < 1000; i++) {
+      const s = i / 999;
+      t.push(Math.round(duration * s * 1000) / 1000);
+      pos.push(Math.round((-160 + 320 * s) * 100) / 100,
+        Math.round((60 * Math.sin(2 * Math.PI * s + phase) + k * 0.01) * 100) / 100);
+    }
+    return { strokes: [{ dim: 2, t, pos }] };
+  };
+  const scale = { format: 'lfd-studio-session', version: 3, demos: Array.from({ length: 1000 }, (_, k) => demo(k)) };
+  const text = JSON.stringify(scale);
+  console.log(`1 000 × 1 000 session: ${(text.length / 1e6).toFixed(1)} MB`);
+  await page.keyboard.press('g');
+  let preview = null;
+  const opened = await measure('open a 1 000 × 1 000 session (read, preview, fit in the worker)', () => page.setInputFiles('#lfd-open', {
+    name: 'scale.json', mimeType: 'application/json', buffer: Buffer.from(text),
+  }), (s) => { if (s.preview_of) preview = s.preview_of; return s.demos === 1000 && s.fitted && s.refitting === null && s.fits > 0; });
+  console.log(`preview shown meanwhile: ${JSON.stringify(preview)}; memory: ${opened.memory_mb?.toFixed(0)} MB of wasm memory`);
+  await measure('pan and zoom the 1 000-demo session, 3 s', async () => {
+    const until = Date.now() + 3000;
+    for (let i = 0; Date.now() < until; i++) {
+      await page.mouse.move(360, 240);
+      await page.mouse.down({ button: 'right' });
+      await page.mouse.move(360 + 40 * Math.cos(i), 240 + 30 * Math.sin(i), { steps: 4 });
+      await page.mouse.up({ button: 'right' });
+      await page.mouse.wheel(0, i % 2 ? 120 : -120);
+    }
+  }, () => true);
+}
+
 // The Policies mode: every learner fitted on 5 000 pairs, then DAgger and CBA.
 await page.evaluate(() => window.lfdPolicy('show'));
 for (let lap = 0; lap < 8; lap++) await page.evaluate(() => window.lfdPolicy('expert-lap'));

@@ -168,34 +168,41 @@ impl Studio {
     fn demo_list(&mut self, ui: &mut egui::Ui) {
         let demos = &self.doc.content().demos;
         ui.heading(format!("Demos ({})", demos.len()));
+        /// Up to this many demos are listed in full; more scroll in a box.
+        const LISTED_DEMOS: usize = 20;
         let mut delete = None;
-        // Only the rows in sight are laid out (a session may hold 1 000).
-        let row_height = ui.spacing().interact_size.y;
-        egui::ScrollArea::vertical()
-            .id_salt("demo list")
-            .max_height(12.0 * row_height)
-            .show_rows(ui, row_height, demos.len(), |ui, rows| {
-                for (i, demo) in demos.iter().enumerate().skip(rows.start).take(rows.len()) {
-                    ui.horizontal(|ui| {
-                        let (swatch, _) =
-                            ui.allocate_exact_size(egui::Vec2::splat(10.0), Sense::hover());
-                        ui.painter()
-                            .rect_filled(swatch, 2.0, crate::theme::demo_color(i));
-                        let samples: usize = demo.strokes().iter().map(Stroke::len).sum();
-                        ui.label(format!(
-                            "demo {i}: {} stroke(s), {samples} samples",
-                            demo.strokes().len()
-                        ));
-                        if ui
-                            .small_button("x")
-                            .on_hover_text("delete this demo")
-                            .clicked()
-                        {
-                            delete = Some(i);
-                        }
-                    });
-                }
-            });
+        let mut rows = |ui: &mut egui::Ui, shown: std::ops::Range<usize>| {
+            for (i, demo) in demos.iter().enumerate().skip(shown.start).take(shown.len()) {
+                ui.horizontal(|ui| {
+                    let (swatch, _) =
+                        ui.allocate_exact_size(egui::Vec2::splat(10.0), Sense::hover());
+                    ui.painter()
+                        .rect_filled(swatch, 2.0, crate::theme::demo_color(i));
+                    let samples: usize = demo.strokes().iter().map(Stroke::len).sum();
+                    ui.label(format!(
+                        "demo {i}: {} stroke(s), {samples} samples",
+                        demo.strokes().len()
+                    ));
+                    if ui
+                        .small_button("x")
+                        .on_hover_text("delete this demo")
+                        .clicked()
+                    {
+                        delete = Some(i);
+                    }
+                });
+            }
+        };
+        if demos.len() <= LISTED_DEMOS {
+            rows(ui, 0..demos.len());
+        } else {
+            // Only the rows in sight are laid out (a session may hold 1 000).
+            let row_height = ui.spacing().interact_size.y;
+            egui::ScrollArea::vertical()
+                .id_salt("demo list")
+                .max_height(LISTED_DEMOS as f32 * row_height)
+                .show_rows(ui, row_height, demos.len(), rows);
+        }
         if let Some(i) = delete {
             self.delete_demo(i);
         }

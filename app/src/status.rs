@@ -93,6 +93,9 @@ pub struct Status {
     pub reading: Option<f64>,
     /// Whether jobs run in the background (a worker, a thread).
     pub jobs_in_background: bool,
+    /// The memory this instance holds, MB: the wasm memory in the page
+    /// (the job worker's instance is apart), the resident set natively.
+    pub memory_mb: Option<f64>,
     /// The Policies mode (when it is shown).
     pub policies: Option<crate::modes::policies::PolicyStatus>,
 }
@@ -218,6 +221,7 @@ impl Status {
                 .map(|since| crate::platform::clock() - since),
             jobs_in_background: studio.derived.jobs.is_background(),
             preview_of: studio.derived.fitter.preview_of,
+            memory_mb: memory_bytes().map(|b| b as f64 / 1e6),
             reading: studio.ui.reading.as_ref().map(|(_, r)| r.progress()),
             policies: (studio.ui.view.view == crate::session::View::Policies)
                 .then(|| crate::modes::policies::status(studio)),
@@ -226,5 +230,20 @@ impl Status {
 
     pub fn to_json(&self) -> String {
         serde_json::to_string(self).unwrap_or_default()
+    }
+}
+
+/// The memory of this instance: wasm pages in the page, the resident set
+/// natively (Linux `/proc/self/statm`).
+fn memory_bytes() -> Option<u64> {
+    #[cfg(target_arch = "wasm32")]
+    {
+        Some(core::arch::wasm32::memory_size(0) as u64 * 65_536)
+    }
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
+        let pages: u64 = statm.split_whitespace().nth(1)?.parse().ok()?;
+        Some(pages * 4096)
     }
 }

@@ -206,6 +206,28 @@ impl Gmr {
             means: vec![0.0; count * q],
             covariances: vec![0.0; count * q * q],
         };
+        if p == 1 && (1..=3).contains(&q) {
+            // One input (time, the studio's case): blocks of queries side
+            // by side, the same sums per query in the same order.
+            predict_time_blocks(&self.components, q, queries, &mut out);
+        } else {
+            self.predict_each(p, q, queries, &mut out);
+        }
+        // Far outside the data (t = 1e300) or with huge covariances the
+        // arithmetic overflows: say so instead of returning NaN.
+        if let Err(e) = ensure_finite("GMR mean", &out.means, q)
+            .and_then(|()| ensure_finite("GMR covariance", &out.covariances, q * q))
+        {
+            return Err(Error::numerical_at(
+                crate::error::NumericalFailure::NonFinite,
+                format!("GMR ({e}); the query or the mixture is out of range"),
+            ));
+        }
+        Ok(out)
+    }
+
+    /// [`Self::predict_many`] one query at a time (any input dimension).
+    fn predict_each(&self, p: usize, q: usize, queries: &[f64], out: &mut GmrTrajectory) {
         let mut scratch = self.scratch();
         for (i, x) in queries.chunks_exact(p).enumerate() {
             let (mean, cov) = (
@@ -221,17 +243,6 @@ impl Gmr {
                 _ => self.predict_into(p, q, x, &mut scratch, mean, cov),
             }
         }
-        // Far outside the data (t = 1e300) or with huge covariances the
-        // arithmetic overflows: say so instead of returning NaN.
-        if let Err(e) = ensure_finite("GMR mean", &out.means, q)
-            .and_then(|()| ensure_finite("GMR covariance", &out.covariances, q * q))
-        {
-            return Err(Error::numerical_at(
-                crate::error::NumericalFailure::NonFinite,
-                format!("GMR ({e}); the query or the mixture is out of range"),
-            ));
-        }
-        Ok(out)
     }
 
     #[inline(always)]
@@ -286,6 +297,172 @@ impl Gmr {
                 for b in 0..q {
                     cov[a * q + b] += h * (comp.covariance[a * q + b] + da * (mc[b] - mean[b]));
                 }
+            }
+        }
+    }
+}
+
+/// Queries a block handles side by side (in the vector lanes).
+const BLOCK: usize = 32;
+
+/// GMR on one input for every query, in blocks of [`BLOCK`]: each pass
+/// runs over a component's queries in the vector lanes (the responsibility
+/// exps batched) — per query the very sums of [`Gmr::predict_into`], in
+/// its order, so the answer is the same bit for bit (tested).
+#[cfg_attr(
+    not(feature = "portable-kernels"),
+    multiversion::multiversion(targets(
+        "x86_64+avx512f+avx512vl+avx512dq+avx2+fma",
+        "x86_64+avx2+fma"
+    ))
+)]
+fn predict_time_blocks(
+    components: &[Conditional],
+    q: usize,
+    queries: &[f64],
+    out: &mut GmrTrajectory,
+) {
+    match q {
+        1 => time_blocks::<1>(components, queries, out),
+        2 => time_blocks::<2>(components, queries, out),
+        _ => time_blocks::<3>(components, queries, out),
+    }
+}
+
+#[inline(always)]
+fn time_blocks<const Q: usize>(
+    components: &[Conditional],
+    queries: &[f64],
+    out: &mut GmrTrajectory,
+) {
+    let k = components.len();
+    // Per component and query: the log density, then the responsibility.
+    let mut h = vec![0.0; k * BLOCK];
+    // Per component, output and query: the component's conditional mean.
+    let mut mc = vec![0.0; k * Q * BLOCK];
+    for (block, xs) in queries.chunks(BLOCK).enumerate() {
+        let b = xs.len();
+        let mut max = [f64::NEG_INFINITY; BLOCK];
+        for (c, comp) in components.iter().enumerate() {
+            let (mu, w, ln) = (comp.mean_in[0], comp.whitening_in[0], comp.log_norm_in);
+            let hc = &mut h[c * BLOCK..c * BLOCK + b];
+            for ((lh, x), m) in hc.iter_mut().zip(xs).zip(&mut max) {
+                let z = w * (x - mu);
+                *lh = ln - 0.5 * (z * z);
+                // Compare and select (`f64::max` is a libm call in wasm).
+                *m = if *lh > *m { *lh } else { *m };
+            }
+        }
+        let mut sum = [0.0; BLOCK];
+        for c in 0..k {
+            let hc = &mut h[c * BLOCK..c * BLOCK + b];
+            for ((lh, m), total) in hc.iter_mut().zip(&max).zip(&mut sum) {
+                *lh = crate::fastmath::exp(*lh - m);
+                *total += *lh;
+            }
+        }
+        let mut mean = [[0.0; BLOCK]; Q];
+        for (c, comp) in components.iter().enumerate() {
+            let mu = comp.mean_in[0];
+            let hc = &mut h[c * BLOCK..c * BLOCK + b];
+            for (e, total) in hc.iter_mut().zip(&sum) {
+                *e /= total;
+            }
+            for o in 0..Q {
+                let (base, slope) = (comp.mean_out[o], comp.regression[o]);
+                let mco = &mut mc[(c * Q + o) * BLOCK..(c * Q + o) * BLOCK + b];
+                for (((v, x), hi), m) in mco.iter_mut().zip(xs).zip(hc.iter()).zip(&mut mean[o]) {
+                    *v = base + slope * (x - mu);
+                    *m += hi * *v;
+                }
+            }
+        }
+        let mut cov = [[[0.0; BLOCK]; Q]; Q];
+        for (c, comp) in components.iter().enumerate() {
+            let hc = &h[c * BLOCK..c * BLOCK + b];
+            for a in 0..Q {
+                let mca = &mc[(c * Q + a) * BLOCK..(c * Q + a) * BLOCK + b];
+                for bb in 0..Q {
+                    let mcb = &mc[(c * Q + bb) * BLOCK..(c * Q + bb) * BLOCK + b];
+                    let sigma = comp.covariance[a * Q + bb];
+                    let row = &mut cov[a][bb];
+                    for i in 0..b {
+                        let da = mca[i] - mean[a][i];
+                        row[i] += hc[i] * (sigma + da * (mcb[i] - mean[bb][i]));
+                    }
+                }
+            }
+        }
+        let first = block * BLOCK;
+        for i in 0..b {
+            for o in 0..Q {
+                out.means[(first + i) * Q + o] = mean[o][i];
+                for bb in 0..Q {
+                    out.covariances[(first + i) * Q * Q + o * Q + bb] = cov[o][bb][i];
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gmm::Component;
+
+    /// Pseudo-random numbers in [0, 1) (a fixed LCG: the test's data are
+    /// the same on every machine).
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1);
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// The blocked path is the one-query-at-a-time path bit for bit: K 1…9
+    /// components in 1 + 1…3 dimensions, queries inside, between and far
+    /// outside the components (where every responsibility but one
+    /// underflows), counts that leave a partial block.
+    #[test]
+    fn blocked_time_regression_is_the_per_query_one_bit_for_bit() {
+        let mut state = 42;
+        for k in 1..=9 {
+            for q in 1..=3 {
+                let d = q + 1;
+                let components: Vec<Component> = (0..k)
+                    .map(|c| {
+                        let a = DMatrix::from_fn(d, d, |_, _| lcg(&mut state) - 0.5);
+                        let covariance =
+                            &a * a.transpose() + DMatrix::identity(d, d) * (0.01 + lcg(&mut state));
+                        let mut mean = DVector::from_fn(d, |_, _| 10.0 * lcg(&mut state) - 5.0);
+                        mean[0] = c as f64;
+                        Component {
+                            weight: 1.0 / k as f64,
+                            mean,
+                            covariance,
+                        }
+                    })
+                    .collect();
+                let gmr = Gmm::new(components)
+                    .unwrap()
+                    .condition(&[0], &(1..d).collect::<Vec<_>>())
+                    .unwrap();
+                let mut queries: Vec<f64> = (0..77).map(|i| -2.0 + i as f64 * 0.17).collect();
+                queries.extend([-400.0, 1e3, 0.5]);
+                let blocked = gmr.predict_many(&queries).unwrap();
+                let mut each = GmrTrajectory {
+                    output_dim: q,
+                    means: vec![0.0; queries.len() * q],
+                    covariances: vec![0.0; queries.len() * q * q],
+                };
+                gmr.predict_each(1, q, &queries, &mut each);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&blocked.means), bits(&each.means), "K {k}, q {q}");
+                assert_eq!(
+                    bits(&blocked.covariances),
+                    bits(&each.covariances),
+                    "K {k}, q {q}"
+                );
             }
         }
     }

@@ -16,8 +16,9 @@ use lfd_core::trajectory::Demonstration;
 use super::{shared_demos, Session};
 use crate::error::AppError;
 
-/// Below this many bytes a file is read in one go (the sample is 0.2 MB).
-pub const READ_IN_ONE_GO: usize = 2 * 1024 * 1024;
+/// Below this many bytes a file is read in one go: the sample (20 kB)
+/// is; a 200-demo session (0.6 MB, ~60 ms in the page) is not.
+pub const READ_IN_ONE_GO: usize = 256 * 1024;
 
 /// How much of the scan runs between two looks at the clock.
 const SCAN_CHUNK: usize = 256 * 1024;

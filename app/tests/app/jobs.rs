@@ -631,10 +631,22 @@ fn a_large_session_is_refitted_in_the_background_and_a_small_one_is_not() {
     let text = session.to_json();
     assert!(h.state_mut().open_session_text("forty.json", &text));
     h.run_steps(3);
-    assert!(h.state().status().refitting.is_some());
-    assert!(
-        h.state().derived.fitter.output.is_none(),
-        "nothing shown yet"
+    let status = h.state().status();
+    assert!(status.refitting.is_some());
+    // Meanwhile a preview of every 2nd demo: 40 × 600 units is over the
+    // 20 000 a preview may take, 20 × 600 is not.
+    let preview = status.preview_of.unwrap();
+    assert_eq!((preview.every, preview.shown, preview.of), (2, 20, 40));
+    assert_eq!(
+        h.state()
+            .derived
+            .fitter
+            .output
+            .as_ref()
+            .unwrap()
+            .resampled
+            .len(),
+        20
     );
     h.get_by_label_contains("refitting 40 demos in the background");
     held.release();
