@@ -20,6 +20,12 @@ fn stored_ok(unreadable: &Option<(AppError, String)>, cc: &eframe::CreationConte
 /// The storage key of the autosaved session.
 pub const STORAGE_KEY: &str = "lfd-studio-session";
 
+/// The largest session autosaved, in samples (a file of ~5 MB, about the
+/// browser's local storage quota): beyond it writing the autosave and
+/// reading it back to check it would hold the UI thread for longer than
+/// a frame (a 1 000 × 1 000 session: over a second in the page).
+pub const AUTOSAVE_SAMPLES: usize = 200_000;
+
 pub struct StudioApp {
     pub studio: Studio,
     platform: Box<dyn Platform>,
@@ -28,6 +34,8 @@ pub struct StudioApp {
     autosaved: Option<(u64, ViewState)>,
     /// The last autosave was refused (told the user once).
     storage_failed: bool,
+    /// The session was too large to autosave (said once).
+    autosave_too_large: bool,
     /// An autosave that could not be read at start, kept (and offered).
     pub unreadable_autosave: Option<String>,
     /// The page's first frames: the optimising compiler's warm-up
@@ -145,6 +153,7 @@ impl StudioApp {
             screenshot: Arc::new(Mutex::new(None)),
             autosaved,
             storage_failed: false,
+            autosave_too_large: false,
             unreadable_autosave: None,
             warm_up,
             stored_preferences: Preferences::default(),
@@ -192,6 +201,23 @@ impl StudioApp {
             return;
         }
         self.autosaved = Some(now);
+        let samples: usize = self
+            .studio
+            .content()
+            .demos
+            .iter()
+            .map(|d| d.strokes().iter().map(|s| s.len()).sum::<usize>())
+            .sum();
+        if samples > AUTOSAVE_SAMPLES {
+            if !self.autosave_too_large {
+                self.autosave_too_large = true;
+                self.studio.ui.notice = Some(Notice::error(format!(
+                    "this session ({samples} samples) is too large to autosave: save it to a file (File ▸ Save)"
+                )));
+            }
+            return;
+        }
+        self.autosave_too_large = false;
         let session = self.studio.session();
         let text = session.to_json();
         if Session::from_json(&text).as_ref() != Ok(&session) {

@@ -152,9 +152,9 @@ pub fn simplified(points: &[Pos2], tolerance: f32) -> Vec<Pos2> {
     while end + 1 < points.len() {
         let next = end + 1;
         let covered = next - anchor <= LONGEST_RUN
-            && points[anchor + 1..next]
-                .iter()
-                .all(|&p| distance_to_segment(p, points[anchor], points[next]) <= tolerance);
+            && points[anchor + 1..next].iter().all(|&p| {
+                distance_sq_to_segment(p, points[anchor], points[next]) <= tolerance * tolerance
+            });
         if !covered {
             kept.push(points[end]);
             anchor = end;
@@ -167,8 +167,9 @@ pub fn simplified(points: &[Pos2], tolerance: f32) -> Vec<Pos2> {
     kept
 }
 
-/// Distance from `p` to the segment `a`–`b`.
-fn distance_to_segment(p: Pos2, a: Pos2, b: Pos2) -> f32 {
+/// Squared distance from `p` to the segment `a`–`b` (no square root: in
+/// wasm `hypot` is a libm call, and this runs for every sample drawn).
+fn distance_sq_to_segment(p: Pos2, a: Pos2, b: Pos2) -> f32 {
     let ab = b - a;
     let length_sq = ab.length_sq();
     let along = if length_sq > 0.0 {
@@ -176,7 +177,7 @@ fn distance_to_segment(p: Pos2, a: Pos2, b: Pos2) -> f32 {
     } else {
         0.0
     };
-    p.distance(a + along * ab)
+    p.distance_sq(a + along * ab)
 }
 
 /// Draws the GMM's 1σ and 2σ ellipses in the drawing plane, and a dot at
@@ -515,7 +516,7 @@ pub fn paint_canvas(painter: &Painter, transform: &Transform, canvas: &Canvas<'_
     if show_raw {
         let faded = (view == View::Gmr && layers.regression)
             || matches!(view, View::Model | View::Keyframes);
-        for i in drawn(content.demos.len()) {
+        for i in drawn_demos(&content.demos) {
             let mut color = demo_color(i);
             if faded {
                 color = color.gamma_multiply(0.45);
@@ -529,7 +530,7 @@ pub fn paint_canvas(painter: &Painter, transform: &Transform, canvas: &Canvas<'_
         if let Some(out) = output {
             if layers.aligned {
                 let aligned = &out.alignment.aligned;
-                for i in drawn(aligned.len()) {
+                for i in drawn_strokes(aligned) {
                     polyline(
                         painter,
                         transform,
@@ -556,14 +557,15 @@ pub fn paint_canvas(painter: &Painter, transform: &Transform, canvas: &Canvas<'_
         polyline(painter, transform, s, Pen::new(2.5, Color32::BLACK));
     }
     let n = content.demos.len();
-    if (show_raw || layers.aligned) && n > MAX_DRAWN_DEMOS {
+    let shown = drawn_demos(&content.demos).count();
+    if (show_raw || layers.aligned) && shown < n {
+        let every = drawn_demos(&content.demos).nth(1).unwrap_or(1);
         painter.text(
             transform.rect.left_bottom() + Vec2::new(8.0, -8.0),
             egui::Align2::LEFT_BOTTOM,
             format!(
-                "drawn: every {} demo and the last ({} of {n}); all {n} are fitted",
-                ordinal(drawn_every(n)),
-                drawn(n).count()
+                "drawn: every {} demo and the last ({shown} of {n}); all {n} are fitted",
+                ordinal(every),
             ),
             egui::FontId::proportional(12.0),
             Color32::DARK_GRAY,
@@ -571,13 +573,36 @@ pub fn paint_canvas(painter: &Painter, transform: &Transform, canvas: &Canvas<'_
     }
 }
 
-/// The most demos a canvas draws one by one: each costs its polyline's
-/// triangles every frame (a software rasteriser pays ~1 µs each), so a
-/// session of 1 000 would not pan at frame rate. Beyond it every m-th is
-/// drawn, and the last (the one just drawn or opened last).
+/// The most demos a canvas draws one by one, and the most samples: each
+/// costs its polyline's triangles and its simplification every frame (a
+/// software rasteriser pays ~1 µs a triangle), so a session of 1 000 would
+/// not pan at frame rate. Beyond either every m-th is drawn, and the last
+/// (the one just drawn or opened last).
 pub const MAX_DRAWN_DEMOS: usize = 100;
+pub const MAX_DRAWN_SAMPLES: usize = 40_000;
 
-/// "2nd", "30th": which demos a subsample keeps.
+/// The stride of the demos drawn of `n` holding `samples` in all.
+fn drawn_every(n: usize, samples: usize) -> usize {
+    n.div_ceil(MAX_DRAWN_DEMOS)
+        .max(samples.div_ceil(MAX_DRAWN_SAMPLES))
+        .max(1)
+}
+
+/// The demos of a session drawn (their indices, in order).
+pub fn drawn_demos(demos: &[crate::shared::Shared<Demonstration>]) -> impl Iterator<Item = usize> {
+    let samples = demos
+        .iter()
+        .map(|d| d.strokes().iter().map(Stroke::len).sum::<usize>())
+        .sum();
+    drawn_by(demos.len(), samples)
+}
+
+/// The strokes drawn of `strokes` (aligned demos).
+pub fn drawn_strokes(strokes: &[Stroke]) -> impl Iterator<Item = usize> {
+    drawn_by(strokes.len(), strokes.iter().map(Stroke::len).sum())
+}
+
+/// "2nd", "30th": which of the demos a subsample keeps.
 pub fn ordinal(n: usize) -> String {
     let suffix = match (n % 10, n % 100) {
         (1, 11) | (2, 12) | (3, 13) => "th",
@@ -589,16 +614,16 @@ pub fn ordinal(n: usize) -> String {
     format!("{n}{suffix}")
 }
 
-/// The stride of the demos drawn of `n`.
-fn drawn_every(n: usize) -> usize {
-    n.div_ceil(MAX_DRAWN_DEMOS).max(1)
-}
-
-/// The demos drawn of `n` (their indices, in order).
-pub fn drawn(n: usize) -> impl Iterator<Item = usize> {
-    let every = drawn_every(n);
+/// The drawn of `n` items holding `samples` in all.
+pub fn drawn_by(n: usize, samples: usize) -> impl Iterator<Item = usize> {
+    let every = drawn_every(n, samples);
     let last = n.checked_sub(1).filter(|l| l % every != 0);
     (0..n).step_by(every).chain(last)
+}
+
+/// The demos drawn of `n` (their indices, in order), by count alone.
+pub fn drawn(n: usize) -> impl Iterator<Item = usize> {
+    drawn_by(n, 0)
 }
 
 /// A speed colour map, `t ∈ [0, 1]`: blue (slow) → green → red (fast),
@@ -692,7 +717,7 @@ mod tests {
         for p in &wavy {
             let nearest = kept
                 .windows(2)
-                .map(|w| distance_to_segment(*p, w[0], w[1]))
+                .map(|w| distance_sq_to_segment(*p, w[0], w[1]).sqrt())
                 .fold(f32::INFINITY, f32::min);
             assert!(
                 nearest <= LINE_TOLERANCE + 1e-4,

@@ -229,6 +229,25 @@ fn autosave_writes_only_what_reads_back_and_survives_a_full_storage() {
         notice.text
     );
     assert_eq!(app.studio.content().params.k, 5, "nothing lost in memory");
+    // A session over the autosave's bound (250 × 1 000 samples) is not
+    // autosaved, and the user is told once to save it to a file.
+    recorder.borrow_mut().refuse = false;
+    let stored = recorder.borrow().stored.len();
+    let big = lfd_studio::bench::scale_session(250, 1000);
+    app.studio.doc.replace(big.content);
+    app.autosave_with(|_| panic!("nothing may be written"));
+    assert_eq!(recorder.borrow().stored.len(), stored);
+    let notice = app.studio.ui.notice.clone().unwrap();
+    assert!(
+        notice.text.contains("too large to autosave"),
+        "{}",
+        notice.text
+    );
+    app.studio.ui.notice = None;
+    app.studio.edit(|c| c.params.k = 6);
+    app.autosave_with(|_| panic!("nothing may be written"));
+    assert!(app.studio.ui.notice.is_none(), "said once");
+    assert_eq!(recorder.borrow().stored.len(), stored);
 }
 
 #[test]

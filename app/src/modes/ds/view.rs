@@ -280,7 +280,7 @@ fn show(ui: &mut egui::Ui, state: &mut DsViewState, studio: &mut Studio) {
     paint_field(&painter, &transform, state, studio, &field);
     // The demos over the field, so the field's fit to them shows.
     let demos = &studio.doc.content().demos;
-    for i in crate::paint::drawn(demos.len()) {
+    for i in crate::paint::drawn_demos(demos) {
         for s in demos[i].strokes() {
             polyline(
                 &painter,

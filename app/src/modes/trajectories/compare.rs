@@ -62,7 +62,7 @@ fn compare_view(ui: &mut egui::Ui, content: &Content, derived: &Derived) {
                     ),
                 };
                 painter.rect_filled(response.rect, 0.0, BACKGROUND);
-                for i in crate::paint::drawn(content.demos.len()) {
+                for i in crate::paint::drawn_demos(&content.demos) {
                     for s in content.demos[i].strokes() {
                         crate::paint::polyline(
                             &painter,

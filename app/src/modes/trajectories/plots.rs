@@ -98,7 +98,7 @@ fn time_plots(ui: &mut egui::Ui, fitter: &Fitter) {
                         .fill_color(Color32::from_rgba_unmultiplied(70, 110, 220, 60)),
                 );
                 let aligned = &out.alignment.aligned;
-                for (d, s) in crate::paint::drawn(aligned.len()).map(|d| (d, &aligned[d])) {
+                for (d, s) in crate::paint::drawn_strokes(aligned).map(|d| (d, &aligned[d])) {
                     let pts: Vec<[f64; 2]> = s
                         .times()
                         .iter()

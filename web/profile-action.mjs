@@ -1,0 +1,126 @@
+// Where the page's main thread spends a long action: a CPU profile (the
+// DevTools protocol's sampling profiler) of one action, the functions
+// with the most self time printed. A measurement that prints, not a test.
+//   node web/profile-action.mjs ACTION [DIST]
+// ACTION: dagger | cba | open200 | scale-open | scale-pan
+import { chromium } from 'playwright-core';
+import { serveDist } from './measure.mjs';
+
+const action = process.argv[2] ?? 'dagger';
+const { port, stop } = await serveDist(process.argv[3]);
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
+  headless: true,
+  args: ['--no-sandbox', '--disable-gpu'],
+});
+const page = await browser.newPage({ viewport: { width: 720, height: 480 } });
+await page.goto(`http://127.0.0.1:${port}/`);
+
+async function until(predicate, timeout = 180000) {
+  const end = Date.now() + timeout;
+  let last = null;
+  while (Date.now() < end) {
+    last = await page.evaluate(() => window.lfdStatus && window.lfdStatus());
+    if (last && predicate(last)) return last;
+    await new Promise((r) => setTimeout(r, 50));
+  }
+  throw new Error(`status never matched; last: ${JSON.stringify(last)?.slice(0, 400)}`);
+}
+
+function scaleText() {
+  const demo = (k) => {
+    const t = [], pos = [];
+    for (let i = 0; i < 1000; i++) {
+      const s = i / 999;
+      t.push(Math.round(1.2 * s * 1000) / 1000);
+      pos.push(Math.round((-160 + 320 * s) * 100) / 100, Math.round(60 * Math.sin(6.28 * s + k / 1000) * 100) / 100);
+    }
+    return { strokes: [{ dim: 2, t, pos }] };
+  };
+  return JSON.stringify({ format: 'lfd-studio-session', version: 3, demos: Array.from({ length: 1000 }, (_, k) => demo(k)) });
+}
+
+await until((s) => s.fitted);
+let act, done;
+if (action === 'dagger' || action === 'cba') {
+  await page.evaluate(() => window.lfdPolicy('show'));
+  for (let lap = 0; lap < 8; lap++) await page.evaluate(() => window.lfdPolicy('expert-lap'));
+  await until((s) => s.policies && s.policies.teacher_pairs >= 5000);
+  const learners = await page.evaluate(() => window.lfdLearners());
+  await page.evaluate((i) => window.lfdSetLearner(i), learners.indexOf('LWR'));
+  await until((s) => s.policies.learner === 'LWR');
+  await page.evaluate(() => window.lfdPolicy('clone'));
+  await until((s) => s.policies.compared.length > 0 && s.jobs.length === 0);
+  const before = (await until(() => true)).policies.compared.length;
+  act = () => page.evaluate((a) => window.lfdPolicy(a), action);
+  done = (s) => s.policies.compared.length > before && s.policies.waiting.length === 0;
+} else if (action === 'open200') {
+  const wave = (k) => {
+    const t = [], pos = [];
+    for (let i = 0; i < 100; i++) { t.push(i / 50); pos.push(i * 3, 40 * Math.sin(i / 12 + k / 50) + k / 10); }
+    return { strokes: [{ dim: 2, t, pos }] };
+  };
+  const text = JSON.stringify({ format: 'lfd-studio-session', version: 3, demos: Array.from({ length: 200 }, (_, k) => wave(k)) });
+  await page.keyboard.press('g');
+  act = () => page.setInputFiles('#lfd-open', { name: 'big.json', mimeType: 'application/json', buffer: Buffer.from(text) });
+  done = (s) => s.demos === 200 && s.fitted && s.refitting === null;
+} else {
+  const text = scaleText();
+  await page.keyboard.press('g');
+  const open = () => page.setInputFiles('#lfd-open', { name: 'scale.json', mimeType: 'application/json', buffer: Buffer.from(text) });
+  const opened = (s) => s.demos === 1000 && s.fitted && s.refitting === null;
+  if (action === 'scale-open') {
+    act = open;
+    done = opened;
+  } else {
+    await open();
+    await until(opened);
+    act = async () => {
+      for (let i = 0; i < 10; i++) {
+        await page.mouse.move(360, 240);
+        await page.mouse.down({ button: 'right' });
+        await page.mouse.move(360 + 40 * Math.cos(i), 240 + 30 * Math.sin(i), { steps: 4 });
+        await page.mouse.up({ button: 'right' });
+      }
+    };
+    done = () => true;
+  }
+}
+const cdp = await page.context().newCDPSession(page);
+await cdp.send('Profiler.enable');
+await cdp.send('Profiler.setSamplingInterval', { interval: 200 });
+await cdp.send('Profiler.start');
+await act();
+await until(done);
+const { profile } = await cdp.send('Profiler.stop');
+// Self time per function: samples × the interval between them.
+const byId = new Map(profile.nodes.map((n) => [n.id, n]));
+const self = new Map();
+const dt = (profile.endTime - profile.startTime) / 1000 / profile.samples.length;
+for (const id of profile.samples) {
+  const f = byId.get(id).callFrame;
+  const name = `${f.functionName || '(anonymous)'} ${f.url.split('/').pop()}`;
+  self.set(name, (self.get(name) ?? 0) + dt);
+}
+// The longest run of samples in one function, and what ran around it.
+let run = { name: '', from: 0, length: 0 }, best = run;
+profile.samples.forEach((id, i) => {
+  const f = byId.get(id).callFrame;
+  const name = f.functionName || '(anonymous)';
+  run = name === run.name ? { ...run, length: run.length + 1 } : { name, from: i, length: 1 };
+  if (run.length > best.length) best = run;
+});
+const around = (i) => {
+  let n = byId.get(profile.samples[Math.max(0, Math.min(profile.samples.length - 1, i))]);
+  const stack = [];
+  while (n) { stack.push(n.callFrame.functionName || '?'); n = profile.nodes.find((m) => m.children?.includes(n.id)); }
+  return stack.slice(0, 8).join(' < ');
+};
+console.log(`longest run: ${(best.length * dt).toFixed(0)} ms of ${best.name}; before: ${around(best.from - 1)}; after: ${around(best.from + best.length)}`);
+const total = [...self.values()].reduce((a, b) => a + b, 0);
+console.log(`${action}: ${total.toFixed(0)} ms sampled on the main thread`);
+for (const [name, ms] of [...self.entries()].sort((a, b) => b[1] - a[1]).slice(0, 30)) {
+  console.log(`${ms.toFixed(1).padStart(8)} ms  ${name.slice(0, 140)}`);
+}
+await browser.close();
+stop();
