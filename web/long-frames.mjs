@@ -8,9 +8,9 @@
 // compositing) held the longest frame. Two floors come first: the page
 // idle, and the pointer moving over the canvas (a repaint every move).
 import { chromium } from 'playwright-core';
-import { serveDist, startFrames, stopFrames } from './measure.mjs';
+import { serveDist, startFrames, stopFrames, openServedFile, removeServedFile } from './measure.mjs';
 
-const { port, stop } = await serveDist(process.argv[2]);
+const { dist, port, stop } = await serveDist(process.argv[2]);
 const browser = await chromium.launch({
   executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
   headless: true,
@@ -118,9 +118,10 @@ if (!process.env.SKIP_SCALE) {
   console.log(`1 000 × 1 000 session: ${(text.length / 1e6).toFixed(1)} MB`);
   await page.keyboard.press('g');
   let preview = null;
-  const opened = await measure('open a 1 000 × 1 000 session (read, preview, fit in the worker)', () => page.setInputFiles('#lfd-open', {
-    name: 'scale.json', mimeType: 'application/json', buffer: Buffer.from(text),
-  }), (s) => { if (s.preview_of) preview = s.preview_of; return s.demos === 1000 && s.fitted && s.refitting === null && s.fits > 0; });
+  const opened = await measure('open a 1 000 × 1 000 session (read, preview, fit in the worker)',
+    () => openServedFile(page, dist, 'scale.json', text),
+    (s) => { if (s.preview_of) preview = s.preview_of; return s.demos === 1000 && s.fitted && s.refitting === null && s.fits > 0; });
+  await removeServedFile(dist, 'scale.json');
   console.log(`preview shown meanwhile: ${JSON.stringify(preview)}; memory: ${opened.memory_mb?.toFixed(0)} MB of wasm memory`);
   await measure('pan and zoom the 1 000-demo session, 3 s', async () => {
     const until = Date.now() + 3000;

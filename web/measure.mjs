@@ -37,3 +37,27 @@ export async function stopFrames(page) {
   const stamps = await page.evaluate(() => { window.lfdFramesOn = false; return window.lfdFrames; });
   return stamps.slice(1).map((t, i) => t - stamps[i]);
 }
+
+/** Opens `text` in the page as the file `name` a user picks: written beside
+ *  the served build and fetched by the page (the network process reads it,
+ *  as the browser reads a picked file), then handed to the studio's file
+ *  input — not pushed through the DevTools protocol, whose base64 decoding
+ *  on the page's main thread would be measured as the studio's. */
+export async function openServedFile(page, dist, name, text) {
+  const { writeFileSync } = await import('node:fs');
+  writeFileSync(join(dist, name), text);
+  await page.evaluate(async (name) => {
+    const blob = await (await fetch(name)).blob();
+    const files = new DataTransfer();
+    files.items.add(new File([blob], name, { type: 'application/json' }));
+    const input = document.getElementById('lfd-open');
+    input.files = files.files;
+    input.dispatchEvent(new Event('change'));
+  }, name);
+}
+
+/** Removes what [`openServedFile`] wrote. */
+export async function removeServedFile(dist, name) {
+  const { rmSync } = await import('node:fs');
+  rmSync(join(dist, name), { force: true });
+}

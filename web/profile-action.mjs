@@ -4,10 +4,10 @@
 //   node web/profile-action.mjs ACTION [DIST]
 // ACTION: dagger | cba | open200 | scale-open | scale-pan
 import { chromium } from 'playwright-core';
-import { serveDist } from './measure.mjs';
+import { serveDist, openServedFile, removeServedFile } from './measure.mjs';
 
 const action = process.argv[2] ?? 'dagger';
-const { port, stop } = await serveDist(process.argv[3]);
+const { dist, port, stop } = await serveDist(process.argv[3]);
 const browser = await chromium.launch({
   executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
   headless: true,
@@ -67,7 +67,7 @@ if (action === 'dagger' || action === 'cba') {
 } else {
   const text = scaleText();
   await page.keyboard.press('g');
-  const open = () => page.setInputFiles('#lfd-open', { name: 'scale.json', mimeType: 'application/json', buffer: Buffer.from(text) });
+  const open = () => openServedFile(page, dist, 'scale.json', text);
   const opened = (s) => s.demos === 1000 && s.fitted && s.refitting === null;
   if (action === 'scale-open') {
     act = open;
@@ -122,5 +122,6 @@ console.log(`${action}: ${total.toFixed(0)} ms sampled on the main thread`);
 for (const [name, ms] of [...self.entries()].sort((a, b) => b[1] - a[1]).slice(0, 30)) {
   console.log(`${ms.toFixed(1).padStart(8)} ms  ${name.slice(0, 140)}`);
 }
+await removeServedFile(dist, 'scale.json');
 await browser.close();
 stop();

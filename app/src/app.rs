@@ -298,7 +298,7 @@ impl StudioApp {
     fn platform_events(&mut self) {
         for event in self.platform.take_events() {
             match event {
-                PlatformEvent::Opened { name, text } => self.studio.open_text(&name, &text),
+                PlatformEvent::Opened { name, bytes } => self.studio.open_bytes(&name, bytes),
                 PlatformEvent::Notice(notice) => self.studio.ui.notice = Some(notice),
                 PlatformEvent::ProbeJob { panic } => self.studio.probe_job(panic),
                 PlatformEvent::SetLearner(index) => {

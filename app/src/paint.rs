@@ -579,7 +579,7 @@ pub fn paint_canvas(painter: &Painter, transform: &Transform, canvas: &Canvas<'_
 /// not pan at frame rate. Beyond either every m-th is drawn, and the last
 /// (the one just drawn or opened last).
 pub const MAX_DRAWN_DEMOS: usize = 100;
-pub const MAX_DRAWN_SAMPLES: usize = 40_000;
+pub const MAX_DRAWN_SAMPLES: usize = 20_000;
 
 /// The stride of the demos drawn of `n` holding `samples` in all.
 fn drawn_every(n: usize, samples: usize) -> usize {

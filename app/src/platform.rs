@@ -80,7 +80,9 @@ pub enum PlatformEvent {
     /// The user opened (or dropped) a file: a session or a CSV of demos.
     Opened {
         name: String,
-        text: String,
+        /// The file as read (text is checked as it is read: a large
+        /// session a demo at a time).
+        bytes: Vec<u8>,
     },
     Notice(Notice),
     /// A command heard by the speech recogniser (or sent by the page).
@@ -332,7 +334,7 @@ impl NativePlatform {
         match std::fs::read(path) {
             Ok(bytes) => self.events.push(PlatformEvent::Opened {
                 name: path.to_owned(),
-                text: String::from_utf8_lossy(&bytes).into_owned(),
+                bytes,
             }),
             Err(e) => self.events.push(PlatformEvent::Notice(Notice::error(
                 AppError::io("cannot read", path, e).to_string(),
@@ -391,7 +393,7 @@ impl Platform for NativePlatform {
             let event = match file.bytes() {
                 Ok(bytes) => PlatformEvent::Opened {
                     name,
-                    text: String::from_utf8_lossy(&bytes).into_owned(),
+                    bytes: bytes.to_vec(),
                 },
                 Err(e) => PlatformEvent::Notice(Notice::error(
                     AppError::io("cannot read", &name, e).to_string(),

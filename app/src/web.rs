@@ -30,7 +30,18 @@ pub fn lfd_status() -> String {
 #[wasm_bindgen]
 pub fn lfd_open_file(name: String, text: String) {
     // egui paints only on input; a file from the page is input too.
-    push_event(PlatformEvent::Opened { name, text });
+    push_event(PlatformEvent::Opened {
+        name,
+        bytes: text.into_bytes(),
+    });
+}
+
+/// [`lfd_open_file`] with the file's bytes (`file.arrayBuffer()`): copied
+/// into the module as they are, where a string would be re-encoded on the
+/// page's thread (200 ms for a 1 000 × 1 000 session).
+#[wasm_bindgen]
+pub fn lfd_open_file_bytes(name: String, bytes: Vec<u8>) {
+    push_event(PlatformEvent::Opened { name, bytes });
 }
 
 /// A command for the studio, as if typed in its command bar: what the

@@ -39,16 +39,28 @@ enum Phase {
 
 /// A session being read: call [`Self::step`] each frame until it answers.
 pub struct SessionReader {
-    text: String,
+    /// The file's bytes: UTF-8 is checked a demo at a time as it is parsed
+    /// (checking 24 MB at once is a long frame in the page of its own).
+    text: Vec<u8>,
     phase: Phase,
 }
 
 impl SessionReader {
     pub fn new(text: String) -> Self {
+        Self::from_bytes(text.into_bytes())
+    }
+
+    /// A reader of a file's bytes as they were read.
+    pub fn from_bytes(text: Vec<u8>) -> Self {
         Self {
             text,
             phase: Phase::Scan(Scanner::default()),
         }
+    }
+
+    /// The whole file as text, to be read in one go.
+    fn whole(&self) -> Result<Session, AppError> {
+        Session::from_json(utf8(&self.text)?)
     }
 
     /// Reads for about `budget` seconds of `clock`: `Some` with the session
@@ -63,27 +75,28 @@ impl SessionReader {
             match &mut self.phase {
                 Phase::Scan(scanner) => {
                     let end = (scanner.pos + SCAN_CHUNK).min(self.text.len());
-                    match scanner.scan(self.text.as_bytes(), end) {
+                    match scanner.scan(&self.text, end) {
                         Scanned::More => {}
                         Scanned::NoDemos => {
                             // Not a file this reader knows how to split (a
                             // version 1 file, or malformed): read in one go,
                             // which says what is wrong with it.
                             self.phase = Phase::Done;
-                            return Some(Session::from_json(&self.text));
+                            return Some(self.whole());
                         }
                         Scanned::Demos { array, spans } => {
-                            let rest = format!(
-                                "{}[]{}",
-                                &self.text[..array.start],
-                                &self.text[array.end..]
-                            );
-                            if !super::is_current_version(&rest) {
+                            let rest = [&self.text[..array.start], b"[]", &self.text[array.end..]]
+                                .concat();
+                            let rest = match String::from_utf8(rest) {
+                                Ok(rest) if super::is_current_version(&rest) => rest,
                                 // A version 1 file's demos are read by its
-                                // migration (such files are small).
-                                self.phase = Phase::Done;
-                                return Some(Session::from_json(&self.text));
-                            }
+                                // migration (such files are small), and a
+                                // file that is not text says so.
+                                _ => {
+                                    self.phase = Phase::Done;
+                                    return Some(self.whole());
+                                }
+                            };
                             self.phase = Phase::Parse {
                                 parsed: Vec::with_capacity(spans.len()),
                                 spans,
@@ -102,7 +115,9 @@ impl SessionReader {
                         self.phase = Phase::Done;
                         return Some(result);
                     };
-                    match parse_demo(&self.text[span.clone()], parsed.len()) {
+                    let demo = utf8(&self.text[span.clone()])
+                        .and_then(|text| parse_demo(text, parsed.len()));
+                    match demo {
                         Ok(demo) => parsed.push(demo),
                         Err(e) => {
                             self.phase = Phase::Done;
@@ -160,6 +175,12 @@ fn finish(rest: &str, demos: Vec<Demonstration>) -> Result<Session, AppError> {
     session.content.demos = shared_demos(demos);
     session.check()?;
     Ok(session)
+}
+
+/// `bytes` as text, or the error reading them in one go gives.
+fn utf8(bytes: &[u8]) -> Result<&str, AppError> {
+    std::str::from_utf8(bytes)
+        .map_err(|e| AppError::Session(format!("not a JSON session file: not UTF-8 text ({e})")))
 }
 
 /// One demo's JSON, errors located as a whole file's are.

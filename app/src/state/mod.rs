@@ -406,6 +406,28 @@ impl Studio {
     }
 
     /// Opens a file's text: a CSV of demos or a session.
+    /// Opens a file's bytes: a CSV of demos or a session (a large one is
+    /// read over frames where jobs run in the background).
+    pub fn open_bytes(&mut self, name: &str, bytes: Vec<u8>) {
+        let is_csv = name.to_lowercase().ends_with(".csv");
+        if !is_csv
+            && bytes.len() > crate::session::READ_IN_ONE_GO
+            && self.derived.jobs.is_background()
+        {
+            let reader = crate::session::SessionReader::from_bytes(bytes);
+            self.ui.reading = Some((name.to_owned(), reader));
+            return;
+        }
+        match String::from_utf8(bytes) {
+            Ok(text) => self.open_text(name, &text),
+            Err(e) => {
+                let error =
+                    AppError::Session(format!("not a JSON session file: not UTF-8 text ({e})"));
+                self.fail(name, "open", &error);
+            }
+        }
+    }
+
     pub fn open_text(&mut self, name: &str, text: &str) {
         if name.to_lowercase().ends_with(".csv") {
             self.import_csv_text(name, text);

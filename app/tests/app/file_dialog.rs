@@ -63,7 +63,7 @@ fn a_chosen_file_is_opened_and_a_save_is_written() {
         events,
         vec![PlatformEvent::Opened {
             name: path.display().to_string(),
-            text: "{\"hello\": 1}".into()
+            bytes: b"{\"hello\": 1}".to_vec()
         }]
     );
     assert!(!native.prompt_open());

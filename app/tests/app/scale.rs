@@ -151,9 +151,9 @@ fn many_demos_are_drawn_as_an_even_subsample_with_the_last() {
     // Every 11th of 1 001: 0, 11, …, 990 (91) and the last, 1 000.
     assert_eq!(drawn(1001).count(), 92);
     assert_eq!(drawn(0).count(), 0);
-    // 1 000 demos of 1 000 samples: the samples bound (40 000) sets the
-    // stride, every 25th: 0, 25, …, 975 (40) and the last, 999.
+    // 1 000 demos of 1 000 samples: the samples bound (20 000) sets the
+    // stride, every 50th: 0, 50, …, 950 (20) and the last, 999.
     let by_samples: Vec<usize> = lfd_studio::paint::drawn_by(1000, 1_000_000).collect();
-    assert_eq!(by_samples.len(), 41);
-    assert_eq!(by_samples[1], 25);
+    assert_eq!(by_samples.len(), 21);
+    assert_eq!(by_samples[1], 50);
 }
