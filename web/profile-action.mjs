@@ -116,6 +116,25 @@ const around = (i) => {
   while (n) { stack.push(n.callFrame.functionName || '?'); n = profile.nodes.find((m) => m.children?.includes(n.id)); }
   return stack.slice(0, 8).join(' < ');
 };
+// The longest stretch of samples without idle or the GPU's wait: the
+// studio's own longest stretch of work, and its top functions.
+{
+  let best = { from: 0, to: 0 }, from = 0;
+  const busy = (id) => { const n = byId.get(id).callFrame.functionName; return n !== '(idle)' && n !== '(program)' && n !== '(garbage collector)'; };
+  profile.samples.forEach((id, i) => {
+    if (!busy(id)) from = i + 1;
+    else if (i + 1 - from > best.to - best.from) best = { from, to: i + 1 };
+  });
+  const inside = new Map();
+  for (const id of profile.samples.slice(best.from, best.to)) {
+    const name = byId.get(id).callFrame.functionName || '(anonymous)';
+    inside.set(name, (inside.get(name) ?? 0) + dt);
+  }
+  console.log(`longest busy stretch: ${((best.to - best.from) * dt).toFixed(0)} ms; in it:`);
+  for (const [name, ms] of [...inside.entries()].sort((a, b) => b[1] - a[1]).slice(0, 12)) {
+    console.log(`${ms.toFixed(1).padStart(8)} ms  ${name.slice(0, 120)}`);
+  }
+}
 console.log(`longest run: ${(best.length * dt).toFixed(0)} ms of ${best.name}; before: ${around(best.from - 1)}; after: ${around(best.from + best.length)}`);
 const total = [...self.values()].reduce((a, b) => a + b, 0);
 console.log(`${action}: ${total.toFixed(0)} ms sampled on the main thread`);

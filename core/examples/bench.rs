@@ -33,6 +33,8 @@ struct Args {
     shape: String,
     repeats: Option<usize>,
     peers: bool,
+    /// Rounds of ours-then-the-peers' (each ratio is of one round's pair).
+    rounds: usize,
     init_table: bool,
 }
 
@@ -43,6 +45,7 @@ fn parse_args() -> Result<Args, String> {
         shape: "Angle".into(),
         repeats: None,
         peers: false,
+        rounds: 3,
         init_table: false,
     };
     let mut it = std::env::args().skip(1);
@@ -59,6 +62,13 @@ fn parse_args() -> Result<Args, String> {
                     .map_err(|_| format!("--points {p}: not a number"))?];
             }
             "--shape" => args.shape = value("--shape")?,
+            "--rounds" => {
+                let r = value("--rounds")?;
+                args.rounds = r
+                    .parse::<usize>()
+                    .map_err(|_| format!("--rounds {r}: not a number"))?
+                    .max(1);
+            }
             "--repeats" => {
                 let r = value("--repeats")?;
                 args.repeats = Some(
@@ -67,7 +77,9 @@ fn parse_args() -> Result<Args, String> {
                 );
             }
             "-h" | "--help" => {
-                println!("bench [--json] [--points P] [--shape NAME] [--repeats R] [--peers]");
+                println!(
+                    "bench [--json] [--points P] [--shape NAME] [--repeats R] [--peers [--rounds N]]"
+                );
                 std::process::exit(0);
             }
             other => return Err(format!("unknown argument {other}")),
@@ -594,12 +606,27 @@ fn run() -> Result<(), String> {
     let demos = shape.strokes().map_err(|e| e.to_string())?;
     for &points in &args.points {
         let repeats = args.repeats.unwrap_or(if points <= 300 { 200 } else { 40 });
-        let results = bench_points(&demos, points, repeats).map_err(|e| e.to_string())?;
-        let peers = if args.peers {
-            run_peers(&demos, points, repeats.min(20))?
-        } else {
-            Vec::new()
-        };
+        let mut results = bench_points(&demos, points, repeats).map_err(|e| e.to_string())?;
+        let mut peers = Vec::new();
+        // Per stage, the ratio of each round: ours, then the peers' right
+        // after, so a busy spell of the shared machine falls on one pair.
+        let mut round_ratios: Vec<(&'static str, Vec<f64>)> = Vec::new();
+        for round in 0..if args.peers { args.rounds } else { 0 } {
+            if round > 0 {
+                results = bench_points(&demos, points, repeats).map_err(|e| e.to_string())?;
+            }
+            peers = run_peers(&demos, points, repeats.min(20))?;
+            for r in &results {
+                let Some(p) = peers.iter().find(|p| p["stage"] == r.stage) else {
+                    continue;
+                };
+                let ratio = p["median_s"].as_f64().unwrap_or(f64::NAN) / r.median_s;
+                match round_ratios.iter_mut().find(|(s, _)| *s == r.stage) {
+                    Some((_, v)) => v.push(ratio),
+                    None => round_ratios.push((r.stage, vec![ratio])),
+                }
+            }
+        }
         for r in &results {
             let mut line = json!({
                 "stage": r.stage,
@@ -668,6 +695,33 @@ fn run() -> Result<(), String> {
                     r.stage,
                     r.median_s * 1e3
                 );
+            }
+        }
+        if let Some(threads) = peers.first().and_then(|p| p["threads"].as_str()) {
+            let rounds: Vec<String> = round_ratios
+                .iter()
+                .map(|(stage, ratios)| {
+                    let each: Vec<String> = ratios.iter().map(|r| format!("{r:.1}")).collect();
+                    let least = ratios.iter().copied().fold(f64::INFINITY, f64::min);
+                    format!("{stage} ×{least:.1} (rounds: {})", each.join(", "))
+                })
+                .collect();
+            let line = json!({
+                "stage": "peer_rounds",
+                "points": points,
+                "peer_threads": threads,
+                "ratios": round_ratios.iter().map(|(s, r)| (s.to_string(), r.clone())).collect::<std::collections::BTreeMap<_, _>>(),
+            });
+            if args.json {
+                println!("{line}");
+            } else {
+                println!(
+                    "P={points:5} peers on threads [{threads}]; the least ratio of {} rounds:",
+                    args.rounds
+                );
+                for r in rounds {
+                    println!("        {r}");
+                }
             }
         }
     }

@@ -115,9 +115,15 @@ def main():
         ("promp", "movement_primitives " + movement_primitives.__version__,
          timed(lambda: promp_fit_condition(resampled), max(3, repeats // 4)), None),
     ]
+    # The thread pools the peers ran with (numpy's BLAS, OpenMP).
+    try:
+        import threadpoolctl
+        threads = ", ".join(f"{i['internal_api']} {i['num_threads']}" for i in threadpoolctl.threadpool_info())
+    except ImportError:
+        threads = "unknown"
     for stage, peer, median, iters in lines:
         print(json.dumps({"stage": stage, "peer": peer, "points": p, "demos": len(demos), "k": k,
-                          "median_s": median, "iters": iters}))
+                          "median_s": median, "iters": iters, "threads": threads or "1 (no pool)"}))
 
 
 if __name__ == "__main__":

@@ -13,6 +13,11 @@ if ! "$venv/bin/python" -c "import numpy, scipy, sklearn, dtaidistance, gmr, mov
   "$venv/bin/pip" install --quiet --disable-pip-version-check \
     numpy scipy scikit-learn dtaidistance gmr movement_primitives pytransform3d >&2
 fi
+# The peers on one thread, as the studio's pipeline runs (numpy's BLAS
+# would otherwise take both cores for scikit-learn's EM); LFD_PEER_THREADS
+# sets another count. The bench prints the count the peers ran with.
+threads="${LFD_PEER_THREADS:-1}"
+export OMP_NUM_THREADS="$threads" OPENBLAS_NUM_THREADS="$threads" MKL_NUM_THREADS="$threads"
 case "${1:-}" in
   bench) exec "$venv/bin/python" "$here/peers.py" "$2" ;;
   fixtures) exec "$venv/bin/python" "$here/make_fixtures.py" "$("$here/fetch-lasa.sh")" ;;
