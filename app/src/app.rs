@@ -36,6 +36,8 @@ pub struct StudioApp {
     storage_failed: bool,
     /// The session was too large to autosave (said once).
     autosave_too_large: bool,
+    /// The number of the last autosave asked of a job.
+    autosave_serial: u64,
     /// An autosave that could not be read at start, kept (and offered).
     pub unreadable_autosave: Option<String>,
     /// The page's first frames: the optimising compiler's warm-up
@@ -154,6 +156,7 @@ impl StudioApp {
             autosaved,
             storage_failed: false,
             autosave_too_large: false,
+            autosave_serial: 0,
             unreadable_autosave: None,
             warm_up,
             stored_preferences: Preferences::default(),
@@ -168,8 +171,8 @@ impl StudioApp {
         self.autosave_with(|text| {
             if let Some(storage) = frame.storage_mut() {
                 // The unreadable autosave is kept beside the new one.
-                if let Some(old) = unreadable {
-                    storage.set_string(&format!("{STORAGE_KEY}.unreadable"), old);
+                if let Some(old) = &unreadable {
+                    storage.set_string(&format!("{STORAGE_KEY}.unreadable"), old.clone());
                 }
                 storage.set_string(STORAGE_KEY, text.to_owned());
                 storage.flush();
@@ -194,8 +197,13 @@ impl StudioApp {
     }
 
     /// The autosave, with `fallback` storing the text where the platform has
-    /// no storage of its own (eframe's).
-    pub fn autosave_with(&mut self, fallback: impl FnOnce(&str)) {
+    /// no storage of its own (eframe's). The session is written and read
+    /// back (the check that it would load) in a job: off the UI thread where
+    /// jobs run in the background, and stored when the job answers (a newer
+    /// autosave supersedes one under way).
+    pub fn autosave_with(&mut self, mut fallback: impl FnMut(&str)) {
+        use crate::jobs::{Job, Slot};
+        self.store_autosave(&mut fallback);
         let now = (self.studio.doc.revision(), self.studio.ui.view.clone());
         if self.autosaved.as_ref() == Some(&now) {
             return;
@@ -218,15 +226,36 @@ impl StudioApp {
             return;
         }
         self.autosave_too_large = false;
-        let session = self.studio.session();
-        let text = session.to_json();
-        if Session::from_json(&text).as_ref() != Ok(&session) {
-            self.studio.ui.notice = Some(Notice::error(
-                "this session would not read back from its autosave, so it was not autosaved: \
-                 save it to a file",
-            ));
+        self.autosave_serial += 1;
+        let key = self.autosave_serial.to_string();
+        let job = Job::Autosave(Box::new(self.studio.session()));
+        let now = crate::platform::clock();
+        self.studio
+            .derived
+            .jobs
+            .submit(Slot::Autosave, &key, job, now);
+        self.store_autosave(&mut fallback);
+    }
+
+    /// Stores the autosave a job wrote, if it answered.
+    fn store_autosave(&mut self, fallback: &mut dyn FnMut(&str)) {
+        use crate::jobs::{JobOutput, Slot};
+        let jobs = &mut self.studio.derived.jobs;
+        jobs.collect();
+        if !jobs.answered(Slot::Autosave) {
             return;
         }
+        let text = match jobs.take(Slot::Autosave, &self.autosave_serial.to_string()) {
+            Some(Ok(JobOutput::Autosave(text))) => text,
+            None | Some(Ok(_)) => return,
+            Some(Err(_)) => {
+                self.studio.ui.notice = Some(Notice::error(
+                    "this session would not read back from its autosave, so it was not autosaved: \
+                     save it to a file",
+                ));
+                return;
+            }
+        };
         let stored = match self.platform.autosave(STORAGE_KEY, &text) {
             Some(result) => result,
             None => {

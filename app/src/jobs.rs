@@ -41,6 +41,9 @@ pub enum Job {
     /// A movement model of the registry whose fit can take longer than a
     /// frame (`StudioModel::fits_in_background`).
     ModelFit(Box<ModelFitJob>),
+    /// The session written as its autosave and read back (the check that
+    /// it would load: an error otherwise).
+    Autosave(Box<crate::session::Session>),
     /// For the tests of the boundary: waits `millis` (natively) or fails.
     #[doc(hidden)]
     Probe {
@@ -181,6 +184,8 @@ pub enum JobOutput {
     },
     Seds(lfd_core::ds::Seds),
     Library(Box<lfd_core::character::StrokeLibrary>),
+    /// An autosave's text, checked to read back as its session.
+    Autosave(String),
     /// A model as its `StudioModel::fit_json` gave it.
     Model(serde_json::Value),
     Probe,
@@ -318,6 +323,13 @@ pub fn run(job: &Job) -> Result<JobOutput, String> {
         Job::Library(job) => crate::characters::teach_demos(job.taught, &job.demos, &job.names)
             .map(|library| JobOutput::Library(Box::new(library)))
             .map_err(|e| e.to_string()),
+        Job::Autosave(session) => {
+            let text = session.to_json();
+            match crate::session::Session::from_json(&text) {
+                Ok(read) if read == **session => Ok(JobOutput::Autosave(text)),
+                _ => Err("the session would not read back from its autosave".into()),
+            }
+        }
         Job::ModelFit(job) => crate::models::model(job.model)
             .fit_json(&job.input.input(), &job.settings)
             .map(JobOutput::Model)
@@ -505,6 +517,7 @@ pub enum Slot {
     SedsFit,
     ModelFit,
     Library,
+    Autosave,
     #[doc(hidden)]
     Probe,
 }

@@ -393,6 +393,21 @@ fn a_job_crosses_as_bytes_unchanged() {
     assert_eq!(crossed.0.gmm.model, here.0.gmm.model);
     assert_eq!(crossed.0.regression, here.0.regression);
     assert_eq!(crossed.0.alignment, here.0.alignment);
+    // A whole session crosses too (the autosave's job), and its answer is
+    // the session's file.
+    let autosave = Job::Autosave(Box::new(
+        Session::from_json(lfd_studio::characters::MU_SESSION).unwrap(),
+    ));
+    assert_eq!(
+        jobs::decode::<Job>(&jobs::encode(&autosave).unwrap()).unwrap(),
+        autosave
+    );
+    let answer: Result<JobOutput, String> =
+        jobs::decode(&jobs::run_bytes(&jobs::encode(&autosave).unwrap(), |_| ())).unwrap();
+    let Job::Autosave(session) = &autosave else {
+        unreachable!()
+    };
+    assert_eq!(answer, Ok(JobOutput::Autosave(session.to_json())));
     // A job the worker cannot read is an error, not a crash.
     let bad: Result<JobOutput, String> = jobs::decode(&jobs::run_bytes(b"{", |_| ())).unwrap();
     assert!(bad

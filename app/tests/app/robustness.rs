@@ -339,3 +339,30 @@ fn preferences_are_stored_beside_the_autosave_when_they_change() {
     // The session itself does not carry them.
     assert!(!app.studio.session().to_json().contains("dismissed"));
 }
+
+/// Where jobs run in the background the autosave is written and checked
+/// in a job: nothing is stored until it answers, and an autosave asked
+/// while one is under way supersedes it (only the newest is stored).
+#[test]
+fn the_autosave_is_written_in_a_job_and_the_newest_one_is_stored() {
+    let (mut app, recorder) = app();
+    let held = crate::jobs::Held::default();
+    app.studio.derived.jobs.set_backend(Box::new(held.clone()));
+    app.studio.edit(|c| c.params.k = 4);
+    app.autosave_with(|_| panic!("the platform stores it"));
+    assert!(
+        recorder.borrow().stored.is_empty(),
+        "not before the job answers"
+    );
+    app.studio.edit(|c| c.params.k = 5);
+    app.autosave_with(|_| panic!("the platform stores it"));
+    held.release();
+    app.autosave_with(|_| panic!("the platform stores it"));
+    let stored = recorder.borrow().stored.clone();
+    assert_eq!(stored.len(), 1, "the superseded autosave is dropped");
+    assert_eq!(
+        Session::from_json(&stored[0].1).unwrap(),
+        app.studio.session()
+    );
+    assert_eq!(app.studio.content().params.k, 5);
+}
