@@ -531,16 +531,23 @@ test('long fits run in a Web Worker: the page answers while the learner is fitte
   // (Inline, the clone would have driven in the frame that took the press.)
   const first = await status((s) => s.policies.waiting.length > 0 || s.policies.compared.length > 0);
   assert.deepEqual(first.policies.waiting, ['clone'], JSON.stringify(first.policies));
-  assert.deepEqual(first.jobs.map(([slot]) => slot), ['PolicyFit']);
+  // (Beside it, perhaps, the autosave's job.)
+  const fits = (s) => s.jobs.filter(([slot]) => slot !== 'Autosave');
+  assert.deepEqual(fits(first).map(([slot]) => slot), ['PolicyFit']);
   // While it fits, the page keeps answering (each status read is a turn of
   // the page's own thread) and painting.
   await startFrames(page);
-  let answered = 0;
-  s = await until((s) => { if (s.jobs.length) answered++; return s.policies.compared.length === 1; }, 120000);
+  let answered = 0, progress = 0;
+  s = await until((s) => {
+    if (fits(s).length) { answered++; progress = Math.max(progress, fits(s)[0][2]); }
+    return s.policies.compared.length === 1;
+  }, 120000);
   const frames = await stopFrames(page);
   assert.equal(s.policies.compared[0].method, 'BC');
+  // The worker posted the fit's progress (the SVM's passes) on the way.
+  assert.ok(progress > 0 && progress <= 1, `progress seen: ${progress}`);
   assert.deepEqual(s.policies.waiting, []);
-  console.log(`fitted in the worker: the page answered ${answered} status reads and drew ${frames.length} frames meanwhile (longest ${Math.max(...frames).toFixed(0)} ms)`);
+  console.log(`fitted in the worker: the page answered ${answered} status reads and drew ${frames.length} frames meanwhile (longest ${Math.max(...frames).toFixed(0)} ms); progress seen up to ${progress}`);
   // A panic inside a job is the job's error (the worker dies and is
   // replaced); the page goes on.
   await page.evaluate(() => window.lfdTestJob(true));
@@ -554,7 +561,7 @@ test('long fits run in a Web Worker: the page answers while the learner is fitte
   await page.evaluate(() => window.lfdPolicy('clone'));
   await page.evaluate(() => window.lfdPolicy('cancel-fit'));
   s = await status((s) => s.policies && s.policies.fit_cancelled);
-  assert.equal(s.jobs.length, 0);
+  assert.equal(fits(s).length, 0);
   assert.deepEqual(s.policies.waiting, []);
   assert.equal(s.policies.compared.length, 1, 'the cancelled clone never ran');
 });

@@ -334,6 +334,14 @@ impl Fitter {
         self.last_seconds = clock() - started;
     }
 
+    /// Forgets the last fit (another session was opened: its fit is not
+    /// this one's to show while a large refit runs).
+    pub fn forget(&mut self) {
+        self.output = None;
+        self.error = None;
+        self.serial += 1;
+    }
+
     /// The fitted mixture, if any.
     pub fn model(&self) -> Option<&Gmm> {
         self.output.as_ref().map(|o| &o.gmm.model)

@@ -286,6 +286,7 @@ impl Studio {
         match read {
             Ok(session) => {
                 self.doc.replace(session.content);
+                self.derived.fitter.forget();
                 self.ui.view = session.view;
                 let policies = &self.doc.content().policies;
                 self.derived.policy.restore(policies, session.policy);
