@@ -280,10 +280,26 @@ impl Fitter {
         if fitted == 0 || refit_work(fitted, &content.params) <= BACKGROUND_REFIT_WORK {
             return None;
         }
-        let (demos, skipped) = fit_demos_of(content, None);
-        // Resampled here, so the job carries a tenth of a 1 000-sample
+        // Resampled here (a single-stroke demo straight from the session,
+        // not copied first), so the job carries a tenth of a 1 000-sample
         // session; demos that cannot be are fitted (and refused) here.
-        let resampled = resample_all(&demos, &content.params).ok()?;
+        let mut skipped = 0;
+        let mut resampled = Vec::with_capacity(content.demos.len());
+        for demo in content.demos.iter() {
+            let joined;
+            let stroke = match demo.strokes() {
+                [one] => one,
+                _ => {
+                    joined = demo.concatenated();
+                    &joined
+                }
+            };
+            if stroke.len() < 2 {
+                skipped += 1;
+                continue;
+            }
+            resampled.push(stroke.resample_time(content.params.resample).ok()?);
+        }
         let name = format!("{demos_revision} {:?}", content.params);
         self.key = Some(key);
         self.skipped = skipped;

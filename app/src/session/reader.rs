@@ -34,6 +34,9 @@ enum Phase {
         rest: String,
         parsed: Vec<Demonstration>,
     },
+    /// The session read, to be checked as a whole (a step of its own: a
+    /// million samples' check is a frame's work in the page).
+    Check(Box<Session>),
     Done,
 }
 
@@ -111,9 +114,15 @@ impl SessionReader {
                     parsed,
                 } => {
                     let Some(span) = spans.get(parsed.len()) else {
-                        let result = finish(rest, std::mem::take(parsed));
-                        self.phase = Phase::Done;
-                        return Some(result);
+                        match assemble(rest, std::mem::take(parsed)) {
+                            Ok(session) => self.phase = Phase::Check(Box::new(session)),
+                            Err(e) => {
+                                self.phase = Phase::Done;
+                                return Some(Err(e));
+                            }
+                        }
+                        // The check runs in the next step.
+                        return None;
                     };
                     let demo = utf8(&self.text[span.clone()])
                         .and_then(|text| parse_demo(text, parsed.len()));
@@ -123,6 +132,11 @@ impl SessionReader {
                             self.phase = Phase::Done;
                             return Some(Err(e));
                         }
+                    }
+                }
+                Phase::Check(_) => {
+                    if let Phase::Check(session) = std::mem::replace(&mut self.phase, Phase::Done) {
+                        return Some(session.check().map(|()| *session));
                     }
                 }
                 Phase::Done => {
@@ -145,15 +159,16 @@ impl SessionReader {
     }
 
     /// How far it is (0…1): the scan is a fifth of the work, the demos'
-    /// parsing the rest (by bytes).
+    /// parsing the rest (by bytes) but the last hundredth, the check.
     pub fn progress(&self) -> f64 {
         let len = self.text.len().max(1) as f64;
         match &self.phase {
             Phase::Scan(s) => 0.2 * s.pos as f64 / len,
             Phase::Parse { spans, parsed, .. } => {
                 let done = spans.get(parsed.len()).map_or(len, |s| s.start as f64);
-                0.2 + 0.8 * done / len
+                0.2 + 0.79 * done / len
             }
+            Phase::Check(_) => 0.99,
             Phase::Done => 1.0,
         }
     }
@@ -169,11 +184,10 @@ impl SessionReader {
 }
 
 /// The rest of the file (its `demos` emptied) read as a session, the demos
-/// put back, the whole checked.
-fn finish(rest: &str, demos: Vec<Demonstration>) -> Result<Session, AppError> {
+/// put back (checked next).
+fn assemble(rest: &str, demos: Vec<Demonstration>) -> Result<Session, AppError> {
     let mut session = Session::from_json_unchecked(rest)?;
     session.content.demos = shared_demos(demos);
-    session.check()?;
     Ok(session)
 }
 
