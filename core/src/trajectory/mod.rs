@@ -24,8 +24,8 @@ use crate::error::{ensure_finite, Error, Result};
 /// Invariants (checked by every constructor and on deserialisation): at least
 /// one sample, `dim ≥ 1`, all values finite, times non-decreasing, pressure
 /// (if any) one value per sample.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "StrokeData", into = "StrokeData")]
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(try_from = "StrokeData")]
 pub struct Stroke {
     dim: usize,
     times: Vec<f64>,
@@ -34,34 +34,115 @@ pub struct Stroke {
 }
 
 /// The unchecked serialised form of a [`Stroke`].
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct StrokeData {
     dim: usize,
-    t: Vec<f64>,
-    pos: Vec<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pressure: Option<Vec<f64>>,
+    t: Samples,
+    pos: Samples,
+    #[serde(default)]
+    pressure: Option<Samples>,
+}
+
+/// A stroke written as [`StrokeData`], borrowing its samples (no copy): in
+/// a text format (the session file) each sample a number, in a binary one
+/// (the job worker's `MessagePack`) each array one block of little-endian
+/// bytes — a 1 000-demo refit's 300 000 samples are one copy each way
+/// instead of 300 000 values written and read one by one.
+impl Serialize for Stroke {
+    fn serialize<S: serde::Serializer>(
+        &self,
+        serializer: S,
+    ) -> std::result::Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let text = serializer.is_human_readable();
+        let fields = if self.pressure.is_some() { 4 } else { 3 };
+        let mut out = serializer.serialize_struct("StrokeData", fields)?;
+        out.serialize_field("dim", &self.dim)?;
+        out.serialize_field("t", &SamplesRef(&self.times, text))?;
+        out.serialize_field("pos", &SamplesRef(&self.positions, text))?;
+        if let Some(p) = &self.pressure {
+            out.serialize_field("pressure", &SamplesRef(p, text))?;
+        }
+        out.end()
+    }
+}
+
+/// Samples to write: numbers in a text format, bytes in a binary one.
+struct SamplesRef<'a>(&'a [f64], bool);
+
+impl Serialize for SamplesRef<'_> {
+    fn serialize<S: serde::Serializer>(
+        &self,
+        serializer: S,
+    ) -> std::result::Result<S::Ok, S::Error> {
+        if self.1 {
+            serializer.collect_seq(self.0)
+        } else {
+            let bytes: Vec<u8> = self.0.iter().flat_map(|v| v.to_le_bytes()).collect();
+            serializer.serialize_bytes(&bytes)
+        }
+    }
+}
+
+/// Samples read: a sequence of numbers, or [`SamplesRef`]'s bytes.
+#[derive(Clone, Debug)]
+struct Samples(Vec<f64>);
+
+impl<'de> Deserialize<'de> for Samples {
+    fn deserialize<D: serde::Deserializer<'de>>(
+        deserializer: D,
+    ) -> std::result::Result<Self, D::Error> {
+        struct Visit;
+        impl<'de> serde::de::Visitor<'de> for Visit {
+            type Value = Samples;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a sequence of numbers")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> std::result::Result<Samples, A::Error> {
+                let mut out = Vec::with_capacity(seq.size_hint().unwrap_or(0).min(1 << 20));
+                while let Some(v) = seq.next_element::<f64>()? {
+                    out.push(v);
+                }
+                Ok(Samples(out))
+            }
+            fn visit_bytes<E: serde::de::Error>(
+                self,
+                bytes: &[u8],
+            ) -> std::result::Result<Samples, E> {
+                if bytes.len() % 8 != 0 {
+                    return Err(E::custom(format!(
+                        "{} bytes are not whole samples",
+                        bytes.len()
+                    )));
+                }
+                Ok(Samples(
+                    bytes
+                        .chunks_exact(8)
+                        .map(|b| {
+                            f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]])
+                        })
+                        .collect(),
+                ))
+            }
+        }
+        // Either form, whatever the format says of itself: serde's
+        // `flatten` buffers a binary format's bytes and then calls itself
+        // human-readable.
+        deserializer.deserialize_any(Visit)
+    }
 }
 
 impl TryFrom<StrokeData> for Stroke {
     type Error = Error;
     fn try_from(data: StrokeData) -> Result<Self> {
-        let stroke = Self::new(data.dim, data.t, data.pos)?;
+        let stroke = Self::new(data.dim, data.t.0, data.pos.0)?;
         match data.pressure {
-            Some(p) => stroke.with_pressure(p),
+            Some(p) => stroke.with_pressure(p.0),
             None => Ok(stroke),
-        }
-    }
-}
-
-impl From<Stroke> for StrokeData {
-    fn from(s: Stroke) -> Self {
-        Self {
-            dim: s.dim,
-            t: s.times,
-            pos: s.positions,
-            pressure: s.pressure,
         }
     }
 }
