@@ -315,8 +315,10 @@ impl Stroke {
         let mut b = vec![(f64::INFINITY, f64::NEG_INFINITY); self.dim];
         for p in self.points() {
             for (bound, &v) in b.iter_mut().zip(p) {
-                bound.0 = bound.0.min(v);
-                bound.1 = bound.1.max(v);
+                // Compare and select: samples are finite, and `f64::min` is
+                // a libm call in wasm (a million samples: 20 ms in the page).
+                bound.0 = if v < bound.0 { v } else { bound.0 };
+                bound.1 = if v > bound.1 { v } else { bound.1 };
             }
         }
         b
