@@ -312,6 +312,20 @@ impl Stroke {
 
     /// Bounding box per dimension: `(min, max)` pairs.
     pub fn bounds(&self) -> Vec<(f64, f64)> {
+        if self.dim == 2 {
+            // The studio's case, with the pairs in registers.
+            let (mut x, mut y) = (
+                (f64::INFINITY, f64::NEG_INFINITY),
+                (f64::INFINITY, f64::NEG_INFINITY),
+            );
+            for p in self.positions.chunks_exact(2) {
+                x.0 = if p[0] < x.0 { p[0] } else { x.0 };
+                x.1 = if p[0] > x.1 { p[0] } else { x.1 };
+                y.0 = if p[1] < y.0 { p[1] } else { y.0 };
+                y.1 = if p[1] > y.1 { p[1] } else { y.1 };
+            }
+            return vec![x, y];
+        }
         let mut b = vec![(f64::INFINITY, f64::NEG_INFINITY); self.dim];
         for p in self.points() {
             for (bound, &v) in b.iter_mut().zip(p) {

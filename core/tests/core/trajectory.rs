@@ -269,3 +269,27 @@ fn csv_keeps_partial_pressure_and_groups_many_ids() {
         .enumerate()
         .all(|(d, demo)| demo.strokes().len() == 2 && demo.strokes()[1].point(0) == [d as f64]));
 }
+
+/// A stroke's bounds are each coordinate's least and largest value, in 2-D
+/// (its own loop) and in 3-D.
+#[test]
+fn bounds_are_each_coordinates_extremes() {
+    for dim in [2usize, 3] {
+        let n = 57;
+        let times: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        let positions: Vec<f64> = (0..n * dim)
+            .map(|i| ((i * 7919) % 101) as f64 - 50.0 + i as f64 * 1e-3)
+            .collect();
+        let stroke = lfd_core::trajectory::Stroke::new(dim, times, positions.clone()).unwrap();
+        let expected: Vec<(f64, f64)> = (0..dim)
+            .map(|k| {
+                let column = positions.iter().skip(k).step_by(dim).copied();
+                (
+                    column.clone().fold(f64::INFINITY, f64::min),
+                    column.fold(f64::NEG_INFINITY, f64::max),
+                )
+            })
+            .collect();
+        assert_eq!(stroke.bounds(), expected, "dim {dim}");
+    }
+}
