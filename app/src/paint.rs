@@ -513,10 +513,12 @@ pub fn paint_canvas(painter: &Painter, transform: &Transform, canvas: &Canvas<'_
     let layers = view_state.layers;
     let output = derived.fitter.output.as_ref();
     let show_raw = layers.raw || view == View::Demos;
+    // (Counted once a frame: the samples of every demo.)
+    let drawn: Vec<usize> = drawn_demos(&content.demos).collect();
     if show_raw {
         let faded = (view == View::Gmr && layers.regression)
             || matches!(view, View::Model | View::Keyframes);
-        for i in drawn_demos(&content.demos) {
+        for &i in &drawn {
             let mut color = demo_color(i);
             if faded {
                 color = color.gamma_multiply(0.45);
@@ -556,10 +558,9 @@ pub fn paint_canvas(painter: &Painter, transform: &Transform, canvas: &Canvas<'_
     if let Some(s) = live {
         polyline(painter, transform, s, Pen::new(2.5, Color32::BLACK));
     }
-    let n = content.demos.len();
-    let shown = drawn_demos(&content.demos).count();
+    let (n, shown) = (content.demos.len(), drawn.len());
     if (show_raw || layers.aligned) && shown < n {
-        let every = drawn_demos(&content.demos).nth(1).unwrap_or(1);
+        let every = drawn.get(1).copied().unwrap_or(1);
         painter.text(
             transform.rect.left_bottom() + Vec2::new(8.0, -8.0),
             egui::Align2::LEFT_BOTTOM,

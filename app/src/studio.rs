@@ -143,58 +143,35 @@ impl Studio {
                 }
             });
         }
+        use crate::views::progress_line;
         if let Some((name, reader)) = &self.ui.reading {
-            let (progress, megabytes) = (reader.progress(), reader.len() as f64 / 1e6);
-            ui.horizontal(|ui| {
-                ui.spinner();
-                ui.add(
-                    egui::ProgressBar::new(progress as f32)
-                        .desired_width(80.0)
-                        .show_percentage(),
-                );
-                ui.label(format!("reading {name} ({megabytes:.1} MB)"));
-            });
+            let megabytes = reader.len() as f64 / 1e6;
+            let text = format!("reading {name} ({megabytes:.1} MB)");
+            progress_line(ui, reader.progress(), text, |_| ());
         }
         if let Some(since) = self.derived.refitting() {
-            ui.horizontal(|ui| {
-                ui.spinner();
-                ui.add(
-                    egui::ProgressBar::new(self.derived.refit_progress() as f32)
-                        .desired_width(80.0)
-                        .show_percentage(),
-                );
-                let shown = match self.derived.fitter.preview_of {
-                    Some(p) => format!(
-                        "a preview fitted on every {} demo ({} of {}) is shown",
-                        crate::paint::ordinal(p.every),
-                        p.shown,
-                        p.of
-                    ),
-                    None => "the last fit is shown".to_owned(),
-                };
-                ui.label(format!(
-                    "refitting {} demos in the background: {:.1} s ({shown})",
-                    self.doc.content().demos.len(),
-                    crate::platform::clock() - since
-                ));
-            });
-            ui.ctx().request_repaint();
+            let shown = match self.derived.fitter.preview_of {
+                Some(p) => format!(
+                    "a preview fitted on every {} demo ({} of {}) is shown",
+                    crate::paint::ordinal(p.every),
+                    p.shown,
+                    p.of
+                ),
+                None => "the last fit is shown".to_owned(),
+            };
+            let text = format!(
+                "refitting {} demos in the background: {:.1} s ({shown})",
+                self.doc.content().demos.len(),
+                crate::platform::clock() - since
+            );
+            progress_line(ui, self.derived.refit_progress(), text, |_| ());
         }
         if let Some(p) = self.derived.model_fitting(crate::models::ModelId::LpvDs) {
-            let (since, progress) = (p.started, p.progress);
-            ui.horizontal(|ui| {
-                ui.spinner();
-                ui.add(
-                    egui::ProgressBar::new(progress as f32)
-                        .desired_width(80.0)
-                        .show_percentage(),
-                );
-                ui.label(format!(
-                    "fitting LPV-DS in the background: {:.1} s",
-                    crate::platform::clock() - since
-                ));
-            });
-            ui.ctx().request_repaint();
+            let text = format!(
+                "fitting LPV-DS in the background: {:.1} s",
+                crate::platform::clock() - p.started
+            );
+            progress_line(ui, p.progress, text, |_| ());
         }
         if let Some(e) = &self.derived.fitter.error {
             ui.add(

@@ -17,3 +17,25 @@ pub use crate::state::mode::{EmptyState, ViewPanel};
 pub fn no_demos(studio: &Studio) -> bool {
     studio.doc.content().demos.is_empty()
 }
+
+/// A line for work under way: a spinner, its progress bar (0…1) and what
+/// it is; `then` adds to the line (a Cancel). It repaints while shown.
+pub fn progress_line<R>(
+    ui: &mut egui::Ui,
+    progress: f64,
+    text: String,
+    then: impl FnOnce(&mut egui::Ui) -> R,
+) -> R {
+    ui.ctx().request_repaint();
+    ui.horizontal(|ui| {
+        ui.spinner();
+        ui.add(
+            egui::ProgressBar::new(progress as f32)
+                .desired_width(80.0)
+                .show_percentage(),
+        );
+        ui.label(text);
+        then(ui)
+    })
+    .inner
+}

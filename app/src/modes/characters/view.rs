@@ -57,20 +57,11 @@ impl ViewPanel for CharactersView {
     fn show(&mut self, ui: &mut egui::Ui, studio: &mut Studio) {
         super::commands::run_waiting(&mut self.state, studio);
         if let Some(p) = studio.derived.library_learning() {
-            let (since, progress) = (p.started, p.progress);
-            ui.horizontal(|ui| {
-                ui.spinner();
-                ui.add(
-                    egui::ProgressBar::new(progress as f32)
-                        .desired_width(80.0)
-                        .show_percentage(),
-                );
-                ui.label(format!(
-                    "learning the stroke library in the background: {:.1} s",
-                    crate::platform::clock() - since
-                ));
-            });
-            ui.ctx().request_repaint();
+            let text = format!(
+                "learning the stroke library in the background: {:.1} s",
+                crate::platform::clock() - p.started
+            );
+            crate::views::progress_line(ui, p.progress, text, |_| ());
         }
         let needs = self.needs();
         let state = &self.state;

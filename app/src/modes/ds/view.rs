@@ -224,23 +224,16 @@ fn show(ui: &mut egui::Ui, state: &mut DsViewState, studio: &mut Studio) {
         ensure_seds(studio);
         let fitting = studio.derived.jobs.pending(crate::jobs::Slot::SedsFit);
         if let Some((since, progress)) = fitting.map(|p| (p.started, p.progress)) {
-            ui.horizontal(|ui| {
-                ui.spinner();
-                ui.add(
-                    egui::ProgressBar::new(progress as f32)
-                        .desired_width(80.0)
-                        .show_percentage(),
-                );
-                ui.label(format!(
-                    "fitting SEDS in the background: {:.1} s",
-                    crate::platform::clock() - since
-                ));
+            let text = format!(
+                "fitting SEDS in the background: {:.1} s",
+                crate::platform::clock() - since
+            );
+            crate::views::progress_line(ui, progress, text, |ui| {
                 if ui.button("Cancel").clicked() {
                     studio.derived.jobs.cancel(crate::jobs::Slot::SedsFit);
                     state.method = DsMethod::LpvDs;
                 }
             });
-            ui.ctx().request_repaint();
         }
     }
     let size = ui.available_size().max(Vec2::splat(50.0));

@@ -158,27 +158,20 @@ fn fit_bar(ui: &mut egui::Ui, state: &mut PolicyViewState, studio: &mut Studio) 
     .into_iter()
     .find_map(|(slot, what)| jobs.pending(slot).map(|p| (what, p.started, p.progress)));
     if let Some((what, since, progress)) = running {
-        ui.horizontal(|ui| {
-            ui.spinner();
-            ui.add(
-                egui::ProgressBar::new(progress as f32)
-                    .desired_width(80.0)
-                    .show_percentage(),
-            );
-            let waiting: Vec<&str> = state.waiting.iter().map(|a| a.name()).collect();
-            let then = match waiting.is_empty() {
-                true => String::new(),
-                false => format!(" — then {}", waiting.join(", ")),
-            };
-            ui.label(format!(
-                "{what} in the background: {:.1} s{then}",
-                crate::platform::clock() - since
-            ));
+        let waiting: Vec<&str> = state.waiting.iter().map(|a| a.name()).collect();
+        let then = match waiting.is_empty() {
+            true => String::new(),
+            false => format!(" — then {}", waiting.join(", ")),
+        };
+        let text = format!(
+            "{what} in the background: {:.1} s{then}",
+            crate::platform::clock() - since
+        );
+        crate::views::progress_line(ui, progress, text, |ui| {
             if ui.button("Cancel").clicked() {
                 background::cancel_fit(state, studio);
             }
         });
-        ui.ctx().request_repaint();
     } else if studio.derived.policy.cancelled() {
         ui.horizontal(|ui| {
             ui.label("The learner's fit was stopped.");
