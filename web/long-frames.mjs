@@ -7,28 +7,9 @@
 // which tells whether the studio or the browser (the software rasteriser,
 // compositing) held the longest frame. Two floors come first: the page
 // idle, and the pointer moving over the canvas (a repaint every move).
-import { chromium } from 'playwright-core';
-import { serveDist, startFrames, stopFrames, openServedFile, removeServedFile } from './measure.mjs';
+import { startFrames, stopFrames, openServedFile, removeServedFile, openStudio, wavesSession, scaleSession } from './measure.mjs';
 
-const { dist, port, stop } = await serveDist(process.argv[2]);
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
-  headless: true,
-  args: ['--no-sandbox', '--disable-gpu'],
-});
-const page = await browser.newPage({ viewport: { width: 720, height: 480 } });
-await page.goto(`http://127.0.0.1:${port}/`);
-
-async function until(predicate, timeout = 180000) {
-  const end = Date.now() + timeout;
-  let last = null;
-  while (Date.now() < end) {
-    last = await page.evaluate(() => window.lfdStatus && window.lfdStatus());
-    if (last && predicate(last)) return last;
-    await new Promise((r) => setTimeout(r, 50));
-  }
-  throw new Error(`status never matched; last: ${JSON.stringify(last)?.slice(0, 400)}`);
-}
+const { dist, page, until, close } = await openStudio(process.argv[2]);
 
 const rows = [];
 /** Runs `act`, waits for `done(status)`, and records the frames between. */
@@ -84,37 +65,16 @@ await measure('SEDS toggled in the DS view', () => page.evaluate(() => window.lf
   (s) => s.ds && s.ds.method === 'Seds' && !s.ds.error && s.ds.streamlines > 0 && s.jobs.length === 0);
 
 // A 200-demo session opened (and refitted).
-const wave = (k) => {
-  const t = [], pos = [];
-  for (let i = 0; i < 100; i++) {
-    t.push(i / 50);
-    pos.push(i * 3, 40 * Math.sin(i / 12 + k / 50) + k / 10);
-  }
-  return { strokes: [{ dim: 2, t, pos }] };
-};
-const big = { format: 'lfd-studio-session', version: 3, demos: Array.from({ length: 200 }, (_, k) => wave(k)) };
 await page.keyboard.press('g');
 await measure('open a 200-demo session', () => page.setInputFiles('#lfd-open', {
-  name: 'big.json', mimeType: 'application/json', buffer: Buffer.from(JSON.stringify(big)),
+  name: 'big.json', mimeType: 'application/json', buffer: Buffer.from(wavesSession(200)),
 }), (s) => s.demos === 200 && s.fitted && s.refitting === null && s.fits > 0);
 
 // The issue's scale (§4): 1 000 demos × 1 000 samples opened from a file —
 // read over frames, a subsample preview at once, the full fit in the
 // worker — then panned and zoomed. (A tablet's rounding: 0.01 px, 1 ms.)
 if (!process.env.SKIP_SCALE) {
-  const demo = (k) => {
-    const t = [], pos = [];
-    const duration = 1 + 0.5 * ((k * 0.618) % 1), phase = 0.6 * ((k * 0.377) % 1);
-    for (let i = 0; i < 1000; i++) {
-      const s = i / 999;
-      t.push(Math.round(duration * s * 1000) / 1000);
-      pos.push(Math.round((-160 + 320 * s) * 100) / 100,
-        Math.round((60 * Math.sin(2 * Math.PI * s + phase) + k * 0.01) * 100) / 100);
-    }
-    return { strokes: [{ dim: 2, t, pos }] };
-  };
-  const scale = { format: 'lfd-studio-session', version: 3, demos: Array.from({ length: 1000 }, (_, k) => demo(k)) };
-  const text = JSON.stringify(scale);
+  const text = scaleSession();
   console.log(`1 000 × 1 000 session: ${(text.length / 1e6).toFixed(1)} MB`);
   await page.keyboard.press('g');
   let preview = null;
@@ -163,5 +123,4 @@ console.log('|---|---|---|---|---|---|');
 for (const r of rows) {
   console.log(`| ${r.name} | ${r.seconds} | ${r.frames} | ${r.longest_ms} | ${r.over_50ms} | ${r.studio_cpu_max_ms} |`);
 }
-await browser.close();
-stop();
+await close();

@@ -61,3 +61,59 @@ export async function removeServedFile(dist, name) {
   const { rmSync } = await import('node:fs');
   rmSync(join(dist, name), { force: true });
 }
+
+/** A fresh page of the served build in headless Chromium (720×480), with
+ *  `until(predicate)`: the studio's status once it matches. */
+export async function openStudio(distArg) {
+  const { chromium } = await import('playwright-core');
+  const served = await serveDist(distArg);
+  const browser = await chromium.launch({
+    executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
+    headless: true,
+    args: ['--no-sandbox', '--disable-gpu'],
+  });
+  const page = await browser.newPage({ viewport: { width: 720, height: 480 } });
+  await page.goto(`http://127.0.0.1:${served.port}/`);
+  async function until(predicate, timeout = 180000) {
+    const end = Date.now() + timeout;
+    let last = null;
+    while (Date.now() < end) {
+      last = await page.evaluate(() => window.lfdStatus && window.lfdStatus());
+      if (last && predicate(last)) return last;
+      await new Promise((r) => setTimeout(r, 50));
+    }
+    throw new Error(`status never matched; last: ${JSON.stringify(last)?.slice(0, 400)}`);
+  }
+  const close = async () => { await browser.close(); served.stop(); };
+  return { ...served, browser, page, until, close };
+}
+
+/** A session of `count` waves of 100 samples (the 200-demo measurement). */
+export function wavesSession(count) {
+  const wave = (k) => {
+    const t = [], pos = [];
+    for (let i = 0; i < 100; i++) {
+      t.push(i / 50);
+      pos.push(i * 3, 40 * Math.sin(i / 12 + k / 50) + k / 10);
+    }
+    return { strokes: [{ dim: 2, t, pos }] };
+  };
+  return JSON.stringify({ format: 'lfd-studio-session', version: 3, demos: Array.from({ length: count }, (_, k) => wave(k)) });
+}
+
+/** The issue's scale: 1 000 demos × 1 000 samples, each of its own
+ *  duration and phase, rounded as a tablet reports them (0.01 px, 1 ms). */
+export function scaleSession() {
+  const demo = (k) => {
+    const t = [], pos = [];
+    const duration = 1 + 0.5 * ((k * 0.618) % 1), phase = 0.6 * ((k * 0.377) % 1);
+    for (let i = 0; i < 1000; i++) {
+      const s = i / 999;
+      t.push(Math.round(duration * s * 1000) / 1000);
+      pos.push(Math.round((-160 + 320 * s) * 100) / 100,
+        Math.round((60 * Math.sin(2 * Math.PI * s + phase) + k * 0.01) * 100) / 100);
+    }
+    return { strokes: [{ dim: 2, t, pos }] };
+  };
+  return JSON.stringify({ format: 'lfd-studio-session', version: 3, demos: Array.from({ length: 1000 }, (_, k) => demo(k)) });
+}

@@ -3,42 +3,10 @@
 // with the most self time printed. A measurement that prints, not a test.
 //   node web/profile-action.mjs ACTION [DIST]
 // ACTION: dagger | cba | open200 | scale-open | scale-pan
-import { chromium } from 'playwright-core';
-import { serveDist, openServedFile, removeServedFile } from './measure.mjs';
+import { openServedFile, removeServedFile, openStudio, wavesSession, scaleSession } from './measure.mjs';
 
 const action = process.argv[2] ?? 'dagger';
-const { dist, port, stop } = await serveDist(process.argv[3]);
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
-  headless: true,
-  args: ['--no-sandbox', '--disable-gpu'],
-});
-const page = await browser.newPage({ viewport: { width: 720, height: 480 } });
-await page.goto(`http://127.0.0.1:${port}/`);
-
-async function until(predicate, timeout = 180000) {
-  const end = Date.now() + timeout;
-  let last = null;
-  while (Date.now() < end) {
-    last = await page.evaluate(() => window.lfdStatus && window.lfdStatus());
-    if (last && predicate(last)) return last;
-    await new Promise((r) => setTimeout(r, 50));
-  }
-  throw new Error(`status never matched; last: ${JSON.stringify(last)?.slice(0, 400)}`);
-}
-
-function scaleText() {
-  const demo = (k) => {
-    const t = [], pos = [];
-    for (let i = 0; i < 1000; i++) {
-      const s = i / 999;
-      t.push(Math.round(1.2 * s * 1000) / 1000);
-      pos.push(Math.round((-160 + 320 * s) * 100) / 100, Math.round(60 * Math.sin(6.28 * s + k / 1000) * 100) / 100);
-    }
-    return { strokes: [{ dim: 2, t, pos }] };
-  };
-  return JSON.stringify({ format: 'lfd-studio-session', version: 3, demos: Array.from({ length: 1000 }, (_, k) => demo(k)) });
-}
+const { dist, page, until, close } = await openStudio(process.argv[3]);
 
 await until((s) => s.fitted);
 let act, done;
@@ -55,17 +23,12 @@ if (action === 'dagger' || action === 'cba') {
   act = () => page.evaluate((a) => window.lfdPolicy(a), action);
   done = (s) => s.policies.compared.length > before && s.policies.waiting.length === 0;
 } else if (action === 'open200') {
-  const wave = (k) => {
-    const t = [], pos = [];
-    for (let i = 0; i < 100; i++) { t.push(i / 50); pos.push(i * 3, 40 * Math.sin(i / 12 + k / 50) + k / 10); }
-    return { strokes: [{ dim: 2, t, pos }] };
-  };
-  const text = JSON.stringify({ format: 'lfd-studio-session', version: 3, demos: Array.from({ length: 200 }, (_, k) => wave(k)) });
+  const text = wavesSession(200);
   await page.keyboard.press('g');
   act = () => page.setInputFiles('#lfd-open', { name: 'big.json', mimeType: 'application/json', buffer: Buffer.from(text) });
   done = (s) => s.demos === 200 && s.fitted && s.refitting === null;
 } else {
-  const text = scaleText();
+  const text = scaleSession();
   await page.keyboard.press('g');
   const open = () => openServedFile(page, dist, 'scale.json', text);
   const opened = (s) => s.demos === 1000 && s.fitted && s.refitting === null;
@@ -142,5 +105,4 @@ for (const [name, ms] of [...self.entries()].sort((a, b) => b[1] - a[1]).slice(0
   console.log(`${ms.toFixed(1).padStart(8)} ms  ${name.slice(0, 140)}`);
 }
 await removeServedFile(dist, 'scale.json');
-await browser.close();
-stop();
+await close();
