@@ -61,6 +61,17 @@ impl JobBackend for Held {
     }
 }
 
+/// An empty studio (1 000 × 700) whose jobs wait in a [`Held`] backend.
+pub fn held_harness() -> (egui_kittest::Harness<'static, lfd_studio::Studio>, Held) {
+    let mut h = crate::support::harness(Session::default(), Vec2::new(1000.0, 700.0), 2);
+    let held = Held::default();
+    h.state_mut()
+        .derived
+        .jobs
+        .set_backend(Box::new(held.clone()));
+    (h, held)
+}
+
 /// Releases the held jobs, frame after frame, until nothing is under way
 /// (a job's answer may start the next: the fit, then the lap).
 fn drain(h: &mut egui_kittest::Harness<'static, lfd_studio::Studio>, held: &Held) {
@@ -637,12 +648,7 @@ fn a_large_session_is_refitted_in_the_background_and_a_small_one_is_not() {
     let inline = lfd_studio::Studio::new(session.clone());
     let expected = inline.derived.fitter.output.clone().unwrap();
 
-    let mut h = crate::support::harness(Session::default(), Vec2::new(1000.0, 700.0), 2);
-    let held = Held::default();
-    h.state_mut()
-        .derived
-        .jobs
-        .set_backend(Box::new(held.clone()));
+    let (mut h, held) = held_harness();
     let text = session.to_json();
     assert!(h.state_mut().open_session_text("forty.json", &text));
     h.run_steps(3);
@@ -698,12 +704,7 @@ fn a_large_session_is_refitted_in_the_background_and_a_small_one_is_not() {
 fn lpv_ds_is_fitted_in_the_background() {
     use lfd_studio::models::ModelId;
     let inline = lfd_studio::Studio::new(Session::sample());
-    let mut h = crate::support::harness(Session::default(), Vec2::new(1000.0, 700.0), 2);
-    let held = Held::default();
-    h.state_mut()
-        .derived
-        .jobs
-        .set_backend(Box::new(held.clone()));
+    let (mut h, held) = held_harness();
     assert!(h
         .state_mut()
         .open_session_text("sample.json", &Session::sample().to_json()));
@@ -758,12 +759,7 @@ fn the_library_is_learned_in_the_background_and_a_command_waits_for_it() {
     inline.run_command_line("write 不");
     let expected = inline.status().characters.unwrap().written;
 
-    let mut h = crate::support::harness(Session::default(), Vec2::new(1000.0, 700.0), 2);
-    let held = Held::default();
-    h.state_mut()
-        .derived
-        .jobs
-        .set_backend(Box::new(held.clone()));
+    let (mut h, held) = held_harness();
     assert!(h.state_mut().open_session_text("mu.json", &mu.to_json()));
     h.run_steps(2);
     assert!(h.state().derived.library_learning().is_some());

@@ -6,7 +6,6 @@
 //! and the canvas draws a stated subsample of the demos.
 #![allow(clippy::unwrap_used)] // helpers fail the test loudly, by design
 
-use egui::Vec2;
 use egui_kittest::kittest::Queryable as _;
 use lfd_studio::session::SessionReader;
 use lfd_studio::Session;
@@ -102,12 +101,7 @@ fn a_large_session_is_read_over_frames_and_previewed_while_it_is_fitted() {
         .output
         .clone()
         .unwrap();
-    let mut h = crate::support::harness(Session::default(), Vec2::new(1000.0, 700.0), 2);
-    let held = crate::jobs::Held::default();
-    h.state_mut()
-        .derived
-        .jobs
-        .set_backend(Box::new(held.clone()));
+    let (mut h, held) = crate::jobs::held_harness();
     assert!(h.state_mut().open_session_text("big.json", &text));
     h.run_steps(1);
     let reading = h.state().status().reading;
