@@ -137,9 +137,7 @@ pub const UNDO_SCENARIOS: [&str; 3] = ["parameter", "label", "stroke"];
 
 /// Resident memory of this process (bytes; Linux `/proc/self/statm`).
 fn resident_bytes() -> Option<u64> {
-    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
-    let pages: u64 = statm.split_whitespace().nth(1)?.parse().ok()?;
-    Some(pages * 4096)
+    crate::status::memory_bytes()
 }
 
 /// What 200 undo steps of `scenario` keep (JSON): resident memory grown

@@ -235,7 +235,7 @@ impl Status {
 
 /// The memory of this instance: wasm pages in the page, the resident set
 /// natively (Linux `/proc/self/statm`).
-fn memory_bytes() -> Option<u64> {
+pub(crate) fn memory_bytes() -> Option<u64> {
     #[cfg(target_arch = "wasm32")]
     {
         Some(core::arch::wasm32::memory_size(0) as u64 * 65_536)
