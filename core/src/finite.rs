@@ -30,8 +30,25 @@ pub fn check_finite<T: Serialize + ?Sized>(what: &str, model: &T) -> Result<()> 
 }
 
 struct Walker {
-    path: Vec<String>,
+    path: Vec<Step>,
     found: Option<String>,
+}
+
+/// One step of the path to a number, formatted only when a non-finite one
+/// is found (formatting every element's index took a tenth of a DMP fit).
+#[derive(Clone, Copy)]
+enum Step {
+    Field(&'static str),
+    Index(usize),
+}
+
+impl std::fmt::Display for Step {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Step::Field(name) => write!(f, ".{name}"),
+            Step::Index(i) => write!(f, "[{i}]"),
+        }
+    }
 }
 
 #[derive(Debug)]
@@ -56,14 +73,14 @@ impl Walker {
         if v.is_finite() {
             Ok(())
         } else {
-            self.found = Some(self.path.concat());
+            self.found = Some(self.path.iter().map(Step::to_string).collect());
             Err(Stop)
         }
     }
 
     fn at<T: Serialize + ?Sized>(
         &mut self,
-        step: String,
+        step: Step,
         value: &T,
     ) -> std::result::Result<(), Stop> {
         self.path.push(step);
@@ -159,7 +176,7 @@ impl<'a> ser::Serializer for &'a mut Walker {
         variant: &'static str,
         value: &T,
     ) -> Done {
-        self.at(format!(".{variant}"), value)
+        self.at(Step::Field(variant), value)
     }
     fn serialize_seq(self, _: Option<usize>) -> std::result::Result<Compound<'a>, Stop> {
         Ok(Compound {
@@ -209,7 +226,7 @@ impl<'a> ser::Serializer for &'a mut Walker {
 
 impl Compound<'_> {
     fn element<T: Serialize + ?Sized>(&mut self, value: &T) -> Done {
-        let step = format!("[{}]", self.index);
+        let step = Step::Index(self.index);
         self.index += 1;
         self.walker.at(step, value)
     }
@@ -277,7 +294,7 @@ impl ser::SerializeStruct for Compound<'_> {
     type Ok = ();
     type Error = Stop;
     fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, value: &T) -> Done {
-        self.walker.at(format!(".{key}"), value)
+        self.walker.at(Step::Field(key), value)
     }
     fn end(self) -> Done {
         Ok(())
@@ -288,7 +305,7 @@ impl ser::SerializeStructVariant for Compound<'_> {
     type Ok = ();
     type Error = Stop;
     fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, value: &T) -> Done {
-        self.walker.at(format!(".{key}"), value)
+        self.walker.at(Step::Field(key), value)
     }
     fn end(self) -> Done {
         Ok(())

@@ -32,26 +32,6 @@ impl Features {
     fn column(&self, i: usize) -> &[f64] {
         &self.values[i * self.phases..(i + 1) * self.phases]
     }
-
-    /// `Σᵢ wᵢ · featureᵢ` at every phase.
-    pub(super) fn combine(&self, weights: &[f64]) -> Vec<f64> {
-        combine(self, weights)
-    }
-}
-
-#[cfg_attr(
-    not(feature = "portable-kernels"),
-    multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
-)]
-pub(super) fn combine(features: &Features, weights: &[f64]) -> Vec<f64> {
-    let mut out = vec![0.0; features.phases];
-    for (i, (range, w)) in features.ranges.iter().zip(weights).enumerate() {
-        let column = &features.column(i)[range.clone()];
-        for (o, v) in out[range.clone()].iter_mut().zip(column) {
-            *o += w * v;
-        }
-    }
-    out
 }
 
 #[cfg_attr(
@@ -138,6 +118,72 @@ pub(super) fn features(centers: &[f64], widths: &[f64], phases: &[f64]) -> Featu
         values,
         ranges,
     }
+}
+
+/// The forcing term of every DOF at every phase, phase-major (`dim` values
+/// a phase): `s Σᵢ wₖᵢ ψᵢ(s) / Σᵢ ψᵢ(s)` for a block of phases at a time in
+/// the vector lanes, the sums held in registers, so a rollout needs no
+/// feature matrix ([`features`] keeps one for the fit's normal equations).
+/// A basis function whose exponents are all negligible over a block adds
+/// nothing to it and is skipped without its exps.
+#[cfg_attr(
+    not(feature = "portable-kernels"),
+    multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
+)]
+pub(super) fn forcing_rows(
+    centers: &[f64],
+    widths: &[f64],
+    weights: &[f64],
+    dim: usize,
+    phases: &[f64],
+) -> Vec<f64> {
+    const LANES: usize = 8;
+    #[cfg(not(feature = "portable-kernels"))]
+    let fused = multiversion::target::target_cfg_f!(target_feature = "fma");
+    #[cfg(feature = "portable-kernels")]
+    let fused = cfg!(target_feature = "fma");
+    let n = centers.len();
+    let mut out = vec![0.0; phases.len() * dim];
+    let mut weighted = vec![[0.0; LANES]; dim];
+    for (block, rows) in phases.chunks(LANES).zip(out.chunks_mut(LANES * dim)) {
+        // The tail block's unused lanes hold phase 0; they are not written.
+        let mut s = [0.0; LANES];
+        s[..block.len()].copy_from_slice(block);
+        let mut sum = [0.0; LANES];
+        weighted.iter_mut().for_each(|w| *w = [0.0; LANES]);
+        for (i, (c, h)) in centers.iter().zip(widths).enumerate() {
+            let exponent: [f64; LANES] = std::array::from_fn(|l| h * (s[l] - c) * (s[l] - c));
+            if exponent.iter().all(|&e| e >= NEGLIGIBLE_EXPONENT) {
+                continue;
+            }
+            // A plain loop: `array::map` is not inlined, and its exps would
+            // then be compiled without FMA (a library call each).
+            let mut psi = [0.0; LANES];
+            for l in 0..LANES {
+                psi[l] = if fused {
+                    basis_value::<true>(exponent[l])
+                } else {
+                    basis_value::<false>(exponent[l])
+                };
+            }
+            for l in 0..LANES {
+                sum[l] += psi[l];
+            }
+            for (k, acc) in weighted.iter_mut().enumerate() {
+                let w = weights[k * n + i];
+                for l in 0..LANES {
+                    acc[l] += w * psi[l];
+                }
+            }
+        }
+        for (l, row) in rows.chunks_exact_mut(dim.max(1)).enumerate() {
+            let scale = if sum[l] > 1e-300 { s[l] / sum[l] } else { 0.0 };
+            for (k, v) in row.iter_mut().enumerate() {
+                *v = weighted[k][l] * scale;
+            }
+        }
+    }
+    out
 }
 
 /// `exp(−exponent)`, 0 where it is negligible (or NaN).

@@ -226,15 +226,14 @@ impl ForcingTarget {
             return Err(Error::invalid("demonstration", "has zero duration"));
         }
         let d = demo.dim();
-        let vel = demo.velocity()?;
-        let acc = demo.acceleration()?;
+        let (vel, acc) = demo.velocity_and_acceleration()?;
         let start = demo.point(0).to_vec();
         let goal = demo.point(demo.len() - 1).to_vec();
         let t0 = demo.start_time();
         let phase: Vec<f64> = demo
             .times()
             .iter()
-            .map(|t| (-params.alpha_s * (t - t0) / tau).exp())
+            .map(|t| crate::fastmath::exp(-params.alpha_s * (t - t0) / tau))
             .collect();
         let (k_gain, d_gain) = (params.stiffness(), params.alpha_z);
         let bounds = demo.bounds();
@@ -271,7 +270,9 @@ impl ForcingTarget {
                 });
             }
         }
-        ensure_finite("DMP forcing target", &values.concat(), 1)?;
+        for target in &values {
+            ensure_finite("DMP forcing target", target, 1)?;
+        }
         Ok(Self {
             tau,
             start,

@@ -103,8 +103,7 @@ pub(super) fn default_samples() -> usize {
 impl Dmp {
     /// The forcing term of DOF `k` at phase `s`.
     pub fn forcing(&self, k: usize, s: f64) -> f64 {
-        let n = self.params.n_basis;
-        features(&self.centers, &self.widths, &[s]).combine(&self.weights[k * n..(k + 1) * n])[0]
+        forcing_rows(&self.centers, &self.widths, &self.weights, self.dim, &[s])[k]
     }
 
     /// Basis activations `ψᵢ(s)` (for plots).
@@ -143,20 +142,14 @@ impl Dmp {
     /// Integrates the DMP from `config` (defaults: as demonstrated).
     pub fn rollout(&self, config: &DmpConfig) -> Result<Stroke> {
         self.validate()?;
-        let n = self.params.n_basis;
-        let dim = self.dim;
         let forcing = |phases: &[f64]| {
-            let features = features(&self.centers, &self.widths, phases);
-            let per_dim: Vec<Vec<f64>> = self
-                .weights
-                .chunks_exact(n)
-                .map(|weights| features.combine(weights))
-                .collect();
-            let mut f = Vec::with_capacity(phases.len() * dim);
-            for j in 0..phases.len() {
-                f.extend(per_dim.iter().map(|column| column[j]));
-            }
-            Ok(f)
+            Ok(forcing_rows(
+                &self.centers,
+                &self.widths,
+                &self.weights,
+                self.dim,
+                phases,
+            ))
         };
         integrate(&self.params, &self.demonstrated(), config, forcing)
     }
@@ -327,45 +320,48 @@ pub(super) fn integrate(
             ),
         ));
     }
-    let mut f = vec![0.0; dim];
+    // Every sub-step's input u = K g + forcing first (elementwise over the
+    // batch, which vectorises), then the recurrence alone.
+    let mut inputs = forcing_rows;
     let mut scaled = vec![0.0; dim];
+    for (row, &s) in inputs.chunks_exact_mut(dim.max(1)).zip(&phases) {
+        if let Some(m) = &spatial {
+            for r in 0..dim {
+                scaled[r] = (0..dim).map(|c| m[r * dim + c] * row[c]).sum();
+            }
+            row.copy_from_slice(&scaled);
+        }
+        for k in 0..dim {
+            // accel = K (g − x) − D v + forcing = −K x − D v + u.
+            let forcing = match params.scaling {
+                Scaling::Classic => (goal[k] - start[k]) * row[k],
+                Scaling::Hoffmann => k_gain * (row[k] - (goal[k] - start[k]) * s),
+                Scaling::Spatial => k_gain * row[k],
+            };
+            row[k] = k_gain * goal[k] + forcing;
+        }
+    }
     let mut x = start.clone();
     let mut v = vec![0.0; dim];
     let mut times = Vec::with_capacity(steps + 1);
     let mut positions = Vec::with_capacity((steps + 1) * dim);
     times.push(0.0);
     positions.extend_from_slice(&x);
-    let mut rows = forcing_rows.chunks_exact(dim.max(1)).zip(&phases);
     // v' = v + a·accel(x, v), x' = x + a·v' with a = h / τ.
     let a = h / tau;
     let v_from_v = 1.0 - a * d_gain;
     let (x_from_x, x_from_v) = (1.0 - a * a * k_gain, a * v_from_v);
+    let (x_from_u, v_from_x) = (a * a, a * k_gain);
+    let mut rows = inputs.chunks_exact(dim.max(1));
     for step in 0..steps {
-        for _ in 0..substeps {
-            let Some((row, &s)) = rows.next() else {
-                break;
-            };
-            f.copy_from_slice(row);
-            if let Some(m) = &spatial {
-                for r in 0..dim {
-                    scaled[r] = (0..dim).map(|c| m[r * dim + c] * f[c]).sum();
-                }
-                f.copy_from_slice(&scaled);
-            }
+        for row in rows.by_ref().take(substeps) {
             for k in 0..dim {
-                // accel = K (g − x) − D v + forcing = −K x − D v + u.
-                let forcing = match params.scaling {
-                    Scaling::Classic => (goal[k] - start[k]) * f[k],
-                    Scaling::Hoffmann => k_gain * (f[k] - (goal[k] - start[k]) * s),
-                    Scaling::Spatial => k_gain * f[k],
-                };
-                let u = k_gain * goal[k] + forcing;
                 // Semi-implicit Euler (velocity first, then the position
                 // with the new velocity), with both updates written in terms
                 // of the old state so they do not wait on each other.
-                let (xk, vk) = (x[k], v[k]);
-                x[k] = x_from_x * xk + x_from_v * vk + a * a * u;
-                v[k] = v_from_v * vk - a * k_gain * xk + a * u;
+                let (xk, vk, u) = (x[k], v[k], row[k]);
+                x[k] = x_from_x * xk + x_from_v * vk + x_from_u * u;
+                v[k] = v_from_v * vk - v_from_x * xk + a * u;
             }
         }
         times.push((step + 1) as f64 * dt);

@@ -413,6 +413,14 @@ impl Stroke {
         gradient(&self.times, &v, self.dim)
     }
 
+    /// [`Self::velocity`] and [`Self::acceleration`] at once (the
+    /// acceleration from this velocity, not a second one).
+    pub fn velocity_and_acceleration(&self) -> Result<(Vec<f64>, Vec<f64>)> {
+        let velocity = self.velocity()?;
+        let acceleration = gradient(&self.times, &velocity, self.dim)?;
+        Ok((velocity, acceleration))
+    }
+
     /// Savitzky–Golay smoothing of the positions: a least-squares polynomial of
     /// degree `order` over a `window` (odd) of samples, evaluated at the centre;
     /// the first and last half-windows use the polynomial fitted to the first
