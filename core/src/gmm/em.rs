@@ -21,6 +21,11 @@ pub(super) struct Em<'a> {
     /// The data by dimension: `columns[j·N + i]` is point `i`'s `j`-th.
     pub(super) columns: Vec<f64>,
     pub(super) scratch: Scratch,
+    /// The buffers of the one-pass iteration (`(t, x, y)` data).
+    fused: super::fused::FusedScratch,
+    /// Whether `(t, x, y)` data take the one-pass iteration (the tests
+    /// compare it with the two passes).
+    pub(super) fuse: bool,
 }
 
 /// Per-point and per-dimension buffers of the kernels.
@@ -57,6 +62,8 @@ impl<'a> Em<'a> {
                 centred: vec![0.0; dim * n],
                 row: vec![0.0; n],
             },
+            fused: Default::default(),
+            fuse: true,
         }
     }
 
@@ -75,6 +82,46 @@ impl<'a> Em<'a> {
             pre,
             resp,
             &mut self.scratch,
+        )
+    }
+
+    /// One E- and M-step in a single pass for `(t, x, y)` data; `None` for
+    /// other dimensions, or when a mean moved too far for its one-pass
+    /// scatter (then the two steps run as usual).
+    pub(super) fn fused_step(
+        &mut self,
+        pre: &Precomputed,
+        regularization: f64,
+    ) -> Option<super::fused::FusedStep> {
+        self.fused(pre, regularization, true)
+    }
+
+    /// The mean log-likelihood under `pre` (the final E-step), in one pass
+    /// for `(t, x, y)` data.
+    pub(super) fn log_likelihood(&mut self, pre: &Precomputed, resp: &mut [f64]) -> f64 {
+        match self.fused(pre, 0.0, false) {
+            Some(step) => step.mean_log_likelihood,
+            None => self.e_step(pre, resp),
+        }
+    }
+
+    fn fused(
+        &mut self,
+        pre: &Precomputed,
+        regularization: f64,
+        moments: bool,
+    ) -> Option<super::fused::FusedStep> {
+        if !self.fuse || self.dim != 3 || self.n == 0 {
+            return None;
+        }
+        super::fused::em_step_3(
+            self.n,
+            &self.columns,
+            pre,
+            regularization,
+            &mut self.scratch.point_ll,
+            &mut self.fused,
+            moments,
         )
     }
 

@@ -18,6 +18,7 @@
 //! ```
 
 mod em;
+mod fused;
 mod init;
 mod kernels;
 mod model;
@@ -159,6 +160,11 @@ impl GmmParams {
     /// Fits a GMM to flat `(N × dim)` data from the start [`Self::init`]
     /// names.
     pub fn fit(&self, data: &[f64], dim: usize) -> Result<GmmFit> {
+        self.fit_fused(data, dim, true)
+    }
+
+    /// [`Self::fit`], with or without the one-pass iteration.
+    fn fit_fused(&self, data: &[f64], dim: usize, fuse: bool) -> Result<GmmFit> {
         self.check()?;
         let n = check_data(data, dim, self.k)?;
         let labels = match self.init {
@@ -174,6 +180,7 @@ impl GmmParams {
             resp[label * n + i] = 1.0;
         }
         let mut em = Em::new(data, dim);
+        em.fuse = fuse;
         let initial = em.m_step(&resp, self.regularization);
         self.run(em, initial, resp)
     }
@@ -204,8 +211,13 @@ impl GmmParams {
         let mut first_change = None;
         for iteration in 0..self.max_iterations {
             let precomputed = Precomputed::new(&components, self.regularization)?;
-            let ll = em.e_step(&precomputed, &mut resp);
-            let mut next = em.m_step(&resp, self.regularization);
+            let (ll, mut next) = match em.fused_step(&precomputed, self.regularization) {
+                Some(step) => (step.mean_log_likelihood, step.components),
+                None => {
+                    let ll = em.e_step(&precomputed, &mut resp);
+                    (ll, em.m_step(&resp, self.regularization))
+                }
+            };
             reseeded += em.reseed_empty(&mut next, self.regularization);
             components = next;
             history.push(ll);
@@ -235,7 +247,7 @@ impl GmmParams {
             previous = ll;
         }
         let precomputed = Precomputed::new(&components, self.regularization)?;
-        let log_likelihood = em.e_step(&precomputed, &mut resp);
+        let log_likelihood = em.log_likelihood(&precomputed, &mut resp);
         if !log_likelihood.is_finite() {
             return Err(Error::numerical(crate::error::NumericalFailure::Overflow(
                 "the log-likelihood",
@@ -295,6 +307,7 @@ validated_serde!(GmmParams);
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::{DMatrix, DVector};
     use rand::Rng;
     #[cfg(target_arch = "wasm32")]
     use wasm_bindgen_test::wasm_bindgen_test as test;
@@ -379,11 +392,13 @@ mod tests {
     }
 
     /// The EM's fits (log-likelihood, weights, means, covariances), bit for
-    /// bit those before the kernels were fused. Recorded per platform: wasm's
+    /// bit as recorded (since the one-pass iteration of `(t, x, y)` data;
+    /// the other dimensions as before the kernels were fused): every compiled
+    /// version must sum in the same order. Recorded per platform: wasm's
     /// `f64::ln` (Rust's libm, in the normalising constants) and glibc's can
     /// differ in the last bit.
     #[test]
-    fn em_fits_are_those_of_the_unfused_kernels() {
+    fn em_fits_are_as_recorded() {
         let fingerprints: Vec<u64> = data_sets()
             .iter()
             .map(|(data, dim, k)| {
@@ -406,21 +421,112 @@ mod tests {
         assert_eq!(fingerprints, FITS);
     }
 
+    /// The one-pass iteration of `(t, x, y)` data fits what the two passes
+    /// fit: the same iterations, and every parameter within 1e-9 of its
+    /// scale. The bound: the one-pass scatter subtracts `count·m mᵀ`, whose
+    /// rounding is at most `MOVED_TOO_FAR · ε ≈ 2.2e-10` of the result (a
+    /// larger ratio takes the two passes); the sums' own rounding in another
+    /// order is `N ε ≈ 3e-13` at N = 1 400; 1e-9 leaves EM's iterations a
+    /// factor 4.5 to carry it (they contract towards the fixed point).
+    #[test]
+    fn the_one_pass_iteration_fits_what_the_two_passes_fit() {
+        let mut compared = 0;
+        for (data, dim, k) in data_sets().into_iter().filter(|(_, dim, _)| *dim == 3) {
+            let params = GmmParams::new(k);
+            let (one, two) = match (
+                params.fit_fused(&data, dim, true),
+                params.fit_fused(&data, dim, false),
+            ) {
+                (Ok(one), Ok(two)) => (one, two),
+                (one, two) => {
+                    assert_eq!(one.is_ok(), two.is_ok(), "k = {k}: one fails alone");
+                    continue;
+                }
+            };
+            assert_eq!(one.iterations, two.iterations, "k = {k}");
+            let close = |a: f64, b: f64, scale: f64| (a - b).abs() <= 1e-9 * scale.max(1e-300);
+            assert!(
+                close(
+                    one.log_likelihood,
+                    two.log_likelihood,
+                    two.log_likelihood.abs()
+                ),
+                "k = {k}: log-likelihood {} vs {}",
+                one.log_likelihood,
+                two.log_likelihood
+            );
+            for (a, b) in one.model.components().iter().zip(two.model.components()) {
+                assert!(close(a.weight, b.weight, 1.0), "k = {k}: weights");
+                let spread = b.covariance.diagonal().map(f64::sqrt);
+                for j in 0..dim {
+                    assert!(
+                        close(a.mean[j], b.mean[j], spread[j].max(b.mean[j].abs())),
+                        "k = {k}: mean {j}: {} vs {}",
+                        a.mean[j],
+                        b.mean[j]
+                    );
+                }
+                let scale = b.covariance.abs().max();
+                for (x, y) in a.covariance.iter().zip(b.covariance.iter()) {
+                    assert!(close(*x, *y, scale), "k = {k}: covariance {x} vs {y}");
+                }
+            }
+            compared += 1;
+        }
+        assert!(compared >= 4, "only {compared} data sets compared");
+    }
+
+    /// A mean that moves far beyond its component's spread in one iteration
+    /// (a warm start from a model of other data) is refused by the one-pass
+    /// iteration, whose scatter would cancel, and the fit takes the two
+    /// passes for that iteration: the same fit as without the one pass.
+    #[test]
+    fn a_mean_that_moves_far_takes_the_two_passes() {
+        let data: Vec<f64> = (0..300)
+            .flat_map(|i| {
+                let t = f64::from(i) / 300.0;
+                [t, (6.0 * t).sin(), (4.0 * t).cos()]
+            })
+            .collect();
+        let far = Gmm::new(vec![Component {
+            weight: 1.0,
+            mean: DVector::from_vec(vec![0.5, 1e9, -1e9]),
+            covariance: DMatrix::identity(3, 3) * 1e18,
+        }])
+        .unwrap();
+        let mut em = Em::new(&data, 3);
+        let pre = Precomputed::new(far.components(), 1e-6).unwrap();
+        assert!(em.fused_step(&pre, 1e-6).is_none());
+        let params = GmmParams::new(1);
+        let fit = params.fit_warm(&data, 3, &far).unwrap();
+        let mean = fit.model.components()[0].mean.clone();
+        let expected: Vec<f64> = (0..3)
+            .map(|j| data.iter().skip(j).step_by(3).sum::<f64>() / 300.0)
+            .collect();
+        for j in 0..3 {
+            // One component: its mean is the data's, to the sums' rounding.
+            assert!(
+                (mean[j] - expected[j]).abs() < 1e-12,
+                "{mean} vs {expected:?}"
+            );
+        }
+    }
+
     #[cfg(not(target_arch = "wasm32"))]
     const FITS: [u64; 13] = [
         18271168855144297203,
         6695171915584062250,
         17688233765779249868,
         6199953431973880218,
-        1475368583783478613,
-        13911946382161007988,
-        5683679631890666458,
-        14936712250276870372,
+        4068575597564668354,
+        16621830964867389592,
+        1186632828514239174,
+        1144631589891121774,
         12529836571939501782,
         12206399675626117448,
         15624179871471620277,
         10929049708524450540,
-        17950472886100458521,
+        753456887204126165,
     ];
 
     #[cfg(target_arch = "wasm32")]
@@ -429,15 +535,15 @@ mod tests {
         6695171915584062250,
         2752036182724058001,
         2301790520557590553,
-        8304333334360535353,
-        13911946382161007988,
-        8765030772452801113,
-        1582398043083263455,
+        9487849463825579457,
+        3403706004052883031,
+        13129523234830801154,
+        15256552559508056151,
         10224816716819837064,
         5405255195401352654,
         5877219648396883235,
         10929049708524450540,
-        17950472886100458521,
+        373309457519801609,
     ];
 
     const RECORDED: [u64; 13] = [

@@ -149,7 +149,7 @@ impl Gmm {
         let mut em = Em::new(data, self.dim);
         let mut resp = vec![0.0; n * self.k()];
         let precomputed = Precomputed::new(&self.components, 0.0)?;
-        Ok(em.e_step(&precomputed, &mut resp))
+        Ok(em.log_likelihood(&precomputed, &mut resp))
     }
 
     /// Bayesian information criterion `−2·ln L + p·ln N` (lower is better).
