@@ -120,10 +120,20 @@ fn median(mut v: Vec<f64>) -> f64 {
 struct StageResult {
     stage: &'static str,
     median_s: f64,
+    /// The least of the repeats: what the stage costs when the shared
+    /// machine lets it run undisturbed (noise only ever adds time).
+    least_s: f64,
     iters: Option<usize>,
     /// The arithmetic the stage must do: floating-point operations, and
     /// (DTW) the cells of the cost matrices.
     work: Option<Work>,
+}
+
+/// A stage's median and least repeat.
+#[derive(Clone, Copy)]
+struct Timing {
+    median: f64,
+    least: f64,
 }
 
 #[derive(Clone, Copy)]
@@ -236,7 +246,7 @@ fn bench_points(
     let start = Instant::now();
     let clock = move || start.elapsed().as_secs_f64();
     let stage =
-        |f: &mut dyn FnMut() -> Result<(), lfd_core::Error>| -> Result<f64, lfd_core::Error> {
+        |f: &mut dyn FnMut() -> Result<(), lfd_core::Error>| -> Result<Timing, lfd_core::Error> {
             let mut times = Vec::with_capacity(repeats);
             f()?; // warm-up
             for _ in 0..repeats {
@@ -244,7 +254,11 @@ fn bench_points(
                 f()?;
                 times.push(t0.elapsed().as_secs_f64());
             }
-            Ok(median(times))
+            let least = times.iter().copied().fold(f64::INFINITY, f64::min);
+            Ok(Timing {
+                median: median(times),
+                least,
+            })
         };
 
     // Inputs of each stage, computed once outside its timing.
@@ -445,109 +459,127 @@ fn bench_points(
     Ok(vec![
         StageResult {
             stage: "lpv_ds_fit",
-            median_s: lpv_s,
+            median_s: lpv_s.median,
+            least_s: lpv_s.least,
             iters: None,
             work: None,
         },
         StageResult {
             stage: "ds_streamlines",
-            median_s: streamlines_s,
+            median_s: streamlines_s.median,
+            least_s: streamlines_s.least,
             iters: None,
             work: None,
         },
         StageResult {
             stage: "seds_fit",
-            median_s: seds_s,
+            median_s: seds_s.median,
+            least_s: seds_s.least,
             iters: None,
             work: None,
         },
         StageResult {
             stage: "keyframes_fit",
-            median_s: keyframes_s,
+            median_s: keyframes_s.median,
+            least_s: keyframes_s.least,
             iters: None,
             work: None,
         },
         StageResult {
             stage: "segment",
-            median_s: segment_s,
+            median_s: segment_s.median,
+            least_s: segment_s.least,
             iters: None,
             work: None,
         },
         StageResult {
             stage: "hmm_fit",
-            median_s: hmm_s,
+            median_s: hmm_s.median,
+            least_s: hmm_s.least,
             iters: None,
             work: None,
         },
         StageResult {
             stage: "learn_library",
-            median_s: learn_s,
+            median_s: learn_s.median,
+            least_s: learn_s.least,
             iters: None,
             work: None,
         },
         StageResult {
             stage: "recognise",
-            median_s: recognise_s,
+            median_s: recognise_s.median,
+            least_s: recognise_s.least,
             iters: None,
             work: None,
         },
         StageResult {
             stage: "compose",
-            median_s: compose_s,
+            median_s: compose_s.median,
+            least_s: compose_s.least,
             iters: None,
             work: None,
         },
         StageResult {
             stage: "arm_ik",
-            median_s: ik_s,
+            median_s: ik_s.median,
+            least_s: ik_s.least,
             iters: Some(ik_iterations),
             work: None,
         },
         StageResult {
             stage: "dtw_align",
-            median_s: dtw_s,
+            median_s: dtw_s.median,
+            least_s: dtw_s.least,
             iters: None,
             work: Some(dtw_work),
         },
         StageResult {
             stage: "gmm_em",
-            median_s: gmm_s,
+            median_s: gmm_s.median,
+            least_s: gmm_s.least,
             iters: Some(fit.iterations),
             work: Some(em_work(fit.iterations)),
         },
         StageResult {
             stage: "gmm_em_warm",
-            median_s: warm_s,
+            median_s: warm_s.median,
+            least_s: warm_s.least,
             iters: Some(warm.iterations),
             work: Some(em_work(warm.iterations)),
         },
         StageResult {
             stage: "gmr",
-            median_s: gmr_s,
+            median_s: gmr_s.median,
+            least_s: gmr_s.least,
             iters: None,
             work: Some(gmr_work),
         },
         StageResult {
             stage: "total",
-            median_s: total_s,
+            median_s: total_s.median,
+            least_s: total_s.least,
             iters: Some(fit.iterations),
             work: Some(total_work),
         },
         StageResult {
             stage: "refit_live",
-            median_s: live_s,
+            median_s: live_s.median,
+            least_s: live_s.least,
             iters: Some(live_iterations),
             work: Some(live_work),
         },
         StageResult {
             stage: "dmp",
-            median_s: dmp_s,
+            median_s: dmp_s.median,
+            least_s: dmp_s.least,
             iters: None,
             work: Some(dmp_work),
         },
         StageResult {
             stage: "promp",
-            median_s: promp_s,
+            median_s: promp_s.median,
+            least_s: promp_s.least,
             iters: None,
             work: None,
         },
@@ -608,9 +640,12 @@ fn run() -> Result<(), String> {
         let repeats = args.repeats.unwrap_or(if points <= 300 { 200 } else { 40 });
         let mut results = bench_points(&demos, points, repeats).map_err(|e| e.to_string())?;
         let mut peers = Vec::new();
-        // Per stage, the ratio of each round: ours, then the peers' right
-        // after, so a busy spell of the shared machine falls on one pair.
-        let mut round_ratios: Vec<(&'static str, Vec<f64>)> = Vec::new();
+        // Per stage, the ratios of each round — of the medians, and of the
+        // least repeats (noise only adds time, so the least is each side's
+        // undisturbed cost; the same statistic on both sides): ours, then
+        // the peers' right after, so a busy spell of the shared machine
+        // falls on one pair.
+        let mut round_ratios: Vec<(&'static str, Vec<f64>, Vec<f64>)> = Vec::new();
         for round in 0..if args.peers { args.rounds } else { 0 } {
             if round > 0 {
                 results = bench_points(&demos, points, repeats).map_err(|e| e.to_string())?;
@@ -621,9 +656,13 @@ fn run() -> Result<(), String> {
                     continue;
                 };
                 let ratio = p["median_s"].as_f64().unwrap_or(f64::NAN) / r.median_s;
-                match round_ratios.iter_mut().find(|(s, _)| *s == r.stage) {
-                    Some((_, v)) => v.push(ratio),
-                    None => round_ratios.push((r.stage, vec![ratio])),
+                let least = p["least_s"].as_f64().unwrap_or(f64::NAN) / r.least_s;
+                match round_ratios.iter_mut().find(|(s, _, _)| *s == r.stage) {
+                    Some((_, v, l)) => {
+                        v.push(ratio);
+                        l.push(least);
+                    }
+                    None => round_ratios.push((r.stage, vec![ratio], vec![least])),
                 }
             }
         }
@@ -635,6 +674,7 @@ fn run() -> Result<(), String> {
                 "demos": demos.len(),
                 "k": 6,
                 "median_s": r.median_s,
+                "least_s": r.least_s,
                 "iters": r.iters,
             });
             if let Some(iters) = r.iters.filter(|_| r.stage.starts_with("gmm")) {
@@ -698,25 +738,33 @@ fn run() -> Result<(), String> {
             }
         }
         if let Some(threads) = peers.first().and_then(|p| p["threads"].as_str()) {
+            let summary = |ratios: &[f64]| {
+                let each: Vec<String> = ratios.iter().map(|r| format!("{r:.1}")).collect();
+                let least = ratios.iter().copied().fold(f64::INFINITY, f64::min);
+                format!("×{least:.1} (rounds: {})", each.join(", "))
+            };
             let rounds: Vec<String> = round_ratios
                 .iter()
-                .map(|(stage, ratios)| {
-                    let each: Vec<String> = ratios.iter().map(|r| format!("{r:.1}")).collect();
-                    let least = ratios.iter().copied().fold(f64::INFINITY, f64::min);
-                    format!("{stage} ×{least:.1} (rounds: {})", each.join(", "))
+                .map(|(stage, medians, least)| {
+                    format!(
+                        "{stage:10} medians {}; least repeats {}",
+                        summary(medians),
+                        summary(least)
+                    )
                 })
                 .collect();
             let line = json!({
                 "stage": "peer_rounds",
                 "points": points,
                 "peer_threads": threads,
-                "ratios": round_ratios.iter().map(|(s, r)| (s.to_string(), r.clone())).collect::<std::collections::BTreeMap<_, _>>(),
+                "ratios": round_ratios.iter().map(|(s, r, _)| (s.to_string(), r.clone())).collect::<std::collections::BTreeMap<_, _>>(),
+                "least_ratios": round_ratios.iter().map(|(s, _, l)| (s.to_string(), l.clone())).collect::<std::collections::BTreeMap<_, _>>(),
             });
             if args.json {
                 println!("{line}");
             } else {
                 println!(
-                    "P={points:5} peers on threads [{threads}]; the least ratio of {} rounds:",
+                    "P={points:5} peers on threads [{threads}]; the least ratio (peer / ours) of {} rounds:",
                     args.rounds
                 );
                 for r in rounds {

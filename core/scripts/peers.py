@@ -4,8 +4,9 @@
 resample (numpy.interp) -> DTW-align to the first demo with dtaidistance
 (window = band + 1, since its window w allows |i - j| < w) -> scikit-learn
 GaussianMixture (full covariances, k-means init, same tolerance) on (t, x, y)
--> gmr.GMM.predict at P times. Prints one JSON line per stage (median over
-repeats), like the Rust benchmark. Input: the JSON file the benchmark writes.
+-> gmr.GMM.predict at P times. Prints one JSON line per stage (the median
+and the least of the repeats), like the Rust benchmark. Input: the JSON
+file the benchmark writes.
 """
 import json
 import sys
@@ -86,7 +87,7 @@ def timed(f, repeats):
         t0 = time.perf_counter()
         f()
         times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+    return float(np.median(times)), float(np.min(times))
 
 
 def main():
@@ -121,9 +122,10 @@ def main():
         threads = ", ".join(f"{i['internal_api']} {i['num_threads']}" for i in threadpoolctl.threadpool_info())
     except ImportError:
         threads = "unknown"
-    for stage, peer, median, iters in lines:
+    for stage, peer, (median, least), iters in lines:
         print(json.dumps({"stage": stage, "peer": peer, "points": p, "demos": len(demos), "k": k,
-                          "median_s": median, "iters": iters, "threads": threads or "1 (no pool)"}))
+                          "median_s": median, "least_s": least, "iters": iters,
+                          "threads": threads or "1 (no pool)"}))
 
 
 if __name__ == "__main__":
