@@ -264,7 +264,9 @@ pub fn run_shape(shape: &LasaShape, models: &[BenchModel], split: Split) -> Resu
         return Err(Error::NoDemonstrations);
     }
     let protocol = DsProtocol::ds_opt();
-    let data = DsData::new(&fitted, 2)?;
+    // As ds-opt's protocol: the demos as recorded, the attractor their mean
+    // end (LASA's ends lie within a few per cent of one another).
+    let data = DsData::with_ends(&fitted, 2, &crate::ds::EndAlignment::Refuse)?;
     let attractor: Vec<f64> = data.attractor.iter().copied().collect();
     let resampled = fitted
         .iter()

@@ -356,4 +356,22 @@ pub enum ModelWarning {
          scaling keeps it bounded"
     )]
     SmallAmplitude { dof: usize, share: f64 },
+    /// Spatial scaling on a demonstration whose start and goal are close
+    /// for its size: the similarity would magnify a moved goal's forcing
+    /// term by `‖g′ − x₀′‖ / ‖g − x₀‖`, so the rollout blends towards
+    /// Hoffmann's ([`crate::dmp::spatial_blend`]).
+    #[error(
+        "the demonstration ends {share:.1}% of its extent from its start: spatial scaling \
+         would magnify a moved goal's forcing term, so it applies {blend_percent:.0}% and \
+         Hoffmann's scaling the rest (fully from 30%)",
+        blend_percent = 100.0 * blend
+    )]
+    ShortSpatialBase { share: f64, blend: f64 },
+    /// A stable DS has one attractor: the demos, which ended apart, were
+    /// each translated to end at it (up to `share` % of their extent).
+    #[error(
+        "the demos ended apart: each was translated to end at one attractor (by up to \
+         {share:.1}% of their extent)"
+    )]
+    EndsTranslated { share: f64 },
 }

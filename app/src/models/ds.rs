@@ -5,7 +5,7 @@
 //! the goal handle moves the whole field. The DS view shows its streamlines.
 
 use egui::Color32;
-use lfd_core::ds::{DsData, LpvDs, LpvDsParams};
+use lfd_core::ds::{DsData, EndAlignment, LpvDs, LpvDsParams};
 use lfd_core::movement::{MovementModel, ReproduceConfig};
 use serde::{Deserialize, Serialize};
 
@@ -23,6 +23,10 @@ pub struct LpvDsSettings {
     /// Start and attractor (world coordinates); `None`: as demonstrated.
     pub start: Option<[f64; 2]>,
     pub goal: Option<[f64; 2]>,
+    /// What is done with demos that end apart (a DS has one attractor):
+    /// translated to end at their mean end (SEDS's preprocessing), or
+    /// refused beyond 5 % of their extent.
+    pub ends: EndAlignment,
 }
 
 impl Default for LpvDsSettings {
@@ -33,6 +37,7 @@ impl Default for LpvDsSettings {
             max_k: 8,
             start: None,
             goal: None,
+            ends: EndAlignment::MeanEnd,
         }
     }
 }
@@ -40,7 +45,7 @@ impl Default for LpvDsSettings {
 pub struct LpvDsModel;
 
 fn fit_lpv_ds(input: &FitInput<'_>, s: &LpvDsSettings) -> Result<LpvDs, AppError> {
-    let data = DsData::new(input.resampled, 1)?;
+    let data = DsData::with_ends(input.resampled, 1, &s.ends)?;
     let mut params = LpvDsParams::new(s.max_k);
     params.seed = input.seed;
     Ok(params.fit(&data)?)
@@ -83,6 +88,12 @@ impl TypedModel for LpvDsModel {
                 crate::limits::check_point(name, &p)?;
             }
         }
+        if let EndAlignment::At(p) = &s.ends {
+            let point: [f64; 2] = p.as_slice().try_into().map_err(|_| {
+                AppError::Session(format!("the attractor has {} coordinates, not 2", p.len()))
+            })?;
+            crate::limits::check_point("attractor", &point)?;
+        }
         Ok(())
     }
 
@@ -122,7 +133,7 @@ impl TypedModel for LpvDsModel {
     }
 
     fn fit_part(&self, s: &LpvDsSettings) -> serde_json::Value {
-        serde_json::json!(s.max_k)
+        serde_json::json!([s.max_k, s.ends])
     }
 
     fn configure(&self, s: &LpvDsSettings, base: ReproduceConfig, _extent: f64) -> ReproduceConfig {
@@ -136,6 +147,21 @@ impl TypedModel for LpvDsModel {
 
     fn settings_ui(&self, ui: &mut egui::Ui, s: &mut LpvDsSettings) {
         ui.add(egui::Slider::new(&mut s.max_k, MAX_K_RANGE).text("max K (BIC)"));
+        let mut translate = s.ends != EndAlignment::Refuse;
+        ui.checkbox(
+            &mut translate,
+            "translate each demo to end at their mean end",
+        )
+        .on_hover_text(
+            "A stable field has one attractor. As SEDS prepares its data, each demo is \
+                 moved (its shape kept) so that it ends at the demos' mean end; unticked, demos \
+                 whose ends lie more than 5% of their extent apart are refused.",
+        );
+        s.ends = if translate {
+            EndAlignment::MeanEnd
+        } else {
+            EndAlignment::Refuse
+        };
         ui.label("Drag the green start and the red attractor.");
         if ui.button("Reset start and attractor").clicked() {
             s.start = None;

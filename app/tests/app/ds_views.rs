@@ -303,3 +303,76 @@ fn a_lasa_shape_loads_as_demos_and_the_ds_view_fits_it() {
     h.state_mut().undo();
     assert_eq!(h.state().content(), &before);
 }
+
+/// Demos drawn to end apart (each sample demo moved by its own offset, the
+/// ends 8–9 % of the extent from their mean): the field is learned from
+/// them translated to one attractor, and the model panel says so; with the
+/// translation unticked (stored in the session) they are refused with the
+/// spread named, and ticking it again brings the field back.
+#[test]
+fn demos_that_end_apart_are_translated_to_one_attractor_or_refused() {
+    let mut session = Session::sample();
+    let extent = session.content.extent();
+    let demos: Vec<lfd_core::trajectory::Demonstration> = session
+        .content
+        .demo_list()
+        .into_iter()
+        .enumerate()
+        .map(|(i, d)| {
+            let angle = i as f64 * 2.4;
+            let offset = [0.09 * extent * angle.cos(), 0.09 * extent * angle.sin()];
+            let strokes = d
+                .strokes()
+                .iter()
+                .map(|s| {
+                    let positions: Vec<f64> = s
+                        .positions()
+                        .chunks_exact(2)
+                        .flat_map(|p| [p[0] + offset[0], p[1] + offset[1]])
+                        .collect();
+                    lfd_core::trajectory::Stroke::new(2, s.times().to_vec(), positions).unwrap()
+                })
+                .collect();
+            lfd_core::trajectory::Demonstration::new(strokes).unwrap()
+        })
+        .collect();
+    session.content.demos = lfd_studio::session::shared_demos(demos);
+    let mut h = crate::support::harness_on(session, Vec2::new(1000.0, 700.0), View::Ds, 3);
+    let status = ds(&h);
+    assert!(status.error.is_none(), "{status:?}");
+    assert!(status.streamlines > 0);
+    let warnings = h
+        .state()
+        .derived
+        .model(ModelId::LpvDs)
+        .unwrap()
+        .model
+        .as_ref()
+        .unwrap()
+        .warnings();
+    let share = warnings
+        .iter()
+        .find_map(|w| match w {
+            lfd_core::movement::ModelWarning::EndsTranslated { share } => Some(*share),
+            _ => None,
+        })
+        .expect("the translation is stated");
+    assert!(share > 5.0 && share < 12.0, "{share}%");
+    // Refused when asked to use them as drawn.
+    h.state_mut().edit(|c| {
+        c.models.settings.lpv_ds.ends = lfd_core::ds::EndAlignment::Refuse;
+    });
+    h.run_steps(3);
+    let refused = ds(&h).error.unwrap_or_default();
+    assert!(
+        refused.contains("do not end at a common point"),
+        "{refused}"
+    );
+    let saved = h.state().session().to_json();
+    assert!(saved.contains("\"Refuse\""), "the choice is in the session");
+    h.state_mut().edit(|c| {
+        c.models.settings.lpv_ds.ends = lfd_core::ds::EndAlignment::MeanEnd;
+    });
+    h.run_steps(3);
+    assert!(ds(&h).error.is_none());
+}

@@ -27,6 +27,9 @@ pub struct DmpGmr {
     pub samples: usize,
     #[serde(default)]
     pub warnings: Vec<DmpWarning>,
+    /// The demonstrations' mean extent (see [`super::Dmp::extent`]).
+    #[serde(default)]
+    pub extent: Option<f64>,
 }
 
 impl DmpGmr {
@@ -53,6 +56,7 @@ impl DmpGmr {
         let mut start = vec![0.0; d];
         let mut goal = vec![0.0; d];
         let mut tau = 0.0;
+        let mut extent = 0.0;
         let mut warnings = Vec::new();
         for demo in demos {
             if demo.dim() != d {
@@ -72,6 +76,7 @@ impl DmpGmr {
                 goal[k] += target.goal[k] / demos.len() as f64;
             }
             tau += target.tau / demos.len() as f64;
+            extent += target.extent / demos.len() as f64;
             for w in target.warnings {
                 if !warnings.contains(&w) {
                     warnings.push(w);
@@ -88,6 +93,7 @@ impl DmpGmr {
             goal,
             samples: first.len(),
             warnings,
+            extent: Some(extent),
         };
         crate::finite::check_finite("DMP+GMR", &model)?;
         Ok(model)

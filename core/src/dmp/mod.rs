@@ -195,6 +195,7 @@ impl DmpParams {
             goal: target.goal,
             samples: demo.len(),
             warnings: target.warnings,
+            extent: Some(target.extent),
         };
         crate::finite::check_finite("the DMP", &dmp)?;
         Ok(dmp)
@@ -211,6 +212,8 @@ struct ForcingTarget {
     /// `values[k][t]`: target for DOF `k`.
     values: Vec<Vec<f64>>,
     warnings: Vec<DmpWarning>,
+    /// The diagonal of the demonstration's bounding box.
+    extent: f64,
 }
 
 impl ForcingTarget {
@@ -273,6 +276,24 @@ impl ForcingTarget {
         for target in &values {
             ensure_finite("DMP forcing target", target, 1)?;
         }
+        let extent = bounds
+            .iter()
+            .map(|(lo, hi)| (hi - lo).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if params.scaling == Scaling::Spatial {
+            let distance = (0..d)
+                .map(|k| (goal[k] - start[k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let blend = spatial_blend(distance, Some(extent));
+            if blend < 1.0 {
+                warnings.push(DmpWarning::ShortSpatialBase {
+                    share: 100.0 * distance / extent.max(f64::MIN_POSITIVE),
+                    blend,
+                });
+            }
+        }
         Ok(Self {
             tau,
             start,
@@ -280,6 +301,7 @@ impl ForcingTarget {
             phase,
             values,
             warnings,
+            extent,
         })
     }
 }

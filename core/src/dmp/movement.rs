@@ -19,6 +19,7 @@ pub(super) fn reproduce_config(config: &ReproduceConfig, tau: f64) -> DmpConfig 
         dt: Some(tau / (config.samples - 1) as f64),
         horizon: Some(config.horizon),
         samples_per_tau: None,
+        spatial_blend: None,
     }
 }
 
@@ -45,6 +46,7 @@ macro_rules! dmp_movement_model {
                     goal: &self.goal,
                     tau: self.tau,
                     samples: self.samples,
+                    extent: self.extent,
                 }
             }
         }

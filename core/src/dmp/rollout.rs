@@ -29,6 +29,11 @@ pub struct DmpConfig {
     /// Output samples per `τ` when `dt` is not given.
     #[serde(default)]
     pub samples_per_tau: Option<usize>,
+    /// How far the spatial scaling applies, from 0 (Hoffmann's) to 1
+    /// (the full similarity); default: [`spatial_blend`] of the
+    /// demonstration.
+    #[serde(default)]
+    pub spatial_blend: Option<f64>,
 }
 
 pub use crate::movement::DEFAULT_HORIZON;
@@ -70,6 +75,12 @@ impl DmpConfig {
         self.horizon = Some(horizon);
         self
     }
+
+    /// How far the spatial scaling applies (0: Hoffmann's, 1: fully).
+    pub fn spatial_blend(mut self, blend: f64) -> Self {
+        self.spatial_blend = Some(blend);
+        self
+    }
 }
 
 /// A learned DMP. Deserialising checks every shape and value
@@ -94,6 +105,11 @@ pub struct Dmp {
     /// under the classic scaling).
     #[serde(default)]
     pub warnings: Vec<DmpWarning>,
+    /// The demonstration's extent (its bounding box's diagonal), which
+    /// bounds the spatial scaling ([`spatial_blend`]); `None` in models
+    /// saved before it was recorded.
+    #[serde(default)]
+    pub extent: Option<f64>,
 }
 
 pub(super) fn default_samples() -> usize {
@@ -162,6 +178,7 @@ pub(super) struct Demonstrated<'a> {
     pub(super) goal: &'a [f64],
     pub(super) tau: f64,
     pub(super) samples: usize,
+    pub(super) extent: Option<f64>,
 }
 
 impl Demonstrated<'_> {
@@ -199,6 +216,14 @@ impl Demonstrated<'_> {
 /// that turns `from` (the demonstrated start→goal vector) onto `to` — the
 /// rotation in the plane of the two vectors times the ratio of their
 /// lengths. The identity when `from` is (nearly) zero: no direction to turn.
+///
+/// The rotation is a proper one (determinant +1) in every dimension ≥ 2:
+/// `R = I + sin θ (u aᵀ − a uᵀ) + (cos θ − 1)(a aᵀ + u uᵀ)` with `a` and `b`
+/// the unit vectors, `u` the unit part of `b` orthogonal to `a` and `θ` the
+/// angle between them — continuous in `to` everywhere but at exactly the
+/// opposite direction, where any half turn would do and the plane is that
+/// of `a` and the coordinate axis least along it. In one dimension no
+/// rotation turns a vector round: `S` is the signed ratio `to / from`.
 pub fn spatial_scaling(from: &[f64], to: &[f64]) -> Vec<f64> {
     let d = from.len();
     let mut s = vec![0.0; d * d];
@@ -208,29 +233,70 @@ pub fn spatial_scaling(from: &[f64], to: &[f64]) -> Vec<f64> {
     let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
     let (nf, nt) = (norm(from), norm(to));
     let turnable = nf.is_finite() && nt.is_finite() && nf > 1e-12 * (1.0 + nt);
-    if !turnable {
+    if !turnable || to.len() != d {
         return s;
     }
     let scale = nt / nf;
     if nt == 0.0 {
         return vec![0.0; d * d];
     }
+    if d == 1 {
+        return vec![to[0] / from[0]];
+    }
     let a: Vec<f64> = from.iter().map(|x| x / nf).collect();
     let b: Vec<f64> = to.iter().map(|x| x / nt).collect();
-    let cos: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
-    if cos < -1.0 + 1e-12 {
-        // Opposite: a half turn (−I turns every vector of the plane round).
-        return s.iter().map(|v| -v * scale).collect();
+    let dot: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+    let mut u: Vec<f64> = b.iter().zip(&a).map(|(y, x)| y - dot * x).collect();
+    let mut sin = norm(&u);
+    if sin > 1e-12 {
+        u.iter_mut().for_each(|v| *v /= sin);
+    } else {
+        // (Anti)parallel: the plane of `a` and its least-aligned axis.
+        let axis = (0..d)
+            .min_by(|&i, &j| a[i].abs().total_cmp(&a[j].abs()))
+            .unwrap_or(0);
+        u = a.iter().map(|x| -a[axis] * x).collect();
+        u[axis] += 1.0;
+        let n = norm(&u);
+        u.iter_mut().for_each(|v| *v /= n);
+        sin = 0.0;
     }
-    // R = I + W + W² / (1 + cos), W = b aᵀ − a bᵀ (rotation in span{a, b}).
-    let w = |r: usize, c: usize| b[r] * a[c] - a[r] * b[c];
-    for r in 0..d {
-        for c in 0..d {
-            let w2: f64 = (0..d).map(|m| w(r, m) * w(m, c)).sum();
-            s[r * d + c] = (s[r * d + c] + w(r, c) + w2 / (1.0 + cos)) * scale;
+    // cos θ and sin θ of one angle (the two were measured apart).
+    let r = dot.hypot(sin);
+    let (cos, sin) = (dot / r, sin / r);
+    for row in 0..d {
+        for col in 0..d {
+            let turn = sin * (u[row] * a[col] - a[row] * u[col])
+                + (cos - 1.0) * (a[row] * a[col] + u[row] * u[col]);
+            s[row * d + col] = (s[row * d + col] + turn) * scale;
         }
     }
     s
+}
+
+/// At and above this share of its extent (the diagonal of its bounding box)
+/// between a demonstration's start and goal, the spatial scaling applies
+/// fully; at and below [`SPATIAL_NONE_SHARE`] the rollout is Hoffmann's;
+/// linearly between. Below it the similarity's factor `‖g′ − x₀′‖ / ‖g −
+/// x₀‖` for a goal moved by a tenth of the extent would exceed `1 + 0.1 /
+/// 0.3 = 1.33`, and it grows without bound as start and goal meet (a
+/// closing loop).
+pub const SPATIAL_FULL_SHARE: f64 = 0.3;
+
+/// See [`SPATIAL_FULL_SHARE`].
+pub const SPATIAL_NONE_SHARE: f64 = 0.1;
+
+/// How far the spatial scaling applies to a demonstration whose start and
+/// goal are `distance` apart in an `extent` (1: fully; 0: Hoffmann's).
+/// Without an extent (models saved before it was recorded) it applies
+/// fully, as it did then.
+pub fn spatial_blend(distance: f64, extent: Option<f64>) -> f64 {
+    match extent {
+        Some(e) if e > 0.0 && e.is_finite() => ((distance / e - SPATIAL_NONE_SHARE)
+            / (SPATIAL_FULL_SHARE - SPATIAL_NONE_SHARE))
+            .clamp(0.0, 1.0),
+        _ => 1.0,
+    }
 }
 
 /// Checks a rollout configuration and integrates the transformation system
@@ -293,12 +359,25 @@ pub(super) fn integrate(
     let omega = k_gain.sqrt() / tau;
     let substeps = ((dt * omega / 0.05).ceil() as usize).clamp(1, 1000);
     let h = dt / substeps as f64;
+    let spatial_blend = match config.spatial_blend {
+        Some(b) if (0.0..=1.0).contains(&b) => Some(b),
+        Some(b) => {
+            return Err(Error::out_of_range("spatial_blend", b, 0.0, 1.0));
+        }
+        None => None,
+    };
+    // The spatial scaling's matrix, how far it applies, and the Hoffmann
+    // term it is blended with: `(g_d − x₀_d) − (g − x₀)` per coordinate.
     let spatial = (params.scaling == Scaling::Spatial).then(|| {
         let from: Vec<f64> = (0..dim)
             .map(|k| demonstrated.goal[k] - demonstrated.start[k])
             .collect();
         let to: Vec<f64> = (0..dim).map(|k| goal[k] - start[k]).collect();
-        spatial_scaling(&from, &to)
+        let distance = from.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let blend =
+            spatial_blend.unwrap_or_else(|| self::spatial_blend(distance, demonstrated.extent));
+        let hoffmann: Vec<f64> = from.iter().zip(&to).map(|(f, t)| f - t).collect();
+        (spatial_scaling(&from, &to), blend, hoffmann)
     });
     // The canonical system does not depend on the state: every sub-step's
     // phase first, then the forcing term of all of them in one batch.
@@ -325,9 +404,16 @@ pub(super) fn integrate(
     let mut inputs = forcing_rows;
     let mut scaled = vec![0.0; dim];
     for (row, &s) in inputs.chunks_exact_mut(dim.max(1)).zip(&phases) {
-        if let Some(m) = &spatial {
+        if let Some((m, blend, hoffmann)) = &spatial {
             for r in 0..dim {
                 scaled[r] = (0..dim).map(|c| m[r * dim + c] * row[c]).sum();
+            }
+            if *blend < 1.0 {
+                // The system is linear in its forcing: this rollout is the
+                // same blend of the full similarity's and Hoffmann's.
+                for k in 0..dim {
+                    scaled[k] = blend * scaled[k] + (1.0 - blend) * (row[k] + hoffmann[k] * s);
+                }
             }
             row.copy_from_slice(&scaled);
         }

@@ -66,6 +66,10 @@ pub struct DsData {
     /// demos' extent (largest bounding-box side).
     pub end_spread: f64,
     pub extent: f64,
+    /// How far each demo was translated to end at the attractor (0 under
+    /// [`EndAlignment::Refuse`]).
+    pub end_shifts: Vec<f64>,
+    /// The demos as fitted (translated, see [`EndAlignment`]).
     pub demos: Vec<Stroke>,
     /// The demos' mean start and mean duration (what a reproduction starts
     /// from and takes).
@@ -76,11 +80,65 @@ pub struct DsData {
 }
 
 /// Demos' ends may spread this much (share of their extent) and still
-/// count as one attractor.
+/// count as one attractor, under [`EndAlignment::Refuse`].
 pub const END_TOLERANCE: f64 = 0.05;
 
+/// A stable DS has one attractor: what is done with demos that do not end
+/// at one point (drawn or recorded demos never quite do).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum EndAlignment {
+    /// Translate each demo so that it ends at the demos' mean end — what
+    /// the SEDS and LPV-DS codes do to their data (every LASA demo is
+    /// shifted to end at the origin); the demos' shapes and the spread of
+    /// their starts are kept. The default: refusing turned away every
+    /// held-out set of handwritten letters tried (ends 5.2–9.3 % apart).
+    #[default]
+    MeanEnd,
+    /// Translate each demo so that it ends at this point.
+    At(Vec<f64>),
+    /// Refuse demos whose ends lie more than [`END_TOLERANCE`] of the
+    /// extent from their mean (and use them as they are otherwise).
+    Refuse,
+}
+
+impl EndAlignment {
+    pub fn label(&self) -> &'static str {
+        match self {
+            Self::MeanEnd => "translated to end at their mean end",
+            Self::At(_) => "translated to end at the chosen attractor",
+            Self::Refuse => "used as drawn (refused when their ends differ)",
+        }
+    }
+}
+
+/// The attractor the demos are translated to end at (`None`: left as they
+/// are).
+fn alignment_target(ends: &EndAlignment, mean_end: &DVector<f64>) -> Result<Option<DVector<f64>>> {
+    match ends {
+        EndAlignment::MeanEnd => Ok(Some(mean_end.clone())),
+        EndAlignment::At(point) => {
+            if point.len() != mean_end.len() {
+                return Err(Error::DimensionMismatch {
+                    expected: mean_end.len(),
+                    got: point.len(),
+                });
+            }
+            ensure_finite("DS attractor", point, point.len())?;
+            Ok(Some(DVector::from_column_slice(point)))
+        }
+        EndAlignment::Refuse => Ok(None),
+    }
+}
+
 impl DsData {
+    /// [`Self::with_ends`] under [`EndAlignment::MeanEnd`].
     pub fn new(demos: &[Stroke], subsample: usize) -> Result<Self> {
+        Self::with_ends(demos, subsample, &EndAlignment::default())
+    }
+
+    /// Positions and velocities of every `subsample`-th sample of `demos`,
+    /// their ends met at one attractor as `alignment` says.
+    pub fn with_ends(demos: &[Stroke], subsample: usize, alignment: &EndAlignment) -> Result<Self> {
         let first = demos.first().ok_or(Error::NoDemonstrations)?;
         let dim = first.dim();
         let mut ends = DVector::zeros(dim);
@@ -109,26 +167,54 @@ impl DsData {
                 hi[k] = hi[k].max(b);
             }
         }
-        let attractor = ends / demos.len() as f64;
+        let mean_end = ends / demos.len() as f64;
         let extent = (0..dim).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
         if !(extent.is_finite() && extent > 0.0) {
             return Err(Error::invalid("demos", "the demos do not move"));
         }
+        let end_of = |d: &Stroke| DVector::from_column_slice(d.point(d.len() - 1));
         let end_spread = demos
             .iter()
-            .map(|d| (DVector::from_column_slice(d.point(d.len() - 1)) - &attractor).norm())
+            .map(|d| (end_of(d) - &mean_end).norm())
             .fold(0.0, f64::max);
-        if end_spread > END_TOLERANCE * extent {
-            return Err(Error::invalid(
-                "demos",
-                format!(
-                    "the demos do not end at a common point: their ends lie up to {end_spread:.3} \
-                     from their mean ({:.1} % of the demos' extent, at most {:.0} %)",
-                    100.0 * end_spread / extent,
-                    100.0 * END_TOLERANCE
-                ),
-            ));
-        }
+        let attractor = match alignment_target(alignment, &mean_end)? {
+            Some(target) => target,
+            None => {
+                if end_spread > END_TOLERANCE * extent {
+                    return Err(Error::invalid(
+                        "demos",
+                        format!(
+                            "the demos do not end at a common point: their ends lie up to \
+                             {end_spread:.3} from their mean ({:.1} % of the demos' extent, at \
+                             most {:.0} %); translating each to end at their mean end fits them",
+                            100.0 * end_spread / extent,
+                            100.0 * END_TOLERANCE
+                        ),
+                    ));
+                }
+                mean_end
+            }
+        };
+        let translate = !matches!(alignment, EndAlignment::Refuse);
+        let mut end_shifts = Vec::with_capacity(demos.len());
+        let demos: Vec<Stroke> = demos
+            .iter()
+            .map(|d| {
+                if !translate {
+                    end_shifts.push(0.0);
+                    return Ok(d.clone());
+                }
+                let shift = &attractor - end_of(d);
+                end_shifts.push(shift.norm());
+                let positions: Vec<f64> = d
+                    .positions()
+                    .chunks_exact(dim)
+                    .flat_map(|p| p.iter().zip(shift.iter()).map(|(x, s)| x + s))
+                    .collect();
+                Stroke::new(dim, d.times().to_vec(), positions)
+            })
+            .collect::<Result<_>>()?;
+        let demos = &demos[..];
         let mut positions = Vec::new();
         let mut velocities = Vec::new();
         for d in demos {
@@ -170,6 +256,7 @@ impl DsData {
             attractor,
             end_spread,
             extent,
+            end_shifts,
             start,
             duration,
             demos: demos.to_vec(),
@@ -227,6 +314,11 @@ pub struct DsFrame {
     pub duration: f64,
     pub position_scale: f64,
     pub velocity_scale: f64,
+    /// The farthest a demo was translated to end at the attractor, as a
+    /// share of the demos' extent ([`EndAlignment`]; 0 in models saved
+    /// before it was recorded).
+    #[serde(default)]
+    pub end_shift_share: f64,
 }
 
 impl DsFrame {
@@ -239,6 +331,7 @@ impl DsFrame {
             duration: data.duration,
             position_scale: data.position_scale,
             velocity_scale: data.velocity_scale,
+            end_shift_share: data.end_shifts.iter().copied().fold(0.0, f64::max) / data.extent,
         }
     }
 

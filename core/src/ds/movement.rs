@@ -70,6 +70,19 @@ macro_rules! ds_movement_model {
                 crate::movement::ReproduceFields::GOAL_DIRECTED
             }
 
+            /// The demos were translated to end at one attractor (by more
+            /// than a thousandth of their extent).
+            fn warnings(&self) -> Vec<crate::movement::ModelWarning> {
+                let share = self.frame.end_shift_share;
+                if share > 1e-3 {
+                    vec![crate::movement::ModelWarning::EndsTranslated {
+                        share: 100.0 * share,
+                    }]
+                } else {
+                    Vec::new()
+                }
+            }
+
             fn reproduce(
                 &self,
                 config: &crate::movement::ReproduceConfig,

@@ -213,7 +213,9 @@ fn classic_scaling_warns_when_start_and_goal_nearly_coincide() {
         .fit(&d)
         .unwrap();
     assert_eq!(classic.warnings.len(), 1, "{:?}", classic.warnings);
-    let DmpWarning::SmallAmplitude { dof, share } = classic.warnings[0];
+    let DmpWarning::SmallAmplitude { dof, share } = classic.warnings[0] else {
+        panic!("{:?}", classic.warnings[0]);
+    };
     assert_eq!(dof, 1);
     assert!((share - 1.0).abs() < 0.01, "{share}% of the extent");
     // The studio reads it through the movement interface, typed.

@@ -7,7 +7,8 @@
 #![allow(clippy::unwrap_used)] // helpers fail the test loudly, by design
 
 use lfd_core::ds::{
-    ClfDmParams, DsData, DynamicalSystem, FramedField, Rollout, SedsObjective, SedsParams,
+    ClfDmParams, DsData, DynamicalSystem, EndAlignment, FramedField, Rollout, SedsObjective,
+    SedsParams,
 };
 use lfd_core::nalgebra::{DMatrix, Matrix2, Vector2};
 use lfd_core::trajectory::Stroke;
@@ -192,14 +193,19 @@ fn one_component_seds_finds_the_least_squares_linear_system() {
 #[test]
 fn bad_demos_are_typed_errors() {
     let mut demos = curved_demos();
-    // One demo ending elsewhere: the spread is reported.
+    // One demo ending elsewhere: refused with the spread reported when
+    // asked to use the demos as drawn.
     let far = Stroke::new(2, vec![0.0, 1.0, 2.0], vec![0.0, 0.0, 1.0, 1.0, 9.0, 9.0]).unwrap();
     demos.push(far);
-    let e = DsData::new(&demos, 1).unwrap_err().to_string();
+    let e = DsData::with_ends(&demos, 1, &EndAlignment::Refuse)
+        .unwrap_err()
+        .to_string();
     assert!(
         e.contains("do not end at a common point") && e.contains("% of the demos' extent"),
         "{e}"
     );
+    assert!(DsData::with_ends(&demos, 1, &EndAlignment::At(vec![1.0])).is_err());
+    assert!(DsData::with_ends(&demos, 1, &EndAlignment::At(vec![f64::NAN, 0.0])).is_err());
     let short = Stroke::new(2, vec![0.0, 1.0], vec![0.0, 0.0, 1.0, 1.0]).unwrap();
     assert!(DsData::new(&[short], 1)
         .unwrap_err()
@@ -557,4 +563,76 @@ fn streamlines_cover_every_seed_and_keep_apart() {
     }
     // Fewer lines than seeds: the spiral's lines meet their neighbours'.
     assert!(lines.len() < grid * grid, "{}", lines.len());
+}
+
+/// Demos that end apart (here 8 % of their extent: each ends at the goal
+/// plus its own offset) are translated, each by its own offset, to end at
+/// their mean end — SEDS's preprocessing — or at a chosen point: the
+/// shapes are kept sample for sample, the shifts are reported, the mean
+/// start stays where it was, and a stable DS fits them with its attractor
+/// there.
+#[test]
+fn demos_whose_ends_differ_are_translated_to_one_attractor() {
+    let offsets = [[0.6, -0.3], [-0.5, 0.4], [0.0, 0.5]];
+    let demos: Vec<Stroke> = curved_demos()
+        .iter()
+        .zip(offsets)
+        .map(|(d, o)| {
+            let positions: Vec<f64> = d
+                .positions()
+                .chunks_exact(2)
+                .flat_map(|p| [p[0] + o[0], p[1] + o[1]])
+                .collect();
+            Stroke::new(2, d.times().to_vec(), positions).unwrap()
+        })
+        .collect();
+    assert!(DsData::with_ends(&demos, 1, &EndAlignment::Refuse).is_err());
+    let data = DsData::new(&demos, 1).unwrap();
+    assert!(data.end_spread > 0.05 * data.extent, "{}", data.end_spread);
+    let mean_end = [
+        demos.iter().map(|d| d.point(d.len() - 1)[0]).sum::<f64>() / 3.0,
+        demos.iter().map(|d| d.point(d.len() - 1)[1]).sum::<f64>() / 3.0,
+    ];
+    for ((fitted, drawn), shift) in data.demos.iter().zip(&demos).zip(&data.end_shifts) {
+        let end = fitted.point(fitted.len() - 1);
+        assert!((end[0] - mean_end[0]).abs() < 1e-12 && (end[1] - mean_end[1]).abs() < 1e-12);
+        // The same shape: every sample moved by the same vector.
+        let moved = [
+            end[0] - drawn.point(drawn.len() - 1)[0],
+            end[1] - drawn.point(drawn.len() - 1)[1],
+        ];
+        assert!((moved[0].hypot(moved[1]) - shift).abs() < 1e-12);
+        for (p, q) in fitted.points().zip(drawn.points()) {
+            assert!(
+                (p[0] - q[0] - moved[0]).abs() < 1e-12 && (p[1] - q[1] - moved[1]).abs() < 1e-12
+            );
+        }
+    }
+    let drawn_start: f64 = demos.iter().map(|d| d.point(0)[0]).sum::<f64>() / 3.0;
+    assert!((data.start[0] - drawn_start).abs() < 1e-12);
+    assert!((data.attractor[0] - mean_end[0]).abs() < 1e-12);
+    // A stable DS from these: every translated demo's start runs to the
+    // attractor.
+    let model = SedsParams::new(3)
+        .fit(&DsData::new(&demos, 2).unwrap())
+        .unwrap()
+        .model;
+    let rollout = Rollout {
+        dt: 0.02,
+        max_steps: 4000,
+        stop_distance: 1e-3 * data.extent,
+        stop_speed: 0.0,
+    };
+    for d in &data.demos {
+        let path = rollout.run(&model, d.point(0), |_, _| {}).unwrap();
+        let last = path.point(path.len() - 1);
+        let miss = (last[0] - mean_end[0]).hypot(last[1] - mean_end[1]);
+        assert!(miss <= 1e-3 * data.extent, "ends {miss} from the attractor");
+    }
+    // At a chosen point instead.
+    let at = DsData::with_ends(&demos, 1, &EndAlignment::At(vec![5.0, -1.0])).unwrap();
+    for d in &at.demos {
+        assert_eq!(d.point(d.len() - 1), &[5.0, -1.0]);
+    }
+    assert_eq!(at.attractor.as_slice(), &[5.0, -1.0]);
 }

@@ -8,6 +8,7 @@ mod bad_input;
 mod character;
 mod command;
 mod dmp;
+mod dmp_spatial;
 mod ds;
 mod dtw;
 mod fastmath;
