@@ -251,6 +251,30 @@ impl Studio {
         });
     }
 
+    /// Puts demo `index`'s strokes in `order` (`order[k]`: the stroke that
+    /// becomes stroke `k`), one undo step; nothing when `order` is not a
+    /// permutation of its strokes.
+    pub fn reorder_demo_strokes(&mut self, index: usize, order: &[usize]) -> bool {
+        let Some(demo) = self.doc.content().demos.get(index) else {
+            return false;
+        };
+        let strokes = demo.strokes();
+        let mut seen = vec![false; strokes.len()];
+        let is_permutation = order.len() == strokes.len()
+            && order
+                .iter()
+                .all(|&j| j < seen.len() && !std::mem::replace(&mut seen[j], true));
+        if !is_permutation {
+            return false;
+        }
+        let reordered = order.iter().map(|&j| strokes[j].clone()).collect();
+        let Ok(demo) = lfd_core::trajectory::Demonstration::new(reordered) else {
+            return false;
+        };
+        self.doc
+            .edit(|c| c.demos[index] = crate::shared::Shared::new(demo))
+    }
+
     pub fn clear(&mut self) {
         self.doc.edit(|c| c.demos.clear());
         self.ui.demo_open = false;

@@ -314,3 +314,62 @@ fn the_trajectory_demos_stay_out_of_the_characters_view() {
         "the wave demos are drawn in the Characters view (see the temp dir)"
     );
 }
+
+/// A sixth 木 drawn with strokes 2 and 3 swapped no longer stops `write`:
+/// the library learns from the five good demos and the side panel names
+/// the sixth and why; "Reorder its strokes" (one undo step) makes it teach
+/// with the others; a sixth that misses a stroke is offered "Delete".
+#[test]
+fn a_wrong_demonstration_is_left_out_and_fixed_from_the_panel() {
+    let mut session = mu_session();
+    let mut demos = session.content.demo_list();
+    let sixth = &synthetic_demos(
+        layout('木').unwrap(),
+        1,
+        66,
+        SAMPLE_BOX,
+        &HandVariation::default(),
+    )
+    .unwrap()[0];
+    let s = sixth.strokes();
+    let swapped = vec![s[0].clone(), s[2].clone(), s[1].clone(), s[3].clone()];
+    demos.push(lfd_core::trajectory::Demonstration::new(swapped).unwrap());
+    session.content.demos = lfd_studio::session::shared_demos(demos.clone());
+    let mut h = harness(session);
+    command(&mut h, "write 不");
+    let chars = status(&h)["characters"].clone();
+    assert_eq!(chars["library"].as_array().unwrap().len(), 4, "{chars}");
+    assert!(chars["written"][0]["error"].is_null(), "{chars}");
+    let left_out = &chars["left_out"][0];
+    assert_eq!(left_out[0], 6, "{chars}");
+    assert!(
+        left_out[1]
+            .as_str()
+            .unwrap()
+            .contains("demo 6 stroke 2 does not match"),
+        "{left_out}"
+    );
+    h.get_by_label_contains("Demo 6 is left out");
+    h.get_by_label("Reorder its strokes (1 3 2 4)").click();
+    h.run_steps(3);
+    let chars = status(&h)["characters"].clone();
+    assert!(chars["left_out"].as_array().unwrap().is_empty(), "{chars}");
+    assert_eq!(h.state().content().demos.len(), 6);
+    // One undo step puts the strokes back as drawn.
+    h.state_mut().undo();
+    h.run_steps(3);
+    assert_eq!(status(&h)["characters"]["left_out"][0][0], 6);
+    // A sixth with a stroke missing: no order matches; delete it.
+    demos[5] = lfd_core::trajectory::Demonstration::new(s[..3].to_vec()).unwrap();
+    h.state_mut()
+        .edit(|c| c.demos = lfd_studio::session::shared_demos(demos.clone()));
+    h.run_steps(3);
+    assert!(h.query_by_label_contains("Reorder its strokes").is_none());
+    h.get_by_label("Delete demo 6").click();
+    h.run_steps(3);
+    assert_eq!(h.state().content().demos.len(), 5);
+    assert!(status(&h)["characters"]["left_out"]
+        .as_array()
+        .unwrap()
+        .is_empty());
+}

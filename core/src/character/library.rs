@@ -112,6 +112,23 @@ pub struct StrokeLibrary {
     /// The taught character's layout onto the demos (least squares).
     pub placement: Placement,
     pub params: LibraryParams,
+    /// Demos whose strokes do not match the character's, left out of the
+    /// learning (the others teach it).
+    #[serde(default)]
+    pub left_out: Vec<LeftOut>,
+}
+
+/// A demonstration left out of the teaching, and why.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LeftOut {
+    /// Its index among the demos.
+    pub demo: usize,
+    /// What does not match (as [`match_strokes`] words it).
+    pub reason: String,
+    /// The order of its strokes that would match, when one does
+    /// (`reorder[k]` is the stroke drawn where stroke `k` belongs): its
+    /// strokes were drawn out of order.
+    pub reorder: Option<Vec<usize>>,
 }
 
 /// The default name of a stroke by its direction, start → end (y down):
@@ -209,10 +226,84 @@ pub fn match_strokes(
     Ok(groups)
 }
 
+/// [`match_strokes`] one demo at a time: the groups of the demos that
+/// match, and the demos that do not (with why, and the stroke order that
+/// would match when there is one) — one wrong demo does not stop the
+/// others from teaching.
+pub fn match_strokes_leaving_out(
+    demos: &[Demonstration],
+    expected: usize,
+    layout: &Layout,
+    threshold: f64,
+) -> Result<(Vec<Vec<Stroke>>, Vec<LeftOut>)> {
+    if demos.is_empty() {
+        return Err(Error::NoDemonstrations);
+    }
+    let references: Vec<Stroke> = (0..expected)
+        .map(|k| layout.stroke(k))
+        .collect::<Result<_>>()?;
+    let mut groups = vec![Vec::with_capacity(demos.len()); expected];
+    let mut left_out = Vec::new();
+    for (d, demo) in demos.iter().enumerate() {
+        match match_strokes(
+            std::slice::from_ref(demo),
+            expected,
+            Some(layout),
+            threshold,
+        ) {
+            Ok(one) => {
+                for (group, mut strokes) in groups.iter_mut().zip(one) {
+                    group.append(&mut strokes);
+                }
+            }
+            Err(e) => left_out.push(LeftOut {
+                demo: d,
+                // Named as the demo it is among all of them.
+                reason: e
+                    .to_string()
+                    .replacen("demo 1 ", &format!("demo {} ", d + 1), 1),
+                reorder: matching_order(demo.strokes(), &references, threshold),
+            }),
+        }
+    }
+    Ok((groups, left_out))
+}
+
+/// The order of `strokes` whose every stroke matches its reference
+/// (`order[k]`: the stroke for reference `k`), greedily by shape distance;
+/// `None` when the counts differ or no such order is found.
+fn matching_order(strokes: &[Stroke], references: &[Stroke], threshold: f64) -> Option<Vec<usize>> {
+    if strokes.len() != references.len() {
+        return None;
+    }
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (k, r) in references.iter().enumerate() {
+        for (j, s) in strokes.iter().enumerate() {
+            let distance = shape_distance(s, r).ok()?;
+            if distance <= threshold {
+                pairs.push((distance, k, j));
+            }
+        }
+    }
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut order = vec![None; references.len()];
+    let mut taken = vec![false; strokes.len()];
+    for (_, k, j) in pairs {
+        if order[k].is_none() && !taken[j] {
+            order[k] = Some(j);
+            taken[j] = true;
+        }
+    }
+    let order: Vec<usize> = order.into_iter().collect::<Option<_>>()?;
+    (order.iter().enumerate().any(|(k, &j)| k != j)).then_some(order)
+}
+
 impl LibraryParams {
     /// Learns one primitive per stroke of `layout` from `demos` (each one
     /// demonstration of the character), named by `names` (default: by
-    /// direction).
+    /// direction). Demos whose strokes do not match the character's are
+    /// left out and named in [`StrokeLibrary::left_out`]; an error only
+    /// when none matches.
     pub fn teach(
         &self,
         layout: &Layout,
@@ -225,12 +316,12 @@ impl LibraryParams {
         if !(4..=crate::trajectory::MAX_RESAMPLE).contains(&self.resample) {
             return Err(Error::invalid("resample", "needs at least 4 samples"));
         }
-        let groups = match_strokes(
-            demos,
-            layout.strokes.len(),
-            Some(layout),
-            self.match_threshold,
-        )?;
+        let (groups, left_out) =
+            match_strokes_leaving_out(demos, layout.strokes.len(), layout, self.match_threshold)?;
+        if left_out.len() == demos.len() {
+            let reasons: Vec<&str> = left_out.iter().map(|l| l.reason.as_str()).collect();
+            return Err(Error::invalid("strokes", reasons.join("; ")));
+        }
         let mut primitives = Vec::with_capacity(groups.len());
         for (k, group) in groups.iter().enumerate() {
             let name = names
@@ -251,6 +342,7 @@ impl LibraryParams {
             primitives,
             placement,
             params: self.clone(),
+            left_out,
         };
         crate::finite::check_finite("the stroke library", &library)?;
         Ok(library)

@@ -208,17 +208,21 @@ fn held_back_strokes_and_characters_are_recognised() {
 }
 
 /// Stroke correspondence: a demo with a stroke missing, one too many, or
-/// two strokes swapped is an error naming the demo and the stroke.
+/// two strokes swapped is named with the stroke (and left out of the
+/// library, never silently mixed in).
 #[test]
 fn a_bad_demo_is_named_not_mixed_in() {
     let mu = layout("木");
     let demos = synthetic_demos(&mu, 3, 4, BOX, &HandVariation::default()).unwrap();
+    let reason = |demos: &[Demonstration]| {
+        let library = LibraryParams::default().teach(&mu, demos, &[]).unwrap();
+        assert_eq!(library.left_out.len(), 1, "{:?}", library.left_out);
+        assert_eq!(library.primitives[0].aligned.len(), 2);
+        library.left_out[0].reason.clone()
+    };
     let mut missing = demos.clone();
     missing[1] = Demonstration::new(demos[1].strokes()[..3].to_vec()).unwrap();
-    let e = LibraryParams::default()
-        .teach(&mu, &missing, &[])
-        .unwrap_err()
-        .to_string();
+    let e = reason(&missing);
     assert!(
         e.contains("demo 2 is missing strokes") && e.contains("stroke 4"),
         "{e}"
@@ -227,10 +231,7 @@ fn a_bad_demo_is_named_not_mixed_in() {
     let mut strokes = demos[2].strokes().to_vec();
     strokes.push(strokes[0].clone());
     extra[2] = Demonstration::new(strokes).unwrap();
-    let e = LibraryParams::default()
-        .teach(&mu, &extra, &[])
-        .unwrap_err()
-        .to_string();
+    let e = reason(&extra);
     assert!(
         e.contains("demo 3 has extra strokes") && e.contains("stroke 5"),
         "{e}"
@@ -239,12 +240,59 @@ fn a_bad_demo_is_named_not_mixed_in() {
     let mut strokes = demos[0].strokes().to_vec();
     strokes.swap(0, 1);
     swapped[0] = Demonstration::new(strokes).unwrap();
-    let e = LibraryParams::default()
-        .teach(&mu, &swapped, &[])
-        .unwrap_err()
-        .to_string();
+    let e = reason(&swapped);
     assert!(
         e.contains("demo 1 stroke 1 does not match stroke 1") && e.contains("looks like stroke 2"),
         "{e}"
     );
+}
+
+/// One wrong demonstration does not stop the teaching: a sixth 木 whose
+/// strokes 2 and 3 are swapped, or one that misses its last stroke, is left
+/// out — named, with why, and (when its strokes were only out of order)
+/// the order that matches — and the five good demos teach the same library
+/// they teach alone. Only when every demo is wrong is there no library.
+#[test]
+fn a_wrong_demonstration_is_left_out_and_named() {
+    let mu = layout("木");
+    let demos = synthetic_demos(&mu, 6, 2018, BOX, &HandVariation::default()).unwrap();
+    let (good, sixth) = demos.split_at(5);
+    let alone = LibraryParams::default().teach(&mu, good, &[]).unwrap();
+    assert!(alone.left_out.is_empty());
+    let strokes = sixth[0].strokes();
+    let swapped = Demonstration::new(vec![
+        strokes[0].clone(),
+        strokes[2].clone(),
+        strokes[1].clone(),
+        strokes[3].clone(),
+    ])
+    .unwrap();
+    let missing = Demonstration::new(strokes[..3].to_vec()).unwrap();
+    for (wrong, reorder) in [(swapped, Some(vec![0, 2, 1, 3])), (missing, None)] {
+        let mut all = good.to_vec();
+        all.push(wrong.clone());
+        let library = LibraryParams::default().teach(&mu, &all, &[]).unwrap();
+        assert_eq!(library.left_out.len(), 1, "{:?}", library.left_out);
+        let left = &library.left_out[0];
+        assert_eq!(left.demo, 5);
+        assert!(left.reason.contains("demo 6 "), "{}", left.reason);
+        assert_eq!(left.reorder, reorder, "{}", left.reason);
+        assert_eq!(library.primitives, alone.primitives);
+        // Its reorder makes it match: then it teaches with the others.
+        if let Some(order) = &left.reorder {
+            let fixed =
+                Demonstration::new(order.iter().map(|&j| wrong.strokes()[j].clone()).collect())
+                    .unwrap();
+            all[5] = fixed;
+            let six = LibraryParams::default().teach(&mu, &all, &[]).unwrap();
+            assert!(six.left_out.is_empty());
+            assert_eq!(six.primitives[0].aligned.len(), 6);
+        }
+        // Every demo wrong: no library, and why.
+        let e = LibraryParams::default()
+            .teach(&mu, &[wrong], &[])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("demo 1 "), "{e}");
+    }
 }

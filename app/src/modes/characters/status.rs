@@ -11,6 +11,8 @@ pub struct CharacterStatus {
     pub taught: String,
     pub library: Vec<String>,
     pub library_error: Option<String>,
+    /// Demos left out of the library (1-based) and why.
+    pub left_out: Vec<(usize, String)>,
     pub learn_ms: f64,
     pub written: Vec<WrittenStatus>,
     /// Ranked candidates of the last `recognise`.
@@ -52,6 +54,16 @@ pub fn status(studio: &Studio) -> Option<CharacterStatus> {
         ),
         Err(e) => (String::new(), Vec::new(), Some(e.to_string())),
     };
+    let left_out = work
+        .library
+        .as_ref()
+        .map(|l| {
+            l.left_out
+                .iter()
+                .map(|o| (o.demo + 1, o.reason.clone()))
+                .collect()
+        })
+        .unwrap_or_default();
     let written = content
         .characters
         .written
@@ -76,6 +88,7 @@ pub fn status(studio: &Studio) -> Option<CharacterStatus> {
         taught,
         library,
         library_error,
+        left_out,
         learn_ms: work.seconds * 1e3,
         written,
         recognised: super::state(studio)

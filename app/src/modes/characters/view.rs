@@ -244,6 +244,39 @@ fn paint_overlay(
 }
 
 /// The command bar, the library, the compositions and the recognition.
+/// The demos the library left out (their strokes do not match the
+/// character's), why, and the fixes: reorder its strokes (when an order
+/// matches) or delete it.
+fn left_out_controls(ui: &mut egui::Ui, studio: &mut Studio) {
+    let left_out = studio
+        .derived
+        .characters()
+        .and_then(|w| w.library.as_ref().ok())
+        .map(|l| l.left_out.clone())
+        .unwrap_or_default();
+    for l in left_out {
+        ui.colored_label(
+            Color32::from_rgb(170, 90, 0),
+            format!("Demo {} is left out: {}", l.demo + 1, l.reason),
+        );
+        ui.horizontal(|ui| {
+            if let Some(order) = &l.reorder {
+                let drawn: Vec<String> = order.iter().map(|j| (j + 1).to_string()).collect();
+                if ui
+                    .button(format!("Reorder its strokes ({})", drawn.join(" ")))
+                    .on_hover_text("Its strokes in the character's order, one undo step")
+                    .clicked()
+                {
+                    studio.reorder_demo_strokes(l.demo, order);
+                }
+            }
+            if ui.button(format!("Delete demo {}", l.demo + 1)).clicked() {
+                studio.delete_demo(l.demo);
+            }
+        });
+    }
+}
+
 fn controls(ui: &mut egui::Ui, state: &mut super::CharacterState, studio: &mut Studio) {
     ui.label("Commands (the bar at the top, typed or spoken): teach 木 · record · stop · write 不 本 · recognise · play · speed 2 · size 0.8 · rename 捺 点 · undo · clear");
     if ui.button("Next demonstration").clicked() {
@@ -255,6 +288,7 @@ fn controls(ui: &mut egui::Ui, state: &mut super::CharacterState, studio: &mut S
         });
     }
     ui.separator();
+    left_out_controls(ui, studio);
     let content = studio.doc.content();
     let taught = content.characters.taught;
     let Some(work) = studio.derived.characters() else {
