@@ -22,6 +22,9 @@
 //! - [`hmm`]: Gaussian hidden Markov models: forward, Viterbi, Baum-Welch.
 //! - [`dmp`]: dynamic movement primitives (one demo) and DMP + GMR (several).
 //! - [`promp`]: probabilistic movement primitives with via-point conditioning.
+//! - [`recording`]: recordings robots write (joint-space CSV in the Baxter
+//!   SDK's layout, end-effector `time,x,y,z` on a PCA writing plane) read
+//!   into demonstrations, cut by pen contact.
 //! - [`segment`]: a recording cut into strokes by pen contact, by speed
 //!   minima and corners, or by Viterbi over chained stroke HMMs.
 //! - [`keyframes`]: way points from aligned demos (Douglas–Peucker), a cubic
@@ -83,6 +86,7 @@ pub mod pipeline;
 pub mod policy;
 pub mod progress;
 pub mod promp;
+pub mod recording;
 pub mod representation;
 pub mod segment;
 pub mod trajectory;

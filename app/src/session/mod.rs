@@ -215,6 +215,26 @@ pub fn demos_from_csv(text: &str) -> Result<Vec<Demonstration>, AppError> {
     Ok(demos)
 }
 
+/// A robot's recording as one demonstration (see [`lfd_core::recording`]):
+/// end effector when it has `x,y,z` columns, else joint space (the
+/// studio's Baxter arm, on its default page), and what was read.
+pub fn recording_from_csv(
+    text: &str,
+) -> Result<(Demonstration, lfd_core::recording::RecordingReport), AppError> {
+    use lfd_core::recording::{EndEffectorRecording, JointRecording};
+    let header = text.lines().next().unwrap_or_default().to_lowercase();
+    let columns: Vec<&str> = header.split(',').map(str::trim).collect();
+    if ["x", "y", "z"].iter().all(|c| columns.contains(c)) {
+        let (demo, report, _) = EndEffectorRecording::from_csv(text)?.demonstration()?;
+        return Ok((demo, report));
+    }
+    let (robot, page) = (
+        lfd_core::arm::Arm::baxter_left(),
+        lfd_core::arm::Page::default(),
+    );
+    Ok(JointRecording::from_csv(text)?.demonstration(&robot, &page)?)
+}
+
 /// One studio session as saved.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]

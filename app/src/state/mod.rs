@@ -325,10 +325,33 @@ impl Studio {
         }
     }
 
-    /// Replaces the demos with those of a CSV file (undoable).
+    /// Replaces the demos with those of a CSV file (undoable); a robot's
+    /// recording (`time,…`) is added as one demonstration instead.
     pub fn import_csv_text(&mut self, name: &str, text: &str) -> bool {
+        if lfd_core::recording::is_recording(text) {
+            return self.import_recording(name, text);
+        }
         self.replace_demos(demos_from_csv(text), name, "import", |n| {
             format!("imported {n} demos from {name}")
+        })
+    }
+
+    /// Adds a robot's recording as one demonstration (undoable): a joint
+    /// recording through the arm's forward kinematics onto its page, an
+    /// end-effector one onto its writing plane; cut into strokes by pen
+    /// contact, held to the session's limits. A bad file changes nothing
+    /// and says where.
+    pub fn import_recording(&mut self, name: &str, text: &str) -> bool {
+        let read = crate::session::recording_from_csv(text);
+        let mut summary = String::new();
+        let demos = read.map(|(demo, report)| {
+            summary = report.summary();
+            let mut demos = self.doc.content().demo_list();
+            demos.push(demo);
+            demos
+        });
+        self.replace_demos(demos, name, "import", |n| {
+            format!("added {name} as demo {n}: {summary}")
         })
     }
 

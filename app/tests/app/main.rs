@@ -15,6 +15,7 @@ mod jobs;
 mod lasa;
 mod navigation;
 mod policies;
+mod recordings;
 mod robustness;
 mod scale;
 mod share;

@@ -469,10 +469,12 @@ impl JointTrajectory {
         Ok((sum / (self.len() * JOINT_COUNT) as f64).sqrt())
     }
 
-    /// CSV with a header: `t` and the seven joint names, one row per sample —
-    /// what one would play back on the robot.
+    /// CSV with a header: `time` and the seven joint names, one row per
+    /// sample — the Baxter SDK's joint recorder layout, which its
+    /// `joint_trajectory_file_playback.py` plays back (it reads `time` and
+    /// the joints by name).
     pub fn to_csv(&self) -> String {
-        let mut out = String::from("t");
+        let mut out = String::from("time");
         for name in JOINT_NAMES {
             out.push(',');
             out.push_str(name);
@@ -488,14 +490,17 @@ impl JointTrajectory {
         out
     }
 
-    /// Reads what [`Self::to_csv`] writes; times must be evenly spaced.
+    /// Reads what [`Self::to_csv`] writes (and its older `t` header); times
+    /// must be evenly spaced.
     pub fn from_csv(text: &str) -> Result<Self> {
         let mut reader = csv::ReaderBuilder::new()
             .has_headers(true)
             .from_reader(text.as_bytes());
         let headers = reader.headers().map_err(|e| Error::Csv(e.to_string()))?;
-        let expected: Vec<&str> = std::iter::once("t").chain(JOINT_NAMES).collect();
-        if headers.iter().map(str::trim).ne(expected.iter().copied()) {
+        let expected: Vec<&str> = std::iter::once("time").chain(JOINT_NAMES).collect();
+        let names: Vec<&str> = headers.iter().map(str::trim).collect();
+        let old = names.first() == Some(&"t") && names[1..] == expected[1..];
+        if names != expected && !old {
             return Err(Error::Csv(format!("header must be {}", expected.join(","))));
         }
         let mut times = Vec::new();

@@ -571,8 +571,12 @@ fn joint_csv_round_trips_and_rejects_bad_files() {
     let strokes = character();
     let (_, writing, _) = writing_of(&strokes);
     let csv = writing.commanded.to_csv();
-    assert!(csv.starts_with("t,left_s0,left_s1,left_e0,left_e1,left_w0,left_w1,left_w2\n"));
+    // The SDK joint recorder's header, which its playback script reads.
+    assert!(csv.starts_with("time,left_s0,left_s1,left_e0,left_e1,left_w0,left_w1,left_w2\n"));
     let back = JointTrajectory::from_csv(&csv).unwrap();
+    // Files exported before, with `t`, still read.
+    let old = JointTrajectory::from_csv(&csv.replacen("time,", "t,", 1)).unwrap();
+    assert_eq!(old, back);
     assert_eq!(back.len(), writing.commanded.len());
     assert!((back.dt - writing.commanded.dt).abs() < 1e-12);
     assert!(back.rmse(&writing.commanded).unwrap() < 1e-15);

@@ -22,5 +22,6 @@ mod metrics;
 mod movement;
 mod policy;
 mod promp;
+mod recording;
 mod segment;
 mod trajectory;
