@@ -27,6 +27,8 @@
 
 pub mod app;
 pub mod bench;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod bridge;
 pub mod characters;
 pub mod clock;
 pub mod controls;

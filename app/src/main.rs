@@ -91,6 +91,21 @@ mod native {
             #[arg(long, default_value = "1000x600")]
             size: String,
         },
+        /// The bridge to a robot: command lines over UDP (and appended to
+        /// `--watch FILE`) run on a session (default: the sample 木); each
+        /// is answered with a status line; after `write …` the joint
+        /// trajectory goes to `--send` as JSON lines, one a sample
+        /// (`time`, `name`, `position`, `pen_down`). Runs until killed.
+        Bridge {
+            #[arg(long, default_value = "127.0.0.1:9870")]
+            listen: std::net::SocketAddr,
+            #[arg(long)]
+            send: Option<std::net::SocketAddr>,
+            #[arg(long)]
+            watch: Option<PathBuf>,
+            #[arg(long)]
+            session: Option<PathBuf>,
+        },
         /// Mutation fuzzing: session files, CSVs and the whole chain they
         /// drive, each case in a child process under a memory limit and a
         /// hang timeout. Prints the report; exits 1 when a case failed.
@@ -299,6 +314,32 @@ mod native {
         Ok(())
     }
 
+    fn bridge(
+        listen: std::net::SocketAddr,
+        send: Option<std::net::SocketAddr>,
+        watch: Option<PathBuf>,
+        session: Option<PathBuf>,
+    ) -> Result<(), AppError> {
+        let session = match session {
+            Some(path) => load(Some(path))?,
+            None => Session::from_json(lfd_studio::characters::MU_SESSION)?,
+        };
+        let studio = lfd_studio::render::headless_studio(session);
+        let config = lfd_studio::bridge::BridgeConfig {
+            listen,
+            send,
+            watch,
+        };
+        let mut bridge = lfd_studio::bridge::Bridge::bind(config, studio)?;
+        println!("listening on udp://{}", bridge.local_addr()?);
+        loop {
+            bridge.poll();
+            for line in bridge.log.drain(..) {
+                println!("{line}");
+            }
+        }
+    }
+
     fn load(session: Option<PathBuf>) -> Result<Session, AppError> {
         match session.filter(|p| p.as_os_str() != "-") {
             Some(path) => {
@@ -418,6 +459,12 @@ mod native {
                 view,
                 size,
             }) => run_commands(&file, session, out.as_ref(), view, &size),
+            Some(Command::Bridge {
+                listen,
+                send,
+                watch,
+                session,
+            }) => bridge(listen, send, watch, session),
             Some(Command::Fuzz {
                 cases,
                 seed,

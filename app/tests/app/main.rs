@@ -5,6 +5,7 @@
 
 mod arm;
 mod bounds;
+mod bridge;
 mod canvas_layers;
 mod characters;
 mod ds_views;

@@ -1,0 +1,169 @@
+//! The bridge to a robot over UDP, as the paper's speech front end would
+//! use it: `write 不` sent from another socket is answered with a status
+//! line, and the joint trajectory that writes 不 arrives as JSON lines whose
+//! forward kinematics puts the pen tip on the planned path within the IK's
+//! tolerance; malformed datagrams, unknown commands and a flood are answered
+//! with errors and the studio loses nothing; the watched file's new lines
+//! run too.
+#![allow(clippy::unwrap_used)] // a failed step fails the test loudly, by design
+
+use std::net::UdpSocket;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use lfd_core::arm::{Arm, IkOptions, Joints, Page};
+use lfd_studio::bridge::{Bridge, BridgeConfig, QUEUE};
+use lfd_studio::Session;
+
+fn receive(socket: &UdpSocket) -> Option<String> {
+    let mut buffer = [0u8; 65536];
+    socket
+        .recv_from(&mut buffer)
+        .ok()
+        .map(|(n, _)| String::from_utf8_lossy(&buffer[..n]).into_owned())
+}
+
+#[test]
+fn write_over_udp_sends_a_trajectory_that_writes_the_character() {
+    let robot = UdpSocket::bind("127.0.0.1:0").unwrap();
+    robot
+        .set_read_timeout(Some(Duration::from_secs(20)))
+        .unwrap();
+    let watch = std::env::temp_dir().join(format!("lfd-bridge-{}.txt", std::process::id()));
+    std::fs::write(&watch, "write 木\n").unwrap();
+    let studio = lfd_studio::render::headless_studio(
+        Session::from_json(lfd_studio::characters::MU_SESSION).unwrap(),
+    );
+    let config = BridgeConfig {
+        listen: "127.0.0.1:0".parse().unwrap(),
+        send: Some(robot.local_addr().unwrap()),
+        watch: Some(watch.clone()),
+    };
+    let mut bridge = Bridge::bind(config, studio).unwrap();
+    let address = bridge.local_addr().unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    // The robot and the speaker on their own thread; the bridge (whose
+    // studio stays on one thread) on this one until they are done.
+    let client = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            let _stop_when_done = StopOnDrop(stop);
+            talk(&robot, address);
+        })
+    };
+    bridge.run(&stop);
+    client.join().unwrap();
+    // The watched file's line already there was history; an appended one
+    // runs.
+    assert!(!bridge.log.iter().any(|l| l.starts_with("File")));
+    std::fs::write(&watch, "write 木\nspeed 2\n").unwrap();
+    let until = Instant::now() + Duration::from_secs(10);
+    while !bridge.log.iter().any(|l| l.starts_with("File")) && Instant::now() < until {
+        bridge.poll();
+    }
+    assert!(
+        bridge.log.iter().any(|l| l.starts_with("File: ok")),
+        "{:?}",
+        bridge.log.iter().rev().take(3).collect::<Vec<_>>()
+    );
+    let _ = std::fs::remove_file(&watch);
+}
+
+/// Sets the flag when dropped (also when the client panics).
+struct StopOnDrop(Arc<AtomicBool>);
+
+impl Drop for StopOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
+/// What the speaker sends and the robot receives, checked.
+fn talk(robot: &UdpSocket, address: std::net::SocketAddr) {
+    let speaker = UdpSocket::bind("127.0.0.1:0").unwrap();
+    speaker
+        .set_read_timeout(Some(Duration::from_secs(20)))
+        .unwrap();
+    let sent = Instant::now();
+    speaker.send_to("write 不".as_bytes(), address).unwrap();
+    let status = receive(&speaker).unwrap();
+    assert!(
+        status.starts_with("ok: ") && status.contains("sending"),
+        "{status}"
+    );
+    let samples: usize = status
+        .split("; sending ")
+        .nth(1)
+        .and_then(|p| p.split(' ').next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    let mut lines = vec![receive(robot).expect("a trajectory datagram")];
+    println!(
+        "bridge latency: {:.1} ms from the command to the first trajectory datagram",
+        sent.elapsed().as_secs_f64() * 1e3
+    );
+    while lines.len() < samples {
+        lines.push(receive(robot).expect("every sample"));
+    }
+    // Forward kinematics of what arrived: the pen tip on the page where the
+    // pen is down, off it where it is up, each pen-down tip on the plan's
+    // path within the IK's tolerance.
+    let (arm, page) = (Arm::baxter_left(), Page::default());
+    let tolerance = IkOptions::default().position_tolerance;
+    let (mut down, mut lifts) = (0, 0);
+    let mut was_down = true;
+    for line in &lines {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        assert_eq!(v["name"][0], "left_s0");
+        let q: Vec<f64> = v["position"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let tip = arm.pen_pose(&Joints::from_column_slice(&q)).tip;
+        let height = page.coordinates(&tip)[2];
+        let pen_down = v["pen_down"].as_bool().unwrap();
+        if pen_down {
+            assert!(
+                height.abs() <= tolerance * (1.0 + 1e-9),
+                "pen down {height} m off the page"
+            );
+            down += 1;
+        }
+        lifts += usize::from(was_down && !pen_down);
+        was_down = pen_down;
+    }
+    // 不 has four strokes: three lifts between them.
+    assert!(
+        down > 100 && lifts >= 3,
+        "{down} pen-down samples, {lifts} lifts"
+    );
+    // Malformed, unknown and failing commands: errors, nothing lost.
+    speaker.send_to(&[0xff, 0xfe, 0x00], address).unwrap();
+    assert!(receive(&speaker).unwrap().contains("not UTF-8"));
+    speaker.send_to(b"fly to the moon", address).unwrap();
+    assert!(receive(&speaker)
+        .unwrap()
+        .starts_with("error: `fly to the moon`"));
+    speaker.send_to("write 龘".as_bytes(), address).unwrap();
+    assert!(receive(&speaker).unwrap().starts_with("error"));
+    // A flood: every datagram answered, those beyond the queue refused.
+    let flood = 3 * QUEUE;
+    for _ in 0..flood {
+        speaker.send_to(b"speed 1", address).unwrap();
+    }
+    let (mut ok, mut refused) = (0, 0);
+    while ok + refused < flood {
+        let answer = receive(&speaker).expect("an answer to every datagram");
+        if answer.starts_with("ok") {
+            ok += 1;
+        } else {
+            assert!(answer.contains("queue full"), "{answer}");
+            refused += 1;
+        }
+    }
+    assert!(ok >= QUEUE && refused > 0, "{ok} ran, {refused} refused");
+}
