@@ -132,3 +132,39 @@ fn faster(stroke: &Stroke, speed: f64) -> Result<Stroke, AppError> {
         stroke.positions().to_vec(),
     )?)
 }
+
+/// The strokes a continuous recording (a demo drawn or recorded without
+/// pen lifts) holds, for a character of `expected` strokes: the movement
+/// segments between the pen's stops and sharp corners (strokes and the
+/// travels between them alternate, so every second one), else — where the
+/// stops do not tell — Viterbi over `library`'s stroke HMMs in order.
+pub fn cut_into_strokes(
+    recording: &Stroke,
+    expected: usize,
+    library: Option<&StrokeLibrary>,
+) -> Result<Vec<Stroke>, AppError> {
+    use lfd_core::segment::{by_hmm, by_speed, cut, SpeedSegmentation};
+    let segments = by_speed(recording, &SpeedSegmentation::default())?;
+    let ranges: Vec<std::ops::Range<usize>> = if segments.len() == 2 * expected - 1 {
+        segments.into_iter().step_by(2).collect()
+    } else if segments.len() == expected {
+        segments
+    } else {
+        let hmms: Vec<&lfd_core::hmm::Hmm> = library
+            .filter(|l| l.primitives.len() == expected)
+            .map(|l| l.primitives.iter().map(|p| &p.hmm).collect())
+            .ok_or_else(|| {
+                AppError::Refused(format!(
+                    "the pen's stops give {} segments, not the {expected} strokes (with their \
+                     travels) of the character, and there is no library of its strokes to \
+                     look for them by shape",
+                    segments.len()
+                ))
+            })?;
+        by_hmm(recording, &hmms)?
+    };
+    Ok(ranges
+        .into_iter()
+        .map(|r| cut(recording, r))
+        .collect::<Result<_, _>>()?)
+}

@@ -275,6 +275,31 @@ impl Studio {
             .edit(|c| c.demos[index] = crate::shared::Shared::new(demo))
     }
 
+    /// Cuts demo `index` (all of it, as one continuous recording) into the
+    /// taught character's strokes (one undo step), or says why not.
+    pub fn cut_demo_into_strokes(&mut self, index: usize) -> Result<usize, AppError> {
+        let content = self.doc.content();
+        let demo = content
+            .demos
+            .get(index)
+            .ok_or(AppError::Unavailable("no such demo"))?;
+        let taught = content.characters.taught.unwrap_or('木');
+        let expected = crate::characters::layout(taught)
+            .ok_or_else(|| crate::characters::no_layout(taught))?
+            .strokes
+            .len();
+        let library = self
+            .derived
+            .characters()
+            .and_then(|w| w.library.as_ref().ok());
+        let strokes = crate::characters::cut_into_strokes(&demo.concatenated(), expected, library)?;
+        let n = strokes.len();
+        let demo = lfd_core::trajectory::Demonstration::new(strokes)?;
+        self.doc
+            .edit(|c| c.demos[index] = crate::shared::Shared::new(demo));
+        Ok(n)
+    }
+
     pub fn clear(&mut self) {
         self.doc.edit(|c| c.demos.clear());
         self.ui.demo_open = false;

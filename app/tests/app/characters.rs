@@ -373,3 +373,80 @@ fn a_wrong_demonstration_is_left_out_and_fixed_from_the_panel() {
         .unwrap()
         .is_empty());
 }
+
+/// A sixth 木 recorded without pen lifts (its strokes joined by the pen's
+/// travel, as a kinesthetic recording; from a seed nobody taught on) is
+/// left out as "missing strokes"; "Cut it into strokes" cuts it where the
+/// pen stops, each stroke within 4 samples of the truth (the smoothing's
+/// half window), and it then teaches with the others.
+#[test]
+fn a_continuous_demonstration_is_cut_into_its_strokes_from_the_panel() {
+    let mut session = mu_session();
+    let mut demos = session.content.demo_list();
+    let sixth = &synthetic_demos(
+        layout('木').unwrap(),
+        1,
+        31,
+        SAMPLE_BOX,
+        &HandVariation::default(),
+    )
+    .unwrap()[0];
+    // Joined: each stroke, then 14 samples of travel at its 60 Hz.
+    let (mut times, mut positions, mut truth) = (Vec::new(), Vec::new(), Vec::new());
+    let mut t = 0.0;
+    let strokes = sixth.strokes();
+    for (k, s) in strokes.iter().enumerate() {
+        let start = times.len();
+        for (i, p) in s.points().enumerate() {
+            times.push(t + s.times()[i] - s.start_time());
+            positions.extend_from_slice(p);
+        }
+        truth.push(start..times.len());
+        t = times[times.len() - 1] + 1.0 / 60.0;
+        if let Some(next) = strokes.get(k + 1) {
+            let (a, b) = (s.point(s.len() - 1), next.point(0));
+            for i in 1..15 {
+                let u = f64::from(i) / 15.0;
+                let m = 10.0 * u.powi(3) - 15.0 * u.powi(4) + 6.0 * u.powi(5);
+                times.push(t);
+                positions.extend_from_slice(&[a[0] + m * (b[0] - a[0]), a[1] + m * (b[1] - a[1])]);
+                t += 1.0 / 60.0;
+            }
+        }
+    }
+    let recording = lfd_core::trajectory::Stroke::new(2, times.clone(), positions).unwrap();
+    demos.push(lfd_core::trajectory::Demonstration::single(recording));
+    session.content.demos = lfd_studio::session::shared_demos(demos);
+    let mut h = harness(session);
+    command(&mut h, "write 不");
+    let chars = status(&h)["characters"].clone();
+    assert!(
+        chars["left_out"][0][1]
+            .as_str()
+            .unwrap()
+            .contains("demo 6 is missing strokes"),
+        "{chars}"
+    );
+    h.get_by_label("Cut it into strokes").click();
+    h.run_steps(3);
+    let content = h.state().content().clone();
+    let cut = content.demos.last().unwrap();
+    assert_eq!(cut.strokes().len(), 4);
+    for (s, r) in cut.strokes().iter().zip(&truth) {
+        // Sample indices of the recording, from the cut's first and last time.
+        let index = |time: f64| times.iter().position(|t| (t - time).abs() < 1e-12).unwrap();
+        let (start, end) = (index(s.start_time()), index(s.end_time()) + 1);
+        assert!(
+            start.abs_diff(r.start) <= 4 && end.abs_diff(r.end) <= 4,
+            "{start}..{end} vs {r:?}"
+        );
+    }
+    assert!(
+        status(&h)["characters"]["left_out"]
+            .as_array()
+            .unwrap()
+            .is_empty(),
+        "{}",
+        status(&h)["characters"]
+    );
+}

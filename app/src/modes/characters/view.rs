@@ -270,6 +270,37 @@ fn left_out_controls(ui: &mut egui::Ui, studio: &mut Studio) {
                     studio.reorder_demo_strokes(l.demo, order);
                 }
             }
+            let drawn = studio
+                .doc
+                .content()
+                .demos
+                .get(l.demo)
+                .map_or(0, |d| d.strokes().len());
+            let expected = studio
+                .doc
+                .content()
+                .characters
+                .taught
+                .map_or(Some('木'), Some)
+                .and_then(crate::characters::layout)
+                .map_or(0, |layout| layout.strokes.len());
+            if drawn < expected
+                && ui
+                    .button("Cut it into strokes")
+                    .on_hover_text(
+                        "A demo without pen lifts: cut where the pen stops and turns sharply \
+                         (or by the strokes' HMMs), one undo step",
+                    )
+                    .clicked()
+            {
+                studio.ui.notice = Some(match studio.cut_demo_into_strokes(l.demo) {
+                    Ok(n) => crate::platform::Notice::info(format!(
+                        "demo {} cut into {n} strokes",
+                        l.demo + 1
+                    )),
+                    Err(e) => crate::platform::Notice::error(e.to_string()),
+                });
+            }
             if ui.button(format!("Delete demo {}", l.demo + 1)).clicked() {
                 studio.delete_demo(l.demo);
             }
