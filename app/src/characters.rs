@@ -65,7 +65,14 @@ pub fn teach(content: &Content) -> Result<StrokeLibrary, AppError> {
         content.characters.taught.unwrap_or('木'),
         &content.demo_list(),
         &content.characters.names,
+        &content.characters.library,
     )
+}
+
+/// The built-in 木's demonstrations (what the built-in library is learned
+/// from; taught again when the library's parameters are not the default).
+pub fn builtin_demos() -> Vec<lfd_core::trajectory::Demonstration> {
+    Session::from_json(MU_SESSION).map_or_else(|_| Vec::new(), |s| s.content.demo_list())
 }
 
 /// The library `demos` of `c` teach, its strokes named `names` (what a
@@ -74,6 +81,7 @@ pub fn teach_demos(
     c: char,
     demos: &[lfd_core::trajectory::Demonstration],
     names: &[String],
+    params: &LibraryParams,
 ) -> Result<StrokeLibrary, AppError> {
     let layout = layout(c).ok_or_else(|| no_layout(c))?;
     if demos.is_empty() {
@@ -83,7 +91,7 @@ pub fn teach_demos(
             layout.strokes.len()
         )));
     }
-    Ok(LibraryParams::default().teach(layout, demos, names)?)
+    Ok(params.teach(layout, demos, names)?)
 }
 
 /// The characters of `settings.written`, each composed beside the taught

@@ -545,10 +545,27 @@ impl Derived {
             return;
         }
         let started = clock();
-        let library = match content.characters.taught {
+        // The built-in 木 is taught again when the parameters are not the
+        // ones it was learned with.
+        let params = &content.characters.library;
+        let own = content.characters.taught.is_some();
+        let taught = content
+            .characters
+            .taught
+            .or_else(|| (*params != lfd_core::character::LibraryParams::default()).then_some('木'));
+        let library = match taught {
             Some(taught) => {
                 let names = &content.characters.names;
-                let key = format!("{}:{taught}:{names:?}", doc.demos_revision());
+                let params_key = serde_json::to_string(params).unwrap_or_default();
+                let revision = if own { doc.demos_revision() } else { 0 };
+                let key = format!("{revision}:{own}:{taught}:{names:?}:{params_key}");
+                let demos = || {
+                    if own {
+                        content.demo_list()
+                    } else {
+                        crate::characters::builtin_demos()
+                    }
+                };
                 match self.library.take().filter(|(k, _)| *k == key) {
                     // Only what is written changed: the library stays.
                     Some(cached) => {
@@ -570,8 +587,9 @@ impl Derived {
                                 {
                                     let job = Job::Library(Box::new(LibraryJob {
                                         taught,
-                                        demos: content.demo_list(),
+                                        demos: demos(),
                                         names: names.clone(),
+                                        params: params.clone(),
                                     }));
                                     self.jobs.submit(Slot::Library, &key, job, clock());
                                 }
@@ -581,7 +599,11 @@ impl Derived {
                         };
                         self.library = Some((key, learned));
                     }
-                    None => self.library = Some((key, crate::characters::teach(content))),
+                    None => {
+                        let learned =
+                            crate::characters::teach_demos(taught, &demos(), names, params);
+                        self.library = Some((key, learned));
+                    }
                 }
                 self.library
                     .as_ref()

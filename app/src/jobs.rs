@@ -103,6 +103,8 @@ pub struct LibraryJob {
     pub taught: char,
     pub demos: Vec<lfd_core::trajectory::Demonstration>,
     pub names: Vec<String>,
+    #[serde(default)]
+    pub params: lfd_core::character::LibraryParams,
 }
 
 /// A model's fit: which model, on what, with which settings.
@@ -320,9 +322,11 @@ pub fn run(job: &Job) -> Result<JobOutput, String> {
             .and_then(|data| params.fit(&data))
             .map(|f| JobOutput::Seds(f.model))
             .map_err(|e| e.to_string()),
-        Job::Library(job) => crate::characters::teach_demos(job.taught, &job.demos, &job.names)
-            .map(|library| JobOutput::Library(Box::new(library)))
-            .map_err(|e| e.to_string()),
+        Job::Library(job) => {
+            crate::characters::teach_demos(job.taught, &job.demos, &job.names, &job.params)
+                .map(|library| JobOutput::Library(Box::new(library)))
+                .map_err(|e| e.to_string())
+        }
         Job::Autosave(session) => {
             let text = session.to_json();
             match crate::session::Session::from_json(&text) {

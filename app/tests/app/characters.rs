@@ -450,3 +450,45 @@ fn a_continuous_demonstration_is_cut_into_its_strokes_from_the_panel() {
         status(&h)["characters"]
     );
 }
+
+/// Li et al. 2018's preset from the side panel: the library is learned
+/// again with the paper's `(g − x₀)` scaling (K = 20, α = 8, D = 2√K
+/// assumed), `write 不` still composes, the choice is in the saved session
+/// and one undo step brings the studio's default back.
+#[test]
+fn the_papers_preset_is_chosen_in_the_side_panel_and_stored() {
+    let mut h = harness(mu_session());
+    command(&mut h, "write 不");
+    let scaling = |h: &Harness<'static, Studio>| {
+        h.state()
+            .derived
+            .characters()
+            .unwrap()
+            .library
+            .as_ref()
+            .unwrap()
+            .params
+            .dmp
+            .scaling
+    };
+    assert_eq!(scaling(&h), lfd_core::dmp::Scaling::Spatial);
+    h.get_by_label("Library parameters").click();
+    h.run_steps(2);
+    h.get_by_label("Li et al. 2018").click();
+    h.run_steps(3);
+    assert_eq!(scaling(&h), lfd_core::dmp::Scaling::Classic);
+    let params = &h.state().content().characters.library;
+    assert!((params.dmp.alpha_z * params.dmp.beta_z - 20.0).abs() < 1e-12);
+    assert!((params.dmp.alpha_z - 2.0 * 20f64.sqrt()).abs() < 1e-12);
+    assert_eq!(params.dmp.alpha_s, 8.0);
+    let chars = status(&h)["characters"].clone();
+    assert_eq!(
+        chars["written"][0]["strokes"].as_array().unwrap().len(),
+        4,
+        "{chars}"
+    );
+    assert!(h.state().session().to_json().contains("\"Classic\""));
+    h.state_mut().undo();
+    h.run_steps(3);
+    assert_eq!(scaling(&h), lfd_core::dmp::Scaling::Spatial);
+}

@@ -304,6 +304,7 @@ fn a_watched_fit_reports_its_progress_and_stops_when_cancelled() {
                 .content
                 .demo_list(),
             names: Vec::new(),
+            params: lfd_core::character::LibraryParams::li_2018(),
         })),
         Job::ModelFit(Box::new(jobs::ModelFitJob {
             model: lfd_studio::models::ModelId::LpvDs,

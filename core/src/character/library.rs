@@ -26,6 +26,14 @@ pub struct LibraryParams {
     /// A demo's stroke whose shape is further than this from the reference
     /// stroke is not the same stroke (an error names it).
     pub match_threshold: f64,
+    /// The DTW band, a share of the resampled length (the paper aligns
+    /// each stroke to the first demo's; it gives no band).
+    #[serde(default = "default_band_share")]
+    pub band_share: f64,
+}
+
+fn default_band_share() -> f64 {
+    0.2
 }
 
 impl Default for LibraryParams {
@@ -49,7 +57,28 @@ impl Default for LibraryParams {
             hmm: HmmParams::new(4).tolerance(1e-2),
             resample: 100,
             match_threshold: 0.25,
+            band_share: default_band_share(),
         }
+    }
+}
+
+impl LibraryParams {
+    /// Li et al. 2018 as printed: the `(g − x₀)` (classic) scaling of the
+    /// forcing term, τ = 1 (the demonstration's duration, normalised), the
+    /// spring K = 20 and the phase decay α = 8, 20 basis functions. The
+    /// paper gives no damping: `D = 2√K` is assumed (critically damped).
+    /// The studio's default differs only in its spatial scaling, which
+    /// keeps a stroke's shape when its goal turns.
+    pub fn li_2018() -> Self {
+        let mut params = Self::default();
+        params.dmp.scaling = Scaling::Classic;
+        params
+    }
+
+    /// The spring `K = α_z β_z` with critical damping `D = α_z = 2√K`.
+    pub fn set_stiffness(&mut self, k: f64) {
+        self.dmp.alpha_z = 2.0 * k.sqrt();
+        self.dmp.beta_z = k / self.dmp.alpha_z;
     }
 }
 
@@ -316,6 +345,9 @@ impl LibraryParams {
         if !(4..=crate::trajectory::MAX_RESAMPLE).contains(&self.resample) {
             return Err(Error::invalid("resample", "needs at least 4 samples"));
         }
+        if !(self.band_share > 0.0 && self.band_share <= 1.0) {
+            return Err(Error::out_of_range("band_share", self.band_share, 0.0, 1.0));
+        }
         let (groups, left_out) =
             match_strokes_leaving_out(demos, layout.strokes.len(), layout, self.match_threshold)?;
         if left_out.len() == demos.len() {
@@ -357,7 +389,7 @@ impl LibraryParams {
         let alignment = align(
             &resampled,
             Reference::First,
-            &DtwParams::new().band(self.resample / 5),
+            &DtwParams::new().band((self.resample as f64 * self.band_share).round() as usize),
         )?;
         let aligned = alignment.aligned;
         // Shares of a stroke's work: its two GMMs, then the HMM's EM.

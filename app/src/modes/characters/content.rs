@@ -22,6 +22,9 @@ pub struct CharacterSettings {
     /// Writing speed and size relative to the demonstrations.
     pub speed: f64,
     pub size: f64,
+    /// How the strokes are learned (the DMP, its GMM, the DTW band): the
+    /// studio's default, or Li et al. 2018's preset, or edited.
+    pub library: lfd_core::character::LibraryParams,
 }
 
 impl Default for CharacterSettings {
@@ -32,6 +35,7 @@ impl Default for CharacterSettings {
             written: Vec::new(),
             speed: 1.0,
             size: 1.0,
+            library: lfd_core::character::LibraryParams::default(),
         }
     }
 }
@@ -70,6 +74,26 @@ impl CharacterSettings {
         )?;
         check_f64("characters.speed", self.speed, &lim::CHARACTER_SPEED)?;
         check_f64("characters.size", self.size, &lim::CHARACTER_SIZE)?;
+        let l = &self.library;
+        l.dmp.check()?;
+        l.gmm.check()?;
+        l.hmm.check()?;
+        check_usize("characters.library.dmp.n_basis", l.dmp.n_basis, &lim::BASIS)?;
+        check_usize("characters.library.gmm.k", l.gmm.k, &lim::K)?;
+        check_usize("characters.library.resample", l.resample, &(4..=2000))?;
+        check_f64("characters.library.band_share", l.band_share, &(0.01..=1.0))?;
+        check_f64(
+            "characters.library.match_threshold",
+            l.match_threshold,
+            &(0.0..=10.0),
+        )?;
+        for (name, v) in [
+            ("alpha_z", l.dmp.alpha_z),
+            ("beta_z", l.dmp.beta_z),
+            ("alpha_s", l.dmp.alpha_s),
+        ] {
+            check_f64(&format!("characters.library.dmp.{name}"), v, &(1e-3..=1e3))?;
+        }
         Ok(())
     }
 }

@@ -308,6 +308,65 @@ fn left_out_controls(ui: &mut egui::Ui, studio: &mut Studio) {
     }
 }
 
+/// The library's parameters: the paper's preset, the studio's default, and
+/// each one edited (stored in the session; the library is learned again).
+fn library_params_controls(ui: &mut egui::Ui, studio: &mut Studio) {
+    use lfd_core::character::LibraryParams;
+    use lfd_core::dmp::Scaling;
+    let mut params = studio.doc.content().characters.library.clone();
+    egui::CollapsingHeader::new("Library parameters").show(ui, |ui| {
+        ui.horizontal(|ui| {
+            if ui
+                .button("Li et al. 2018")
+                .on_hover_text("The paper's (g − x₀) scaling, τ = 1, K = 20, α = 8, 20 basis")
+                .clicked()
+            {
+                params = LibraryParams::li_2018();
+            }
+            if ui
+                .button("Studio default")
+                .on_hover_text(
+                    "As the paper, with the spatial scaling (keeps a turned stroke's shape)",
+                )
+                .clicked()
+            {
+                params = LibraryParams::default();
+            }
+        });
+        egui::ComboBox::from_label("scaling")
+            .selected_text(params.dmp.scaling.label())
+            .show_ui(ui, |ui| {
+                for s in Scaling::ALL {
+                    ui.selectable_value(&mut params.dmp.scaling, s, s.label());
+                }
+            });
+        let mut stiffness = params.dmp.alpha_z * params.dmp.beta_z;
+        if ui
+            .add(egui::Slider::new(&mut stiffness, 1.0..=400.0).text("spring K"))
+            .changed()
+        {
+            params.set_stiffness(stiffness);
+        }
+        ui.label(format!(
+            "damping D = {:.2} = 2√K (critically damped: the paper gives none)",
+            params.dmp.alpha_z
+        ));
+        ui.add(egui::Slider::new(&mut params.dmp.alpha_s, 0.5..=20.0).text("phase decay α"));
+        ui.add(egui::Slider::new(&mut params.dmp.n_basis, 2..=100).text("basis functions"));
+        ui.add(egui::Slider::new(&mut params.gmm.k, 1..=20).text("GMM K (forcing term)"));
+        ui.add(
+            egui::Slider::new(&mut params.band_share, 0.05..=1.0)
+                .text("DTW band (share of the length)"),
+        );
+        ui.label("τ = 1: each stroke's demonstrated duration.");
+    });
+    if params != studio.doc.content().characters.library {
+        studio
+            .doc
+            .edit_gesture("library parameters", |c| c.characters.library = params);
+    }
+}
+
 fn controls(ui: &mut egui::Ui, state: &mut super::CharacterState, studio: &mut Studio) {
     ui.label("Commands (the bar at the top, typed or spoken): teach 木 · record · stop · write 不 本 · recognise · play · speed 2 · size 0.8 · rename 捺 点 · undo · clear");
     if ui.button("Next demonstration").clicked() {
@@ -319,6 +378,7 @@ fn controls(ui: &mut egui::Ui, state: &mut super::CharacterState, studio: &mut S
         });
     }
     ui.separator();
+    library_params_controls(ui, studio);
     left_out_controls(ui, studio);
     let content = studio.doc.content();
     let taught = content.characters.taught;
