@@ -58,6 +58,7 @@ installs() {
   ensure_wasm_bindgen_cli
   ensure_node
   ensure_lasa
+  ensure_python_mcap
   ensure_layouts
   ensure_headless_gpu
   ensure_chromium

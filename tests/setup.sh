@@ -93,6 +93,20 @@ ensure_chromium() {
   apt_install "test -x /usr/bin/chromium" chromium
 }
 
+# The Python `mcap` package (PyPI), which a test reads the studio's MCAP
+# files back with, in a venv under the cache folder.
+ensure_python_mcap() {
+  local venv="${LFD_CACHE:-$HOME/.cache/lfd-studio}/mcap-venv"
+  if ! "$venv/bin/python" -c "import mcap" 2>/dev/null; then
+    apt_install "python3 -c 'import ensurepip'" python3-venv
+    log "installing the Python mcap package (the MCAP test reads with it)"
+    python3 -m venv "$venv"
+    "$venv/bin/pip" install --quiet --disable-pip-version-check mcap==1.6.0
+  fi
+  LFD_MCAP_PYTHON="$venv/bin/python"
+  export LFD_MCAP_PYTHON
+}
+
 ensure_lasa() {
   LFD_LASA_DIR="$("$ROOT/core/scripts/fetch-lasa.sh")"
   export LFD_LASA_DIR

@@ -262,9 +262,22 @@ impl Bridge {
     }
 }
 
-/// The JSON lines of the arm writing `strokes` on its default page: IK of
-/// the writing plan (pen lifts between strokes), W2 held.
-pub fn joint_lines(strokes: &[lfd_core::trajectory::Stroke]) -> lfd_core::Result<Vec<String>> {
+/// One sample of the arm writing: time (s), joint angles S0 … W2 (rad),
+/// whether the pen should touch the page, and the planned tip on the page
+/// (metres from its centre, across and up).
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointSample {
+    pub time: f64,
+    pub position: [f64; 7],
+    pub pen_down: bool,
+    pub page: [f64; 2],
+}
+
+/// The arm writing `strokes` on its default page: IK of the writing plan
+/// (pen lifts between strokes), W2 held.
+pub fn joint_samples(
+    strokes: &[lfd_core::trajectory::Stroke],
+) -> lfd_core::Result<Vec<JointSample>> {
     let (arm, page) = (Arm::baxter_left(), Page::default());
     let mapping = PageMapping::fit(strokes, &page, 0.75, true)?;
     let plan = plan_writing(strokes, &page, &mapping, &PenMotion::default())?;
@@ -279,13 +292,30 @@ pub fn joint_lines(strokes: &[lfd_core::trajectory::Stroke]) -> lfd_core::Result
         .joints
         .iter()
         .zip(&plan.pen_down)
+        .zip(&plan.tips)
         .enumerate()
-        .map(|(i, (q, down))| {
+        .map(|(i, ((q, down), tip))| {
+            let [u, v, _] = page.coordinates(tip);
+            JointSample {
+                time: i as f64 * writing.commanded.dt,
+                position: std::array::from_fn(|j| q[j]),
+                pen_down: *down,
+                page: [u, v],
+            }
+        })
+        .collect())
+}
+
+/// The JSON lines of [`joint_samples`], one a sample.
+pub fn joint_lines(strokes: &[lfd_core::trajectory::Stroke]) -> lfd_core::Result<Vec<String>> {
+    Ok(joint_samples(strokes)?
+        .iter()
+        .map(|s| {
             serde_json::json!({
-                "time": i as f64 * writing.commanded.dt,
+                "time": s.time,
                 "name": JOINT_NAMES,
-                "position": q.as_slice(),
-                "pen_down": down,
+                "position": s.position,
+                "pen_down": s.pen_down,
             })
             .to_string()
         })

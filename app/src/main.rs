@@ -86,6 +86,10 @@ mod native {
             session: Option<PathBuf>,
             #[arg(long)]
             out: Option<PathBuf>,
+            /// Also write what the arm writes (the joint trajectory of the
+            /// written characters and the pen's trace) as an MCAP file.
+            #[arg(long)]
+            mcap: Option<PathBuf>,
             #[arg(long, value_enum, default_value_t = View::Characters)]
             view: View,
             #[arg(long, default_value = "1000x600")]
@@ -274,6 +278,7 @@ mod native {
         file: &PathBuf,
         session: Option<PathBuf>,
         out: Option<&PathBuf>,
+        mcap: Option<&PathBuf>,
         view: View,
         size: &str,
     ) -> Result<(), AppError> {
@@ -298,6 +303,25 @@ mod native {
                     )))
                 }
             }
+        }
+        if let Some(path) = mcap {
+            studio.update_derived();
+            let strokes = studio
+                .derived
+                .characters()
+                .and_then(lfd_studio::derived::CharacterWork::written_strokes)
+                .ok_or(AppError::Unavailable(
+                    "--mcap: nothing written (the file has no `write`)",
+                ))?;
+            let samples = lfd_studio::bridge::joint_samples(&strokes)?;
+            let target = path.display().to_string();
+            let file = std::fs::File::create(path)
+                .map_err(|e| AppError::io("cannot write", &target, e))?;
+            lfd_studio::mcap_out::write(&samples, std::io::BufWriter::new(file))?;
+            println!(
+                "wrote {target} ({} samples on /joint_states and /pen)",
+                samples.len()
+            );
         }
         if let Some(out) = out {
             // The finished page, not a frame of the writing animation.
@@ -456,9 +480,10 @@ mod native {
                 file,
                 session,
                 out,
+                mcap,
                 view,
                 size,
-            }) => run_commands(&file, session, out.as_ref(), view, &size),
+            }) => run_commands(&file, session, out.as_ref(), mcap.as_ref(), view, &size),
             Some(Command::Bridge {
                 listen,
                 send,

@@ -167,3 +167,93 @@ fn talk(robot: &UdpSocket, address: std::net::SocketAddr) {
     }
     assert!(ok >= QUEUE && refused > 0, "{ok} ran, {refused} refused");
 }
+
+/// `run-commands FILE --mcap OUT` records what the arm writes: read back
+/// with the `mcap` crate and with the Python `mcap` package (PyPI, as
+/// Foxglove's and the ROS 2 tools' readers), both hold, sample for sample,
+/// the joint trajectory the bridge computes for the same `write` and the
+/// pen's trace.
+#[test]
+fn what_was_written_is_recorded_as_mcap_and_reads_back_in_rust_and_python() {
+    let dir = std::env::temp_dir().join(format!("lfd-mcap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let commands = dir.join("commands.txt");
+    std::fs::write(&commands, "write 不\n").unwrap();
+    let out = dir.join("bu.mcap");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_lfd-studio"))
+        .arg("run-commands")
+        .arg(&commands)
+        .arg("--mcap")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{run:?}");
+    // What the bridge sends for the same command on the same session.
+    let mut studio = lfd_studio::render::headless_studio(
+        Session::from_json(lfd_studio::characters::MU_SESSION).unwrap(),
+    );
+    studio
+        .run_command(&lfd_core::command::parse("write 不").unwrap().unwrap())
+        .unwrap();
+    studio.update_derived();
+    let strokes = studio
+        .derived
+        .characters()
+        .and_then(lfd_studio::derived::CharacterWork::written_strokes)
+        .unwrap();
+    let samples = lfd_studio::bridge::joint_samples(&strokes).unwrap();
+    let expected: Vec<(String, u64, serde_json::Value)> = samples
+        .iter()
+        .flat_map(|s| {
+            let t = (s.time * 1e9).round() as u64;
+            [
+                (
+                    "/joint_states".to_owned(),
+                    t,
+                    lfd_studio::mcap_out::joint_state(s),
+                ),
+                ("/pen".to_owned(), t, lfd_studio::mcap_out::pen(s)),
+            ]
+        })
+        .collect();
+    let bytes = std::fs::read(&out).unwrap();
+    let read: Vec<(String, u64, serde_json::Value)> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| {
+            let m = m.unwrap();
+            (
+                m.channel.topic.clone(),
+                m.log_time,
+                serde_json::from_slice(&m.data).unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(read, expected);
+    let schema = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .channel
+        .schema
+        .clone()
+        .unwrap();
+    assert_eq!(schema.name, "sensor_msgs/JointState");
+    // The Python package (tests/setup.sh installs it; LFD_MCAP_PYTHON).
+    let python = std::env::var("LFD_MCAP_PYTHON").unwrap_or_else(|_| "python3".into());
+    let script = "import json, sys\nfrom mcap.reader import make_reader\nwith open(sys.argv[1], 'rb') as f:\n    out = [[c.topic, m.log_time, json.loads(m.data)] for _, c, m in make_reader(f).iter_messages()]\nprint(json.dumps(out))\n";
+    let py = std::process::Command::new(&python)
+        .args(["-c", script])
+        .arg(&out)
+        .output()
+        .unwrap_or_else(|e| panic!("{python}: {e} (tests/setup.sh installs the mcap package)"));
+    assert!(
+        py.status.success(),
+        "{python} could not read it (tests/setup.sh installs the mcap package): {}",
+        String::from_utf8_lossy(&py.stderr)
+    );
+    let from_python: Vec<(String, u64, serde_json::Value)> =
+        serde_json::from_slice(&py.stdout).unwrap();
+    assert_eq!(from_python, expected);
+    let _ = std::fs::remove_dir_all(&dir);
+}
