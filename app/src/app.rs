@@ -320,6 +320,7 @@ impl StudioApp {
         Ok(match request {
             FileRequest::ExportCsv => self.studio.content().export_csv()?.into_bytes(),
             FileRequest::ExportJointsCsv => self.studio.joints_csv()?.into_bytes(),
+            FileRequest::ExportMcap => self.studio.arm_mcap()?,
             _ => self.studio.session().to_json().into_bytes(),
         })
     }

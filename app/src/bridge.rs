@@ -21,7 +21,9 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use lfd_core::arm::{plan_writing, Arm, IkOptions, Page, PageMapping, PenMotion, JOINT_NAMES};
+use lfd_core::arm::JOINT_NAMES;
+
+pub use crate::mcap_out::{joint_samples, JointSample};
 
 use crate::error::AppError;
 use crate::state::Studio;
@@ -260,50 +262,6 @@ impl Bridge {
             .ok_or(AppError::Unavailable("nothing written to send"))?;
         Ok(joint_lines(&strokes)?)
     }
-}
-
-/// One sample of the arm writing: time (s), joint angles S0 … W2 (rad),
-/// whether the pen should touch the page, and the planned tip on the page
-/// (metres from its centre, across and up).
-#[derive(Clone, Debug, PartialEq)]
-pub struct JointSample {
-    pub time: f64,
-    pub position: [f64; 7],
-    pub pen_down: bool,
-    pub page: [f64; 2],
-}
-
-/// The arm writing `strokes` on its default page: IK of the writing plan
-/// (pen lifts between strokes), W2 held.
-pub fn joint_samples(
-    strokes: &[lfd_core::trajectory::Stroke],
-) -> lfd_core::Result<Vec<JointSample>> {
-    let (arm, page) = (Arm::baxter_left(), Page::default());
-    let mapping = PageMapping::fit(strokes, &page, 0.75, true)?;
-    let plan = plan_writing(strokes, &page, &mapping, &PenMotion::default())?;
-    let options = IkOptions::default();
-    let targets = plan.targets();
-    let seed = arm
-        .solve_ik(&targets[0], &Arm::writing_posture(), &options)
-        .joints;
-    let writing = arm.write(&plan, &seed, &options)?;
-    Ok(writing
-        .commanded
-        .joints
-        .iter()
-        .zip(&plan.pen_down)
-        .zip(&plan.tips)
-        .enumerate()
-        .map(|(i, ((q, down), tip))| {
-            let [u, v, _] = page.coordinates(tip);
-            JointSample {
-                time: i as f64 * writing.commanded.dt,
-                position: std::array::from_fn(|j| q[j]),
-                pen_down: *down,
-                page: [u, v],
-            }
-        })
-        .collect())
 }
 
 /// The JSON lines of [`joint_samples`], one a sample.

@@ -45,7 +45,6 @@ pub mod jobs;
 pub mod lasa;
 pub mod layouts;
 pub mod limits;
-#[cfg(not(target_arch = "wasm32"))]
 pub mod mcap_out;
 pub mod models;
 pub mod modes;

@@ -8,8 +8,83 @@
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 
-use crate::bridge::JointSample;
+use lfd_core::arm::{plan_writing, Arm, IkOptions, Page, PageMapping, PenMotion, WritingRun};
+
 use crate::error::AppError;
+
+/// One sample of the arm writing: time (s), joint angles S0 … W2 (rad),
+/// whether the pen should touch the page, and the planned tip on the page
+/// (metres from its centre, across and up).
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointSample {
+    pub time: f64,
+    pub position: [f64; 7],
+    pub pen_down: bool,
+    pub page: [f64; 2],
+}
+
+/// The arm writing `strokes` on its default page: IK of the writing plan
+/// (pen lifts between strokes), W2 held.
+pub fn joint_samples(
+    strokes: &[lfd_core::trajectory::Stroke],
+) -> lfd_core::Result<Vec<JointSample>> {
+    let (arm, page) = (Arm::baxter_left(), Page::default());
+    let mapping = PageMapping::fit(strokes, &page, 0.75, true)?;
+    let plan = plan_writing(strokes, &page, &mapping, &PenMotion::default())?;
+    let options = IkOptions::default();
+    let targets = plan.targets();
+    let seed = arm
+        .solve_ik(&targets[0], &Arm::writing_posture(), &options)
+        .joints;
+    let writing = arm.write(&plan, &seed, &options)?;
+    Ok(writing
+        .commanded
+        .joints
+        .iter()
+        .zip(&plan.pen_down)
+        .zip(&plan.tips)
+        .enumerate()
+        .map(|(i, ((q, down), tip))| {
+            let [u, v, _] = page.coordinates(tip);
+            JointSample {
+                time: i as f64 * writing.commanded.dt,
+                position: std::array::from_fn(|j| q[j]),
+                pen_down: *down,
+                page: [u, v],
+            }
+        })
+        .collect())
+}
+
+/// The samples of an arm run: its commanded joints, where the pen should
+/// touch, and the planned tips on its page.
+pub fn samples_of(run: &WritingRun) -> Vec<JointSample> {
+    let writing = &run.writing;
+    writing
+        .commanded
+        .joints
+        .iter()
+        .zip(&writing.plan.pen_down)
+        .zip(&writing.plan.tips)
+        .enumerate()
+        .map(|(i, ((q, down), tip))| {
+            let [u, v, _] = run.page.coordinates(tip);
+            JointSample {
+                time: i as f64 * writing.commanded.dt,
+                position: std::array::from_fn(|j| q[j]),
+                pen_down: *down,
+                page: [u, v],
+            }
+        })
+        .collect()
+}
+
+/// [`write`] into memory (what the arm view's export offers).
+pub fn to_bytes(samples: &[JointSample]) -> Result<Vec<u8>, AppError> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    write(samples, &mut out)?;
+    Ok(out.into_inner())
+}
 
 /// The JSON schema of the joint messages (what Foxglove reads their fields
 /// by).

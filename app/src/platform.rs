@@ -18,6 +18,8 @@ pub enum FileRequest {
     ExportPng,
     /// The arm's joint trajectory (time + 7 angles) as CSV.
     ExportJointsCsv,
+    /// What the arm writes as MCAP (`/joint_states`, `/pen`).
+    ExportMcap,
 }
 
 impl FileRequest {
@@ -28,6 +30,7 @@ impl FileRequest {
             Self::ImportCsv | Self::ExportCsv => "demos.csv",
             Self::ExportPng => "lfd-studio.png",
             Self::ExportJointsCsv => "joints.csv",
+            Self::ExportMcap => "arm.mcap",
         }
     }
 
@@ -36,6 +39,7 @@ impl FileRequest {
             Self::ExportPng => "image/png",
             Self::ImportCsv | Self::ExportCsv | Self::ExportJointsCsv => "text/csv",
             Self::OpenSession | Self::SaveSession => "application/json",
+            Self::ExportMcap => "application/octet-stream",
         }
     }
 
@@ -47,6 +51,7 @@ impl FileRequest {
             Self::ExportCsv => "Export CSV",
             Self::ExportPng => "Export PNG",
             Self::ExportJointsCsv => "Export joints CSV",
+            Self::ExportMcap => "Export MCAP",
         }
     }
 }

@@ -576,6 +576,17 @@ impl Studio {
         self.ui.last_transform.map(|t| t.to_screen(p))
     }
 
+    /// What the arm writes as an MCAP file (Foxglove, the ROS 2 tools).
+    pub fn arm_mcap(&self) -> Result<Vec<u8>, AppError> {
+        match self.derived.arm().map(|a| &a.run) {
+            Some(Ok(run)) => crate::mcap_out::to_bytes(&crate::mcap_out::samples_of(run)),
+            Some(Err(e)) => Err(e.clone()),
+            None => Err(AppError::Unavailable(
+                "open the arm view of a fitted model first",
+            )),
+        }
+    }
+
     /// The arm's joint trajectory as CSV (what a real arm would play back).
     pub fn joints_csv(&self) -> Result<String, AppError> {
         match self.derived.arm().map(|a| &a.run) {

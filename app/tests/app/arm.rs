@@ -174,6 +174,40 @@ fn joint_plots_view_and_the_csv_export() {
         .ui
         .requests
         .contains(&lfd_studio::studio::FileRequest::ExportJointsCsv));
+    // The MCAP export beside it: the same joint trajectory on
+    // `/joint_states` (JointState-shaped) and the pen on `/pen`, a message
+    // each per sample, read back with the `mcap` crate.
+    h.get_by_label("Export MCAP").click_accesskit();
+    h.run_steps(1);
+    assert!(h
+        .state()
+        .ui
+        .requests
+        .contains(&lfd_studio::studio::FileRequest::ExportMcap));
+    let bytes = h.state().arm_mcap().unwrap();
+    let (mut joints, mut pens) = (Vec::new(), 0);
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+        match m.channel.topic.as_str() {
+            "/joint_states" => joints.push(v),
+            "/pen" => pens += 1,
+            other => panic!("topic {other}"),
+        }
+    }
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(joints.len(), rows.len());
+    assert_eq!(pens, rows.len());
+    for (v, row) in joints.iter().zip(&rows) {
+        let values: Vec<f64> = row.split(',').skip(1).map(|x| x.parse().unwrap()).collect();
+        let position: Vec<f64> = v["position"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert_eq!(position, values);
+    }
 }
 
 #[test]

@@ -183,9 +183,20 @@ fn arm_controls(ui: &mut egui::Ui, studio: &mut Studio) {
             .doc
             .edit_gesture("arm settings", |c| c.arm = settings);
     }
-    if ui.button("Export joints CSV").clicked() {
-        studio.ui.requests.push(FileRequest::ExportJointsCsv);
-    }
+    ui.horizontal(|ui| {
+        if ui.button("Export joints CSV").clicked() {
+            studio.ui.requests.push(FileRequest::ExportJointsCsv);
+        }
+        if ui
+            .button("Export MCAP")
+            .on_hover_text(
+                "The joint trajectory and the pen's trace, for Foxglove and the ROS 2 tools",
+            )
+            .clicked()
+        {
+            studio.ui.requests.push(FileRequest::ExportMcap);
+        }
+    });
 }
 
 // ------------------------------------------------------------------ 3D scene
