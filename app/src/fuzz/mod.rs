@@ -301,6 +301,7 @@ pub enum Event {
 pub fn run_in_process(plan: Plan, faults: &[Fault], mut on_event: impl FnMut(Event)) {
     let bases = modes::Bases::new();
     let csv = Session::sample().content.export_csv().unwrap_or_default();
+    let recordings = recording_bases();
     for case in plan.from..plan.from.saturating_add(plan.cases) {
         on_event(Event::Started(case));
         if faults.contains(&Fault::Abort(case)) {
@@ -317,8 +318,9 @@ pub fn run_in_process(plan: Plan, faults: &[Fault], mut on_event: impl FnMut(Eve
         let case_seed = plan.case_seed(case);
         let chain = case_seed % plan.chain_every.max(1) == 0;
         let started = crate::platform::clock();
-        let outcome = std::panic::catch_unwind(|| one_case(&bases, &csv, case_seed, chain))
-            .unwrap_or_else(|_| Err("panicked".into()));
+        let outcome =
+            std::panic::catch_unwind(|| one_case(&bases, &csv, &recordings, case_seed, chain))
+                .unwrap_or_else(|_| Err("panicked".into()));
         on_event(Event::Finished {
             case,
             seconds: crate::platform::clock() - started,
@@ -572,7 +574,42 @@ pub struct CaseResult {
     pub actions: usize,
 }
 
-fn one_case(bases: &modes::Bases, csv: &str, seed: u64, chain: bool) -> Result<CaseResult, String> {
+/// A robot's recordings to mutate: a Baxter joint CSV (the arm writing a
+/// short stroke, with the recorder's gripper column) and an end-effector
+/// `time,x,y,z` of the same tips.
+pub fn recording_bases() -> [String; 2] {
+    let stroke = lfd_core::trajectory::Stroke::new(
+        2,
+        (0..40).map(|i| f64::from(i) * 0.02).collect(),
+        (0..40)
+            .flat_map(|i| [f64::from(i) * 3.0, 20.0 * (f64::from(i) * 0.2).sin()])
+            .collect(),
+    );
+    let samples = stroke
+        .ok()
+        .and_then(|s| crate::mcap_out::joint_samples(&[s]).ok())
+        .unwrap_or_default();
+    let mut joints =
+        String::from("time,left_s0,left_s1,left_e0,left_e1,left_w0,left_w1,left_w2,left_gripper\n");
+    let mut tips = String::from("time,x,y,z\n");
+    let page = lfd_core::arm::Page::default();
+    for s in &samples {
+        let q: Vec<String> = s.position.iter().map(f64::to_string).collect();
+        joints.push_str(&format!("{},{},100\n", s.time, q.join(",")));
+        let lift = if s.pen_down { 0.0 } else { 0.02 };
+        let p = page.point(s.page[0], s.page[1], lift);
+        tips.push_str(&format!("{},{},{},{}\n", s.time, p.x, p.y, p.z));
+    }
+    [joints, tips]
+}
+
+fn one_case(
+    bases: &modes::Bases,
+    csv: &str,
+    recordings: &[String; 2],
+    seed: u64,
+    chain: bool,
+) -> Result<CaseResult, String> {
     let mode = modes::mode_of_case(seed);
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed ^ 0x6d6f_6465);
     let base = bases.base(mode, &mut rng);
@@ -586,7 +623,12 @@ fn one_case(bases: &modes::Bases, csv: &str, seed: u64, chain: bool) -> Result<C
     };
     if mode == Mode::Trajectories {
         let mut studio = Studio::new(Session::sample());
-        result.csv_imported = studio.import_csv_text("fuzz.csv", &csv_case(csv, seed));
+        // A third of them a robot's recording (joint space, end effector).
+        let base = match seed % 3 {
+            0 => csv,
+            k => &recordings[k as usize - 1],
+        };
+        result.csv_imported = studio.import_csv_text("fuzz.csv", &csv_case(base, seed));
     }
     let Ok(session) = Session::from_json(&text) else {
         return Ok(result);

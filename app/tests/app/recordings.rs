@@ -99,3 +99,20 @@ fn a_joint_recording_is_added_as_a_demonstration_cut_at_its_lift() {
         .to_owned();
     assert!(notice.contains("row 6"), "{notice}");
 }
+
+/// The fuzzer's two recordings (which it mutates a third of its CSV cases
+/// from) import as they are: a joint one and an end-effector one, each one
+/// more demonstration.
+#[test]
+fn the_fuzzers_recordings_import_unmutated() {
+    for (i, text) in lfd_studio::fuzz::recording_bases().iter().enumerate() {
+        let mut studio = lfd_studio::Studio::new(Session::sample());
+        let before = studio.content().demos.len();
+        assert!(
+            studio.import_csv_text("base.csv", text),
+            "base {i}: {:?}",
+            studio.ui.notice
+        );
+        assert_eq!(studio.content().demos.len(), before + 1, "base {i}");
+    }
+}
