@@ -112,20 +112,11 @@ impl Bridge {
     /// file), then runs the commands the rate allows.
     pub fn poll(&mut self) {
         let mut buffer = [0u8; DATAGRAM];
-        // Everything waiting on the socket, without blocking past the first.
-        let mut first = true;
-        loop {
-            if !first {
-                let _ = self.socket.set_nonblocking(true);
-            }
-            let received = self.socket.recv_from(&mut buffer);
-            if !first {
-                let _ = self.socket.set_nonblocking(false);
-            }
-            first = false;
-            let Ok((n, from)) = received else {
-                break;
-            };
+        // The first datagram waits up to the read timeout; the rest of what
+        // is queued on the socket is taken without waiting.
+        let mut received = self.socket.recv_from(&mut buffer);
+        let _ = self.socket.set_nonblocking(true);
+        while let Ok((n, from)) = received {
             match std::str::from_utf8(&buffer[..n]) {
                 Ok(text) => {
                     for line in text.lines().filter(|l| !l.trim().is_empty()) {
@@ -137,7 +128,9 @@ impl Bridge {
                     &format!("error: the datagram is not UTF-8 text ({e}); nothing was run"),
                 ),
             }
+            received = self.socket.recv_from(&mut buffer);
         }
+        let _ = self.socket.set_nonblocking(false);
         self.read_watched();
         let now = Instant::now();
         self.tokens = (self.tokens + RATE * (now - self.last_refill).as_secs_f64()).min(RATE);

@@ -93,6 +93,25 @@ impl RecordingReport {
     }
 }
 
+/// A recording as one demonstration: end effector when its header has
+/// `x`, `y` and `z`, else joint space through `arm`'s forward kinematics
+/// onto `page`.
+pub fn demonstration_from_csv(
+    text: &str,
+    arm: &Arm,
+    page: &Page,
+) -> Result<(Demonstration, RecordingReport)> {
+    let header = header_of(text).unwrap_or_default();
+    if ["x", "y", "z"]
+        .iter()
+        .all(|c| header.iter().any(|h| h == c))
+    {
+        let (demo, report, _) = EndEffectorRecording::from_csv(text)?.demonstration()?;
+        return Ok((demo, report));
+    }
+    JointRecording::from_csv(text)?.demonstration(arm, page)
+}
+
 /// Whether a CSV's header is a recording's (`time,…`) rather than the
 /// studio's demonstrations (`demo,stroke,t,…`).
 pub fn is_recording(text: &str) -> bool {

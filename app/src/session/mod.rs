@@ -221,18 +221,13 @@ pub fn demos_from_csv(text: &str) -> Result<Vec<Demonstration>, AppError> {
 pub fn recording_from_csv(
     text: &str,
 ) -> Result<(Demonstration, lfd_core::recording::RecordingReport), AppError> {
-    use lfd_core::recording::{EndEffectorRecording, JointRecording};
-    let header = text.lines().next().unwrap_or_default().to_lowercase();
-    let columns: Vec<&str> = header.split(',').map(str::trim).collect();
-    if ["x", "y", "z"].iter().all(|c| columns.contains(c)) {
-        let (demo, report, _) = EndEffectorRecording::from_csv(text)?.demonstration()?;
-        return Ok((demo, report));
-    }
-    let (robot, page) = (
+    let (arm, page) = (
         lfd_core::arm::Arm::baxter_left(),
         lfd_core::arm::Page::default(),
     );
-    Ok(JointRecording::from_csv(text)?.demonstration(&robot, &page)?)
+    Ok(lfd_core::recording::demonstration_from_csv(
+        text, &arm, &page,
+    )?)
 }
 
 /// One studio session as saved.
