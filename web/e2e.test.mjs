@@ -695,6 +695,37 @@ test('long fits run in a Web Worker: the page answers while the learner is fitte
   assert.equal(wasmFetches.length, 1, `the wasm fetched: ${wasmFetches.join(', ')}`);
 });
 
+test('the job worker is warm before its first job: it ran the warm-up jobs unheard, and so does a fresh one after a panic', async () => {
+  page = await launch();
+  const wasmFetches = [];
+  page.context().on('request', (r) => { if (r.url().includes('_bg.wasm')) wasmFetches.push(r.url()); });
+  await page.goto(baseUrl);
+  const opened = await status((s) => s.fitted);
+  // The sample's refits and its autosave (app/src/warm_up.rs), all
+  // answered by the worker the page started for them.
+  let s = await status((s) => !s.warming_up && s.jobs_warm_up[1] > 0 && s.jobs_warm_up[0] >= s.jobs_warm_up[1], 60000);
+  const [answered, perWorker] = s.jobs_warm_up;
+  assert.ok(perWorker > 1, `warm-up jobs per worker: ${perWorker} (the refits and the autosave)`);
+  assert.equal(answered, perWorker);
+  // Unheard: no job of the studio's was under way or answered, nothing
+  // stale was dropped, the session and its fit are as opened.
+  assert.deepEqual(s.jobs.filter(([slot]) => slot !== 'Autosave'), []);
+  assert.equal(s.jobs_dropped_stale, 0);
+  assert.equal(s.demos, opened.demos);
+  assert.ok(!s.notice_is_error, `notice: ${s.notice}`);
+  // A panic kills the worker; the fresh one is warmed up too, and still
+  // runs the studio's next job.
+  await page.evaluate(() => window.lfdTestJob(true));
+  await status((s) => s.notice && s.notice.includes('the job failed inside'));
+  await page.evaluate(() => window.lfdTestJob(false));
+  await status((s) => s.notice === 'the probe job finished');
+  s = await until((s) => s.jobs_warm_up[0] >= 2 * perWorker, 60000);
+  assert.equal(s.jobs_warm_up[0], 2 * perWorker, 'each worker ran the warm-up once');
+  assert.equal(s.jobs_dropped_stale, 0);
+  assert.equal(wasmFetches.length, 1, `the wasm fetched: ${wasmFetches.join(', ')}`);
+  console.log(`warm-up jobs: ${perWorker} per worker, ${s.jobs_warm_up[0]} answered by two workers`);
+});
+
 /** Frame intervals (ms) recorded by requestAnimationFrame while `act` runs. */
 async function frameTimes(act) {
   await startFrames(page);

@@ -63,14 +63,15 @@ export async function removeServedFile(dist, name) {
 }
 
 /** A fresh page of the served build in headless Chromium (720×480), with
- *  `until(predicate)`: the studio's status once it matches. */
+ *  `until(predicate)`: the studio's status once it matches. CHROMIUM_FLAGS
+ *  adds flags (e.g. `--js-flags=--trace-wasm-compilation-times`). */
 export async function openStudio(distArg) {
   const { chromium } = await import('playwright-core');
   const served = await serveDist(distArg);
   const browser = await chromium.launch({
     executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
     headless: true,
-    args: ['--no-sandbox', '--disable-gpu'],
+    args: ['--no-sandbox', '--disable-gpu', ...(process.env.CHROMIUM_FLAGS ? process.env.CHROMIUM_FLAGS.split(' ') : [])],
   });
   const page = await browser.newPage({ viewport: { width: 720, height: 480 } });
   await page.goto(`http://127.0.0.1:${served.port}/`);

@@ -15,7 +15,8 @@ import { readFileSync, rmSync } from 'node:fs';
 const action = process.argv[2] ?? 'dagger';
 const { dist, page, until, close } = await openStudio(process.argv[3]);
 
-await until((s) => s.fitted);
+// As a user acts: after the page's warm-up (app/src/warm_up.rs).
+await until((s) => s.fitted && !s.warming_up);
 let act, done;
 if (action === 'dagger' || action === 'cba') {
   await page.evaluate(() => window.lfdPolicy('show'));

@@ -280,26 +280,7 @@ impl Fitter {
         if fitted == 0 || refit_work(fitted, &content.params) <= BACKGROUND_REFIT_WORK {
             return None;
         }
-        // Resampled here (a single-stroke demo straight from the session,
-        // not copied first), so the job carries a tenth of a 1 000-sample
-        // session; demos that cannot be are fitted (and refused) here.
-        let mut skipped = 0;
-        let mut resampled = Vec::with_capacity(content.demos.len());
-        for demo in content.demos.iter() {
-            let joined;
-            let stroke = match demo.strokes() {
-                [one] => one,
-                _ => {
-                    joined = demo.concatenated();
-                    &joined
-                }
-            };
-            if stroke.len() < 2 {
-                skipped += 1;
-                continue;
-            }
-            resampled.push(stroke.resample_time(content.params.resample).ok()?);
-        }
+        let (resampled, skipped) = resampled_for_job(content)?;
         let name = format!("{demos_revision} {:?}", content.params);
         self.key = Some(key);
         self.skipped = skipped;
@@ -427,4 +408,30 @@ pub fn benchmark_refit(content: &Content, runs: usize) -> RefitBenchmark {
         mean_refit_ms: mean * 1e3,
         stages_ms: stages.map(StagesMs::from),
     }
+}
+
+/// The demos as a refit job carries them: resampled here (a single-stroke
+/// demo straight from the session, not copied first), so the job carries
+/// a tenth of a 1 000-sample session; and how many demos were left out
+/// (under two samples). `None` when a demo cannot be resampled (then it is
+/// fitted, and refused, here).
+pub fn resampled_for_job(content: &Content) -> Option<(Vec<Stroke>, usize)> {
+    let mut skipped = 0;
+    let mut resampled = Vec::with_capacity(content.demos.len());
+    for demo in content.demos.iter() {
+        let joined;
+        let stroke = match demo.strokes() {
+            [one] => one,
+            _ => {
+                joined = demo.concatenated();
+                &joined
+            }
+        };
+        if stroke.len() < 2 {
+            skipped += 1;
+            continue;
+        }
+        resampled.push(stroke.resample_time(content.params.resample).ok()?);
+    }
+    Some((resampled, skipped))
 }

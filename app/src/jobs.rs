@@ -405,6 +405,16 @@ pub trait JobBackend {
     fn poll(&mut self) -> Vec<JobEvent>;
     /// Whether it runs jobs away from the caller's thread.
     fn is_background(&self) -> bool;
+    /// Jobs to run, unheard, in every fresh runner before it is needed
+    /// (the page's worker: its first job otherwise compiles, beside the
+    /// page's frames, the code its messages and fits run through). A
+    /// backend whose code is compiled ahead ignores them.
+    fn warm_up(&mut self, _jobs: Vec<Job>) {}
+    /// How many warm-up jobs have answered (never shown as a job's
+    /// answer), and how many each fresh runner is given.
+    fn warm_up_progress(&self) -> (usize, usize) {
+        (0, 0)
+    }
 }
 
 /// Jobs run at once, on the caller's thread (the answer is ready on the
@@ -581,6 +591,17 @@ impl Jobs {
 
     pub fn is_background(&self) -> bool {
         self.backend.is_background()
+    }
+
+    /// Jobs every fresh runner of the backend runs first, unheard
+    /// ([`JobBackend::warm_up`]).
+    pub fn warm_up(&mut self, jobs: Vec<Job>) {
+        self.backend.warm_up(jobs);
+    }
+
+    /// How many warm-up jobs have answered, of how many per fresh runner.
+    pub fn warm_up_progress(&self) -> (usize, usize) {
+        self.backend.warm_up_progress()
     }
 
     /// Asks for `job` in `slot`, made from `key`: nothing new when that

@@ -91,6 +91,10 @@ pub struct Status {
     /// Progress reports received for jobs under way since the start, per
     /// slot.
     pub jobs_progress_reports: std::collections::BTreeMap<crate::jobs::Slot, usize>,
+    /// Warm-up jobs the backend's fresh runners answered (the page's
+    /// worker; never shown as a job's answer), and how many each fresh
+    /// runner is given.
+    pub jobs_warm_up: (usize, usize),
     /// A full refit of a large session running in the background: seconds
     /// so far (the last fit is shown meanwhile).
     pub refitting: Option<f64>,
@@ -225,6 +229,7 @@ impl Status {
                 .collect(),
             jobs_dropped_stale: studio.derived.jobs.dropped_stale,
             jobs_progress_reports: studio.derived.jobs.progress_reports.clone(),
+            jobs_warm_up: studio.derived.jobs.warm_up_progress(),
             refitting: studio
                 .derived
                 .refitting()

@@ -34,6 +34,16 @@ pub const ARM_BUDGET_S: f64 = 0.002;
 /// Frames the arm view is shown once its run is computed (its scene).
 pub const ARM_SCENE_FRAMES: usize = 5;
 
+/// The worker's warm-up refits of the open session: enough for its
+/// k-means, M-step and DTW (which the page's live refit, warm-started,
+/// never runs) to reach V8's optimising compiler there, not in the first
+/// large session's refit (traced: ~150 ms of compilation beside its
+/// frames). Each is ~1 ms once compiled.
+pub const WORKER_REFITS: usize = 16;
+/// The warm-up jobs' demos: the open session's first (a session restored
+/// at start may be large; the sample has five).
+pub const WARM_UP_DEMOS: usize = 8;
+
 /// The warm-up's state.
 pub struct WarmUp {
     fitter: Fitter,
@@ -66,6 +76,9 @@ impl WarmUp {
         self.frame += 1;
         if self.frame > MAX_FRAMES {
             return false;
+        }
+        if self.frame == 1 {
+            warm_up_jobs(studio);
         }
         if self.frame <= REFIT_FRAMES {
             return self.refit_frame(studio, ui.ctx());
@@ -117,6 +130,48 @@ impl WarmUp {
         }
         true
     }
+}
+
+/// The job worker's warm-up, and the page's side of opening a session.
+/// A fresh worker compiles at their first call the code its jobs run
+/// through — decoding the job, the fit, encoding the answer: ~900
+/// functions (traced) for a session's refit and autosave, whose
+/// compilation ran beside the frames of the first session opened, with
+/// V8's recompilation of what became hot. So the worker is started now
+/// and runs those jobs, unheard, on the open session's first
+/// [`WARM_UP_DEMOS`] demos ([`Jobs::warm_up`]: every fresh worker after a
+/// cancel runs them too), and the page reads that session as it would
+/// read a file (its JSON through the incremental reader), the result
+/// dropped.
+///
+/// [`Jobs::warm_up`]: crate::jobs::Jobs::warm_up
+fn warm_up_jobs(studio: &mut Studio) {
+    use crate::jobs::{Job, RefitJob};
+    let mut session = studio.session();
+    let demos: Vec<_> = session
+        .content
+        .demos
+        .iter()
+        .take(WARM_UP_DEMOS)
+        .cloned()
+        .collect();
+    session.content.demos = demos.into();
+    session.content.policies = Default::default();
+    session.policy = None;
+    let text = session.to_json();
+    let _ = std::hint::black_box(crate::session::SessionReader::new(text).finish_now());
+    let mut jobs = Vec::new();
+    if let Some((demos, _)) =
+        crate::fit::resampled_for_job(&session.content).filter(|(d, _)| !d.is_empty())
+    {
+        let refit = Job::Refit(Box::new(RefitJob {
+            demos,
+            params: session.content.params.clone(),
+        }));
+        jobs.extend(std::iter::repeat_n(refit, WORKER_REFITS));
+    }
+    jobs.push(Job::Autosave(Box::new(session)));
+    studio.derived.jobs.warm_up(jobs);
 }
 
 /// The first `len` samples of `stroke`.

@@ -182,7 +182,17 @@ pub struct WorkerBackend {
     progress: std::rc::Rc<RefCell<Vec<(crate::jobs::JobId, f64)>>>,
     on_message: Option<Closure<dyn FnMut(web_sys::MessageEvent)>>,
     ctx: egui::Context,
+    /// What every fresh worker runs first, unheard (`JobBackend::warm_up`).
+    warm_up: Vec<crate::jobs::Job>,
+    /// The warm-up jobs the current worker has still to run.
+    warm_up_left: std::collections::VecDeque<crate::jobs::Job>,
+    /// Whether the current worker was given its warm-up.
+    warmed: bool,
+    warm_up_answers: usize,
 }
+
+/// The id of a warm-up job (a studio job's id is 1 or more).
+const WARM_UP_ID: crate::jobs::JobId = 0;
 
 impl WorkerBackend {
     pub fn new(ctx: egui::Context) -> Self {
@@ -194,6 +204,10 @@ impl WorkerBackend {
             progress: std::rc::Rc::default(),
             on_message: None,
             ctx,
+            warm_up: Vec::new(),
+            warm_up_left: std::collections::VecDeque::new(),
+            warmed: false,
+            warm_up_answers: 0,
         }
     }
 
@@ -264,16 +278,48 @@ impl WorkerBackend {
         }
         self.on_message = None;
         self.running = None;
+        self.warmed = false;
+        self.warm_up_left.clear();
     }
 
-    /// Sends the next job when the worker is free.
+    /// [`Self::pump`], a job that could not be sent answering as failed on
+    /// the next poll.
+    fn pump_to_inbox(&mut self) {
+        let mut failed = Vec::new();
+        self.pump(&mut failed);
+        self.inbox
+            .borrow_mut()
+            .extend(failed.into_iter().filter_map(|e| match e {
+                crate::jobs::JobEvent::Done { id, result } => Some((
+                    id,
+                    WorkerAnswer::Failed(result.err().unwrap_or_default()),
+                    false,
+                )),
+                crate::jobs::JobEvent::Progress { .. } => None,
+            }));
+    }
+
+    /// Sends the next job when the worker is free: the studio's first,
+    /// else what is left of the warm-up — and a warm-up for a fresh worker
+    /// when nothing waits (after a cancel the next worker is warm before
+    /// it is needed).
     fn pump(&mut self, failed: &mut Vec<crate::jobs::JobEvent>) {
         if self.running.is_some() {
             return;
         }
-        let Some((id, job)) = self.queue.pop_front() else {
+        if self.queue.is_empty() && !self.warmed && !self.warm_up.is_empty() {
+            self.warmed = true;
+            self.warm_up_left = self.warm_up.iter().cloned().collect();
+        }
+        let next = self
+            .queue
+            .pop_front()
+            .or_else(|| self.warm_up_left.pop_front().map(|job| (WARM_UP_ID, job)));
+        let Some((id, job)) = next else {
             return;
         };
+        // A studio job on a fresh worker: it warms up as it goes.
+        self.warmed = true;
         let message = js_sys::Object::new();
         let bytes = match crate::jobs::encode(&job) {
             Ok(bytes) => bytes,
@@ -299,18 +345,7 @@ impl WorkerBackend {
 impl crate::jobs::JobBackend for WorkerBackend {
     fn start(&mut self, id: crate::jobs::JobId, job: crate::jobs::Job) {
         self.queue.push_back((id, job));
-        let mut failed = Vec::new();
-        self.pump(&mut failed);
-        self.inbox
-            .borrow_mut()
-            .extend(failed.into_iter().filter_map(|e| match e {
-                crate::jobs::JobEvent::Done { id, result } => Some((
-                    id,
-                    WorkerAnswer::Failed(result.err().unwrap_or_default()),
-                    false,
-                )),
-                crate::jobs::JobEvent::Progress { .. } => None,
-            }));
+        self.pump_to_inbox();
     }
 
     fn cancel(&mut self, id: crate::jobs::JobId) {
@@ -327,12 +362,18 @@ impl crate::jobs::JobBackend for WorkerBackend {
                 .into_iter()
                 .map(|(id, fraction)| crate::jobs::JobEvent::Progress { id, fraction })
                 .collect();
+        // A warm-up job's progress is nobody's.
+        events.retain(|e| !matches!(e, crate::jobs::JobEvent::Progress { id: WARM_UP_ID, .. }));
         for (id, out, dead) in answers {
             if self.running == Some(id) {
                 self.running = None;
             }
             if dead {
                 self.drop_worker();
+                if id == WARM_UP_ID {
+                    // A warm-up that kills its worker is not tried again.
+                    self.warm_up.clear();
+                }
             }
             let result = match out {
                 WorkerAnswer::Bytes(bytes) => {
@@ -341,6 +382,12 @@ impl crate::jobs::JobBackend for WorkerBackend {
                 }
                 WorkerAnswer::Failed(e) => Err(e),
             };
+            if id == WARM_UP_ID {
+                // Decoded all the same: the page's side of an answer warms
+                // up too.
+                self.warm_up_answers += 1;
+                continue;
+            }
             events.push(crate::jobs::JobEvent::Done { id, result });
         }
         self.pump(&mut events);
@@ -349,6 +396,15 @@ impl crate::jobs::JobBackend for WorkerBackend {
 
     fn is_background(&self) -> bool {
         true
+    }
+
+    fn warm_up(&mut self, jobs: Vec<crate::jobs::Job>) {
+        self.warm_up = jobs;
+        self.pump_to_inbox();
+    }
+
+    fn warm_up_progress(&self) -> (usize, usize) {
+        (self.warm_up_answers, self.warm_up.len())
     }
 }
 

@@ -122,6 +122,10 @@ pub(super) fn squared_distance_fixed<const D: usize>(a: &[f64], b: &[f64]) -> f6
     s
 }
 
+// Not inlined into `kmeans_skipping`: there it made one function of five
+// instances, which V8's optimising compiler took 105 ms to compile in the
+// page's job worker (traced) for the one instance that runs.
+#[inline(never)]
 pub(super) fn kmeans_with(
     data: &[f64],
     dim: usize,
