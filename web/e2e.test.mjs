@@ -267,6 +267,31 @@ test('a malformed or future session file shows an error and changes nothing', as
   assert.equal(s.revision, before.revision);
 });
 
+test('a session file of several MiB crosses into the page in parts: opened whole, or refused whole when cut', async () => {
+  await freshPage();
+  const before = await status((s) => s.fitted);
+  // 150 demos of 1 000 samples (~4 MB: five parts of 1 MiB), the last one
+  // shorter, so a part lost or repeated cannot parse as the same session.
+  const demo = (k, n) => {
+    const t = [], pos = [];
+    for (let i = 0; i < n; i++) { t.push(i / 200); pos.push(i * 0.5 - 150, 50 * Math.sin(i / 40 + k / 30) + k * 0.1); }
+    return { strokes: [{ dim: 2, t, pos }] };
+  };
+  const text = JSON.stringify({ format: 'lfd-studio-session', version: 3, demos: Array.from({ length: 150 }, (_, k) => demo(k, k === 149 ? 123 : 1000)) });
+  assert.ok(text.length > 3 * 2 ** 20, `${text.length} bytes`);
+  // Cut in its last part: refused, the session untouched.
+  await page.setInputFiles('#lfd-open', { name: 'cut.json', mimeType: 'application/json', buffer: Buffer.from(text.slice(0, text.length - 1000)) });
+  let s = await status((s) => s.notice_is_error, 120000);
+  assert.match(s.notice, /could not open cut\.json/);
+  assert.equal(s.demos, before.demos);
+  assert.equal(s.revision, before.revision, 'the session was not touched');
+  await page.setInputFiles('#lfd-open', { name: 'parts.json', mimeType: 'application/json', buffer: Buffer.from(text) });
+  s = await status((s) => s.demos === 150 && s.fitted && s.refitting === null, 120000);
+  assert.equal(s.strokes, 150);
+  assert.ok(!s.notice_is_error, `notice: ${s.notice}`);
+  assert.match(s.notice, /parts\.json/);
+});
+
 test('switch to the DMP, drag its goal: the rollout ends there; one undo puts it back', async () => {
   await freshPage();
   await status((s) => s.fitted);

@@ -1,6 +1,7 @@
 // The longest frame of each long action on a fresh page (issue 29 §2): a
 // measurement that prints, not a test (CI machines are shared and noisy).
 //   node web/long-frames.mjs [DIST]        (default web/dist; CHROMIUM overrides /usr/bin/chromium)
+//   COMPILES=1 node web/long-frames.mjs    (also what V8 compiled during each action)
 // Each row: the rAF frames while the action ran (their count, the longest
 // interval: how long the page's thread was away) and the longest CPU time
 // the studio's own frame took (`lfdFrameCpuMs`: update + tessellation),
@@ -9,7 +10,7 @@
 // idle, and the pointer moving over the canvas (a repaint every move).
 import { startFrames, stopFrames, openServedFile, removeServedFile, openStudio, wavesSession, scaleSession } from './measure.mjs';
 
-const { dist, page, until, close } = await openStudio(process.argv[2]);
+const { dist, page, until, close, compiledBetween } = await openStudio(process.argv[2]);
 
 const rows = [];
 /** Runs `act`, waits for `done(status)`, and records the frames between. */
@@ -20,6 +21,7 @@ async function measure(name, act, done) {
   await act();
   const s = await until(done);
   const seconds = (Date.now() - started) / 1000;
+  const compiled = process.env.COMPILES ? compiledBetween(started, Date.now()) : {};
   const frames = await stopFrames(page);
   const cpu = await page.evaluate(() => window.lfdFrameCpuMs());
   const row = {
@@ -29,13 +31,16 @@ async function measure(name, act, done) {
     longest_ms: frames.length ? Math.round(Math.max(...frames)) : null,
     over_50ms: frames.filter((f) => f > 50).length,
     studio_cpu_max_ms: cpu.length ? Math.round(Math.max(...cpu)) : null,
+    ...compiled,
   };
   rows.push(row);
   console.log(JSON.stringify(row));
   return s;
 }
 
-await until((s) => s.fitted);
+// As a user acts: after the page's warm-up (app/src/warm_up.rs), which
+// compiles what the first stroke and the job worker run.
+await until((s) => s.fitted && !s.warming_up && s.jobs_warm_up[0] >= s.jobs_warm_up[1]);
 const idleUntil = Date.now() + 2000;
 await measure('floor: the page idle, 2 s', async () => {}, () => Date.now() > idleUntil);
 const moveUntil = { t: 0 };
@@ -121,9 +126,11 @@ before = (await until(() => true)).policies.compared.length;
 await measure('a CBA lap (LWR)', () => page.evaluate(() => window.lfdPolicy('cba')),
   (s) => s.policies.compared.length > before && s.policies.waiting.length === 0);
 
-console.log('\n| action | s | frames | longest frame (ms) | frames > 50 ms | studio frame CPU max (ms) |');
-console.log('|---|---|---|---|---|---|');
+const compiledColumn = process.env.COMPILES ? ' V8 compiled: Liftoff functions / TurboFan ms |' : '';
+console.log(`\n| action | s | frames | longest frame (ms) | frames > 50 ms | studio frame CPU max (ms) |${compiledColumn}`);
+console.log(`|---|---|---|---|---|---|${compiledColumn ? '---|' : ''}`);
 for (const r of rows) {
-  console.log(`| ${r.name} | ${r.seconds} | ${r.frames} | ${r.longest_ms} | ${r.over_50ms} | ${r.studio_cpu_max_ms} |`);
+  const compiled = compiledColumn ? ` ${r.liftoff_functions} / ${r.turbofan_ms} |` : '';
+  console.log(`| ${r.name} | ${r.seconds} | ${r.frames} | ${r.longest_ms} | ${r.over_50ms} | ${r.studio_cpu_max_ms} |${compiled}`);
 }
 await close();

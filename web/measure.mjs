@@ -4,6 +4,7 @@ import { spawn } from 'node:child_process';
 import { join, dirname } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import net from 'node:net';
+import { readFileSync } from 'node:fs';
 
 const here = dirname(fileURLToPath(import.meta.url));
 
@@ -68,11 +69,33 @@ export async function removeServedFile(dist, name) {
 export async function openStudio(distArg) {
   const { chromium } = await import('playwright-core');
   const served = await serveDist(distArg);
-  const browser = await chromium.launch({
+  const options = {
     executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
     headless: true,
     args: ['--no-sandbox', '--disable-gpu', ...(process.env.CHROMIUM_FLAGS ? process.env.CHROMIUM_FLAGS.split(' ') : [])],
-  });
+  };
+  // With COMPILES=1, V8 prints every wasm function it compiles (the
+  // baseline Liftoff at a function's first call, the optimising TurboFan
+  // once it is hot) on the browser's stdout: kept, stamped, for
+  // `compiledBetween`.
+  const compiles = [];
+  let browser, server = null;
+  if (process.env.COMPILES) {
+    options.args.push('--js-flags=--trace-wasm-compilation-times');
+    server = await chromium.launchServer(options);
+    let rest = '';
+    server.process().stdout.on('data', (chunk) => {
+      const lines = (rest + chunk).split('\n');
+      rest = lines.pop();
+      for (const line of lines) {
+        const m = /Compiled function \S+#(\d+) using (\w+), took (\d+)/.exec(line);
+        if (m) compiles.push({ at: Date.now(), index: +m[1], tier: m[2], ms: m[3] / 1000 });
+      }
+    });
+    browser = await chromium.connect(server.wsEndpoint());
+  } else {
+    browser = await chromium.launch(options);
+  }
   const page = await browser.newPage({ viewport: { width: 720, height: 480 } });
   await page.goto(`http://127.0.0.1:${served.port}/`);
   async function until(predicate, timeout = 180000) {
@@ -85,8 +108,65 @@ export async function openStudio(distArg) {
     }
     throw new Error(`status never matched; last: ${JSON.stringify(last)?.slice(0, 400)}`);
   }
-  const close = async () => { await browser.close(); served.stop(); };
-  return { ...served, browser, page, until, close };
+  const close = async () => { await browser.close(); if (server) await server.close(); served.stop(); };
+  /** What V8 compiled between two `Date.now()`s (COMPILES=1): the baseline
+   *  compiler's functions and milliseconds, the optimising compiler's, and
+   *  the functions it spent longest on, by name. */
+  const compiledBetween = (from, to) => {
+    const names = wasmNames(served.dist);
+    const within = compiles.filter((c) => c.at >= from && c.at <= to);
+    const tier = (t) => within.filter((c) => (t === 'Liftoff') === (c.tier === 'Liftoff'));
+    const sum = (list) => +list.reduce((a, c) => a + c.ms, 0).toFixed(1);
+    const top = tier('TurboFan').sort((a, b) => b.ms - a.ms).slice(0, 3)
+      .map((c) => `${demangle(names.get(c.index) ?? `#${c.index}`)} ${c.ms.toFixed(0)} ms`);
+    return { liftoff_functions: tier('Liftoff').length, liftoff_ms: sum(tier('Liftoff')), turbofan_functions: tier('TurboFan').length, turbofan_ms: sum(tier('TurboFan')), turbofan_longest: top };
+  };
+  return { ...served, browser, page, until, close, compiledBetween };
+}
+
+let namesOf = null;
+/** The wasm's function names (its `name` section), by function index. */
+function wasmNames(dist) {
+  if (namesOf) return namesOf;
+  namesOf = new Map();
+  const bytes = readFileSync(join(dist, 'lfd-studio_bg.wasm'));
+  let i = 8;
+  const leb = () => { let r = 0, shift = 0, b; do { b = bytes[i++]; r += (b & 0x7f) * 2 ** shift; shift += 7; } while (b & 0x80); return r; };
+  while (i < bytes.length) {
+    const id = bytes[i++], size = leb(), end = i + size;
+    if (id === 0) {
+      const nameLength = leb();
+      if (bytes.toString('utf8', i, i + nameLength) === 'name') {
+        i += nameLength;
+        while (i < end) {
+          const sub = bytes[i++], subSize = leb(), subEnd = i + subSize;
+          if (sub === 1) {
+            for (let count = leb(); count > 0; count--) {
+              const index = leb(), length = leb();
+              namesOf.set(index, bytes.toString('utf8', i, i + length));
+              i += length;
+            }
+          }
+          i = subEnd;
+        }
+      }
+    }
+    i = end;
+  }
+  return namesOf;
+}
+
+/** A Rust symbol's path, roughly: `_ZN3lfd4core…17h…E` → `lfd::core::…`. */
+function demangle(symbol) {
+  if (!symbol.startsWith('_ZN')) return symbol;
+  const parts = [];
+  for (let i = 3; i < symbol.length && /\d/.test(symbol[i]);) {
+    const digits = /^\d+/.exec(symbol.slice(i))[0];
+    i += digits.length;
+    parts.push(symbol.slice(i, i + Number(digits)));
+    i += Number(digits);
+  }
+  return parts.filter((p) => !/^h[0-9a-f]{16}$/.test(p)).join('::');
 }
 
 /** A session of `count` waves of 100 samples (the 200-demo measurement). */

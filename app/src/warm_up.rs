@@ -170,6 +170,19 @@ fn warm_up_jobs(studio: &mut Studio) {
         }));
         jobs.extend(std::iter::repeat_n(refit, WORKER_REFITS));
     }
+    // Every learner of the Policies mode on one expert lap of its task
+    // (their first fit in a worker was the slowest frame of an action).
+    let task = studio.doc.content().policies.task();
+    let lap = task.expert_demos(1, task.lap_steps(), 0.0, 0);
+    jobs.extend(
+        lfd_core::policy::Learner::all()
+            .into_iter()
+            .map(|learner| Job::PolicyFit {
+                learner,
+                data: lap.clone(),
+                task: task.clone(),
+            }),
+    );
     jobs.push(Job::Autosave(Box::new(session)));
     studio.derived.jobs.warm_up(jobs);
 }

@@ -44,6 +44,64 @@ pub fn lfd_open_file_bytes(name: String, bytes: Vec<u8>) {
     push_event(PlatformEvent::Opened { name, bytes });
 }
 
+/// A large file arriving in parts.
+struct Incoming {
+    /// The number of the file begun last.
+    number: u32,
+    /// Its name and bytes so far, until it ends.
+    file: Option<(String, Vec<u8>)>,
+}
+
+thread_local! {
+    static INCOMING: RefCell<Incoming> = const { RefCell::new(Incoming { number: 0, file: None }) };
+}
+
+/// A large file's bytes in parts (the page passes 1 MiB a task, so frames
+/// run between them): one copy of 19 MB into the module's memory, whose
+/// fresh pages fault in as they are written, held the page's thread for
+/// 55 ms (profiled). Returns the file's number for its parts; a file
+/// begun since drops this one's parts.
+#[wasm_bindgen]
+pub fn lfd_open_file_begin(name: String, len: usize) -> u32 {
+    INCOMING.with(|i| {
+        let mut incoming = i.borrow_mut();
+        incoming.number = incoming.number.wrapping_add(1);
+        // Reserved if it can be (a length the memory cannot hold grows
+        // as the parts come, as one copy would have).
+        let mut bytes = Vec::new();
+        let _ = bytes.try_reserve_exact(len);
+        incoming.file = Some((name, bytes));
+        incoming.number
+    })
+}
+
+/// The next part of file `number`.
+#[wasm_bindgen]
+pub fn lfd_open_file_part(number: u32, part: &[u8]) {
+    INCOMING.with(|i| {
+        let mut incoming = i.borrow_mut();
+        if incoming.number == number {
+            if let Some((_, bytes)) = &mut incoming.file {
+                bytes.extend_from_slice(part);
+            }
+        }
+    });
+}
+
+/// File `number` is whole: opened as [`lfd_open_file_bytes`] would.
+#[wasm_bindgen]
+pub fn lfd_open_file_end(number: u32) {
+    let whole = INCOMING.with(|i| {
+        let mut incoming = i.borrow_mut();
+        (incoming.number == number)
+            .then(|| incoming.file.take())
+            .flatten()
+    });
+    if let Some((name, bytes)) = whole {
+        push_event(PlatformEvent::Opened { name, bytes });
+    }
+}
+
 /// A command for the studio, as if typed in its command bar: what the
 /// page's speech recogniser heard (`window.lfdStartSpeech` in index.html,
 /// the Web Speech API), or a test's.
@@ -332,7 +390,8 @@ impl WorkerBackend {
             let array = js_sys::Uint8Array::from(bytes.as_slice());
             let _ = js_sys::Reflect::set(&message, &"id".into(), &(id as f64).into());
             let _ = js_sys::Reflect::set(&message, &"job".into(), &array);
-            w.post_message(&message)
+            // Transferred, not copied again by the structured clone.
+            w.post_message_with_transfer(&message, &js_sys::Array::of1(&array.buffer()))
                 .map_err(|e| format!("the job worker refused the job: {e:?}"))
         });
         match sent {

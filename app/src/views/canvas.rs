@@ -96,16 +96,19 @@ pub fn canvas(
     // trajectories mode's and stay out of its picture.
     let own_demos = view != View::Characters || studio.doc.content().characters.taught.is_some();
     if !studio.ui.camera_fitted {
-        let mut shown = if own_demos {
-            studio.doc.content().demo_list()
-        } else {
-            Vec::new()
-        };
-        if let Some(o) = overlay {
-            shown.extend((o.framed)(studio));
-        }
-        if !shown.is_empty() {
-            studio.ui.view.camera = camera_to_fit(&shown, rect.size());
+        // The session's demos by reference: a copy of a 1 000 × 1 000
+        // session was 12 ms of the frame that opened it (profiled).
+        let framed = overlay.map(|o| (o.framed)(studio)).unwrap_or_default();
+        let own = studio
+            .doc
+            .content()
+            .demos
+            .iter()
+            .filter(|_| own_demos)
+            .map(|d| &**d);
+        let mut shown = own.chain(framed.iter()).peekable();
+        if shown.peek().is_some() {
+            studio.ui.view.camera = camera_to_fit(shown, rect.size());
         }
         studio.ui.camera_fitted = true;
     }
