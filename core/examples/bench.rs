@@ -864,9 +864,15 @@ fn run() -> Result<(), String> {
         // repeats, and the two medians (ours, theirs) behind the first.
         type Rounds = (&'static str, Vec<f64>, Vec<f64>, Vec<(f64, f64)>);
         let mut round_ratios: Vec<Rounds> = Vec::new();
+        // The core's measured peak before and after each round: the host's
+        // spell (a busy neighbour on the core's other thread slows vector
+        // code first), beside each round's ratios.
+        let mut round_peaks: Vec<(f64, f64)> = Vec::new();
         for _ in 0..if args.peers { args.rounds } else { 1 } {
+            let before = measured_peak_flops();
             results = bench_points(&demos, points, repeats, server.as_mut())
                 .map_err(|e| e.to_string())?;
+            round_peaks.push((before, measured_peak_flops()));
             peers.clear();
             for r in &results {
                 let Some((theirs, reply)) = &r.peer else {
@@ -992,6 +998,7 @@ fn run() -> Result<(), String> {
                 "peer_threads": threads,
                 "ratios": round_ratios.iter().map(|(s, r, ..)| (s.to_string(), r.clone())).collect::<std::collections::BTreeMap<_, _>>(),
                 "least_ratios": round_ratios.iter().map(|(s, _, l, _)| (s.to_string(), l.clone())).collect::<std::collections::BTreeMap<_, _>>(),
+                "round_peak_flops": round_peaks,
             });
             if args.json {
                 println!("{line}");
@@ -1003,6 +1010,14 @@ fn run() -> Result<(), String> {
                 for r in rounds {
                     println!("        {r}");
                 }
+                let peaks: Vec<String> = round_peaks
+                    .iter()
+                    .map(|(a, b)| format!("{:.0}–{:.0}", a / 1e9, b / 1e9))
+                    .collect();
+                println!(
+                    "        the core's measured peak before–after each round: {} GFLOP/s",
+                    peaks.join(", ")
+                );
             }
         }
     }
