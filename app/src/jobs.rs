@@ -417,6 +417,104 @@ pub trait JobBackend {
     }
 }
 
+/// The id of a warm-up job (a studio job's id is 1 or more).
+pub const WARM_UP_ID: JobId = 0;
+
+/// What a backend with one runner at a time (the page's worker) sends it
+/// next: the studio's jobs in order; to a fresh runner with nothing
+/// waiting, the warm-up jobs ([`JobBackend::warm_up`]), under
+/// [`WARM_UP_ID`], whose answers are nobody's. Platform-free, so its rules
+/// are tested natively; the worker only sends and receives.
+#[derive(Default)]
+pub struct RunnerQueue {
+    queue: std::collections::VecDeque<(JobId, Job)>,
+    /// What every fresh runner runs first, unheard.
+    warm_up: Vec<Job>,
+    /// The warm-up jobs the current runner has still to run.
+    warm_up_left: std::collections::VecDeque<Job>,
+    /// Whether the current runner was given its warm-up (or a studio job,
+    /// which warms it up as it goes).
+    warmed: bool,
+    running: Option<JobId>,
+    warm_up_answers: usize,
+}
+
+impl RunnerQueue {
+    /// A studio job, after those waiting.
+    pub fn push(&mut self, id: JobId, job: Job) {
+        self.queue.push_back((id, job));
+    }
+
+    /// The warm-up of every fresh runner from now on.
+    pub fn set_warm_up(&mut self, jobs: Vec<Job>) {
+        self.warm_up = jobs;
+    }
+
+    /// Drops job `id`: whether it was running (then the runner must stop,
+    /// and [`Self::runner_dropped`] be called).
+    pub fn cancel(&mut self, id: JobId) -> bool {
+        self.queue.retain(|(queued, _)| *queued != id);
+        self.running == Some(id)
+    }
+
+    /// The next job to send, when the runner is free: the studio's first,
+    /// then what is left of the warm-up; it counts as running from now.
+    pub fn next_to_send(&mut self) -> Option<(JobId, Job)> {
+        if self.running.is_some() {
+            return None;
+        }
+        if self.queue.is_empty() && !self.warmed && !self.warm_up.is_empty() {
+            self.warmed = true;
+            self.warm_up_left = self.warm_up.iter().cloned().collect();
+        }
+        let next = self
+            .queue
+            .pop_front()
+            .or_else(|| self.warm_up_left.pop_front().map(|job| (WARM_UP_ID, job)))?;
+        // A studio job on a fresh runner warms it up as it goes.
+        self.warmed = true;
+        self.running = Some(next.0);
+        Some(next)
+    }
+
+    /// The job [`Self::next_to_send`] gave could not be sent: the runner is free.
+    pub fn not_sent(&mut self) {
+        self.running = None;
+    }
+
+    /// Job `id` answered (`dead`: its runner died doing it): whether the
+    /// answer is a studio job's, to pass on. A warm-up that kills its
+    /// runner is not tried again.
+    pub fn answered(&mut self, id: JobId, dead: bool) -> bool {
+        if self.running == Some(id) {
+            self.running = None;
+        }
+        if dead {
+            self.runner_dropped();
+            if id == WARM_UP_ID {
+                self.warm_up.clear();
+            }
+        }
+        if id == WARM_UP_ID {
+            self.warm_up_answers += 1;
+            return false;
+        }
+        true
+    }
+
+    /// The runner stopped (cancelled, or dead): the next one is fresh.
+    pub fn runner_dropped(&mut self) {
+        self.running = None;
+        self.warmed = false;
+        self.warm_up_left.clear();
+    }
+
+    /// Warm-up jobs answered, and how many each fresh runner is given.
+    pub fn warm_up_progress(&self) -> (usize, usize) {
+        (self.warm_up_answers, self.warm_up.len())
+    }
+}
+
 /// Jobs run at once, on the caller's thread (the answer is ready on the
 /// next [`JobBackend::poll`]).
 #[derive(Default)]

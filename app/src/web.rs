@@ -231,8 +231,8 @@ enum WorkerAnswer {
 /// starts for the next job), so a cancelled fit really stops.
 pub struct WorkerBackend {
     worker: Option<web_sys::Worker>,
-    running: Option<crate::jobs::JobId>,
-    queue: std::collections::VecDeque<(crate::jobs::JobId, crate::jobs::Job)>,
+    /// What to send next (the studio's jobs, then a fresh worker's warm-up).
+    runner: crate::jobs::RunnerQueue,
     /// What the worker answered: the job, its JSON result, whether the
     /// worker died doing it.
     inbox: std::rc::Rc<RefCell<Vec<(crate::jobs::JobId, WorkerAnswer, bool)>>>,
@@ -240,32 +240,17 @@ pub struct WorkerBackend {
     progress: std::rc::Rc<RefCell<Vec<(crate::jobs::JobId, f64)>>>,
     on_message: Option<Closure<dyn FnMut(web_sys::MessageEvent)>>,
     ctx: egui::Context,
-    /// What every fresh worker runs first, unheard (`JobBackend::warm_up`).
-    warm_up: Vec<crate::jobs::Job>,
-    /// The warm-up jobs the current worker has still to run.
-    warm_up_left: std::collections::VecDeque<crate::jobs::Job>,
-    /// Whether the current worker was given its warm-up.
-    warmed: bool,
-    warm_up_answers: usize,
 }
-
-/// The id of a warm-up job (a studio job's id is 1 or more).
-const WARM_UP_ID: crate::jobs::JobId = 0;
 
 impl WorkerBackend {
     pub fn new(ctx: egui::Context) -> Self {
         Self {
             worker: None,
-            running: None,
-            queue: std::collections::VecDeque::new(),
+            runner: crate::jobs::RunnerQueue::default(),
             inbox: std::rc::Rc::default(),
             progress: std::rc::Rc::default(),
             on_message: None,
             ctx,
-            warm_up: Vec::new(),
-            warm_up_left: std::collections::VecDeque::new(),
-            warmed: false,
-            warm_up_answers: 0,
         }
     }
 
@@ -335,9 +320,7 @@ impl WorkerBackend {
             w.terminate();
         }
         self.on_message = None;
-        self.running = None;
-        self.warmed = false;
-        self.warm_up_left.clear();
+        self.runner.runner_dropped();
     }
 
     /// [`Self::pump`], a job that could not be sent answering as failed on
@@ -357,31 +340,19 @@ impl WorkerBackend {
             }));
     }
 
-    /// Sends the next job when the worker is free: the studio's first,
-    /// else what is left of the warm-up — and a warm-up for a fresh worker
-    /// when nothing waits (after a cancel the next worker is warm before
-    /// it is needed).
+    /// Sends the next job when the worker is free ([`RunnerQueue::next_to_send`]:
+    /// after a cancel the next worker is warm before it is needed).
+    ///
+    /// [`RunnerQueue::next_to_send`]: crate::jobs::RunnerQueue::next_to_send
     fn pump(&mut self, failed: &mut Vec<crate::jobs::JobEvent>) {
-        if self.running.is_some() {
-            return;
-        }
-        if self.queue.is_empty() && !self.warmed && !self.warm_up.is_empty() {
-            self.warmed = true;
-            self.warm_up_left = self.warm_up.iter().cloned().collect();
-        }
-        let next = self
-            .queue
-            .pop_front()
-            .or_else(|| self.warm_up_left.pop_front().map(|job| (WARM_UP_ID, job)));
-        let Some((id, job)) = next else {
+        let Some((id, job)) = self.runner.next_to_send() else {
             return;
         };
-        // A studio job on a fresh worker: it warms up as it goes.
-        self.warmed = true;
         let message = js_sys::Object::new();
         let bytes = match crate::jobs::encode(&job) {
             Ok(bytes) => bytes,
             Err(e) => {
+                self.runner.not_sent();
                 failed.push(crate::jobs::JobEvent::Done { id, result: Err(e) });
                 return;
             }
@@ -394,22 +365,21 @@ impl WorkerBackend {
             w.post_message_with_transfer(&message, &js_sys::Array::of1(&array.buffer()))
                 .map_err(|e| format!("the job worker refused the job: {e:?}"))
         });
-        match sent {
-            Ok(()) => self.running = Some(id),
-            Err(e) => failed.push(crate::jobs::JobEvent::Done { id, result: Err(e) }),
+        if let Err(e) = sent {
+            self.runner.not_sent();
+            failed.push(crate::jobs::JobEvent::Done { id, result: Err(e) });
         }
     }
 }
 
 impl crate::jobs::JobBackend for WorkerBackend {
     fn start(&mut self, id: crate::jobs::JobId, job: crate::jobs::Job) {
-        self.queue.push_back((id, job));
+        self.runner.push(id, job);
         self.pump_to_inbox();
     }
 
     fn cancel(&mut self, id: crate::jobs::JobId) {
-        self.queue.retain(|(queued, _)| *queued != id);
-        if self.running == Some(id) {
+        if self.runner.cancel(id) {
             self.drop_worker();
         }
     }
@@ -422,17 +392,13 @@ impl crate::jobs::JobBackend for WorkerBackend {
                 .map(|(id, fraction)| crate::jobs::JobEvent::Progress { id, fraction })
                 .collect();
         // A warm-up job's progress is nobody's.
-        events.retain(|e| !matches!(e, crate::jobs::JobEvent::Progress { id: WARM_UP_ID, .. }));
+        events.retain(|e| {
+            !matches!(e, crate::jobs::JobEvent::Progress { id, .. } if *id == crate::jobs::WARM_UP_ID)
+        });
         for (id, out, dead) in answers {
-            if self.running == Some(id) {
-                self.running = None;
-            }
+            let studios = self.runner.answered(id, dead);
             if dead {
                 self.drop_worker();
-                if id == WARM_UP_ID {
-                    // A warm-up that kills its worker is not tried again.
-                    self.warm_up.clear();
-                }
             }
             let result = match out {
                 WorkerAnswer::Bytes(bytes) => {
@@ -441,13 +407,11 @@ impl crate::jobs::JobBackend for WorkerBackend {
                 }
                 WorkerAnswer::Failed(e) => Err(e),
             };
-            if id == WARM_UP_ID {
-                // Decoded all the same: the page's side of an answer warms
-                // up too.
-                self.warm_up_answers += 1;
-                continue;
+            // A warm-up's answer is decoded all the same (the page's side
+            // of an answer warms up too), then dropped.
+            if studios {
+                events.push(crate::jobs::JobEvent::Done { id, result });
             }
-            events.push(crate::jobs::JobEvent::Done { id, result });
         }
         self.pump(&mut events);
         events
@@ -458,12 +422,12 @@ impl crate::jobs::JobBackend for WorkerBackend {
     }
 
     fn warm_up(&mut self, jobs: Vec<crate::jobs::Job>) {
-        self.warm_up = jobs;
+        self.runner.set_warm_up(jobs);
         self.pump_to_inbox();
     }
 
     fn warm_up_progress(&self) -> (usize, usize) {
-        (self.warm_up_answers, self.warm_up.len())
+        self.runner.warm_up_progress()
     }
 }
 

@@ -792,3 +792,57 @@ fn the_library_is_learned_in_the_background_and_a_command_waits_for_it() {
     let notice = h.state().ui.notice.clone().unwrap().text;
     assert!(notice.contains("本 (5 strokes)"), "{notice}");
 }
+
+/// The page worker's queue (`RunnerQueue`): the studio's jobs go first
+/// and in order; a fresh runner with nothing waiting gets the warm-up
+/// once, whose answers are nobody's; after a cancel or a death the next
+/// runner is warmed again; a warm-up that kills its runner is dropped.
+#[test]
+fn a_fresh_runner_is_warmed_up_once_behind_the_studios_jobs() {
+    use jobs::{RunnerQueue, WARM_UP_ID};
+    let warm = |n: u64| probe(n);
+    let mut q = RunnerQueue::default();
+    // Nothing to warm up with yet: nothing to send.
+    assert!(q.next_to_send().is_none());
+    q.set_warm_up(vec![warm(1), warm(2)]);
+    assert_eq!(q.warm_up_progress(), (0, 2));
+    // A fresh runner: the first warm-up job; one at a time.
+    assert_eq!(q.next_to_send(), Some((WARM_UP_ID, warm(1))));
+    assert!(q.next_to_send().is_none(), "one job at a time");
+    // A studio job arriving meanwhile goes before the rest of the warm-up.
+    q.push(7, probe(70));
+    assert!(!q.answered(WARM_UP_ID, false), "a warm-up answer is nobody's");
+    assert_eq!(q.next_to_send(), Some((7, probe(70))));
+    assert!(q.answered(7, false), "the studio's answer is passed on");
+    assert_eq!(q.next_to_send(), Some((WARM_UP_ID, warm(2))));
+    assert!(!q.answered(WARM_UP_ID, false));
+    assert_eq!(q.warm_up_progress(), (2, 2));
+    // Warmed: nothing more to send.
+    assert!(q.next_to_send().is_none());
+    // Cancelling the running job: the runner must stop; the next is fresh
+    // and warmed again when nothing waits.
+    q.push(8, probe(80));
+    assert_eq!(q.next_to_send(), Some((8, probe(80))));
+    assert!(q.cancel(8), "it was running");
+    q.runner_dropped();
+    assert_eq!(q.next_to_send(), Some((WARM_UP_ID, warm(1))));
+    // A queued (not running) job's cancel leaves the runner alone.
+    q.push(9, probe(90));
+    assert!(!q.cancel(9));
+    // A studio job that kills its runner: the next runner is warmed too.
+    assert!(!q.answered(WARM_UP_ID, false));
+    q.push(10, probe(100));
+    assert_eq!(q.next_to_send(), Some((10, probe(100))));
+    assert!(q.answered(10, true), "a death is the job's answer");
+    assert_eq!(q.next_to_send(), Some((WARM_UP_ID, warm(1))));
+    // A warm-up that kills its runner is not tried again.
+    assert!(!q.answered(WARM_UP_ID, true));
+    assert_eq!(q.warm_up_progress(), (4, 0));
+    assert!(q.next_to_send().is_none());
+    // A job that could not be sent frees the runner for the next.
+    q.push(11, probe(110));
+    q.push(12, probe(120));
+    assert_eq!(q.next_to_send(), Some((11, probe(110))));
+    q.not_sent();
+    assert_eq!(q.next_to_send(), Some((12, probe(120))));
+}
