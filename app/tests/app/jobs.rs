@@ -811,7 +811,10 @@ fn a_fresh_runner_is_warmed_up_once_behind_the_studios_jobs() {
     assert!(q.next_to_send().is_none(), "one job at a time");
     // A studio job arriving meanwhile goes before the rest of the warm-up.
     q.push(7, probe(70));
-    assert!(!q.answered(WARM_UP_ID, false), "a warm-up answer is nobody's");
+    assert!(
+        !q.answered(WARM_UP_ID, false),
+        "a warm-up answer is nobody's"
+    );
     assert_eq!(q.next_to_send(), Some((7, probe(70))));
     assert!(q.answered(7, false), "the studio's answer is passed on");
     assert_eq!(q.next_to_send(), Some((WARM_UP_ID, warm(2))));
