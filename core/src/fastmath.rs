@@ -40,10 +40,29 @@ pub fn exp(x: f64) -> f64 {
 /// compiled code a fused multiply-add is a slow library call.
 #[inline(always)]
 pub fn exp_with<const FUSED: bool>(x: f64) -> f64 {
-    let madd = |a: f64, b: f64, c: f64| if FUSED { a.mul_add(b, c) } else { a * b + c };
     // Clamp into the normal range (branch-free: min/max); the mask below
     // sends what was under it to 0.
-    let clamped = x.clamp(-708.0, 709.0);
+    let scaled = exp_in_range_with::<FUSED>(x.clamp(-708.0, 709.0));
+    if x < -708.0 {
+        0.0
+    } else {
+        scaled
+    }
+}
+
+/// [`exp`] of an `x` the caller knows to be in `[−708, 709]`, bit for bit
+/// [`exp`] there: without its clamp and mask, two to four fewer operations
+/// an element for the loops that already bound their arguments (the
+/// E-step's shifted log densities, in `[−40, 0]`). Outside, meaningless.
+#[inline(always)]
+pub fn exp_in_range(x: f64) -> f64 {
+    exp_in_range_with::<false>(x)
+}
+
+/// [`exp_in_range`], its multiply-adds fused or not as [`exp_with`].
+#[inline(always)]
+pub fn exp_in_range_with<const FUSED: bool>(clamped: f64) -> f64 {
+    let madd = |a: f64, b: f64, c: f64| if FUSED { a.mul_add(b, c) } else { a * b + c };
     let t = madd(clamped, LOG2_E, ROUND);
     let n = t - ROUND;
     let r = madd(-n, LN2_LO, madd(-n, LN2_HI, clamped));
@@ -70,12 +89,7 @@ pub fn exp_with<const FUSED: bool>(x: f64) -> f64 {
     // 2^n from the exponent bits: n sits in t's low bits (two's complement
     // in the 52-bit field); adding the bias and shifting builds 2^n.
     let bits = (t.to_bits().wrapping_add(1023) & 0x7ff) << 52;
-    let scaled = p * f64::from_bits(bits);
-    if x < -708.0 {
-        0.0
-    } else {
-        scaled
-    }
+    p * f64::from_bits(bits)
 }
 
 /// `ln x` for positive normal `x` (see the module notes).

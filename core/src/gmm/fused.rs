@@ -8,7 +8,10 @@
 //! `S = Σ r(x − μ₀)(x − μ₀)ᵀ − count·m mᵀ`. Near `μ₀` this loses nothing;
 //! where the mean moved far (relative to the spread) the subtraction would
 //! cancel, so such an iteration answers `None` and the caller runs the
-//! two-pass steps instead.
+//! two-pass steps instead. Where compiled for FMA, its multiply-adds are
+//! fused (one rounding each instead of two, and a fifth fewer operations
+//! in the hot loop: 8 % off a cold fit measured); those fits differ from
+//! the unfused ones in the last bits, each held to its own fingerprints.
 
 #[cfg(not(feature = "portable-kernels"))]
 use multiversion::multiversion;
@@ -75,6 +78,11 @@ pub(super) fn em_step_3(
     let (c0, rest) = columns.split_at(n);
     let (c1, c2) = rest.split_at(n);
     let mut total_ll = 0.0;
+    // Where the code is compiled for FMA, the multiply-adds are fused.
+    #[cfg(not(feature = "portable-kernels"))]
+    let fused = multiversion::target::target_cfg_f!(target_feature = "fma");
+    #[cfg(feature = "portable-kernels")]
+    let fused = cfg!(target_feature = "fma");
     for start in (0..n).step_by(BLOCK) {
         let valid = BLOCK.min(n - start);
         // The points of the block; a short last block repeats its last
@@ -84,7 +92,12 @@ pub(super) fn em_step_3(
             load(c1, start, valid),
             load(c2, start, valid),
         );
-        block_step(
+        let step = if fused {
+            block_step::<true>
+        } else {
+            block_step::<false>
+        };
+        step(
             (&x0, &x1, &x2),
             valid,
             pre,
@@ -136,6 +149,21 @@ pub(super) fn em_step_3(
     })
 }
 
+/// Whether [`em_step_3`] fuses its multiply-adds on this CPU: chosen as
+/// it is (the same compiled versions), so the tests know which results to
+/// hold it to.
+#[cfg_attr(
+    not(feature = "portable-kernels"),
+    multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
+)]
+pub(super) fn fuses_multiply_adds() -> bool {
+    #[cfg(not(feature = "portable-kernels"))]
+    let fused = multiversion::target::target_cfg_f!(target_feature = "fma");
+    #[cfg(feature = "portable-kernels")]
+    let fused = cfg!(target_feature = "fma");
+    fused
+}
+
 /// `BLOCK` values of a column from `start`, the last of the `valid` ones
 /// repeated beyond them.
 #[inline(always)]
@@ -157,7 +185,7 @@ fn load(column: &[f64], start: usize, valid: usize) -> [f64; BLOCK] {
 /// moments about its mean.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn block_step(
+fn block_step<const FUSED: bool>(
     (x0, x1, x2): (&[f64; BLOCK], &[f64; BLOCK], &[f64; BLOCK]),
     valid: usize,
     pre: &Precomputed,
@@ -168,6 +196,7 @@ fn block_step(
     total_ll: &mut f64,
     moments: bool,
 ) {
+    let madd = |a: f64, b: f64, c: f64| if FUSED { a.mul_add(b, c) } else { a * b + c };
     let mut max = [f64::NEG_INFINITY; BLOCK];
     for (c, out) in block.chunks_exact_mut(BLOCK).enumerate() {
         let m = &pre.means[c * 3..c * 3 + 3];
@@ -177,9 +206,9 @@ fn block_step(
         let lp: [f64; BLOCK] = std::array::from_fn(|l| {
             let (d0, d1, d2) = (x0[l] - m[0], x1[l] - m[1], x2[l] - m[2]);
             let z0 = w00 * d0;
-            let z1 = w10 * d0 + w11 * d1;
-            let z2 = w20 * d0 + w21 * d1 + w22 * d2;
-            log_norm - 0.5 * (z0 * z0 + z1 * z1 + z2 * z2)
+            let z1 = madd(w11, d1, w10 * d0);
+            let z2 = madd(w22, d2, madd(w21, d1, w20 * d0));
+            madd(-0.5, madd(z2, z2, madd(z1, z1, z0 * z0)), log_norm)
         });
         out.copy_from_slice(&lp);
         // A whole new array (a blend), not a store under a condition: a
@@ -188,7 +217,8 @@ fn block_step(
     }
     let mut sum = [0.0; BLOCK];
     for (out, is_live) in block.chunks_exact_mut(BLOCK).zip(live.iter_mut()) {
-        // Without early exit, so the test vectorises.
+        // Shifted in place, once for the test and the exps; the test
+        // without early exit, so it vectorises.
         let mut any = false;
         for l in 0..BLOCK {
             any |= out[l] - max[l] >= NEGLIGIBLE;
@@ -199,10 +229,11 @@ fn block_step(
         }
         for l in 0..BLOCK {
             let shifted = out[l] - max[l];
+            // In [−40, 0] where it counts: no clamp needed.
             let e = if shifted < NEGLIGIBLE {
                 0.0
             } else {
-                fastmath::exp(shifted)
+                fastmath::exp_in_range_with::<FUSED>(shifted)
             };
             out[l] = e;
             sum[l] += e;
@@ -245,12 +276,12 @@ fn block_step(
                 acc[1][l] += r0;
                 acc[2][l] += r1;
                 acc[3][l] += r2;
-                acc[4][l] += r0 * d0;
-                acc[5][l] += r0 * d1;
-                acc[6][l] += r0 * d2;
-                acc[7][l] += r1 * d1;
-                acc[8][l] += r1 * d2;
-                acc[9][l] += r2 * d2;
+                acc[4][l] = madd(r0, d0, acc[4][l]);
+                acc[5][l] = madd(r0, d1, acc[5][l]);
+                acc[6][l] = madd(r0, d2, acc[6][l]);
+                acc[7][l] = madd(r1, d1, acc[7][l]);
+                acc[8][l] = madd(r1, d2, acc[8][l]);
+                acc[9][l] = madd(r2, d2, acc[9][l]);
             }
         }
     }

@@ -448,7 +448,10 @@ mod tests {
     /// The EM's fits (log-likelihood, weights, means, covariances), bit for
     /// bit as recorded (since the one-pass iteration of `(t, x, y)` data;
     /// the other dimensions as before the kernels were fused): every compiled
-    /// version must sum in the same order. Recorded per platform: wasm's
+    /// version must sum in the same order. Recorded per arithmetic: the
+    /// one-pass iteration fuses its multiply-adds where compiled for FMA
+    /// (`FITS_FUSED`), and not elsewhere (`FITS`: the portable kernels, CPUs
+    /// without FMA, the page). Recorded per platform: wasm's
     /// `f64::ln` (Rust's libm, in the normalising constants) and glibc's can
     /// differ in the last bit.
     #[test]
@@ -471,8 +474,13 @@ mod tests {
                 fingerprint(bits)
             })
             .collect();
-        print_fingerprints("FITS", &fingerprints);
-        assert_eq!(fingerprints, FITS);
+        if fused::fuses_multiply_adds() {
+            print_fingerprints("FITS_FUSED", &fingerprints);
+            assert_eq!(fingerprints, FITS_FUSED);
+        } else {
+            print_fingerprints("FITS", &fingerprints);
+            assert_eq!(fingerprints, FITS);
+        }
     }
 
     /// The one-pass iteration of `(t, x, y)` data fits what the two passes
@@ -582,6 +590,29 @@ mod tests {
         10929049708524450540,
         753456887204126165,
     ];
+
+    /// [`FITS`] where the one-pass iteration fuses its multiply-adds (x86-64
+    /// with FMA): the `(t, x, y)` sets differ in the last bits.
+    #[cfg(not(target_arch = "wasm32"))]
+    const FITS_FUSED: [u64; 13] = [
+        18271168855144297203,
+        6695171915584062250,
+        17688233765779249868,
+        6199953431973880218,
+        12813720907138549650,
+        17033399011939459610,
+        15075322960393534505,
+        3748417072639583264,
+        12529836571939501782,
+        12206399675626117448,
+        15624179871471620277,
+        10929049708524450540,
+        15784593727177713047,
+    ];
+
+    /// Not used: wasm's kernels do not fuse (no FMA in `simd128`).
+    #[cfg(target_arch = "wasm32")]
+    const FITS_FUSED: [u64; 13] = FITS;
 
     #[cfg(target_arch = "wasm32")]
     const FITS: [u64; 13] = [

@@ -31,6 +31,12 @@ fn fast_exp_is_within_its_bound() {
         // The fused variant (FMA-compiled kernels use it) keeps the bound.
         let fused = fastmath::exp_with::<true>(x);
         worst = worst.max(((fused - want) / want).abs());
+        // In the range, the unclamped variant is `exp` bit for bit.
+        assert_eq!(
+            fastmath::exp_in_range(x).to_bits(),
+            got.to_bits(),
+            "x = {x}"
+        );
     }
     assert!(worst <= EXP_BOUND, "worst relative error {worst:e}");
     // Exact points and the limits.
