@@ -152,6 +152,7 @@ pub(super) fn em_step_3(
 /// Whether [`em_step_3`] fuses its multiply-adds on this CPU: chosen as
 /// it is (the same compiled versions), so the tests know which results to
 /// hold it to.
+#[cfg(test)]
 #[cfg_attr(
     not(feature = "portable-kernels"),
     multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))
