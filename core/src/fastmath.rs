@@ -61,11 +61,11 @@ pub fn exp_in_range(x: f64) -> f64 {
 
 /// [`exp_in_range`], its multiply-adds fused or not as [`exp_with`].
 #[inline(always)]
-pub fn exp_in_range_with<const FUSED: bool>(clamped: f64) -> f64 {
+pub fn exp_in_range_with<const FUSED: bool>(x: f64) -> f64 {
     let madd = |a: f64, b: f64, c: f64| if FUSED { a.mul_add(b, c) } else { a * b + c };
-    let t = madd(clamped, LOG2_E, ROUND);
+    let t = madd(x, LOG2_E, ROUND);
     let n = t - ROUND;
-    let r = madd(-n, LN2_LO, madd(-n, LN2_HI, clamped));
+    let r = madd(-n, LN2_LO, madd(-n, LN2_HI, x));
     // Taylor to r^13 (1/k! as literals) by Estrin's scheme: pairs, then
     // pairs of pairs with r², r⁴, r⁸ — a dependency chain of 8 operations
     // instead of Horner's 26, so consecutive elements overlap in the

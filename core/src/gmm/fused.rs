@@ -9,8 +9,8 @@
 //! where the mean moved far (relative to the spread) the subtraction would
 //! cancel, so such an iteration answers `None` and the caller runs the
 //! two-pass steps instead. Where compiled for FMA, its multiply-adds are
-//! fused (one rounding each instead of two, and a fifth fewer operations
-//! in the hot loop: 8 % off a cold fit measured); those fits differ from
+//! fused (one rounding each instead of two, and fewer operations in the
+//! hot loop: 8 % off a cold fit measured); those fits differ from
 //! the unfused ones in the last bits, each held to its own fingerprints.
 
 #[cfg(not(feature = "portable-kernels"))]
@@ -218,8 +218,7 @@ fn block_step<const FUSED: bool>(
     }
     let mut sum = [0.0; BLOCK];
     for (out, is_live) in block.chunks_exact_mut(BLOCK).zip(live.iter_mut()) {
-        // Shifted in place, once for the test and the exps; the test
-        // without early exit, so it vectorises.
+        // Without early exit, so the test vectorises.
         let mut any = false;
         for l in 0..BLOCK {
             any |= out[l] - max[l] >= NEGLIGIBLE;
